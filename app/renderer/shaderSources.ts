@@ -1,0 +1,14 @@
+/** The .glsl files of shaders/, bundled as strings, with chunks resolved by the shared resolver. */
+import volumeVert from '../../shaders/volume.vert.glsl?raw';
+import volumeFrag from '../../shaders/volume.frag.glsl?raw';
+import { resolveIncludes, type ResolvedShader } from '../shared/render/shaderInclude.ts';
+
+const chunkFiles = import.meta.glob('../../shaders/chunks/*.glsl', { query: '?raw', import: 'default', eager: true }) as Record<string, string>;
+const chunks = Object.fromEntries(Object.entries(chunkFiles).map(([path, src]) => [path.replace(/^.*\/(\w+)\.glsl$/, '$1'), src]));
+
+export function volumeShaders(): { vertex: ResolvedShader; fragment: ResolvedShader } {
+  return {
+    vertex: resolveIncludes('volume.vert.glsl', volumeVert, chunks),
+    fragment: resolveIncludes('volume.frag.glsl', volumeFrag, chunks),
+  };
+}

@@ -1,0 +1,66 @@
+import { DecodeError, gunzipExact } from './codec.ts';
+import { TooLargeError, type StudySource } from './io.ts';
+import { MANIFEST_FILE, MAX_MANIFEST_BYTES, parseManifest, StudyError, type ChunkEntry, type Manifest } from './schema.ts';
+import { sha256Hex } from './sha256.ts';
+
+export interface Study {
+  readonly manifest: Manifest;
+  readonly location: string;
+  /** The verified, decompressed uint8 voxels of one (channel, phase). */
+  loadChunk(channel: string, phase: number): Promise<Uint8Array>;
+  /** Chunks in package order (phase 0 first), for progressive loading. */
+  readonly order: readonly ChunkEntry[];
+}
+
+async function readChecked(source: StudySource, path: string, maxBytes: number): Promise<Uint8Array> {
+  try {
+    return await source.read(path, maxBytes);
+  } catch (e) {
+    if (e instanceof TooLargeError) throw new StudyError(path, `is larger than the ${maxBytes} bytes allowed`);
+    throw new StudyError(path, `cannot be read (${(e as Error).message})`);
+  }
+}
+
+/** Open and validate a study package. Rejects with a StudyError naming the file and the problem. */
+export async function openStudy(source: StudySource): Promise<Study> {
+  const bytes = await readChecked(source, MANIFEST_FILE, MAX_MANIFEST_BYTES);
+  let json: unknown;
+  try {
+    json = JSON.parse(new TextDecoder('utf-8', { fatal: true }).decode(bytes));
+  } catch (e) {
+    throw new StudyError(MANIFEST_FILE, `is not valid JSON (${(e as Error).message})`);
+  }
+  const manifest = parseManifest(json, MANIFEST_FILE);
+  const index = new Map(manifest.chunks.map((c) => [`${c.channel}/${c.phase}`, c]));
+
+  async function loadChunk(channel: string, phase: number): Promise<Uint8Array> {
+    const entry = index.get(`${channel}/${phase}`);
+    if (!entry) throw new StudyError(MANIFEST_FILE, `has no chunk ${channel}/${phase}`);
+    const packed = await readChecked(source, entry.file, entry.bytes);
+    if (packed.length !== entry.bytes) throw new StudyError(entry.file, `is ${packed.length} bytes, the manifest declares ${entry.bytes}`);
+    const digest = await sha256Hex(packed);
+    if (digest !== entry.sha256) throw new StudyError(entry.file, `checksum mismatch (sha256 ${digest.slice(0, 12)}…, manifest ${entry.sha256.slice(0, 12)}…)`);
+    try {
+      return await gunzipExact(packed, entry.rawBytes);
+    } catch (e) {
+      if (e instanceof DecodeError) throw new StudyError(entry.file, e.message);
+      throw e;
+    }
+  }
+  return { manifest, location: source.location, loadChunk, order: manifest.chunks };
+}
+
+/** Verify every chunk (and, where the source lists files, that no unlisted file is present). */
+export async function verifyStudy(source: StudySource, onChunk?: (i: number, n: number) => void): Promise<Manifest> {
+  const study = await openStudy(source);
+  if (source.list) {
+    const listed = new Set([MANIFEST_FILE, ...study.manifest.chunks.map((c) => c.file)]);
+    for (const f of await source.list()) if (!listed.has(f)) throw new StudyError(f, 'is an extra file that the manifest does not list');
+  }
+  let i = 0;
+  for (const c of study.order) {
+    await study.loadChunk(c.channel, c.phase);
+    onChunk?.(++i, study.order.length);
+  }
+  return study.manifest;
+}

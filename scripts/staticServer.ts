@@ -1,0 +1,73 @@
+/**
+ * A small static server for the browser build: the app at /, a study package at /study/.
+ * Loopback by default; paths are resolved inside their roots (no traversal); GET/HEAD only.
+ */
+import { createReadStream } from 'node:fs';
+import { stat } from 'node:fs/promises';
+import { createServer, type Server } from 'node:http';
+import { extname, resolve, sep } from 'node:path';
+
+const TYPES: Record<string, string> = {
+  '.html': 'text/html; charset=utf-8',
+  '.js': 'text/javascript; charset=utf-8',
+  '.css': 'text/css; charset=utf-8',
+  '.json': 'application/json',
+  '.gz': 'application/octet-stream',
+  '.png': 'image/png',
+  '.svg': 'image/svg+xml',
+  '.wasm': 'application/wasm',
+};
+
+export interface StaticServer {
+  url: string;
+  port: number;
+  close(): Promise<void>;
+}
+
+export async function startStaticServer(opts: { webRoot: string; studyDir?: string; host?: string; port?: number }): Promise<StaticServer> {
+  const webRoot = resolve(opts.webRoot);
+  const studyRoot = opts.studyDir ? resolve(opts.studyDir) : undefined;
+  const server: Server = createServer(async (req, res) => {
+    try {
+      if (req.method !== 'GET' && req.method !== 'HEAD') {
+        res.writeHead(405).end();
+        return;
+      }
+      const url = new URL(req.url ?? '/', 'http://localhost');
+      let path = decodeURIComponent(url.pathname);
+      let root = webRoot;
+      if (path.startsWith('/study/')) {
+        if (!studyRoot) return void res.writeHead(404).end('no study configured');
+        root = studyRoot;
+        path = path.slice('/study'.length);
+      }
+      if (path.endsWith('/')) path += 'index.html';
+      const file = resolve(root, `.${path}`);
+      if (file !== root && !file.startsWith(root + sep)) return void res.writeHead(403).end();
+      const info = await stat(file).catch(() => undefined);
+      if (!info?.isFile()) return void res.writeHead(404).end('not found');
+      res.writeHead(200, {
+        'content-type': TYPES[extname(file)] ?? 'application/octet-stream',
+        'content-length': info.size,
+        'cache-control': 'no-cache',
+        'x-content-type-options': 'nosniff',
+      });
+      if (req.method === 'HEAD') return void res.end();
+      createReadStream(file).pipe(res);
+    } catch {
+      if (!res.headersSent) res.writeHead(400);
+      res.end();
+    }
+  });
+  await new Promise<void>((ok, fail) => {
+    server.once('error', fail);
+    server.listen(opts.port ?? 0, opts.host ?? '127.0.0.1', () => ok());
+  });
+  const addr = server.address();
+  const port = typeof addr === 'object' && addr ? addr.port : 0;
+  return {
+    url: `http://${opts.host ?? '127.0.0.1'}:${port}/`,
+    port,
+    close: () => new Promise((ok) => server.close(() => ok())),
+  };
+}

@@ -1,0 +1,120 @@
+/**
+ * The served app loads the phantom and renders a frame in real Chromium (SwiftShader WebGL2)
+ * that matches the float64 CPU reference of the same ray integral.
+ */
+import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { Browser, Page } from 'playwright-core';
+import { openStudy, type Study } from '../../app/shared/study/reader.ts';
+import { renderPixel, renderReference, type ReferenceParams } from '../../app/shared/render/cpuRaycast.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+import { compareImages, saveComparison } from '../support/imageCompare.ts';
+
+interface Snapshot {
+  width: number;
+  height: number;
+  pixelsBase64: string;
+  invViewProj: number[];
+  cameraPosition: [number, number, number];
+  worldToTex: number[];
+  stepMm: number;
+  refStepMm: number;
+  maxSteps: number;
+  brightness: number;
+  background: [number, number, number];
+  lut: number[];
+  phase: number;
+  renderer: string;
+}
+
+let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Study;
+
+beforeAll(async () => {
+  const studyDir = inject('studyDir');
+  study = await openStudy(dirSource(studyDir));
+  server = await startStaticServer({ webRoot: 'dist/web', studyDir });
+  browser = await launchChromium();
+  page = await browser.newPage({ viewport: { width: 560, height: 360 } });
+  log = watchConsole(page);
+  await page.goto(`${server.url}?dpr=1`);
+});
+
+afterAll(async () => {
+  await browser?.close();
+  await server?.close();
+});
+
+async function snapshot(): Promise<Snapshot> {
+  return page.evaluate(() => (window as unknown as { __atrium: { snapshot(): Snapshot } }).__atrium.snapshot());
+}
+
+async function reference(snap: Snapshot): Promise<ReferenceParams> {
+  const grid = study.manifest.grids.mr!;
+  return {
+    width: snap.width,
+    height: snap.height,
+    invViewProj: snap.invViewProj,
+    cameraPosition: snap.cameraPosition,
+    worldToTex: snap.worldToTex,
+    volume: await study.loadChunk('mr', snap.phase),
+    dims: grid.dims,
+    lut: Uint8Array.from(snap.lut),
+    stepMm: snap.stepMm,
+    refStepMm: snap.refStepMm,
+    maxSteps: snap.maxSteps,
+    brightness: snap.brightness,
+    background: snap.background,
+  };
+}
+
+async function expectMatchesReference(name: string) {
+  const snap = await snapshot();
+  const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
+  const params = await reference(snap);
+  const cpu = renderReference(params);
+  const stats = compareImages(gpu, cpu, snap.background);
+  const where = stats.meanError >= 0.5 || stats.p99Error > 3 ? saveComparison(name, snap.width, snap.height, gpu, cpu) : '';
+  // Stated tolerance: SwiftShader samples in float32 with fixed-point filter weights; the
+  // reference is float64. Mean under 0.5/255, 99 % of pixels within 3/255.
+  expect(stats.nonBackgroundFraction, 'the heart covers part of the frame').toBeGreaterThan(0.05);
+  expect(stats.meanError, `mean error (diff images in ${where})`).toBeLessThan(0.5);
+  expect(stats.p99Error, `p99 error (diff images in ${where})`).toBeLessThanOrEqual(3);
+
+  // Probe pixels along the middle row: each within 6/255 of the reference's exact pixel.
+  const y = Math.floor(snap.height / 2);
+  for (const fx of [0.3, 0.4, 0.5, 0.6]) {
+    const x = Math.floor(snap.width * fx);
+    const want = renderPixel(params, x, y).slice(0, 3).map((v) => v * 255);
+    const got = Array.from(gpu.subarray((y * snap.width + x) * 4, (y * snap.width + x) * 4 + 3));
+    got.forEach((g, c) => expect(Math.abs(g - want[c]!), `probe (${x}, ${y}) channel ${c}`).toBeLessThanOrEqual(6));
+  }
+  return { snap, stats };
+}
+
+describe('first render', () => {
+  it('loads the phantom and shows phase 0 without console errors', async () => {
+    const state = await waitForApp(page);
+    expect(state.error).toBeNull();
+    expect(state.ready).toBe(true);
+    await expect.poll(() => page.locator('#status').textContent()).toContain('Phase 1 of 20');
+    expect(log.errors).toEqual([]);
+  });
+
+  it('renders phase 0 as the CPU reference does', async () => {
+    const { snap, stats } = await expectMatchesReference('phase0');
+    expect(snap.renderer).toMatch(/SwiftShader/);
+    console.log(`phase 0 vs reference: mean ${stats.meanError.toFixed(3)}, p99 ${stats.p99Error}, max ${stats.maxError} (8-bit), renderer ${snap.renderer}`);
+  });
+
+  it('changes phase and lookup table through accessible controls and still matches', async () => {
+    const before = await snapshot();
+    await page.getByLabel('Phase').fill('7');
+    await page.waitForFunction(() => (window as unknown as { __atrium: { phase: number } }).__atrium.phase === 7);
+    await page.getByLabel('MR lookup table').selectOption('blood and muscle');
+    const { snap } = await expectMatchesReference('phase7');
+    expect(snap.phase).toBe(7);
+    expect(snap.pixelsBase64).not.toBe(before.pixelsBase64);
+    expect(log.errors).toEqual([]);
+  });
+});

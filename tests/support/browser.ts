@@ -1,0 +1,42 @@
+/**
+ * Real Chromium for end-to-end tests: Debian's /usr/bin/chromium (or $CHROMIUM) driven by
+ * playwright-core, WebGL2 on SwiftShader. No test contacts any host but loopback.
+ */
+import { existsSync } from 'node:fs';
+import { chromium, type Browser, type Page } from 'playwright-core';
+
+export const CHROMIUM = process.env.CHROMIUM ?? '/usr/bin/chromium';
+
+export async function launchChromium(): Promise<Browser> {
+  if (!existsSync(CHROMIUM)) throw new Error(`Chromium not found at ${CHROMIUM}: install it (apt-get install chromium) or set CHROMIUM`);
+  return chromium.launch({
+    executablePath: CHROMIUM,
+    args: ['--no-sandbox', '--disable-background-networking', '--enable-unsafe-swiftshader', '--use-angle=swiftshader', '--ignore-gpu-blocklist', '--force-device-scale-factor=1'],
+  });
+}
+
+export interface PageLog {
+  errors: string[];
+}
+
+/** Collect console errors and uncaught exceptions of a page. */
+export function watchConsole(page: Page): PageLog {
+  const log: PageLog = { errors: [] };
+  page.on('console', (m) => {
+    if (m.type() === 'error') log.errors.push(m.text());
+  });
+  page.on('pageerror', (e) => log.errors.push(`pageerror: ${e.message}`));
+  return log;
+}
+
+/** Wait for the app's explicit ready/error signal, never a sleep. */
+export async function waitForApp(page: Page, timeout = 90_000): Promise<{ ready: boolean; error: string | null }> {
+  await page.waitForFunction(() => {
+    const a = (window as unknown as { __atrium?: { ready: boolean; error: string | null } }).__atrium;
+    return a && (a.ready || a.error);
+  }, null, { timeout, polling: 100 });
+  return page.evaluate(() => {
+    const a = (window as unknown as { __atrium: { ready: boolean; error: string | null } }).__atrium;
+    return { ready: a.ready, error: a.error };
+  });
+}
