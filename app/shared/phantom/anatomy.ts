@@ -44,7 +44,7 @@ const LV_BASE: Vec3 = [8, 0, 5];
 const LV_AXIS = normalize([0.6, -0.45, -0.65]); // base → apex: left, anterior, inferior
 const RV_OFFSET = normalize([-0.8, -0.55, 0.15]); // from LV centre towards the right and front
 const LA_CENTER: Vec3 = [12, 30, 30];
-const RA_CENTER: Vec3 = [-22, 20, 26];
+const RA_CENTER: Vec3 = [-14, 22, 27];
 const LA_AXES: Vec3 = [24, 20, 22];
 const RA_AXES: Vec3 = [24, 22, 26];
 const SEPTUM_HALF = 2; // interatrial septum 4 mm thick
@@ -134,12 +134,6 @@ export function createHeart(t: number, opts: HeartOptions = DEFAULT_HEART): Hear
     // Chest: elliptic cylinder, lungs either side of the mediastinum.
     const bxn = x / 160, byn = (y - 10) / 115;
     if (bxn * bxn + byn * byn > 1) return Label.air;
-    const mdx = x / 78, mdy = (y - 15) / 80, mdz = (z - 5) / 120;
-    const inMediastinum = mdx * mdx + mdy * mdy + mdz * mdz <= 1;
-    if (!inMediastinum) {
-      const lx = (Math.abs(x) - 92) / 62, ly = (y - 15) / 85, lz = (z - 10) / 140;
-      return lx * lx + ly * ly + lz * lz <= 1 ? Label.lung : Label.chestWall;
-    }
     if (inLvShape(x, y, z, cx, cy, cz, a, b, 0)) return Label.lvBlood;
     if (inLvShape(x, y, z, Cx, Cy, Cz, A, B, 1.5)) return Label.lvMyocardium;
     const dAo = aortaDistance(x, y, z);
@@ -161,7 +155,11 @@ export function createHeart(t: number, opts: HeartOptions = DEFAULT_HEART): Hear
     if (dAo <= WALL) return Label.wall;
     if (inEllipsoid(x, y, z, LA_CENTER, la, WALL) || inEllipsoid(x, y, z, RA_CENTER, rAx, WALL)) return Label.wall;
     if (inLvShape(x, y, z, rcx, rcy, rcz, ra + WALL, rb + WALL, WALL)) return Label.wall;
-    return Label.mediastinum;
+    // Outside the heart: mediastinal fat, else lung or chest wall.
+    const mdx = x / 78, mdy = (y - 15) / 80, mdz = (z - 5) / 120;
+    if (mdx * mdx + mdy * mdy + mdz * mdz <= 1) return Label.mediastinum;
+    const lx = (Math.abs(x) - 92) / 62, ly = (y - 15) / 85, lz = (z - 10) / 140;
+    return lx * lx + ly * ly + lz * lz <= 1 ? Label.lung : Label.chestWall;
   }
 
   const apexDist = a * (1 + BASE_OFFSET);
