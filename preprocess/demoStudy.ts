@@ -13,7 +13,8 @@ const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 function sourceHash(): string {
   const h = createHash('sha256');
   for (const dir of ['app/shared/phantom', 'app/shared/study', 'app/shared/math']) {
-    for (const f of readdirSync(join(repo, dir)).sort()) h.update(f).update(readFileSync(join(repo, dir, f)));
+    for (const f of readdirSync(join(repo, dir)).sort())
+      h.update(f).update(readFileSync(join(repo, dir, f)));
   }
   return h.digest('hex').slice(0, 12);
 }

@@ -24,7 +24,12 @@ export interface StaticServer {
   close(): Promise<void>;
 }
 
-export async function startStaticServer(opts: { webRoot: string; studyDir?: string; host?: string; port?: number }): Promise<StaticServer> {
+export async function startStaticServer(opts: {
+  webRoot: string;
+  studyDir?: string;
+  host?: string;
+  port?: number;
+}): Promise<StaticServer> {
   const webRoot = resolve(opts.webRoot);
   const studyRoot = opts.studyDir ? resolve(opts.studyDir) : undefined;
   const server: Server = createServer(async (req, res) => {

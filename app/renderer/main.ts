@@ -52,7 +52,11 @@ async function boot() {
   try {
     study = await openStudy(fetchSource(studyUrl));
   } catch (e) {
-    showError(e instanceof StudyError ? `Cannot open study: ${e.message}` : `Cannot open study: ${(e as Error).message}`);
+    showError(
+      e instanceof StudyError
+        ? `Cannot open study: ${e.message}`
+        : `Cannot open study: ${(e as Error).message}`,
+    );
     return;
   }
   const m = study.manifest;
@@ -86,9 +90,15 @@ async function boot() {
       phaseValue.textContent = `${k + 1} / ${phases} (${Math.round(m.modalities.mr!.phaseTimes[k]! * 100)} % R-R)`;
       const [nx, ny, nz] = grid.dims;
       const [sx, sy, sz] = grid.spacing.map((s) => s.toFixed(2));
-      setStatus(`Phase ${k + 1} of ${phases} · MR ${nx}×${ny}×${nz} at ${sx}×${sy}×${sz} mm · ${m.heartRateBpm} bpm`);
+      setStatus(
+        `Phase ${k + 1} of ${phases} · MR ${nx}×${ny}×${nz} at ${sx}×${sy}×${sz} mm · ${m.heartRateBpm} bpm`,
+      );
     } catch (e) {
-      showError(e instanceof StudyError ? `Cannot load study data: ${e.message}` : `Cannot load study data: ${(e as Error).message}`);
+      showError(
+        e instanceof StudyError
+          ? `Cannot load study data: ${e.message}`
+          : `Cannot load study data: ${(e as Error).message}`,
+      );
     }
   }
 
@@ -99,21 +109,27 @@ async function boot() {
     lutRgba = buildLut(MR_LUT_PRESETS[lutSelect.value as MrLutPreset]);
     viewer.setLut(lutRgba);
   });
-  brightnessInput.addEventListener('input', () => viewer.setBrightness(Number(brightnessInput.value)));
+  brightnessInput.addEventListener('input', () =>
+    viewer.setBrightness(Number(brightnessInput.value)),
+  );
   qualitySelect.addEventListener('change', () => viewer.setStepMm(Number(qualitySelect.value)));
   $('reset-view').addEventListener('click', () => viewer.resetView());
 
   probe.snapshot = () => {
     viewer.renderNow();
     const gl = viewer.renderer.getContext();
-    const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+    const w = gl.drawingBufferWidth,
+      h = gl.drawingBufferHeight;
     const pixels = new Uint8Array(w * h * 4);
     gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
     const cam = viewer.camera;
-    const invViewProj = new THREE.Matrix4().multiplyMatrices(cam.projectionMatrix, cam.matrixWorldInverse).invert();
+    const invViewProj = new THREE.Matrix4()
+      .multiplyMatrices(cam.projectionMatrix, cam.matrixWorldInverse)
+      .invert();
     const u = viewer.material.uniforms;
     let bin = '';
-    for (let i = 0; i < pixels.length; i += 0x8000) bin += String.fromCharCode(...pixels.subarray(i, i + 0x8000));
+    for (let i = 0; i < pixels.length; i += 0x8000)
+      bin += String.fromCharCode(...pixels.subarray(i, i + 0x8000));
     return {
       width: w,
       height: h,
@@ -138,9 +154,11 @@ async function boot() {
   probe.ready = true;
 }
 
-function rendererInfo(gl: WebGL2RenderingContext): string {
+function rendererInfo(gl: WebGLRenderingContext | WebGL2RenderingContext): string {
   const ext = gl.getExtension('WEBGL_debug_renderer_info');
-  return ext ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL)) : String(gl.getParameter(gl.RENDERER));
+  return ext
+    ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL))
+    : String(gl.getParameter(gl.RENDERER));
 }
 
 boot().catch((e: unknown) => showError(`Unexpected error: ${(e as Error).message}`));

@@ -3,8 +3,14 @@ import volumeVert from '../../shaders/volume.vert.glsl?raw';
 import volumeFrag from '../../shaders/volume.frag.glsl?raw';
 import { resolveIncludes, type ResolvedShader } from '../shared/render/shaderInclude.ts';
 
-const chunkFiles = import.meta.glob('../../shaders/chunks/*.glsl', { query: '?raw', import: 'default', eager: true }) as Record<string, string>;
-const chunks = Object.fromEntries(Object.entries(chunkFiles).map(([path, src]) => [path.replace(/^.*\/(\w+)\.glsl$/, '$1'), src]));
+const chunkFiles = import.meta.glob('../../shaders/chunks/*.glsl', {
+  query: '?raw',
+  import: 'default',
+  eager: true,
+}) as Record<string, string>;
+const chunks = Object.fromEntries(
+  Object.entries(chunkFiles).map(([path, src]) => [path.replace(/^.*\/(\w+)\.glsl$/, '$1'), src]),
+);
 
 export function volumeShaders(): { vertex: ResolvedShader; fragment: ResolvedShader } {
   return {

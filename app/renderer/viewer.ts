@@ -4,7 +4,12 @@
  */
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { createLutTexture, createVolumeMaterial, createVolumeTexture, toMatrix4 } from './volumeMaterial.ts';
+import {
+  createLutTexture,
+  createVolumeMaterial,
+  createVolumeTexture,
+  toMatrix4,
+} from './volumeMaterial.ts';
 import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
 import type { Grid } from '../shared/study/schema.ts';
@@ -32,15 +37,25 @@ export interface Viewer {
 }
 
 export function createViewer(container: HTMLElement, pixelRatio: number): Viewer {
-  const renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true, alpha: false, powerPreference: 'high-performance' });
+  const renderer = new THREE.WebGLRenderer({
+    antialias: false,
+    preserveDrawingBuffer: true,
+    alpha: false,
+    powerPreference: 'high-performance',
+  });
   renderer.setPixelRatio(pixelRatio);
   renderer.setClearColor(0x000000, 1);
   container.appendChild(renderer.domElement);
   renderer.domElement.setAttribute('aria-label', 'Volume rendering');
 
-  const listeners: { [K in keyof ViewerEvents]: Set<ViewerEvents[K]> } = { frame: new Set(), shaderError: new Set() };
+  const listeners: { [K in keyof ViewerEvents]: Set<ViewerEvents[K]> } = {
+    frame: new Set(),
+    shaderError: new Set(),
+  };
   renderer.debug.onShaderError = (gl, program, vs, fs) => {
-    const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)].filter(Boolean).join('\n');
+    const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)]
+      .filter(Boolean)
+      .join('\n');
     const message = `shader compile failed: ${annotateShaderLog(log, material.name.replace(/^volume\(|\)$/g, '').split(','))}`;
     for (const fn of listeners.shaderError) fn(message);
   };
@@ -65,7 +80,8 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
   let frameId = 0;
 
   const resize = () => {
-    const w = Math.max(1, container.clientWidth), h = Math.max(1, container.clientHeight);
+    const w = Math.max(1, container.clientWidth),
+      h = Math.max(1, container.clientHeight);
     renderer.setSize(w, h, true);
     camera.aspect = w / h;
     camera.updateProjectionMatrix();
@@ -92,7 +108,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
 
   function resetView() {
     const { center, radius } = bounds;
-    const dist = radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2)) * 0.85;
+    const dist = (radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2))) * 0.85;
     camera.up.set(0, 0, 1); // superior up
     camera.position.set(center[0], center[1] - dist, center[2]); // anterior view (LPS: −y is anterior)
     camera.near = Math.max(0.5, dist - radius * 1.5);

@@ -32,7 +32,10 @@ export function createLutTexture(rgba: Uint8Array): THREE.DataTexture {
   return tex;
 }
 
-export function createVolumeTexture(data: Uint8Array, dims: readonly [number, number, number]): THREE.Data3DTexture {
+export function createVolumeTexture(
+  data: Uint8Array,
+  dims: readonly [number, number, number],
+): THREE.Data3DTexture {
   const tex = new THREE.Data3DTexture(data, dims[0], dims[1], dims[2]);
   tex.format = THREE.RedFormat;
   tex.type = THREE.UnsignedByteType;
@@ -44,7 +47,9 @@ export function createVolumeTexture(data: Uint8Array, dims: readonly [number, nu
   return tex;
 }
 
-export function createVolumeMaterial(lut: THREE.DataTexture): THREE.ShaderMaterial & { uniforms: VolumeUniforms } {
+export function createVolumeMaterial(
+  lut: THREE.DataTexture,
+): THREE.ShaderMaterial & { uniforms: VolumeUniforms } {
   const { vertex, fragment } = volumeShaders();
   const uniforms: VolumeUniforms = {
     uVolume: { value: null },

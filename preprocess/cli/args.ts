@@ -7,7 +7,8 @@ export function parseFlags(argv: string[]): { flags: Map<string, string>; positi
     if (a.startsWith('--')) {
       const eq = a.indexOf('=');
       if (eq > 0) flags.set(a.slice(2, eq), a.slice(eq + 1));
-      else if (i + 1 < argv.length && !argv[i + 1]!.startsWith('--')) flags.set(a.slice(2), argv[++i]!);
+      else if (i + 1 < argv.length && !argv[i + 1]!.startsWith('--'))
+        flags.set(a.slice(2), argv[++i]!);
       else flags.set(a.slice(2), 'true');
     } else positional.push(a);
   }

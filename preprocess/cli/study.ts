@@ -10,7 +10,9 @@ if (cmd !== 'verify' || !dir) fail('usage: npm run study -- verify <dir>');
 try {
   const m = await verifyStudy(dirSource(dir));
   const ch = m.channels.map((c) => c.id).join(', ');
-  process.stdout.write(`ok: ${dir}: ${m.chunks.length} chunks verified (channels ${ch}; MR ${m.modalities.mr!.phaseTimes.length} phases)\n`);
+  process.stdout.write(
+    `ok: ${dir}: ${m.chunks.length} chunks verified (channels ${ch}; MR ${m.modalities.mr!.phaseTimes.length} phases)\n`,
+  );
 } catch (e) {
   if (e instanceof StudyError) fail(`invalid study ${dir}: ${e.message}`);
   throw e;

@@ -43,7 +43,7 @@ describe('damaged study in the page', () => {
     const text = await openDamaged('corrupt', async (dir) => {
       const f = join(dir, 'chunks/mr-000.gz');
       const bytes = await readFile(f);
-      bytes[bytes.length >> 1] ^= 0xff;
+      bytes[bytes.length >> 1]! ^= 0xff;
       await writeFile(f, bytes);
     });
     expect(text).toContain('chunks/mr-000.gz');

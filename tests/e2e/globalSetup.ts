@@ -4,7 +4,9 @@ import type { TestProject } from 'vitest/node';
 import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 
 export default async function setup(project: TestProject): Promise<void> {
-  execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], { stdio: 'inherit' });
+  execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
+    stdio: 'inherit',
+  });
   const dir = await ensureDemoStudy((s) => process.stderr.write(`${s}\n`));
   project.provide('studyDir', dir);
 }

@@ -5,7 +5,11 @@
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
-import { renderPixel, renderReference, type ReferenceParams } from '../../app/shared/render/cpuRaycast.ts';
+import {
+  renderPixel,
+  renderReference,
+  type ReferenceParams,
+} from '../../app/shared/render/cpuRaycast.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
@@ -46,7 +50,9 @@ afterAll(async () => {
 });
 
 async function snapshot(): Promise<Snapshot> {
-  return page.evaluate(() => (window as unknown as { __atrium: { snapshot(): Snapshot } }).__atrium.snapshot());
+  return page.evaluate(() =>
+    (window as unknown as { __atrium: { snapshot(): Snapshot } }).__atrium.snapshot(),
+  );
 }
 
 async function reference(snap: Snapshot): Promise<ReferenceParams> {
@@ -74,7 +80,10 @@ async function expectMatchesReference(name: string) {
   const params = await reference(snap);
   const cpu = renderReference(params);
   const stats = compareImages(gpu, cpu, snap.background);
-  const where = stats.meanError >= 0.5 || stats.p99Error > 3 ? saveComparison(name, snap.width, snap.height, gpu, cpu) : '';
+  const where =
+    stats.meanError >= 0.5 || stats.p99Error > 3
+      ? saveComparison(name, snap.width, snap.height, gpu, cpu)
+      : '';
   // Stated tolerance: SwiftShader samples in float32 with fixed-point filter weights; the
   // reference is float64. Mean under 0.5/255, 99 % of pixels within 3/255.
   expect(stats.nonBackgroundFraction, 'the heart covers part of the frame').toBeGreaterThan(0.05);
@@ -85,9 +94,13 @@ async function expectMatchesReference(name: string) {
   const y = Math.floor(snap.height / 2);
   for (const fx of [0.3, 0.4, 0.5, 0.6]) {
     const x = Math.floor(snap.width * fx);
-    const want = renderPixel(params, x, y).slice(0, 3).map((v) => v * 255);
+    const want = renderPixel(params, x, y)
+      .slice(0, 3)
+      .map((v) => v * 255);
     const got = Array.from(gpu.subarray((y * snap.width + x) * 4, (y * snap.width + x) * 4 + 3));
-    got.forEach((g, c) => expect(Math.abs(g - want[c]!), `probe (${x}, ${y}) channel ${c}`).toBeLessThanOrEqual(6));
+    got.forEach((g, c) =>
+      expect(Math.abs(g - want[c]!), `probe (${x}, ${y}) channel ${c}`).toBeLessThanOrEqual(6),
+    );
   }
   return { snap, stats };
 }
@@ -104,13 +117,17 @@ describe('first render', () => {
   it('renders phase 0 as the CPU reference does', async () => {
     const { snap, stats } = await expectMatchesReference('phase0');
     expect(snap.renderer).toMatch(/SwiftShader/);
-    console.log(`phase 0 vs reference: mean ${stats.meanError.toFixed(3)}, p99 ${stats.p99Error}, max ${stats.maxError} (8-bit), renderer ${snap.renderer}`);
+    console.log(
+      `phase 0 vs reference: mean ${stats.meanError.toFixed(3)}, p99 ${stats.p99Error}, max ${stats.maxError} (8-bit), renderer ${snap.renderer}`,
+    );
   });
 
   it('changes phase and lookup table through accessible controls and still matches', async () => {
     const before = await snapshot();
     await page.getByLabel('Phase').fill('7');
-    await page.waitForFunction(() => (window as unknown as { __atrium: { phase: number } }).__atrium.phase === 7);
+    await page.waitForFunction(
+      () => (window as unknown as { __atrium: { phase: number } }).__atrium.phase === 7,
+    );
     await page.getByLabel('MR lookup table').selectOption('blood and muscle');
     const { snap } = await expectMatchesReference('phase7');
     expect(snap.phase).toBe(7);

@@ -8,10 +8,20 @@ import { chromium, type Browser, type Page } from 'playwright-core';
 export const CHROMIUM = process.env.CHROMIUM ?? '/usr/bin/chromium';
 
 export async function launchChromium(): Promise<Browser> {
-  if (!existsSync(CHROMIUM)) throw new Error(`Chromium not found at ${CHROMIUM}: install it (apt-get install chromium) or set CHROMIUM`);
+  if (!existsSync(CHROMIUM))
+    throw new Error(
+      `Chromium not found at ${CHROMIUM}: install it (apt-get install chromium) or set CHROMIUM`,
+    );
   return chromium.launch({
     executablePath: CHROMIUM,
-    args: ['--no-sandbox', '--disable-background-networking', '--enable-unsafe-swiftshader', '--use-angle=swiftshader', '--ignore-gpu-blocklist', '--force-device-scale-factor=1'],
+    args: [
+      '--no-sandbox',
+      '--disable-background-networking',
+      '--enable-unsafe-swiftshader',
+      '--use-angle=swiftshader',
+      '--ignore-gpu-blocklist',
+      '--force-device-scale-factor=1',
+    ],
   });
 }
 
@@ -30,13 +40,22 @@ export function watchConsole(page: Page): PageLog {
 }
 
 /** Wait for the app's explicit ready/error signal, never a sleep. */
-export async function waitForApp(page: Page, timeout = 90_000): Promise<{ ready: boolean; error: string | null }> {
-  await page.waitForFunction(() => {
-    const a = (window as unknown as { __atrium?: { ready: boolean; error: string | null } }).__atrium;
-    return a && (a.ready || a.error);
-  }, null, { timeout, polling: 100 });
+export async function waitForApp(
+  page: Page,
+  timeout = 90_000,
+): Promise<{ ready: boolean; error: string | null }> {
+  await page.waitForFunction(
+    () => {
+      const a = (window as unknown as { __atrium?: { ready: boolean; error: string | null } })
+        .__atrium;
+      return a && (a.ready || a.error);
+    },
+    null,
+    { timeout, polling: 100 },
+  );
   return page.evaluate(() => {
-    const a = (window as unknown as { __atrium: { ready: boolean; error: string | null } }).__atrium;
+    const a = (window as unknown as { __atrium: { ready: boolean; error: string | null } })
+      .__atrium;
     return { ready: a.ready, error: a.error };
   });
 }

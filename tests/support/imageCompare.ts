@@ -11,12 +11,18 @@ export interface ImageStats {
 }
 
 /** Per-pixel error = max over R, G, B of |gpu − cpu| in 8-bit units. */
-export function compareImages(gpu: Uint8Array, cpu: Uint8Array, background: readonly number[] = [0, 0, 0]): ImageStats {
+export function compareImages(
+  gpu: Uint8Array,
+  cpu: Uint8Array,
+  background: readonly number[] = [0, 0, 0],
+): ImageStats {
   const n = gpu.length / 4;
   const errs = new Float64Array(n);
-  let sum = 0, nonBg = 0;
+  let sum = 0,
+    nonBg = 0;
   for (let i = 0; i < n; i++) {
-    let e = 0, bg = 0;
+    let e = 0,
+      bg = 0;
     for (let c = 0; c < 3; c++) {
       e = Math.max(e, Math.abs(gpu[i * 4 + c]! - cpu[i * 4 + c]!));
       bg = Math.max(bg, Math.abs(gpu[i * 4 + c]! - Math.round(background[c]! * 255)));
@@ -26,7 +32,12 @@ export function compareImages(gpu: Uint8Array, cpu: Uint8Array, background: read
     if (bg > 8) nonBg++;
   }
   errs.sort();
-  return { meanError: sum / n, p99Error: errs[Math.floor(0.99 * (n - 1))]!, maxError: errs[n - 1]!, nonBackgroundFraction: nonBg / n };
+  return {
+    meanError: sum / n,
+    p99Error: errs[Math.floor(0.99 * (n - 1))]!,
+    maxError: errs[n - 1]!,
+    nonBackgroundFraction: nonBg / n,
+  };
 }
 
 /** Rows from the bottom (GL) to rows from the top (PNG). */
@@ -36,7 +47,13 @@ function flip(px: Uint8Array, w: number, h: number): Uint8Array {
   return out;
 }
 
-export function saveComparison(name: string, w: number, h: number, gpu: Uint8Array, cpu: Uint8Array): string {
+export function saveComparison(
+  name: string,
+  w: number,
+  h: number,
+  gpu: Uint8Array,
+  cpu: Uint8Array,
+): string {
   const dir = `test-results/${name}`;
   mkdirSync(dir, { recursive: true });
   const diff = new Uint8Array(gpu.length);

@@ -1,7 +1,11 @@
 /** In-memory StudySource/StudySink for unit tests of the shared reader and writer. */
 import { TooLargeError, type StudySink, type StudySource } from '../../app/shared/study/io.ts';
 
-export function memoryStore(): { files: Map<string, Uint8Array>; sink: StudySink; source: StudySource } {
+export function memoryStore(): {
+  files: Map<string, Uint8Array>;
+  sink: StudySink;
+  source: StudySource;
+} {
   const files = new Map<string, Uint8Array>();
   const pending = new Map<string, Uint8Array>();
   return {

@@ -22,7 +22,12 @@ function chunk(type: string, data: Uint8Array): Buffer {
   return out;
 }
 
-export function encodePng(width: number, height: number, pixels: Uint8Array, channels: 1 | 4 = 4): Buffer {
+export function encodePng(
+  width: number,
+  height: number,
+  pixels: Uint8Array,
+  channels: 1 | 4 = 4,
+): Buffer {
   const ihdr = Buffer.alloc(13);
   ihdr.writeUInt32BE(width, 0);
   ihdr.writeUInt32BE(height, 4);
@@ -31,7 +36,15 @@ export function encodePng(width: number, height: number, pixels: Uint8Array, cha
   const raw = Buffer.alloc((width * channels + 1) * height);
   for (let y = 0; y < height; y++) {
     raw[y * (width * channels + 1)] = 0;
-    Buffer.from(pixels.buffer, pixels.byteOffset + y * width * channels, width * channels).copy(raw, y * (width * channels + 1) + 1);
+    Buffer.from(pixels.buffer, pixels.byteOffset + y * width * channels, width * channels).copy(
+      raw,
+      y * (width * channels + 1) + 1,
+    );
   }
-  return Buffer.concat([Buffer.from([137, 80, 78, 71, 13, 10, 26, 10]), chunk('IHDR', ihdr), chunk('IDAT', deflateSync(raw)), chunk('IEND', new Uint8Array(0))]);
+  return Buffer.concat([
+    Buffer.from([137, 80, 78, 71, 13, 10, 26, 10]),
+    chunk('IHDR', ihdr),
+    chunk('IDAT', deflateSync(raw)),
+    chunk('IEND', new Uint8Array(0)),
+  ]);
 }

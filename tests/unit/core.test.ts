@@ -3,7 +3,12 @@ import { createHash } from 'node:crypto';
 import { sha256Hex, sha256Pure } from '../../app/shared/study/sha256.ts';
 import { invertAffine, multiply, identity, rigid } from '../../app/shared/math/mat4.ts';
 import { annotateShaderLog, resolveIncludes } from '../../app/shared/render/shaderInclude.ts';
-import { renderPixel, renderReference, sampleTrilinear, type ReferenceParams } from '../../app/shared/render/cpuRaycast.ts';
+import {
+  renderPixel,
+  renderReference,
+  sampleTrilinear,
+  type ReferenceParams,
+} from '../../app/shared/render/cpuRaycast.ts';
 import { buildLut } from '../../app/shared/render/lut.ts';
 
 describe('sha256', () => {
@@ -19,26 +24,54 @@ describe('sha256', () => {
 
 describe('mat4', () => {
   it('inverts rigid and scaled affine matrices', () => {
-    const m = multiply(rigid(0.3, -0.2, 1.1, [5, -7, 300]), [1.48, 0, 0, 1, 0, 1.48, 0, 2, 0, 0, 10, 3, 0, 0, 0, 1]);
+    const m = multiply(
+      rigid(0.3, -0.2, 1.1, [5, -7, 300]),
+      [1.48, 0, 0, 1, 0, 1.48, 0, 2, 0, 0, 10, 3, 0, 0, 0, 1],
+    );
     const p = multiply(m, invertAffine(m));
     p.forEach((v, i) => expect(v).toBeCloseTo(identity()[i]!, 12));
   });
   it('refuses singular and non-affine matrices', () => {
-    expect(() => invertAffine([1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1])).toThrow('singular');
-    expect(() => invertAffine([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 1, 1])).toThrow('not affine');
+    expect(() => invertAffine([1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1])).toThrow(
+      'singular',
+    );
+    expect(() => invertAffine([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 1, 1])).toThrow(
+      'not affine',
+    );
   });
 });
 
 describe('shader include resolver', () => {
-  const chunks = { a_pars: 'float a;\nfloat b;', nested: '#include <a_pars>\nint n;', loop: '#include <loop>' };
+  const chunks = {
+    a_pars: 'float a;\nfloat b;',
+    nested: '#include <a_pars>\nint n;',
+    loop: '#include <loop>',
+  };
   it('inlines chunks with #line directives that name the chunk', () => {
     const r = resolveIncludes('main.glsl', 'void f();\n#include <nested>\nvoid g();', chunks);
     expect(r.sources).toEqual(['main.glsl', 'nested', 'a_pars']);
-    expect(r.code).toBe(['#line 1 0', 'void f();', '#line 1 1', '#line 1 2', 'float a;', 'float b;', '#line 2 1', 'int n;', '#line 3 0', 'void g();'].join('\n'));
-    expect(annotateShaderLog('ERROR: 2:1: undeclared', r.sources)).toBe('ERROR: a_pars:1: undeclared');
+    expect(r.code).toBe(
+      [
+        '#line 1 0',
+        'void f();',
+        '#line 1 1',
+        '#line 1 2',
+        'float a;',
+        'float b;',
+        '#line 2 1',
+        'int n;',
+        '#line 3 0',
+        'void g();',
+      ].join('\n'),
+    );
+    expect(annotateShaderLog('ERROR: 2:1: undeclared', r.sources)).toBe(
+      'ERROR: a_pars:1: undeclared',
+    );
   });
   it('reports unknown and recursive chunks', () => {
-    expect(() => resolveIncludes('m', '#include <nope>', chunks)).toThrow('m:1: unknown shader chunk <nope>');
+    expect(() => resolveIncludes('m', '#include <nope>', chunks)).toThrow(
+      'm:1: unknown shader chunk <nope>',
+    );
     expect(() => resolveIncludes('m', '#include <loop>', chunks)).toThrow('includes itself');
   });
 });
@@ -49,18 +82,52 @@ describe('CPU reference ray integral', () => {
   const worldToTex = [1 / 40, 0, 0, 0.5, 0, 1 / 40, 0, 0.5, 0, 0, 1 / 40, 0.5, 0, 0, 0, 1];
   const orthoLike = (camZ: number): Pick<ReferenceParams, 'invViewProj' | 'cameraPosition'> => {
     // Perspective camera at (0, 0, camZ) looking down −z, 2·atan(0.5) field of view, aspect 1.
-    const n = 1, f = 1000;
-    const proj = [1 / 0.5, 0, 0, 0, 0, 1 / 0.5, 0, 0, 0, 0, -(f + n) / (f - n), (-2 * f * n) / (f - n), 0, 0, -1, 0];
+    const n = 1,
+      f = 1000;
+    const proj = [
+      1 / 0.5,
+      0,
+      0,
+      0,
+      0,
+      1 / 0.5,
+      0,
+      0,
+      0,
+      0,
+      -(f + n) / (f - n),
+      (-2 * f * n) / (f - n),
+      0,
+      0,
+      -1,
+      0,
+    ];
     const view = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, -camZ, 0, 0, 0, 1];
-    return { invViewProj: invertAffineProjective(multiply(proj, view)), cameraPosition: [0, 0, camZ] };
+    return {
+      invViewProj: invertAffineProjective(multiply(proj, view)),
+      cameraPosition: [0, 0, camZ],
+    };
   };
   const base = (volume: Uint8Array, lut: Uint8Array, camZ = 200): ReferenceParams => ({
-    width: 9, height: 9, ...orthoLike(camZ), worldToTex, volume, dims, lut,
-    stepMm: 0.5, refStepMm: 1, maxSteps: 4096, brightness: 1, background: [0, 0, 0],
+    width: 9,
+    height: 9,
+    ...orthoLike(camZ),
+    worldToTex,
+    volume,
+    dims,
+    lut,
+    stepMm: 0.5,
+    refStepMm: 1,
+    maxSteps: 4096,
+    brightness: 1,
+    background: [0, 0, 0],
   });
 
   it('a uniform volume integrates to the closed form 1 − (1 − α)^(L / ref)', () => {
-    const lut = buildLut([{ x: 0, r: 1, g: 1, b: 1, a: 0.02 }, { x: 1, r: 1, g: 1, b: 1, a: 0.02 }]);
+    const lut = buildLut([
+      { x: 0, r: 1, g: 1, b: 1, a: 0.02 },
+      { x: 1, r: 1, g: 1, b: 1, a: 0.02 },
+    ]);
     const p = base(new Uint8Array(64).fill(200), lut);
     const [r] = renderPixel(p, 4, 4); // the centre ray crosses 40 mm
     const alpha = lut[3]! / 255;
@@ -69,14 +136,18 @@ describe('CPU reference ray integral', () => {
 
   it('trilinear sampling reproduces a linear ramp exactly and clamps at the edges', () => {
     const vol = new Uint8Array(64);
-    for (let k = 0; k < 4; k++) for (let j = 0; j < 4; j++) for (let i = 0; i < 4; i++) vol[(k * 4 + j) * 4 + i] = i * 80;
+    for (let k = 0; k < 4; k++)
+      for (let j = 0; j < 4; j++) for (let i = 0; i < 4; i++) vol[(k * 4 + j) * 4 + i] = i * 80;
     expect(sampleTrilinear(vol, dims, [0.5, 0.5, 0.5])).toBeCloseTo(120 / 255, 12);
     expect(sampleTrilinear(vol, dims, [-5, 0.5, 0.5])).toBe(0);
     expect(sampleTrilinear(vol, dims, [7, 0.5, 0.5])).toBeCloseTo(240 / 255, 12);
   });
 
   it('stays finite for the camera inside the volume and for rays that miss', () => {
-    const lut = buildLut([{ x: 0, r: 0, g: 0, b: 0, a: 0 }, { x: 1, r: 1, g: 0.5, b: 0.2, a: 1 }]);
+    const lut = buildLut([
+      { x: 0, r: 0, g: 0, b: 0, a: 0 },
+      { x: 1, r: 1, g: 0.5, b: 0.2, a: 1 },
+    ]);
     const vol = Uint8Array.from({ length: 64 }, (_, i) => (i * 37) & 255);
     for (const camZ of [0, 5, 200, 1e5]) {
       const img = renderReference(base(vol, lut, camZ));
@@ -99,11 +170,17 @@ function invertAffineProjective(m: number[]): number[] {
       [inv[c * 4 + k], inv[p * 4 + k]] = [inv[p * 4 + k]!, inv[c * 4 + k]!];
     }
     const d = a[c * 4 + c]!;
-    for (let k = 0; k < 4; k++) { a[c * 4 + k]! /= d; inv[c * 4 + k]! /= d; }
+    for (let k = 0; k < 4; k++) {
+      a[c * 4 + k]! /= d;
+      inv[c * 4 + k]! /= d;
+    }
     for (let r = 0; r < 4; r++) {
       if (r === c) continue;
       const f = a[r * 4 + c]!;
-      for (let k = 0; k < 4; k++) { a[r * 4 + k]! -= f * a[c * 4 + k]!; inv[r * 4 + k]! -= f * inv[c * 4 + k]!; }
+      for (let k = 0; k < 4; k++) {
+        a[r * 4 + k]! -= f * a[c * 4 + k]!;
+        inv[r * 4 + k]! -= f * inv[c * 4 + k]!;
+      }
     }
   }
   return inv;

@@ -1,5 +1,11 @@
 import { describe, expect, it } from 'vitest';
-import { createPhantom, centeredGrid, MR_GRID, MASK_LABELS, TRUE_US_TO_MR } from '../../app/shared/phantom/phantom.ts';
+import {
+  createPhantom,
+  centeredGrid,
+  MR_GRID,
+  MASK_LABELS,
+  TRUE_US_TO_MR,
+} from '../../app/shared/phantom/phantom.ts';
 import { createHeart, Label } from '../../app/shared/phantom/anatomy.ts';
 import { END_SYSTOLE } from '../../app/shared/phantom/cardiacCycle.ts';
 import { syntheticEcg } from '../../app/shared/phantom/ecg.ts';
@@ -14,7 +20,11 @@ const small = (seed: number) =>
     mrPhases: 4,
     usPhases: 3,
     mrGrid: centeredGrid([34, 24, 20], [5, 5, 5], [5, 8, 10]),
-    usGrid: { dims: [20, 26, 18], spacing: [9.9, 10, 6.4], voxelToWorld: [9.9, 0, 0, -95, 0, -10, 0, 60, 0, 0, 6.4, -20, 0, 0, 0, 1] },
+    usGrid: {
+      dims: [20, 26, 18],
+      spacing: [9.9, 10, 6.4],
+      voxelToWorld: [9.9, 0, 0, -95, 0, -10, 0, 60, 0, 0, 6.4, -20, 0, 0, 0, 1],
+    },
   });
 
 async function packageDigest(seed: number): Promise<string> {
@@ -26,7 +36,7 @@ async function packageDigest(seed: number): Promise<string> {
   return sha256Hex(new TextEncoder().encode(parts.join('\n')));
 }
 
-const voxelMl = MR_GRID.spacing[0] * MR_GRID.spacing[1] * MR_GRID.spacing[2] / 1000;
+const voxelMl = (MR_GRID.spacing[0] * MR_GRID.spacing[1] * MR_GRID.spacing[2]) / 1000;
 
 describe('phantom determinism', () => {
   it('the same seed writes the same bytes; another seed does not', async () => {
@@ -45,7 +55,8 @@ describe('phantom determinism', () => {
 describe('phantom anatomy', () => {
   const phantom = createPhantom();
   const esPhase = Math.round(END_SYSTOLE * 20);
-  const count = (labels: Uint8Array, l: number) => labels.reduce((n, v) => n + (v === l ? 1 : 0), 0);
+  const count = (labels: Uint8Array, l: number) =>
+    labels.reduce((n, v) => n + (v === l ? 1 : 0), 0);
 
   it('LV blood-pool volume on the MR grid gives an ejection fraction of 55–65 %', () => {
     const edv = count(phantom.mrLabels(0), Label.lvBlood) * voxelMl;
@@ -67,28 +78,31 @@ describe('phantom anatomy', () => {
     expect(Math.abs(es - ed) / ed).toBeLessThan(0.1);
   });
 
-  it.each([18, 10, 26])('the septal hole has the stated diameter (%i mm) and connects the atria', (d) => {
-    const heart = createHeart(0, { asdDiameterMm: d, edvMl: 130, esvMl: 52 });
-    const { normal: n, center: c } = heart.septum;
-    // Two in-plane axes of the septum.
-    const u = [n[1], -n[0], 0].map((v) => v / Math.hypot(n[0], n[1])) as [number, number, number];
-    const w = [n[1] * u[2] - n[2] * u[1], n[2] * u[0] - n[0] * u[2], n[0] * u[1] - n[1] * u[0]];
-    const h = 0.1;
-    let holeArea = 0;
-    for (let a = -25; a <= 25; a += h)
-      for (let b = -25; b <= 25; b += h) {
-        const p = [0, 1, 2].map((i) => c[i]! + a * u[i]! + b * w[i]!) as [number, number, number];
-        if (heart.label(p[0], p[1], p[2]) === Label.asdBlood) holeArea += h * h;
-      }
-    expect(2 * Math.sqrt(holeArea / Math.PI)).toBeCloseTo(d, 0);
-    const at = (s: number) => heart.label(c[0] + s * n[0], c[1] + s * n[1], c[2] + s * n[2]);
-    expect(at(0)).toBe(Label.asdBlood);
-    expect(at(4)).toBe(Label.laBlood);
-    expect(at(-4)).toBe(Label.raBlood);
-    // A rim of septum surrounds the hole.
-    const rim = d / 2 + 2;
-    expect(heart.label(c[0] + rim * u[0], c[1] + rim * u[1], c[2] + rim * u[2])).toBe(Label.wall);
-  });
+  it.each([18, 10, 26])(
+    'the septal hole has the stated diameter (%i mm) and connects the atria',
+    (d) => {
+      const heart = createHeart(0, { asdDiameterMm: d, edvMl: 130, esvMl: 52 });
+      const { normal: n, center: c } = heart.septum;
+      // Two in-plane axes of the septum.
+      const u = [n[1], -n[0], 0].map((v) => v / Math.hypot(n[0], n[1])) as [number, number, number];
+      const w = [n[1] * u[2] - n[2] * u[1], n[2] * u[0] - n[0] * u[2], n[0] * u[1] - n[1] * u[0]];
+      const h = 0.1;
+      let holeArea = 0;
+      for (let a = -25; a <= 25; a += h)
+        for (let b = -25; b <= 25; b += h) {
+          const p = [0, 1, 2].map((i) => c[i]! + a * u[i]! + b * w[i]!) as [number, number, number];
+          if (heart.label(p[0], p[1], p[2]) === Label.asdBlood) holeArea += h * h;
+        }
+      expect(2 * Math.sqrt(holeArea / Math.PI)).toBeCloseTo(d, 0);
+      const at = (s: number) => heart.label(c[0] + s * n[0], c[1] + s * n[1], c[2] + s * n[2]);
+      expect(at(0)).toBe(Label.asdBlood);
+      expect(at(4)).toBe(Label.laBlood);
+      expect(at(-4)).toBe(Label.raBlood);
+      // A rim of septum surrounds the hole.
+      const rim = d / 2 + 2;
+      expect(heart.label(c[0] + rim * u[0], c[1] + rim * u[1], c[2] + rim * u[2])).toBe(Label.wall);
+    },
+  );
 
   it('masks lie where the MR intensities say', async () => {
     const mr = await phantom.produce('mr', 0);
@@ -96,17 +110,28 @@ describe('phantom anatomy', () => {
     const means: Record<string, number> = {};
     for (const id of Object.keys(MASK_LABELS) as (keyof typeof MASK_LABELS)[]) {
       const mask = await phantom.produce(id, 0);
-      let sum = 0, n = 0, inter = 0, truthN = 0, maskN = 0;
+      let sum = 0,
+        n = 0,
+        inter = 0,
+        truthN = 0,
+        maskN = 0;
       const want = MASK_LABELS[id] as readonly number[];
       for (let i = 0; i < mr.length; i++) {
-        const inMask = mask[i]! >= 128, inTruth = want.includes(labels[i]!);
-        if (mask[i]! >= 230) { sum += mr[i]!; n++; }
+        const inMask = mask[i]! >= 128,
+          inTruth = want.includes(labels[i]!);
+        if (mask[i]! >= 230) {
+          sum += mr[i]!;
+          n++;
+        }
         if (inMask) maskN++;
         if (inTruth) truthN++;
         if (inMask && inTruth) inter++;
       }
       means[id] = sum / n;
-      expect((2 * inter) / (maskN + truthN), `Dice of ${id} against the true labels`).toBeGreaterThan(0.9);
+      expect(
+        (2 * inter) / (maskN + truthN),
+        `Dice of ${id} against the true labels`,
+      ).toBeGreaterThan(0.9);
     }
     expect(means.laa).toBeGreaterThan(180); // blood bright
     expect(means.rav).toBeGreaterThan(180);
@@ -119,12 +144,15 @@ describe('phantom anatomy', () => {
     // The grid's corner column (i, j < 4) lies outside the chest, in air, where the magnitude of
     // pure complex noise is Rayleigh: mean σ·√(π/2) ≈ 8 for σ = 0.025 · 255.
     const [nx, ny, nz] = MR_GRID.dims;
-    let sum = 0, n = 0;
-    for (let k = 0; k < nz; k++) for (let j = 0; j < 4; j++) for (let i = 0; i < 4; i++) {
-      expect(phantom.mrLabels(0)[(k * ny + j) * nx + i]).toBe(Label.air);
-      sum += mr[(k * ny + j) * nx + i]!;
-      n++;
-    }
+    let sum = 0,
+      n = 0;
+    for (let k = 0; k < nz; k++)
+      for (let j = 0; j < 4; j++)
+        for (let i = 0; i < 4; i++) {
+          expect(phantom.mrLabels(0)[(k * ny + j) * nx + i]).toBe(Label.air);
+          sum += mr[(k * ny + j) * nx + i]!;
+          n++;
+        }
     expect(sum / n).toBeGreaterThan(6.5);
     expect(sum / n).toBeLessThan(9.5);
   });
@@ -142,7 +170,11 @@ describe('ultrasound and truth', () => {
       back.forEach((v, i) => expect(v).toBeCloseTo(l.mrWorld[i]!, 9));
     }
     // The misregistration is a few mm (the importer has something to recover).
-    const shift = Math.hypot(...phantom.truth.landmarks[2]!.usWorld.map((v, i) => v - phantom.truth.landmarks[2]!.mrWorld[i]!));
+    const shift = Math.hypot(
+      ...phantom.truth.landmarks[2]!.usWorld.map(
+        (v, i) => v - phantom.truth.landmarks[2]!.mrWorld[i]!,
+      ),
+    );
     expect(shift).toBeGreaterThan(3);
     expect(shift).toBeLessThan(20);
   });
@@ -153,16 +185,29 @@ describe('ultrasound and truth', () => {
     const [nx, ny] = g.dims;
     const truePlacement = multiply(TRUE_US_TO_MR, g.voxelToWorld);
     const heart = phantom.heartAt(0);
-    let blood = 0, nb = 0, tissue = 0, nt = 0, outside = 0;
+    let blood = 0,
+      nb = 0,
+      tissue = 0,
+      nt = 0,
+      outside = 0;
     for (let k = 0; k < g.dims[2]; k += 3)
       for (let j = 0; j < ny; j += 3)
         for (let i = 0; i < nx; i += 3) {
           const v = us[(k * ny + j) * nx + i]!;
-          if (v === 0) { outside++; continue; }
+          if (v === 0) {
+            outside++;
+            continue;
+          }
           const [x, y, z] = transformPoint(truePlacement, [i, j, k]);
           const l = heart.label(x, y, z);
-          if (l === Label.laBlood || l === Label.lvBlood) { blood += v; nb++; }
-          if (l === Label.lvMyocardium || l === Label.wall) { tissue += v; nt++; }
+          if (l === Label.laBlood || l === Label.lvBlood) {
+            blood += v;
+            nb++;
+          }
+          if (l === Label.lvMyocardium || l === Label.wall) {
+            tissue += v;
+            nt++;
+          }
         }
     expect(outside).toBeGreaterThan(0);
     expect(nb).toBeGreaterThan(100);

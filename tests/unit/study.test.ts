@@ -9,7 +9,12 @@ import { openStudy, verifyStudy } from '../../app/shared/study/reader.ts';
 import { writeStudy } from '../../app/shared/study/writer.ts';
 import { gzip } from '../../app/shared/study/codec.ts';
 import { sha256Hex } from '../../app/shared/study/sha256.ts';
-import { MAX_DIM, parseManifest, StudyError, type Manifest } from '../../app/shared/study/schema.ts';
+import {
+  MAX_DIM,
+  parseManifest,
+  StudyError,
+  type Manifest,
+} from '../../app/shared/study/schema.ts';
 import { writePhantom } from '../../preprocess/writePhantom.ts';
 import { memoryStore } from '../support/memoryStudy.ts';
 
@@ -20,7 +25,11 @@ function smallPhantom(seed = 1) {
     mrPhases: 3,
     usPhases: 2,
     mrGrid: centeredGrid([24, 20, 16], [7, 7, 8], [5, 8, 10]),
-    usGrid: { dims: [12, 14, 10], spacing: [12, 12, 10], voxelToWorld: [12, 0, 0, -70, 0, -12, 0, 80, 0, 0, 10, -30, 0, 0, 0, 1] },
+    usGrid: {
+      dims: [12, 14, 10],
+      spacing: [12, 12, 10],
+      voxelToWorld: [12, 0, 0, -70, 0, -12, 0, 80, 0, 0, 10, -30, 0, 0, 0, 1],
+    },
   });
 }
 
@@ -33,7 +42,10 @@ async function smallPackage(seed = 1) {
 
 const clone = (m: Manifest): Manifest => JSON.parse(JSON.stringify(m));
 
-async function rejects(mutate: (m: Manifest & Record<string, unknown>) => void, message: RegExp | string) {
+async function rejects(
+  mutate: (m: Manifest & Record<string, unknown>) => void,
+  message: RegExp | string,
+) {
   const { manifest } = await smallPackage();
   const m = clone(manifest) as Manifest & Record<string, unknown>;
   mutate(m);
@@ -54,34 +66,65 @@ describe('study package', () => {
     const study = await openStudy(source);
     expect(study.manifest).toEqual(JSON.parse(JSON.stringify(manifest))); // JSON has no −0
     expect(study.order.slice(0, 5).every((c) => c.phase === 0)).toBe(true);
-    expect(study.order.map((c) => c.phase)).toEqual([...study.order.map((c) => c.phase)].sort((a, b) => a - b));
+    expect(study.order.map((c) => c.phase)).toEqual(
+      [...study.order.map((c) => c.phase)].sort((a, b) => a - b),
+    );
     for (const c of manifest.chunks) {
-      expect(await study.loadChunk(c.channel, c.phase)).toEqual(await phantom.produce(c.channel, c.phase));
+      expect(await study.loadChunk(c.channel, c.phase)).toEqual(
+        await phantom.produce(c.channel, c.phase),
+      );
     }
     expect(manifest.chunks).toHaveLength(3 * 4 + 2);
     await expect(verifyStudy(source)).resolves.toBeTruthy();
   });
 
-  it('rejects an unknown version', () => rejects((m) => void (m.version = 2 as never), 'unknown version 2'));
-  it('rejects a foreign file', () => rejects((m) => void (m.format = 'nifti' as never), 'not an Atrium study'));
+  it('rejects an unknown version', () =>
+    rejects((m) => void (m.version = 2 as never), 'unknown version 2'));
+  it('rejects a foreign file', () =>
+    rejects((m) => void (m.format = 'nifti' as never), 'not an Atrium study'));
   it('rejects a missing chunk', () => rejects((m) => void m.chunks.pop(), /missing chunk rav\/2/));
-  it('rejects an extra chunk', () => rejects((m) => void m.chunks.push({ ...m.chunks.at(-1)!, channel: 'us', phase: 9, file: 'chunks/x.gz' }), /extra chunk us\/9/));
-  it('rejects a duplicated chunk', () => rejects((m) => void m.chunks.splice(1, 0, { ...m.chunks[1]!, file: 'chunks/dup.gz' }), /listed twice/));
-  it('rejects a wrong declared size', () => rejects((m) => void (m.chunks[0]!.rawBytes += 1), /declares \d+ bytes, its grid needs \d+/));
-  it('rejects non-finite spacing', () => rejects((m) => void (m.grids.mr!.spacing[1] = NaN), /spacing\[1\] must be a finite number/));
-  it('rejects zero spacing', () => rejects((m) => void (m.grids.mr!.spacing[2] = 0), /spacing\[2\] = 0 must be positive/));
-  it('rejects spacing that contradicts the matrix', () => rejects((m) => void (m.grids.mr!.spacing[0] = 3), /contradicts voxelToWorld/));
+  it('rejects an extra chunk', () =>
+    rejects(
+      (m) =>
+        void m.chunks.push({ ...m.chunks.at(-1)!, channel: 'us', phase: 9, file: 'chunks/x.gz' }),
+      /extra chunk us\/9/,
+    ));
+  it('rejects a duplicated chunk', () =>
+    rejects(
+      (m) => void m.chunks.splice(1, 0, { ...m.chunks[1]!, file: 'chunks/dup.gz' }),
+      /listed twice/,
+    ));
+  it('rejects a wrong declared size', () =>
+    rejects((m) => void (m.chunks[0]!.rawBytes += 1), /declares \d+ bytes, its grid needs \d+/));
+  it('rejects non-finite spacing', () =>
+    rejects((m) => void (m.grids.mr!.spacing[1] = NaN), /spacing\[1\] must be a finite number/));
+  it('rejects zero spacing', () =>
+    rejects((m) => void (m.grids.mr!.spacing[2] = 0), /spacing\[2\] = 0 must be positive/));
+  it('rejects spacing that contradicts the matrix', () =>
+    rejects((m) => void (m.grids.mr!.spacing[0] = 3), /contradicts voxelToWorld/));
   it('rejects a singular matrix', () =>
     rejects((m) => {
       const v = m.grids.mr!.voxelToWorld;
-      v[8] = v[0]!; v[9] = v[1]!; v[10] = v[2]!; v[0] = 7; v[1] = 0; v[2] = 0; // k column becomes parallel to i
+      v[8] = v[0]!;
+      v[9] = v[1]!;
+      v[10] = v[2]!;
+      v[0] = 7;
+      v[1] = 0;
+      v[2] = 0; // k column becomes parallel to i
       v.splice(0, 16, 7, 0, 7, 0, 0, 7, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1);
       m.grids.mr!.spacing = [7, 7, 7];
     }, /singular matrix/));
-  it('rejects dimensions over the cap', () => rejects((m) => void (m.grids.mr!.dims[0] = MAX_DIM + 1), /dims\[0\] = 2049 is outside \[1, 2048\]/));
-  it('rejects unknown fields', () => rejects((m) => void (m.patientName = 'x'), /unknown field "patientName"/));
-  it('rejects phase times that are not increasing', () => rejects((m) => void (m.modalities.mr!.phaseTimes[2] = 0.1), /strictly increasing/));
-  it('rejects chunk files outside chunks/', () => rejects((m) => void (m.chunks[0]!.file = '../../etc/passwd'), /is not a valid value/));
+  it('rejects dimensions over the cap', () =>
+    rejects(
+      (m) => void (m.grids.mr!.dims[0] = MAX_DIM + 1),
+      /dims\[0\] = 2049 is outside \[1, 2048\]/,
+    ));
+  it('rejects unknown fields', () =>
+    rejects((m) => void (m.patientName = 'x'), /unknown field "patientName"/));
+  it('rejects phase times that are not increasing', () =>
+    rejects((m) => void (m.modalities.mr!.phaseTimes[2] = 0.1), /strictly increasing/));
+  it('rejects chunk files outside chunks/', () =>
+    rejects((m) => void (m.chunks[0]!.file = '../../etc/passwd'), /is not a valid value/));
 
   it('rejects a checksum mismatch, naming the chunk file', async () => {
     const { files, source, manifest } = await smallPackage();
@@ -97,7 +140,9 @@ describe('study package', () => {
     const { files, source, manifest } = await smallPackage();
     const f = manifest.chunks[1]!.file;
     files.set(f, files.get(f)!.subarray(0, 30));
-    await expect((await openStudy(source)).loadChunk(manifest.chunks[1]!.channel, 0)).rejects.toThrow(/is 30 bytes, the manifest declares/);
+    await expect(
+      (await openStudy(source)).loadChunk(manifest.chunks[1]!.channel, 0),
+    ).rejects.toThrow(/is 30 bytes, the manifest declares/);
   });
 
   it('never inflates past the declared size (a zip bomb with a valid checksum)', async () => {
@@ -107,7 +152,9 @@ describe('study package', () => {
     Object.assign(m.chunks[0]!, { bytes: bomb.length, sha256: await sha256Hex(bomb) });
     files.set(m.chunks[0]!.file, bomb);
     files.set('manifest.json', new TextEncoder().encode(JSON.stringify(m)));
-    await expect((await openStudy(source)).loadChunk('mr', 0)).rejects.toThrow(/decompresses to more than the declared/);
+    await expect((await openStudy(source)).loadChunk('mr', 0)).rejects.toThrow(
+      /decompresses to more than the declared/,
+    );
   });
 
   it('rejects data that is not gzip', async () => {
@@ -117,7 +164,9 @@ describe('study package', () => {
     Object.assign(m.chunks[0]!, { bytes: junk.length, sha256: await sha256Hex(junk) });
     files.set(m.chunks[0]!.file, junk);
     files.set('manifest.json', new TextEncoder().encode(JSON.stringify(m)));
-    await expect((await openStudy(source)).loadChunk('mr', 0)).rejects.toThrow(/is not valid gzip data/);
+    await expect((await openStudy(source)).loadChunk('mr', 0)).rejects.toThrow(
+      /is not valid gzip data/,
+    );
   });
 
   it('rejects a manifest that is not JSON, and an extra file in the folder', async () => {
@@ -132,14 +181,19 @@ describe('study package', () => {
   it('a failed write leaves nothing behind', async () => {
     const store = memoryStore();
     const p = smallPhantom();
-    await expect(writeStudy(store.sink, p.description, (ch, ph) => (ch === 'us' ? new Uint8Array(3) : p.produce(ch, ph)))).rejects.toThrow(/has 3 bytes/);
+    await expect(
+      writeStudy(store.sink, p.description, (ch, ph) =>
+        ch === 'us' ? new Uint8Array(3) : p.produce(ch, ph),
+      ),
+    ).rejects.toThrow(/has 3 bytes/);
     expect(store.files.size).toBe(0);
   });
 });
 
 describe('npm run study -- verify', () => {
   const run = promisify(execFile);
-  const cli = (dir: string) => run(process.execPath, ['--import', 'tsx', 'preprocess/cli/study.ts', 'verify', dir]);
+  const cli = (dir: string) =>
+    run(process.execPath, ['--import', 'tsx', 'preprocess/cli/study.ts', 'verify', dir]);
 
   it('exits 0 on a valid package and 1 naming the problem otherwise', async () => {
     const root = await mkdtemp(join(tmpdir(), 'atrium-verify-'));
@@ -154,7 +208,10 @@ describe('npm run study -- verify', () => {
       const bytes = await readFile(f);
       bytes[bytes.length - 5]! ^= 0x55;
       await writeFile(f, bytes);
-      const err = await cli(dir).then(() => null, (e: { code: number; stderr: string }) => e);
+      const err = await cli(dir).then(
+        () => null,
+        (e: { code: number; stderr: string }) => e,
+      );
       expect(err?.code).toBe(1);
       expect(err?.stderr).toContain('chunks/mr-001.gz: checksum mismatch');
     } finally {
@@ -173,9 +230,16 @@ describe('npm run study -- verify', () => {
       expect(manifestText).not.toContain('usWorld');
       const manifest = JSON.parse(manifestText);
       expect(manifest.landmarks).toBeUndefined();
-      expect(manifest.registration).toEqual({ method: 'none', usToMr: [[1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]] });
-      expect(truth.usToMr.slice(0, 12).filter((_: number, i: number) => i % 4 === 3)).toEqual([6, -4.5, 3]);
-      await expect(verifyStudy((await import('../../preprocess/studyFs.ts')).dirSource(dir))).resolves.toBeTruthy();
+      expect(manifest.registration).toEqual({
+        method: 'none',
+        usToMr: [[1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]],
+      });
+      expect(truth.usToMr.slice(0, 12).filter((_: number, i: number) => i % 4 === 3)).toEqual([
+        6, -4.5, 3,
+      ]);
+      await expect(
+        verifyStudy((await import('../../preprocess/studyFs.ts')).dirSource(dir)),
+      ).resolves.toBeTruthy();
     } finally {
       await rm(root, { recursive: true, force: true });
     }
@@ -187,6 +251,10 @@ function smallPhantomOptions() {
     mrPhases: 2,
     usPhases: 2,
     mrGrid: centeredGrid([16, 12, 10], [10, 10, 10], [5, 8, 10]),
-    usGrid: { dims: [8, 8, 8] as [number, number, number], spacing: [15, 15, 15] as [number, number, number], voxelToWorld: [15, 0, 0, -60, 0, -15, 0, 80, 0, 0, 15, -40, 0, 0, 0, 1] },
+    usGrid: {
+      dims: [8, 8, 8] as [number, number, number],
+      spacing: [15, 15, 15] as [number, number, number],
+      voxelToWorld: [15, 0, 0, -60, 0, -15, 0, 80, 0, 0, 15, -40, 0, 0, 0, 1],
+    },
   };
 }

@@ -40,9 +40,15 @@ export function transformDirection(m: Mat4, d: Vec3): [number, number, number] {
 
 /** Determinant of the upper-left 3×3 block (the affine part). */
 export function det3(m: Mat4): number {
-  const a = m[0]!, b = m[1]!, c = m[2]!;
-  const d = m[4]!, e = m[5]!, f = m[6]!;
-  const g = m[8]!, h = m[9]!, i = m[10]!;
+  const a = m[0]!,
+    b = m[1]!,
+    c = m[2]!;
+  const d = m[4]!,
+    e = m[5]!,
+    f = m[6]!;
+  const g = m[8]!,
+    h = m[9]!,
+    i = m[10]!;
   return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g);
 }
 
@@ -60,20 +66,46 @@ export function invertAffine(m: Mat4): number[] {
   if (m[12] !== 0 || m[13] !== 0 || m[14] !== 0 || m[15] !== 1) {
     throw new Error('matrix is not affine (last row must be 0 0 0 1)');
   }
-  const a = m[0]!, b = m[1]!, c = m[2]!;
-  const d = m[4]!, e = m[5]!, f = m[6]!;
-  const g = m[8]!, h = m[9]!, i = m[10]!;
+  const a = m[0]!,
+    b = m[1]!,
+    c = m[2]!;
+  const d = m[4]!,
+    e = m[5]!,
+    f = m[6]!;
+  const g = m[8]!,
+    h = m[9]!,
+    i = m[10]!;
   const inv = [
-    (e * i - f * h) / det, (c * h - b * i) / det, (b * f - c * e) / det,
-    (f * g - d * i) / det, (a * i - c * g) / det, (c * d - a * f) / det,
-    (d * h - e * g) / det, (b * g - a * h) / det, (a * e - b * d) / det,
+    (e * i - f * h) / det,
+    (c * h - b * i) / det,
+    (b * f - c * e) / det,
+    (f * g - d * i) / det,
+    (a * i - c * g) / det,
+    (c * d - a * f) / det,
+    (d * h - e * g) / det,
+    (b * g - a * h) / det,
+    (a * e - b * d) / det,
   ];
-  const tx = m[3]!, ty = m[7]!, tz = m[11]!;
+  const tx = m[3]!,
+    ty = m[7]!,
+    tz = m[11]!;
   return [
-    inv[0]!, inv[1]!, inv[2]!, -(inv[0]! * tx + inv[1]! * ty + inv[2]! * tz),
-    inv[3]!, inv[4]!, inv[5]!, -(inv[3]! * tx + inv[4]! * ty + inv[5]! * tz),
-    inv[6]!, inv[7]!, inv[8]!, -(inv[6]! * tx + inv[7]! * ty + inv[8]! * tz),
-    0, 0, 0, 1,
+    inv[0]!,
+    inv[1]!,
+    inv[2]!,
+    -(inv[0]! * tx + inv[1]! * ty + inv[2]! * tz),
+    inv[3]!,
+    inv[4]!,
+    inv[5]!,
+    -(inv[3]! * tx + inv[4]! * ty + inv[5]! * tz),
+    inv[6]!,
+    inv[7]!,
+    inv[8]!,
+    -(inv[6]! * tx + inv[7]! * ty + inv[8]! * tz),
+    0,
+    0,
+    0,
+    1,
   ];
 }
 
@@ -85,17 +117,40 @@ export function columnNorms(m: Mat4): [number, number, number] {
 
 /** Rigid transform from Euler angles (radians, applied X then Y then Z) and a translation. */
 export function rigid(rx: number, ry: number, rz: number, t: Vec3): number[] {
-  const [cx, sx, cy, sy, cz, sz] = [Math.cos(rx), Math.sin(rx), Math.cos(ry), Math.sin(ry), Math.cos(rz), Math.sin(rz)];
+  const [cx, sx, cy, sy, cz, sz] = [
+    Math.cos(rx),
+    Math.sin(rx),
+    Math.cos(ry),
+    Math.sin(ry),
+    Math.cos(rz),
+    Math.sin(rz),
+  ];
   // R = Rz · Ry · Rx
   return [
-    cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx, t[0],
-    sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx, t[1],
-    -sy, cy * sx, cy * cx, t[2],
-    0, 0, 0, 1,
+    cz * cy,
+    cz * sy * sx - sz * cx,
+    cz * sy * cx + sz * sx,
+    t[0],
+    sz * cy,
+    sz * sy * sx + cz * cx,
+    sz * sy * cx - cz * sx,
+    t[1],
+    -sy,
+    cy * sx,
+    cy * cx,
+    t[2],
+    0,
+    0,
+    0,
+    1,
   ];
 }
 
-export const sub = (a: Vec3, b: Vec3): [number, number, number] => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+export const sub = (a: Vec3, b: Vec3): [number, number, number] => [
+  a[0] - b[0],
+  a[1] - b[1],
+  a[2] - b[2],
+];
 export const dot = (a: Vec3, b: Vec3): number => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 export const length = (a: Vec3): number => Math.hypot(a[0], a[1], a[2]);
 export function normalize(a: Vec3): [number, number, number] {

@@ -8,7 +8,14 @@ import { createHeart, DEFAULT_HEART, Label, type Heart, type HeartOptions } from
 import { syntheticEcg } from './ecg.ts';
 import { createRng, fillNormal, hashSeed } from './rng.ts';
 import { gaussianBlur, toUint8, type Dims } from './volumeOps.ts';
-import { identity, invertAffine, multiply, rigid, transformPoint, type Vec3 } from '../math/mat4.ts';
+import {
+  identity,
+  invertAffine,
+  multiply,
+  rigid,
+  transformPoint,
+  type Vec3,
+} from '../math/mat4.ts';
 import type { Grid } from '../study/schema.ts';
 import type { ChunkProducer, StudyDescription } from '../study/writer.ts';
 
@@ -40,7 +47,24 @@ export function centeredGrid(dims: Dims, spacing: Vec3, center: Vec3): Grid {
   return {
     dims: [dims[0], dims[1], dims[2]],
     spacing: [spacing[0], spacing[1], spacing[2]],
-    voxelToWorld: [spacing[0], 0, 0, o[0]!, 0, spacing[1], 0, o[1]!, 0, 0, spacing[2], o[2]!, 0, 0, 0, 1],
+    voxelToWorld: [
+      spacing[0],
+      0,
+      0,
+      o[0]!,
+      0,
+      spacing[1],
+      0,
+      o[1]!,
+      0,
+      0,
+      spacing[2],
+      o[2]!,
+      0,
+      0,
+      0,
+      1,
+    ],
   };
 }
 
@@ -48,7 +72,12 @@ export function centeredGrid(dims: Dims, spacing: Vec3, center: Vec3): Grid {
 export const MR_GRID = centeredGrid([170, 115, 100], [1.48, 1.48, 1.5], [5, 8, 10]);
 
 /** True US-world → MR-world transform: 3°, −4°, 5° and (6, −4.5, 3) mm. */
-export const TRUE_US_TO_MR = rigid((3 * Math.PI) / 180, (-4 * Math.PI) / 180, (5 * Math.PI) / 180, [6, -4.5, 3]);
+export const TRUE_US_TO_MR = rigid(
+  (3 * Math.PI) / 180,
+  (-4 * Math.PI) / 180,
+  (5 * Math.PI) / 180,
+  [6, -4.5, 3],
+);
 
 const US_DIMS: Dims = [160, 208, 144];
 const US_SPACING: Vec3 = [1.24, 1.26, 0.8];
@@ -63,14 +92,36 @@ function usVoxelToMrWorld(): number[] {
   const [si, sj, sk] = US_SPACING;
   const d: Vec3 = [0, -Math.cos(TILT), -Math.sin(TILT)]; // depth
   const e: Vec3 = [0, Math.sin(TILT), -Math.cos(TILT)]; // elevation = x × d
-  const ci = (US_DIMS[0] - 1) / 2, ck = (US_DIMS[2] - 1) / 2;
+  const ci = (US_DIMS[0] - 1) / 2,
+    ck = (US_DIMS[2] - 1) / 2;
   const o = [0, 1, 2].map((r) => PROBE_APEX[r]! - ci * si * (r === 0 ? 1 : 0) - ck * sk * e[r]!);
-  return [si, d[0] * sj, e[0] * sk, o[0]!, 0, d[1] * sj, e[1] * sk, o[1]!, 0, d[2] * sj, e[2] * sk, o[2]!, 0, 0, 0, 1];
+  return [
+    si,
+    d[0] * sj,
+    e[0] * sk,
+    o[0]!,
+    0,
+    d[1] * sj,
+    e[1] * sk,
+    o[1]!,
+    0,
+    d[2] * sj,
+    e[2] * sk,
+    o[2]!,
+    0,
+    0,
+    0,
+    1,
+  ];
 }
 
 /** The US grid as the scanner reports it: misregistered by TRUE_US_TO_MR⁻¹. */
 export function usGrid(): Grid {
-  return { dims: [...US_DIMS], spacing: [...US_SPACING], voxelToWorld: multiply(invertAffine(TRUE_US_TO_MR), usVoxelToMrWorld()) };
+  return {
+    dims: [...US_DIMS],
+    spacing: [...US_SPACING],
+    voxelToWorld: multiply(invertAffine(TRUE_US_TO_MR), usVoxelToMrWorld()),
+  };
 }
 
 const MR_VALUE = new Float32Array(12);
@@ -95,7 +146,15 @@ US_ECHO[Label.chestWall] = 0.5;
 US_ECHO[Label.mediastinum] = 0.42;
 US_ECHO[Label.lvMyocardium] = 0.6;
 US_ECHO[Label.wall] = 0.75;
-for (const l of [Label.lvBlood, Label.rvBlood, Label.laBlood, Label.raBlood, Label.aortaBlood, Label.asdBlood]) US_ECHO[l] = 0.04;
+for (const l of [
+  Label.lvBlood,
+  Label.rvBlood,
+  Label.laBlood,
+  Label.raBlood,
+  Label.aortaBlood,
+  Label.asdBlood,
+])
+  US_ECHO[l] = 0.04;
 
 export const MASK_LABELS = {
   laa: [Label.laBlood, Label.aortaBlood],
@@ -124,7 +183,11 @@ export interface Phantom {
   heartAt(t: number): Heart;
 }
 
-export function rasterizeLabels(grid: Grid, heart: Heart, onlyWhere?: (i: number, j: number, k: number) => boolean): Uint8Array {
+export function rasterizeLabels(
+  grid: Grid,
+  heart: Heart,
+  onlyWhere?: (i: number, j: number, k: number) => boolean,
+): Uint8Array {
   const [nx, ny, nz] = grid.dims;
   const m = grid.voxelToWorld;
   const out = new Uint8Array(nx * ny * nz);
@@ -132,7 +195,9 @@ export function rasterizeLabels(grid: Grid, heart: Heart, onlyWhere?: (i: number
   for (let k = 0; k < nz; k++)
     for (let j = 0; j < ny; j++) {
       // World position of (0, j, k) and the step per i.
-      const x0 = m[1]! * j + m[2]! * k + m[3]!, y0 = m[5]! * j + m[6]! * k + m[7]!, z0 = m[9]! * j + m[10]! * k + m[11]!;
+      const x0 = m[1]! * j + m[2]! * k + m[3]!,
+        y0 = m[5]! * j + m[6]! * k + m[7]!,
+        z0 = m[9]! * j + m[10]! * k + m[11]!;
       for (let i = 0; i < nx; i++, idx++) {
         if (onlyWhere && !onlyWhere(i, j, k)) continue;
         out[idx] = heart.label(x0 + m[0]! * i, y0 + m[4]! * i, z0 + m[8]! * i);
@@ -142,7 +207,11 @@ export function rasterizeLabels(grid: Grid, heart: Heart, onlyWhere?: (i: number
 }
 
 export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
-  const o: PhantomOptions = { ...DEFAULT_PHANTOM, ...options, heart: { ...DEFAULT_HEART, ...options.heart } };
+  const o: PhantomOptions = {
+    ...DEFAULT_PHANTOM,
+    ...options,
+    heart: { ...DEFAULT_HEART, ...options.heart },
+  };
   const mrGrid = o.mrGrid ?? MR_GRID;
   const us = o.usGrid ?? usGrid();
   const mrTimes = Array.from({ length: o.mrPhases }, (_, k) => k / o.mrPhases);
@@ -153,7 +222,8 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
 
   let cached: { phase: number; labels: Uint8Array } | undefined;
   const mrLabels = (phase: number) => {
-    if (cached?.phase !== phase) cached = { phase, labels: rasterizeLabels(mrGrid, heartAt(mrTimes[phase]!)) };
+    if (cached?.phase !== phase)
+      cached = { phase, labels: rasterizeLabels(mrGrid, heartAt(mrTimes[phase]!)) };
     return cached.labels;
   };
 
@@ -189,12 +259,14 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
   const ultrasound = (phase: number): Uint8Array => {
     const [nx, ny, nz] = us.dims;
     const [si, sj, sk] = us.spacing;
-    const ci = (nx - 1) / 2, ck = (nz - 1) / 2;
+    const ci = (nx - 1) / 2,
+      ck = (nz - 1) / 2;
     const tanMax = Math.tan(CONE_HALF_ANGLE);
     const inCone = (i: number, j: number, k: number) => {
       const depth = j * sj;
       if (depth < 3 || depth > MAX_DEPTH_MM) return false;
-      const lat = (i - ci) * si, el = (k - ck) * sk;
+      const lat = (i - ci) * si,
+        el = (k - ck) * sk;
       return lat * lat + el * el <= (tanMax * depth) ** 2;
     };
     // Where the US voxels truly are: MR world = TRUE · (scanner voxel→world).
@@ -202,7 +274,8 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
     const labels = rasterizeLabels(truePlacement, heartAt(usTimes[phase]!), inCone);
     // Speckle: a band-limited complex Gaussian field, magnitude normalised to mean 1.
     const rand = createRng(hashSeed(o.seed, 2, phase));
-    const re = new Float32Array(labels.length), im = new Float32Array(labels.length);
+    const re = new Float32Array(labels.length),
+      im = new Float32Array(labels.length);
     fillNormal(rand, re);
     fillNormal(rand, im);
     gaussianBlur(re, us.dims, [1.2, 0.5, 1]);
@@ -240,7 +313,11 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
   const truth: PhantomTruth = {
     seed: o.seed,
     usToMr: usToMrTrue,
-    landmarks: (Object.keys(lm) as (keyof typeof lm)[]).map((name) => ({ name, mrWorld: lm[name], usWorld: transformPoint(mrToUs, lm[name]) })),
+    landmarks: (Object.keys(lm) as (keyof typeof lm)[]).map((name) => ({
+      name,
+      mrWorld: lm[name],
+      usWorld: transformPoint(mrToUs, lm[name]),
+    })),
     asdDiameterMm: o.heart.asdDiameterMm,
     lvVolumeMl,
     ejectionFraction: (Math.max(...lvVolumeMl) - Math.min(...lvVolumeMl)) / Math.max(...lvVolumeMl),
@@ -251,7 +328,10 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
     heartRateBpm: o.heartRateBpm,
     ecg: { sampleRateHz: 500, samplesMv: syntheticEcg(o.heartRateBpm, 500) },
     grids: { mr: mrGrid, us },
-    modalities: { mr: { grid: 'mr', phaseTimes: mrTimes }, us: { grid: 'us', phaseTimes: usTimes } },
+    modalities: {
+      mr: { grid: 'mr', phaseTimes: mrTimes },
+      us: { grid: 'us', phaseTimes: usTimes },
+    },
     channels: [
       { id: 'mr', kind: 'intensity', modality: 'mr' },
       { id: 'laa', kind: 'mask', modality: 'mr', structure: 'left-atrium+aorta' },

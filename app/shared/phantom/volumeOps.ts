@@ -15,7 +15,11 @@ function kernel(sigma: number): Float32Array {
  * In-place separable Gaussian blur with per-axis sigma in voxels (0 skips that axis).
  * Edges clamp (replicate), which keeps a uniform volume exactly uniform.
  */
-export function gaussianBlur(vol: Float32Array, dims: Dims, sigma: readonly [number, number, number]): void {
+export function gaussianBlur(
+  vol: Float32Array,
+  dims: Dims,
+  sigma: readonly [number, number, number],
+): void {
   const [nx, ny, nz] = dims;
   const strides = [1, nx, nx * ny] as const;
   const sizes = [nx, ny, nz] as const;
@@ -27,7 +31,8 @@ export function gaussianBlur(vol: Float32Array, dims: Dims, sigma: readonly [num
     const r = (k.length - 1) >> 1;
     const n = sizes[axis]!;
     const stride = strides[axis]!;
-    const o1 = axis === 0 ? 1 : 0, o2 = axis === 2 ? 1 : 2; // the two other axes
+    const o1 = axis === 0 ? 1 : 0,
+      o2 = axis === 2 ? 1 : 2; // the two other axes
     const [m1, m2] = [sizes[o1]!, sizes[o2]!];
     const [s1, s2] = [strides[o1]!, strides[o2]!];
     for (let b = 0; b < m2; b++)

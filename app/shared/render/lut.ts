@@ -22,7 +22,8 @@ export function buildLut(points: readonly LutPoint[]): Uint8Array {
     const x = i / (LUT_SIZE - 1);
     let k = 0;
     while (k < pts.length - 1 && pts[k + 1]!.x < x) k++;
-    const p = pts[k]!, n = pts[Math.min(k + 1, pts.length - 1)]!;
+    const p = pts[k]!,
+      n = pts[Math.min(k + 1, pts.length - 1)]!;
     const f = x <= p.x ? 0 : n.x === p.x ? 1 : Math.min(1, (x - p.x) / (n.x - p.x));
     out[i * 4] = q(p.r + (n.r - p.r) * f);
     out[i * 4 + 1] = q(p.g + (n.g - p.g) * f);

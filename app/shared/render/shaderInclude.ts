@@ -11,7 +11,11 @@ export interface ResolvedShader {
 
 const INCLUDE = /^[ \t]*#include[ \t]+<([a-z0-9_]+)>[ \t]*$/;
 
-export function resolveIncludes(mainName: string, main: string, chunks: Readonly<Record<string, string>>): ResolvedShader {
+export function resolveIncludes(
+  mainName: string,
+  main: string,
+  chunks: Readonly<Record<string, string>>,
+): ResolvedShader {
   const sources = [mainName];
   const expand = (src: string, sourceIndex: number, stack: string[]): string[] => {
     const out: string[] = [];
@@ -23,11 +27,17 @@ export function resolveIncludes(mainName: string, main: string, chunks: Readonly
       }
       const name = m[1]!;
       const body = chunks[name];
-      if (body === undefined) throw new Error(`${sources[sourceIndex]}:${i + 1}: unknown shader chunk <${name}>`);
-      if (stack.includes(name)) throw new Error(`shader chunk <${name}> includes itself (${[...stack, name].join(' → ')})`);
+      if (body === undefined)
+        throw new Error(`${sources[sourceIndex]}:${i + 1}: unknown shader chunk <${name}>`);
+      if (stack.includes(name))
+        throw new Error(`shader chunk <${name}> includes itself (${[...stack, name].join(' → ')})`);
       let idx = sources.indexOf(name);
       if (idx < 0) idx = sources.push(name) - 1;
-      out.push(`#line 1 ${idx}`, ...expand(body.replace(/\n$/, ''), idx, [...stack, name]), `#line ${i + 2} ${sourceIndex}`);
+      out.push(
+        `#line 1 ${idx}`,
+        ...expand(body.replace(/\n$/, ''), idx, [...stack, name]),
+        `#line ${i + 2} ${sourceIndex}`,
+      );
     });
     return out;
   };
@@ -36,8 +46,11 @@ export function resolveIncludes(mainName: string, main: string, chunks: Readonly
 
 /** Rewrite a driver's info log ("ERROR: 3:12: …") to name the chunk ("ray_pars_fragment:12"). */
 export function annotateShaderLog(log: string, sources: readonly string[]): string {
-  return log.replace(/(ERROR|WARNING): (\d+):(\d+):/g, (all, kind: string, src: string, line: string) => {
-    const name = sources[Number(src)];
-    return name ? `${kind}: ${name}:${line}:` : all;
-  });
+  return log.replace(
+    /(ERROR|WARNING): (\d+):(\d+):/g,
+    (all, kind: string, src: string, line: string) => {
+      const name = sources[Number(src)];
+      return name ? `${kind}: ${name}:${line}:` : all;
+    },
+  );
 }

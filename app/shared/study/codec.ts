@@ -7,7 +7,9 @@
 export type ChunkEncoding = 'gzip';
 
 export async function gzip(data: Uint8Array): Promise<Uint8Array> {
-  const stream = new Blob([data as Uint8Array<ArrayBuffer>]).stream().pipeThrough(new CompressionStream('gzip'));
+  const stream = new Blob([data as Uint8Array<ArrayBuffer>])
+    .stream()
+    .pipeThrough(new CompressionStream('gzip'));
   return new Uint8Array(await new Response(stream).arrayBuffer());
 }
 
@@ -17,7 +19,9 @@ export class DecodeError extends Error {}
 export async function gunzipExact(data: Uint8Array, expectedBytes: number): Promise<Uint8Array> {
   const out = new Uint8Array(expectedBytes);
   let written = 0;
-  const stream = new Blob([data as Uint8Array<ArrayBuffer>]).stream().pipeThrough(new DecompressionStream('gzip'));
+  const stream = new Blob([data as Uint8Array<ArrayBuffer>])
+    .stream()
+    .pipeThrough(new DecompressionStream('gzip'));
   const reader = stream.getReader();
   try {
     for (;;) {
@@ -35,7 +39,9 @@ export async function gunzipExact(data: Uint8Array, expectedBytes: number): Prom
     throw new DecodeError(`is not valid gzip data (${(e as Error).message})`);
   }
   if (written !== expectedBytes) {
-    throw new DecodeError(`decompresses to ${written} bytes, the manifest declares ${expectedBytes}`);
+    throw new DecodeError(
+      `decompresses to ${written} bytes, the manifest declares ${expectedBytes}`,
+    );
   }
   return out;
 }

@@ -1,6 +1,13 @@
 import { DecodeError, gunzipExact } from './codec.ts';
 import { TooLargeError, type StudySource } from './io.ts';
-import { MANIFEST_FILE, MAX_MANIFEST_BYTES, parseManifest, StudyError, type ChunkEntry, type Manifest } from './schema.ts';
+import {
+  MANIFEST_FILE,
+  MAX_MANIFEST_BYTES,
+  parseManifest,
+  StudyError,
+  type ChunkEntry,
+  type Manifest,
+} from './schema.ts';
 import { sha256Hex } from './sha256.ts';
 
 export interface Study {
@@ -12,11 +19,16 @@ export interface Study {
   readonly order: readonly ChunkEntry[];
 }
 
-async function readChecked(source: StudySource, path: string, maxBytes: number): Promise<Uint8Array> {
+async function readChecked(
+  source: StudySource,
+  path: string,
+  maxBytes: number,
+): Promise<Uint8Array> {
   try {
     return await source.read(path, maxBytes);
   } catch (e) {
-    if (e instanceof TooLargeError) throw new StudyError(path, `is larger than the ${maxBytes} bytes allowed`);
+    if (e instanceof TooLargeError)
+      throw new StudyError(path, `is larger than the ${maxBytes} bytes allowed`);
     throw new StudyError(path, `cannot be read (${(e as Error).message})`);
   }
 }
@@ -37,9 +49,17 @@ export async function openStudy(source: StudySource): Promise<Study> {
     const entry = index.get(`${channel}/${phase}`);
     if (!entry) throw new StudyError(MANIFEST_FILE, `has no chunk ${channel}/${phase}`);
     const packed = await readChecked(source, entry.file, entry.bytes);
-    if (packed.length !== entry.bytes) throw new StudyError(entry.file, `is ${packed.length} bytes, the manifest declares ${entry.bytes}`);
+    if (packed.length !== entry.bytes)
+      throw new StudyError(
+        entry.file,
+        `is ${packed.length} bytes, the manifest declares ${entry.bytes}`,
+      );
     const digest = await sha256Hex(packed);
-    if (digest !== entry.sha256) throw new StudyError(entry.file, `checksum mismatch (sha256 ${digest.slice(0, 12)}…, manifest ${entry.sha256.slice(0, 12)}…)`);
+    if (digest !== entry.sha256)
+      throw new StudyError(
+        entry.file,
+        `checksum mismatch (sha256 ${digest.slice(0, 12)}…, manifest ${entry.sha256.slice(0, 12)}…)`,
+      );
     try {
       return await gunzipExact(packed, entry.rawBytes);
     } catch (e) {
@@ -51,11 +71,16 @@ export async function openStudy(source: StudySource): Promise<Study> {
 }
 
 /** Verify every chunk (and, where the source lists files, that no unlisted file is present). */
-export async function verifyStudy(source: StudySource, onChunk?: (i: number, n: number) => void): Promise<Manifest> {
+export async function verifyStudy(
+  source: StudySource,
+  onChunk?: (i: number, n: number) => void,
+): Promise<Manifest> {
   const study = await openStudy(source);
   if (source.list) {
     const listed = new Set([MANIFEST_FILE, ...study.manifest.chunks.map((c) => c.file)]);
-    for (const f of await source.list()) if (!listed.has(f)) throw new StudyError(f, 'is an extra file that the manifest does not list');
+    for (const f of await source.list())
+      if (!listed.has(f))
+        throw new StudyError(f, 'is an extra file that the manifest does not list');
   }
   let i = 0;
   for (const c of study.order) {

@@ -116,7 +116,8 @@ class Checker {
     return v;
   }
   keys(o: Obj, at: string, allowed: readonly string[]): void {
-    for (const k of Object.keys(o)) if (!allowed.includes(k)) this.fail(`${at} has unknown field "${k}"`);
+    for (const k of Object.keys(o))
+      if (!allowed.includes(k)) this.fail(`${at} has unknown field "${k}"`);
   }
   num(v: unknown, at: string, min = -Infinity, max = Infinity): number {
     if (typeof v !== 'number' || !Number.isFinite(v)) this.fail(`${at} must be a finite number`);
@@ -129,19 +130,23 @@ class Checker {
     return n;
   }
   str(v: unknown, at: string, re?: RegExp, maxLen = 256): string {
-    if (typeof v !== 'string' || v.length > maxLen) this.fail(`${at} must be a string of at most ${maxLen} characters`);
+    if (typeof v !== 'string' || v.length > maxLen)
+      this.fail(`${at} must be a string of at most ${maxLen} characters`);
     if (re && !re.test(v)) this.fail(`${at} = "${v}" is not a valid value`);
     return v;
   }
   arr(v: unknown, at: string, maxLen: number, exactLen?: number): unknown[] {
     if (!Array.isArray(v)) this.fail(`${at} must be an array`);
-    if (v.length > maxLen) this.fail(`${at} has ${v.length} entries, more than the cap of ${maxLen}`);
-    if (exactLen !== undefined && v.length !== exactLen) this.fail(`${at} must have ${exactLen} entries`);
+    if (v.length > maxLen)
+      this.fail(`${at} has ${v.length} entries, more than the cap of ${maxLen}`);
+    if (exactLen !== undefined && v.length !== exactLen)
+      this.fail(`${at} must have ${exactLen} entries`);
     return v;
   }
   mat4(v: unknown, at: string): number[] {
     const m = this.arr(v, at, 16, 16).map((x, i) => this.num(x, `${at}[${i}]`));
-    if (m[12] !== 0 || m[13] !== 0 || m[14] !== 0 || m[15] !== 1) this.fail(`${at} is not affine (last row must be 0 0 0 1)`);
+    if (m[12] !== 0 || m[13] !== 0 || m[14] !== 0 || m[15] !== 1)
+      this.fail(`${at} is not affine (last row must be 0 0 0 1)`);
     try {
       invertAffine(m);
     } catch {
@@ -154,9 +159,12 @@ class Checker {
 function parseGrid(c: Checker, v: unknown, at: string): Grid {
   const o = c.obj(v, at);
   c.keys(o, at, ['dims', 'spacing', 'voxelToWorld']);
-  const dims = c.arr(o.dims, `${at}.dims`, 3, 3).map((x, i) => c.int(x, `${at}.dims[${i}]`, 1, MAX_DIM)) as Grid['dims'];
+  const dims = c
+    .arr(o.dims, `${at}.dims`, 3, 3)
+    .map((x, i) => c.int(x, `${at}.dims[${i}]`, 1, MAX_DIM)) as Grid['dims'];
   const voxels = dims[0] * dims[1] * dims[2];
-  if (voxels > MAX_VOXELS_PER_GRID) c.fail(`${at} has ${voxels} voxels, over the cap of ${MAX_VOXELS_PER_GRID}`);
+  if (voxels > MAX_VOXELS_PER_GRID)
+    c.fail(`${at} has ${voxels} voxels, over the cap of ${MAX_VOXELS_PER_GRID}`);
   const spacing = c.arr(o.spacing, `${at}.spacing`, 3, 3).map((x, i) => {
     const s = c.num(x, `${at}.spacing[${i}]`);
     if (!(s > 0)) c.fail(`${at}.spacing[${i}] = ${s} must be positive`);
@@ -166,7 +174,9 @@ function parseGrid(c: Checker, v: unknown, at: string): Grid {
   const norms = columnNorms(voxelToWorld);
   norms.forEach((n, i) => {
     if (Math.abs(n - spacing[i]!) > 1e-4 * Math.max(1, spacing[i]!)) {
-      c.fail(`${at}.spacing[${i}] = ${spacing[i]} contradicts voxelToWorld, whose column ${i} has length ${n.toFixed(6)}`);
+      c.fail(
+        `${at}.spacing[${i}] = ${spacing[i]} contradicts voxelToWorld, whose column ${i} has length ${n.toFixed(6)}`,
+      );
     }
   });
   return { dims, spacing, voxelToWorld };
@@ -189,9 +199,25 @@ function parsePhaseTimes(c: Checker, v: unknown, at: string): number[] {
 export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
   const c = new Checker(file);
   const o = c.obj(json, 'manifest');
-  if (o.format !== STUDY_FORMAT) c.fail(`not an Atrium study (format is ${JSON.stringify(o.format)})`);
-  if (o.version !== STUDY_VERSION) c.fail(`unknown version ${JSON.stringify(o.version)} (this reader knows version ${STUDY_VERSION})`);
-  c.keys(o, 'manifest', ['format', 'version', 'label', 'heartRateBpm', 'ecg', 'grids', 'modalities', 'channels', 'registration', 'landmarks', 'chunks']);
+  if (o.format !== STUDY_FORMAT)
+    c.fail(`not an Atrium study (format is ${JSON.stringify(o.format)})`);
+  if (o.version !== STUDY_VERSION)
+    c.fail(
+      `unknown version ${JSON.stringify(o.version)} (this reader knows version ${STUDY_VERSION})`,
+    );
+  c.keys(o, 'manifest', [
+    'format',
+    'version',
+    'label',
+    'heartRateBpm',
+    'ecg',
+    'grids',
+    'modalities',
+    'channels',
+    'registration',
+    'landmarks',
+    'chunks',
+  ]);
 
   const label = o.label === undefined ? undefined : c.str(o.label, 'label', undefined, 128);
   const heartRateBpm = c.num(o.heartRateBpm, 'heartRateBpm', 20, 250);
@@ -202,7 +228,9 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
     c.keys(e, 'ecg', ['sampleRateHz', 'samplesMv']);
     ecg = {
       sampleRateHz: c.num(e.sampleRateHz, 'ecg.sampleRateHz', 1, 10_000),
-      samplesMv: c.arr(e.samplesMv, 'ecg.samplesMv', MAX_ECG_SAMPLES).map((x, i) => c.num(x, `ecg.samplesMv[${i}]`, -50, 50)),
+      samplesMv: c
+        .arr(e.samplesMv, 'ecg.samplesMv', MAX_ECG_SAMPLES)
+        .map((x, i) => c.num(x, `ecg.samplesMv[${i}]`, -50, 50)),
     };
   }
 
@@ -224,7 +252,10 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
     c.keys(mo, `modalities.${id}`, ['grid', 'phaseTimes']);
     const grid = c.str(mo.grid, `modalities.${id}.grid`, ID);
     if (!grids[grid]) c.fail(`modalities.${id}.grid names unknown grid "${grid}"`);
-    modalities[id] = { grid, phaseTimes: parsePhaseTimes(c, mo.phaseTimes, `modalities.${id}.phaseTimes`) };
+    modalities[id] = {
+      grid,
+      phaseTimes: parsePhaseTimes(c, mo.phaseTimes, `modalities.${id}.phaseTimes`),
+    };
   }
   if (!modalities.mr) c.fail('modalities.mr is required');
 
@@ -236,7 +267,8 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
     const modality = c.str(ch.modality, `${at}.modality`, /^(mr|us)$/) as ModalityId;
     if (!modalities[modality]) c.fail(`${at}.modality "${modality}" is not among modalities`);
     const out: Channel = { id: c.str(ch.id, `${at}.id`, ID), kind, modality };
-    if (ch.structure !== undefined) out.structure = c.str(ch.structure, `${at}.structure`, /^[a-z+-]{1,64}$/);
+    if (ch.structure !== undefined)
+      out.structure = c.str(ch.structure, `${at}.structure`, /^[a-z+-]{1,64}$/);
     return out;
   });
   if (channels.length === 0) c.fail('channels must not be empty');
@@ -251,9 +283,15 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
     const r = c.obj(o.registration, 'registration');
     c.keys(r, 'registration', ['method', 'usToMr']);
     const usPhases = modalities.us?.phaseTimes.length ?? 0;
-    const mats = c.arr(r.usToMr, 'registration.usToMr', MAX_PHASES).map((x, i) => c.mat4(x, `registration.usToMr[${i}]`));
-    if (mats.length !== 1 && mats.length !== usPhases) c.fail(`registration.usToMr must hold 1 matrix or one per ultrasound phase (${usPhases})`);
-    registration = { method: c.str(r.method, 'registration.method', /^[a-z0-9-]{1,64}$/), usToMr: mats };
+    const mats = c
+      .arr(r.usToMr, 'registration.usToMr', MAX_PHASES)
+      .map((x, i) => c.mat4(x, `registration.usToMr[${i}]`));
+    if (mats.length !== 1 && mats.length !== usPhases)
+      c.fail(`registration.usToMr must hold 1 matrix or one per ultrasound phase (${usPhases})`);
+    registration = {
+      method: c.str(r.method, 'registration.method', /^[a-z0-9-]{1,64}$/),
+      usToMr: mats,
+    };
   }
 
   let landmarks: Landmark[] | undefined;
@@ -263,7 +301,9 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
       c.keys(l, `landmarks[${i}]`, ['name', 'world']);
       return {
         name: c.str(l.name, `landmarks[${i}].name`, /^[a-z0-9 _-]{1,64}$/),
-        world: c.arr(l.world, `landmarks[${i}].world`, 3, 3).map((x, k) => c.num(x, `landmarks[${i}].world[${k}]`)) as Landmark['world'],
+        world: c
+          .arr(l.world, `landmarks[${i}].world`, 3, 3)
+          .map((x, k) => c.num(x, `landmarks[${i}].world[${k}]`)) as Landmark['world'],
       };
     });
   }
@@ -289,16 +329,21 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
     if (want === undefined) c.fail(`extra chunk ${key}: no such channel and phase`);
     if (seen.has(key)) c.fail(`chunk ${key} is listed twice`);
     seen.add(key);
-    if (phase < lastPhase) c.fail(`${at} (${key}) is out of order: chunks must be phase-major, phase 0 first`);
+    if (phase < lastPhase)
+      c.fail(`${at} (${key}) is out of order: chunks must be phase-major, phase 0 first`);
     lastPhase = phase;
     const rawBytes = c.int(e.rawBytes, `${at}.rawBytes`, 0, MAX_VOXELS_PER_GRID);
-    if (rawBytes !== want) c.fail(`chunk ${key} declares ${rawBytes} bytes, its grid needs ${want}`);
+    if (rawBytes !== want)
+      c.fail(`chunk ${key} declares ${rawBytes} bytes, its grid needs ${want}`);
     const file = c.str(e.file, `${at}.file`, CHUNK_FILE);
     if (files.has(file)) c.fail(`${at}.file "${file}" is used twice`);
     files.add(file);
     if (e.encoding !== 'gzip') c.fail(`${at}.encoding must be "gzip"`);
     return {
-      channel, phase, file, encoding: 'gzip',
+      channel,
+      phase,
+      file,
+      encoding: 'gzip',
       bytes: c.int(e.bytes, `${at}.bytes`, 18, MAX_VOXELS_PER_GRID * 2),
       rawBytes,
       sha256: c.str(e.sha256, `${at}.sha256`, HEX64),
@@ -306,7 +351,15 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
   });
   for (const key of expected.keys()) if (!seen.has(key)) c.fail(`missing chunk ${key}`);
 
-  const out: Manifest = { format: STUDY_FORMAT, version: STUDY_VERSION, heartRateBpm, grids, modalities, channels, chunks };
+  const out: Manifest = {
+    format: STUDY_FORMAT,
+    version: STUDY_VERSION,
+    heartRateBpm,
+    grids,
+    modalities,
+    channels,
+    chunks,
+  };
   if (label !== undefined) out.label = label;
   if (ecg) out.ecg = ecg;
   if (registration) out.registration = registration;

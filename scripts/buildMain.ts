@@ -1,0 +1,23 @@
+/** Bundle Electron main (ESM) and the sandboxed preload (CommonJS) into app/main/dist. */
+import { build } from 'esbuild';
+
+await build({
+  entryPoints: ['app/main/main.ts'],
+  outfile: 'app/main/dist/main.js',
+  bundle: true,
+  platform: 'node',
+  format: 'esm',
+  target: 'node20',
+  external: ['electron'],
+  logLevel: 'warning',
+});
+await build({
+  entryPoints: ['app/preload/preload.ts'],
+  outfile: 'app/main/dist/preload.cjs',
+  bundle: true,
+  platform: 'node',
+  format: 'cjs',
+  target: 'node20',
+  external: ['electron'],
+  logLevel: 'warning',
+});
