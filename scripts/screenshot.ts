@@ -4,7 +4,9 @@ import { launchChromium, waitForApp } from '../tests/support/browser.ts';
 import { startStaticServer } from './staticServer.ts';
 import { execFileSync } from 'node:child_process';
 
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], { stdio: 'inherit' });
+execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
+  stdio: 'inherit',
+});
 const server = await startStaticServer({ webRoot: 'dist/web', studyDir: await ensureDemoStudy() });
 const browser = await launchChromium();
 try {
