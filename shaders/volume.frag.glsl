@@ -1,10 +1,84 @@
+// Fused 4D volume raycaster. Every discrete option is a #define chosen by volumeMaterialParams
+// (app/shared/render/volumeParams.ts): a channel that is off costs no fetch.
+//   CH_MR CH_LAA CH_MYO CH_RAV  channels on the MR grid (one RGBA8 texel: MR, LAA, MYO, RAV)
+//   CH_US                        ultrasound, on its own grid through the registration
+//   USE_TEMPORAL_INTERP USE_SHADING USE_JITTER USE_SKIPPING NUM_CLIP_PLANES COUNT_FETCHES
 precision highp float;
+precision highp int;
 precision highp sampler3D;
+
+#ifndef NUM_CLIP_PLANES
+#define NUM_CLIP_PLANES 0
+#endif
+
+#if defined(CH_MR) || defined(CH_LAA) || defined(CH_MYO) || defined(CH_RAV)
+#define USE_MR_GRID
+#endif
+
+#ifdef COUNT_FETCHES
+float gFetches = 0.0;
+float gLutReads = 0.0;
+#define FETCH_3D() gFetches += 1.0
+#define LUT_READ() gLutReads += 1.0
+#else
+#define FETCH_3D()
+#define LUT_READ()
+#endif
 
 #include <ray_pars_fragment>
 #include <lut_pars_fragment>
 
-uniform sampler3D uVolume;
+vec4 fetch(sampler3D s, vec3 p) {
+  FETCH_3D();
+  return texture(s, p);
+}
+
+#ifdef USE_MR_GRID
+uniform sampler3D uMrGrid0; // phase k
+#ifdef USE_TEMPORAL_INTERP
+uniform sampler3D uMrGrid1; // phase k + 1
+uniform float uPhaseFrac;
+#endif
+vec4 mrTexel(vec3 p) {
+  vec4 a = fetch(uMrGrid0, p);
+#ifdef USE_TEMPORAL_INTERP
+  a = mix(a, fetch(uMrGrid1, p), uPhaseFrac);
+#endif
+  return a;
+}
+#endif
+
+#ifdef CH_US
+uniform sampler3D uUs0;
+uniform mat4 uWorldToUsTex; // MR world → US texture (inverse registration, then US grid)
+#ifdef USE_TEMPORAL_INTERP
+uniform sampler3D uUs1;
+uniform float uUsFrac;
+#endif
+// Outside its own grid the ultrasound has no data: 0, and no fetch.
+float usValue(vec3 q) {
+  if (any(lessThan(q, vec3(0.0))) || any(greaterThan(q, vec3(1.0)))) return 0.0;
+  float v = fetch(uUs0, q).r;
+#ifdef USE_TEMPORAL_INTERP
+  v = mix(v, fetch(uUs1, q).r, uUsFrac);
+#endif
+  return v;
+}
+#endif
+
+#ifdef USE_SHADING
+#ifdef USE_MR_GRID
+#define SHADE_WORLD_TO_TEX uWorldToTex
+#else
+#define SHADE_WORLD_TO_TEX uWorldToUsTex
+#endif
+#endif
+#include <shading_pars_fragment>
+
+#ifdef USE_SKIPPING
+uniform sampler3D uOccupancy;        // one R8 texel per block: non-zero = may contribute
+uniform vec3 uBlocks;                // blocks per texture unit along each axis
+#endif
 
 in vec3 vWorldPos;
 out vec4 outColor;
@@ -13,20 +87,99 @@ void main() {
   vec3 dirWorld = normalize(vWorldPos - cameraPosition);
   vec3 origin = (uWorldToTex * vec4(cameraPosition, 1.0)).xyz;
   vec3 dir = mat3(uWorldToTex) * dirWorld; // texture units per world millimetre
-  vec2 span = intersectUnitBox(origin, dir);
+#ifdef CH_US
+  vec3 usOrigin = (uWorldToUsTex * vec4(cameraPosition, 1.0)).xyz;
+  vec3 usDir = mat3(uWorldToUsTex) * dirWorld;
+#endif
+  vec2 span = intersectBox(origin, dir, max(uCropMin, vec3(0.0)), min(uCropMax, vec3(1.0)));
+  span = clipSpan(span, cameraPosition, dirWorld);
   float tNear = max(span.x, 0.0);
   float tFar = span.y;
+#ifdef USE_JITTER
+  float offset = jitterOffset(uvec2(gl_FragCoord.xy));
+#else
+  float offset = 0.5;
+#endif
   vec4 accum = vec4(0.0);
+  float samplesTaken = 0.0;
+  float samplesInBox = tNear < tFar ? min(float(uMaxSteps), max(0.0, ceil((tFar - tNear) / uStepMm - offset))) : 0.0;
+#ifdef USE_SKIPPING
+  ivec3 lastBlock = ivec3(-1);
+  bool lastOccupied = true;
+#endif
   if (tNear < tFar) {
-    for (int i = 0; i < uMaxSteps; i++) {
-      float t = tNear + (float(i) + 0.5) * uStepMm;
+    int i = 0;
+    for (int iter = 0; iter < uMaxSteps; iter++) {
+      if (i >= uMaxSteps) break;
+      float t = tNear + (float(i) + offset) * uStepMm;
       if (t >= tFar) break;
-      float value = texture(uVolume, origin + dir * t).r;
-      vec4 sampleColor = classify(value, 0.0, 1.0);
-      sampleColor.rgb *= uBrightness;
+      vec3 p = origin + dir * t;
+#ifdef USE_SKIPPING
+      ivec3 block = ivec3(floor(clamp(p, 0.0, 0.99999) * uBlocks));
+      if (block != lastBlock) {
+        lastBlock = block;
+        FETCH_3D();
+        lastOccupied = texelFetch(uOccupancy, block, 0).r > 0.0;
+      }
+      if (!lastOccupied) {
+        // Jump to the first regular sample position past this block's exit, so a skipped
+        // render takes exactly the samples of an unskipped one where anything is visible.
+        vec3 lo = vec3(block) / uBlocks, hi = vec3(block + 1) / uBlocks;
+        float tExit = intersectBox(origin, dir, lo, hi).y;
+        i = max(i + 1, int(ceil((tExit - tNear) / uStepMm - offset)));
+        continue;
+      }
+#endif
+      samplesTaken += 1.0;
+      vec3 rgbSum = vec3(0.0);
+      float wSum = 0.0;
+#ifdef USE_MR_GRID
+      vec4 texel = mrTexel(p);
+#ifdef CH_MR
+      fuse(rgbSum, wSum, texel.r, ROW_MR);
+#endif
+#ifdef CH_LAA
+      fuse(rgbSum, wSum, texel.g, ROW_LAA);
+#endif
+#ifdef CH_MYO
+      fuse(rgbSum, wSum, texel.b, ROW_MYO);
+#endif
+#ifdef CH_RAV
+      fuse(rgbSum, wSum, texel.a, ROW_RAV);
+#endif
+#endif
+#ifdef CH_US
+      vec3 q = usOrigin + usDir * t;
+      fuse(rgbSum, wSum, usValue(q), ROW_US);
+#endif
+      float sampleAlpha = min(wSum, 1.0);
+      vec3 sampleRgb = wSum > 0.0 ? rgbSum / wSum : vec3(0.0);
+#ifdef USE_SHADING
+      if (sampleAlpha > 0.0) {
+#ifdef USE_MR_GRID
+        vec3 h = uGradStep;
+        vec3 grad = vec3(
+          fetch(uMrGrid0, p + vec3(h.x, 0.0, 0.0)).r - fetch(uMrGrid0, p - vec3(h.x, 0.0, 0.0)).r,
+          fetch(uMrGrid0, p + vec3(0.0, h.y, 0.0)).r - fetch(uMrGrid0, p - vec3(0.0, h.y, 0.0)).r,
+          fetch(uMrGrid0, p + vec3(0.0, 0.0, h.z)).r - fetch(uMrGrid0, p - vec3(0.0, 0.0, h.z)).r) / (2.0 * h);
+#else
+        vec3 h = uGradStep;
+        vec3 grad = vec3(
+          usValue(q + vec3(h.x, 0.0, 0.0)) - usValue(q - vec3(h.x, 0.0, 0.0)),
+          usValue(q + vec3(0.0, h.y, 0.0)) - usValue(q - vec3(0.0, h.y, 0.0)),
+          usValue(q + vec3(0.0, 0.0, h.z)) - usValue(q - vec3(0.0, 0.0, h.z))) / (2.0 * h);
+#endif
+        sampleRgb = shade(sampleRgb, grad, -dirWorld);
+      }
+#endif
 #include <composite_fragment>
+      i++;
       if (accum.a >= 0.99) break; // early ray termination
     }
   }
+#ifdef COUNT_FETCHES
+  outColor = vec4(gFetches, gLutReads, samplesTaken, samplesInBox);
+#else
   outColor = vec4(accum.rgb + (1.0 - accum.a) * uBackground, 1.0);
+#endif
 }

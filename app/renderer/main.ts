@@ -1,25 +1,48 @@
 /**
  * Renderer entry, shared by the Electron window and the browser build. Opens the study named by
- * ?study=<url> (default: the demo phantom served at ./study/), shows phase 0 as soon as it
- * arrives, and reports progress and errors in the page.
+ * ?study=<url> (default: the demo phantom served at ./study/), shows phase 0 as soon as it is
+ * resident, streams the other phases in, and plays the heart at the study's heart rate.
+ * State is session-local here; the collaboration issue moves the document scope into a Y.Doc.
  */
 import * as THREE from 'three';
 import { createViewer } from './viewer.ts';
 import { fetchSource } from './fetchSource.ts';
+import { startResidency, type Residency } from './residency.ts';
+import { checkbox, el, range, section, select } from './ui/dom.ts';
+import { createEcgStrip } from './ui/ecgStrip.ts';
 import { openStudy, type Study } from '../shared/study/reader.ts';
-import { StudyError, gridOf } from '../shared/study/schema.ts';
-import { buildLut, MR_LUT_PRESETS, type MrLutPreset } from '../shared/render/lut.ts';
+import { StudyError } from '../shared/study/schema.ts';
+import {
+  buildLutRows,
+  DEFAULT_LUTS,
+  lutPresetNames,
+  presetPoints,
+  type LutChoice,
+} from '../shared/render/lut.ts';
 import { worldToTex } from '../shared/render/volumeGeometry.ts';
+import {
+  CHANNEL_IDS,
+  defaultVolumeConfig,
+  MAX_CLIP_PLANES,
+  QUALITY_PRESETS,
+  volumeMaterialParams,
+  type ChannelId,
+  type QualityPreset,
+  type VolumeConfig,
+} from '../shared/render/volumeParams.ts';
+import {
+  cycleTime,
+  mrPhases,
+  phasePosition,
+  usPhases,
+  type Playback,
+  type PhasePair,
+} from '../shared/render/playback.ts';
+import { occupancyGrid } from '../shared/render/occupancy.ts';
 
 const $ = <T extends HTMLElement>(id: string) => document.getElementById(id) as T;
 const statusEl = $('status');
 const errorEl = $('error');
-const phaseInput = $<HTMLInputElement>('phase');
-const phaseValue = $<HTMLOutputElement>('phase-value');
-const lutSelect = $<HTMLSelectElement>('lut-preset');
-const brightnessInput = $<HTMLInputElement>('brightness');
-const qualitySelect = $<HTMLSelectElement>('quality');
-
 const params = new URLSearchParams(location.search);
 const studyUrl = params.get('study') ?? './study/';
 const dpr = Number(params.get('dpr') ?? window.devicePixelRatio) || 1;
@@ -32,13 +55,27 @@ function showError(message: string) {
   probe.error = message;
 }
 
+const CHANNEL_NAMES: Record<ChannelId, string> = {
+  mr: 'MR',
+  us: 'Ultrasound',
+  laa: 'Left atrium + aorta',
+  myo: 'LV myocardium',
+  rav: 'Right atrium + ventricle',
+};
+
 /** Read-only probe for end-to-end tests and diagnostics; holds no patient data. */
 const probe = {
   ready: false,
+  allResident: false,
   frame: 0,
   error: null as string | null,
-  phase: 0,
+  mr: { k0: 0, k1: 0, frac: 0 } as PhasePair,
+  us: null as PhasePair | null,
+  compiledDefines: '',
+  uploads: () => ({ bytes: 0, calls: 0 }),
   snapshot: () => null as unknown,
+  configure: (_patch: unknown) => undefined as unknown,
+  setCamera: (_pose: unknown) => undefined as unknown,
 };
 (window as unknown as { __atrium: typeof probe }).__atrium = probe;
 
@@ -46,74 +83,269 @@ async function boot() {
   const viewer = createViewer($('viewport'), dpr);
   viewer.on('frame', (id) => (probe.frame = id));
   viewer.on('shaderError', showError);
+  probe.uploads = () => ({ bytes: viewer.uploads.bytes, calls: viewer.uploads.calls });
 
   setStatus('Loading study…');
   let study: Study;
   try {
     study = await openStudy(fetchSource(studyUrl));
   } catch (e) {
-    showError(
-      e instanceof StudyError
-        ? `Cannot open study: ${e.message}`
-        : `Cannot open study: ${(e as Error).message}`,
-    );
+    showError(`Cannot open study: ${(e as Error).message}`);
     return;
   }
   const m = study.manifest;
-  const grid = gridOf(m, 'mr');
-  const phases = m.modalities.mr!.phaseTimes.length;
-  viewer.setGrid(grid);
+  const hasUs = !!m.modalities.us && m.channels.some((c) => c.id === 'us');
+  const mrTimes = m.modalities.mr!.phaseTimes;
+  const usTimes = m.modalities.us?.phaseTimes ?? [];
 
-  for (const name of Object.keys(MR_LUT_PRESETS)) lutSelect.add(new Option(name, name));
-  let lutRgba = buildLut(MR_LUT_PRESETS['blood pool']);
-  viewer.setLut(lutRgba);
-  viewer.setStepMm(Number(qualitySelect.value));
-
-  const volumes = new Map<number, Promise<Uint8Array>>();
-  const loadPhase = (k: number) => {
-    let p = volumes.get(k);
-    if (!p) {
-      p = study.loadChunk('mr', k);
-      volumes.set(k, p);
-      p.catch(() => volumes.delete(k));
-    }
-    return p;
+  // ---- state (session scope for now) ----
+  const config: VolumeConfig = defaultVolumeConfig();
+  if (!hasUs) config.channels.us.visible = false;
+  const luts: LutChoice = { ...DEFAULT_LUTS };
+  const playback: Playback = {
+    playing: false,
+    bpm: m.heartRateBpm,
+    phaseAtAnchor: 0,
+    anchorTime: 0,
+    mode: 'cyclic',
   };
-  let shown = -1;
-  async function showPhase(k: number) {
-    setStatus(`Loading phase ${k + 1} of ${phases}…`);
-    try {
-      const data = await loadPhase(k);
-      viewer.setVolume(data, `mr/${k}`);
-      shown = k;
-      probe.phase = k;
-      phaseValue.textContent = `${k + 1} / ${phases} (${Math.round(m.modalities.mr!.phaseTimes[k]! * 100)} % R-R)`;
-      const [nx, ny, nz] = grid.dims;
-      const [sx, sy, sz] = grid.spacing.map((s) => s.toFixed(2));
-      setStatus(
-        `Phase ${k + 1} of ${phases} · MR ${nx}×${ny}×${nz} at ${sx}×${sy}×${sz} mm · ${m.heartRateBpm} bpm`,
+  let quality: QualityPreset = 'standard';
+  let interacting = false;
+  let residency: Residency | undefined;
+
+  const minSpacing = () => Math.min(...m.grids[m.modalities.mr!.grid]!.spacing);
+  const lutRows = () =>
+    buildLutRows({
+      mr: presetPoints('mr', luts.mr),
+      us: presetPoints('us', luts.us),
+      laa: presetPoints('laa', luts.laa),
+      myo: presetPoints('myo', luts.myo),
+      rav: presetPoints('rav', luts.rav),
+    });
+  let lutRgba = lutRows();
+
+  function applyConfig() {
+    config.stepMm =
+      QUALITY_PRESETS[interacting ? 'interactive' : quality].stepVoxels * minSpacing();
+    const p = volumeMaterialParams(config, { hasUltrasound: hasUs });
+    viewer.setParams(p);
+    probe.compiledDefines = Object.keys(p.defines).sort().join(' ');
+    refreshOccupancy();
+  }
+  function refreshOccupancy() {
+    if (residency)
+      viewer.setOccupancy(
+        occupancyGrid(residency.mrRanges, residency.usRanges, lutRgba, config.channels),
       );
-    } catch (e) {
-      showError(
-        e instanceof StudyError
-          ? `Cannot load study data: ${e.message}`
-          : `Cannot load study data: ${(e as Error).message}`,
-      );
-    }
+  }
+  function applyLuts() {
+    lutRgba = lutRows();
+    viewer.setLutRows(lutRgba);
+    refreshOccupancy(); // the occupancy grid follows the lookup tables
   }
 
-  phaseInput.max = String(phases - 1);
-  phaseInput.disabled = false;
-  phaseInput.addEventListener('input', () => void showPhase(Number(phaseInput.value)));
-  lutSelect.addEventListener('change', () => {
-    lutRgba = buildLut(MR_LUT_PRESETS[lutSelect.value as MrLutPreset]);
-    viewer.setLut(lutRgba);
+  const ecg = createEcgStrip(m.ecg?.samplesMv);
+  let phaseInput: HTMLInputElement;
+  let phaseLabel: HTMLOutputElement;
+  function showPosition(pos: number) {
+    const mr = mrPhases(pos, mrTimes.length, playback.mode, config.temporalInterpolation);
+    const t = cycleTime(mr, mrTimes);
+    const us = hasUs ? usPhases(t, usTimes, config.temporalInterpolation) : null;
+    viewer.setFrame(mr, us);
+    probe.mr = mr;
+    probe.us = us;
+    ecg.setPhase(t);
+    if (!playback.playing) phaseInput.value = String(mr.k0);
+    phaseLabel.textContent = `${mr.k0 + 1} / ${mrTimes.length} · ${Math.round(t * 100)} % R-R`;
+  }
+  const now = () => performance.now();
+  const currentPosition = () => phasePosition(playback, now(), mrTimes.length);
+  function setPlaying(on: boolean) {
+    const pos = currentPosition();
+    playback.phaseAtAnchor = on ? pos : Math.floor(pos);
+    playback.anchorTime = now();
+    playback.playing = on;
+    playButton.textContent = on ? 'Pause' : 'Play';
+    playButton.setAttribute('aria-pressed', String(on));
+    viewer.setAnimator(on ? () => showPosition(currentPosition()) : null);
+    if (!on) showPosition(playback.phaseAtAnchor);
+  }
+  function stepPhase(delta: number) {
+    if (playback.playing) setPlaying(false);
+    const n = mrTimes.length;
+    playback.phaseAtAnchor = (((Math.floor(playback.phaseAtAnchor) + delta) % n) + n) % n;
+    showPosition(playback.phaseAtAnchor);
+  }
+
+  // ---- panel ----
+  const panel = $('panel');
+  const channelSections = CHANNEL_IDS.filter((id) => id !== 'us' || hasUs).map((id) => {
+    const s = config.channels[id];
+    const name = CHANNEL_NAMES[id];
+    return el(
+      'fieldset',
+      {},
+      el('legend', {}, name),
+      checkbox(`Show ${name}`, s.visible, (v) => ((s.visible = v), applyConfig())).root,
+      select(
+        `${name} lookup table`,
+        lutPresetNames(id),
+        luts[id],
+        (v) => ((luts[id] = v as never), applyLuts()),
+      ).root,
+      range(`${name} blend`, 0, 1, 0.05, s.blend, (v) => ((s.blend = v), applyConfig())).root,
+      range(
+        `${name} brightness`,
+        0,
+        4,
+        0.05,
+        s.brightness,
+        (v) => ((s.brightness = v), applyConfig()),
+      ).root,
+    );
   });
-  brightnessInput.addEventListener('input', () =>
-    viewer.setBrightness(Number(brightnessInput.value)),
+  panel.append(section('Channels', ...channelSections));
+  panel.append(
+    section(
+      'Rendering',
+      select(
+        'Quality',
+        Object.keys(QUALITY_PRESETS),
+        quality,
+        (v) => ((quality = v as QualityPreset), applyConfig()),
+      ).root,
+      checkbox('Shading', config.shading, (v) => ((config.shading = v), applyConfig())).root,
+      checkbox('Jittered ray start', config.jitter, (v) => ((config.jitter = v), applyConfig()))
+        .root,
+      checkbox(
+        'Empty-space skipping',
+        config.skipping,
+        (v) => ((config.skipping = v), applyConfig()),
+      ).root,
+      el('button', { type: 'button', id: 'reset-view' }, 'Reset view'),
+    ),
   );
-  qualitySelect.addEventListener('change', () => viewer.setStepMm(Number(qualitySelect.value)));
+  const cropInputs = (['x', 'y', 'z'] as const).flatMap((axis, a) => [
+    range(`Crop ${axis} min`, 0, 1, 0.01, 0, (v) => ((config.crop.min[a] = v), applyConfig())).root,
+    range(`Crop ${axis} max`, 0, 1, 0.01, 1, (v) => ((config.crop.max[a] = v), applyConfig())).root,
+  ]);
+  const clipCount = el('output', {}, '0 planes');
+  const clipOffset = range('Clip offset (mm)', -100, 100, 1, 0, (v) => {
+    const planes = config.clipPlanes;
+    const last = planes.at(-1);
+    if (!last) return;
+    const target = viewer.controls.target;
+    last[3] = -(last[0] * target.x + last[1] * target.y + last[2] * target.z) + v;
+    applyConfig();
+  });
+  const addClip = el('button', { type: 'button' }, 'Add clip plane facing the view');
+  addClip.addEventListener('click', () => {
+    if (config.clipPlanes.length >= MAX_CLIP_PLANES) return;
+    // Keep the half-space away from the viewer, through the orbit target.
+    const n = new THREE.Vector3()
+      .subVectors(viewer.controls.target, viewer.camera.position)
+      .normalize();
+    const t = viewer.controls.target;
+    config.clipPlanes.push([n.x, n.y, n.z, -n.dot(t)]);
+    clipOffset.input.value = '0';
+    clipCount.textContent = `${config.clipPlanes.length} planes`;
+    applyConfig();
+  });
+  const clearClip = el('button', { type: 'button' }, 'Remove clip planes');
+  clearClip.addEventListener('click', () => {
+    config.clipPlanes.length = 0;
+    clipCount.textContent = '0 planes';
+    applyConfig();
+  });
+  panel.append(section('Clipping', addClip, clearClip, clipCount, clipOffset.root, ...cropInputs));
+
+  // ---- playback bar ----
+  const bar = $('playback');
+  const playButton = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Play');
+  playButton.addEventListener('click', () => setPlaying(!playback.playing));
+  const bpm = el('input', {
+    type: 'number',
+    min: '20',
+    max: '250',
+    step: '1',
+    value: String(playback.bpm),
+  });
+  bpm.addEventListener('change', () => {
+    const v = Number(bpm.value);
+    if (!Number.isFinite(v) || v < 20 || v > 250) return void (bpm.value = String(playback.bpm));
+    playback.phaseAtAnchor = currentPosition();
+    playback.anchorTime = now();
+    playback.bpm = v;
+  });
+  phaseInput = el('input', {
+    type: 'range',
+    min: '0',
+    max: String(mrTimes.length - 1),
+    step: '1',
+    value: '0',
+  });
+  phaseInput.addEventListener('input', () => {
+    if (playback.playing) setPlaying(false);
+    playback.phaseAtAnchor = Number(phaseInput.value);
+    showPosition(playback.phaseAtAnchor);
+  });
+  phaseLabel = el('output', {}, '–');
+  bar.append(
+    playButton,
+    el('label', {}, 'Heart rate (bpm)', bpm),
+    el('label', {}, 'Phase', phaseInput),
+    phaseLabel,
+    select('Playback mode', ['cyclic', 'pingpong'], playback.mode, (v) => {
+      playback.phaseAtAnchor = currentPosition();
+      playback.anchorTime = now();
+      playback.mode = v as Playback['mode'];
+    }).root,
+    checkbox('Interpolate phases', config.temporalInterpolation, (v) => {
+      config.temporalInterpolation = v;
+      applyConfig();
+      showPosition(currentPosition());
+    }).root,
+    ecg.root,
+  );
+
+  document.addEventListener('keydown', (e) => {
+    const t = e.target as HTMLElement;
+    if (t.closest('input, select, textarea, button')) return;
+    if (e.key === ' ') {
+      e.preventDefault();
+      setPlaying(!playback.playing);
+    } else if (e.key === 'ArrowRight') stepPhase(1);
+    else if (e.key === 'ArrowLeft') stepPhase(-1);
+  });
   $('reset-view').addEventListener('click', () => viewer.resetView());
+  viewer.on('interaction', (active) => {
+    interacting = active; // a cheaper preset while dragging, refined when idle
+    applyConfig();
+  });
+
+  // ---- data ----
+  let firstShown = false;
+  const { residency: res, done } = startResidency(study, viewer.renderer, {
+    onPhase(_kind, _phase, loaded, total) {
+      setStatus(
+        loaded < total
+          ? `Loading phases… ${loaded}/${total} volumes resident`
+          : `${mrTimes.length} MR phases${hasUs ? ` + ${usTimes.length} ultrasound volumes` : ''} resident · ${playback.bpm} bpm`,
+      );
+      if (!firstShown && res.mr[0] && (!hasUs || res.us[0])) {
+        firstShown = true;
+        viewer.setResidency(res);
+        applyConfig();
+        applyLuts();
+        showPosition(0);
+        viewer.renderNow();
+        probe.ready = true;
+      } else if (firstShown) {
+        refreshOccupancy();
+      }
+    },
+  });
+  residency = res;
 
   probe.snapshot = () => {
     viewer.renderNow();
@@ -126,7 +358,6 @@ async function boot() {
     const invViewProj = new THREE.Matrix4()
       .multiplyMatrices(cam.projectionMatrix, cam.matrixWorldInverse)
       .invert();
-    const u = viewer.material.uniforms;
     let bin = '';
     for (let i = 0; i < pixels.length; i += 0x8000)
       bin += String.fromCharCode(...pixels.subarray(i, i + 0x8000));
@@ -134,24 +365,66 @@ async function boot() {
       width: w,
       height: h,
       pixelsBase64: btoa(bin),
-      invViewProj: invViewProj.clone().transpose().elements.slice(), // row-major
+      invViewProj: invViewProj.clone().transpose().elements.slice(),
       cameraPosition: cam.position.toArray(),
-      worldToTex: worldToTex(grid),
-      stepMm: u.uStepMm.value,
-      refStepMm: u.uRefStepMm.value,
-      maxSteps: u.uMaxSteps.value,
-      brightness: u.uBrightness.value,
-      background: u.uBackground.value.toArray(),
+      worldToTex: worldToTex(res.mrGrid),
+      worldToUsTex: probe.us ? res.worldToUsTex(probe.us.k0) : null,
+      params: volumeMaterialParams(config, { hasUltrasound: hasUs }),
+      refStepMm: viewer.material.uniforms.uRefStepMm!.value,
+      background: (viewer.material.uniforms.uBackground!.value as THREE.Color).toArray(),
       lut: Array.from(lutRgba),
-      phase: shown,
+      mr: probe.mr,
+      us: probe.us,
       renderer: rendererInfo(gl),
     };
   };
+  probe.configure = (patch) => {
+    const p = patch as Partial<VolumeConfig> & {
+      quality?: QualityPreset;
+      luts?: Partial<LutChoice>;
+      position?: number;
+    };
+    const { quality: q, luts: l, position, ...rest } = p;
+    Object.assign(config, rest);
+    if (q) quality = q;
+    if (l) Object.assign(luts, l);
+    applyLuts();
+    applyConfig();
+    if (position !== undefined) {
+      playback.phaseAtAnchor = position;
+      showPosition(position);
+    }
+    return probe.compiledDefines;
+  };
+  probe.setCamera = (pose) => {
+    const { position, target, up, fov, near, far } = pose as {
+      position: number[];
+      target: number[];
+      up?: number[];
+      fov?: number;
+      near?: number;
+      far?: number;
+    };
+    viewer.camera.position.fromArray(position);
+    if (up) viewer.camera.up.fromArray(up);
+    if (fov) viewer.camera.fov = fov;
+    if (near) viewer.camera.near = near;
+    if (far) viewer.camera.far = far;
+    viewer.camera.updateProjectionMatrix();
+    viewer.controls.target.fromArray(target);
+    viewer.controls.update();
+    viewer.requestRender();
+  };
+  (window as unknown as { __atriumPlay: (on: boolean) => void }).__atriumPlay = setPlaying;
 
-  await showPhase(0);
-  if (probe.error) return;
-  viewer.renderNow();
-  probe.ready = true;
+  await done.catch((e: unknown) =>
+    showError(
+      e instanceof StudyError
+        ? `Cannot load study data: ${e.message}`
+        : `Cannot load study data: ${(e as Error).message}`,
+    ),
+  );
+  if (!probe.error) probe.allResident = true;
 }
 
 function rendererInfo(gl: WebGLRenderingContext | WebGL2RenderingContext): string {

@@ -1,6 +1,7 @@
 /**
  * The 3D view: one WebGL2 canvas, a camera with orbit controls, the volume proxy box, and an
- * on-demand render loop (state changes mark the frame dirty; one rAF draws).
+ * on-demand render loop. State changes mark the frame dirty and one rAF draws; while the heart
+ * beats, a per-frame hook advances the clock-derived phase before each draw.
  */
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
@@ -8,28 +9,39 @@ import {
   createLutTexture,
   createVolumeMaterial,
   createVolumeTexture,
+  applyVolumeParams,
   toMatrix4,
 } from './volumeMaterial.ts';
+import { instrumentUploads, type UploadCounter } from './uploadCounter.ts';
+import type { Residency } from './residency.ts';
 import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
-import type { Grid } from '../shared/study/schema.ts';
+import type { VolumeParams } from '../shared/render/volumeParams.ts';
+import type { PhasePair } from '../shared/render/playback.ts';
 
 export interface ViewerEvents {
   frame: (frameId: number) => void;
   shaderError: (message: string) => void;
+  interaction: (active: boolean) => void;
+  cameraChange: () => void;
 }
 
 export interface Viewer {
   readonly renderer: THREE.WebGLRenderer;
   readonly camera: THREE.PerspectiveCamera;
+  readonly controls: OrbitControls;
   readonly material: ReturnType<typeof createVolumeMaterial>;
-  setGrid(grid: Grid): void;
-  setVolume(data: Uint8Array, key: string): void;
-  setLut(rgba: Uint8Array): void;
-  setBrightness(v: number): void;
-  setStepMm(v: number): void;
+  readonly uploads: UploadCounter;
+  setResidency(r: Residency): void;
+  setParams(p: VolumeParams): void;
+  setLutRows(rgba: Uint8Array): void;
+  setOccupancy(grid: Uint8Array): void;
+  /** Bind the resident textures of an MR and an ultrasound phase pair (no upload). */
+  setFrame(mr: PhasePair, us: PhasePair | null): void;
   resetView(): void;
   requestRender(): void;
+  /** Called before every frame while set (playback); returns false to stop animating. */
+  setAnimator(fn: (() => void) | null): void;
   /** Draw now (synchronously) and return the frame id. */
   renderNow(): number;
   on<K extends keyof ViewerEvents>(event: K, fn: ViewerEvents[K]): () => void;
@@ -47,17 +59,26 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
   renderer.setClearColor(0x000000, 1);
   container.appendChild(renderer.domElement);
   renderer.domElement.setAttribute('aria-label', 'Volume rendering');
+  renderer.domElement.tabIndex = 0;
+  const uploads = instrumentUploads(renderer.getContext() as WebGL2RenderingContext);
 
   const listeners: { [K in keyof ViewerEvents]: Set<ViewerEvents[K]> } = {
     frame: new Set(),
     shaderError: new Set(),
+    interaction: new Set(),
+    cameraChange: new Set(),
+  };
+  const emit = <K extends keyof ViewerEvents>(k: K, ...args: Parameters<ViewerEvents[K]>) => {
+    for (const fn of listeners[k]) (fn as (...a: Parameters<ViewerEvents[K]>) => void)(...args);
   };
   renderer.debug.onShaderError = (gl, program, vs, fs) => {
     const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)]
       .filter(Boolean)
       .join('\n');
-    const message = `shader compile failed: ${annotateShaderLog(log, material.name.replace(/^volume\(|\)$/g, '').split(','))}`;
-    for (const fn of listeners.shaderError) fn(message);
+    emit(
+      'shaderError',
+      `shader compile failed: ${annotateShaderLog(log, material.name.replace(/^volume\(|\)$/g, '').split(','))}`,
+    );
   };
 
   const scene = new THREE.Scene();
@@ -65,19 +86,19 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
   const controls = new OrbitControls(camera, renderer.domElement);
   controls.enableDamping = false;
 
-  const lut = createLutTexture(new Uint8Array(256 * 4));
+  const lut = createLutTexture(5);
   const material = createVolumeMaterial(lut);
-  const box = new THREE.BoxGeometry(1, 1, 1).translate(0.5, 0.5, 0.5);
-  const mesh = new THREE.Mesh(box, material);
+  const mesh = new THREE.Mesh(new THREE.BoxGeometry(1, 1, 1).translate(0.5, 0.5, 0.5), material);
   mesh.matrixAutoUpdate = false;
   mesh.frustumCulled = false;
   scene.add(mesh);
 
-  let grid: Grid | undefined;
+  let residency: Residency | undefined;
+  let occupancy: THREE.Data3DTexture | undefined;
   let bounds = { center: [0, 0, 0] as [number, number, number], radius: 100 };
-  const textures = new Map<string, THREE.Data3DTexture>();
   let dirty = false;
   let frameId = 0;
+  let animator: (() => void) | null = null;
 
   const resize = () => {
     const w = Math.max(1, container.clientWidth),
@@ -94,17 +115,27 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     camera.updateMatrixWorld();
     renderer.render(scene, camera);
     frameId++;
-    for (const fn of listeners.frame) fn(frameId);
+    emit('frame', frameId);
     return frameId;
   }
-  function requestRender() {
-    if (dirty) return;
-    dirty = true;
-    requestAnimationFrame(() => {
-      if (dirty) renderNow();
-    });
+  function tick() {
+    if (animator) {
+      animator();
+      renderNow();
+      requestAnimationFrame(tick);
+    } else if (dirty) renderNow();
   }
-  controls.addEventListener('change', requestRender);
+  function requestRender() {
+    if (dirty || animator) return;
+    dirty = true;
+    requestAnimationFrame(tick);
+  }
+  controls.addEventListener('change', () => {
+    emit('cameraChange');
+    requestRender();
+  });
+  controls.addEventListener('start', () => emit('interaction', true));
+  controls.addEventListener('end', () => emit('interaction', false));
 
   function resetView() {
     const { center, radius } = bounds;
@@ -119,45 +150,88 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     requestRender();
   }
 
+  /** The nearest resident texture to phase k (phases stream in; never sample a missing one). */
+  const resident = (list: (THREE.Data3DTexture | undefined)[], k: number) => {
+    for (let d = 0; d < list.length; d++) {
+      const a = list[(k + d) % list.length] ?? list[(k - d + list.length) % list.length];
+      if (a) return a;
+    }
+    return null;
+  };
+
+  const u = material.uniforms;
   return {
     renderer,
     camera,
+    controls,
     material,
-    setGrid(g) {
-      grid = g;
+    uploads,
+    setResidency(r) {
+      residency = r;
+      const g = r.mrGrid;
       bounds = gridBounds(g);
       mesh.matrix.copy(toMatrix4(texToWorld(g)));
       mesh.matrixWorldNeedsUpdate = true;
-      material.uniforms.uWorldToTex.value.copy(toMatrix4(worldToTex(g)));
-      // Opacities are defined per voxel of the finest axis.
-      material.uniforms.uRefStepMm.value = Math.min(...g.spacing);
+      u.uWorldToTex!.value = toMatrix4(worldToTex(g));
+      u.uRefStepMm!.value = Math.min(...g.spacing); // opacities are defined per voxel of the finest axis
+      u.uBlocks!.value = new THREE.Vector3(...r.blocks);
       resetView();
     },
-    setVolume(data, key) {
-      if (!grid) throw new Error('setGrid first');
-      let tex = textures.get(key);
-      if (!tex) {
-        tex = createVolumeTexture(data, grid.dims);
-        textures.set(key, tex);
+    setParams(p) {
+      applyVolumeParams(material, p);
+      if (residency) {
+        const shadeGrid =
+          'CH_MR' in p.defines ||
+          'CH_LAA' in p.defines ||
+          'CH_MYO' in p.defines ||
+          'CH_RAV' in p.defines
+            ? residency.mrGrid
+            : (residency.usGrid ?? residency.mrGrid);
+        u.uGradStep!.value = new THREE.Vector3(
+          1 / shadeGrid.dims[0],
+          1 / shadeGrid.dims[1],
+          1 / shadeGrid.dims[2],
+        );
       }
-      material.uniforms.uVolume.value = tex;
       requestRender();
     },
-    setLut(rgba) {
-      lut.image.data!.set(rgba);
+    setLutRows(rgba) {
+      (lut.image.data as Uint8Array).set(rgba);
       lut.needsUpdate = true;
       requestRender();
     },
-    setBrightness(v) {
-      material.uniforms.uBrightness.value = v;
+    setOccupancy(grid) {
+      if (!residency) return;
+      if (!occupancy) {
+        occupancy = createVolumeTexture(grid, residency.blocks, 1, THREE.NearestFilter);
+        u.uOccupancy!.value = occupancy;
+      } else {
+        (occupancy.image.data as Uint8Array).set(grid);
+        occupancy.needsUpdate = true;
+      }
       requestRender();
     },
-    setStepMm(v) {
-      material.uniforms.uStepMm.value = v;
+    setFrame(mr, us) {
+      if (!residency) return;
+      u.uMrGrid0!.value = resident(residency.mr, mr.k0);
+      u.uMrGrid1!.value = resident(residency.mr, mr.k1);
+      u.uPhaseFrac!.value = mr.frac;
+      if (us && residency.usGrid) {
+        u.uUs0!.value = resident(residency.us, us.k0);
+        u.uUs1!.value = resident(residency.us, us.k1);
+        u.uUsFrac!.value = us.frac;
+        u.uWorldToUsTex!.value = toMatrix4(residency.worldToUsTex(us.k0));
+      }
       requestRender();
     },
     resetView,
     requestRender,
+    setAnimator(fn) {
+      const was = animator;
+      animator = fn;
+      if (fn && !was) requestAnimationFrame(tick);
+      if (!fn) requestRender();
+    },
     renderNow,
     on(event, fn) {
       listeners[event].add(fn as never);

@@ -1,29 +1,23 @@
-/** The raycasting ShaderMaterial (GLSL 3) over one uint8 channel and its lookup table. */
+/** The fused raycasting ShaderMaterial (GLSL 3): defines and uniforms from volumeMaterialParams. */
 import * as THREE from 'three';
 import { volumeShaders } from './shaderSources.ts';
 import { LUT_SIZE } from '../shared/render/lut.ts';
+import { definesKey, type VolumeParams } from '../shared/render/volumeParams.ts';
 import type { Mat4 } from '../shared/math/mat4.ts';
-
-export interface VolumeUniforms {
-  [name: string]: THREE.IUniform;
-  uVolume: THREE.IUniform<THREE.Data3DTexture | null>;
-  uLut: THREE.IUniform<THREE.DataTexture>;
-  uWorldToTex: THREE.IUniform<THREE.Matrix4>;
-  uStepMm: THREE.IUniform<number>;
-  uRefStepMm: THREE.IUniform<number>;
-  uMaxSteps: THREE.IUniform<number>;
-  uBrightness: THREE.IUniform<number>;
-  uBackground: THREE.IUniform<THREE.Color>;
-}
 
 /** A row-major manifest matrix as a three.js Matrix4 (three's set() takes rows). */
 export function toMatrix4(m: Mat4): THREE.Matrix4 {
-  const e = m as number[];
-  return new THREE.Matrix4().set(...(e.slice(0, 16) as Parameters<THREE.Matrix4['set']>));
+  return new THREE.Matrix4().set(...(m.slice(0, 16) as Parameters<THREE.Matrix4['set']>));
 }
 
-export function createLutTexture(rgba: Uint8Array): THREE.DataTexture {
-  const tex = new THREE.DataTexture(rgba, LUT_SIZE, 1, THREE.RGBAFormat, THREE.UnsignedByteType);
+export function createLutTexture(rows: number): THREE.DataTexture {
+  const tex = new THREE.DataTexture(
+    new Uint8Array(LUT_SIZE * rows * 4),
+    LUT_SIZE,
+    rows,
+    THREE.RGBAFormat,
+    THREE.UnsignedByteType,
+  );
   tex.minFilter = tex.magFilter = THREE.LinearFilter;
   tex.wrapS = tex.wrapT = THREE.ClampToEdgeWrapping;
   tex.generateMipmaps = false;
@@ -35,11 +29,13 @@ export function createLutTexture(rgba: Uint8Array): THREE.DataTexture {
 export function createVolumeTexture(
   data: Uint8Array,
   dims: readonly [number, number, number],
+  components: 1 | 4,
+  filter: THREE.MagnificationTextureFilter = THREE.LinearFilter,
 ): THREE.Data3DTexture {
   const tex = new THREE.Data3DTexture(data, dims[0], dims[1], dims[2]);
-  tex.format = THREE.RedFormat;
+  tex.format = components === 4 ? THREE.RGBAFormat : THREE.RedFormat;
   tex.type = THREE.UnsignedByteType;
-  tex.minFilter = tex.magFilter = THREE.LinearFilter;
+  tex.minFilter = tex.magFilter = filter;
   tex.wrapS = tex.wrapT = tex.wrapR = THREE.ClampToEdgeWrapping;
   tex.generateMipmaps = false;
   tex.unpackAlignment = 1;
@@ -47,30 +43,63 @@ export function createVolumeTexture(
   return tex;
 }
 
-export function createVolumeMaterial(
-  lut: THREE.DataTexture,
-): THREE.ShaderMaterial & { uniforms: VolumeUniforms } {
+export type VolumeMaterial = THREE.ShaderMaterial & { uniforms: Record<string, THREE.IUniform> };
+
+export function createVolumeMaterial(lut: THREE.DataTexture): VolumeMaterial {
   const { vertex, fragment } = volumeShaders();
-  const uniforms: VolumeUniforms = {
-    uVolume: { value: null },
+  const uniforms: Record<string, THREE.IUniform> = {
+    uMrGrid0: { value: null },
+    uMrGrid1: { value: null },
+    uUs0: { value: null },
+    uUs1: { value: null },
+    uOccupancy: { value: null },
+    uBlocks: { value: new THREE.Vector3(1, 1, 1) },
     uLut: { value: lut },
     uWorldToTex: { value: new THREE.Matrix4() },
+    uWorldToUsTex: { value: new THREE.Matrix4() },
+    uPhaseFrac: { value: 0 },
+    uUsFrac: { value: 0 },
     uStepMm: { value: 0.75 },
     uRefStepMm: { value: 1 },
     uMaxSteps: { value: 2048 },
-    uBrightness: { value: 1 },
     uBackground: { value: new THREE.Color(0, 0, 0) },
+    uBlend: { value: [1, 1, 1, 1, 1] },
+    uBrightness: { value: [1, 1, 1, 1, 1] },
+    uPhong: { value: new THREE.Vector4(0.35, 0.75, 0.25, 24) },
+    uGradStep: { value: new THREE.Vector3(0.01, 0.01, 0.01) },
+    uCropMin: { value: new THREE.Vector3(0, 0, 0) },
+    uCropMax: { value: new THREE.Vector3(1, 1, 1) },
+    uClipPlanes: { value: [] as THREE.Vector4[] },
+    uJitterSeed: { value: 1 },
   };
   const material = new THREE.ShaderMaterial({
     glslVersion: THREE.GLSL3,
     vertexShader: vertex.code,
     fragmentShader: fragment.code,
     uniforms,
+    defines: {},
     side: THREE.BackSide, // back faces: rays start at the camera even when it is inside the box
     depthTest: false,
     depthWrite: false,
-    transparent: false,
   });
   material.name = `volume(${fragment.sources.join(',')})`;
-  return material as THREE.ShaderMaterial & { uniforms: VolumeUniforms };
+  return material as VolumeMaterial;
+}
+
+/** Apply pure params; a change of defines recompiles (three caches programs by defines). */
+export function applyVolumeParams(material: VolumeMaterial, p: VolumeParams): void {
+  const u = material.uniforms;
+  if (definesKey(material.defines as Record<string, string>) !== definesKey(p.defines)) {
+    material.defines = { ...p.defines };
+    material.needsUpdate = true;
+  }
+  u.uBlend!.value = p.uniforms.uBlend;
+  u.uBrightness!.value = p.uniforms.uBrightness;
+  u.uStepMm!.value = p.uniforms.uStepMm;
+  u.uMaxSteps!.value = p.uniforms.uMaxSteps;
+  (u.uPhong!.value as THREE.Vector4).set(...p.uniforms.uPhong);
+  (u.uCropMin!.value as THREE.Vector3).set(...p.uniforms.uCropMin);
+  (u.uCropMax!.value as THREE.Vector3).set(...p.uniforms.uCropMax);
+  u.uClipPlanes!.value = p.uniforms.uClipPlanes.map((q) => new THREE.Vector4(...q));
+  u.uJitterSeed!.value = p.uniforms.uJitterSeed;
 }

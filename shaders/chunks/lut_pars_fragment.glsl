@@ -1,7 +1,25 @@
-// Lookup table: 256 RGBA entries per channel, one row per channel, linearly filtered.
+// Lookup tables: 256 RGBA entries per channel, one row per channel (MR, US, LAA, MYO, RAV),
+// linearly filtered. Blend and brightness factors per channel, in the same order.
 uniform sampler2D uLut;
-uniform float uBrightness;
+uniform float uBlend[5];
+uniform float uBrightness[5];
+#define ROW_MR 0
+#define ROW_US 1
+#define ROW_LAA 2
+#define ROW_MYO 3
+#define ROW_RAV 4
 
-vec4 classify(float value, float row, float rows) {
-  return texture(uLut, vec2((value * 255.0 + 0.5) / 256.0, (row + 0.5) / rows));
+vec4 classify(float value, int row) {
+  LUT_READ();
+  return texture(uLut, vec2((value * 255.0 + 0.5) / 256.0, (float(row) + 0.5) / 5.0));
+}
+
+// Fusion of the channels at one sample (the seed paper's Eq. 1 in this form): each channel c
+// contributes opacity w_c = blend_c · alpha_c and colour brightness_c · rgb_c; the sample's
+// opacity is min(1, Σ w_c) and its colour the w-weighted mean.
+void fuse(inout vec3 rgbSum, inout float wSum, float value, int row) {
+  vec4 c = classify(value, row);
+  float w = uBlend[row] * c.a;
+  rgbSum += w * uBrightness[row] * c.rgb;
+  wSum += w;
 }

@@ -5,32 +5,12 @@
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
-import {
-  renderPixel,
-  renderReference,
-  type ReferenceParams,
-} from '../../app/shared/render/cpuRaycast.ts';
+import { renderPixel, renderReference } from '../../app/shared/render/cpuRaycast.ts';
+import { referenceScene, type Snapshot } from '../support/reference.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
-
-interface Snapshot {
-  width: number;
-  height: number;
-  pixelsBase64: string;
-  invViewProj: number[];
-  cameraPosition: [number, number, number];
-  worldToTex: number[];
-  stepMm: number;
-  refStepMm: number;
-  maxSteps: number;
-  brightness: number;
-  background: [number, number, number];
-  lut: number[];
-  phase: number;
-  renderer: string;
-}
 
 let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Study;
 
@@ -39,7 +19,7 @@ beforeAll(async () => {
   study = await openStudy(dirSource(studyDir));
   server = await startStaticServer({ webRoot: 'dist/web', studyDir });
   browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 560, height: 360 } });
+  page = await browser.newPage({ viewport: { width: 640, height: 420 } });
   log = watchConsole(page);
   await page.goto(`${server.url}?dpr=1`);
 });
@@ -55,29 +35,10 @@ async function snapshot(): Promise<Snapshot> {
   );
 }
 
-async function reference(snap: Snapshot): Promise<ReferenceParams> {
-  const grid = study.manifest.grids.mr!;
-  return {
-    width: snap.width,
-    height: snap.height,
-    invViewProj: snap.invViewProj,
-    cameraPosition: snap.cameraPosition,
-    worldToTex: snap.worldToTex,
-    volume: await study.loadChunk('mr', snap.phase),
-    dims: grid.dims,
-    lut: Uint8Array.from(snap.lut),
-    stepMm: snap.stepMm,
-    refStepMm: snap.refStepMm,
-    maxSteps: snap.maxSteps,
-    brightness: snap.brightness,
-    background: snap.background,
-  };
-}
-
 async function expectMatchesReference(name: string) {
   const snap = await snapshot();
   const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
-  const params = await reference(snap);
+  const params = await referenceScene(study, snap);
   const cpu = renderReference(params);
   const stats = compareImages(gpu, cpu, snap.background);
   const where =
@@ -110,7 +71,14 @@ describe('first render', () => {
     const state = await waitForApp(page);
     expect(state.error).toBeNull();
     expect(state.ready).toBe(true);
-    await expect.poll(() => page.locator('#status').textContent()).toContain('Phase 1 of 20');
+    await page.waitForFunction(
+      () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
+      null,
+      { timeout: 120_000 },
+    );
+    await expect
+      .poll(() => page.locator('#status').textContent())
+      .toContain('20 MR phases + 14 ultrasound volumes resident');
     expect(log.errors).toEqual([]);
   });
 
@@ -124,13 +92,13 @@ describe('first render', () => {
 
   it('changes phase and lookup table through accessible controls and still matches', async () => {
     const before = await snapshot();
-    await page.getByLabel('Phase').fill('7');
+    await page.getByLabel('Phase', { exact: true }).fill('7');
     await page.waitForFunction(
-      () => (window as unknown as { __atrium: { phase: number } }).__atrium.phase === 7,
+      () => (window as unknown as { __atrium: { mr: { k0: number } } }).__atrium.mr.k0 === 7,
     );
     await page.getByLabel('MR lookup table').selectOption('blood and muscle');
     const { snap } = await expectMatchesReference('phase7');
-    expect(snap.phase).toBe(7);
+    expect(snap.mr.k0).toBe(7);
     expect(snap.pixelsBase64).not.toBe(before.pixelsBase64);
     expect(log.errors).toEqual([]);
   });

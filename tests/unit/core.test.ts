@@ -7,9 +7,10 @@ import {
   renderPixel,
   renderReference,
   sampleTrilinear,
-  type ReferenceParams,
+  type ReferenceScene,
 } from '../../app/shared/render/cpuRaycast.ts';
 import { buildLut } from '../../app/shared/render/lut.ts';
+import { defaultVolumeConfig, volumeMaterialParams } from '../../app/shared/render/volumeParams.ts';
 
 describe('sha256', () => {
   it('the pure fallback equals node:crypto and WebCrypto at block-boundary sizes', async () => {
@@ -80,7 +81,7 @@ describe('CPU reference ray integral', () => {
   // A 4×4×4 volume filling a 40 mm cube at the origin (10 mm voxels), seen from +z.
   const dims = [4, 4, 4] as const;
   const worldToTex = [1 / 40, 0, 0, 0.5, 0, 1 / 40, 0, 0.5, 0, 0, 1 / 40, 0.5, 0, 0, 0, 1];
-  const orthoLike = (camZ: number): Pick<ReferenceParams, 'invViewProj' | 'cameraPosition'> => {
+  const orthoLike = (camZ: number): Pick<ReferenceScene, 'invViewProj' | 'cameraPosition'> => {
     // Perspective camera at (0, 0, camZ) looking down −z, 2·atan(0.5) field of view, aspect 1.
     const n = 1,
       f = 1000;
@@ -108,20 +109,31 @@ describe('CPU reference ray integral', () => {
       cameraPosition: [0, 0, camZ],
     };
   };
-  const base = (volume: Uint8Array, lut: Uint8Array, camZ = 200): ReferenceParams => ({
-    width: 9,
-    height: 9,
-    ...orthoLike(camZ),
-    worldToTex,
-    volume,
-    dims,
-    lut,
-    stepMm: 0.5,
-    refStepMm: 1,
-    maxSteps: 4096,
-    brightness: 1,
-    background: [0, 0, 0],
-  });
+  /** MR channel only (no shading, no skipping); the volume's MR values in the R component. */
+  const base = (volume: Uint8Array, lut: Uint8Array, camZ = 200): ReferenceScene => {
+    const config = defaultVolumeConfig();
+    for (const id of ['us', 'laa', 'myo', 'rav'] as const) config.channels[id].visible = false;
+    config.shading = false;
+    config.skipping = false;
+    config.stepMm = 0.5;
+    config.maxSteps = 4096;
+    const rows = new Uint8Array(5 * 256 * 4);
+    rows.set(lut, 0);
+    const mr0 = new Uint8Array(volume.length * 4);
+    volume.forEach((v, i) => (mr0[i * 4] = v));
+    return {
+      width: 9,
+      height: 9,
+      ...orthoLike(camZ),
+      worldToTex,
+      mrDims: dims,
+      mr0,
+      lut: rows,
+      params: volumeMaterialParams(config, { hasUltrasound: false }),
+      refStepMm: 1,
+      background: [0, 0, 0],
+    };
+  };
 
   it('a uniform volume integrates to the closed form 1 − (1 − α)^(L / ref)', () => {
     const lut = buildLut([

@@ -1,34 +1,48 @@
 /**
- * Float64 CPU reference of the volume ray integral in shaders/volume.frag.glsl: same ray–box
- * intersection, sample positions, trilinear sampling (clamp to edge), LUT lookup with linear
- * filtering, opacity correction and front-to-back compositing with early termination.
- * It is the oracle for the GPU image tests and, later, the accuracy-versus-time tables.
+ * Float64 CPU reference of shaders/volume.frag.glsl: same ray–box intersection, crop and clip
+ * planes, sample positions (and jitter hash), trilinear sampling (clamp to edge), per-channel
+ * LUT lookup with linear filtering, fusion, Phong shading from central differences, opacity
+ * correction and front-to-back compositing with early termination. Empty-space skipping is not
+ * modelled: by construction it must not change the image, and the tests hold the GPU to that.
+ * It is the oracle for the GPU image tests and the accuracy-versus-time tables.
  */
 import { transformDirection, transformPoint, type Mat4, type Vec3 } from '../math/mat4.ts';
+import { CHANNEL_IDS, LUT_ROW, type VolumeParams } from './volumeParams.ts';
 
-export interface ReferenceParams {
+export type Dims = readonly [number, number, number];
+
+export interface ReferenceScene {
   width: number;
   height: number;
   /** Inverse of projection · view, row-major. */
   invViewProj: Mat4;
   cameraPosition: Vec3;
+  /** MR world → MR texture. */
   worldToTex: Mat4;
-  volume: Uint8Array;
-  dims: readonly [number, number, number];
-  /** 256 × 4 RGBA8 entries. */
+  mrDims: Dims;
+  /** RGBA8 texels (MR, LAA, MYO, RAV) of phase k and, with interpolation, k + 1. */
+  mr0: Uint8Array;
+  mr1?: Uint8Array;
+  phaseFrac?: number;
+  worldToUsTex?: Mat4;
+  usDims?: Dims;
+  us0?: Uint8Array;
+  us1?: Uint8Array;
+  usFrac?: number;
+  /** 5 rows × 256 RGBA8 entries, rows in LUT_ROW order. */
   lut: Uint8Array;
-  stepMm: number;
+  params: VolumeParams;
   refStepMm: number;
-  maxSteps: number;
-  brightness: number;
   background: Vec3;
 }
 
-/** Trilinear sample of a uint8 volume at texture coordinates p, as GL_LINEAR with CLAMP_TO_EDGE. */
+/** Trilinear sample of component `c` of an interleaved uint8 volume, GL_LINEAR + CLAMP_TO_EDGE. */
 export function sampleTrilinear(
   vol: Uint8Array,
-  dims: readonly [number, number, number],
+  dims: Dims,
   p: Vec3,
+  components = 1,
+  c = 0,
 ): number {
   const [nx, ny, nz] = dims;
   const u = Math.min(Math.max(p[0] * nx - 0.5, 0), nx - 1);
@@ -43,7 +57,7 @@ export function sampleTrilinear(
   const fx = u - i0,
     fy = v - j0,
     fz = w - k0;
-  const at = (i: number, j: number, k: number) => vol[(k * ny + j) * nx + i]!;
+  const at = (i: number, j: number, k: number) => vol[((k * ny + j) * nx + i) * components + c]!;
   const c00 = at(i0, j0, k0) * (1 - fx) + at(i1, j0, k0) * fx;
   const c10 = at(i0, j1, k0) * (1 - fx) + at(i1, j1, k0) * fx;
   const c01 = at(i0, j0, k1) * (1 - fx) + at(i1, j0, k1) * fx;
@@ -54,76 +68,45 @@ export function sampleTrilinear(
 }
 
 /** LUT lookup with linear filtering between entries, as the GPU samples the LUT texture. */
-export function classify(lut: Uint8Array, value: number, out: number[]): void {
+export function classify(lut: Uint8Array, row: number, value: number, out: number[]): void {
   const x = Math.min(Math.max(value, 0), 1) * 255;
   const i0 = Math.floor(x),
     i1 = Math.min(i0 + 1, 255),
     f = x - i0;
-  for (let c = 0; c < 4; c++) out[c] = (lut[i0 * 4 + c]! * (1 - f) + lut[i1 * 4 + c]! * f) / 255;
+  const base = row * 256 * 4;
+  for (let c = 0; c < 4; c++)
+    out[c] = (lut[base + i0 * 4 + c]! * (1 - f) + lut[base + i1 * 4 + c]! * f) / 255;
 }
 
-/** Entry/exit distances of a ray with the unit box (x > y when it misses), as intersectUnitBox. */
-export function intersectUnitBox(o: Vec3, d: Vec3): [number, number] {
+/** Entry/exit distances of a ray with the box [lo, hi] (x > y when it misses), as intersectBox. */
+export function intersectBox(
+  o: Vec3,
+  d: Vec3,
+  lo: Vec3 = [0, 0, 0],
+  hi: Vec3 = [1, 1, 1],
+): [number, number] {
   let tMin = -Infinity,
     tMax = Infinity;
   for (let a = 0; a < 3; a++) {
     const dir = Math.abs(d[a]!) < 1e-30 ? 1e-30 : d[a]!;
-    const t0 = (0 - o[a]!) / dir,
-      t1 = (1 - o[a]!) / dir;
+    const t0 = (lo[a]! - o[a]!) / dir,
+      t1 = (hi[a]! - o[a]!) / dir;
     tMin = Math.max(tMin, Math.min(t0, t1));
     tMax = Math.min(tMax, Math.max(t0, t1));
   }
   return [tMin, tMax];
 }
 
-/** Colour of one pixel (x, y from the bottom-left, GL convention), RGBA in [0, 1]. */
-export function renderPixel(
-  p: ReferenceParams,
-  x: number,
-  y: number,
-): [number, number, number, number] {
-  const ndcX = ((x + 0.5) / p.width) * 2 - 1;
-  const ndcY = ((y + 0.5) / p.height) * 2 - 1;
-  const far = unproject(p.invViewProj, ndcX, ndcY, 1);
-  const c = p.cameraPosition;
-  const dw = [far[0] - c[0], far[1] - c[1], far[2] - c[2]];
-  const len = Math.hypot(dw[0]!, dw[1]!, dw[2]!);
-  const dirWorld: Vec3 = [dw[0]! / len, dw[1]! / len, dw[2]! / len];
-  const o = transformPoint(p.worldToTex, c);
-  const d = transformDirection(p.worldToTex, dirWorld);
-  const [t0, tFar] = intersectUnitBox(o, d);
-  const tNear = Math.max(t0, 0);
-  let r = 0,
-    g = 0,
-    b = 0,
-    a = 0;
-  const s = [0, 0, 0, 0];
-  if (tNear < tFar) {
-    const exponent = p.stepMm / p.refStepMm;
-    for (let i = 0; i < p.maxSteps; i++) {
-      const t = tNear + (i + 0.5) * p.stepMm;
-      if (t >= tFar) break;
-      const v = sampleTrilinear(p.volume, p.dims, [
-        o[0] + d[0] * t,
-        o[1] + d[1] * t,
-        o[2] + d[2] * t,
-      ]);
-      classify(p.lut, v, s);
-      const alpha = 1 - Math.pow(1 - Math.min(1, Math.max(0, s[3]!)), exponent);
-      const w = (1 - a) * alpha;
-      r += w * s[0]! * p.brightness;
-      g += w * s[1]! * p.brightness;
-      b += w * s[2]! * p.brightness;
-      a += w;
-      if (a >= 0.99) break;
-    }
-  }
-  return [
-    r + (1 - a) * p.background[0],
-    g + (1 - a) * p.background[1],
-    b + (1 - a) * p.background[2],
-    1,
-  ];
+/** The jitter hash of the shader, in uint32 arithmetic. */
+export function jitterOffset(px: number, py: number, seed: number): number {
+  let h =
+    (Math.imul(px, 1664525) + Math.imul(py, 22695477) + Math.imul(seed, 2654435761 | 0)) >>> 0;
+  h = (h ^ (h >>> 16)) >>> 0;
+  h = Math.imul(h, 0x7feb352d) >>> 0;
+  h = (h ^ (h >>> 15)) >>> 0;
+  h = Math.imul(h, 0x846ca68b) >>> 0;
+  h = (h ^ (h >>> 16)) >>> 0;
+  return (h >>> 8) / 16777216;
 }
 
 function unproject(inv: Mat4, x: number, y: number, z: number): [number, number, number] {
@@ -134,14 +117,170 @@ function unproject(inv: Mat4, x: number, y: number, z: number): [number, number,
   return [X / W, Y / W, Z / W];
 }
 
-/** Whole image, rows from the bottom (as gl.readPixels returns them), RGBA8. */
-export function renderReference(p: ReferenceParams): Uint8Array {
-  const out = new Uint8Array(p.width * p.height * 4);
-  for (let y = 0; y < p.height; y++)
-    for (let x = 0; x < p.width; x++) {
-      const px = renderPixel(p, x, y);
-      for (let c = 0; c < 4; c++)
-        out[(y * p.width + x) * 4 + c] = Math.round(Math.min(1, Math.max(0, px[c]!)) * 255);
+/** Colour of one pixel (x, y from the bottom-left, GL convention), RGBA in [0, 1]. */
+export function renderPixel(
+  s: ReferenceScene,
+  x: number,
+  y: number,
+): [number, number, number, number] {
+  const { defines: D, uniforms: U } = s.params;
+  const has = (k: string) => k in D;
+  const mrGrid = has('CH_MR') || has('CH_LAA') || has('CH_MYO') || has('CH_RAV');
+  const interp = has('USE_TEMPORAL_INTERP');
+  const far = unproject(
+    s.invViewProj,
+    ((x + 0.5) / s.width) * 2 - 1,
+    ((y + 0.5) / s.height) * 2 - 1,
+    1,
+  );
+  const c = s.cameraPosition;
+  const len = Math.hypot(far[0] - c[0], far[1] - c[1], far[2] - c[2]);
+  const dw: Vec3 = [(far[0] - c[0]) / len, (far[1] - c[1]) / len, (far[2] - c[2]) / len];
+  const o = transformPoint(s.worldToTex, c);
+  const d = transformDirection(s.worldToTex, dw);
+  const uo = s.worldToUsTex ? transformPoint(s.worldToUsTex, c) : [0, 0, 0];
+  const ud = s.worldToUsTex ? transformDirection(s.worldToUsTex, dw) : [0, 0, 0];
+  let [tNear, tFar] = intersectBox(
+    o,
+    d,
+    U.uCropMin.map((v) => Math.max(v, 0)) as unknown as Vec3,
+    U.uCropMax.map((v) => Math.min(v, 1)) as unknown as Vec3,
+  );
+  for (const pl of U.uClipPlanes) {
+    const f0 = pl[0] * c[0] + pl[1] * c[1] + pl[2] * c[2] + pl[3];
+    const fd = pl[0] * dw[0] + pl[1] * dw[1] + pl[2] * dw[2];
+    if (Math.abs(fd) < 1e-12) {
+      if (f0 < 0) [tNear, tFar] = [1, 0];
+    } else if (fd > 0) tNear = Math.max(tNear, -f0 / fd);
+    else tFar = Math.min(tFar, -f0 / fd);
+  }
+  tNear = Math.max(tNear, 0);
+  const offset = has('USE_JITTER') ? jitterOffset(x, y, U.uJitterSeed) : 0.5;
+  const frac = s.phaseFrac ?? 0,
+    ufrac = s.usFrac ?? 0;
+  const mr = (p: Vec3, comp: number, phase0Only = false) => {
+    const a = sampleTrilinear(s.mr0, s.mrDims, p, 4, comp);
+    return interp && !phase0Only
+      ? a + (sampleTrilinear(s.mr1!, s.mrDims, p, 4, comp) - a) * frac
+      : a;
+  };
+  const us = (q: Vec3) => {
+    if (q.some((v) => v < 0 || v > 1)) return 0;
+    const a = sampleTrilinear(s.us0!, s.usDims!, q);
+    return interp ? a + (sampleTrilinear(s.us1!, s.usDims!, q) - a) * ufrac : a;
+  };
+  const lutOut = [0, 0, 0, 0];
+  const exponent = U.uStepMm / s.refStepMm;
+  const [ka, kd, ks, shin] = U.uPhong;
+  let r = 0,
+    g = 0,
+    b = 0,
+    a = 0;
+  if (tNear < tFar) {
+    for (let i = 0; i < U.uMaxSteps; i++) {
+      const t = tNear + (i + offset) * U.uStepMm;
+      if (t >= tFar) break;
+      const p: Vec3 = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
+      const q: Vec3 = [uo[0]! + ud[0]! * t, uo[1]! + ud[1]! * t, uo[2]! + ud[2]! * t];
+      let sr = 0,
+        sg = 0,
+        sb = 0,
+        wSum = 0;
+      const fuse = (value: number, id: (typeof CHANNEL_IDS)[number]) => {
+        const row = LUT_ROW[id];
+        classify(s.lut, row, value, lutOut);
+        const w = U.uBlend[row]! * lutOut[3]!;
+        const k = U.uBrightness[row]!;
+        sr += w * k * lutOut[0]!;
+        sg += w * k * lutOut[1]!;
+        sb += w * k * lutOut[2]!;
+        wSum += w;
+      };
+      if (has('CH_MR')) fuse(mr(p, 0), 'mr');
+      if (has('CH_LAA')) fuse(mr(p, 1), 'laa');
+      if (has('CH_MYO')) fuse(mr(p, 2), 'myo');
+      if (has('CH_RAV')) fuse(mr(p, 3), 'rav');
+      if (has('CH_US')) fuse(us(q), 'us');
+      const alpha = Math.min(wSum, 1);
+      let cr = wSum > 0 ? sr / wSum : 0,
+        cg = wSum > 0 ? sg / wSum : 0,
+        cb = wSum > 0 ? sb / wSum : 0;
+      if (has('USE_SHADING') && alpha > 0) {
+        const dims = mrGrid ? s.mrDims : s.usDims!;
+        const h = [1 / dims[0], 1 / dims[1], 1 / dims[2]];
+        const f = mrGrid ? (pp: Vec3) => mr(pp, 0, true) : us;
+        const base = mrGrid ? p : q;
+        const gt = [0, 1, 2].map((ax) => {
+          const plus = [...base] as [number, number, number],
+            minus = [...base] as [number, number, number];
+          plus[ax]! += h[ax]!;
+          minus[ax]! -= h[ax]!;
+          return (f(plus) - f(minus)) / (2 * h[ax]!);
+        });
+        const m = mrGrid ? s.worldToTex : s.worldToUsTex!;
+        // transpose(J) · gradTex, J = the 3×3 block of world→texture.
+        const gw = [0, 1, 2].map(
+          (col) => m[col]! * gt[0]! + m[4 + col]! * gt[1]! + m[8 + col]! * gt[2]!,
+        );
+        const gl = Math.hypot(gw[0]!, gw[1]!, gw[2]!);
+        if (!(gl > 1e-8)) {
+          cr *= ka + kd;
+          cg *= ka + kd;
+          cb *= ka + kd;
+        } else {
+          const ndl = Math.abs(-(gw[0]! * dw[0] + gw[1]! * dw[1] + gw[2]! * dw[2]) / gl);
+          const spec = ks * Math.pow(Math.max(2 * ndl * ndl - 1, 0), shin);
+          const lit = ka + kd * ndl;
+          cr = cr * lit + spec;
+          cg = cg * lit + spec;
+          cb = cb * lit + spec;
+        }
+      }
+      const ca = 1 - Math.pow(1 - Math.min(1, Math.max(0, alpha)), exponent);
+      const w = (1 - a) * ca;
+      r += w * cr;
+      g += w * cg;
+      b += w * cb;
+      a += w;
+      if (a >= 0.99) break;
     }
+  }
+  return [
+    r + (1 - a) * s.background[0],
+    g + (1 - a) * s.background[1],
+    b + (1 - a) * s.background[2],
+    1,
+  ];
+}
+
+/** Whole image, rows from the bottom (as gl.readPixels returns them), RGBA8. */
+export function renderReference(s: ReferenceScene): Uint8Array {
+  const out = new Uint8Array(s.width * s.height * 4);
+  for (let y = 0; y < s.height; y++)
+    for (let x = 0; x < s.width; x++) {
+      const px = renderPixel(s, x, y);
+      for (let c = 0; c < 4; c++)
+        out[(y * s.width + x) * 4 + c] = Math.round(Math.min(1, Math.max(0, px[c]!)) * 255);
+    }
+  return out;
+}
+
+/** Interleave the four MR-grid channels of one phase into RGBA8 texels (one fetch per sample). */
+export function packMrGrid(
+  mr: Uint8Array,
+  laa: Uint8Array,
+  myo: Uint8Array,
+  rav: Uint8Array,
+): Uint8Array {
+  const n = mr.length;
+  if (laa.length !== n || myo.length !== n || rav.length !== n)
+    throw new Error('MR-grid channels differ in size');
+  const out = new Uint8Array(n * 4);
+  for (let i = 0, j = 0; i < n; i++, j += 4) {
+    out[j] = mr[i]!;
+    out[j + 1] = laa[i]!;
+    out[j + 2] = myo[i]!;
+    out[j + 3] = rav[i]!;
+  }
   return out;
 }

@@ -1,0 +1,165 @@
+/**
+ * Discrete rendering options become #defines (a change recompiles; what is off costs nothing);
+ * continuous ones become uniforms. volumeMaterialParams is pure and is the one place that
+ * decides both, for the GPU material and the CPU reference alike.
+ */
+export const CHANNEL_IDS = ['mr', 'us', 'laa', 'myo', 'rav'] as const;
+export type ChannelId = (typeof CHANNEL_IDS)[number];
+/** Row of each channel in the lookup-table texture (and index in uBlend / uBrightness). */
+export const LUT_ROW: Record<ChannelId, number> = { mr: 0, us: 1, laa: 2, myo: 3, rav: 4 };
+export const MAX_CLIP_PLANES = 6;
+
+export interface ChannelSettings {
+  visible: boolean;
+  /** Opacity weight in the fusion, 0–1. */
+  blend: number;
+  /** Colour gain, 0–4. */
+  brightness: number;
+}
+
+export interface VolumeConfig {
+  channels: Record<ChannelId, ChannelSettings>;
+  shading: boolean;
+  temporalInterpolation: boolean;
+  jitter: boolean;
+  skipping: boolean;
+  /** World-space planes [nx, ny, nz, d]; a point p is kept where n·p + d ≥ 0. */
+  clipPlanes: [number, number, number, number][];
+  /** Box crop in MR texture coordinates. */
+  crop: { min: [number, number, number]; max: [number, number, number] };
+  stepMm: number;
+  maxSteps: number;
+  phong: { ambient: number; diffuse: number; specular: number; shininess: number };
+  jitterSeed: number;
+  /** Bench instrumentation: output counts of texture reads instead of colour. */
+  countFetches?: boolean;
+}
+
+export interface VolumeParams {
+  defines: Record<string, string>;
+  uniforms: {
+    uBlend: number[];
+    uBrightness: number[];
+    uStepMm: number;
+    uMaxSteps: number;
+    uPhong: [number, number, number, number];
+    uClipPlanes: [number, number, number, number][];
+    uCropMin: [number, number, number];
+    uCropMax: [number, number, number];
+    uJitterSeed: number;
+  };
+}
+
+export function defaultVolumeConfig(): VolumeConfig {
+  const ch = (visible: boolean, blend = 1, brightness = 1): ChannelSettings => ({
+    visible,
+    blend,
+    brightness,
+  });
+  return {
+    channels: {
+      mr: ch(true),
+      us: ch(false, 0.6),
+      laa: ch(true, 0.8),
+      myo: ch(true, 0.8),
+      rav: ch(true, 0.8),
+    },
+    shading: true,
+    temporalInterpolation: false,
+    jitter: false,
+    skipping: true,
+    clipPlanes: [],
+    crop: { min: [0, 0, 0], max: [1, 1, 1] },
+    stepMm: 0.75,
+    maxSteps: 2048,
+    phong: { ambient: 0.35, diffuse: 0.75, specular: 0.25, shininess: 24 },
+    jitterSeed: 1,
+  };
+}
+
+function check(ok: boolean, what: string): void {
+  if (!ok) throw new RangeError(`invalid render setting: ${what}`);
+}
+const finite = (v: number) => typeof v === 'number' && Number.isFinite(v);
+
+export function volumeMaterialParams(
+  c: VolumeConfig,
+  opts: { hasUltrasound: boolean },
+): VolumeParams {
+  const defines: Record<string, string> = {};
+  for (const id of CHANNEL_IDS) {
+    const s = c.channels[id];
+    check(finite(s.blend) && s.blend >= 0 && s.blend <= 1, `${id}.blend must be in [0, 1]`);
+    check(
+      finite(s.brightness) && s.brightness >= 0 && s.brightness <= 4,
+      `${id}.brightness must be in [0, 4]`,
+    );
+    if (s.visible && s.blend > 0 && (id !== 'us' || opts.hasUltrasound))
+      defines[`CH_${id.toUpperCase()}`] = '';
+  }
+  check(finite(c.stepMm) && c.stepMm >= 0.01 && c.stepMm <= 50, 'stepMm must be in [0.01, 50] mm');
+  check(
+    Number.isInteger(c.maxSteps) && c.maxSteps >= 1 && c.maxSteps <= 16384,
+    'maxSteps must be an integer in [1, 16384]',
+  );
+  check(c.clipPlanes.length <= MAX_CLIP_PLANES, `at most ${MAX_CLIP_PLANES} clipping planes`);
+  const planes = c.clipPlanes.map((p, i) => {
+    check(p.length === 4 && p.every(finite), `clip plane ${i} must be 4 finite numbers`);
+    const len = Math.hypot(p[0], p[1], p[2]);
+    check(len > 1e-9, `clip plane ${i} needs a non-zero normal`);
+    return [p[0] / len, p[1] / len, p[2] / len, p[3] / len] as [number, number, number, number];
+  });
+  const lo = c.crop.min.map((v) => Math.min(1, Math.max(0, v))) as [number, number, number];
+  const hi = c.crop.max.map((v) => Math.min(1, Math.max(0, v))) as [number, number, number];
+  check([...c.crop.min, ...c.crop.max].every(finite), 'crop box must be finite');
+  const { ambient, diffuse, specular, shininess } = c.phong;
+  check(
+    [ambient, diffuse, specular].every((v) => finite(v) && v >= 0 && v <= 2) &&
+      finite(shininess) &&
+      shininess >= 1 &&
+      shininess <= 256,
+    'Phong factors out of range',
+  );
+  check(
+    Number.isInteger(c.jitterSeed) && c.jitterSeed >= 0 && c.jitterSeed < 2 ** 32,
+    'jitterSeed must be a 32-bit unsigned integer',
+  );
+
+  if (c.shading) defines.USE_SHADING = '';
+  if (c.temporalInterpolation) defines.USE_TEMPORAL_INTERP = '';
+  if (c.jitter) defines.USE_JITTER = '';
+  if (c.skipping) defines.USE_SKIPPING = '';
+  if (c.countFetches) defines.COUNT_FETCHES = '';
+  defines.NUM_CLIP_PLANES = String(planes.length);
+
+  return {
+    defines,
+    uniforms: {
+      uBlend: CHANNEL_IDS.map((id) => c.channels[id].blend),
+      uBrightness: CHANNEL_IDS.map((id) => c.channels[id].brightness),
+      uStepMm: c.stepMm,
+      uMaxSteps: c.maxSteps,
+      uPhong: [ambient, diffuse, specular, shininess],
+      uClipPlanes: planes,
+      uCropMin: lo,
+      uCropMax: hi,
+      uJitterSeed: c.jitterSeed >>> 0,
+    },
+  };
+}
+
+/** Stable key of a define set: equal keys share one compiled program. */
+export function definesKey(defines: Record<string, string>): string {
+  return Object.keys(defines)
+    .sort()
+    .map((k) => (defines[k] ? `${k}=${defines[k]}` : k))
+    .join(';');
+}
+
+/** Quality presets: the step as a fraction of the finest voxel spacing. */
+export const QUALITY_PRESETS = {
+  interactive: { stepVoxels: 1.5 },
+  standard: { stepVoxels: 0.5 },
+  reference: { stepVoxels: 0.125 },
+} as const;
+export type QualityPreset = keyof typeof QUALITY_PRESETS;

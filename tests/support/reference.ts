@@ -1,0 +1,80 @@
+/** Build the CPU reference scene for a page snapshot from the study on disk (same bytes the GPU got). */
+import type { Study } from '../../app/shared/study/reader.ts';
+import {
+  packMrGrid,
+  renderReference,
+  type ReferenceScene,
+} from '../../app/shared/render/cpuRaycast.ts';
+import type { VolumeParams } from '../../app/shared/render/volumeParams.ts';
+import type { PhasePair } from '../../app/shared/render/playback.ts';
+
+export interface Snapshot {
+  width: number;
+  height: number;
+  pixelsBase64: string;
+  invViewProj: number[];
+  cameraPosition: [number, number, number];
+  worldToTex: number[];
+  worldToUsTex: number[] | null;
+  params: VolumeParams;
+  refStepMm: number;
+  background: [number, number, number];
+  lut: number[];
+  mr: PhasePair;
+  us: PhasePair | null;
+  renderer: string;
+}
+
+const cache = new Map<string, Promise<Uint8Array>>();
+function cached(key: string, f: () => Promise<Uint8Array>) {
+  if (!cache.has(key)) cache.set(key, f());
+  return cache.get(key)!;
+}
+
+export async function mrTexels(study: Study, phase: number): Promise<Uint8Array> {
+  return cached(`${study.location}/mr/${phase}`, async () => {
+    const [a, b, c, d] = await Promise.all(
+      ['mr', 'laa', 'myo', 'rav'].map((id) => study.loadChunk(id, phase)),
+    );
+    return packMrGrid(a!, b!, c!, d!);
+  });
+}
+
+export async function referenceScene(study: Study, snap: Snapshot): Promise<ReferenceScene> {
+  const m = study.manifest;
+  const mrGrid = m.grids[m.modalities.mr!.grid]!;
+  const usGrid = m.modalities.us ? m.grids[m.modalities.us.grid]! : undefined;
+  const scene: ReferenceScene = {
+    width: snap.width,
+    height: snap.height,
+    invViewProj: snap.invViewProj,
+    cameraPosition: snap.cameraPosition,
+    worldToTex: snap.worldToTex,
+    mrDims: mrGrid.dims,
+    mr0: await mrTexels(study, snap.mr.k0),
+    mr1: await mrTexels(study, snap.mr.k1),
+    phaseFrac: snap.mr.frac,
+    lut: Uint8Array.from(snap.lut),
+    params: snap.params,
+    refStepMm: snap.refStepMm,
+    background: snap.background,
+  };
+  if (snap.us && usGrid && snap.worldToUsTex) {
+    Object.assign(scene, {
+      worldToUsTex: snap.worldToUsTex,
+      usDims: usGrid.dims,
+      us0: await cached(`${study.location}/us/${snap.us.k0}`, () =>
+        study.loadChunk('us', snap.us!.k0),
+      ),
+      us1: await cached(`${study.location}/us/${snap.us.k1}`, () =>
+        study.loadChunk('us', snap.us!.k1),
+      ),
+      usFrac: snap.us.frac,
+    });
+  }
+  return scene;
+}
+
+export async function referenceImage(study: Study, snap: Snapshot): Promise<Uint8Array> {
+  return renderReference(await referenceScene(study, snap));
+}
