@@ -14,6 +14,9 @@ precision highp sampler3D;
 #if defined(CH_MR) || defined(CH_LAA) || defined(CH_MYO) || defined(CH_RAV)
 #define USE_MR_GRID
 #endif
+#if defined(USE_SHADING) && !defined(USE_MR_GRID) && !defined(CH_US)
+#undef USE_SHADING // nothing to shade: no channel is on
+#endif
 
 #ifdef COUNT_FETCHES
 float gFetches = 0.0;

@@ -76,6 +76,7 @@ const probe = {
   snapshot: () => null as unknown,
   configure: (_patch: unknown) => undefined as unknown,
   setCamera: (_pose: unknown) => undefined as unknown,
+  compileVariants: (_sets: Record<string, string>[]) => [] as { defines: string; log: string }[],
 };
 (window as unknown as { __atrium: typeof probe }).__atrium = probe;
 
@@ -84,6 +85,7 @@ async function boot() {
   viewer.on('frame', (id) => (probe.frame = id));
   viewer.on('shaderError', showError);
   probe.uploads = () => ({ bytes: viewer.uploads.bytes, calls: viewer.uploads.calls });
+  probe.compileVariants = (sets) => viewer.compileVariants(sets);
 
   setStatus('Loading study…');
   let study: Study;

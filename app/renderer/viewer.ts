@@ -44,6 +44,8 @@ export interface Viewer {
   setAnimator(fn: (() => void) | null): void;
   /** Draw now (synchronously) and return the frame id. */
   renderNow(): number;
+  /** Compile the volume program for each define set; returns the failures (test of every variant). */
+  compileVariants(defineSets: Record<string, string>[]): { defines: string; log: string }[];
   on<K extends keyof ViewerEvents>(event: K, fn: ViewerEvents[K]): () => void;
   readonly frameId: number;
 }
@@ -233,6 +235,48 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
       if (!fn) requestRender();
     },
     renderNow,
+    compileVariants(defineSets) {
+      const failures: { defines: string; log: string }[] = [];
+      const tmpScene = new THREE.Scene();
+      let lastLog = '';
+      const previous = renderer.debug.onShaderError;
+      renderer.debug.onShaderError = (gl, program, vs, fs) => {
+        lastLog = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)]
+          .filter(Boolean)
+          .join('\n');
+      };
+      try {
+        for (const defines of defineSets) {
+          const mat = material.clone();
+          mat.defines = { ...defines };
+          const probeMesh = new THREE.Mesh(mesh.geometry, mat);
+          probeMesh.matrixAutoUpdate = false;
+          probeMesh.matrix.copy(mesh.matrix);
+          tmpScene.add(probeMesh);
+          lastLog = '';
+          renderer.compile(tmpScene, camera);
+          const program = (
+            renderer.properties.get(mat) as {
+              currentProgram?: { diagnostics?: { runnable: boolean }; getUniforms(): unknown };
+            }
+          ).currentProgram;
+          program?.getUniforms(); // three checks compile and link status on first use
+          if (lastLog || !program || program.diagnostics?.runnable === false)
+            failures.push({
+              defines: Object.keys(defines).sort().join(' '),
+              log: annotateShaderLog(
+                lastLog || 'no program',
+                material.name.replace(/^volume\(|\)$/g, '').split(','),
+              ),
+            });
+          tmpScene.remove(probeMesh);
+          mat.dispose();
+        }
+      } finally {
+        renderer.debug.onShaderError = previous;
+      }
+      return failures;
+    },
     on(event, fn) {
       listeners[event].add(fn as never);
       return () => listeners[event].delete(fn as never);
