@@ -24,14 +24,20 @@ export interface StaticServer {
   close(): Promise<void>;
 }
 
+/**
+ * `studyDir` is served at /study/; `studiesRoot`, if given, serves each of its sub-folders at
+ * /studies/<name>/ (tests open several studies from one server).
+ */
 export async function startStaticServer(opts: {
   webRoot: string;
   studyDir?: string;
+  studiesRoot?: string;
   host?: string;
   port?: number;
 }): Promise<StaticServer> {
   const webRoot = resolve(opts.webRoot);
   const studyRoot = opts.studyDir ? resolve(opts.studyDir) : undefined;
+  const studiesRoot = opts.studiesRoot ? resolve(opts.studiesRoot) : undefined;
   const server: Server = createServer(async (req, res) => {
     try {
       if (req.method !== 'GET' && req.method !== 'HEAD') {
@@ -45,6 +51,10 @@ export async function startStaticServer(opts: {
         if (!studyRoot) return void res.writeHead(404).end('no study configured');
         root = studyRoot;
         path = path.slice('/study'.length);
+      } else if (path.startsWith('/studies/')) {
+        if (!studiesRoot) return void res.writeHead(404).end('no studies configured');
+        root = studiesRoot;
+        path = path.slice('/studies'.length);
       }
       if (path.endsWith('/')) path += 'index.html';
       const file = resolve(root, `.${path}`);

@@ -18,6 +18,7 @@ import {
   lutPresetNames,
   presetPoints,
   type LutChoice,
+  type LutPoint,
 } from '../shared/render/lut.ts';
 import { worldToTex } from '../shared/render/volumeGeometry.ts';
 import {
@@ -77,6 +78,10 @@ const probe = {
   configure: (_patch: unknown) => undefined as unknown,
   setCamera: (_pose: unknown) => undefined as unknown,
   compileVariants: (_sets: Record<string, string>[]) => [] as { defines: string; log: string }[],
+  /** Counts of NaN / ±Inf / out-of-[0, 1] values in a float render of the current view. */
+  nonFinite: () => ({ nan: 0, inf: 0, outOfRange: 0, pixels: 0 }),
+  /** Float render reduced to counts, for benches: channel sums and per-pixel values. */
+  renderFloat: (): Float32Array => new Float32Array(0),
 };
 (window as unknown as { __atrium: typeof probe }).__atrium = probe;
 
@@ -86,6 +91,19 @@ async function boot() {
   viewer.on('shaderError', showError);
   probe.uploads = () => ({ bytes: viewer.uploads.bytes, calls: viewer.uploads.calls });
   probe.compileVariants = (sets) => viewer.compileVariants(sets);
+  probe.renderFloat = () => viewer.renderFloat();
+  probe.nonFinite = () => {
+    const f = viewer.renderFloat();
+    let nan = 0,
+      inf = 0,
+      outOfRange = 0;
+    for (const v of f) {
+      if (Number.isNaN(v)) nan++;
+      else if (!Number.isFinite(v)) inf++;
+      else if (v < 0 || v > 4) outOfRange++;
+    }
+    return { nan, inf, outOfRange, pixels: f.length / 4 };
+  };
 
   setStatus('Loading study…');
   let study: Study;
@@ -112,22 +130,27 @@ async function boot() {
     mode: 'cyclic',
   };
   let quality: QualityPreset = 'standard';
+  /** Test/bench overrides: explicit control points per channel and an explicit step. */
+  const customLuts: Partial<Record<ChannelId, LutPoint[]>> = {};
+  let stepOverrideMm: number | null = null;
   let interacting = false;
   let residency: Residency | undefined;
 
   const minSpacing = () => Math.min(...m.grids[m.modalities.mr!.grid]!.spacing);
+  const points = (id: ChannelId) => customLuts[id] ?? presetPoints(id, luts[id]);
   const lutRows = () =>
     buildLutRows({
-      mr: presetPoints('mr', luts.mr),
-      us: presetPoints('us', luts.us),
-      laa: presetPoints('laa', luts.laa),
-      myo: presetPoints('myo', luts.myo),
-      rav: presetPoints('rav', luts.rav),
+      mr: points('mr'),
+      us: points('us'),
+      laa: points('laa'),
+      myo: points('myo'),
+      rav: points('rav'),
     });
   let lutRgba = lutRows();
 
   function applyConfig() {
     config.stepMm =
+      stepOverrideMm ??
       QUALITY_PRESETS[interacting ? 'interactive' : quality].stepVoxels * minSpacing();
     const p = volumeMaterialParams(config, { hasUltrasound: hasUs });
     viewer.setParams(p);
@@ -384,11 +407,18 @@ async function boot() {
     const p = patch as Partial<VolumeConfig> & {
       quality?: QualityPreset;
       luts?: Partial<LutChoice>;
+      lutPoints?: Partial<Record<ChannelId, LutPoint[] | null>>;
+      stepMm?: number | null;
       position?: number;
     };
-    const { quality: q, luts: l, position, ...rest } = p;
+    const { quality: q, luts: l, lutPoints, stepMm, position, ...rest } = p;
     Object.assign(config, rest);
     if (q) quality = q;
+    if (stepMm !== undefined) stepOverrideMm = stepMm;
+    for (const [id, pts] of Object.entries(lutPoints ?? {})) {
+      if (pts) customLuts[id as ChannelId] = pts;
+      else delete customLuts[id as ChannelId];
+    }
     if (l) Object.assign(luts, l);
     applyLuts();
     applyConfig();

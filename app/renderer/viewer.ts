@@ -44,6 +44,8 @@ export interface Viewer {
   setAnimator(fn: (() => void) | null): void;
   /** Draw now (synchronously) and return the frame id. */
   renderNow(): number;
+  /** Render into a float target and return RGBA floats (bottom row first): NaN and Inf survive. */
+  renderFloat(): Float32Array;
   /** Compile the volume program for each define set; returns the failures (test of every variant). */
   compileVariants(defineSets: Record<string, string>[]): { defines: string; log: string }[];
   on<K extends keyof ViewerEvents>(event: K, fn: ViewerEvents[K]): () => void;
@@ -144,8 +146,10 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     const dist = (radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2))) * 0.85;
     camera.up.set(0, 0, 1); // superior up
     camera.position.set(center[0], center[1] - dist, center[2]); // anterior view (LPS: −y is anterior)
-    camera.near = Math.max(0.5, dist - radius * 1.5);
-    camera.far = dist + radius * 2;
+    // No depth test is used, so a small near plane costs nothing and never cuts into the volume
+    // when the user orbits close or flies inside.
+    camera.near = 0.5;
+    camera.far = dist + radius * 4;
     camera.updateProjectionMatrix();
     controls.target.set(...center);
     controls.update();
@@ -235,6 +239,25 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
       if (!fn) requestRender();
     },
     renderNow,
+    renderFloat() {
+      const size = renderer.getDrawingBufferSize(new THREE.Vector2());
+      const target = new THREE.WebGLRenderTarget(size.x, size.y, {
+        type: THREE.FloatType,
+        format: THREE.RGBAFormat,
+        depthBuffer: false,
+      });
+      try {
+        camera.updateMatrixWorld();
+        renderer.setRenderTarget(target);
+        renderer.render(scene, camera);
+        const out = new Float32Array(size.x * size.y * 4);
+        renderer.readRenderTargetPixels(target, 0, 0, size.x, size.y, out);
+        return out;
+      } finally {
+        renderer.setRenderTarget(null);
+        target.dispose();
+      }
+    },
     compileVariants(defineSets) {
       const failures: { defines: string; log: string }[] = [];
       const tmpScene = new THREE.Scene();

@@ -10,14 +10,11 @@ export function toMatrix4(m: Mat4): THREE.Matrix4 {
   return new THREE.Matrix4().set(...(m.slice(0, 16) as Parameters<THREE.Matrix4['set']>));
 }
 
-export function createLutTexture(rows: number): THREE.DataTexture {
-  const tex = new THREE.DataTexture(
-    new Uint8Array(LUT_SIZE * rows * 4),
-    LUT_SIZE,
-    rows,
-    THREE.RGBAFormat,
-    THREE.UnsignedByteType,
-  );
+/** One layer per channel: linear filtering stays inside a channel's table. */
+export function createLutTexture(rows: number): THREE.DataArrayTexture {
+  const tex = new THREE.DataArrayTexture(new Uint8Array(LUT_SIZE * rows * 4), LUT_SIZE, 1, rows);
+  tex.format = THREE.RGBAFormat;
+  tex.type = THREE.UnsignedByteType;
   tex.minFilter = tex.magFilter = THREE.LinearFilter;
   tex.wrapS = tex.wrapT = THREE.ClampToEdgeWrapping;
   tex.generateMipmaps = false;
@@ -45,7 +42,7 @@ export function createVolumeTexture(
 
 export type VolumeMaterial = THREE.ShaderMaterial & { uniforms: Record<string, THREE.IUniform> };
 
-export function createVolumeMaterial(lut: THREE.DataTexture): VolumeMaterial {
+export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMaterial {
   const { vertex, fragment } = volumeShaders();
   const uniforms: Record<string, THREE.IUniform> = {
     uMrGrid0: { value: null },

@@ -1,6 +1,7 @@
-// Lookup tables: 256 RGBA entries per channel, one row per channel (MR, US, LAA, MYO, RAV),
-// linearly filtered. Blend and brightness factors per channel, in the same order.
-uniform sampler2D uLut;
+// Lookup tables: 256 RGBA entries per channel, one layer of a 2D array texture per channel
+// (MR, US, LAA, MYO, RAV), linearly filtered within a layer only, so one channel's table never
+// bleeds into another's. Blend and brightness factors per channel, in the same order.
+uniform highp sampler2DArray uLut;
 uniform float uBlend[5];
 uniform float uBrightness[5];
 #define ROW_MR 0
@@ -11,7 +12,7 @@ uniform float uBrightness[5];
 
 vec4 classify(float value, int row) {
   LUT_READ();
-  return texture(uLut, vec2((value * 255.0 + 0.5) / 256.0, (float(row) + 0.5) / 5.0));
+  return texture(uLut, vec3((value * 255.0 + 0.5) / 256.0, 0.5, float(row)));
 }
 
 // Fusion of the channels at one sample (the seed paper's Eq. 1 in this form): each channel c
