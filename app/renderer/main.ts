@@ -10,6 +10,7 @@ import { fetchSource } from './fetchSource.ts';
 import { startResidency, type Residency } from './residency.ts';
 import { checkbox, el, range, section, select } from './ui/dom.ts';
 import { createEcgStrip } from './ui/ecgStrip.ts';
+import { createLutEditor, type LutEditor } from './ui/lutEditor.ts';
 import { openStudy, type Study } from '../shared/study/reader.ts';
 import { StudyError } from '../shared/study/schema.ts';
 import {
@@ -82,6 +83,10 @@ const probe = {
   nonFinite: () => ({ nan: 0, inf: 0, outOfRange: 0, pixels: 0 }),
   /** Float render reduced to counts, for benches: channel sums and per-pixel values. */
   renderFloat: (): Float32Array => new Float32Array(0),
+  /** Bench: draw n frames synchronously (each finished by a 1-pixel read), ms per frame. */
+  timeFrames: (_n: number, _mode: 'static' | 'dynamic' | 'each-phase') => [] as number[],
+  /** Bench: play for ms of wall time; frames drawn and bytes uploaded meanwhile. */
+  playFor: (_ms: number) => Promise.resolve({ frames: 0, uploadBytes: 0, uploadCalls: 0 }),
 };
 (window as unknown as { __atrium: typeof probe }).__atrium = probe;
 
@@ -92,6 +97,42 @@ async function boot() {
   probe.uploads = () => ({ bytes: viewer.uploads.bytes, calls: viewer.uploads.calls });
   probe.compileVariants = (sets) => viewer.compileVariants(sets);
   probe.renderFloat = () => viewer.renderFloat();
+  probe.timeFrames = (n, mode) => {
+    const gl = viewer.renderer.getContext();
+    const px = new Uint8Array(4);
+    const times: number[] = [];
+    const start = currentPosition();
+    const draw = () => {
+      viewer.renderNow();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    };
+    for (let i = 0; i < n; i++) {
+      // 'dynamic': a new phase every frame, as while beating. 'each-phase': the same phases, but
+      // each drawn once untimed first, so the timed frame is a still one of that phase.
+      if (mode !== 'static') showPosition((start + (i + 1) * 1.37) % mrTimes.length);
+      if (mode === 'each-phase') draw();
+      const t0 = performance.now();
+      viewer.renderNow();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      times.push(performance.now() - t0);
+    }
+    return times;
+  };
+  probe.playFor = (ms) =>
+    new Promise((done) => {
+      const before = { ...probe.uploads() };
+      const f0 = probe.frame;
+      setPlaying(true);
+      setTimeout(() => {
+        setPlaying(false);
+        const after = probe.uploads();
+        done({
+          frames: probe.frame - f0,
+          uploadBytes: after.bytes - before.bytes,
+          uploadCalls: after.calls - before.calls,
+        });
+      }, ms);
+    });
   probe.nonFinite = () => {
     const f = viewer.renderFloat();
     let nan = 0,
@@ -204,20 +245,28 @@ async function boot() {
 
   // ---- panel ----
   const panel = $('panel');
+  const editors: Partial<Record<ChannelId, LutEditor>> = {};
   const channelSections = CHANNEL_IDS.filter((id) => id !== 'us' || hasUs).map((id) => {
     const s = config.channels[id];
     const name = CHANNEL_NAMES[id];
+    const editor = createLutEditor(name, (pts) => {
+      customLuts[id] = pts;
+      applyLuts();
+    });
+    editor.setPoints(points(id));
+    editors[id] = editor;
     return el(
       'fieldset',
       {},
       el('legend', {}, name),
       checkbox(`Show ${name}`, s.visible, (v) => ((s.visible = v), applyConfig())).root,
-      select(
-        `${name} lookup table`,
-        lutPresetNames(id),
-        luts[id],
-        (v) => ((luts[id] = v as never), applyLuts()),
-      ).root,
+      select(`${name} lookup table`, lutPresetNames(id), luts[id], (v) => {
+        luts[id] = v as never;
+        delete customLuts[id]; // a preset replaces the edited table
+        editor.setPoints(points(id));
+        applyLuts();
+      }).root,
+      editor.root,
       range(`${name} blend`, 0, 1, 0.05, s.blend, (v) => ((s.blend = v), applyConfig())).root,
       range(
         `${name} brightness`,
@@ -359,6 +408,8 @@ async function boot() {
       );
       if (!firstShown && res.mr[0] && (!hasUs || res.us[0])) {
         firstShown = true;
+        for (const [id, ed] of Object.entries(editors))
+          ed.setHistogram(histogram(res, id as ChannelId));
         viewer.setResidency(res);
         applyConfig();
         applyLuts();
@@ -457,6 +508,22 @@ async function boot() {
     ),
   );
   if (!probe.error) probe.allResident = true;
+}
+
+/** 256-bin histogram of a channel at phase 0 (what the user shapes the table over). */
+function histogram(r: Residency, id: ChannelId): Uint32Array | null {
+  const h = new Uint32Array(256);
+  if (id === 'us') {
+    const d = r.usData[0];
+    if (!d) return null;
+    for (const v of d) h[v]!++;
+    return h;
+  }
+  const d = r.mrData[0];
+  if (!d) return null;
+  const c = { mr: 0, laa: 1, myo: 2, rav: 3 }[id];
+  for (let i = c; i < d.length; i += 4) h[d[i]!]!++;
+  return h;
 }
 
 function rendererInfo(gl: WebGLRenderingContext | WebGL2RenderingContext): string {

@@ -1,0 +1,97 @@
+/** Shared bits of the benchmarks: environment record, tables, a small SVG line plot. */
+import { cpus, totalmem, platform, release } from 'node:os';
+
+export function environment(browserVersion: string, renderer: string) {
+  return {
+    machine: `${cpus()[0]?.model ?? 'unknown CPU'} × ${cpus().length}, ${(totalmem() / 2 ** 30).toFixed(0)} GiB, ${platform()} ${release()}`,
+    browser: `Chromium ${browserVersion} (headless, playwright-core)`,
+    renderer,
+    node: process.version,
+    date: new Date().toISOString(),
+  };
+}
+
+export function table(headers: string[], rows: (string | number)[][]): string {
+  const fmt = (v: string | number) =>
+    typeof v === 'number' ? (Number.isInteger(v) ? String(v) : v.toFixed(v < 10 ? 3 : 1)) : v;
+  return [
+    `| ${headers.join(' | ')} |`,
+    `|${headers.map(() => '---').join('|')}|`,
+    ...rows.map((r) => `| ${r.map(fmt).join(' | ')} |`),
+  ].join('\n');
+}
+
+export interface Series {
+  name: string;
+  points: { x: number; y: number; label?: string }[];
+  color: string;
+}
+
+/** A log-x line plot as standalone SVG (no dependencies). */
+export function linePlot(
+  title: string,
+  xLabel: string,
+  yLabel: string,
+  series: Series[],
+  opts: { logX?: boolean } = {},
+): string {
+  const W = 640,
+    H = 400,
+    L = 70,
+    R = 20,
+    T = 40,
+    B = 60;
+  const all = series.flatMap((s) => s.points);
+  const fx = (x: number) => (opts.logX ? Math.log10(x) : x);
+  const xs = all.map((p) => fx(p.x)),
+    ys = all.map((p) => p.y);
+  const x0 = Math.min(...xs),
+    x1 = Math.max(...xs),
+    y0 = 0,
+    y1 = Math.max(...ys) * 1.1 || 1;
+  const px = (x: number) => L + ((fx(x) - x0) / (x1 - x0 || 1)) * (W - L - R);
+  const py = (y: number) => H - B - ((y - y0) / (y1 - y0)) * (H - T - B);
+  const out = [
+    `<svg xmlns="http://www.w3.org/2000/svg" width="${W}" height="${H}" font-family="sans-serif" font-size="12">`,
+    `<rect width="${W}" height="${H}" fill="white"/>`,
+    `<text x="${W / 2}" y="22" text-anchor="middle" font-size="15">${title}</text>`,
+  ];
+  out.push(
+    `<line x1="${L}" y1="${H - B}" x2="${W - R}" y2="${H - B}" stroke="black"/><line x1="${L}" y1="${T}" x2="${L}" y2="${H - B}" stroke="black"/>`,
+  );
+  for (let i = 0; i <= 5; i++) {
+    const y = y0 + ((y1 - y0) * i) / 5;
+    out.push(
+      `<text x="${L - 6}" y="${py(y) + 4}" text-anchor="end">${y.toFixed(2)}</text><line x1="${L}" y1="${py(y)}" x2="${W - R}" y2="${py(y)}" stroke="#eee"/>`,
+    );
+  }
+  const ticks = [...new Set(all.map((p) => p.x))].sort((a, b) => a - b);
+  for (const t of ticks)
+    out.push(
+      `<text x="${px(t)}" y="${H - B + 16}" text-anchor="middle">${t.toFixed(t < 10 ? 1 : 0)}</text>`,
+    );
+  out.push(`<text x="${(L + W - R) / 2}" y="${H - 18}" text-anchor="middle">${xLabel}</text>`);
+  out.push(
+    `<text transform="translate(18 ${(T + H - B) / 2}) rotate(-90)" text-anchor="middle">${yLabel}</text>`,
+  );
+  series.forEach((s, k) => {
+    const pts = [...s.points].sort((a, b) => a.x - b.x);
+    out.push(
+      `<polyline fill="none" stroke="${s.color}" stroke-width="2" points="${pts.map((p) => `${px(p.x)},${py(p.y)}`).join(' ')}"/>`,
+    );
+    for (const p of pts)
+      out.push(
+        `<circle cx="${px(p.x)}" cy="${py(p.y)}" r="3.5" fill="${s.color}"/>${p.label ? `<text x="${px(p.x) + 5}" y="${py(p.y) - 6}" fill="${s.color}">${p.label}</text>` : ''}`,
+      );
+    out.push(
+      `<rect x="${W - R - 190}" y="${T + 4 + k * 18}" width="12" height="12" fill="${s.color}"/><text x="${W - R - 172}" y="${T + 14 + k * 18}">${s.name}</text>`,
+    );
+  });
+  out.push('</svg>');
+  return out.join('\n');
+}
+
+export const median = (a: number[]) => {
+  const s = [...a].sort((x, y) => x - y);
+  return s.length % 2 ? s[(s.length - 1) / 2]! : (s[s.length / 2 - 1]! + s[s.length / 2]!) / 2;
+};

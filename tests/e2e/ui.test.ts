@@ -1,0 +1,111 @@
+/** Playback, keyboard and the lookup-table editor, driven through accessible controls. */
+import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { Browser, Page } from 'playwright-core';
+import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+
+let server: StaticServer, browser: Browser, page: Page, log: PageLog;
+type Probe = {
+  frame: number;
+  mr: { k0: number };
+  uploads(): { bytes: number; calls: number };
+  snapshot(): { lut: number[]; pixelsBase64: string };
+};
+const snapshot = () =>
+  page.evaluate(() => (window as unknown as { __atrium: Probe }).__atrium.snapshot());
+
+beforeAll(async () => {
+  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
+  browser = await launchChromium();
+  page = await browser.newPage({ viewport: { width: 900, height: 640 } });
+  log = watchConsole(page);
+  await page.goto(`${server.url}?dpr=1`);
+  expect((await waitForApp(page)).ready).toBe(true);
+  await page.waitForFunction(
+    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
+    null,
+    { timeout: 120_000 },
+  );
+});
+afterAll(async () => {
+  await browser?.close();
+  await server?.close();
+});
+
+const get = () =>
+  page.evaluate(() => {
+    const a = (window as unknown as { __atrium: Probe }).__atrium;
+    return { frame: a.frame, k0: a.mr.k0, uploads: a.uploads() };
+  });
+
+describe('playback and controls', () => {
+  it('every control has an accessible name', async () => {
+    const unnamed = await page.evaluate(() =>
+      [...document.querySelectorAll('input, select, button, [role="slider"]')]
+        .filter(
+          (e) =>
+            !(
+              (e as HTMLInputElement).labels?.length ||
+              e.getAttribute('aria-label') ||
+              (e.tagName === 'BUTTON' && e.textContent?.trim())
+            ),
+        )
+        .map((e) => e.outerHTML.slice(0, 80)),
+    );
+    expect(unnamed).toEqual([]);
+  });
+
+  it('space plays the heart without uploading a byte, and pauses again', async () => {
+    const before = await get();
+    await page.locator('canvas').first().focus();
+    await page.keyboard.press('Space');
+    await expect
+      .poll(() => page.getByRole('button', { name: 'Pause' }).getAttribute('aria-pressed'))
+      .toBe('true');
+    await page.waitForFunction(
+      (f) => (window as unknown as { __atrium: Probe }).__atrium.frame >= f + 12,
+      before.frame,
+      { timeout: 60_000 },
+    );
+    const after = await get();
+    expect(after.uploads.bytes).toBe(before.uploads.bytes); // all phases resident: playback only rebinds
+    await page.keyboard.press('Space');
+    await expect
+      .poll(() => page.getByRole('button', { name: 'Play' }).getAttribute('aria-pressed'))
+      .toBe('false');
+  });
+
+  it('arrow keys step through the phases, wrapping', async () => {
+    await page.getByLabel('Phase', { exact: true }).fill('0');
+    await page.locator('canvas').first().focus();
+    await page.keyboard.press('ArrowLeft');
+    await expect.poll(async () => (await get()).k0).toBe(19);
+    await page.keyboard.press('ArrowRight');
+    await page.keyboard.press('ArrowRight');
+    await expect.poll(async () => (await get()).k0).toBe(1);
+  });
+
+  it('the lookup-table editor changes the table and the image', async () => {
+    const before = await snapshot();
+    const point = page.getByRole('slider', { name: 'MR opacity point 4' });
+    await point.focus();
+    for (let i = 0; i < 10; i++) await point.press('Shift+ArrowUp');
+    const after = await snapshot();
+    expect(after.lut.slice(0, 1024)).not.toEqual(before.lut.slice(0, 1024));
+    expect(after.lut.slice(1024)).toEqual(before.lut.slice(1024)); // other channels untouched
+    expect(after.pixelsBase64).not.toBe(before.pixelsBase64);
+    // Choosing a preset replaces the edited table.
+    await page.getByLabel('MR lookup table').selectOption('blood pool');
+    expect((await snapshot()).lut.slice(0, 1024)).toEqual(before.lut.slice(0, 1024));
+  });
+
+  it('hiding channels and changing blend re-renders without errors', async () => {
+    const a = (await snapshot()).pixelsBase64;
+    await page.getByLabel('Show Right atrium + ventricle').uncheck();
+    await page.getByLabel('Left atrium + aorta blend').fill('0.2');
+    const b = (await snapshot()).pixelsBase64;
+    expect(b).not.toBe(a);
+    await page.getByLabel('Show Right atrium + ventricle').check();
+    expect(log.errors).toEqual([]);
+  });
+});
