@@ -7,7 +7,6 @@
  */
 import { mkdirSync, writeFileSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
-import type { Page } from 'playwright-core';
 import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp } from '../support/browser.ts';
