@@ -5,7 +5,7 @@
  * the float64 CPU reference by the end-to-end tests), in 8-bit units: per pixel the largest
  * channel difference.
  */
-import { mkdirSync, writeFileSync } from 'node:fs';
+import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
@@ -393,6 +393,49 @@ const md = [
   '',
 ].join('\n');
 writeFileSync('docs/bench/render.md', md);
+
+// The README's summary is rewritten from this run, so its numbers are always ones a bench printed.
+const summary = [
+  '<!-- bench:render (written by npm run bench:render) -->',
+  `Measured by \`npm run bench:render\` on ${env.machine}, ${env.browser}, ${env.renderer}; canvas ${result.view.canvas.join('×')}.`,
+  '',
+  table(
+    ['measure', 'result', 'target'],
+    [
+      [
+        'standard preset: mean error vs reference',
+        `${standard.meanError.toFixed(3)}/255`,
+        '≤ 1/255',
+      ],
+      [
+        'standard preset: speed-up over the reference preset',
+        `${result.standardPreset.speedupOverReference.toFixed(2)}×`,
+        '≥ 3×',
+      ],
+      ['beating fps / still fps', result.dynamicOverStatic.toFixed(2), '≥ 0.95'],
+      ['bytes uploaded in 10 s of playback', String(play.uploadBytes), '0'],
+      [
+        '3D-texture reads per sample, unshaded / shaded',
+        `${unshaded.fetchesPerSample.toFixed(2)} / ${base.fetches.toFixed(2)}`,
+        '≤ 2 / ≤ 4',
+      ],
+      ['samples taken / samples in the box', base.sampleRatio.toFixed(3), '≤ 0.33'],
+      [
+        'brightness change when the step doubles',
+        `${(stepDoublingBrightnessChange * 100).toFixed(2)} %`,
+        '< 1 %',
+      ],
+    ],
+  ),
+  '',
+  '![accuracy versus time](docs/bench/render.svg)',
+  '',
+  'Full tables: [docs/bench/render.md](docs/bench/render.md); fields: [docs/bench/README.md](docs/bench/README.md).',
+  '<!-- /bench:render -->',
+].join('\n');
+const readme = readFileSync('README.md', 'utf8');
+const marked = /<!-- bench:render[\s\S]*?<!-- \/bench:render -->/;
+if (marked.test(readme)) writeFileSync('README.md', readme.replace(marked, summary));
 process.stdout.write(md + '\n');
 await browser.close();
 await server.close();
