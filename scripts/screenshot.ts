@@ -14,6 +14,25 @@ try {
   await page.goto(`${server.url}?dpr=1`);
   const state = await waitForApp(page);
   if (!state.ready) throw new Error(state.error ?? 'not ready');
+  await page.waitForFunction(
+    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
+    null,
+    { timeout: 300_000 },
+  );
+  // A left anterior oblique view, the chambers enhanced by their masks.
+  await page.evaluate(() =>
+    (window as unknown as { __atrium: { setCamera(p: unknown): void } }).__atrium.setCamera({
+      position: [330, -520, 180],
+      target: [5, 8, 5],
+      up: [0, 0, 1],
+      fov: 30,
+      near: 0.5,
+      far: 3000,
+    }),
+  );
+  await page.evaluate(() =>
+    (window as unknown as { __atrium: { snapshot(): unknown } }).__atrium.snapshot(),
+  );
   await page.screenshot({ path: 'docs/screenshot.png' });
   process.stdout.write('wrote docs/screenshot.png\n');
 } finally {
