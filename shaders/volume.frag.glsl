@@ -3,6 +3,7 @@
 //   CH_MR CH_LAA CH_MYO CH_RAV  channels on the MR grid (one RGBA8 texel: MR, LAA, MYO, RAV)
 //   CH_US                        ultrasound, on its own grid through the registration
 //   USE_TEMPORAL_INTERP USE_SHADING USE_JITTER USE_SKIPPING NUM_CLIP_PLANES COUNT_FETCHES
+//   USE_OCCLUDER                 the virtual septal occluder, composited at its true depth
 precision highp float;
 precision highp int;
 precision highp sampler3D;
@@ -77,6 +78,7 @@ float usValue(vec3 q) {
 #endif
 #endif
 #include <shading_pars_fragment>
+#include <occluder_pars_fragment>
 
 #ifdef USE_SKIPPING
 uniform sampler3D uOccupancy;        // one R8 texel per block: non-zero = may contribute
@@ -104,6 +106,11 @@ void main() {
   float offset = 0.5;
 #endif
   vec4 accum = vec4(0.0);
+#ifdef USE_OCCLUDER
+  // The device first: volume samples behind its (opaque) surface are never fetched.
+  float tHit = raymarchOccluder(cameraPosition, dirWorld);
+  if (tHit >= 0.0) tFar = min(tFar, tHit);
+#endif
   float samplesTaken = 0.0;
   float samplesInBox = tNear < tFar ? min(float(uMaxSteps), max(0.0, ceil((tFar - tNear) / uStepMm - offset))) : 0.0;
 #ifdef USE_SKIPPING
@@ -180,6 +187,17 @@ void main() {
       if (accum.a >= 0.99) break; // early ray termination
     }
   }
+#ifdef USE_OCCLUDER
+  // The volume in front of the device blends over it (the seed's Algorithm 1).
+  if (tHit >= 0.0 && accum.a < 0.99) {
+    vec3 n = occluderNormal(cameraPosition + dirWorld * tHit);
+    float ndl = abs(dot(n, dirWorld));
+    float spec = pow(max(2.0 * ndl * ndl - 1.0, 0.0), 40.0);
+    vec3 surface = uOccColor * uOccBrightness * (0.3 + 0.7 * ndl) + 0.35 * spec;
+    accum.rgb += (1.0 - accum.a) * surface;
+    accum.a = 1.0;
+  }
+#endif
 #ifdef COUNT_FETCHES
   outColor = vec4(gFetches, gLutReads, samplesTaken, samplesInBox);
 #else

@@ -10,6 +10,9 @@ import { fetchSource } from './fetchSource.ts';
 import { startResidency, type Residency } from './residency.ts';
 import { checkbox, el, range, section, select } from './ui/dom.ts';
 import { createEcgStrip } from './ui/ecgStrip.ts';
+import { createOccluderPanel } from './ui/occluderPanel.ts';
+import { gridBounds } from '../shared/render/volumeGeometry.ts';
+import type { V3 } from '../shared/occluder/sdf.ts';
 import { createLutEditor, type LutEditor } from './ui/lutEditor.ts';
 import { openStudy, type Study } from '../shared/study/reader.ts';
 import { StudyError } from '../shared/study/schema.ts';
@@ -31,6 +34,7 @@ import {
   type ChannelId,
   type QualityPreset,
   type VolumeConfig,
+  type OccluderConfig,
 } from '../shared/render/volumeParams.ts';
 import {
   cycleTime,
@@ -332,6 +336,25 @@ async function boot() {
     applyConfig();
   });
   panel.append(section('Clipping', addClip, clearClip, clipCount, clipOffset.root, ...cropInputs));
+  // The device starts at the centre of the MR volume, its axis along +x (patient left: roughly
+  // right atrium → left atrium); the user moves it onto the defect.
+  const home = () => ({
+    position: gridBounds(m.grids[m.modalities.mr!.grid]!).center as V3,
+    axis: [1, 0, 0] as V3,
+  });
+  config.occluder.pose.position = [...home().position];
+  const occluderPanel = createOccluderPanel(config.occluder, home, () => applyConfig());
+  panel.append(occluderPanel.root);
+  viewer.renderer.domElement.addEventListener('click', (e) => {
+    const rect = viewer.renderer.domElement.getBoundingClientRect();
+    const ndc = new THREE.Vector2(
+      ((e.clientX - rect.left) / rect.width) * 2 - 1,
+      -((e.clientY - rect.top) / rect.height) * 2 + 1,
+    );
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, viewer.camera);
+    occluderPanel.pick(ray.ray.origin.toArray() as V3, ray.ray.direction.toArray() as V3);
+  });
 
   // ---- playback bar ----
   const bar = $('playback');
@@ -385,6 +408,17 @@ async function boot() {
   document.addEventListener('keydown', (e) => {
     const t = e.target as HTMLElement;
     if (t.closest('input, select, textarea, button')) return;
+    const cam = viewer.camera;
+    const right = new THREE.Vector3().setFromMatrixColumn(cam.matrixWorld, 0).toArray() as V3;
+    const up = new THREE.Vector3().setFromMatrixColumn(cam.matrixWorld, 1).toArray() as V3;
+    const forward = new THREE.Vector3()
+      .setFromMatrixColumn(cam.matrixWorld, 2)
+      .negate()
+      .toArray() as V3;
+    if (occluderPanel.key(e, right, up, forward)) {
+      e.preventDefault();
+      return;
+    }
     if (e.key === ' ') {
       e.preventDefault();
       setPlaying(!playback.playing);
@@ -452,6 +486,7 @@ async function boot() {
       mr: probe.mr,
       us: probe.us,
       renderer: rendererInfo(gl),
+      pixelAngle: viewer.material.uniforms.uPixelAngle!.value as number,
     };
   };
   probe.configure = (patch) => {
@@ -463,7 +498,15 @@ async function boot() {
       position?: number;
     };
     const { quality: q, luts: l, lutPoints, stepMm, position, ...rest } = p;
-    Object.assign(config, rest);
+    const { occluder, ...others } = rest;
+    Object.assign(config, others);
+    if (occluder) {
+      const { pose, shape, ...flat } = occluder as Partial<OccluderConfig>;
+      Object.assign(config.occluder, flat);
+      if (pose) Object.assign(config.occluder.pose, pose);
+      if (shape) Object.assign(config.occluder.shape, shape);
+      occluderPanel.sync();
+    }
     if (q) quality = q;
     if (stepMm !== undefined) stepOverrideMm = stepMm;
     for (const [id, pts] of Object.entries(lutPoints ?? {})) {

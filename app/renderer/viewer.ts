@@ -92,6 +92,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
 
   const lut = createLutTexture(5);
   const material = createVolumeMaterial(lut);
+  const u = material.uniforms;
   const mesh = new THREE.Mesh(new THREE.BoxGeometry(1, 1, 1).translate(0.5, 0.5, 0.5), material);
   mesh.matrixAutoUpdate = false;
   mesh.frustumCulled = false;
@@ -117,6 +118,9 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
   function renderNow(): number {
     dirty = false;
     camera.updateMatrixWorld();
+    // Angle one pixel subtends: the occluder's hit threshold follows the pixel footprint.
+    u.uPixelAngle!.value =
+      THREE.MathUtils.degToRad(camera.fov) / Math.max(1, renderer.getContext().drawingBufferHeight);
     renderer.render(scene, camera);
     frameId++;
     emit('frame', frameId);
@@ -165,7 +169,6 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     return null;
   };
 
-  const u = material.uniforms;
   return {
     renderer,
     camera,

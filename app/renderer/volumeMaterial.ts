@@ -68,6 +68,17 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
     uCropMax: { value: new THREE.Vector3(1, 1, 1) },
     uClipPlanes: { value: [] as THREE.Vector4[] },
     uJitterSeed: { value: 1 },
+    uOccInvRot: { value: new THREE.Matrix3() },
+    uOccPos: { value: new THREE.Vector3() },
+    uOccScale: { value: 1 },
+    uOccDims: { value: new Array<number>(18).fill(0) },
+    uOccCable: { value: 1 },
+    uOccBound: { value: 1 },
+    uOccMaxSteps: { value: 96 },
+    uOccEpsilon: { value: 0.02 },
+    uPixelAngle: { value: 0.001 },
+    uOccColor: { value: new THREE.Color(0.78, 0.8, 0.84) },
+    uOccBrightness: { value: 1 },
   };
   const material = new THREE.ShaderMaterial({
     glslVersion: THREE.GLSL3,
@@ -99,4 +110,15 @@ export function applyVolumeParams(material: VolumeMaterial, p: VolumeParams): vo
   (u.uCropMax!.value as THREE.Vector3).set(...p.uniforms.uCropMax);
   u.uClipPlanes!.value = p.uniforms.uClipPlanes.map((q) => new THREE.Vector4(...q));
   u.uJitterSeed!.value = p.uniforms.uJitterSeed;
+  const o = p.uniforms.occluder;
+  (u.uOccInvRot!.value as THREE.Matrix3).set(...(o.uOccInvRot as Parameters<THREE.Matrix3['set']>));
+  (u.uOccPos!.value as THREE.Vector3).set(...o.uOccPos);
+  u.uOccScale!.value = o.uOccScale;
+  u.uOccDims!.value = o.uOccDims;
+  u.uOccCable!.value = o.uOccCable;
+  u.uOccBound!.value = o.uOccBound;
+  u.uOccMaxSteps!.value = o.uOccMaxSteps;
+  u.uOccEpsilon!.value = o.uOccEpsilon;
+  (u.uOccColor!.value as THREE.Color).setRGB(...o.uOccColor);
+  u.uOccBrightness!.value = o.uOccBrightness;
 }

@@ -23,6 +23,7 @@ export interface Snapshot {
   mr: PhasePair;
   us: PhasePair | null;
   renderer: string;
+  pixelAngle: number;
 }
 
 const cache = new Map<string, Promise<Uint8Array>>();
@@ -58,6 +59,7 @@ export async function referenceScene(study: Study, snap: Snapshot): Promise<Refe
     params: snap.params,
     refStepMm: snap.refStepMm,
     background: snap.background,
+    pixelAngle: snap.pixelAngle,
   };
   if (snap.us && usGrid && snap.worldToUsTex) {
     Object.assign(scene, {

@@ -112,11 +112,54 @@ export function occluderDimensions(s: OccluderShape) {
   };
 }
 
+/** Radius of a sphere about the waist centre (local, before scale) that holds the whole device. */
+export function occluderBoundRadius(s: OccluderShape): number {
+  const d = occluderDimensions(s);
+  const zMax = d.laHubCenter - 0.6 + 1.2 + 0.9;
+  const zMin = s.cableAttached ? d.cableCenter - d.cableHalf : d.screwCenter - d.screwHalf;
+  return Math.hypot(Math.max(d.laRadius, d.raRadius), Math.max(zMax, -zMin)) + d.smoothing + 1;
+}
+
 export type Part = 'laDisc' | 'raDisc' | 'waist' | 'hub' | 'screw' | 'cable';
+
+export type OccluderDimensions = ReturnType<typeof occluderDimensions>;
+
+/** The order of occluderDimensions() in the shader's uOccDims[18]. */
+export const DIMENSION_ORDER = [
+  'waistRadius',
+  'waistHalf',
+  'laRadius',
+  'raRadius',
+  'discHalf',
+  'laCenter',
+  'raCenter',
+  'hubRadius',
+  'hubHalf',
+  'hubCenter',
+  'laHubCenter',
+  'screwRadius',
+  'screwHalf',
+  'screwCenter',
+  'cableRadius',
+  'cableHalf',
+  'cableCenter',
+  'smoothing',
+] as const satisfies readonly (keyof OccluderDimensions)[];
+
+export function dimensionsFromArray(a: readonly number[]): OccluderDimensions {
+  return Object.fromEntries(DIMENSION_ORDER.map((k, i) => [k, a[i]!])) as OccluderDimensions;
+}
 
 /** Distances to each part in the local frame (for tests and picking). */
 export function partDistances(p: V3, s: OccluderShape): Record<Part, number> {
-  const d = occluderDimensions(s);
+  return partDistancesFromDims(p, occluderDimensions(s), s.cableAttached);
+}
+
+export function partDistancesFromDims(
+  p: V3,
+  d: OccluderDimensions,
+  cableAttached: boolean,
+): Record<Part, number> {
   const [x, y, z] = p;
   // The screw: a threaded stub, a cylinder with two thread rings, less a socket bore.
   const screwCore = sdCappedCylinder(x, y, z - d.screwCenter, d.screwRadius, d.screwHalf);
@@ -145,7 +188,7 @@ export function partDistances(p: V3, s: OccluderShape): Record<Part, number> {
       sdRoundCone(x, y, z - d.laHubCenter + 0.6, 1.2, 0.9, 1.2),
     ),
     screw,
-    cable: s.cableAttached
+    cable: cableAttached
       ? sdCappedCylinder(x, y, z - d.cableCenter, d.cableRadius, d.cableHalf)
       : Infinity,
   };
@@ -153,8 +196,11 @@ export function partDistances(p: V3, s: OccluderShape): Record<Part, number> {
 
 /** The whole device in its local frame. */
 export function occluderSdfLocal(p: V3, s: OccluderShape): number {
-  const d = occluderDimensions(s);
-  const q = partDistances(p, s);
+  return occluderSdfFromDims(p, occluderDimensions(s), s.cableAttached);
+}
+
+export function occluderSdfFromDims(p: V3, d: OccluderDimensions, cableAttached: boolean): number {
+  const q = partDistancesFromDims(p, d, cableAttached);
   const body = smoothUnion(smoothUnion(q.waist, q.laDisc, d.smoothing), q.raDisc, d.smoothing);
   return Math.min(body, q.hub, q.screw, q.cable);
 }
@@ -213,7 +259,8 @@ export interface Hit {
 
 /**
  * Sphere tracing along o + t·d (d unit) within [t0, t1], at most maxSteps, stopping when the
- * distance falls under eps(t) = epsilon · (1 + t · pixelAngle) — the pixel footprint grows with t.
+ * distance falls under eps(t) = max(epsilon, ½ · t · pixelAngle): half the pixel's footprint at
+ * that depth, so far surfaces converge in as few steps as near ones look sharp.
  */
 export function raymarchOccluder(
   o: V3,
@@ -231,7 +278,7 @@ export function raymarchOccluder(
     const p: V3 = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
     const dist = occluderSdf(p, pose, s);
     if (!Number.isFinite(dist)) return null;
-    if (dist < epsilon * (1 + t * pixelAngle)) return { t, point: p, steps: i + 1 };
+    if (dist < Math.max(epsilon, 0.5 * t * pixelAngle)) return { t, point: p, steps: i + 1 };
     t += dist;
   }
   return null;

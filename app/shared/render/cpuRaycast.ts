@@ -8,6 +8,7 @@
  */
 import { transformDirection, transformPoint, type Mat4, type Vec3 } from '../math/mat4.ts';
 import { CHANNEL_IDS, LUT_ROW, type VolumeParams } from './volumeParams.ts';
+import { dimensionsFromArray, occluderSdfFromDims } from '../occluder/sdf.ts';
 
 export type Dims = readonly [number, number, number];
 
@@ -34,6 +35,51 @@ export interface ReferenceScene {
   params: VolumeParams;
   refStepMm: number;
   background: Vec3;
+  /** Radians one pixel subtends (the occluder's hit threshold follows the pixel footprint). */
+  pixelAngle?: number;
+}
+
+/** The occluder's world SDF from the shader's uniforms (same numbers the GPU gets). */
+export function occluderFromUniforms(o: VolumeParams['uniforms']['occluder']): (p: Vec3) => number {
+  const dims = dimensionsFromArray(o.uOccDims);
+  const m = o.uOccInvRot;
+  const phi = Math.max(o.uOccScale, 1e-3);
+  const cable = o.uOccCable > 0.5;
+  return (p) => {
+    const x = p[0] - o.uOccPos[0],
+      y = p[1] - o.uOccPos[1],
+      z = p[2] - o.uOccPos[2];
+    const l: [number, number, number] = [
+      (m[0]! * x + m[1]! * y + m[2]! * z) / phi,
+      (m[3]! * x + m[4]! * y + m[5]! * z) / phi,
+      (m[6]! * x + m[7]! * y + m[8]! * z) / phi,
+    ];
+    return phi * occluderSdfFromDims(l, dims, cable);
+  };
+}
+
+/** The shader's raymarchOccluder: bounding sphere, then sphere tracing; -1 when it misses. */
+export function raymarchOccluderUniforms(
+  o: VolumeParams['uniforms']['occluder'],
+  sdf: (p: Vec3) => number,
+  c: Vec3,
+  d: Vec3,
+  pixelAngle: number,
+): number {
+  const oc = [c[0] - o.uOccPos[0], c[1] - o.uOccPos[1], c[2] - o.uOccPos[2]];
+  const b = oc[0]! * d[0] + oc[1]! * d[1] + oc[2]! * d[2];
+  const disc = b * b - (oc[0]! ** 2 + oc[1]! ** 2 + oc[2]! ** 2 - o.uOccBound * o.uOccBound);
+  if (disc < 0) return -1;
+  const sq = Math.sqrt(disc);
+  let t = Math.max(-b - sq, 0);
+  const t1 = -b + sq;
+  for (let i = 0; i < o.uOccMaxSteps; i++) {
+    if (t > t1) break;
+    const dist = sdf([c[0] + d[0] * t, c[1] + d[1] * t, c[2] + d[2] * t]);
+    if (dist < Math.max(o.uOccEpsilon, 0.5 * t * pixelAngle)) return t;
+    t += dist;
+  }
+  return -1;
 }
 
 /** Trilinear sample of component `c` of an interleaved uint8 volume, GL_LINEAR + CLAMP_TO_EDGE. */
@@ -155,6 +201,13 @@ export function renderPixel(
     else tFar = Math.min(tFar, -f0 / fd);
   }
   tNear = Math.max(tNear, 0);
+  let tHit = -1;
+  const occ = U.occluder;
+  const occSdf = has('USE_OCCLUDER') ? occluderFromUniforms(occ) : null;
+  if (occSdf) {
+    tHit = raymarchOccluderUniforms(occ, occSdf, c, dw, s.pixelAngle ?? 0);
+    if (tHit >= 0) tFar = Math.min(tFar, tHit);
+  }
   const offset = has('USE_JITTER') ? jitterOffset(x, y, U.uJitterSeed) : 0.5;
   const frac = s.phaseFrac ?? 0,
     ufrac = s.usFrac ?? 0;
@@ -244,6 +297,22 @@ export function renderPixel(
       a += w;
       if (a >= 0.99) break;
     }
+  }
+  if (occSdf && tHit >= 0 && a < 0.99) {
+    const p: Vec3 = [c[0] + dw[0] * tHit, c[1] + dw[1] * tHit, c[2] + dw[2] * tHit];
+    const h = 1e-3;
+    const gx = occSdf([p[0] + h, p[1], p[2]]) - occSdf([p[0] - h, p[1], p[2]]);
+    const gy = occSdf([p[0], p[1] + h, p[2]]) - occSdf([p[0], p[1] - h, p[2]]);
+    const gz = occSdf([p[0], p[1], p[2] + h]) - occSdf([p[0], p[1], p[2] - h]);
+    const l = Math.hypot(gx, gy, gz);
+    const n = l > 1e-12 ? [gx / l, gy / l, gz / l] : [0, 0, 1];
+    const ndl = Math.abs(n[0]! * dw[0] + n[1]! * dw[1] + n[2]! * dw[2]);
+    const spec = 0.35 * Math.pow(Math.max(2 * ndl * ndl - 1, 0), 40);
+    const k = occ.uOccBrightness * (0.3 + 0.7 * ndl);
+    r += (1 - a) * (occ.uOccColor[0] * k + spec);
+    g += (1 - a) * (occ.uOccColor[1] * k + spec);
+    b += (1 - a) * (occ.uOccColor[2] * k + spec);
+    a = 1;
   }
   return [
     r + (1 - a) * s.background[0],

@@ -3,6 +3,15 @@
  * continuous ones become uniforms. volumeMaterialParams is pure and is the one place that
  * decides both, for the GPU material and the CPU reference alike.
  */
+import {
+  DIMENSION_ORDER,
+  occluderBoundRadius,
+  occluderDimensions,
+  type OccluderPose,
+  type OccluderShape,
+} from '../occluder/sdf.ts';
+import { sizeForWaist } from '../occluder/catalogue.ts';
+
 export const CHANNEL_IDS = ['mr', 'us', 'laa', 'myo', 'rav'] as const;
 export type ChannelId = (typeof CHANNEL_IDS)[number];
 /** Row of each channel in the lookup-table texture (and index in uBlend / uBrightness). */
@@ -33,6 +42,36 @@ export interface VolumeConfig {
   jitterSeed: number;
   /** Bench instrumentation: output counts of texture reads instead of colour. */
   countFetches?: boolean;
+  occluder: OccluderConfig;
+}
+
+export interface OccluderConfig {
+  visible: boolean;
+  pose: OccluderPose;
+  shape: OccluderShape;
+  /** Sphere-tracing cap per ray. */
+  maxSteps: number;
+  /** Hit threshold near the camera, mm (far away, half the pixel footprint takes over). */
+  epsilonMm: number;
+  color: [number, number, number];
+  /** Surface brightness factor (the seed's brSur). */
+  brightness: number;
+}
+
+/** Rotation matrix (row-major, local → world) of a unit quaternion [x, y, z, w]. */
+export function quaternionToMatrix(q: readonly number[]): number[] {
+  const [x, y, z, w] = q as [number, number, number, number];
+  return [
+    1 - 2 * (y * y + z * z),
+    2 * (x * y - z * w),
+    2 * (x * z + y * w),
+    2 * (x * y + z * w),
+    1 - 2 * (x * x + z * z),
+    2 * (y * z - x * w),
+    2 * (x * z - y * w),
+    2 * (y * z + x * w),
+    1 - 2 * (x * x + y * y),
+  ];
 }
 
 export interface VolumeParams {
@@ -47,6 +86,18 @@ export interface VolumeParams {
     uCropMin: [number, number, number];
     uCropMax: [number, number, number];
     uJitterSeed: number;
+    occluder: {
+      uOccInvRot: number[]; // row-major 3×3, world → local
+      uOccPos: [number, number, number];
+      uOccScale: number;
+      uOccDims: number[];
+      uOccCable: number;
+      uOccBound: number;
+      uOccMaxSteps: number;
+      uOccEpsilon: number;
+      uOccColor: [number, number, number];
+      uOccBrightness: number;
+    };
   };
 }
 
@@ -74,6 +125,21 @@ export function defaultVolumeConfig(): VolumeConfig {
     maxSteps: 2048,
     phong: { ambient: 0.35, diffuse: 0.75, specular: 0.25, shininess: 24 },
     jitterSeed: 1,
+    occluder: {
+      visible: false,
+      pose: { position: [0, 0, 0], rotation: [0, 0, 0, 1], scale: 1 },
+      shape: {
+        size: sizeForWaist(20),
+        discThicknessMm: 2,
+        smoothingMm: 1.5,
+        cableAttached: true,
+        cableLengthMm: 70,
+      },
+      maxSteps: 96,
+      epsilonMm: 0.02,
+      color: [0.78, 0.8, 0.84],
+      brightness: 1,
+    },
   };
 }
 
@@ -125,6 +191,36 @@ export function volumeMaterialParams(
     'jitterSeed must be a 32-bit unsigned integer',
   );
 
+  const o = c.occluder;
+  check(o.pose.position.every(finite), 'occluder position must be finite');
+  const qn = Math.hypot(...o.pose.rotation);
+  check(
+    o.pose.rotation.every(finite) && qn > 1e-9,
+    'occluder rotation must be a non-zero finite quaternion',
+  );
+  check(
+    finite(o.pose.scale) && o.pose.scale >= 0 && o.pose.scale <= 1.5,
+    'occluder scale φ must be in [0, 1.5]',
+  );
+  check(
+    Number.isInteger(o.maxSteps) && o.maxSteps >= 1 && o.maxSteps <= 1024,
+    'occluder maxSteps must be an integer in [1, 1024]',
+  );
+  check(
+    finite(o.epsilonMm) && o.epsilonMm >= 1e-4 && o.epsilonMm <= 5,
+    'occluder epsilon must be in [1e-4, 5] mm',
+  );
+  check(
+    finite(o.brightness) &&
+      o.brightness >= 0 &&
+      o.brightness <= 4 &&
+      o.color.every((v) => finite(v) && v >= 0 && v <= 1),
+    'occluder colour/brightness out of range',
+  );
+  const dims = occluderDimensions(o.shape);
+  const q = o.pose.rotation.map((v) => v / qn);
+  const r = quaternionToMatrix(q);
+  if (o.visible) defines.USE_OCCLUDER = '';
   if (c.shading) defines.USE_SHADING = '';
   if (c.temporalInterpolation) defines.USE_TEMPORAL_INTERP = '';
   if (c.jitter) defines.USE_JITTER = '';
@@ -144,6 +240,18 @@ export function volumeMaterialParams(
       uCropMin: lo,
       uCropMax: hi,
       uJitterSeed: c.jitterSeed >>> 0,
+      occluder: {
+        uOccInvRot: [r[0]!, r[3]!, r[6]!, r[1]!, r[4]!, r[7]!, r[2]!, r[5]!, r[8]!], // transpose
+        uOccPos: [...o.pose.position],
+        uOccScale: o.pose.scale,
+        uOccDims: DIMENSION_ORDER.map((k) => dims[k]),
+        uOccCable: o.shape.cableAttached ? 1 : 0,
+        uOccBound: occluderBoundRadius(o.shape) * Math.max(o.pose.scale, 1e-3),
+        uOccMaxSteps: o.maxSteps,
+        uOccEpsilon: o.epsilonMm,
+        uOccColor: [...o.color],
+        uOccBrightness: o.brightness,
+      },
     },
   };
 }
