@@ -107,9 +107,11 @@ void main() {
 #endif
   vec4 accum = vec4(0.0);
 #ifdef USE_OCCLUDER
-  // The device first: volume samples behind its (opaque) surface are never fetched.
+  // The device first: volume samples behind an opaque device are never fetched; a translucent
+  // one (the seed's TransSurf) is composited in depth order among the samples.
   float tHit = raymarchOccluder(cameraPosition, dirWorld);
-  if (tHit >= 0.0) tFar = min(tFar, tHit);
+  bool surfaceDone = tHit < 0.0;
+  if (tHit >= 0.0 && uOccOpacity >= 1.0) tFar = min(tFar, tHit);
 #endif
   float samplesTaken = 0.0;
   float samplesInBox = tNear < tFar ? min(float(uMaxSteps), max(0.0, ceil((tFar - tNear) / uStepMm - offset))) : 0.0;
@@ -122,7 +124,13 @@ void main() {
     for (int iter = 0; iter < uMaxSteps; iter++) {
       if (i >= uMaxSteps) break;
       float t = tNear + (float(i) + offset) * uStepMm;
-      if (t >= tFar) break;
+            if (t >= tFar) break;
+#ifdef USE_OCCLUDER
+      if (!surfaceDone && t >= tHit) {
+        accum = compositeSurface(accum, cameraPosition + dirWorld * tHit, dirWorld);
+        surfaceDone = true;
+      }
+#endif
       vec3 p = origin + dir * t;
 #ifdef USE_SKIPPING
       ivec3 block = ivec3(floor(clamp(p, 0.0, 0.99999) * uBlocks));
@@ -189,14 +197,7 @@ void main() {
   }
 #ifdef USE_OCCLUDER
   // The volume in front of the device blends over it (the seed's Algorithm 1).
-  if (tHit >= 0.0 && accum.a < 0.99) {
-    vec3 n = occluderNormal(cameraPosition + dirWorld * tHit);
-    float ndl = abs(dot(n, dirWorld));
-    float spec = pow(max(2.0 * ndl * ndl - 1.0, 0.0), 40.0);
-    vec3 surface = uOccColor * uOccBrightness * (0.3 + 0.7 * ndl) + 0.35 * spec;
-    accum.rgb += (1.0 - accum.a) * surface;
-    accum.a = 1.0;
-  }
+    if (!surfaceDone && accum.a < 0.99) accum = compositeSurface(accum, cameraPosition + dirWorld * tHit, dirWorld);
 #endif
 #ifdef COUNT_FETCHES
   outColor = vec4(gFetches, gLutReads, samplesTaken, samplesInBox);

@@ -5,12 +5,15 @@
  * State is session-local here; the collaboration issue moves the document scope into a Y.Doc.
  */
 import * as THREE from 'three';
+import { TransformControls } from 'three/addons/controls/TransformControls.js';
 import { createViewer } from './viewer.ts';
 import { fetchSource } from './fetchSource.ts';
 import { startResidency, type Residency } from './residency.ts';
 import { checkbox, el, range, section, select } from './ui/dom.ts';
 import { createEcgStrip } from './ui/ecgStrip.ts';
 import { createOccluderPanel } from './ui/occluderPanel.ts';
+import { createCaliper } from './ui/caliper.ts';
+import { pickSurface, type ReferenceScene } from '../shared/render/cpuRaycast.ts';
 import { gridBounds } from '../shared/render/volumeGeometry.ts';
 import type { V3 } from '../shared/occluder/sdf.ts';
 import { createLutEditor, type LutEditor } from './ui/lutEditor.ts';
@@ -87,6 +90,9 @@ const probe = {
   nonFinite: () => ({ nan: 0, inf: 0, outOfRange: 0, pixels: 0 }),
   /** Float render reduced to counts, for benches: channel sums and per-pixel values. */
   renderFloat: (): Float32Array => new Float32Array(0),
+  caliper: () => ({ points: [] as readonly V3[], diameterMm: null as number | null }),
+  /** World point → page CSS pixels (tests click on anatomy they know the position of). */
+  project: (_p: V3): [number, number] => [0, 0],
   /** Bench: draw n frames synchronously (each finished by a 1-pixel read), ms per frame. */
   timeFrames: (_n: number, _mode: 'static' | 'dynamic' | 'each-phase') => [] as number[],
   /** Bench: play for ms of wall time; frames drawn and bytes uploaded meanwhile. */
@@ -343,10 +349,73 @@ async function boot() {
     axis: [1, 0, 0] as V3,
   });
   config.occluder.pose.position = [...home().position];
-  const occluderPanel = createOccluderPanel(config.occluder, home, () => applyConfig());
+  // The gizmo: three.js TransformControls on an anchor that mirrors the device pose.
+  const anchor = new THREE.Object3D();
+  viewer.scene.add(anchor);
+  const gizmo = new TransformControls(viewer.camera, viewer.renderer.domElement);
+  gizmo.attach(anchor);
+  gizmo.setSize(0.8);
+  const gizmoHelper = gizmo.getHelper();
+  viewer.scene.add(gizmoHelper);
+  const showGizmo = (on: boolean) => {
+    anchor.position.fromArray(config.occluder.pose.position);
+    anchor.quaternion.fromArray(config.occluder.pose.rotation);
+    gizmoHelper.visible = on && config.occluder.visible;
+    gizmo.enabled = gizmoHelper.visible;
+    viewer.requestRender();
+  };
+  gizmo.addEventListener(
+    'dragging-changed',
+    (e) => (viewer.controls.enabled = !(e as unknown as { value: boolean }).value),
+  );
+  gizmo.addEventListener('change', () => viewer.requestRender());
+  gizmo.addEventListener('objectChange', () => {
+    config.occluder.pose.position = anchor.position.toArray() as V3;
+    config.occluder.pose.rotation = anchor.quaternion.toArray() as [number, number, number, number];
+    occluderPanel.sync();
+    applyConfig();
+  });
+  const occluderPanel = createOccluderPanel(
+    config.occluder,
+    home,
+    () => {
+      applyConfig();
+      if (gizmoHelper.visible && !gizmo.dragging) showGizmo(true);
+    },
+    showGizmo,
+  );
+  showGizmo(false);
+  const gizmoMode = select('Gizmo mode', ['translate', 'rotate'], 'translate', (v) =>
+    gizmo.setMode(v as 'translate' | 'rotate'),
+  );
+  occluderPanel.root.append(gizmoMode.root);
   panel.append(occluderPanel.root);
+  const caliper = createCaliper($('viewport'), (size) => {
+    config.occluder.shape.size = size;
+    occluderPanel.sync();
+    applyConfig();
+  });
+  panel.append(caliper.root);
+  viewer.on('frame', () =>
+    caliper.layout((p) => {
+      const v = new THREE.Vector3(...p).project(viewer.camera);
+      if (v.z < -1 || v.z > 1) return null;
+      const c = viewer.renderer.domElement;
+      return [((v.x + 1) / 2) * c.clientWidth, ((1 - v.y) / 2) * c.clientHeight];
+    }),
+  );
   viewer.renderer.domElement.addEventListener('click', (e) => {
+    if (gizmo.dragging || (gizmoHelper.visible && gizmo.axis !== null)) return; // a gizmo handle, not a pick
     const rect = viewer.renderer.domElement.getBoundingClientRect();
+    if (caliper.active && residency) {
+      const ratio = viewer.renderer.getContext().drawingBufferWidth / rect.width;
+      const x = Math.floor((e.clientX - rect.left) * ratio);
+      const y = Math.floor((rect.bottom - e.clientY) * ratio);
+      const hit = pickSurface(sceneNow(), x, y);
+      caliper.add(hit ? [hit.point[0], hit.point[1], hit.point[2]] : null);
+      viewer.requestRender();
+      return;
+    }
     const ndc = new THREE.Vector2(
       ((e.clientX - rect.left) / rect.width) * 2 - 1,
       -((e.clientY - rect.top) / rect.height) * 2 + 1,
@@ -457,6 +526,55 @@ async function boot() {
   });
   residency = res;
 
+  /** The CPU reference's view of what is on screen now (for picking and tests). */
+  function sceneNow(): ReferenceScene {
+    const gl = viewer.renderer.getContext();
+    const cam = viewer.camera;
+    cam.updateMatrixWorld();
+    const inv = new THREE.Matrix4()
+      .multiplyMatrices(cam.projectionMatrix, cam.matrixWorldInverse)
+      .invert()
+      .transpose();
+    const any = <T>(list: (T | undefined)[], k: number) =>
+      list[k] ?? list.find((x) => x !== undefined)!;
+    const scene: ReferenceScene = {
+      width: gl.drawingBufferWidth,
+      height: gl.drawingBufferHeight,
+      invViewProj: inv.elements.slice(),
+      cameraPosition: cam.position.toArray(),
+      worldToTex: worldToTex(res.mrGrid),
+      mrDims: res.mrGrid.dims,
+      mr0: any(res.mrData, probe.mr.k0),
+      mr1: any(res.mrData, probe.mr.k1),
+      phaseFrac: probe.mr.frac,
+      lut: lutRgba,
+      params: volumeMaterialParams(config, { hasUltrasound: hasUs }),
+      refStepMm: viewer.material.uniforms.uRefStepMm!.value as number,
+      background: (viewer.material.uniforms.uBackground!.value as THREE.Color).toArray() as [
+        number,
+        number,
+        number,
+      ],
+      pixelAngle: viewer.material.uniforms.uPixelAngle!.value as number,
+    };
+    if (probe.us && res.usGrid) {
+      Object.assign(scene, {
+        worldToUsTex: res.worldToUsTex(probe.us.k0),
+        usDims: res.usGrid.dims,
+        us0: any(res.usData, probe.us.k0),
+        us1: any(res.usData, probe.us.k1),
+        usFrac: probe.us.frac,
+      });
+    }
+    return scene;
+  }
+  probe.caliper = () => ({ points: caliper.points, diameterMm: caliper.diameterMm });
+  probe.project = (p) => {
+    viewer.camera.updateMatrixWorld();
+    const v = new THREE.Vector3(...p).project(viewer.camera);
+    const r = viewer.renderer.domElement.getBoundingClientRect();
+    return [r.left + ((v.x + 1) / 2) * r.width, r.top + ((1 - v.y) / 2) * r.height];
+  };
   probe.snapshot = () => {
     viewer.renderNow();
     const gl = viewer.renderer.getContext();

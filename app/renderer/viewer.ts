@@ -30,6 +30,8 @@ export interface Viewer {
   readonly renderer: THREE.WebGLRenderer;
   readonly camera: THREE.PerspectiveCamera;
   readonly controls: OrbitControls;
+  /** Overlays (the occluder gizmo) are added here; the volume proxy ignores depth. */
+  readonly scene: THREE.Scene;
   readonly material: ReturnType<typeof createVolumeMaterial>;
   readonly uploads: UploadCounter;
   setResidency(r: Residency): void;
@@ -173,6 +175,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     renderer,
     camera,
     controls,
+    scene,
     material,
     uploads,
     setResidency(r) {

@@ -79,6 +79,7 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
     uPixelAngle: { value: 0.001 },
     uOccColor: { value: new THREE.Color(0.78, 0.8, 0.84) },
     uOccBrightness: { value: 1 },
+    uOccOpacity: { value: 1 },
   };
   const material = new THREE.ShaderMaterial({
     glslVersion: THREE.GLSL3,
@@ -121,4 +122,5 @@ export function applyVolumeParams(material: VolumeMaterial, p: VolumeParams): vo
   u.uOccEpsilon!.value = o.uOccEpsilon;
   (u.uOccColor!.value as THREE.Color).setRGB(...o.uOccColor);
   u.uOccBrightness!.value = o.uOccBrightness;
+  u.uOccOpacity!.value = o.uOccOpacity;
 }

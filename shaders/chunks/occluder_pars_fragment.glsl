@@ -12,7 +12,8 @@ uniform int uOccMaxSteps;
 uniform float uOccEpsilon;  // mm
 uniform float uPixelAngle;  // radians per pixel
 uniform vec3 uOccColor;
-uniform float uOccBrightness;
+uniform float uOccBrightness; // the seed's brSur
+uniform float uOccOpacity;    // 1 − the seed's TransSurf
 
 #define OCC_WAIST_R uOccDims[0]
 #define OCC_WAIST_H uOccDims[1]
@@ -88,6 +89,17 @@ vec3 occluderNormal(vec3 pw) {
     occluderSdf(pw + vec3(0.0, 0.0, h)) - occluderSdf(pw - vec3(0.0, 0.0, h)));
   float l = length(g);
   return l > 1e-12 ? g / l : vec3(0.0, 0.0, 1.0);
+}
+
+// The device surface at p under what the ray has gathered so far: headlight Phong.
+vec4 compositeSurface(vec4 accum, vec3 p, vec3 dirWorld) {
+  vec3 n = occluderNormal(p);
+  float ndl = abs(dot(n, dirWorld));
+  float spec = pow(max(2.0 * ndl * ndl - 1.0, 0.0), 40.0);
+  vec3 surface = uOccColor * uOccBrightness * (0.3 + 0.7 * ndl) + 0.35 * spec;
+  accum.rgb += (1.0 - accum.a) * uOccOpacity * surface;
+  accum.a += (1.0 - accum.a) * uOccOpacity;
+  return accum;
 }
 
 // First hit of the world ray o + t·d with the device, or -1. Rays that miss its bounding

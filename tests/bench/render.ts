@@ -11,6 +11,8 @@ import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp } from '../support/browser.ts';
 import { compareImages } from '../support/imageCompare.ts';
+import { createHeart } from '../../app/shared/phantom/anatomy.ts';
+import { axisToQuaternion } from '../../app/renderer/ui/occluderPanel.ts';
 import { environment, linePlot, median, table } from './benchSupport.ts';
 
 const MIN_SPACING = 1.48; // mm, the demo MR grid's finest axis
@@ -258,6 +260,70 @@ const b1 = await brightness(0.5 * MIN_SPACING);
 const b2 = await brightness(1.0 * MIN_SPACING);
 const stepDoublingBrightnessChange = Math.abs(b2 - b1) / b1;
 
+// ---- the occluder: what the device costs, and what its accuracy costs ----
+await reset();
+const septum = createHeart(0).septum;
+const asd = septum.center as [number, number, number];
+const nrm = septum.normal as [number, number, number];
+const devicePose = { position: asd, rotation: axisToQuaternion(nrm), scale: 1 };
+const deviceView = {
+  position: [asd[0] - nrm[0] * 160 + 40, asd[1] - nrm[1] * 160 - 90, asd[2] - nrm[2] * 160 + 30],
+  target: asd,
+  up: [0, 0, 1],
+  fov: 30,
+  near: 0.5,
+  far: 3000,
+};
+await call('setCamera', deviceView);
+const volumeOnly = {
+  static: await msPerFrame('each-phase', 9),
+  dynamic: await msPerFrame('dynamic', 9),
+};
+await setConfig({ occluder: { visible: true, pose: devicePose, maxSteps: 96, epsilonMm: 0.02 } });
+const withTool = {
+  static: await msPerFrame('each-phase', 9),
+  dynamic: await msPerFrame('dynamic', 9),
+};
+const toolOverVolume = {
+  static: withTool.static / volumeOnly.static,
+  dynamic: withTool.dynamic / volumeOnly.dynamic,
+};
+log(
+  `occluder: static ${volumeOnly.static.toFixed(1)} → ${withTool.static.toFixed(1)} ms, dynamic ${volumeOnly.dynamic.toFixed(1)} → ${withTool.dynamic.toFixed(1)} ms`,
+);
+// Accuracy of the device alone (every channel hidden), so its error is not hidden by blood.
+for (const id of ['MR', 'Left atrium + aorta', 'LV myocardium', 'Right atrium + ventricle'])
+  await page.getByLabel(`Show ${id}`, { exact: true }).uncheck();
+await setConfig({ occluder: { maxSteps: 1024, epsilonMm: 0.001 } });
+const deviceRef = (await image()).px;
+const occluderAccuracy: {
+  maxSteps: number;
+  epsilon: number;
+  meanError: number;
+  p99Error: number;
+  msPerFrame: number;
+}[] = [];
+for (const maxSteps of [16, 32, 64, 128, 256]) {
+  for (const epsilon of [0.5, 0.1, 0.02, 0.005]) {
+    await setConfig({ occluder: { maxSteps, epsilonMm: epsilon } });
+    const st = compareImages((await image()).px, deviceRef);
+    const ms = await msPerFrame('static', 5);
+    occluderAccuracy.push({
+      maxSteps,
+      epsilon,
+      meanError: st.meanError,
+      p99Error: st.p99Error,
+      msPerFrame: ms,
+    });
+    log(
+      `occluder accuracy: ${maxSteps} steps, ε ${epsilon} mm: mean ${st.meanError.toFixed(3)}, p99 ${st.p99Error}, ${ms.toFixed(1)} ms`,
+    );
+  }
+}
+await setConfig({ occluder: { visible: false, maxSteps: 96, epsilonMm: 0.02 } });
+for (const id of ['MR', 'Left atrium + aorta', 'LV myocardium', 'Right atrium + ventricle'])
+  await page.getByLabel(`Show ${id}`, { exact: true }).check();
+
 const env = environment(browser.version(), renderer);
 const result = {
   environment: env,
@@ -287,6 +353,9 @@ const result = {
   lutReadsPerSample: { unshaded: unshaded.lutReadsPerSample, shaded: base.lutReads },
   sampleRatio: base.sampleRatio,
   stepDoublingBrightnessChange,
+  toolOverVolume,
+  occluderMsPerFrame: { volumeOnly, withTool },
+  occluderAccuracy,
   effects: effects.map(({ patch: _p, ...e }) => e),
   classification:
     'post-classified only (interpolate, then look up); pre-classification is not offered, so it is not measured',
@@ -391,6 +460,25 @@ const md = [
   '',
   `Step doubling (0.5 → 1 voxel) changes mean brightness by ${(stepDoublingBrightnessChange * 100).toFixed(2)} %.`,
   '',
+  '## The occluder',
+  '',
+  'Device in the defect, seen from the right-atrial side (device view), default 96 steps and ε = 0.02 mm.',
+  '',
+  table(
+    ['', 'volume ms / frame', 'volume + device ms / frame', 'ratio'],
+    [
+      ['still', volumeOnly.static, withTool.static, toolOverVolume.static],
+      ['beating', volumeOnly.dynamic, withTool.dynamic, toolOverVolume.dynamic],
+    ],
+  ),
+  '',
+  'Accuracy of the device alone (channels hidden) against 1024 steps at ε = 0.001 mm (8-bit units):',
+  '',
+  table(
+    ['max steps', 'ε (mm)', 'mean error', 'p99 error', 'ms / frame'],
+    occluderAccuracy.map((r) => [r.maxSteps, r.epsilon, r.meanError, r.p99Error, r.msPerFrame]),
+  ),
+  '',
 ].join('\n');
 writeFileSync('docs/bench/render.md', md);
 
@@ -420,6 +508,11 @@ const summary = [
         '≤ 2 / ≤ 4',
       ],
       ['samples taken / samples in the box', base.sampleRatio.toFixed(3), '≤ 0.33'],
+      [
+        'device: ms per frame with / without, still and beating',
+        `${toolOverVolume.static.toFixed(2)} / ${toolOverVolume.dynamic.toFixed(2)}`,
+        '≤ 1.3',
+      ],
       [
         'brightness change when the step doubles',
         `${(stepDoublingBrightnessChange * 100).toFixed(2)} %`,

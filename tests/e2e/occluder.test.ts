@@ -87,6 +87,10 @@ describe('occluder in the volume', () => {
   it('device + volume matches the CPU reference', async () => {
     const { snap } = await compare('in-defect');
     expect(snap.params.defines.USE_OCCLUDER).toBe('');
+    // A translucent device (the seed's TransSurf) is composited among the volume samples.
+    await call('configure', { occluder: { opacity: 0.5 } });
+    await compare('translucent');
+    await call('configure', { occluder: { opacity: 1 } });
   });
 
   it('stays finite with rays grazing the discs and the camera inside the device', async () => {
@@ -153,6 +157,76 @@ describe('occluder in the volume', () => {
     expect(d.snap.params.uniforms.occluder.uOccPos[0]).toBeCloseTo(asd[0] + 10, 6);
     expect(d.snap.params.uniforms.occluder.uOccCable).toBe(0);
     await page.getByRole('button', { name: 'Reset occluder' }).click();
+    expect(log.errors).toEqual([]);
+  });
+
+  it('the caliper measures the defect on the anatomy and suggests the catalogue size', async () => {
+    // Septum tissue opaque, blood and fat transparent, masks and device hidden; a clipping plane
+    // 6 mm on the right-atrial side of the septum opens the view onto it.
+    await call('configure', {
+      shading: false,
+      occluder: { visible: false },
+      lutPoints: {
+        mr: [
+          { x: 0, r: 1, g: 1, b: 1, a: 0 },
+          { x: 0.25, r: 1, g: 1, b: 1, a: 0 },
+          { x: 0.3, r: 1, g: 1, b: 1, a: 0.6 },
+          { x: 0.44, r: 1, g: 1, b: 1, a: 0.6 },
+          { x: 0.47, r: 1, g: 1, b: 1, a: 0 },
+        ],
+      },
+      clipPlanes: [
+        [
+          normal[0],
+          normal[1],
+          normal[2],
+          -(normal[0] * asd[0] + normal[1] * asd[1] + normal[2] * asd[2]) + 6,
+        ],
+      ],
+    });
+    for (const n of ['Left atrium + aorta', 'LV myocardium'])
+      await page.getByLabel(`Show ${n}`, { exact: true }).uncheck();
+    await call('setCamera', {
+      position: [asd[0] - normal[0] * 250, asd[1] - normal[1] * 250, asd[2] - normal[2] * 250],
+      target: asd,
+      up: [0, 0, 1],
+      fov: 20,
+      near: 0.5,
+      far: 3000,
+    });
+    // Two points on the septum, 4 mm outside the hole's rim on opposite sides (a voxel is 1.5 mm).
+    const side = [normal[1], -normal[0], 0];
+    const l = Math.hypot(...side);
+    const r = septum.asdRadius + 4;
+    const rim = (k: number) => [
+      asd[0] + (k * r * side[0]!) / l,
+      asd[1] + (k * r * side[1]!) / l,
+      asd[2],
+    ];
+    await page.getByRole('button', { name: 'Measure defect' }).click();
+    for (const k of [1, -1]) {
+      const [x, y] = await call<[number, number]>('project', rim(k));
+      await page.mouse.click(x, y);
+    }
+    const result = await call<{ points: number[][]; diameterMm: number }>('caliper');
+    expect(result.points).toHaveLength(2);
+    // Each point lies on the septum (within a voxel of its plane)…
+    for (const p of result.points)
+      expect(
+        Math.abs(
+          (p[0]! - asd[0]) * normal[0] +
+            (p[1]! - asd[1]) * normal[1] +
+            (p[2]! - asd[2]) * normal[2],
+        ),
+      ).toBeLessThan(3);
+    // …and the distance is the rim-to-rim distance the anatomy has (18 mm hole + 2 × 4 mm).
+    expect(result.diameterMm).toBeGreaterThan(2 * r - 1.5);
+    expect(result.diameterMm).toBeLessThan(2 * r + 1.5);
+    await expect
+      .poll(() => page.getByLabel('Defect diameter').textContent())
+      .toMatch(/Defect diameter 2\d\.\d mm — suggested ASO 2\d mm/);
+    await page.getByRole('button', { name: 'Use suggested size' }).click();
+    await expect.poll(() => page.getByLabel('Catalogue size').inputValue()).toMatch(/^ASO 2\d mm$/);
     expect(log.errors).toEqual([]);
   });
 });

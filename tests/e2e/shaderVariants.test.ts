@@ -1,6 +1,7 @@
 /**
  * Every define combination of the volume shader compiles and links in real Chromium
- * (SwiftShader WebGL2): all 2⁵ channel subsets × shading × interpolation × jitter × skipping,
+ * (SwiftShader WebGL2): all 2⁵ channel subsets × shading × interpolation × jitter × skipping ×
+ * occluder,
  * with the clipping-plane count cycling through 0…6, and the fetch-counting variant.
  */
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
@@ -33,6 +34,7 @@ function allVariants(): Record<string, string>[] {
     'USE_TEMPORAL_INTERP',
     'USE_JITTER',
     'USE_SKIPPING',
+    'USE_OCCLUDER',
   ];
   const out: Record<string, string>[] = [];
   for (let mask = 0; mask < 1 << flags.length; mask++) {
@@ -55,7 +57,7 @@ function allVariants(): Record<string, string>[] {
 }
 
 describe('shader variants', () => {
-  it('all 513 define combinations compile', async () => {
+  it('all 1025 define combinations compile', async () => {
     const variants = allVariants();
     const failures: { defines: string; log: string }[] = [];
     // In batches, so one evaluate stays short and progress is visible.

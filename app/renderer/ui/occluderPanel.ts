@@ -32,14 +32,18 @@ export function createOccluderPanel(
   o: OccluderConfig,
   home: () => { position: V3; axis: V3 },
   onChange: () => void,
+  onSelect: (selected: boolean) => void = () => undefined,
 ): OccluderPanel {
   let selected = false;
-  let axis: V3 = home().axis;
+  /** The device axis: local +z rotated into the world. */
+  const axisOf = (): V3 => {
+    const [x, y, z, w] = o.pose.rotation;
+    return [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)];
+  };
   const status = el('output', { 'aria-live': 'polite' }, 'Not selected');
   const setAxis = (a: V3) => {
     const l = Math.hypot(...a);
-    axis = [a[0] / l, a[1] / l, a[2] / l];
-    o.pose.rotation = axisToQuaternion(axis);
+    o.pose.rotation = axisToQuaternion([a[0] / l, a[1] / l, a[2] / l]);
   };
   const changed = () => {
     sync();
@@ -65,6 +69,14 @@ export function createOccluderPanel(
     (v) => ((o.shape.size = sizeForWaist(v)), changed()),
   );
   const phi = range('Size φ', 0, 1.5, 0.01, o.pose.scale, (v) => ((o.pose.scale = v), changed()));
+  const opacity = range(
+    'Occluder opacity',
+    0,
+    1,
+    0.05,
+    o.opacity,
+    (v) => ((o.opacity = v), changed()),
+  );
   const cable = el('button', { type: 'button' }, 'Detach cable');
   cable.addEventListener(
     'click',
@@ -84,7 +96,7 @@ export function createOccluderPanel(
     coord('Occluder y (mm)', 1),
     coord('Occluder z (mm)', 2),
   ];
-  const angles = () => ({
+  const angles = (axis = axisOf()) => ({
     tilt: (Math.acos(Math.max(-1, Math.min(1, axis[2]))) * 180) / Math.PI,
     azimuth: (Math.atan2(axis[1], axis[0]) * 180) / Math.PI,
   });
@@ -126,7 +138,7 @@ export function createOccluderPanel(
       ? 'Selected: arrows move, Shift+arrows along the view, [ ] tilt, Esc releases'
       : 'Not selected (click the device)';
   }
-  setAxis(axis);
+  setAxis(home().axis);
   sync();
   const root = section(
     'Occluder',
@@ -134,6 +146,7 @@ export function createOccluderPanel(
     model.root,
     waist.root,
     phi.root,
+    opacity.root,
     cable,
     ...xyz.map((c) => c.root),
     tilt.root,
@@ -153,6 +166,7 @@ export function createOccluderPanel(
         : null;
       selected = !!hit;
       sync();
+      onSelect(selected);
       return selected;
     },
     key(e, right, up, forward) {
@@ -165,8 +179,10 @@ export function createOccluderPanel(
           o.pose.position[2] + v[2] * k,
         ];
       };
-      if (e.key === 'Escape') selected = false;
-      else if (e.key === 'ArrowLeft') move(right, -step);
+      if (e.key === 'Escape') {
+        selected = false;
+        onSelect(false);
+      } else if (e.key === 'ArrowLeft') move(right, -step);
       else if (e.key === 'ArrowRight') move(right, step);
       else if (e.key === 'ArrowUp') move(e.shiftKey ? forward : up, step);
       else if (e.key === 'ArrowDown') move(e.shiftKey ? forward : up, -step);
@@ -176,7 +192,7 @@ export function createOccluderPanel(
         const c = Math.cos(a),
           s = Math.sin(a);
         const k = right,
-          v = axis;
+          v = axisOf();
         const kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
         const cr: V3 = [
           k[1] * v[2] - k[2] * v[1],

@@ -168,6 +168,7 @@ export function renderPixel(
   s: ReferenceScene,
   x: number,
   y: number,
+  surface?: { alpha: number; t: number; dir?: Vec3 },
 ): [number, number, number, number] {
   const { defines: D, uniforms: U } = s.params;
   const has = (k: string) => k in D;
@@ -206,8 +207,28 @@ export function renderPixel(
   const occSdf = has('USE_OCCLUDER') ? occluderFromUniforms(occ) : null;
   if (occSdf) {
     tHit = raymarchOccluderUniforms(occ, occSdf, c, dw, s.pixelAngle ?? 0);
-    if (tHit >= 0) tFar = Math.min(tFar, tHit);
+    if (tHit >= 0 && occ.uOccOpacity >= 1) tFar = Math.min(tFar, tHit);
   }
+  let surfaceDone = tHit < 0;
+  const compositeSurface = () => {
+    const p: Vec3 = [c[0] + dw[0] * tHit, c[1] + dw[1] * tHit, c[2] + dw[2] * tHit];
+    const h = 1e-3;
+    const f = occSdf!;
+    const gx = f([p[0] + h, p[1], p[2]]) - f([p[0] - h, p[1], p[2]]);
+    const gy = f([p[0], p[1] + h, p[2]]) - f([p[0], p[1] - h, p[2]]);
+    const gz = f([p[0], p[1], p[2] + h]) - f([p[0], p[1], p[2] - h]);
+    const l = Math.hypot(gx, gy, gz);
+    const n = l > 1e-12 ? [gx / l, gy / l, gz / l] : [0, 0, 1];
+    const ndl = Math.abs(n[0]! * dw[0] + n[1]! * dw[1] + n[2]! * dw[2]);
+    const spec = 0.35 * Math.pow(Math.max(2 * ndl * ndl - 1, 0), 40);
+    const k = occ.uOccBrightness * (0.3 + 0.7 * ndl);
+    const w = (1 - a) * occ.uOccOpacity;
+    r += w * (occ.uOccColor[0] * k + spec);
+    g += w * (occ.uOccColor[1] * k + spec);
+    b += w * (occ.uOccColor[2] * k + spec);
+    a += w;
+    surfaceDone = true;
+  };
   const offset = has('USE_JITTER') ? jitterOffset(x, y, U.uJitterSeed) : 0.5;
   const frac = s.phaseFrac ?? 0,
     ufrac = s.usFrac ?? 0;
@@ -233,6 +254,7 @@ export function renderPixel(
     for (let i = 0; i < U.uMaxSteps; i++) {
       const t = tNear + (i + offset) * U.uStepMm;
       if (t >= tFar) break;
+      if (!surfaceDone && t >= tHit) compositeSurface();
       const p: Vec3 = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
       const q: Vec3 = [uo[0]! + ud[0]! * t, uo[1]! + ud[1]! * t, uo[2]! + ud[2]! * t];
       let sr = 0,
@@ -295,31 +317,41 @@ export function renderPixel(
       g += w * cg;
       b += w * cb;
       a += w;
+      if (surface && surface.t < 0 && a >= surface.alpha) {
+        surface.t = t;
+        surface.dir = dw;
+      }
       if (a >= 0.99) break;
     }
   }
-  if (occSdf && tHit >= 0 && a < 0.99) {
-    const p: Vec3 = [c[0] + dw[0] * tHit, c[1] + dw[1] * tHit, c[2] + dw[2] * tHit];
-    const h = 1e-3;
-    const gx = occSdf([p[0] + h, p[1], p[2]]) - occSdf([p[0] - h, p[1], p[2]]);
-    const gy = occSdf([p[0], p[1] + h, p[2]]) - occSdf([p[0], p[1] - h, p[2]]);
-    const gz = occSdf([p[0], p[1], p[2] + h]) - occSdf([p[0], p[1], p[2] - h]);
-    const l = Math.hypot(gx, gy, gz);
-    const n = l > 1e-12 ? [gx / l, gy / l, gz / l] : [0, 0, 1];
-    const ndl = Math.abs(n[0]! * dw[0] + n[1]! * dw[1] + n[2]! * dw[2]);
-    const spec = 0.35 * Math.pow(Math.max(2 * ndl * ndl - 1, 0), 40);
-    const k = occ.uOccBrightness * (0.3 + 0.7 * ndl);
-    r += (1 - a) * (occ.uOccColor[0] * k + spec);
-    g += (1 - a) * (occ.uOccColor[1] * k + spec);
-    b += (1 - a) * (occ.uOccColor[2] * k + spec);
-    a = 1;
-  }
+  if (!surfaceDone && a < 0.99) compositeSurface();
   return [
     r + (1 - a) * s.background[0],
     g + (1 - a) * s.background[1],
     b + (1 - a) * s.background[2],
     1,
   ];
+}
+
+/**
+ * The anatomy surface under a pixel: where the ray's accumulated opacity first reaches `alpha`
+ * (what the user sees as the surface), in world mm; null where the ray stays more transparent.
+ */
+export function pickSurface(
+  s: ReferenceScene,
+  x: number,
+  y: number,
+  alpha = 0.5,
+): { t: number; point: Vec3 } | null {
+  const surface: { alpha: number; t: number; dir?: Vec3 } = { alpha, t: -1 };
+  renderPixel(s, x, y, surface);
+  if (surface.t < 0 || !surface.dir) return null;
+  const c = s.cameraPosition,
+    d = surface.dir;
+  return {
+    t: surface.t,
+    point: [c[0] + d[0] * surface.t, c[1] + d[1] * surface.t, c[2] + d[2] * surface.t],
+  };
 }
 
 /** Whole image, rows from the bottom (as gl.readPixels returns them), RGBA8. */

@@ -56,6 +56,8 @@ export interface OccluderConfig {
   color: [number, number, number];
   /** Surface brightness factor (the seed's brSur). */
   brightness: number;
+  /** Surface opacity, 1 − the seed's TransSurf: below 1 the volume behind shows through. */
+  opacity: number;
 }
 
 /** Rotation matrix (row-major, local → world) of a unit quaternion [x, y, z, w]. */
@@ -97,6 +99,7 @@ export interface VolumeParams {
       uOccEpsilon: number;
       uOccColor: [number, number, number];
       uOccBrightness: number;
+      uOccOpacity: number;
     };
   };
 }
@@ -139,6 +142,7 @@ export function defaultVolumeConfig(): VolumeConfig {
       epsilonMm: 0.02,
       color: [0.78, 0.8, 0.84],
       brightness: 1,
+      opacity: 1,
     },
   };
 }
@@ -217,6 +221,10 @@ export function volumeMaterialParams(
       o.color.every((v) => finite(v) && v >= 0 && v <= 1),
     'occluder colour/brightness out of range',
   );
+  check(
+    finite(o.opacity) && o.opacity >= 0 && o.opacity <= 1,
+    'occluder opacity must be in [0, 1]',
+  );
   const dims = occluderDimensions(o.shape);
   const q = o.pose.rotation.map((v) => v / qn);
   const r = quaternionToMatrix(q);
@@ -251,6 +259,7 @@ export function volumeMaterialParams(
         uOccEpsilon: o.epsilonMm,
         uOccColor: [...o.color],
         uOccBrightness: o.brightness,
+        uOccOpacity: o.opacity,
       },
     },
   };

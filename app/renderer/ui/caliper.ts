@@ -1,0 +1,96 @@
+/**
+ * Defect caliper: two clicks on the anatomy (the point where the ray's opacity reaches ½, found
+ * with the CPU twin of the ray integral) give a 3D distance, and the catalogue size to use.
+ */
+import { suggestSize, type OccluderSize } from '../../shared/occluder/catalogue.ts';
+import type { V3 } from '../../shared/occluder/sdf.ts';
+import { el, section } from './dom.ts';
+
+export interface Caliper {
+  root: HTMLElement;
+  readonly active: boolean;
+  readonly points: readonly V3[];
+  readonly diameterMm: number | null;
+  /** Add a picked point (null: the click hit no surface). */
+  add(p: V3 | null): void;
+  /** Place the markers: project world points to CSS pixels inside the view. */
+  layout(project: (p: V3) => [number, number] | null): void;
+}
+
+export function createCaliper(overlay: HTMLElement, useSize: (s: OccluderSize) => void): Caliper {
+  let active = false;
+  let points: V3[] = [];
+  let suggestion: OccluderSize | null = null;
+  const toggle = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Measure defect');
+  const result = el(
+    'output',
+    { 'aria-live': 'polite', 'aria-label': 'Defect diameter' },
+    'Click “Measure defect”, then two points on the rim.',
+  );
+  const use = el('button', { type: 'button', disabled: '' }, 'Use suggested size');
+  const markers = [0, 1].map(() => {
+    const m = el('div', { class: 'caliper-marker', 'aria-hidden': 'true' });
+    m.hidden = true;
+    overlay.append(m);
+    return m;
+  });
+  const diameter = () =>
+    points.length === 2
+      ? Math.hypot(
+          points[0]![0] - points[1]![0],
+          points[0]![1] - points[1]![1],
+          points[0]![2] - points[1]![2],
+        )
+      : null;
+  const show = () => {
+    const d = diameter();
+    suggestion = d === null ? null : suggestSize(d);
+    if (d === null)
+      result.textContent = active
+        ? `Point ${points.length + 1} of 2: click the rim of the defect.`
+        : 'Click “Measure defect”, then two points on the rim.';
+    else
+      result.textContent = `Defect diameter ${d.toFixed(1)} mm — suggested ${suggestion?.model ?? 'none (larger than the largest device)'}`;
+    if (suggestion) use.removeAttribute('disabled');
+    else use.setAttribute('disabled', '');
+    toggle.setAttribute('aria-pressed', String(active));
+  };
+  toggle.addEventListener('click', () => {
+    active = !active;
+    if (active) points = [];
+    show();
+  });
+  use.addEventListener('click', () => suggestion && useSize(suggestion));
+  show();
+  return {
+    root: section('Defect caliper', toggle, result, use),
+    get active() {
+      return active;
+    },
+    get points() {
+      return points;
+    },
+    get diameterMm() {
+      return diameter();
+    },
+    add(p) {
+      if (!active) return;
+      if (!p) {
+        result.textContent = 'No surface under that point: try on the tissue.';
+        return;
+      }
+      if (points.length === 2) points = [];
+      points.push(p);
+      if (points.length === 2) active = false;
+      show();
+    },
+    layout(project) {
+      markers.forEach((m, i) => {
+        const p = points[i];
+        const s = p ? project(p) : null;
+        m.hidden = !s;
+        if (s) m.style.transform = `translate(${s[0] - 5}px, ${s[1] - 5}px)`;
+      });
+    },
+  };
+}
