@@ -110,7 +110,8 @@ void main() {
   // The device first: volume samples behind an opaque device are never fetched; a translucent
   // one (the seed's TransSurf) is composited in depth order among the samples.
   float tHit = raymarchOccluder(cameraPosition, dirWorld);
-  bool surfaceDone = tHit < 0.0;
+    bool surfaceDone = tHit < 0.0;
+  vec3 surfaceRgb = surfaceDone ? vec3(0.0) : occluderSurface(cameraPosition + dirWorld * tHit, dirWorld);
   if (tHit >= 0.0 && uOccOpacity >= 1.0) tFar = min(tFar, tHit);
 #endif
   float samplesTaken = 0.0;
@@ -126,8 +127,9 @@ void main() {
       float t = tNear + (float(i) + offset) * uStepMm;
             if (t >= tFar) break;
 #ifdef USE_OCCLUDER
-      if (!surfaceDone && t >= tHit) {
-        accum = compositeSurface(accum, cameraPosition + dirWorld * tHit, dirWorld);
+            if (!surfaceDone && t >= tHit) {
+        accum.rgb += (1.0 - accum.a) * uOccOpacity * surfaceRgb;
+        accum.a += (1.0 - accum.a) * uOccOpacity;
         surfaceDone = true;
       }
 #endif
@@ -197,7 +199,10 @@ void main() {
   }
 #ifdef USE_OCCLUDER
   // The volume in front of the device blends over it (the seed's Algorithm 1).
-    if (!surfaceDone && accum.a < 0.99) accum = compositeSurface(accum, cameraPosition + dirWorld * tHit, dirWorld);
+      if (!surfaceDone && accum.a < 0.99) {
+    accum.rgb += (1.0 - accum.a) * uOccOpacity * surfaceRgb;
+    accum.a += (1.0 - accum.a) * uOccOpacity;
+  }
 #endif
 #ifdef COUNT_FETCHES
   outColor = vec4(gFetches, gLutReads, samplesTaken, samplesInBox);

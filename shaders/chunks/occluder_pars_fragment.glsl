@@ -91,15 +91,13 @@ vec3 occluderNormal(vec3 pw) {
   return l > 1e-12 ? g / l : vec3(0.0, 0.0, 1.0);
 }
 
-// The device surface at p under what the ray has gathered so far: headlight Phong.
-vec4 compositeSurface(vec4 accum, vec3 p, vec3 dirWorld) {
+// The device's colour at its hit point p: headlight Phong. Evaluated once per ray, before the
+// volume loop, so the loop itself only blends a constant (small code, fast on every GPU).
+vec3 occluderSurface(vec3 p, vec3 dirWorld) {
   vec3 n = occluderNormal(p);
   float ndl = abs(dot(n, dirWorld));
   float spec = pow(max(2.0 * ndl * ndl - 1.0, 0.0), 40.0);
-  vec3 surface = uOccColor * uOccBrightness * (0.3 + 0.7 * ndl) + 0.35 * spec;
-  accum.rgb += (1.0 - accum.a) * uOccOpacity * surface;
-  accum.a += (1.0 - accum.a) * uOccOpacity;
-  return accum;
+  return uOccColor * uOccBrightness * (0.3 + 0.7 * ndl) + 0.35 * spec;
 }
 
 // First hit of the world ray o + t·d with the device, or -1. Rays that miss its bounding

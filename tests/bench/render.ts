@@ -11,6 +11,7 @@ import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp } from '../support/browser.ts';
 import { compareImages } from '../support/imageCompare.ts';
+import { QUALITY_PRESETS } from '../../app/shared/render/volumeParams.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
 import { axisToQuaternion } from '../../app/renderer/ui/occluderPanel.ts';
 import { environment, linePlot, median, table } from './benchSupport.ts';
@@ -176,8 +177,9 @@ for (const interpolation of [false, true]) {
   await setConfig({ jitter: false });
 }
 const plain = accuracy.filter((r) => !r.jitter && !r.interpolation);
-const standard = plain.find((r) => r.spacing === 0.5)!;
-const referencePreset = plain.find((r) => r.spacing === 0.125)!;
+const standard = plain.find((r) => r.spacing === QUALITY_PRESETS.standard.stepVoxels)!;
+const referencePresetSteps = QUALITY_PRESETS.reference.stepVoxels;
+const referencePreset = plain.find((r) => r.spacing === referencePresetSteps)!;
 
 // ---- dynamic versus static, uploads during playback ----
 await reset();

@@ -276,7 +276,9 @@ export function definesKey(defines: Record<string, string>): string {
 /** Quality presets: the step as a fraction of the finest voxel spacing. */
 export const QUALITY_PRESETS = {
   interactive: { stepVoxels: 1.5 },
-  standard: { stepVoxels: 0.5 },
+  // Chosen from the render benchmark: within 1/255 mean error of the reference preset, and
+  // the largest step that stays well inside it (docs/bench/render.md).
+  standard: { stepVoxels: 0.75 },
   reference: { stepVoxels: 0.125 },
 } as const;
 export type QualityPreset = keyof typeof QUALITY_PRESETS;
