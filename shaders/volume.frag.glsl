@@ -77,6 +77,7 @@ float usValue(vec3 q) {
 #define SHADE_WORLD_TO_TEX uWorldToUsTex
 #endif
 #endif
+#define SHADE_MIN_ALPHA (1.0 / 255.0)
 #include <shading_pars_fragment>
 #include <occluder_pars_fragment>
 
@@ -175,7 +176,9 @@ void main() {
       float sampleAlpha = min(wSum, 1.0);
       vec3 sampleRgb = wSum > 0.0 ? rgbSum / wSum : vec3(0.0);
 #ifdef USE_SHADING
-      if (sampleAlpha > 0.0) {
+            // Shade only visible samples: below 1/255 opacity a sample cannot change an 8-bit pixel
+      // by more than its own tiny weight, and its gradient would cost six fetches.
+      if (sampleAlpha >= SHADE_MIN_ALPHA) {
 #ifdef USE_MR_GRID
         vec3 h = uGradStep;
         vec3 grad = vec3(

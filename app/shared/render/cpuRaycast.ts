@@ -12,6 +12,9 @@ import { dimensionsFromArray, occluderSdfFromDims } from '../occluder/sdf.ts';
 
 export type Dims = readonly [number, number, number];
 
+/** Samples below this opacity are not shaded (as SHADE_MIN_ALPHA in the shader). */
+export const SHADE_MIN_ALPHA = 1 / 255;
+
 export interface ReferenceScene {
   width: number;
   height: number;
@@ -280,7 +283,7 @@ export function renderPixel(
       let cr = wSum > 0 ? sr / wSum : 0,
         cg = wSum > 0 ? sg / wSum : 0,
         cb = wSum > 0 ? sb / wSum : 0;
-      if (has('USE_SHADING') && alpha > 0) {
+      if (has('USE_SHADING') && alpha >= SHADE_MIN_ALPHA) {
         const dims = mrGrid ? s.mrDims : s.usDims!;
         const h = [1 / dims[0], 1 / dims[1], 1 / dims[2]];
         const f = mrGrid ? (pp: Vec3) => mr(pp, 0, true) : us;
