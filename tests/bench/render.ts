@@ -196,6 +196,7 @@ log(
 );
 
 // ---- cost of each effect ----
+await reset(); // the same view and phase as every row below (playback left the phase elsewhere)
 const base = await counts();
 const effects: {
   effect: string;

@@ -1,0 +1,215 @@
+/**
+ * Signaling server speaking y-webrtc's protocol (subscribe, unsubscribe, publish, ping) with no
+ * trust in clients: frame size cap, a token bucket per connection, a cap on topics per
+ * connection and on connections, heartbeats, a health endpoint. A frame that does not parse
+ * closes that connection and nothing else. Logs carry counts and close reasons only — never a
+ * topic (a room id) or message content.
+ */
+import { createServer, type IncomingMessage, type ServerResponse } from 'node:http';
+import { WebSocketServer, type RawData, type WebSocket } from 'ws';
+
+export interface SignalingOptions {
+  host: string;
+  port: number;
+  maxMessageBytes: number;
+  maxTopicsPerConnection: number;
+  maxTopicLength: number;
+  /** Sustained messages per second per connection, and the burst above it. */
+  messagesPerSecond: number;
+  burst: number;
+  maxConnections: number;
+  heartbeatMs: number;
+  log: (line: string) => void;
+}
+
+export const DEFAULT_SIGNALING: SignalingOptions = {
+  host: '127.0.0.1',
+  port: 4444,
+  maxMessageBytes: 64 * 1024,
+  maxTopicsPerConnection: 32,
+  maxTopicLength: 128,
+  messagesPerSecond: 100,
+  burst: 200,
+  maxConnections: 2000,
+  heartbeatMs: 30_000,
+  log: (line) => process.stderr.write(`${line}\n`),
+};
+
+export interface SignalingServer {
+  url: string;
+  port: number;
+  stats(): { connections: number; topics: number; closedForAbuse: number; messages: number };
+  close(): Promise<void>;
+}
+
+interface Conn {
+  ws: WebSocket;
+  topics: Set<string>;
+  tokens: number;
+  last: number;
+  alive: boolean;
+}
+
+/** Close codes (RFC 6455 §7.4.1): 1008 policy violation, 1009 too big. */
+const POLICY = 1008;
+
+export async function startSignalingServer(
+  options: Partial<SignalingOptions> = {},
+): Promise<SignalingServer> {
+  const o: SignalingOptions = { ...DEFAULT_SIGNALING, ...options };
+  const topics = new Map<string, Set<Conn>>();
+  const conns = new Set<Conn>();
+  let closedForAbuse = 0;
+  let messages = 0;
+
+  const http = createServer((req: IncomingMessage, res: ServerResponse) => {
+    if (req.method === 'GET' && req.url === '/health') {
+      const body = JSON.stringify({
+        ok: true,
+        connections: conns.size,
+        topics: topics.size,
+        rssBytes: process.memoryUsage().rss,
+      });
+      res
+        .writeHead(200, { 'content-type': 'application/json', 'cache-control': 'no-store' })
+        .end(body);
+      return;
+    }
+    res.writeHead(404).end();
+  });
+  const wss = new WebSocketServer({
+    server: http,
+    maxPayload: o.maxMessageBytes,
+    perMessageDeflate: false,
+  });
+
+  // Abuse is logged as counts at most once a second: a flood must not become a log flood.
+  const pendingReasons = new Map<string, number>();
+  const flushLog = setInterval(() => {
+    if (pendingReasons.size === 0) return;
+    o.log(
+      `signaling: closed connections: ${[...pendingReasons].map(([r, n]) => `${n} × ${r}`).join(', ')}`,
+    );
+    pendingReasons.clear();
+  }, 1000);
+  flushLog.unref();
+  const drop = (c: Conn, code: number, reason: string) => {
+    closedForAbuse++;
+    pendingReasons.set(reason, (pendingReasons.get(reason) ?? 0) + 1);
+    c.ws.close(code, reason);
+    setTimeout(() => c.ws.terminate(), 1000).unref();
+  };
+  const leave = (c: Conn, topic: string) => {
+    const set = topics.get(topic);
+    if (!set) return;
+    set.delete(c);
+    if (set.size === 0) topics.delete(topic);
+  };
+  const validTopic = (t: unknown): t is string =>
+    typeof t === 'string' && t.length > 0 && t.length <= o.maxTopicLength;
+
+  wss.on('connection', (ws) => {
+    if (conns.size >= o.maxConnections) {
+      ws.close(1013, 'server busy');
+      return;
+    }
+    const c: Conn = { ws, topics: new Set(), tokens: o.burst, last: Date.now(), alive: true };
+    conns.add(c);
+    ws.on('pong', () => (c.alive = true));
+    ws.on('error', () => undefined); // a broken socket is closed below; never crash the server
+    ws.on('close', () => {
+      for (const t of c.topics) leave(c, t);
+      conns.delete(c);
+    });
+    ws.on('message', (data: RawData, isBinary: boolean) => {
+      // Token bucket: sustained rate plus a burst.
+      const now = Date.now();
+      c.tokens = Math.min(o.burst, c.tokens + ((now - c.last) / 1000) * o.messagesPerSecond);
+      c.last = now;
+      if (c.tokens < 1) return drop(c, POLICY, 'rate limit');
+      c.tokens--;
+      messages++;
+      if (isBinary) return drop(c, POLICY, 'binary frame');
+      let msg: unknown;
+      try {
+        msg = JSON.parse(data.toString());
+      } catch {
+        return drop(c, POLICY, 'unparsable frame');
+      }
+      if (typeof msg !== 'object' || msg === null || Array.isArray(msg))
+        return drop(c, POLICY, 'not an object');
+      const m = msg as Record<string, unknown>;
+      switch (m.type) {
+        case 'subscribe': {
+          if (!Array.isArray(m.topics) || !m.topics.every(validTopic))
+            return drop(c, POLICY, 'bad topics');
+          for (const t of m.topics as string[]) {
+            if (c.topics.has(t)) continue;
+            if (c.topics.size >= o.maxTopicsPerConnection)
+              return drop(c, POLICY, 'too many topics');
+            c.topics.add(t);
+            let set = topics.get(t);
+            if (!set) topics.set(t, (set = new Set()));
+            set.add(c);
+          }
+          return;
+        }
+        case 'unsubscribe': {
+          if (!Array.isArray(m.topics) || !m.topics.every(validTopic))
+            return drop(c, POLICY, 'bad topics');
+          for (const t of m.topics as string[]) {
+            c.topics.delete(t);
+            leave(c, t);
+          }
+          return;
+        }
+        case 'publish': {
+          if (!validTopic(m.topic)) return drop(c, POLICY, 'bad topic');
+          if (!c.topics.has(m.topic)) return; // only members of a room may speak in it
+          const receivers = topics.get(m.topic);
+          if (!receivers) return;
+          const out = JSON.stringify({ ...m, clients: receivers.size });
+          for (const r of receivers) if (r.ws.readyState === r.ws.OPEN) r.ws.send(out);
+          return;
+        }
+        case 'ping':
+          ws.send(JSON.stringify({ type: 'pong' }));
+          return;
+        default:
+          return drop(c, POLICY, 'unknown message type');
+      }
+    });
+  });
+
+  const heartbeat = setInterval(() => {
+    for (const c of conns) {
+      if (!c.alive) {
+        c.ws.terminate();
+        continue;
+      }
+      c.alive = false;
+      c.ws.ping();
+    }
+  }, o.heartbeatMs);
+  heartbeat.unref();
+
+  await new Promise<void>((ok, fail) => {
+    http.once('error', fail);
+    http.listen(o.port, o.host, () => ok());
+  });
+  const addr = http.address();
+  const port = typeof addr === 'object' && addr ? addr.port : o.port;
+  o.log(`signaling: listening on ws://${o.host}:${port}`);
+  return {
+    url: `ws://${o.host}:${port}`,
+    port,
+    stats: () => ({ connections: conns.size, topics: topics.size, closedForAbuse, messages }),
+    close: () =>
+      new Promise((ok) => {
+        clearInterval(heartbeat);
+        clearInterval(flushLog);
+        for (const c of conns) c.ws.terminate();
+        wss.close(() => http.close(() => ok()));
+      }),
+  };
+}
