@@ -185,8 +185,15 @@ const referencePreset = plain.find((r) => r.spacing === referencePresetSteps)!;
 await reset();
 await call('setCamera', views[0]!.pose);
 // Same phases in both: still frames of each phase, then a new phase every frame.
-const staticMs = await msPerFrame('each-phase', 15);
-const dynamicMs = await msPerFrame('dynamic', 15);
+// Interleaved rounds, so drift of a shared machine hits both alike.
+const stills: number[] = [];
+const beats: number[] = [];
+for (let round = 0; round < 4; round++) {
+  stills.push(await msPerFrame('each-phase', 9));
+  beats.push(await msPerFrame('dynamic', 9));
+}
+const staticMs = median(stills);
+const dynamicMs = median(beats);
 const play = await call<{ frames: number; uploadBytes: number; uploadCalls: number }>(
   'playFor',
   10_000,
