@@ -539,6 +539,19 @@ const summary = [
 const readme = readFileSync('README.md', 'utf8');
 const marked = /<!-- bench:render[\s\S]*?<!-- \/bench:render -->/;
 if (marked.test(readme)) writeFileSync('README.md', readme.replace(marked, summary));
+// Written files follow the house format (npm test checks it).
+execFileSync(
+  process.execPath,
+  [
+    'node_modules/prettier/bin/prettier.cjs',
+    '--write',
+    '--log-level',
+    'warn',
+    'README.md',
+    'docs/bench/render.md',
+  ],
+  { stdio: 'inherit' },
+);
 process.stdout.write(md + '\n');
 await browser.close();
 await server.close();
