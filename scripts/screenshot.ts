@@ -1,6 +1,6 @@
 /** npm run screenshot: docs/screenshot.png of the app on the demo study, in real Chromium. */
 import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
-import { launchChromium, waitForApp } from '../tests/support/browser.ts';
+import { launchChromium, waitForApp, waitForResident } from '../tests/support/browser.ts';
 import { startStaticServer } from './staticServer.ts';
 import { execFileSync } from 'node:child_process';
 
@@ -14,11 +14,7 @@ try {
   await page.goto(`${server.url}?dpr=1`);
   const state = await waitForApp(page);
   if (!state.ready) throw new Error(state.error ?? 'not ready');
-  await page.waitForFunction(
-    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
-    null,
-    { timeout: 300_000 },
-  );
+  await waitForResident(page, 300_000);
   // A left anterior oblique view, the chambers enhanced by their masks.
   await page.evaluate(() =>
     (window as unknown as { __atrium: { setCamera(p: unknown): void } }).__atrium.setCamera({

@@ -9,7 +9,7 @@ import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp } from '../support/browser.ts';
+import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { compareImages } from '../support/imageCompare.ts';
 import { QUALITY_PRESETS } from '../../app/shared/render/volumeParams.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
@@ -30,20 +30,9 @@ const browser = await launchChromium();
 const page = await browser.newPage({ viewport: { width: 640, height: 480 } });
 await page.goto(`${server.url}?dpr=1`);
 if (!(await waitForApp(page)).ready) throw new Error('app did not start');
-await page.waitForFunction(
-  () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
-  null,
-  { timeout: 300_000 },
-);
+await waitForResident(page, 300_000);
 
-const call = <T>(fn: string, ...args: unknown[]): Promise<T> =>
-  page.evaluate(
-    ([f, a]) =>
-      (window as unknown as Record<string, Record<string, (...x: unknown[]) => unknown>>).__atrium![
-        f as string
-      ]!(...(a as unknown[])) as T,
-    [fn, args] as const,
-  );
+const call = <T>(fn: string, ...args: unknown[]): Promise<T> => callProbe<T>(page, fn, ...args);
 const log = (s: string) => process.stderr.write(`${s}\n`);
 
 type Snap = { width: number; height: number; pixelsBase64: string; renderer: string };

@@ -10,7 +10,14 @@ import { createHeart } from '../../app/shared/phantom/anatomy.ts';
 import { axisToQuaternion } from '../../app/renderer/ui/occluderPanel.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+import {
+  launchChromium,
+  waitForApp,
+  watchConsole,
+  type PageLog,
+  waitForResident,
+  callProbe,
+} from '../support/browser.ts';
 import { referenceImage, type Snapshot } from '../support/reference.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
@@ -19,14 +26,7 @@ const septum = createHeart(0).septum;
 const asd = septum.center as [number, number, number];
 const normal = septum.normal as [number, number, number];
 
-const call = <T>(fn: string, arg?: unknown): Promise<T> =>
-  page.evaluate(
-    ([f, a]) =>
-      (window as unknown as Record<string, Record<string, (x: unknown) => unknown>>).__atrium![
-        f as string
-      ]!(a) as T,
-    [fn, arg] as const,
-  );
+const call = <T>(fn: string, arg?: unknown): Promise<T> => callProbe<T>(page, fn, arg);
 
 beforeAll(async () => {
   study = await openStudy(dirSource(inject('studyDir')));
@@ -36,11 +36,7 @@ beforeAll(async () => {
   log = watchConsole(page);
   await page.goto(`${server.url}?dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
-  await page.waitForFunction(
-    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
-    null,
-    { timeout: 120_000 },
-  );
+  await waitForResident(page, 120_000);
   // The device in the defect, its axis along the septal normal; looking at it from the RA side,
   // obliquely, with the right heart hidden so the device is in view.
   await call('configure', {

@@ -9,7 +9,13 @@ import { renderPixel, renderReference } from '../../app/shared/render/cpuRaycast
 import { referenceScene, type Snapshot } from '../support/reference.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+import {
+  launchChromium,
+  waitForApp,
+  watchConsole,
+  type PageLog,
+  waitForResident,
+} from '../support/browser.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
 let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Study;
@@ -71,11 +77,7 @@ describe('first render', () => {
     const state = await waitForApp(page);
     expect(state.error).toBeNull();
     expect(state.ready).toBe(true);
-    await page.waitForFunction(
-      () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
-      null,
-      { timeout: 120_000 },
-    );
+    await waitForResident(page, 120_000);
     await expect
       .poll(() => page.locator('#status').textContent())
       .toContain('20 MR phases + 14 ultrasound volumes resident');

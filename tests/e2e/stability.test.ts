@@ -18,7 +18,7 @@ import { gridBounds } from '../../app/shared/render/volumeGeometry.ts';
 import type { Grid } from '../../app/shared/study/schema.ts';
 import { dirSink, dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp } from '../support/browser.ts';
+import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { referenceImage, type Snapshot } from '../support/reference.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
@@ -97,22 +97,11 @@ async function open(study: string): Promise<Page> {
   await page.goto(`${server.url}?dpr=1${study === 'demo' ? '' : `&study=./studies/${study}/`}`);
   const s = await waitForApp(page);
   expect(s.error).toBeNull();
-  await page.waitForFunction(
-    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
-    null,
-    { timeout: 120_000 },
-  );
+  await waitForResident(page, 120_000);
   return page;
 }
 
-const call = <T>(page: Page, fn: string, arg?: unknown): Promise<T> =>
-  page.evaluate(
-    ([f, a]) =>
-      (window as unknown as Record<string, Record<string, (x: unknown) => unknown>>).__atrium![
-        f as string
-      ]!(a) as T,
-    [fn, arg] as const,
-  );
+const call = <T>(page: Page, fn: string, arg?: unknown): Promise<T> => callProbe<T>(page, fn, arg);
 
 /** No NaN/Inf in the float render, and the 8-bit frame matches the CPU reference. */
 async function expectStable(

@@ -2,7 +2,13 @@
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+import {
+  launchChromium,
+  waitForApp,
+  watchConsole,
+  type PageLog,
+  waitForResident,
+} from '../support/browser.ts';
 
 let server: StaticServer, browser: Browser, page: Page, log: PageLog;
 type Probe = {
@@ -21,11 +27,7 @@ beforeAll(async () => {
   log = watchConsole(page);
   await page.goto(`${server.url}?dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
-  await page.waitForFunction(
-    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
-    null,
-    { timeout: 120_000 },
-  );
+  await waitForResident(page, 120_000);
 });
 afterAll(async () => {
   await browser?.close();

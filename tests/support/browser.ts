@@ -59,3 +59,23 @@ export async function waitForApp(
     return { ready: a.ready, error: a.error };
   });
 }
+
+/** Call a function of the page's read-only probe: window.__atrium[fn](...args). */
+export function callProbe<T>(page: Page, fn: string, ...args: unknown[]): Promise<T> {
+  return page.evaluate(
+    ([f, a]) =>
+      (window as unknown as Record<string, Record<string, (...x: unknown[]) => unknown>>).__atrium![
+        f as string
+      ]!(...(a as unknown[])) as T,
+    [fn, args] as const,
+  );
+}
+
+/** Wait for the app's signal that every phase of every channel is resident on the GPU. */
+export async function waitForResident(page: Page, timeout = 120_000): Promise<void> {
+  await page.waitForFunction(
+    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
+    null,
+    { timeout },
+  );
+}
