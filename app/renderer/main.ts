@@ -14,7 +14,7 @@ import { createEcgStrip } from './ui/ecgStrip.ts';
 import { createOccluderPanel } from './ui/occluderPanel.ts';
 import { createCaliper } from './ui/caliper.ts';
 import { pickSurface, type ReferenceScene } from '../shared/render/cpuRaycast.ts';
-import { gridBounds } from '../shared/render/volumeGeometry.ts';
+
 import type { V3 } from '../shared/occluder/sdf.ts';
 import { createLutEditor, type LutEditor } from './ui/lutEditor.ts';
 import { openStudy, type Study } from '../shared/study/reader.ts';
@@ -27,7 +27,7 @@ import {
   type LutChoice,
   type LutPoint,
 } from '../shared/render/lut.ts';
-import { worldToTex } from '../shared/render/volumeGeometry.ts';
+import { gridBounds, worldToTex } from '../shared/render/volumeGeometry.ts';
 import {
   CHANNEL_IDS,
   defaultVolumeConfig,
@@ -208,14 +208,23 @@ async function boot() {
     probe.compiledDefines = Object.keys(p.defines).sort().join(' ');
     refreshOccupancy();
   }
-  function refreshOccupancy() {
-    if (residency)
-      viewer.setOccupancy(
-        occupancyGrid(residency.mrRanges, residency.usRanges, lutRgba, config.channels),
-      );
+  // The occupancy grid depends on the tables, on which channels are on, and on the value ranges
+  // of the phases loaded so far: rebuild (and re-upload) it only when one of those changed,
+  // not on every slider move or drag.
+  let lutVersion = 0;
+  let occupancyKey = '';
+  function refreshOccupancy(rangesGrew = false) {
+    if (!residency) return;
+    const key = `${lutVersion}|${CHANNEL_IDS.map((id) => (config.channels[id].visible && config.channels[id].blend > 0 ? 1 : 0)).join('')}`;
+    if (!rangesGrew && key === occupancyKey) return;
+    occupancyKey = key;
+    viewer.setOccupancy(
+      occupancyGrid(residency.mrRanges, residency.usRanges, lutRgba, config.channels),
+    );
   }
   function applyLuts() {
     lutRgba = lutRows();
+    lutVersion++;
     viewer.setLutRows(lutRgba);
     refreshOccupancy(); // the occupancy grid follows the lookup tables
   }
@@ -520,7 +529,7 @@ async function boot() {
         viewer.renderNow();
         probe.ready = true;
       } else if (firstShown) {
-        refreshOccupancy();
+        refreshOccupancy(true);
       }
     },
   });
@@ -659,7 +668,6 @@ async function boot() {
     viewer.controls.update();
     viewer.requestRender();
   };
-  (window as unknown as { __atriumPlay: (on: boolean) => void }).__atriumPlay = setPlaying;
 
   await done.catch((e: unknown) =>
     showError(

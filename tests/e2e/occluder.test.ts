@@ -25,6 +25,19 @@ let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Stu
 const septum = createHeart(0).septum;
 const asd = septum.center as [number, number, number];
 const normal = septum.normal as [number, number, number];
+/** Looking at the defect obliquely from the right-atrial side. */
+const deviceView = {
+  position: [
+    asd[0] - normal[0] * 160 + 40,
+    asd[1] - normal[1] * 160 - 90,
+    asd[2] - normal[2] * 160 + 30,
+  ],
+  target: asd,
+  up: [0, 0, 1],
+  fov: 30,
+  near: 0.5,
+  far: 3000,
+};
 
 const call = <T>(fn: string, arg?: unknown): Promise<T> => callProbe<T>(page, fn, arg);
 
@@ -46,19 +59,7 @@ beforeAll(async () => {
     },
   });
   await page.getByLabel('Show Right atrium + ventricle').uncheck();
-  const eye = [
-    asd[0] - normal[0] * 160 + 40,
-    asd[1] - normal[1] * 160 - 90,
-    asd[2] - normal[2] * 160 + 30,
-  ];
-  await call('setCamera', {
-    position: eye,
-    target: asd,
-    up: [0, 0, 1],
-    fov: 30,
-    near: 0.5,
-    far: 3000,
-  });
+  await call('setCamera', deviceView);
 });
 afterAll(async () => {
   await browser?.close();
@@ -121,19 +122,7 @@ describe('occluder in the volume', () => {
   });
 
   it('resize, detach and move through accessible controls change the rendered device', async () => {
-    const eye = [
-      asd[0] - normal[0] * 160 + 40,
-      asd[1] - normal[1] * 160 - 90,
-      asd[2] - normal[2] * 160 + 30,
-    ];
-    await call('setCamera', {
-      position: eye,
-      target: asd,
-      up: [0, 0, 1],
-      fov: 30,
-      near: 0.5,
-      far: 3000,
-    });
+    await call('setCamera', deviceView);
     const shot = async () => (await call<Snapshot>('snapshot')).pixelsBase64;
     const a = await shot();
     await page.getByLabel('Catalogue size').selectOption('ASO 30 mm');

@@ -4,6 +4,7 @@
  * decides both, for the GPU material and the CPU reference alike.
  */
 import {
+  DEFAULT_SHAPE_PARAMS,
   DIMENSION_ORDER,
   occluderBoundRadius,
   occluderDimensions,
@@ -133,10 +134,8 @@ export function defaultVolumeConfig(): VolumeConfig {
       pose: { position: [0, 0, 0], rotation: [0, 0, 0, 1], scale: 1 },
       shape: {
         size: sizeForWaist(20),
-        discThicknessMm: 2,
-        smoothingMm: 1.5,
+        ...DEFAULT_SHAPE_PARAMS,
         cableAttached: true,
-        cableLengthMm: 70,
       },
       maxSteps: 96,
       epsilonMm: 0.02,

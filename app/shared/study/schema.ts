@@ -373,9 +373,3 @@ export function gridOf(m: Manifest, channelId: string): Grid {
   if (!ch) throw new Error(`unknown channel ${channelId}`);
   return m.grids[m.modalities[ch.modality]!.grid]!;
 }
-
-export function spacingOk(spacing: readonly number[]): boolean {
-  return spacing.every((s) => Number.isFinite(s) && s > 0);
-}
-
-export { det3 };
