@@ -15,6 +15,7 @@ import {
   setOccluder,
   setPlayback,
   setRender,
+  setCrop,
   type SceneState,
 } from '../../app/shared/scene/sceneDoc.ts';
 import { applyRemoteUpdate } from '../../app/shared/scene/remote.ts';
@@ -33,7 +34,9 @@ describe('scene document', () => {
       ME,
     );
     setChannel(doc, 'laa', { blend: 0.4, lut: 'outline' }, ME);
-    setRender(doc, { quality: 'reference', jitter: true }, ME);
+    setRender(doc, { interpolation: true, jitter: true }, ME);
+    setChannel(doc, 'mr', { points: [{ x: 0.5, r: 1, g: 0, b: 0, a: 0.2 }] }, ME);
+    setCrop(doc, { min: [0.1, 0, 0], max: [1, 0.9, 1] }, ME);
     setClipPlanes(doc, [[0, 0, 1, -5]], ME);
     const id = addComment(
       doc,
@@ -43,6 +46,7 @@ describe('scene document', () => {
         time: 1,
         phase: 7,
         anchor: [1, 2, 3],
+        camera: { position: [0, 0, 300], target: [0, 0, 0], up: [0, 1, 0], fov: 35 },
         parent: null,
       },
       ME,
@@ -53,6 +57,10 @@ describe('scene document', () => {
     expect(state.occluder.rotation).toEqual([0, 0, 1, 0]); // normalised on write
     expect(state.channels.laa).toMatchObject({ blend: 0.4, lut: 'outline' });
     expect(state.clipPlanes).toEqual([[0, 0, 1, -5]]);
+    expect(state.crop).toEqual({ min: [0.1, 0, 0], max: [1, 0.9, 1] });
+    expect(state.channels.mr.points).toEqual([{ x: 0.5, r: 1, g: 0, b: 0, a: 0.2 }]);
+    expect(state.render).toMatchObject({ interpolation: true, jitter: true });
+    expect(state.comments[id]?.camera?.fov).toBe(35);
     expect(state.comments[id]?.text).toBe('rim deficient here');
     deleteComment(doc, id, ME);
     expect(readScene(doc).state.comments).toEqual({});
@@ -64,10 +72,22 @@ describe('scene document', () => {
     expect(() => setOccluder(doc, { position: [1e9, 0, 0] }, ME)).toThrow('occluder.position');
     expect(() => setOccluder(doc, { rotation: [0, 0, 0, 0] }, ME)).toThrow('occluder.rotation');
     expect(() => setChannel(doc, 'laa', { blend: 2 }, ME)).toThrow('blend');
+    expect(() => setChannel(doc, 'mr', { points: [{ x: 2, r: 0, g: 0, b: 0, a: 0 }] }, ME)).toThrow(
+      'lookup table points',
+    );
+    expect(() => setCrop(doc, { min: [0.5, 0, 0], max: [0.4, 1, 1] }, ME)).toThrow('crop');
     expect(() =>
       addComment(
         doc,
-        { author: 'x', text: 'y'.repeat(5000), time: 1, phase: 0, anchor: null, parent: null },
+        {
+          author: 'x',
+          text: 'y'.repeat(5000),
+          time: 1,
+          phase: 0,
+          anchor: null,
+          camera: null,
+          parent: null,
+        },
         ME,
       ),
     ).toThrow('comment text');
@@ -85,9 +105,12 @@ describe('scene document', () => {
     const evil = new Y.Doc();
     evil.getMap('playback').set('bpm', NaN);
     evil.getMap('playback').set('mode', 'backwards');
-    evil.getMap('occluder').set('px', 1e12);
+    evil.getMap('occluder').set('pose', [1e12, 0, 0, 0, 0, 0, 1]);
     evil.getMap('channels').set('mr.blend', '1');
     evil.getMap('clip').set('planes', '[[0,0,0,1]]');
+    evil.getMap('clip').set('crop', '{"min":[0,0,0],"max":[2,1,1]}');
+    evil.getMap('channels').set('us.points', '[{"x":0,"r":0,"g":0,"b":0,"a":0,"__proto__":1}]');
+    evil.getMap('channels').set('myo.points', '{"not":"json"');
     const c = new Y.Map<unknown>();
     c.set('author', 'x');
     c.set('text', 'z'.repeat(10_000));
@@ -98,9 +121,12 @@ describe('scene document', () => {
     const { state, quarantined } = readScene(doc);
     expect(quarantined.sort()).toEqual([
       'channels.mr.blend',
+      'channels.myo.points',
+      'channels.us.points',
+      'clip.crop',
       'clip.planes',
       'comments.bad',
-      'occluder.px',
+      'occluder.pose',
       'playback.bpm',
       'playback.mode',
     ]);
@@ -212,12 +238,7 @@ function session(seed: number): string[] {
         { visible: rand() < 0.5, blend: rand(), brightness: rand() * 4 },
         w,
       ),
-    (d, w) =>
-      setRender(
-        d,
-        { shading: rand() < 0.5, quality: pick(['interactive', 'standard', 'reference'] as const) },
-        w,
-      ),
+    (d, w) => setRender(d, { shading: rand() < 0.5, interpolation: rand() < 0.5 }, w),
     (d, w) =>
       setClipPlanes(d, rand() < 0.3 ? [] : [[rand() - 0.5, rand() - 0.5, 1, rand() * 10]], w),
     (d, w) =>
@@ -229,6 +250,7 @@ function session(seed: number): string[] {
           time: Math.floor(rand() * 1e12),
           phase: rand() * 20,
           anchor: rand() < 0.5 ? null : [rand(), rand(), rand()],
+          camera: null,
           parent: null,
         },
         w,

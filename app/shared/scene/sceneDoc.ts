@@ -7,21 +7,18 @@
  * Layout (one top-level Y.Map per concern, flat fields so concurrent edits of different fields
  * merge field by field):
  *   playback  { playing, bpm, phaseAtAnchor, anchorTime, mode }
- *   occluder  { visible, px, py, pz, qx, qy, qz, qw, scale, waistMm, cableAttached, opacity }
- *   channels  { <id>.visible, <id>.blend, <id>.brightness, <id>.lut }
- *   render    { shading, jitter, skipping, interpolation, quality }
- *   clip      { planes: JSON of up to six [nx, ny, nz, d] }
- *   comments  { <id>: { author, text, time, phase, anchor, parent } }   (a map: ids never collide)
+ *   occluder  { visible, pose: [px, py, pz, qx, qy, qz, qw], scale, waistMm, cableAttached, opacity }
+ *             (the pose is one value: a drag commits one item, not seven — the document grows
+ *             by what is overwritten, and a pose is edited as a whole anyway)
+ *   channels  { <id>.visible, <id>.blend, <id>.brightness, <id>.lut, <id>.points (JSON, edited table) }
+ *   render    { shading, jitter, skipping, interpolation }   (the quality preset is session scope)
+ *   clip      { planes: JSON of up to six [nx, ny, nz, d], crop: JSON {min, max} in [0, 1]³ }
+ *   comments  { <id>: { author, text, time, phase, anchor, camera, parent } }   (a map: ids never collide)
  */
 import * as Y from 'yjs';
-import {
-  CHANNEL_IDS,
-  MAX_CLIP_PLANES,
-  QUALITY_PRESETS,
-  type ChannelId,
-  type QualityPreset,
-} from '../render/volumeParams.ts';
+import { CHANNEL_IDS, MAX_CLIP_PLANES, type ChannelId } from '../render/volumeParams.ts';
 import type { PlaybackMode } from '../render/playback.ts';
+import { lutPresetNames, type LutPoint } from '../render/lut.ts';
 
 export const MAX_COMMENT_CHARS = 4000;
 export const MAX_COMMENTS = 5000;
@@ -44,15 +41,25 @@ export interface SceneState {
     cableAttached: boolean;
     opacity: number;
   };
-  channels: Record<ChannelId, { visible: boolean; blend: number; brightness: number; lut: string }>;
+  channels: Record<
+    ChannelId,
+    {
+      visible: boolean;
+      blend: number;
+      brightness: number;
+      lut: string;
+      /** An edited table's control points; null: the preset named by lut. */
+      points: LutPoint[] | null;
+    }
+  >;
   render: {
     shading: boolean;
     jitter: boolean;
     skipping: boolean;
     interpolation: boolean;
-    quality: QualityPreset;
   };
   clipPlanes: [number, number, number, number][];
+  crop: { min: [number, number, number]; max: [number, number, number] };
   comments: Record<string, Comment>;
 }
 
@@ -65,9 +72,20 @@ export interface Comment {
   phase: number;
   /** 3D anchor on the anatomy, world mm, or null. */
   anchor: [number, number, number] | null;
+  /** The view the author saw, restored when a reader opens the comment; or null. */
+  camera: CameraPose | null;
   /** Thread parent comment id, or null. */
   parent: string | null;
 }
+
+export interface CameraPose {
+  position: [number, number, number];
+  target: [number, number, number];
+  up: [number, number, number];
+  fov: number;
+}
+
+export const MAX_LUT_POINTS = 32;
 
 export function defaultScene(): SceneState {
   const ch = (visible: boolean, blend: number, lut: string) => ({
@@ -75,6 +93,7 @@ export function defaultScene(): SceneState {
     blend,
     brightness: 1,
     lut,
+    points: null,
   });
   return {
     playback: { playing: false, bpm: 70, phaseAtAnchor: 0, anchorTime: 0, mode: 'cyclic' },
@@ -99,9 +118,9 @@ export function defaultScene(): SceneState {
       jitter: false,
       skipping: true,
       interpolation: false,
-      quality: 'standard',
     },
     clipPlanes: [],
+    crop: { min: [0, 0, 0], max: [1, 1, 1] },
     comments: {},
   };
 }
@@ -122,15 +141,24 @@ const oneOf =
   (v): v is T =>
     typeof v === 'string' && (xs as string[]).includes(v);
 
+/** A lookup-table preset name known for the channel. */
+const isPreset =
+  (id: ChannelId): Check<string> =>
+  (v): v is string =>
+    typeof v === 'string' && lutPresetNames(id).includes(v);
+
 export interface ReadResult {
   state: SceneState;
   /** Paths of values that failed validation and were replaced by defaults. */
   quarantined: string[];
 }
 
-/** The validated scene. Never throws; whatever is invalid is reported and replaced. */
-export function readScene(doc: Y.Doc): ReadResult {
-  const d = defaultScene();
+/**
+ * The validated scene. Never throws; whatever is invalid is reported and replaced. Fields the
+ * document does not hold yet come from `base` (the study's heart rate, the device's home pose).
+ */
+export function readScene(doc: Y.Doc, base: SceneState = defaultScene()): ReadResult {
+  const d = base;
   const q: string[] = [];
   const field = <T>(
     map: Y.Map<unknown>,
@@ -174,24 +202,23 @@ export function readScene(doc: Y.Doc): ReadResult {
   const oc = doc.getMap('occluder');
   const coord = num(-1e5, 1e5),
     unit = num(-1, 1);
-  const rotation: [number, number, number, number] = [
-    field(oc, 'qx', unit, 0, 'occluder.qx'),
-    field(oc, 'qy', unit, 0, 'occluder.qy'),
-    field(oc, 'qz', unit, 0, 'occluder.qz'),
-    field(oc, 'qw', unit, 1, 'occluder.qw'),
-  ];
-  if (Math.hypot(...rotation) < 1e-6) {
-    q.push('occluder.rotation');
-    rotation.splice(0, 4, 0, 0, 0, 1);
-  }
+  const isPose = (v: unknown): v is number[] =>
+    Array.isArray(v) &&
+    v.length === 7 &&
+    v.slice(0, 3).every(coord) &&
+    v.slice(3).every(unit) &&
+    Math.hypot(...(v.slice(3) as number[])) > 1e-6;
+  const pose = field(
+    oc,
+    'pose',
+    isPose,
+    [...d.occluder.position, ...d.occluder.rotation],
+    'occluder.pose',
+  );
   const occluder = {
     visible: field(oc, 'visible', isBool, d.occluder.visible, 'occluder.visible'),
-    position: [
-      field(oc, 'px', coord, 0, 'occluder.px'),
-      field(oc, 'py', coord, 0, 'occluder.py'),
-      field(oc, 'pz', coord, 0, 'occluder.pz'),
-    ] as [number, number, number],
-    rotation,
+    position: pose.slice(0, 3) as [number, number, number],
+    rotation: pose.slice(3) as [number, number, number, number],
     scale: field(oc, 'scale', num(0, 1.5), d.occluder.scale, 'occluder.scale'),
     waistMm: field(oc, 'waistMm', num(4, 38), d.occluder.waistMm, 'occluder.waistMm'),
     cableAttached: field(
@@ -223,13 +250,8 @@ export function readScene(doc: Y.Doc): ReadResult {
           d.channels[id].brightness,
           `channels.${id}.brightness`,
         ),
-        lut: field(
-          cm,
-          `${id}.lut`,
-          str(64, /^[a-z0-9 +-]+$/),
-          d.channels[id].lut,
-          `channels.${id}.lut`,
-        ),
+        lut: field(cm, `${id}.lut`, isPreset(id), d.channels[id].lut, `channels.${id}.lut`),
+        points: jsonField(cm, `${id}.points`, isLutPoints, null, `channels.${id}.points`),
       },
     ]),
   ) as SceneState['channels'];
@@ -244,13 +266,6 @@ export function readScene(doc: Y.Doc): ReadResult {
       isBool,
       d.render.interpolation,
       'render.interpolation',
-    ),
-    quality: field(
-      rm,
-      'quality',
-      oneOf(...(Object.keys(QUALITY_PRESETS) as QualityPreset[])),
-      d.render.quality,
-      'render.quality',
     ),
   };
   let clipPlanes: SceneState['clipPlanes'] = [];
@@ -271,6 +286,7 @@ export function readScene(doc: Y.Doc): ReadResult {
     if (ok) clipPlanes = parsed as SceneState['clipPlanes'];
     else q.push('clip.planes');
   }
+  const crop = jsonField(doc.getMap('clip'), 'crop', isCrop, d.crop, 'clip.crop');
   const comments: Record<string, Comment> = {};
   const cs = doc.getMap<unknown>('comments');
   let n = 0;
@@ -291,7 +307,8 @@ export function readScene(doc: Y.Doc): ReadResult {
       !num(0, 1e15)(c.time) ||
       !num(0, 256)(c.phase) ||
       !anchorOk ||
-      !(c.parent === null || str(64, /^[A-Za-z0-9_-]+$/)(c.parent))
+      !(c.parent === null || str(64, /^[A-Za-z0-9_-]+$/)(c.parent)) ||
+      !(c.camera === undefined || c.camera === null || isCamera(c.camera))
     ) {
       q.push(`comments.${id.slice(0, 40)}`);
       return;
@@ -302,11 +319,74 @@ export function readScene(doc: Y.Doc): ReadResult {
       time: c.time as number,
       phase: c.phase as number,
       anchor: c.anchor as Comment['anchor'],
+      camera: (c.camera as CameraPose | undefined) ?? null,
       parent: c.parent as string | null,
     };
   });
-  return { state: { playback, occluder, channels, render, clipPlanes, comments }, quarantined: q };
+  return {
+    state: { playback, occluder, channels, render, clipPlanes, crop, comments },
+    quarantined: q,
+  };
+
+  function jsonField<T>(
+    map: Y.Map<unknown>,
+    key: string,
+    ok: (v: unknown) => v is T,
+    fallback: T,
+    path: string,
+  ): T {
+    if (!map.has(key)) return fallback;
+    const raw = map.get(key);
+    if (raw === null) return fallback;
+    const v = typeof raw === 'string' && raw.length <= 8000 ? safeJson(raw) : undefined;
+    if (ok(v)) return v;
+    q.push(path);
+    return fallback;
+  }
 }
+
+const isV3 = (v: unknown, lo = -1e5, hi = 1e5): v is [number, number, number] =>
+  Array.isArray(v) && v.length === 3 && v.every(num(lo, hi));
+export const isCamera = (v: unknown): v is CameraPose => {
+  const c = v as CameraPose;
+  return (
+    !!c &&
+    typeof c === 'object' &&
+    Object.keys(c).every((k) => ['position', 'target', 'up', 'fov'].includes(k)) &&
+    isV3(c.position) &&
+    isV3(c.target) &&
+    isV3(c.up, -1e3, 1e3) &&
+    Math.hypot(...c.up) > 1e-6 &&
+    Math.hypot(
+      c.position[0] - c.target[0],
+      c.position[1] - c.target[1],
+      c.position[2] - c.target[2],
+    ) > 1e-6 &&
+    num(0.1, 179)(c.fov)
+  );
+};
+export const isLutPoints = (v: unknown): v is LutPoint[] =>
+  Array.isArray(v) &&
+  v.length >= 1 &&
+  v.length <= MAX_LUT_POINTS &&
+  v.every(
+    (p) =>
+      !!p &&
+      typeof p === 'object' &&
+      Object.keys(p as object).length === 5 &&
+      ['x', 'r', 'g', 'b', 'a'].every((k) => num(0, 1)((p as Record<string, unknown>)[k])),
+  );
+const isCrop = (v: unknown): v is SceneState['crop'] => {
+  const c = v as SceneState['crop'];
+  return (
+    !!c &&
+    typeof c === 'object' &&
+    Object.keys(c).length === 2 &&
+    isV3(c.min, 0, 1) &&
+    isV3(c.max, 0, 1) &&
+    c.min.every((x, i) => x <= c.max[i]!)
+  );
+};
 
 function safeJson(s: string): unknown {
   try {
@@ -363,10 +443,12 @@ export function setOccluder(
     if (patch[k] !== undefined) assert(isBool(patch[k]), `occluder.${k}`);
   doc.transact(() => {
     const m = doc.getMap('occluder');
-    if (patch.position) ['px', 'py', 'pz'].forEach((k, i) => m.set(k, patch.position![i]));
-    if (patch.rotation) {
-      const l = Math.hypot(...patch.rotation);
-      ['qx', 'qy', 'qz', 'qw'].forEach((k, i) => m.set(k, patch.rotation![i]! / l));
+    if (patch.position || patch.rotation) {
+      // A partial pose keeps the other half as the document has it.
+      const now = readScene(doc).state.occluder;
+      const r = patch.rotation ?? now.rotation;
+      const l = Math.hypot(...r);
+      m.set('pose', [...(patch.position ?? now.position), ...r.map((x) => x / l)]);
     }
     for (const k of ['visible', 'scale', 'waistMm', 'cableAttached', 'opacity'] as const)
       if (patch[k] !== undefined) m.set(k, patch[k]);
@@ -383,17 +465,20 @@ export function setChannel(
   if (patch.visible !== undefined) assert(isBool(patch.visible), 'visible');
   if (patch.blend !== undefined) assert(num(0, 1)(patch.blend), 'blend');
   if (patch.brightness !== undefined) assert(num(0, 4)(patch.brightness), 'brightness');
-  if (patch.lut !== undefined) assert(str(64, /^[a-z0-9 +-]+$/)(patch.lut), 'lut');
+  if (patch.lut !== undefined) assert(isPreset(id)(patch.lut), 'lut');
+  if (patch.points !== undefined)
+    assert(patch.points === null || isLutPoints(patch.points), 'lookup table points');
   doc.transact(() => {
     const m = doc.getMap('channels');
-    for (const [k, v] of Object.entries(patch)) m.set(`${id}.${k}`, v);
+    for (const [k, v] of Object.entries(patch))
+      m.set(`${id}.${k}`, k === 'points' ? (v === null ? null : JSON.stringify(v)) : v);
   }, origin);
 }
 
 export function setRender(doc: Y.Doc, patch: Partial<SceneState['render']>, origin: unknown): void {
   for (const k of ['shading', 'jitter', 'skipping', 'interpolation'] as const)
     if (patch[k] !== undefined) assert(isBool(patch[k]), k);
-  if (patch.quality !== undefined) assert(patch.quality in QUALITY_PRESETS, 'quality');
+
   doc.transact(() => {
     const m = doc.getMap('render');
     for (const [k, v] of Object.entries(patch)) m.set(k, v);
@@ -411,6 +496,11 @@ export function setClipPlanes(doc: Y.Doc, planes: SceneState['clipPlanes'], orig
   doc.transact(() => doc.getMap('clip').set('planes', JSON.stringify(planes)), origin);
 }
 
+export function setCrop(doc: Y.Doc, crop: SceneState['crop'], origin: unknown): void {
+  assert(isCrop(crop), 'crop box (min ≤ max within [0, 1])');
+  doc.transact(() => doc.getMap('clip').set('crop', JSON.stringify(crop)), origin);
+}
+
 /** Add a comment under a fresh random id (ids from different peers never collide). */
 export function addComment(doc: Y.Doc, c: Comment, origin: unknown, id = randomId()): string {
   assert(str(MAX_NAME_CHARS)(c.author) && c.author.length > 0, 'author');
@@ -424,6 +514,7 @@ export function addComment(doc: Y.Doc, c: Comment, origin: unknown, id = randomI
     'comment anchor',
   );
   assert(c.parent === null || /^[A-Za-z0-9_-]{1,64}$/.test(c.parent), 'comment parent');
+  assert(c.camera === null || isCamera(c.camera), 'comment camera');
   doc.transact(() => {
     const m = new Y.Map<unknown>();
     for (const [k, v] of Object.entries(c)) m.set(k, v);

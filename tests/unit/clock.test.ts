@@ -1,0 +1,185 @@
+/** Session clock over Awareness: NTP-style offset, stable reference, no jump on handover. */
+import { afterEach, describe, expect, it } from 'vitest';
+import * as Y from 'yjs';
+import {
+  Awareness,
+  applyAwarenessUpdate,
+  encodeAwarenessUpdate,
+  removeAwarenessStates,
+} from 'y-protocols/awareness';
+import { bestSample, createClockSync, type ClockSync } from '../../app/shared/scene/clock.ts';
+
+interface Peer {
+  aw: Awareness;
+  clock: ClockSync;
+  skew: number;
+  doc: Y.Doc;
+}
+const peers: Peer[] = [];
+afterEach(() => {
+  for (const p of peers.splice(0)) {
+    p.clock?.destroy();
+    p.aw.destroy();
+    p.doc.destroy();
+  }
+});
+
+/** A peer whose local clock is the real one plus `skew` ms; links deliver after `delayMs`. */
+function peer(skew: number): Peer {
+  const doc = new Y.Doc();
+  const aw = new Awareness(doc);
+  const p: Peer = {
+    aw,
+    doc,
+    skew,
+    clock: undefined as unknown as ClockSync,
+  };
+  peers.push(p);
+  return p;
+}
+function start(p: Peer, opts = {}) {
+  p.clock = createClockSync(p.aw, () => performance.now() + p.skew, {
+    aloneMs: 100,
+    burstGapMs: 5,
+    periodMs: 200,
+    ...opts,
+  });
+}
+/** Full-duplex link with a fixed one-way delay (setTimeout: asymmetric by scheduling noise). */
+function link(a: Peer, b: Peer, delayMs: number): () => void {
+  let open = true;
+  const fwd = (from: Peer, to: Peer) => (ch: Record<string, number[]>, origin: unknown) => {
+    if (origin === 'remote' || !open) return;
+    const ids = [...ch.added!, ...ch.updated!, ...ch.removed!];
+    const u = encodeAwarenessUpdate(from.aw, ids);
+    setTimeout(() => open && applyAwarenessUpdate(to.aw, u, 'remote'), delayMs);
+  };
+  const ab = fwd(a, b),
+    ba = fwd(b, a);
+  a.aw.on('update', ab);
+  b.aw.on('update', ba);
+  // Exchange current states, as a provider does on connect.
+  applyAwarenessUpdate(b.aw, encodeAwarenessUpdate(a.aw, [a.aw.clientID]), 'remote');
+  applyAwarenessUpdate(a.aw, encodeAwarenessUpdate(b.aw, [b.aw.clientID]), 'remote');
+  return () => {
+    open = false;
+    a.aw.off('update', ab);
+    b.aw.off('update', ba);
+    removeAwarenessStates(a.aw, [b.aw.clientID], 'remote');
+    removeAwarenessStates(b.aw, [a.aw.clientID], 'remote');
+  };
+}
+const until = async (ok: () => boolean, ms = 5000) => {
+  const t0 = performance.now();
+  while (!ok()) {
+    if (performance.now() - t0 > ms) throw new Error('timed out');
+    await new Promise((r) => setTimeout(r, 5));
+  }
+};
+/** Session time disagreement between peers, ms, at one instant. */
+const disagreement = (a: Peer, b: Peer) => a.clock.now() - b.clock.now();
+
+describe('session clock', () => {
+  it('best-of filter takes the sample with the smallest round trip', () => {
+    expect(
+      bestSample([
+        { t0: 0, t1: 105, t3: 10 },
+        { t0: 20, t1: 121, t3: 22 },
+        { t0: 30, t1: Number.NaN, t3: 31 },
+      ]),
+    ).toEqual({ offsetMs: 100, rttMs: 2 });
+    expect(bestSample([])).toBeNull();
+  });
+
+  it('peers that start together agree on one reference (never each other)', async () => {
+    for (let round = 0; round < 5; round++) {
+      const x = peer(round * 100),
+        y = peer(-round * 70);
+      start(x, { aloneMs: 2000 });
+      start(y, { aloneMs: 2000 });
+      link(x, y, 1);
+      await until(
+        () =>
+          (x.clock.status === 'reference' && y.clock.status === 'synced') ||
+          (y.clock.status === 'reference' && x.clock.status === 'synced'),
+      );
+      expect(x.clock.reference).toBe(y.clock.reference);
+      expect(x.clock.reference).toBe(Math.min(x.aw.clientID, y.aw.clientID));
+      expect(Math.abs(disagreement(x, y))).toBeLessThan(3);
+    }
+  });
+
+  it('a lone peer becomes the reference after its grace period', async () => {
+    const a = peer(0);
+    start(a);
+    expect(a.clock.status).toBe('alone');
+    await until(() => a.clock.status === 'reference');
+    expect(a.clock.offsetMs).toBe(0);
+  });
+
+  it('a newcomer adopts the running session clock, whatever its own skew', async () => {
+    const a = peer(0);
+    start(a);
+    await until(() => a.clock.status === 'reference');
+    // The newcomer's clock is 5 s behind: it must not take the reference.
+    const b = peer(-5000);
+    start(b);
+    link(a, b, 2);
+    await until(() => b.clock.status === 'synced' && b.clock.samples >= 4);
+    expect(b.clock.reference).toBe(a.aw.clientID);
+    expect(a.clock.status).toBe('reference');
+    expect(Math.abs(b.clock.offsetMs - 5000)).toBeLessThan(3);
+    expect(Math.abs(disagreement(a, b))).toBeLessThan(3);
+  });
+
+  it('three peers agree; when the reference leaves the session time runs on without a jump', async () => {
+    const a = peer(0);
+    start(a);
+    await until(() => a.clock.status === 'reference');
+    const b = peer(1234.5),
+      c = peer(-777);
+    start(b);
+    start(c);
+    const cutAB = link(a, b, 1);
+    const cutAC = link(a, c, 1);
+    link(b, c, 1);
+    await until(() => b.clock.status === 'synced' && c.clock.status === 'synced');
+    await until(() => b.clock.samples >= 6 && c.clock.samples >= 6);
+    expect(Math.abs(disagreement(b, c))).toBeLessThan(3);
+    const before = { b: b.clock.now() - performance.now(), c: c.clock.now() - performance.now() };
+    cutAB();
+    cutAC();
+    a.clock.destroy();
+    // The longer-established of b and c takes over and keeps its offset: no jump.
+    await until(() => b.clock.status === 'reference' || c.clock.status === 'reference');
+    const [ref, other] = b.clock.status === 'reference' ? [b, c] : [c, b];
+    const was = ref === b ? before.b : before.c;
+    expect(Math.abs(ref.clock.now() - performance.now() - was)).toBeLessThan(0.5);
+    await until(() => other.clock.reference === ref.aw.clientID && other.clock.status === 'synced');
+    expect(Math.abs(disagreement(b, c))).toBeLessThan(3);
+  });
+
+  it('hostile clock fields are ignored, not trusted', async () => {
+    const a = peer(0);
+    start(a);
+    const b = peer(0);
+    link(a, b, 1);
+    // b never runs a clock; it publishes garbage.
+    for (const junk of [
+      { status: 'reference', established: Number.NEGATIVE_INFINITY },
+      { status: 'reference', established: 'x' },
+      { status: 'reference', established: null },
+      { status: 'zzz', established: 0 },
+      {
+        status: 'synced',
+        established: 1,
+        pongs: { [a.aw.clientID]: { seq: 1, t0: 'a', t1: null } },
+      },
+      null,
+    ])
+      b.aw.setLocalStateField('clock', junk);
+    await until(() => a.clock.status === 'reference');
+    expect(Number.isFinite(a.clock.now())).toBe(true);
+    expect(a.clock.offsetMs).toBe(0);
+  });
+});
