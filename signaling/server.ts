@@ -1,5 +1,5 @@
 /**
- * Signaling server speaking y-webrtc's protocol (subscribe, unsubscribe, publish, ping) with no
+ * Signaling server (and, on the same port at /relay/<room>, the y-websocket relay) speaking y-webrtc's protocol (subscribe, unsubscribe, publish, ping) with no
  * trust in clients: frame size cap, a token bucket per connection, a cap on topics per
  * connection and on connections, heartbeats, a health endpoint. A frame that does not parse
  * closes that connection and nothing else. Logs carry counts and close reasons only — never a
@@ -7,6 +7,7 @@
  */
 import { createServer, type IncomingMessage, type ServerResponse } from 'node:http';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
+import { createRelay, type RelayOptions } from './relay.ts';
 
 export interface SignalingOptions {
   host: string;
@@ -20,6 +21,7 @@ export interface SignalingOptions {
   maxConnections: number;
   heartbeatMs: number;
   log: (line: string) => void;
+  relay?: Partial<RelayOptions>;
 }
 
 export const DEFAULT_SIGNALING: SignalingOptions = {
@@ -38,7 +40,13 @@ export const DEFAULT_SIGNALING: SignalingOptions = {
 export interface SignalingServer {
   url: string;
   port: number;
-  stats(): { connections: number; topics: number; closedForAbuse: number; messages: number };
+  stats(): {
+    connections: number;
+    topics: number;
+    closedForAbuse: number;
+    messages: number;
+    relay: { rooms: number; connections: number };
+  };
   close(): Promise<void>;
 }
 
@@ -68,6 +76,7 @@ export async function startSignalingServer(
         ok: true,
         connections: conns.size,
         topics: topics.size,
+        relay: relay.stats(),
         rssBytes: process.memoryUsage().rss,
       });
       res
@@ -78,9 +87,20 @@ export async function startSignalingServer(
     res.writeHead(404).end();
   });
   const wss = new WebSocketServer({
-    server: http,
+    noServer: true,
     maxPayload: o.maxMessageBytes,
     perMessageDeflate: false,
+  });
+  const relay = createRelay({
+    ...o.relay,
+    reason: (why) => pendingReasons.set(why, (pendingReasons.get(why) ?? 0) + 1),
+  });
+  // One port: /relay/<room> is the y-websocket relay, anything else is signaling.
+  http.on('upgrade', (req, socket, head) => {
+    socket.on('error', () => undefined);
+    const path = new URL(req.url ?? '/', 'http://x').pathname;
+    if (path.startsWith('/relay/')) return relay.handleUpgrade(req, socket, head);
+    wss.handleUpgrade(req, socket, head, (ws) => wss.emit('connection', ws, req));
   });
 
   // Abuse is logged as counts at most once a second: a flood must not become a log flood.
@@ -203,12 +223,19 @@ export async function startSignalingServer(
   return {
     url: `ws://${o.host}:${port}`,
     port,
-    stats: () => ({ connections: conns.size, topics: topics.size, closedForAbuse, messages }),
+    stats: () => ({
+      connections: conns.size,
+      topics: topics.size,
+      closedForAbuse,
+      messages,
+      relay: relay.stats(),
+    }),
     close: () =>
       new Promise((ok) => {
         clearInterval(heartbeat);
         clearInterval(flushLog);
         for (const c of conns) c.ws.terminate();
+        relay.close();
         wss.close(() => http.close(() => ok()));
       }),
   };
