@@ -8,7 +8,7 @@ await build({
   platform: 'node',
   format: 'esm',
   target: 'node20',
-  external: ['electron'],
+  external: ['electron', 'better-sqlite3'], // the native module stays a real require
   logLevel: 'warning',
 });
 await build({

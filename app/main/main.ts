@@ -3,8 +3,11 @@
  * atrium:// scheme (no file://, no remote content). The study opened is the demo phantom unless
  * --study=<dir> names another.
  */
-import { app, BrowserWindow, net, protocol, session } from 'electron';
-import { dirname, join } from 'node:path';
+import { app, BrowserWindow, ipcMain, net, protocol, session } from 'electron';
+import { basename, dirname, join } from 'node:path';
+import { CHANNELS } from '../shared/ipc.ts';
+import { createHandlers } from './ipc.ts';
+import { openStore } from './store.ts';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 import {
   APP_ORIGIN,
@@ -53,6 +56,12 @@ app.whenReady().then(() => {
     headers.set('X-Content-Type-Options', 'nosniff');
     return new Response(res.body, { status: res.status, headers });
   });
+  // The local store (WAL, synchronous=FULL) and the IPC contract's handlers.
+  const store = openStore(join(app.getPath('userData'), 'atrium.sqlite'));
+  const recent: string[] = roots.study ? [basename(roots.study)] : [];
+  const handlers = createHandlers({ store, recent: () => recent });
+  for (const channel of CHANNELS) ipcMain.handle(channel, handlers[channel]);
+  app.on('will-quit', () => store.close());
   const win = new BrowserWindow({
     width: 1400,
     height: 900,
@@ -61,7 +70,11 @@ app.whenReady().then(() => {
     webPreferences: secureWebPreferences(join(here, 'preload.cjs')),
   });
   win.removeMenu();
-  void win.loadURL(`${APP_ORIGIN}/index.html`);
+  // The signaling server a new session uses (an invite names its own); ws/wss only.
+  const signal = arg('signal');
+  const query =
+    signal && /^wss?:\/\/[^\s?#]+$/.test(signal) ? `?signal=${encodeURIComponent(signal)}` : '';
+  void win.loadURL(`${APP_ORIGIN}/index.html${query}`);
 });
 
 app.on('window-all-closed', () => app.quit());

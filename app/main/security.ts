@@ -14,7 +14,7 @@ export const CONTENT_SECURITY_POLICY = [
   "script-src 'self'",
   "style-src 'self'",
   "img-src 'self' data: blob:",
-  "connect-src 'self'",
+  "connect-src 'self' ws: wss:", // the signaling server and relay the invite names
   "worker-src 'self' blob:",
   "object-src 'none'",
   "base-uri 'none'",

@@ -1,8 +1,12 @@
 /**
- * Preload bridge (sandboxed, CommonJS). It exposes one named, frozen object and never raw
- * ipcRenderer. The IPC contract (open study, import, export…) arrives with the desktop issue;
- * for now the page only learns that it runs in the desktop host.
+ * Preload bridge (sandboxed, CommonJS). It exposes one named, frozen object with one function
+ * per channel of the IPC contract (app/shared/ipc.ts) — never raw ipcRenderer, never a generic
+ * "send anything" function. Main checks the sender and every argument again.
  */
-import { contextBridge } from 'electron';
+import { contextBridge, ipcRenderer } from 'electron';
+import { bridgeName, CHANNELS } from '../shared/ipc.ts';
 
-contextBridge.exposeInMainWorld('atriumHost', Object.freeze({ kind: 'electron' as const }));
+const api: Record<string, unknown> = { kind: 'electron' };
+for (const channel of CHANNELS)
+  api[bridgeName(channel)] = (...args: unknown[]) => ipcRenderer.invoke(channel, ...args);
+contextBridge.exposeInMainWorld('atriumHost', Object.freeze(api));

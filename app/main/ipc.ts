@@ -1,0 +1,70 @@
+/**
+ * IPC handlers of main, one per channel of the contract (app/shared/ipc.ts). Every call is
+ * checked before anything happens: the sender must be the top frame of one of our windows,
+ * loaded from the app origin; the arguments must pass the contract's checks. A refused call
+ * throws (the page sees a rejected promise) and has no side effect. Plain functions: vitest
+ * runs them against a real store; main.ts registers them with ipcMain.handle.
+ */
+import {
+  checkArgs,
+  CHANNELS,
+  IpcArgumentError,
+  type Channel,
+  type IpcContract,
+} from '../shared/ipc.ts';
+import { APP_ORIGIN } from './security.ts';
+import type { Store } from './store.ts';
+
+/** What main knows about the caller of an IPC invoke (a subset of IpcMainInvokeEvent). */
+export interface IpcCaller {
+  senderFrame: { url: string; parent: unknown } | null;
+}
+
+export class IpcSenderError extends Error {}
+
+/** The caller must be a top-level frame on atrium://app. */
+export function checkSender(e: IpcCaller): void {
+  const f = e.senderFrame;
+  if (!f) throw new IpcSenderError('refused: no sender frame');
+  let origin = '';
+  try {
+    const u = new URL(f.url);
+    origin = `${u.protocol}//${u.host}`; // URL.origin is "null" for a custom scheme
+  } catch {
+    /* refused below */
+  }
+  if (origin !== APP_ORIGIN || f.parent !== null)
+    throw new IpcSenderError('refused: not the application window');
+}
+
+export type Handlers = {
+  [C in Channel]: (e: IpcCaller, ...args: unknown[]) => Promise<IpcContract[C]['result']>;
+};
+
+export function createHandlers(deps: { store: Store; recent: () => string[] }): Handlers {
+  const wrap =
+    <C extends Channel>(c: C, fn: (...a: IpcContract[C]['args']) => IpcContract[C]['result']) =>
+    async (e: IpcCaller, ...args: unknown[]) => {
+      checkSender(e);
+      const typed = checkArgs(c, args);
+      return fn(...typed);
+    };
+  const h: Handlers = {
+    'store:append': wrap('store:append', (room, update) => deps.store.append(room, update)),
+    'store:load': wrap('store:load', (room) => deps.store.load(room)),
+    'store:compact': wrap('store:compact', (room) => deps.store.compact(room)),
+    'comments:export': wrap('comments:export', (room, f) => deps.store.exportComments(room, f)),
+    'comments:search': wrap('comments:search', (room, t) =>
+      deps.store.search(room, t).map(({ id, author, text, time, phase }) => ({
+        id,
+        author,
+        text,
+        time,
+        phase,
+      })),
+    ),
+    'study:recent': wrap('study:recent', () => deps.recent().slice(0, 20)),
+  };
+  for (const c of CHANNELS) if (!h[c]) throw new IpcArgumentError(`no handler for ${c}`);
+  return h;
+}

@@ -1,0 +1,285 @@
+/**
+ * The local store of the desktop app (owned by Electron main; a plain module so Node tests run it
+ * against real SQLite files): an append-only log of Yjs updates per room, compaction by merging,
+ * and the comments materialized in a table for search and export.
+ *
+ * Durability: WAL with synchronous=FULL, so an update is on disk when `append` returns (that is
+ * the acknowledgement). Every write is one transaction: the update row and the comment rows it
+ * implies commit together or not at all. Numbered migrations (PRAGMA user_version), STRICT
+ * tables. Input is checked before anything is written: a malformed update, an oversized one or
+ * a bad room id is refused whole and nothing already stored changes.
+ */
+import Database from 'better-sqlite3';
+import * as Y from 'yjs';
+import { readScene, type Comment } from '../shared/scene/sceneDoc.ts';
+import { commentsToCsv, commentsToJson } from '../shared/scene/commentsExport.ts';
+
+export const MAX_UPDATE_BYTES = 1024 * 1024;
+const ROOM_RE = /^[A-Za-z0-9_-]{1,128}$/;
+
+/** Migration k takes the schema from version k to k + 1. Never edit a released one. */
+export const MIGRATIONS: readonly string[] = [
+  `CREATE TABLE updates (
+     seq INTEGER PRIMARY KEY AUTOINCREMENT,
+     room TEXT NOT NULL,
+     bytes BLOB NOT NULL,
+     created INTEGER NOT NULL
+   ) STRICT;
+   CREATE INDEX updates_room ON updates (room, seq);`,
+  `CREATE TABLE comments (
+     room TEXT NOT NULL,
+     id TEXT NOT NULL,
+     author TEXT NOT NULL,
+     text TEXT NOT NULL,
+     time INTEGER NOT NULL,
+     phase REAL NOT NULL,
+     parent TEXT,
+     anchor TEXT,
+     PRIMARY KEY (room, id)
+   ) STRICT;
+   CREATE INDEX comments_time ON comments (room, time);`,
+];
+
+export class StoreError extends Error {
+  constructor(
+    message: string,
+    readonly code: 'invalid' | 'full' | 'readonly' | 'io',
+  ) {
+    super(message);
+  }
+}
+
+export interface StoredComment extends Omit<Comment, 'camera'> {
+  id: string;
+}
+
+export interface Store {
+  readonly path: string;
+  /** Append one update (durable when this returns); returns its sequence number. */
+  append(room: string, update: Uint8Array): number;
+  /** The room's document as one update (all rows merged); empty document when none. */
+  load(room: string): Uint8Array;
+  /** Merge the room's rows into one, in one transaction. */
+  compact(room: string): { rowsBefore: number; rowsAfter: number };
+  rows(room: string): number;
+  comments(room: string): StoredComment[];
+  search(room: string, text: string): StoredComment[];
+  exportComments(room: string, format: 'csv' | 'json'): string;
+  integrity(): string;
+  close(): void;
+}
+
+function classify(e: unknown): StoreError {
+  const err = e as { code?: string; message?: string };
+  const code = err.code ?? '';
+  if (code === 'SQLITE_FULL')
+    return new StoreError('the disk is full: nothing was written', 'full');
+  if (code === 'SQLITE_READONLY' || code.startsWith('SQLITE_READONLY'))
+    return new StoreError('the store is read-only: nothing was written', 'readonly');
+  return new StoreError(`store error: ${err.message ?? String(e)}`, 'io');
+}
+
+export function openStore(
+  path: string,
+  opts: {
+    readonly?: boolean;
+    /** Tests: cap the file (SQLite's SQLITE_FULL). */ maxPageCount?: number;
+  } = {},
+): Store {
+  let db: Database.Database;
+  try {
+    db = new Database(path, { readonly: !!opts.readonly, fileMustExist: !!opts.readonly });
+    if (!opts.readonly) {
+      db.pragma('journal_mode = WAL');
+      db.pragma('synchronous = FULL');
+    }
+    db.pragma('foreign_keys = ON');
+    if (!opts.readonly) migrate(db);
+    if (opts.maxPageCount) db.pragma(`max_page_count = ${Math.floor(opts.maxPageCount)}`);
+  } catch (e) {
+    throw classify(e);
+  }
+  const insert = db.prepare('INSERT INTO updates (room, bytes, created) VALUES (?, ?, ?)');
+  const selectRoom = db.prepare('SELECT seq, bytes FROM updates WHERE room = ? ORDER BY seq');
+  const countRoom = db.prepare('SELECT count(*) AS n FROM updates WHERE room = ?');
+  const upsertComment = db.prepare(
+    `INSERT INTO comments (room, id, author, text, time, phase, parent, anchor)
+     VALUES (@room, @id, @author, @text, @time, @phase, @parent, @anchor)
+     ON CONFLICT (room, id) DO UPDATE SET author = excluded.author, text = excluded.text,
+       time = excluded.time, phase = excluded.phase, parent = excluded.parent,
+       anchor = excluded.anchor`,
+  );
+  const deleteComments = db.prepare('DELETE FROM comments WHERE room = ? AND id = ?');
+  const listComments = db.prepare('SELECT * FROM comments WHERE room = ? ORDER BY time, id');
+  const docs = new Map<string, Y.Doc>();
+
+  const checkRoom = (room: unknown): string => {
+    if (typeof room !== 'string' || !ROOM_RE.test(room))
+      throw new StoreError('room id: 1–128 characters of A–Z a–z 0–9 _ -', 'invalid');
+    return room;
+  };
+  /** The room's live document, loaded from the log once. */
+  const docOf = (room: string) => {
+    let d = docs.get(room);
+    if (!d) {
+      d = new Y.Doc();
+      const rows = selectRoom.all(room) as { bytes: Buffer }[];
+      if (rows.length) Y.applyUpdate(d, Y.mergeUpdates(rows.map((r) => new Uint8Array(r.bytes))));
+      docs.set(room, d);
+    }
+    return d;
+  };
+  /** What the comments table holds per room (id → JSON), so a write touches only what changed. */
+  const tableOf = new Map<string, Map<string, string>>();
+  const table = (room: string) => {
+    let t = tableOf.get(room);
+    if (!t) {
+      t = new Map((listComments.all(room) as Row[]).map((r) => [r.id, JSON.stringify(fromRow(r))]));
+      tableOf.set(room, t);
+    }
+    return t;
+  };
+  /** Bring the room's comment rows up to its document (inside the caller's transaction). */
+  const materialize = (room: string, doc: Y.Doc) => {
+    const now = readScene(doc).state.comments;
+    const t = table(room);
+    const next = new Map<string, string>();
+    for (const [id, c] of Object.entries(now)) {
+      const row = {
+        id,
+        author: c.author,
+        text: c.text,
+        time: Math.round(c.time),
+        phase: c.phase,
+        parent: c.parent,
+        anchor: c.anchor,
+      };
+      const key = JSON.stringify(row);
+      next.set(id, key);
+      if (t.get(id) === key) continue;
+      upsertComment.run({
+        room,
+        id,
+        author: c.author,
+        text: c.text,
+        time: Math.round(c.time),
+        phase: c.phase,
+        parent: c.parent,
+        anchor: c.anchor ? JSON.stringify(c.anchor) : null,
+      });
+    }
+    for (const id of t.keys()) if (!next.has(id)) deleteComments.run(room, id);
+    return next;
+  };
+
+  const appendTx = db.transaction((room: string, update: Uint8Array, doc: Y.Doc) => {
+    const { lastInsertRowid } = insert.run(room, Buffer.from(update), Date.now());
+    return { seq: Number(lastInsertRowid), comments: materialize(room, doc) };
+  });
+
+  return {
+    path,
+    append(roomIn, update) {
+      const room = checkRoom(roomIn);
+      if (!(update instanceof Uint8Array)) throw new StoreError('update is not bytes', 'invalid');
+      if (update.length > MAX_UPDATE_BYTES)
+        throw new StoreError(`update of ${update.length} bytes is over the cap`, 'invalid');
+      // Try it on a copy first: a malformed update is refused before anything is written.
+      const live = docOf(room);
+      const trial = new Y.Doc();
+      try {
+        Y.applyUpdate(trial, Y.encodeStateAsUpdate(live));
+        Y.decodeUpdate(update);
+        Y.applyUpdate(trial, update);
+      } catch (e) {
+        trial.destroy();
+        throw new StoreError(`malformed update (${(e as Error).message})`, 'invalid');
+      }
+      try {
+        const { seq, comments } = appendTx(room, update, trial);
+        docs.set(room, trial); // the stored state, now
+        tableOf.set(room, comments);
+        live.destroy();
+        return seq;
+      } catch (e) {
+        trial.destroy();
+        throw classify(e);
+      }
+    },
+    load(roomIn) {
+      return Y.encodeStateAsUpdate(docOf(checkRoom(roomIn)));
+    },
+    compact(roomIn) {
+      const room = checkRoom(roomIn);
+      try {
+        return db.transaction(() => {
+          const rows = selectRoom.all(room) as { seq: number; bytes: Buffer }[];
+          if (rows.length <= 1) return { rowsBefore: rows.length, rowsAfter: rows.length };
+          const merged = Y.mergeUpdates(rows.map((r) => new Uint8Array(r.bytes)));
+          insert.run(room, Buffer.from(merged), Date.now());
+          db.prepare('DELETE FROM updates WHERE room = ? AND seq <= ?').run(room, rows.at(-1)!.seq);
+          return { rowsBefore: rows.length, rowsAfter: 1 };
+        })();
+      } catch (e) {
+        throw classify(e);
+      }
+    },
+    rows: (room) => (countRoom.get(checkRoom(room)) as { n: number }).n,
+    comments: (room) => (listComments.all(checkRoom(room)) as Row[]).map(fromRow),
+    search(room, text) {
+      if (typeof text !== 'string' || text.length > 200)
+        throw new StoreError('search text: at most 200 characters', 'invalid');
+      const like = `%${text.replace(/[\\%_]/g, (c) => `\\${c}`)}%`;
+      return (
+        db
+          .prepare(
+            "SELECT * FROM comments WHERE room = ? AND (text LIKE ? ESCAPE '\\' OR author LIKE ? ESCAPE '\\') ORDER BY time, id",
+          )
+          .all(checkRoom(room), like, like) as Row[]
+      ).map(fromRow);
+    },
+    exportComments(room, format) {
+      const list = (listComments.all(checkRoom(room)) as Row[]).map(fromRow);
+      return format === 'json' ? commentsToJson(list) : commentsToCsv(list);
+    },
+    integrity: () => db.pragma('integrity_check', { simple: true }) as string,
+    close() {
+      for (const d of docs.values()) d.destroy();
+      db.close();
+    },
+  };
+}
+
+interface Row {
+  room: string;
+  id: string;
+  author: string;
+  text: string;
+  time: number;
+  phase: number;
+  parent: string | null;
+  anchor: string | null;
+}
+const fromRow = (r: Row): StoredComment => ({
+  id: r.id,
+  author: r.author,
+  text: r.text,
+  time: r.time,
+  phase: r.phase,
+  parent: r.parent,
+  anchor: r.anchor ? (JSON.parse(r.anchor) as [number, number, number]) : null,
+});
+
+function migrate(db: Database.Database) {
+  const version = db.pragma('user_version', { simple: true }) as number;
+  if (version > MIGRATIONS.length)
+    throw new StoreError(
+      `the store was written by a newer Atrium (schema ${version}, this one knows ${MIGRATIONS.length})`,
+      'invalid',
+    );
+  for (let v = version; v < MIGRATIONS.length; v++)
+    db.transaction(() => {
+      db.exec(MIGRATIONS[v]!);
+      db.pragma(`user_version = ${v + 1}`);
+    })();
+}

@@ -1,0 +1,110 @@
+/**
+ * The IPC contract: every handler refuses a foreign sender and malformed arguments (wrong
+ * types, wrong arity, huge strings, `__proto__` keys, room ids that try to escape) before it
+ * touches the store — checked against a real SQLite store, whose rows stay as they were. The
+ * preload exposes one function per channel and nothing else.
+ */
+import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { afterAll, describe, expect, it } from 'vitest';
+import * as Y from 'yjs';
+import { CHANNELS, bridgeName, type Channel } from '../../app/shared/ipc.ts';
+import { createHandlers, type IpcCaller } from '../../app/main/ipc.ts';
+import { openStore } from '../../app/main/store.ts';
+import { addComment } from '../../app/shared/scene/sceneDoc.ts';
+
+const dir = mkdtempSync(join(tmpdir(), 'atrium-ipc-'));
+afterAll(() => rmSync(dir, { recursive: true, force: true }));
+const store = openStore(join(dir, 'store.sqlite'));
+const handlers = createHandlers({ store, recent: () => ['phantom'] });
+const app: IpcCaller = { senderFrame: { url: 'atrium://app/index.html', parent: null } };
+const doc = new Y.Doc();
+addComment(
+  doc,
+  { author: 'A', text: 'kept', time: 1, phase: 0, anchor: null, camera: null, parent: null },
+  'me',
+);
+const update = Y.encodeStateAsUpdate(doc);
+
+const valid: Record<Channel, unknown[]> = {
+  'store:append': ['room1', update],
+  'store:load': ['room1'],
+  'store:compact': ['room1'],
+  'comments:export': ['room1', 'csv'],
+  'comments:search': ['room1', 'kept'],
+  'study:recent': [],
+};
+
+describe('IPC handlers', () => {
+  it('serve the application window', async () => {
+    expect(await handlers['store:append'](app, 'room1', update)).toBeGreaterThan(0);
+    expect(await handlers['comments:search'](app, 'room1', 'kept')).toHaveLength(1);
+    expect(await handlers['study:recent'](app)).toEqual(['phantom']);
+  });
+
+  it('refuse every foreign sender on every channel, with no side effect', async () => {
+    const rows = store.rows('room1');
+    const foreign: IpcCaller[] = [
+      { senderFrame: null },
+      { senderFrame: { url: 'https://evil.example/index.html', parent: null } },
+      { senderFrame: { url: 'file:///etc/passwd', parent: null } },
+      { senderFrame: { url: 'atrium://app.evil/index.html', parent: null } },
+      { senderFrame: { url: 'atrium://app/index.html', parent: {} } }, // a subframe
+      { senderFrame: { url: 'not a url', parent: null } },
+    ];
+    for (const c of CHANNELS)
+      for (const f of foreign)
+        await expect(
+          handlers[c](f, ...valid[c]),
+          `${c} from ${f.senderFrame?.url}`,
+        ).rejects.toThrow(/refused/);
+    expect(store.rows('room1')).toBe(rows);
+  });
+
+  it('refuse malformed arguments on every channel, with no side effect', async () => {
+    const rows = store.rows('room1');
+    const hostile = JSON.parse('{"__proto__": {"polluted": true}, "length": 3}') as unknown;
+    const bad: [Channel, unknown[]][] = [
+      ['store:append', ['room1']],
+      ['store:append', ['room1', update, 'extra']],
+      ['store:append', ['room1', Array.from(update)]],
+      ['store:append', ['room1', hostile]],
+      ['store:append', ['room1', Buffer.from(update)]],
+      ['store:append', ['room1', new Uint8Array(2 * 1024 * 1024)]],
+      ['store:append', ['../../etc/passwd', update]],
+      ['store:append', ['x'.repeat(10_000), update]],
+      ['store:append', [{ toString: () => 'room1' }, update]],
+      ['store:load', [42]],
+      ['store:load', ['room/1']],
+      ['store:compact', [null]],
+      ['comments:export', ['room1', 'xml']],
+      ['comments:export', ['room1', { format: 'csv' }]],
+      ['comments:search', ['room1', 'x'.repeat(1_000_000)]],
+      ['comments:search', ['room1', ['kept']]],
+      ['study:recent', ['anything']],
+    ];
+    for (const [c, args] of bad)
+      await expect(
+        handlers[c](app, ...args),
+        `${c} ${String(args[0]).slice(0, 20)}`,
+      ).rejects.toThrow();
+    expect(store.rows('room1')).toBe(rows);
+    expect(({} as Record<string, unknown>).polluted).toBeUndefined();
+  });
+
+  it('the preload exposes one function per channel and never ipcRenderer', () => {
+    const src = readFileSync('app/preload/preload.ts', 'utf8');
+    expect(src).toMatch(/exposeInMainWorld\('atriumHost'/);
+    expect(src).not.toMatch(/exposeInMainWorld\([^)]*ipcRenderer\b/);
+    expect(CHANNELS.map(bridgeName)).toEqual([
+      'storeAppend',
+      'storeLoad',
+      'storeCompact',
+      'commentsExport',
+      'commentsSearch',
+      'studyRecent',
+    ]);
+    for (const c of CHANNELS) expect(c).toMatch(/^[a-z]+:[a-z]+$/);
+  });
+});

@@ -1,0 +1,229 @@
+/**
+ * The local store against real SQLite files: migrations (one before/after test each), the update
+ * log and its compaction, comments materialized for search and export, bad input refused whole,
+ * disk-full and read-only reported with nothing lost, kill -9 of a writer process at random
+ * moments (hundreds of cycles), and two stores that edit one room offline across restarts and
+ * then merge.
+ */
+import { mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { afterAll, describe, expect, it } from 'vitest';
+import Database from 'better-sqlite3';
+import * as Y from 'yjs';
+import { MIGRATIONS, openStore, StoreError } from '../../app/main/store.ts';
+import {
+  addComment,
+  readScene,
+  setOccluder,
+  setPlayback,
+} from '../../app/shared/scene/sceneDoc.ts';
+import { runDurability } from '../support/durability.ts';
+
+const dir = mkdtempSync(join(tmpdir(), 'atrium-store-'));
+afterAll(() => rmSync(dir, { recursive: true, force: true }));
+let n = 0;
+const fresh = () => join(dir, `s${n++}.sqlite`);
+let clock = 0;
+const comment = (text: string, parent: string | null = null) => ({
+  author: 'Dr A',
+  text,
+  time: 1_800_000_000_000 + ++clock,
+  phase: 3,
+  anchor: [1, 2, 3] as [number, number, number],
+  camera: null,
+  parent,
+});
+/** A document whose updates go to a store, as the main process does for the renderer. */
+function tracked(store: ReturnType<typeof openStore>, room: string) {
+  const doc = new Y.Doc();
+  Y.applyUpdate(doc, store.load(room), 'load');
+  doc.on('update', (u: Uint8Array, origin: unknown) => {
+    if (origin !== 'load') store.append(room, u);
+  });
+  return doc;
+}
+
+describe('store', () => {
+  it('each migration takes the schema from version k to k + 1', () => {
+    const path = fresh();
+    for (let k = 0; k < MIGRATIONS.length; k++) {
+      const db = new Database(path);
+      const before = db.pragma('user_version', { simple: true });
+      const tablesBefore = (
+        db.prepare("SELECT name FROM sqlite_master WHERE type = 'table'").all() as {
+          name: string;
+        }[]
+      ).map((t) => t.name);
+      expect(before).toBe(k);
+      db.exec(MIGRATIONS[k]!);
+      db.pragma(`user_version = ${k + 1}`);
+      const tablesAfter = (
+        db.prepare("SELECT name FROM sqlite_master WHERE type = 'table'").all() as {
+          name: string;
+        }[]
+      ).map((t) => t.name);
+      expect(tablesAfter.length).toBeGreaterThan(tablesBefore.length);
+      // STRICT: a value of the wrong type is refused.
+      const strict = db
+        .prepare("SELECT sql FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%'")
+        .all() as { sql: string }[];
+      expect(strict.every((t) => /STRICT\s*$/.test(t.sql))).toBe(true);
+      db.close();
+    }
+    // openStore on a migrated file changes nothing; on a newer one it refuses.
+    openStore(path).close();
+    const db = new Database(path);
+    expect(db.pragma('user_version', { simple: true })).toBe(MIGRATIONS.length);
+    db.pragma(`user_version = ${MIGRATIONS.length + 1}`);
+    db.close();
+    expect(() => openStore(path)).toThrow(/newer Atrium/);
+    const db2 = new Database(fresh());
+    db2.exec(MIGRATIONS[0]!);
+    expect(() =>
+      db2.prepare('INSERT INTO updates (room, bytes, created) VALUES (?, ?, ?)').run('r', 'x', 'y'),
+    ).toThrow(/cannot store/);
+    db2.close();
+  });
+
+  it('WAL with synchronous=FULL; the log, compaction and a rebuild all give the live document', () => {
+    const path = fresh();
+    const store = openStore(path);
+    const db = new Database(path);
+    expect(db.pragma('journal_mode', { simple: true })).toBe('wal');
+    db.close();
+    const doc = tracked(store, 'room1');
+    for (let i = 0; i < 50; i++) setOccluder(doc, { position: [i, 0, 0] }, 'me');
+    const id = addComment(doc, comment('rim'), 'me');
+    setPlayback(doc, { bpm: 88 }, 'me');
+    expect(store.rows('room1')).toBe(52);
+    const live = Y.encodeStateAsUpdate(doc);
+    const fromLog = new Y.Doc();
+    Y.applyUpdate(fromLog, store.load('room1'));
+    expect(readScene(fromLog).state).toEqual(readScene(doc).state);
+    expect(store.compact('room1')).toEqual({ rowsBefore: 52, rowsAfter: 1 });
+    store.close();
+    const again = openStore(path);
+    const rebuilt = new Y.Doc();
+    Y.applyUpdate(rebuilt, again.load('room1'));
+    expect(readScene(rebuilt).state).toEqual(readScene(doc).state);
+    expect(Y.encodeStateVector(rebuilt)).toEqual(Y.encodeStateVector(doc));
+    expect(again.comments('room1').map((c) => c.id)).toEqual([id]);
+    expect(live.length).toBeGreaterThan(0);
+    again.close();
+  });
+
+  it('materializes comments for search and export (CSV quoted, formulas neutralised)', () => {
+    const store = openStore(fresh());
+    const doc = tracked(store, 'room2');
+    const a = addComment(doc, comment('Aortic rim deficient, "3 mm"'), 'me');
+    addComment(doc, comment('=HYPERLINK("http://x")', a), 'me');
+    expect(store.search('room2', 'aortic').map((c) => c.id)).toEqual([a]);
+    expect(store.search('room2', '100%')).toEqual([]);
+    const csv = store.exportComments('room2', 'csv');
+    expect(csv).toContain('"Aortic rim deficient, ""3 mm"""');
+    expect(csv).toContain(`"'=HYPERLINK(""http://x"")"`);
+    const json = JSON.parse(store.exportComments('room2', 'json')) as { parent: string | null }[];
+    expect(json.map((c) => c.parent)).toEqual([null, a]);
+    doc.getMap('comments').delete(a);
+    expect(store.comments('room2').length).toBe(1);
+    store.close();
+  });
+
+  it('refuses bad input whole; disk-full and read-only are reported and lose nothing', () => {
+    const path = fresh();
+    const store = openStore(path);
+    const doc = tracked(store, 'room3');
+    addComment(doc, comment('kept'), 'me');
+    const before = store.load('room3');
+    const good = Y.encodeStateAsUpdate(doc);
+    for (const bad of [
+      good.subarray(0, good.length - 3),
+      new Uint8Array([0xff, 0xff, 0xff, 0xff, 0xff, 0x01]),
+      new Uint8Array(2 * 1024 * 1024),
+    ])
+      expect(() => store.append('room3', bad)).toThrow(StoreError);
+    expect(() => store.append('../etc', good)).toThrow(/room id/);
+    expect(() => store.append('room3', 'x' as unknown as Uint8Array)).toThrow(/not bytes/);
+    expect(store.load('room3')).toEqual(before);
+    expect(store.rows('room3')).toBe(1);
+    store.close();
+
+    // Disk full: SQLite's own SQLITE_FULL, reached by capping the database's page count.
+    const raw = new Database(path);
+    const pages = raw.pragma('page_count', { simple: true }) as number;
+    raw.close();
+    const s2 = openStore(path, { maxPageCount: pages + 1 });
+    const huge = new Y.Doc();
+    huge.getText('t').insert(0, 'x'.repeat(900_000));
+    expect(() => s2.append('room3', Y.encodeStateAsUpdate(huge))).toThrow(/disk is full/);
+    expect(s2.load('room3')).toEqual(before);
+    expect(s2.integrity()).toBe('ok');
+    s2.close();
+
+    const ro = openStore(path, { readonly: true });
+    expect(() => ro.append('room3', Y.encodeStateAsUpdate(huge))).toThrow(/read-only/);
+    expect(ro.load('room3')).toEqual(before);
+    ro.close();
+  });
+
+  it('kill -9 of the writer at random moments loses no acknowledged comment (200 cycles)', async () => {
+    const r = await runDurability(200, join(dir, 'kill'), 42);
+    expect(r.acknowledged).toBeGreaterThan(200);
+    expect(r).toMatchObject({ lost: 0, integrityFailures: 0, tableMismatches: 0 });
+  }, 300_000);
+
+  it('two stores edit one room offline across restarts, then merge: nothing lost or duplicated', () => {
+    const pa = fresh(),
+      pb = fresh();
+    const room = 'sharedRoom';
+    // Both start from the same document (a synced session).
+    let sa = openStore(pa);
+    let da = tracked(sa, room);
+    addComment(da, comment('before the flight'), 'a');
+    let sb = openStore(pb);
+    sb.append(room, sa.load(room));
+    // Offline, each edits across two restarts.
+    for (let session = 0; session < 2; session++) {
+      addComment(da, comment(`A offline ${session}`), 'a');
+      setOccluder(da, { position: [session, 1, 2] }, 'a');
+      sa.close();
+      sa = openStore(pa);
+      da = tracked(sa, room);
+      let db = tracked(sb, room);
+      addComment(db, comment(`B offline ${session}`), 'b');
+      setPlayback(db, { bpm: 60 + session }, 'b');
+      sb.close();
+      sb = openStore(pb);
+      db = tracked(sb, room);
+      db.destroy();
+    }
+    // Back online: the sync protocol exchanges what each lacks (state vectors), stored by each.
+    const docA = new Y.Doc(),
+      docB = new Y.Doc();
+    Y.applyUpdate(docA, sa.load(room));
+    Y.applyUpdate(docB, sb.load(room));
+    sa.append(room, Y.encodeStateAsUpdate(docB, Y.encodeStateVector(docA)));
+    sb.append(room, Y.encodeStateAsUpdate(docA, Y.encodeStateVector(docB)));
+    // Again, as a reconnect would: idempotent.
+    sb.append(room, Y.encodeStateAsUpdate(docA));
+    const final = [sa, sb].map((s) => {
+      const d = new Y.Doc();
+      Y.applyUpdate(d, s.load(room));
+      return readScene(d).state;
+    });
+    expect(final[1]).toEqual(final[0]);
+    const texts = sa
+      .comments(room)
+      .map((c) => c.text)
+      .sort();
+    expect(texts).toEqual(
+      ['A offline 0', 'A offline 1', 'B offline 0', 'B offline 1', 'before the flight'].sort(),
+    );
+    expect(sb.comments(room)).toEqual(sa.comments(room));
+    expect(final[0]!.playback.bpm).toBe(61);
+    expect(final[0]!.occluder.position).toEqual([1, 1, 2]);
+    sa.close();
+    sb.close();
+  });
+});
