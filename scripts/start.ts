@@ -1,7 +1,8 @@
 /**
  * npm start: the app with the demo study. Electron where its binary is installed; otherwise
  * says so and serves the browser build on a loopback port, printing the URL.
- *   npm start -- [--study <dir>] [--port N] [--web]
+ * Also starts the signaling server (with the relay) on loopback port 4444 for shared sessions.
+ *   npm start -- [--study <dir>] [--port N] [--signal-port N] [--web]
  */
 import { execFileSync, spawn } from 'node:child_process';
 import { resolve } from 'node:path';
@@ -9,6 +10,7 @@ import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
 import { parseFlags } from '../preprocess/cli/args.ts';
 import { electronBinary } from './electronBinary.ts';
 import { startStaticServer } from './staticServer.ts';
+import { startSignalingServer } from '../signaling/server.ts';
 
 const { flags } = parseFlags(process.argv.slice(2));
 const log = (s: string) => process.stderr.write(`${s}\n`);
@@ -19,10 +21,21 @@ execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--log
   stdio: 'inherit',
 });
 
+// The signaling server (and relay) for shared sessions, on loopback; colleagues at other sites
+// need one they can all reach (`npm run signaling -- --host 0.0.0.0` behind TLS).
+const signalPort = Number(flags.get('signal-port') ?? process.env.SIGNAL_PORT ?? 4444);
+const signaling = await startSignalingServer({ port: signalPort, log }).catch((e: Error) => {
+  log(`signaling server not started (${e.message}); shared sessions need one`);
+  return null;
+});
+const signalQuery = signaling ? `?signal=${encodeURIComponent(signaling.url)}` : '';
+
 const electron = electronBinary();
 if ('path' in electron && !flags.has('web')) {
   execFileSync(process.execPath, ['--import', 'tsx', 'scripts/buildMain.ts'], { stdio: 'inherit' });
-  const child = spawn(electron.path, ['app/main/dist/main.js', `--study=${study}`], {
+  const args = ['app/main/dist/main.js', `--study=${study}`];
+  if (signaling) args.push(`--signal=${signaling.url}`);
+  const child = spawn(electron.path, args, {
     stdio: 'inherit',
   });
   child.on('exit', (code) => process.exit(code ?? 0));
@@ -32,9 +45,10 @@ if ('path' in electron && !flags.has('web')) {
   const port = Number(flags.get('port') ?? process.env.PORT ?? 5173);
   const server = await startStaticServer({ webRoot: 'dist/web', studyDir: study, port });
   process.stdout.write(
-    `Atrium (browser build) at ${server.url}  — study: ${study}\nPress Ctrl+C to stop.\n`,
+    `Atrium (browser build) at ${server.url}${signalQuery}  — study: ${study}\nPress Ctrl+C to stop.\n`,
   );
-  const stop = () => void server.close().then(() => process.exit(0));
+  const stop = () =>
+    void Promise.all([server.close(), signaling?.close()]).then(() => process.exit(0));
   process.on('SIGINT', stop);
   process.on('SIGTERM', stop);
 }

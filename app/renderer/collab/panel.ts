@@ -1,0 +1,453 @@
+/**
+ * The session and comments panels and the presence overlay: start or join a shared session
+ * (invite link with the room secret in its fragment), online/offline, the clock's sync state and
+ * estimated skew, participants with their colours, "present" and "follow", other users' 3D
+ * pointers, comment threads anchored on the anatomy (click one to restore its phase and view).
+ */
+import type * as Y from 'yjs';
+import { el, section } from '../ui/dom.ts';
+import { changedRoots } from '../../shared/scene/changes.ts';
+import { commentsToCsv, commentsToJson } from '../../shared/scene/commentsExport.ts';
+import type { Session } from './session.ts';
+import { inviteFragment, newInvite } from '../../shared/scene/invite.ts';
+import { PALETTE, readPresence, type Presence } from '../../shared/scene/presence.ts';
+import {
+  addComment,
+  MAX_COMMENT_CHARS,
+  readScene,
+  type CameraPose,
+  type Comment,
+} from '../../shared/scene/sceneDoc.ts';
+
+type V3 = [number, number, number];
+
+export interface CollabHost {
+  session: Session;
+  /** Default signaling server for a new session. */
+  signal: string;
+  viewport: HTMLElement;
+  camera(): CameraPose;
+  setCamera(pose: CameraPose): void;
+  /** World point → viewport CSS pixels, or null when behind the camera. */
+  project(p: V3): [number, number] | null;
+  phase(): number;
+  /** Show a comment's phase: pause there (a document write: everyone sees it). */
+  showPhase(phase: number): void;
+  /** The point last clicked on the anatomy, the anchor of a new comment. */
+  anchor(): V3 | null;
+  /** Values of the document this window refused to apply. */
+  quarantined(): number;
+}
+
+export interface CollabPanel {
+  root: HTMLElement;
+  comments: HTMLElement;
+  /** Who this window follows (a client id), or null. */
+  readonly following: number | null;
+  follow(id: number | null): void;
+  /** Re-place the overlay (pointers, pins) after the camera moved. */
+  layout(): void;
+  /** The user moved the camera: following ends. */
+  cameraMovedByUser(): void;
+  /** Publish this window's camera (throttled by the caller). */
+  publishCamera(): void;
+  /** Publish this window's pointer on the anatomy. */
+  publishPointer(p: V3 | null): void;
+  /** Show a problem with the session (a broken invite link). */
+  notice(message: string): void;
+}
+
+const NAME_KEY = 'atrium.userName';
+
+export function createCollabPanel(h: CollabHost): CollabPanel {
+  const s = h.session;
+  const me = s.doc.clientID;
+  const stored = safeStorage()?.getItem(NAME_KEY);
+  const user = {
+    name: stored && stored.length <= 80 ? stored : `Reviewer ${me % 1000}`,
+    color: PALETTE[me % PALETTE.length]!,
+  };
+  s.awareness.setLocalStateField('user', user);
+  s.awareness.setLocalStateField('presenting', false);
+  s.awareness.setLocalStateField('pointer', null);
+  s.awareness.setLocalStateField('drag', null);
+  let following: number | null = null;
+
+  // ---- session section ----
+  const nameInput = el('input', { type: 'text', maxlength: '80', value: user.name });
+  nameInput.addEventListener('change', () => {
+    const v = nameInput.value.trim().slice(0, 80);
+    if (!v) return void (nameInput.value = user.name);
+    user.name = v;
+    safeStorage()?.setItem(NAME_KEY, v);
+    s.awareness.setLocalStateField('user', { ...user });
+  });
+  const start = el('button', { type: 'button' }, 'Start shared session');
+  start.addEventListener('click', () => {
+    const invite = newInvite(h.signal);
+    history.replaceState(null, '', `#${inviteFragment(invite)}`);
+    s.join(invite);
+  });
+  const link = el('input', { type: 'text', readonly: '', value: '' });
+  const copy = el('button', { type: 'button' }, 'Copy invite link');
+  copy.addEventListener('click', () => {
+    link.select();
+    void navigator.clipboard?.writeText(link.value).catch(() => undefined);
+  });
+  const online = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Work offline');
+  online.addEventListener('click', () => s.setOnline(!s.status().online));
+  const present = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Present');
+  present.addEventListener('click', () => {
+    const on = present.getAttribute('aria-pressed') !== 'true';
+    present.setAttribute('aria-pressed', String(on));
+    present.textContent = on ? 'Stop presenting' : 'Present';
+    s.awareness.setLocalStateField('presenting', on);
+    if (on) publishCamera();
+  });
+  const undo = el('button', { type: 'button' }, 'Undo');
+  const redo = el('button', { type: 'button' }, 'Redo');
+  undo.addEventListener('click', () => s.undo.undo());
+  redo.addEventListener('click', () => s.undo.redo());
+  const connection = el('output', { id: 'session-connection', 'aria-live': 'polite' }, 'Solo');
+  const clockOut = el('output', { id: 'session-clock' }, '');
+  const rejected = el('output', { id: 'session-rejected' }, '');
+  const people = el('ul', { id: 'participants', 'aria-label': 'Participants' });
+  const followBanner = el('p', { id: 'following', role: 'status', hidden: '' });
+  const stopFollow = el('button', { type: 'button' }, 'Stop following');
+  stopFollow.addEventListener('click', () => follow(null));
+  const followRow = el('div', { hidden: '' }, followBanner, stopFollow);
+
+  const root = section(
+    'Session',
+    el('label', {}, 'Your name', nameInput),
+    start,
+    el('label', {}, 'Invite link', link),
+    copy,
+    online,
+    present,
+    undo,
+    redo,
+    connection,
+    clockOut,
+    rejected,
+    people,
+    followRow,
+  );
+
+  // ---- comments section ----
+  const text = el('textarea', { maxlength: String(MAX_COMMENT_CHARS), rows: '3' });
+  const anchorOut = el('output', {}, 'Anchor: click the anatomy');
+  const add = el('button', { type: 'button' }, 'Add comment');
+  const replyTo = el('output', {}, '');
+  let parent: string | null = null;
+  const cancelReply = el('button', { type: 'button', hidden: '' }, 'Cancel reply');
+  cancelReply.addEventListener('click', () => setReply(null));
+  const list = el('ol', { id: 'comment-list', 'aria-label': 'Comment threads' });
+  const commentError = el('output', { 'aria-live': 'assertive' }, '');
+  function setReply(id: string | null) {
+    parent = id;
+    replyTo.textContent = id ? 'Replying to a comment' : '';
+    cancelReply.hidden = !id;
+  }
+  add.addEventListener('click', () => {
+    const t = text.value.trim();
+    if (!t) return void (commentError.textContent = 'Write a comment first');
+    const c: Comment = {
+      author: user.name,
+      text: t,
+      time: Math.max(0, Math.round(s.clock.now())),
+      phase: Math.min(256, Math.max(0, h.phase())),
+      anchor: parent ? null : h.anchor(),
+      camera: h.camera(),
+      parent,
+    };
+    try {
+      addComment(s.doc, c, s.origin);
+      text.value = '';
+      commentError.textContent = '';
+      setReply(null);
+    } catch (e) {
+      commentError.textContent = (e as Error).message;
+    }
+  });
+  const download = (format: 'csv' | 'json') => {
+    const list = Object.entries(comments)
+      .sort((x, y) => x[1].time - y[1].time || (x[0] < y[0] ? -1 : 1))
+      .map(([id, c]) => ({
+        id,
+        author: c.author,
+        text: c.text,
+        time: c.time,
+        phase: c.phase,
+        parent: c.parent,
+        anchor: c.anchor,
+      }));
+    const body = format === 'csv' ? commentsToCsv(list) : commentsToJson(list);
+    const a = el('a', {
+      href: URL.createObjectURL(
+        new Blob([body], { type: format === 'csv' ? 'text/csv' : 'application/json' }),
+      ),
+      download: `atrium-comments.${format}`,
+    });
+    a.click();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+  };
+  const exportCsv = el('button', { type: 'button' }, 'Export comments (CSV)');
+  const exportJson = el('button', { type: 'button' }, 'Export comments (JSON)');
+  exportCsv.addEventListener('click', () => download('csv'));
+  exportJson.addEventListener('click', () => download('json'));
+  const commentsSection = section(
+    'Comments',
+    el('label', {}, 'Comment', text),
+    anchorOut,
+    replyTo,
+    cancelReply,
+    add,
+    commentError,
+    list,
+    exportCsv,
+    exportJson,
+  );
+
+  // ---- overlay: pointers and comment pins ----
+  const overlay = el('div', { class: 'overlay', 'aria-hidden': 'true' });
+  h.viewport.append(overlay);
+  const marks = new Map<string, HTMLElement>();
+  function mark(key: string, label: string, color: string, cls: string): HTMLElement {
+    let m = marks.get(key);
+    if (!m) {
+      m = el('div', { class: cls }, el('span', {}, label));
+      overlay.append(m);
+      marks.set(key, m);
+    }
+    m.style.setProperty('--c', color);
+    m.querySelector('span')!.textContent = label;
+    return m;
+  }
+
+  const peers = () => {
+    const out: { id: number; p: Presence }[] = [];
+    s.awareness.getStates().forEach((st, id) => {
+      if (id === me) return;
+      const p = readPresence(st);
+      if (p) out.push({ id, p });
+    });
+    return out.sort((a, b) => a.id - b.id);
+  };
+
+  function layout() {
+    const seen = new Set<string>();
+    for (const { id, p } of peers()) {
+      if (!p.pointer) continue;
+      const key = `ptr:${id}`;
+      const xy = h.project(p.pointer.p);
+      if (!xy) continue;
+      const m = mark(
+        key,
+        `${p.user.name} · phase ${Math.floor(p.pointer.phase) + 1}`,
+        p.user.color,
+        'pointer',
+      );
+      m.style.transform = `translate(${xy[0]}px, ${xy[1]}px)`;
+      seen.add(key);
+    }
+    const cs = comments;
+    let n = 0;
+    for (const [id, c] of sortedThreads(cs)) {
+      n++;
+      if (!c.anchor) continue;
+      const xy = h.project(c.anchor);
+      if (!xy) continue;
+      const key = `pin:${id}`;
+      const m = mark(key, String(n), '#ffd54f', 'pin');
+      m.style.transform = `translate(${xy[0]}px, ${xy[1]}px)`;
+      seen.add(key);
+    }
+    for (const [k, m] of marks)
+      if (!seen.has(k)) {
+        m.remove();
+        marks.delete(k);
+      }
+  }
+
+  let noticeText = '';
+  function renderPeople() {
+    const st = s.status();
+    connection.textContent = noticeText
+      ? noticeText
+      : !st.invite
+        ? 'Solo (start a shared session to invite colleagues)'
+        : !st.online
+          ? 'Offline: edits are kept and merge when you are back online'
+          : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.signalingConnected ? '' : st.transport === 'relay' ? '' : ' · signaling unreachable'}`;
+    link.value = st.invite ? `${location.href.split('#')[0]}#${inviteFragment(st.invite)}` : '';
+    start.hidden = !!st.invite;
+    online.textContent = st.online ? 'Work offline' : 'Go online';
+    online.setAttribute('aria-pressed', String(!st.online));
+    const c = s.clock;
+    clockOut.textContent =
+      c.status === 'reference'
+        ? 'Clock: session reference'
+        : c.status === 'synced'
+          ? `Clock: synced, offset ${c.offsetMs.toFixed(1)} ms (±${((c.rttMs ?? 0) / 2).toFixed(1)} ms)`
+          : c.status === 'syncing'
+            ? 'Clock: syncing…'
+            : 'Clock: local';
+    const q = h.quarantined();
+    rejected.textContent = q ? `${q} remote value${q === 1 ? '' : 's'} rejected` : '';
+    people.replaceChildren(
+      el('li', {}, swatch(user.color), `${user.name} (you)`),
+      ...peers().map(({ id, p }) => {
+        const b = el(
+          'button',
+          { type: 'button' },
+          following === id ? 'Following' : `Follow ${p.user.name}`,
+        );
+        b.addEventListener('click', () => follow(following === id ? null : id));
+        return el(
+          'li',
+          {},
+          swatch(p.user.color),
+          p.user.name,
+          p.presenting ? ' (presenting)' : '',
+          b,
+        );
+      }),
+    );
+    if (following !== null && !s.awareness.getStates().has(following)) follow(null);
+    const a = h.anchor();
+    anchorOut.textContent = a
+      ? `Anchor: ${a.map((v) => v.toFixed(1)).join(', ')} mm`
+      : 'Anchor: click the anatomy';
+  }
+
+  function renderComments() {
+    const cs = comments;
+    const threads = sortedThreads(cs);
+    list.replaceChildren(
+      ...threads.map(([id, c], i) => {
+        const replies = Object.entries(cs)
+          .filter(([, r]) => r.parent === id)
+          .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
+        const item = commentItem(id, c, `${i + 1}`);
+        if (replies.length)
+          item.append(el('ol', {}, ...replies.map(([rid, r]) => commentItem(rid, r, ''))));
+        return item;
+      }),
+    );
+  }
+  function commentItem(id: string, c: Comment, number: string): HTMLLIElement {
+    const open = el(
+      'button',
+      { type: 'button', class: 'comment-open', 'data-comment': id },
+      `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleTimeString()}`,
+    );
+    open.addEventListener('click', () => {
+      h.showPhase(c.phase);
+      if (c.camera) {
+        follow(null);
+        h.setCamera(c.camera);
+      }
+    });
+    const body = el('p', {}, c.text);
+    const li = el('li', {}, open, body);
+    if (!c.parent) {
+      const reply = el('button', { type: 'button' }, 'Reply');
+      reply.addEventListener('click', () => {
+        setReply(id);
+        text.focus();
+      });
+      li.append(reply);
+    }
+    return li;
+  }
+
+  function follow(id: number | null) {
+    following = id;
+    const p = id === null ? null : readPresence(s.awareness.getStates().get(id));
+    followRow.hidden = id === null;
+    followBanner.hidden = id === null;
+    followBanner.textContent = p ? `Following ${p.user.name}: move the view to stop` : '';
+    if (p?.camera) h.setCamera(p.camera);
+    renderPeople();
+  }
+  function publishCamera() {
+    s.awareness.setLocalStateField('camera', h.camera());
+  }
+
+  // Presence changes arrive in bursts (clock pings, pointers, cameras): redraw once a frame, so
+  // the handlers that run before a provider sends stay short (the clock's accuracy needs that).
+  let queued = false;
+  const redraw = () => {
+    if (queued) return;
+    queued = true;
+    requestAnimationFrame(() => {
+      queued = false;
+      renderPeople();
+      layout();
+    });
+  };
+  s.awareness.on('change', ({ updated, added }: Record<string, number[]>) => {
+    if (following !== null && [...updated!, ...added!].includes(following)) {
+      const p = readPresence(s.awareness.getStates().get(following));
+      if (p?.camera) h.setCamera(p.camera);
+    }
+    redraw();
+  });
+  s.on(redraw);
+  let comments = readScene(s.doc).state.comments;
+  s.doc.on('afterTransaction', (tr: Y.Transaction) => {
+    if (!changedRoots(s.doc, tr).has('comments')) return;
+    const next = readScene(s.doc).state.comments;
+    if (JSON.stringify(next) === JSON.stringify(comments)) return;
+    comments = next;
+    renderComments();
+    layout();
+  });
+  renderPeople();
+  renderComments();
+  publishCamera();
+
+  return {
+    root,
+    comments: commentsSection,
+    get following() {
+      return following;
+    },
+    follow,
+    layout,
+    cameraMovedByUser() {
+      if (following !== null) follow(null);
+    },
+    publishCamera,
+    notice(message) {
+      noticeText = message;
+      renderPeople();
+    },
+    publishPointer(p) {
+      s.awareness.setLocalStateField('pointer', p ? { p, phase: h.phase() } : null);
+      redraw();
+    },
+  };
+}
+
+/** Top-level comments by time (ties by id: every peer shows the same order). */
+function sortedThreads(cs: Record<string, Comment>): [string, Comment][] {
+  return Object.entries(cs)
+    .filter(([, c]) => !c.parent || !cs[c.parent])
+    .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
+}
+
+function swatch(color: string): HTMLElement {
+  const e = el('span', { class: 'swatch', 'aria-hidden': 'true' });
+  e.style.background = color;
+  return e;
+}
+
+function safeStorage(): Storage | null {
+  try {
+    return window.localStorage;
+  } catch {
+    return null;
+  }
+}

@@ -1,0 +1,62 @@
+/**
+ * Local persistence of the scene document, one adapter chosen once at boot: in Electron the
+ * store of main (SQLite, through the preload's named functions), in the browser build
+ * IndexedDB (y-indexeddb). Edits persist at once, offline or not; when peers are reachable the
+ * document merges through the normal sync.
+ */
+import * as Y from 'yjs';
+import { IndexeddbPersistence } from 'y-indexeddb';
+
+interface ElectronHost {
+  kind: 'electron';
+  storeAppend(room: string, update: Uint8Array): Promise<number>;
+  storeLoad(room: string): Promise<Uint8Array>;
+}
+const LOADED = Symbol('persisted');
+
+export interface Persistence {
+  kind: 'sqlite' | 'indexeddb';
+  /** The stored document has been applied. */
+  ready: Promise<void>;
+  /** Writes refused by the host (disk full, read-only), with their message. */
+  readonly errors: string[];
+  destroy(): void;
+}
+
+export function attachPersistence(doc: Y.Doc, key: string): Persistence {
+  const host = (window as unknown as { atriumHost?: ElectronHost }).atriumHost;
+  const errors: string[] = [];
+  if (host?.kind === 'electron' && typeof host.storeAppend === 'function') {
+    const onUpdate = (u: Uint8Array, origin: unknown) => {
+      if (origin === LOADED) return;
+      host.storeAppend(key, u).catch((e: Error) => errors.push(e.message));
+    };
+    const ready = host.storeLoad(key).then((u) => {
+      Y.applyUpdate(doc, u, LOADED);
+      doc.on('update', onUpdate);
+    });
+    // Updates made before the load finished are stored too.
+    const early: Uint8Array[] = [];
+    const buffer = (u: Uint8Array, origin: unknown) => origin !== LOADED && early.push(u);
+    doc.on('update', buffer);
+    void ready.then(() => {
+      doc.off('update', buffer);
+      for (const u of early) onUpdate(u, null);
+    });
+    return { kind: 'sqlite', ready, errors, destroy: () => doc.off('update', onUpdate) };
+  }
+  const idb = new IndexeddbPersistence(`atrium-${key}`, doc);
+  return {
+    kind: 'indexeddb',
+    ready: idb.whenSynced.then(() => undefined),
+    errors,
+    destroy: () => void idb.destroy(),
+  };
+}
+
+/** A stable local key for a study opened without a shared session (not a patient id: a hash). */
+export function soloKey(studyUrl: string, manifestDigest: string): string {
+  let h = 0x811c9dc5;
+  for (const ch of `${studyUrl}|${manifestDigest}`) h = Math.imul(h ^ ch.charCodeAt(0), 0x01000193);
+  return `solo-${(h >>> 0).toString(16)}`;
+}

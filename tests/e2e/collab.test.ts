@@ -1,0 +1,332 @@
+/**
+ * Collaboration between separate Chromium processes through the real signaling server process
+ * (its y-webrtc signaling and its y-websocket relay) on loopback: edits made through the UI on one
+ * peer appear on the others, a late joiner gets the full state, a peer that works offline merges
+ * when it is back, the heart plays in phase (one peer's clock is deliberately 250 ms wrong),
+ * follow-the-presenter and comments work, a relay-only peer takes part, and a hostile peer's
+ * invalid values are rejected without harming anyone.
+ */
+import { spawn, type ChildProcess } from 'node:child_process';
+import { createInterface } from 'node:readline';
+import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { Browser, Page } from 'playwright-core';
+import WebSocket from 'ws';
+import * as Y from 'yjs';
+import { WebsocketProvider } from 'y-websocket';
+import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import {
+  launchChromium,
+  waitForApp,
+  waitForResident,
+  watchConsole,
+  type PageLog,
+} from '../support/browser.ts';
+import { inviteFragment, newInvite, type Invite } from '../../app/shared/scene/invite.ts';
+
+let signaling: ChildProcess;
+let signalUrl = '';
+let web: StaticServer;
+let invite: Invite;
+const browsers: Browser[] = [];
+const logs: PageLog[] = [];
+
+interface Collab {
+  clientId: number;
+  status: { online: boolean; directPeers: number; relayConnected: boolean; participants: number };
+  clock: {
+    status: string;
+    offsetMs: number;
+    rttMs: number | null;
+    samples: number;
+    reference: number | null;
+  };
+  scene: {
+    playback: { playing: boolean; bpm: number; phaseAtAnchor: number };
+    occluder: { visible: boolean; position: number[]; waistMm: number };
+    channels: Record<string, { visible: boolean; lut: string; blend: number }>;
+    comments: Record<
+      string,
+      {
+        text: string;
+        author: string;
+        phase: number;
+        parent: string | null;
+        anchor: number[] | null;
+      }
+    >;
+  };
+  quarantined: number;
+  following: number | null;
+  participants: { id: number; presence: { user: { name: string }; presenting: boolean } }[];
+  camera: { position: number[]; target: number[] };
+  lastPick: number[] | null;
+}
+const collab = (p: Page) =>
+  p.evaluate(() => (window as unknown as { __atrium: { collab(): Collab } }).__atrium.collab());
+/** Wait until a predicate over the page's collaboration state holds (explicit signal, no sleep). */
+const until = async (p: Page, body: string, timeout = 30_000) => {
+  try {
+    // A function, not a string: the page's CSP forbids eval, and a function is called by the
+    // DevTools protocol instead.
+    await p.waitForFunction(
+      new Function(`const c = window.__atrium.collab(); return ${body};`) as () => boolean,
+      null,
+      { timeout, polling: 20 },
+    );
+  } catch (e) {
+    const state = await collab(p).catch(() => null);
+    throw new Error(`never held: ${body}\n${JSON.stringify(state)?.slice(0, 3000)}`, { cause: e });
+  }
+};
+
+async function peer(query = '', name?: string): Promise<Page> {
+  const b = await launchChromium(); // a separate browser process per peer
+  browsers.push(b);
+  // A small view: three SwiftShader renderers share two cores.
+  const page = await b.newPage({ viewport: { width: 760, height: 520 } });
+  logs.push(watchConsole(page));
+  await page.goto(`${web.url}?dpr=1${query}#${inviteFragment(invite)}`);
+  expect((await waitForApp(page)).ready).toBe(true);
+  if (name) {
+    await page.getByLabel('Your name').fill(name);
+    await page.getByLabel('Your name').press('Enter');
+  }
+  return page;
+}
+
+let a: Page, b: Page;
+
+beforeAll(async () => {
+  signaling = spawn(process.execPath, ['--import', 'tsx', 'signaling/cli.ts', '--port', '0'], {
+    stdio: ['ignore', 'pipe', 'pipe'],
+  });
+  signaling.stderr!.resume();
+  const line = await new Promise<string>((ok, fail) => {
+    createInterface({ input: signaling.stdout! }).once('line', ok);
+    signaling.once('exit', (code) => fail(new Error(`signaling exited ${code}`)));
+  });
+  signalUrl = (JSON.parse(line) as { url: string }).url;
+  web = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
+  invite = newInvite(signalUrl);
+  [a, b] = await Promise.all([peer('', 'Dr Able'), peer('&clockSkewMs=250', 'Dr Baker')]);
+  await until(b, 'c.status.directPeers >= 1 && c.participants.length === 2');
+});
+afterAll(async () => {
+  await Promise.all(browsers.map((x) => x.close()));
+  await web?.close();
+  signaling?.kill('SIGTERM');
+});
+
+describe('collaboration across browser processes', () => {
+  it('an invite holds an opaque room id and a ≥128-bit secret, and nothing else', () => {
+    expect(invite.room).toMatch(/^[A-Za-z0-9_-]{22}$/);
+    expect(invite.secret.length * 6).toBeGreaterThanOrEqual(256);
+    expect(Object.keys(invite).sort()).toEqual(['room', 'secret', 'signal']);
+  });
+
+  it('edits made through the UI appear on the other peer, in its controls and its renderer', async () => {
+    await a.getByLabel('Show occluder').check();
+    await a.getByLabel('MR lookup table').selectOption('greyscale');
+    await until(b, "c.scene.occluder.visible && c.scene.channels.mr.lut === 'greyscale'");
+    expect(await b.getByLabel('Show occluder').isChecked()).toBe(true);
+    expect(await b.getByLabel('MR lookup table').inputValue()).toBe('greyscale');
+    const defines = await b.evaluate(
+      () =>
+        (window as unknown as { __atrium: { compiledDefines: string } }).__atrium.compiledDefines,
+    );
+    expect(defines).toContain('USE_OCCLUDER');
+    // And back the other way.
+    await b.getByLabel('Show LV myocardium').uncheck();
+    await until(a, 'c.scene.channels.myo.visible === false');
+    expect(await a.getByLabel('Show LV myocardium').isChecked()).toBe(false);
+  });
+
+  it('plays in phase: the session clock corrects a 250 ms clock error', async () => {
+    // Measured once both have finished loading (a main thread busy uploading delays pings).
+    await Promise.all([waitForResident(a), waitForResident(b)]);
+    // One of the two is the session's reference, the other follows it.
+    const synced = "c.clock.status === 'synced' && c.clock.rttMs < 10";
+    await Promise.race([until(a, synced, 60_000), until(b, synced, 60_000)]);
+    const [ia, ib] = [await collab(a), await collab(b)];
+    const follower = ia.clock.status === 'synced' ? ia : ib;
+    expect([ia.clock.status, ib.clock.status].sort()).toEqual(['reference', 'synced']);
+    expect(ia.clock.reference).toBe(ib.clock.reference);
+    // b's clock runs 250 ms ahead: the follower's offset says so, either way round.
+    expect(Math.abs(Math.abs(follower.clock.offsetMs) - 250)).toBeLessThan(5);
+    await a.getByRole('button', { name: 'Play', exact: true }).click();
+    await until(b, 'c.scene.playback.playing');
+    expect(await b.getByRole('button', { name: 'Pause' }).isVisible()).toBe(true);
+    // Session time minus wall time on each peer (same machine: one wall clock) is the skew.
+    const clocks = (p: Page) =>
+      p.evaluate(() =>
+        (
+          window as unknown as {
+            __atrium: { clocks(): { wall: number; session: number } };
+          }
+        ).__atrium.clocks(),
+      );
+    const skews: number[] = [];
+    for (let i = 0; i < 5; i++) {
+      const [ca, cb] = [await clocks(a), await clocks(b)];
+      skews.push(ca.session - ca.wall - (cb.session - cb.wall));
+    }
+    skews.sort((x, y) => x - y);
+    expect(Math.abs(skews[2]!)).toBeLessThan(3);
+    await b.getByRole('button', { name: 'Pause' }).click();
+    await until(a, '!c.scene.playback.playing');
+  });
+
+  it('comments carry author, phase, anchor and view; a click restores them for the reader', async () => {
+    await a.getByLabel('Show occluder').uncheck(); // click the anatomy, not the device
+    await a.getByLabel('Phase', { exact: true }).fill('2');
+    await a.getByRole('button', { name: 'Reset view' }).click();
+    const box = (await a.locator('#viewport canvas').boundingBox())!;
+    await a.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+    await until(a, 'c.lastPick !== null');
+    const { camera: view, lastPick } = await collab(a);
+    await a.getByLabel('Comment', { exact: true }).fill('Retro-aortic rim looks deficient here');
+    await a.getByRole('button', { name: 'Add comment' }).click();
+    await until(b, 'Object.values(c.scene.comments).length === 1');
+    const [id, c] = Object.entries((await collab(b)).scene.comments)[0]!;
+    expect(c).toMatchObject({
+      author: 'Dr Able',
+      text: 'Retro-aortic rim looks deficient here',
+      phase: 2,
+      anchor: lastPick,
+      parent: null,
+    });
+    // Its pin is drawn on the anatomy for the other reader.
+    await b.locator('.overlay .pin').first().waitFor({ state: 'attached' });
+    // A reply in the thread, from the other peer.
+    await b.locator('#comment-list').getByRole('button', { name: 'Reply' }).click();
+    await b.getByLabel('Comment', { exact: true }).fill('Agreed, consider a larger disc');
+    await b.getByRole('button', { name: 'Add comment' }).click();
+    await until(a, `Object.values(c.scene.comments).some((x) => x.parent === '${id}')`);
+    // The reader moves the phase and the view away, then opens the comment: both come back.
+    await b.getByLabel('Phase', { exact: true }).fill('9');
+    await until(a, 'c.scene.playback.phaseAtAnchor === 9');
+    const bb = (await b.locator('#viewport canvas').boundingBox())!;
+    await b.mouse.move(bb.x + 100, bb.y + 100);
+    await b.mouse.down();
+    await b.mouse.move(bb.x + 220, bb.y + 160, { steps: 5 });
+    await b.mouse.up();
+    await b.locator(`[data-comment="${id}"]`).click();
+    await until(a, 'c.scene.playback.phaseAtAnchor === 2');
+    const cam = (await collab(b)).camera;
+    cam.position.forEach((v, i) => expect(v).toBeCloseTo(view.position[i]!, 3));
+    cam.target.forEach((v, i) => expect(v).toBeCloseTo(view.target[i]!, 3));
+    await a.getByLabel('Show occluder').check();
+  });
+
+  it('follow the presenter: the follower sees the presenter’s view until it moves its own', async () => {
+    await a.getByRole('button', { name: 'Present' }).click();
+    await until(b, 'c.participants.some((p) => p.presence.presenting)');
+    await b.getByRole('button', { name: 'Follow Dr Able' }).click();
+    await b.getByText('Following Dr Able').waitFor();
+    const view = { position: [250, 120, -80], target: [5, 0, 10], up: [0, 0, 1] };
+    await a.evaluate(
+      (v) =>
+        (window as unknown as { __atrium: { setCamera(p: unknown): void } }).__atrium.setCamera(v),
+      view,
+    );
+    await until(
+      b,
+      'Math.abs(c.camera.position[0] - 250) < 1e-6 && Math.abs(c.camera.target[2] - 10) < 1e-6',
+    );
+    // A manual camera move (a drag in the view) ends following, visibly.
+    const box = (await b.locator('#viewport canvas').boundingBox())!;
+    await b.mouse.move(box.x + 200, box.y + 200);
+    await b.mouse.down();
+    await b.mouse.move(box.x + 260, box.y + 230, { steps: 5 });
+    await b.mouse.up();
+    await until(b, 'c.following === null');
+    expect(await b.locator('#following').isHidden()).toBe(true);
+    await a.getByRole('button', { name: 'Stop presenting' }).click();
+  });
+
+  it('a late joiner gets the full state, and a relay-only peer takes part', async () => {
+    const c = await peer('&transport=relay', 'Dr Cole');
+    await until(
+      c,
+      "c.scene.occluder.visible && c.scene.channels.mr.lut === 'greyscale' && Object.keys(c.scene.comments).length === 2",
+    );
+    const info = await collab(c);
+    expect(info.status.directPeers).toBe(0);
+    expect(info.status.relayConnected).toBe(true);
+    await c.getByLabel('Waist diameter (mm)').fill('24');
+    await until(a, 'c.scene.occluder.waistMm === 24');
+    await until(b, 'c.scene.occluder.waistMm === 24');
+    await until(a, 'c.participants.length === 3');
+  });
+
+  it('offline review merges when the peer is back: all converge, nothing lost', async () => {
+    await b.getByRole('button', { name: 'Work offline' }).click();
+    await until(b, '!c.status.online && c.participants.length === 1');
+    // Both sides edit while apart.
+    await b.getByLabel('Comment', { exact: true }).fill('Written offline on the train');
+    await b.getByRole('button', { name: 'Add comment' }).click();
+    await b.getByLabel('Show Left atrium + aorta').uncheck();
+    await a.getByLabel('Comment', { exact: true }).fill('Written online meanwhile');
+    await a.getByRole('button', { name: 'Add comment' }).click();
+    await a.getByLabel('Heart rate (bpm)').fill('84');
+    await a.getByLabel('Heart rate (bpm)').press('Tab'); // commits on change
+    await b.getByRole('button', { name: 'Go online' }).click();
+    for (const p of [
+      a,
+      b,
+      ...(await Promise.all(browsers.slice(2).map((x) => x.contexts()[0]!.pages()[0]!))),
+    ])
+      await until(
+        p,
+        'Object.keys(c.scene.comments).length === 4 && c.scene.playback.bpm === 84 && c.scene.channels.laa.visible === false',
+      );
+    const states = await Promise.all(
+      [a, b].map(async (p) => JSON.stringify((await collab(p)).scene)),
+    );
+    expect(states[1]).toBe(states[0]);
+  });
+
+  it('a hostile peer on the relay: invalid values are quarantined, nobody crashes', async () => {
+    const doc = new Y.Doc();
+    const evil = new WebsocketProvider(`${signalUrl}/relay`, invite.room, doc, {
+      WebSocketPolyfill: WebSocket as unknown as typeof globalThis.WebSocket,
+      disableBc: true,
+    });
+    await new Promise<void>((ok) => evil.once('sync', () => ok()));
+    doc.transact(() => {
+      doc.getMap('playback').set('bpm', Number.NaN);
+      doc.getMap('occluder').set('pose', [1e300, 0, 0, 0, 0, 0, 1]);
+      doc.getMap('channels').set('mr.lut', 'no such table');
+      doc.getMap('channels').set('us.points', '[{"x":1e9}]');
+      doc.getMap('clip').set('planes', 'x'.repeat(5000));
+      const c = new Y.Map<unknown>();
+      c.set('author', 'x');
+      c.set('text', 'y'.repeat(50_000));
+      doc.getMap('comments').set('evil', c);
+    });
+    evil.awareness.setLocalState({
+      user: { name: 'z'.repeat(10_000), color: 'red' },
+      camera: { position: [Number.NaN, 0, 0] },
+      clock: { status: 'reference', joined: -1e300 },
+    });
+    await until(a, 'c.quarantined >= 5');
+    const info = await collab(a);
+    // Each rejected value keeps the last valid one.
+    expect(info.scene.playback.bpm).toBe(84);
+    expect(info.scene.channels.mr!.lut).toBe('greyscale');
+    expect(Object.keys(info.scene.comments)).not.toContain('evil');
+    await a
+      .locator('#session-rejected')
+      .filter({ hasText: /rejected/ })
+      .waitFor(); // drawn next frame
+    const nonFinite = await a.evaluate(() =>
+      (
+        window as unknown as { __atrium: { nonFinite(): { nan: number; inf: number } } }
+      ).__atrium.nonFinite(),
+    );
+    expect(nonFinite).toMatchObject({ nan: 0, inf: 0 });
+    evil.destroy();
+    for (const l of logs)
+      expect(l.errors.filter((e) => !/WebSocket|ICE|webrtc/i.test(e))).toEqual([]);
+  });
+});

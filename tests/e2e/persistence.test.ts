@@ -1,0 +1,117 @@
+/**
+ * The browser host: the scene document persists in IndexedDB (y-indexeddb) — a comment and an
+ * edit made offline survive a reload — and the page has no Node (`require`, `process`) and
+ * carries its CSP. Real Chromium, real IndexedDB.
+ */
+import { readFileSync } from 'node:fs';
+import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { Browser, Page } from 'playwright-core';
+import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+
+let server: StaticServer, browser: Browser, page: Page, log: PageLog;
+type Probe = {
+  collab(): {
+    scene: { comments: Record<string, { text: string }>; channels: { myo: { visible: boolean } } };
+  };
+  persistence(): { key: string; kind: string; errors: string[] }[];
+};
+
+beforeAll(async () => {
+  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
+  browser = await launchChromium();
+  page = await browser.newPage({ viewport: { width: 760, height: 520 } });
+  log = watchConsole(page);
+  await page.goto(`${server.url}?dpr=1`);
+  expect((await waitForApp(page)).ready).toBe(true);
+});
+afterAll(async () => {
+  await browser?.close();
+  await server?.close();
+});
+
+const state = () =>
+  page.evaluate(() => {
+    const a = (window as unknown as { __atrium: Probe }).__atrium;
+    return { scene: a.collab().scene, persistence: a.persistence() };
+  });
+/** Entries y-indexeddb has written for the document (explicit signal that it is stored). */
+const stored = (name: string) =>
+  page.evaluate(
+    (db) =>
+      new Promise<number>((ok, fail) => {
+        const req = indexedDB.open(db);
+        req.onerror = () => fail(req.error);
+        req.onsuccess = () => {
+          const t = req.result.transaction('updates', 'readonly').objectStore('updates').count();
+          t.onsuccess = () => {
+            ok(t.result);
+            req.result.close();
+          };
+        };
+      }),
+    `atrium-${name}`,
+  );
+
+describe('browser host', () => {
+  it('has no Node in the page and carries its CSP', async () => {
+    const r = await page.evaluate(() => ({
+      require: typeof (window as unknown as { require?: unknown }).require,
+      process: typeof (window as unknown as { process?: unknown }).process,
+      csp:
+        document
+          .querySelector('meta[http-equiv="Content-Security-Policy"]')
+          ?.getAttribute('content') ?? '',
+      host: typeof (window as unknown as { atriumHost?: unknown }).atriumHost,
+    }));
+    expect(r).toMatchObject({ require: 'undefined', process: 'undefined', host: 'undefined' });
+    expect(r.csp).toContain("default-src 'self'");
+    expect(r.csp).toContain("script-src 'self'");
+    expect(r.csp).toContain("object-src 'none'");
+  });
+
+  it('keeps the document in IndexedDB: a comment and an edit survive a reload', async () => {
+    const { persistence } = await state();
+    expect(persistence).toHaveLength(1);
+    expect(persistence[0]!.kind).toBe('indexeddb');
+    expect(persistence[0]!.key).toMatch(/^solo-[0-9a-f]+$/);
+    const before = await stored(persistence[0]!.key);
+    await page.getByLabel('Comment', { exact: true }).fill('Kept across a reload');
+    await page.getByRole('button', { name: 'Add comment' }).click();
+    await page.getByLabel('Show LV myocardium').uncheck();
+    await page.waitForFunction(
+      ([db, n]) =>
+        new Promise<boolean>((ok) => {
+          const req = indexedDB.open(db as string);
+          req.onsuccess = () => {
+            const t = req.result.transaction('updates', 'readonly').objectStore('updates').count();
+            t.onsuccess = () => {
+              req.result.close();
+              ok(t.result >= (n as number) + 2);
+            };
+          };
+          req.onerror = () => ok(false);
+        }),
+      [`atrium-${persistence[0]!.key}`, before] as const,
+    );
+    await page.reload();
+    expect((await waitForApp(page)).ready).toBe(true);
+    await page.waitForFunction(() =>
+      Object.values(
+        (window as unknown as { __atrium: Probe }).__atrium.collab().scene.comments,
+      ).some((c) => c.text === 'Kept across a reload'),
+    );
+    const after = await state();
+    expect(after.scene.channels.myo.visible).toBe(false);
+    expect(await page.getByLabel('Show LV myocardium').isChecked()).toBe(false);
+    // And the comments export as CSV.
+    const [download] = await Promise.all([
+      page.waitForEvent('download'),
+      page.getByRole('button', { name: 'Export comments (CSV)' }).click(),
+    ]);
+    const csv = readFileSync((await download.path())!, 'utf8');
+    expect(csv.split('\r\n')[0]).toBe('id,author,time,phase,parent,anchor,text');
+    expect(csv).toContain('"Kept across a reload"');
+    expect(log.errors).toEqual([]);
+  });
+});
