@@ -1,0 +1,474 @@
+/**
+ * npm run bench:sync — what collaboration costs, measured between separate Chromium processes
+ * through the real signaling server process on loopback:
+ * - latency from a change on one peer to its arrival on another (p50/p95/p99 over ≥ 1,000
+ *   changes), WebRTC direct and through the relay;
+ * - phase skew between two playing peers, one with a clock deliberately 250 ms wrong;
+ * - bytes per change (the Yjs update and the provider's framing);
+ * - document growth over a simulated hour of heavy interaction by three users (in Node, same
+ *   writers);
+ * - convergence latency (a change reaching every other peer) with 8 peers over that with 2.
+ * The pages load a coarse phantom in a small view, so SwiftShader's frames (a CPU renderer on
+ * two cores) do not stand between a message and its handler.
+ * Writes docs/bench/sync.json and .md and the README summary.
+ */
+import { spawn, execFileSync, type ChildProcess } from 'node:child_process';
+import { mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { createInterface } from 'node:readline';
+import type { Browser, Page } from 'playwright-core';
+import * as Y from 'yjs';
+import { startStaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp, waitForResident } from '../support/browser.ts';
+import { inviteFragment, newInvite } from '../../app/shared/scene/invite.ts';
+import { writePhantom } from '../../preprocess/writePhantom.ts';
+import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
+import {
+  addComment,
+  setChannel,
+  setClipPlanes,
+  setOccluder,
+  setPlayback,
+} from '../../app/shared/scene/sceneDoc.ts';
+import { environment, table } from './benchSupport.ts';
+
+const CHANGES = Number(process.env.SYNC_CHANGES ?? 1000);
+const pct = (xs: number[], p: number) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s[Math.min(s.length - 1, Math.floor((p / 100) * s.length))]!;
+};
+const stats = (xs: number[]) => ({
+  p50: pct(xs, 50),
+  p95: pct(xs, 95),
+  p99: pct(xs, 99),
+  n: xs.length,
+});
+
+// ---- setup: the built app, a coarse phantom, the signaling server process ----
+execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
+  stdio: 'inherit',
+});
+const studyDir = '.cache/bench-sync-phantom';
+rmSync(studyDir, { recursive: true, force: true });
+await writePhantom(studyDir, {
+  mrGrid: centeredGrid([43, 29, 25], [5.9, 5.9, 6], [5, 8, 10]),
+  usGrid: centeredGrid([40, 52, 36], [4, 4, 4], [5, 8, 10]),
+});
+const signaling: ChildProcess = spawn(
+  process.execPath,
+  ['--import', 'tsx', 'signaling/cli.ts', '--port', '0'],
+  { stdio: ['ignore', 'pipe', 'pipe'] },
+);
+signaling.stderr!.resume();
+const signalUrl = (
+  JSON.parse(
+    await new Promise<string>((ok) =>
+      createInterface({ input: signaling.stdout! }).once('line', ok),
+    ),
+  ) as { url: string }
+).url;
+const web = await startStaticServer({ webRoot: 'dist/web', studyDir });
+const browsers: Browser[] = [];
+
+async function peers(n: number, transport: string, skews: number[] = []): Promise<Page[]> {
+  const invite = newInvite(signalUrl);
+  const pages = await Promise.all(
+    Array.from({ length: n }, async (_, i) => {
+      const b = await launchChromium();
+      browsers.push(b);
+      const p = await b.newPage({ viewport: { width: 520, height: 320 } });
+      await p.goto(
+        `${web.url}?dpr=1&transport=${transport}&clockSkewMs=${skews[i] ?? 0}#${inviteFragment(invite)}`,
+      );
+      const r = await waitForApp(p);
+      if (!r.ready) throw new Error(`peer ${i}: ${r.error}`);
+      await waitForResident(p);
+      return p;
+    }),
+  );
+  const want = transport === 'relay' ? 0 : n - 1;
+  for (const p of pages)
+    await p.waitForFunction(
+      ([k, relay]) => {
+        const c = (
+          window as unknown as {
+            __atrium: {
+              collab(): {
+                status: { directPeers: number; relayConnected: boolean; participants: number };
+              };
+            };
+          }
+        ).__atrium.collab();
+        return relay
+          ? c.status.relayConnected && c.status.participants >= k + 1
+          : c.status.directPeers >= k;
+      },
+      [transport === 'relay' ? n - 1 : want, transport === 'relay'] as const,
+      { timeout: 120_000 },
+    );
+  return pages;
+}
+async function closeAll() {
+  await Promise.all(browsers.splice(0).map((b) => b.close()));
+}
+
+/** Changes written on pages[0] at `gapMs` spacing; per change, when each other page had it. */
+async function run(pages: Page[], n: number, gapMs: number, base: number) {
+  for (const p of pages)
+    await p.evaluate(() =>
+      (window as unknown as { __atrium: { arrivals(): unknown } }).__atrium.arrivals(),
+    );
+  const sent = await pages[0]!.evaluate(
+    async ([count, gap, first]) => {
+      const a = (
+        window as unknown as {
+          __atrium: { benchWrite(i: number): number; clocks(): { wall: number } };
+        }
+      ).__atrium;
+      const out: { i: number; t: number; bytes: number }[] = [];
+      for (let k = 0; k < count; k++) {
+        const i = first + k;
+        const t = a.clocks().wall;
+        out.push({ i, t, bytes: a.benchWrite(i) });
+        await new Promise((r) => setTimeout(r, gap));
+      }
+      return out;
+    },
+    [n, gapMs, base] as const,
+  );
+  // Let the last ones land: wait until every page saw the last value.
+  const last = base + n - 1;
+  for (const p of pages.slice(1))
+    await p.waitForFunction(
+      (v) =>
+        (
+          window as unknown as { __atrium: { collab(): { devicePosition: number[] } } }
+        ).__atrium.collab().devicePosition[0] === v,
+      last,
+      { timeout: 60_000 },
+    );
+  const arrivals = await Promise.all(
+    pages
+      .slice(1)
+      .map((p) =>
+        p.evaluate(() =>
+          (
+            window as unknown as { __atrium: { arrivals(): [number, number][] } }
+          ).__atrium.arrivals(),
+        ),
+      ),
+  );
+  const first = arrivals.map((list) => {
+    const m = new Map<number, number>();
+    for (const [v, t] of list) if (!m.has(v)) m.set(v, t);
+    return m;
+  });
+  const perPeer: number[] = [];
+  const allPeers: number[] = [];
+  for (const s of sent) {
+    const ts = first.map((m) => m.get(s.i));
+    if (ts.some((t) => t === undefined)) continue; // overwritten before it was seen (batched)
+    const lat = ts.map((t) => t! - s.t);
+    perPeer.push(...lat);
+    allPeers.push(Math.max(...lat));
+  }
+  return {
+    perPeer,
+    allPeers,
+    bytes: sent.map((s) => s.bytes),
+    delivered: allPeers.length,
+    sent: sent.length,
+  };
+}
+
+const result: Record<string, unknown> = {};
+const version = await (async () => {
+  const b = await launchChromium();
+  const v = b.version();
+  await b.close();
+  return v;
+})();
+
+// ---- latency and skew, two peers, WebRTC ----
+let renderer = '';
+{
+  const pages = await peers(2, 'direct', [0, 250]);
+  renderer = await pages[0]!.evaluate(
+    () =>
+      (window as unknown as { __atrium: { snapshot(): { renderer: string } } }).__atrium.snapshot()
+        .renderer,
+  );
+  await run(pages, 50, 5, 100_000 - 60_000); // warm-up
+  const r = await run(pages, CHANGES, 10, 1);
+  result.latencyMs = stats(r.perPeer);
+  result.delivered = { sent: r.sent, measured: r.delivered };
+  const meanBytes = r.bytes.reduce((a, b) => a + b, 0) / r.bytes.length;
+  // y-webrtc frames an update as varUint(sync) varUint(update) varUint8Array(update).
+  const framing = 2 + (meanBytes < 128 ? 1 : 2);
+  result.bytesPerChange = meanBytes + framing;
+  result.updateBytesPerChange = meanBytes;
+  // Phase skew while playing: the session clocks of the two, read at one wall instant (one
+  // machine, one wall clock); the second peer's own clock runs 250 ms ahead.
+  await pages[0]!.getByRole('button', { name: 'Play', exact: true }).click();
+  for (const p of pages)
+    await p.waitForFunction(
+      () =>
+        (
+          window as unknown as {
+            __atrium: { collab(): { scene: { playback: { playing: boolean } } } };
+          }
+        ).__atrium.collab().scene.playback.playing,
+    );
+  await pages[1]!.waitForFunction(
+    () => {
+      const c = (
+        window as unknown as { __atrium: { collab(): { clock: { samples: number } } } }
+      ).__atrium.collab();
+      return c.clock.samples >= 8;
+    },
+    null,
+    { timeout: 60_000 },
+  );
+  const clocks = (p: Page) =>
+    p.evaluate(() =>
+      (
+        window as unknown as {
+          __atrium: { clocks(): { wall: number; session: number; position: number } };
+        }
+      ).__atrium.clocks(),
+    );
+  const skews: number[] = [];
+  const phaseSkews: number[] = [];
+  const bpm = await pages[0]!.evaluate(
+    () =>
+      (
+        window as unknown as { __atrium: { collab(): { scene: { playback: { bpm: number } } } } }
+      ).__atrium.collab().scene.playback.bpm,
+  );
+  const phasesPerMs = ((bpm / 60) * 20) / 1000;
+  for (let i = 0; i < 40; i++) {
+    const [ca, cb] = await Promise.all([clocks(pages[0]!), clocks(pages[1]!)]);
+    const dSession = ca.session - ca.wall - (cb.session - cb.wall);
+    skews.push(Math.abs(dSession));
+    // The phase each showed, brought to one wall instant: the difference in ms of the cycle.
+    const posB = cb.position + (ca.wall - cb.wall) * phasesPerMs;
+    let d = ca.position - posB;
+    d = ((d + 10) % 20) - 10;
+    phaseSkews.push(Math.abs(d) / phasesPerMs);
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  result.phaseSkewMs = pct(phaseSkews, 50);
+  result.phaseSkewDetail = {
+    median: pct(phaseSkews, 50),
+    p95: pct(phaseSkews, 95),
+    sessionClockMedianMs: pct(skews, 50),
+    samples: skews.length,
+    injectedClockErrorMs: 250,
+  };
+  await pages[0]!.getByRole('button', { name: 'Pause' }).click();
+  await closeAll();
+}
+
+// ---- latency through the relay ----
+{
+  const pages = await peers(2, 'relay');
+  await run(pages, 50, 5, 100_000 - 60_000);
+  const r = await run(pages, Math.min(CHANGES, 500), 10, 1);
+  result.relayLatencyMs = stats(r.perPeer);
+  await closeAll();
+}
+
+// ---- convergence: 2 peers vs 8 ----
+const convergence: Record<string, ReturnType<typeof stats>> = {};
+for (const n of [2, 8]) {
+  const pages = await peers(n, 'direct');
+  await run(pages, 30, 20, 100_000 - 60_000);
+  const r = await run(pages, 200, 25, 1);
+  convergence[n] = stats(r.allPeers);
+  await closeAll();
+}
+result.convergenceMs = convergence;
+result.eightOverTwo = convergence[8]!.p50 / convergence[2]!.p50;
+result.eightOverTwoP95 = convergence[8]!.p95 / convergence[2]!.p95;
+
+// ---- document growth over a simulated hour (Node, the same writers) ----
+{
+  let seed = 7;
+  const rand = () => (seed = (seed * 1103515245 + 12345) >>> 0) / 2 ** 32;
+  const docs = [new Y.Doc(), new Y.Doc(), new Y.Doc()];
+  for (const d of docs)
+    d.on('update', (u: Uint8Array, origin: unknown) => {
+      if (origin === 'net') return;
+      for (const o of docs) if (o !== d) Y.applyUpdate(o, u, 'net');
+    });
+  const size = () => Y.encodeStateAsUpdate(docs[0]!).length;
+  const start = size();
+  let commentBytes = 0;
+  const perMinute = {
+    deviceCommits: 30,
+    tableChanges: 6,
+    playback: 4,
+    clip: 2,
+    commentsPerHour: 20,
+  };
+  const ops: number[] = [];
+  for (let minute = 0; minute < 60; minute++) {
+    for (let k = 0; k < perMinute.deviceCommits; k++) {
+      const d = docs[Math.floor(rand() * 3)]!;
+      setOccluder(
+        d,
+        {
+          position: [rand() * 40, rand() * 40, rand() * 40],
+          rotation: [rand(), rand(), rand(), 1],
+        },
+        'u',
+      );
+    }
+    for (let k = 0; k < perMinute.tableChanges; k++)
+      setChannel(
+        docs[Math.floor(rand() * 3)]!,
+        'mr',
+        {
+          blend: Math.round(rand() * 20) / 20,
+          points: [
+            { x: 0, r: 0, g: 0, b: 0, a: 0 },
+            { x: rand(), r: 1, g: 0.8, b: 0.7, a: rand() * 0.3 },
+            { x: 1, r: 1, g: 1, b: 1, a: 0.3 },
+          ],
+        },
+        'u',
+      );
+    for (let k = 0; k < perMinute.playback; k++)
+      setPlayback(
+        docs[Math.floor(rand() * 3)]!,
+        {
+          playing: rand() < 0.5,
+          phaseAtAnchor: rand() * 20,
+          anchorTime: 1.8e12 + minute * 60_000 + k,
+        },
+        'u',
+      );
+    for (let k = 0; k < perMinute.clip; k++)
+      setClipPlanes(
+        docs[Math.floor(rand() * 3)]!,
+        rand() < 0.5 ? [] : [[rand() - 0.5, rand() - 0.5, 1, rand() * -20]],
+        'u',
+      );
+    if (minute % 3 === 0) {
+      const text = 'Septal rim at this phase looks adequate; check the aortic rim next. '
+        .repeat(2)
+        .slice(0, 120);
+      commentBytes += text.length;
+      addComment(
+        docs[0]!,
+        {
+          author: 'Dr Able',
+          text,
+          time: 1.8e12 + minute * 60_000,
+          phase: rand() * 20,
+          anchor: [rand(), rand(), rand()],
+          camera: null,
+          parent: null,
+        },
+        'u',
+      );
+    }
+    ops.push(size());
+  }
+  const grown = size() - start;
+  result.docGrowthBytesPerMinute = grown / 60;
+  result.docGrowthDetail = {
+    startBytes: start,
+    endBytes: size(),
+    commentTextBytes: commentBytes,
+    growthExcludingCommentTextBytesPerMinute: (grown - commentBytes) / 60,
+    writesPerMinute: perMinute,
+    users: 3,
+  };
+}
+
+const env = environment(version, renderer);
+result.environment = {
+  ...env,
+  transport:
+    'loopback, WebRTC data channels without STUN/TURN (host candidates), y-websocket relay in the signaling process',
+};
+mkdirSync('docs/bench', { recursive: true });
+writeFileSync('docs/bench/sync.json', JSON.stringify(result, null, 2) + '\n');
+
+const L = result.latencyMs as ReturnType<typeof stats>;
+const R = result.relayLatencyMs as ReturnType<typeof stats>;
+const rows: (string | number)[][] = [
+  [
+    'change → arrival, WebRTC, p50 / p95 / p99 (ms)',
+    `${L.p50.toFixed(2)} / ${L.p95.toFixed(2)} / ${L.p99.toFixed(2)} (n = ${L.n})`,
+    'p99 ≤ 5',
+  ],
+  [
+    'change → arrival, relay, p50 / p95 / p99 (ms)',
+    `${R.p50.toFixed(2)} / ${R.p95.toFixed(2)} / ${R.p99.toFixed(2)} (n = ${R.n})`,
+    '—',
+  ],
+  ['phase skew while playing (ms, median of 40)', (result.phaseSkewMs as number).toFixed(2), '≤ 2'],
+  ['bytes per change (update + framing)', (result.bytesPerChange as number).toFixed(1), '—'],
+  [
+    'document growth, 3 users, heavy hour (bytes/min)',
+    (result.docGrowthBytesPerMinute as number).toFixed(0),
+    '≤ 1024',
+  ],
+  ['convergence 8 peers / 2 peers (p50)', (result.eightOverTwo as number).toFixed(2), '≤ 2'],
+];
+const md = [
+  '# Sync benchmark',
+  '',
+  `Written by \`npm run bench:sync\` on ${env.machine}; ${env.browser}; ${env.renderer}; ${env.date}.`,
+  `Transport: ${(result.environment as { transport: string }).transport}.`,
+  '',
+  table(['measure', 'result', 'target'], rows),
+  '',
+  '## Convergence (a change on one peer until every other peer has it)',
+  '',
+  table(
+    ['peers', 'p50 (ms)', 'p95 (ms)', 'p99 (ms)', 'n'],
+    Object.entries(convergence).map(([n, s]) => [n, s.p50, s.p95, s.p99, s.n]),
+  ),
+  '',
+  '## Document growth',
+  '',
+  '```json',
+  JSON.stringify(result.docGrowthDetail, null, 2),
+  '```',
+  '',
+  'Latency is measured from the moment the writer calls the document writer to the moment the',
+  "other page's document emits the update, both read from one calibrated wall clock (one machine).",
+  "Bytes per change count the Yjs update and y-webrtc's framing; DTLS/SCTP headers are not included.",
+  '',
+].join('\n');
+writeFileSync('docs/bench/sync.md', md);
+const summary = [
+  '<!-- bench:sync (written by npm run bench:sync) -->',
+  `Measured by \`npm run bench:sync\` on ${env.machine}, ${env.browser}, separate browser processes on loopback.`,
+  '',
+  table(['measure', 'result', 'target'], rows),
+  '',
+  'Full tables: [docs/bench/sync.md](docs/bench/sync.md).',
+  '<!-- /bench:sync -->',
+].join('\n');
+const readme = readFileSync('README.md', 'utf8');
+const marked = /<!-- bench:sync[\s\S]*?<!-- \/bench:sync -->/;
+if (marked.test(readme)) writeFileSync('README.md', readme.replace(marked, summary));
+execFileSync(
+  process.execPath,
+  [
+    'node_modules/prettier/bin/prettier.cjs',
+    '--write',
+    '--log-level',
+    'warn',
+    'README.md',
+    'docs/bench/sync.md',
+    'docs/bench/sync.json',
+  ],
+  { stdio: 'inherit' },
+);
+process.stdout.write(md + '\n');
+await web.close();
+signaling.kill('SIGTERM');
