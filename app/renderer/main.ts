@@ -759,9 +759,17 @@ async function boot() {
     for (const f of refreshers) f();
   }
   // Comments never change the image: a transaction that touched only them is not projected.
+  // The projection runs in a microtask: after the providers have sent the update (they listen
+  // to 'update', which follows this event), and once for a burst of transactions.
+  let projectionQueued = false;
   doc.on('afterTransaction', (tr: Y.Transaction) => {
     const roots = changedRoots(doc, tr);
-    if (roots.size && !(roots.size === 1 && roots.has('comments'))) project();
+    if (!roots.size || (roots.size === 1 && roots.has('comments')) || projectionQueued) return;
+    projectionQueued = true;
+    queueMicrotask(() => {
+      projectionQueued = false;
+      project();
+    });
   });
   // Presence changes reach the renderer only through a colleague's drag.
   session.awareness.on('change', () => {
@@ -861,8 +869,10 @@ async function boot() {
   // Local persistence (SQLite through main in Electron, IndexedDB in the browser), per room;
   // a study reviewed alone persists under a local key. Edits are stored at once, offline too.
   const persisted = new Map<string, Persistence>();
+  // `?persist=0`: the sync bench separates the cost of local persistence from the protocol's.
   const persist = (key: string) => {
-    if (!persisted.has(key)) persisted.set(key, attachPersistence(doc, key));
+    if (params.get('persist') !== '0' && !persisted.has(key))
+      persisted.set(key, attachPersistence(doc, key));
   };
   let inviteRoom: string | null = null;
   try {
@@ -1080,11 +1090,18 @@ async function boot() {
   });
   probe.getCamera = cameraPose;
   probe.clocks = () => ({ wall: wallNow(), session: now(), position: currentPosition() });
+  // Recorded only once a bench asked for them (the first call starts recording).
   const arrivals: [number, number][] = [];
+  let recording = false;
   doc.on('update', (_u: Uint8Array, origin: unknown) => {
-    if (origin !== me && origin !== 'local') arrivals.push([scene.occluder.position[0], wallNow()]);
+    const pose = doc.getMap('occluder').get('pose');
+    if (recording && origin !== me && Array.isArray(pose))
+      arrivals.push([pose[0] as number, wallNow()]);
   });
-  probe.arrivals = () => arrivals.splice(0);
+  probe.arrivals = () => {
+    recording = true;
+    return arrivals.splice(0);
+  };
   probe.benchWrite = (i) => {
     let bytes = 0;
     const onUpdate = (u: Uint8Array) => (bytes += u.length);

@@ -1,4 +1,6 @@
 /** Shared bits of the benchmarks: environment record, tables, a small SVG line plot. */
+import { execFileSync } from 'node:child_process';
+import { readFileSync, writeFileSync } from 'node:fs';
 import { cpus, totalmem, platform, release } from 'node:os';
 
 export function environment(browserVersion: string, renderer: string) {
@@ -95,3 +97,26 @@ export const median = (a: number[]) => {
   const s = [...a].sort((x, y) => x - y);
   return s.length % 2 ? s[(s.length - 1) / 2]! : (s[s.length / 2 - 1]! + s[s.length / 2]!) / 2;
 };
+
+/**
+ * Replace the README's block between `<!-- bench:<name> … -->` and `<!-- /bench:<name> -->` with
+ * `summary` (numbers a bench printed, never typed by hand), then format it and the bench's files
+ * the house way (npm test checks the format).
+ */
+export function writeReadmeSummary(name: string, summary: string, files: string[]): void {
+  const readme = readFileSync('README.md', 'utf8');
+  const marked = new RegExp(`<!-- bench:${name}[\\s\\S]*?<!-- /bench:${name} -->`);
+  if (marked.test(readme)) writeFileSync('README.md', readme.replace(marked, summary));
+  execFileSync(
+    process.execPath,
+    [
+      'node_modules/prettier/bin/prettier.cjs',
+      '--write',
+      '--log-level',
+      'warn',
+      'README.md',
+      ...files,
+    ],
+    { stdio: 'inherit' },
+  );
+}

@@ -5,7 +5,7 @@
  * the float64 CPU reference by the end-to-end tests), in 8-bit units: per pixel the largest
  * channel difference.
  */
-import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
+import { mkdirSync, writeFileSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
@@ -14,7 +14,7 @@ import { compareImages } from '../support/imageCompare.ts';
 import { QUALITY_PRESETS } from '../../app/shared/render/volumeParams.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
 import { axisToQuaternion } from '../../app/renderer/ui/occluderPanel.ts';
-import { environment, linePlot, median, table } from './benchSupport.ts';
+import { environment, linePlot, median, table, writeReadmeSummary } from './benchSupport.ts';
 
 const MIN_SPACING = 1.48; // mm, the demo MR grid's finest axis
 const FRAMES = Number(process.env.BENCH_FRAMES ?? 7);
@@ -525,22 +525,7 @@ const summary = [
   'Full tables: [docs/bench/render.md](docs/bench/render.md); fields: [docs/bench/README.md](docs/bench/README.md).',
   '<!-- /bench:render -->',
 ].join('\n');
-const readme = readFileSync('README.md', 'utf8');
-const marked = /<!-- bench:render[\s\S]*?<!-- \/bench:render -->/;
-if (marked.test(readme)) writeFileSync('README.md', readme.replace(marked, summary));
-// Written files follow the house format (npm test checks it).
-execFileSync(
-  process.execPath,
-  [
-    'node_modules/prettier/bin/prettier.cjs',
-    '--write',
-    '--log-level',
-    'warn',
-    'README.md',
-    'docs/bench/render.md',
-  ],
-  { stdio: 'inherit' },
-);
+writeReadmeSummary('render', summary, ['docs/bench/render.md']);
 process.stdout.write(md + '\n');
 await browser.close();
 await server.close();

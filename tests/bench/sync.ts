@@ -12,9 +12,8 @@
  * two cores) do not stand between a message and its handler.
  * Writes docs/bench/sync.json and .md and the README summary.
  */
-import { spawn, execFileSync, type ChildProcess } from 'node:child_process';
-import { mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
-import { createInterface } from 'node:readline';
+import { execFileSync } from 'node:child_process';
+import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import type { Browser, Page } from 'playwright-core';
 import * as Y from 'yjs';
 import { startStaticServer } from '../../scripts/staticServer.ts';
@@ -29,7 +28,8 @@ import {
   setOccluder,
   setPlayback,
 } from '../../app/shared/scene/sceneDoc.ts';
-import { environment, table } from './benchSupport.ts';
+import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { startSignalingProcess } from '../support/signaling.ts';
 
 const CHANGES = Number(process.env.SYNC_CHANGES ?? 1000);
 const pct = (xs: number[], p: number) => {
@@ -53,23 +53,17 @@ await writePhantom(studyDir, {
   mrGrid: centeredGrid([43, 29, 25], [5.9, 5.9, 6], [5, 8, 10]),
   usGrid: centeredGrid([40, 52, 36], [4, 4, 4], [5, 8, 10]),
 });
-const signaling: ChildProcess = spawn(
-  process.execPath,
-  ['--import', 'tsx', 'signaling/cli.ts', '--port', '0'],
-  { stdio: ['ignore', 'pipe', 'pipe'] },
-);
-signaling.stderr!.resume();
-const signalUrl = (
-  JSON.parse(
-    await new Promise<string>((ok) =>
-      createInterface({ input: signaling.stdout! }).once('line', ok),
-    ),
-  ) as { url: string }
-).url;
+const signaling = await startSignalingProcess();
+const signalUrl = signaling.url;
 const web = await startStaticServer({ webRoot: 'dist/web', studyDir });
 const browsers: Browser[] = [];
 
-async function peers(n: number, transport: string, skews: number[] = []): Promise<Page[]> {
+async function peers(
+  n: number,
+  transport: string,
+  skews: number[] = [],
+  extra = '',
+): Promise<Page[]> {
   const invite = newInvite(signalUrl);
   const pages = await Promise.all(
     Array.from({ length: n }, async (_, i) => {
@@ -77,7 +71,7 @@ async function peers(n: number, transport: string, skews: number[] = []): Promis
       browsers.push(b);
       const p = await b.newPage({ viewport: { width: 520, height: 320 } });
       await p.goto(
-        `${web.url}?dpr=1&transport=${transport}&clockSkewMs=${skews[i] ?? 0}#${inviteFragment(invite)}`,
+        `${web.url}?dpr=1&transport=${transport}&clockSkewMs=${skews[i] ?? 0}${extra}#${inviteFragment(invite)}`,
       );
       const r = await waitForApp(p);
       if (!r.ready) throw new Error(`peer ${i}: ${r.error}`);
@@ -218,15 +212,22 @@ let renderer = '';
           }
         ).__atrium.collab().scene.playback.playing,
     );
-  await pages[1]!.waitForFunction(
-    () => {
-      const c = (
-        window as unknown as { __atrium: { collab(): { clock: { samples: number } } } }
-      ).__atrium.collab();
-      return c.clock.samples >= 8;
-    },
-    null,
-    { timeout: 60_000 },
+  // Whichever of the two follows the other's clock has its best-of-8 estimate.
+  await Promise.race(
+    pages.map((p) =>
+      p.waitForFunction(
+        () => {
+          const c = (
+            window as unknown as {
+              __atrium: { collab(): { clock: { status: string; samples: number } } };
+            }
+          ).__atrium.collab();
+          return c.clock.status === 'synced' && c.clock.samples >= 8;
+        },
+        null,
+        { timeout: 60_000 },
+      ),
+    ),
   );
   const clocks = (p: Page) =>
     p.evaluate(() =>
@@ -287,6 +288,18 @@ for (const n of [2, 8]) {
   await closeAll();
 }
 result.convergenceMs = convergence;
+// The same without local persistence (IndexedDB writes per update, in eight browsers sharing two
+// cores): how much of the ratio is the machine rather than the protocol.
+const bare: Record<string, ReturnType<typeof stats>> = {};
+for (const n of [2, 8]) {
+  const pages = await peers(n, 'direct', [], '&persist=0');
+  await run(pages, 30, 20, 100_000 - 60_000);
+  const r = await run(pages, 200, 25, 1);
+  bare[n] = stats(r.allPeers);
+  await closeAll();
+}
+result.convergenceWithoutPersistenceMs = bare;
+result.eightOverTwoWithoutPersistence = bare[8]!.p50 / bare[2]!.p50;
 result.eightOverTwo = convergence[8]!.p50 / convergence[2]!.p50;
 result.eightOverTwoP95 = convergence[8]!.p95 / convergence[2]!.p95;
 
@@ -432,6 +445,15 @@ const md = [
     Object.entries(convergence).map(([n, s]) => [n, s.p50, s.p95, s.p99, s.n]),
   ),
   '',
+  'Without local persistence (`?persist=0`), same machine:',
+  '',
+  table(
+    ['peers', 'p50 (ms)', 'p95 (ms)', 'p99 (ms)', 'n'],
+    Object.entries(bare).map(([n, s]) => [n, s.p50, s.p95, s.p99, s.n]),
+  ),
+  '',
+  `8 / 2 without persistence: ${(result.eightOverTwoWithoutPersistence as number).toFixed(2)}. Eight Chromium processes share two cores here: the seven receivers of a change are served in turn.`,
+  '',
   '## Document growth',
   '',
   '```json',
@@ -453,22 +475,7 @@ const summary = [
   'Full tables: [docs/bench/sync.md](docs/bench/sync.md).',
   '<!-- /bench:sync -->',
 ].join('\n');
-const readme = readFileSync('README.md', 'utf8');
-const marked = /<!-- bench:sync[\s\S]*?<!-- \/bench:sync -->/;
-if (marked.test(readme)) writeFileSync('README.md', readme.replace(marked, summary));
-execFileSync(
-  process.execPath,
-  [
-    'node_modules/prettier/bin/prettier.cjs',
-    '--write',
-    '--log-level',
-    'warn',
-    'README.md',
-    'docs/bench/sync.md',
-    'docs/bench/sync.json',
-  ],
-  { stdio: 'inherit' },
-);
+writeReadmeSummary('sync', summary, ['docs/bench/sync.md', 'docs/bench/sync.json']);
 process.stdout.write(md + '\n');
 await web.close();
-signaling.kill('SIGTERM');
+signaling.stop();

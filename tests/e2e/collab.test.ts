@@ -6,8 +6,6 @@
  * follow-the-presenter and comments work, a relay-only peer takes part, and a hostile peer's
  * invalid values are rejected without harming anyone.
  */
-import { spawn, type ChildProcess } from 'node:child_process';
-import { createInterface } from 'node:readline';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import WebSocket from 'ws';
@@ -22,8 +20,9 @@ import {
   type PageLog,
 } from '../support/browser.ts';
 import { inviteFragment, newInvite, type Invite } from '../../app/shared/scene/invite.ts';
+import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 
-let signaling: ChildProcess;
+let signaling: SignalingProcess;
 let signalUrl = '';
 let web: StaticServer;
 let invite: Invite;
@@ -97,15 +96,8 @@ async function peer(query = '', name?: string): Promise<Page> {
 let a: Page, b: Page;
 
 beforeAll(async () => {
-  signaling = spawn(process.execPath, ['--import', 'tsx', 'signaling/cli.ts', '--port', '0'], {
-    stdio: ['ignore', 'pipe', 'pipe'],
-  });
-  signaling.stderr!.resume();
-  const line = await new Promise<string>((ok, fail) => {
-    createInterface({ input: signaling.stdout! }).once('line', ok);
-    signaling.once('exit', (code) => fail(new Error(`signaling exited ${code}`)));
-  });
-  signalUrl = (JSON.parse(line) as { url: string }).url;
+  signaling = await startSignalingProcess();
+  signalUrl = signaling.url;
   web = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
   invite = newInvite(signalUrl);
   [a, b] = await Promise.all([peer('', 'Dr Able'), peer('&clockSkewMs=250', 'Dr Baker')]);
@@ -114,7 +106,7 @@ beforeAll(async () => {
 afterAll(async () => {
   await Promise.all(browsers.map((x) => x.close()));
   await web?.close();
-  signaling?.kill('SIGTERM');
+  signaling?.stop();
 });
 
 describe('collaboration across browser processes', () => {

@@ -4,33 +4,23 @@
  * (garbage, truncated updates, text frames, oversized frames) close only their own connection
  * and leave the room's document unchanged. Rooms are dropped from memory when empty.
  */
-import { spawn, type ChildProcess } from 'node:child_process';
 import { once } from 'node:events';
-import { createInterface } from 'node:readline';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import WebSocket from 'ws';
 import * as Y from 'yjs';
 import { WebsocketProvider } from 'y-websocket';
 import { readScene, setOccluder, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
+import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 
-let proc: ChildProcess;
+let server: SignalingProcess;
 let url = '';
 let port = 0;
 
 beforeAll(async () => {
-  proc = spawn(process.execPath, ['--import', 'tsx', 'signaling/cli.ts', '--port', '0'], {
-    stdio: ['ignore', 'pipe', 'pipe'],
-  });
-  proc.stderr!.resume();
-  const line = await new Promise<string>((ok, fail) => {
-    createInterface({ input: proc.stdout! }).once('line', ok);
-    proc.once('exit', (code) => fail(new Error(`signaling exited ${code}`)));
-  });
-  ({ url, port } = JSON.parse(line) as { url: string; port: number });
+  server = await startSignalingProcess();
+  ({ url, port } = server);
 });
-afterAll(() => {
-  proc?.kill('SIGTERM');
-});
+afterAll(() => server?.stop());
 
 const providers: WebsocketProvider[] = [];
 function join(room: string): { doc: Y.Doc; p: WebsocketProvider } {

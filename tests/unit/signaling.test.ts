@@ -4,33 +4,21 @@
  * floods, too many topics — closes only the offending connection, memory stays bounded, and
  * other rooms keep working.
  */
-import { spawn, type ChildProcess } from 'node:child_process';
 import { once } from 'node:events';
-import { createInterface } from 'node:readline';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import WebSocket from 'ws';
+import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 
-let proc: ChildProcess;
+let server: SignalingProcess;
 let url = '';
 let serverLog: string[] = [];
 let port = 0;
 
 beforeAll(async () => {
-  proc = spawn(process.execPath, ['--import', 'tsx', 'signaling/cli.ts', '--port', '0'], {
-    stdio: ['ignore', 'pipe', 'pipe'],
-  });
-  const logs: string[] = [];
-  proc.stderr!.on('data', (d: Buffer) => logs.push(d.toString())); // drained: the server never blocks on its log
-  serverLog = logs;
-  const line = await new Promise<string>((ok, fail) => {
-    createInterface({ input: proc.stdout! }).once('line', ok);
-    proc.once('exit', (code) => fail(new Error(`signaling exited ${code}`)));
-  });
-  ({ url, port } = JSON.parse(line) as { url: string; port: number });
+  server = await startSignalingProcess();
+  ({ url, port, log: serverLog } = server);
 });
-afterAll(() => {
-  proc?.kill('SIGTERM');
-});
+afterAll(() => server?.stop());
 
 async function client(): Promise<
   WebSocket & {
