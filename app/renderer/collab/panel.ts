@@ -117,11 +117,12 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   stopFollow.addEventListener('click', () => follow(null));
   const followRow = el('div', { hidden: '' }, followBanner, stopFollow);
 
+  const linkLabel = el('label', {}, 'Invite link', link);
   const root = section(
     'Session',
     el('label', {}, 'Your name', nameInput),
     start,
-    el('label', {}, 'Invite link', link),
+    linkLabel,
     copy,
     online,
     present,
@@ -282,6 +283,8 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
           : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.signalingConnected ? '' : st.transport === 'relay' ? '' : ' · signaling unreachable'}`;
     link.value = st.invite ? `${location.href.split('#')[0]}#${inviteFragment(st.invite)}` : '';
     start.hidden = !!st.invite;
+    // Sharing controls appear once there is a session to share.
+    for (const e of [linkLabel, copy, online, present]) e.hidden = !st.invite;
     online.textContent = st.online ? 'Work offline' : 'Go online';
     online.setAttribute('aria-pressed', String(!st.online));
     const c = s.clock;
