@@ -11,8 +11,12 @@
  */
 import Database from 'better-sqlite3';
 import * as Y from 'yjs';
-import { readScene, type Comment } from '../shared/scene/sceneDoc.ts';
-import { commentsToCsv, commentsToJson } from '../shared/scene/commentsExport.ts';
+import { readScene } from '../shared/scene/sceneDoc.ts';
+import {
+  commentsToCsv,
+  commentsToJson,
+  type ExportedComment,
+} from '../shared/scene/commentsExport.ts';
 
 export const MAX_UPDATE_BYTES = 1024 * 1024;
 const ROOM_RE = /^[A-Za-z0-9_-]{1,128}$/;
@@ -49,9 +53,8 @@ export class StoreError extends Error {
   }
 }
 
-export interface StoredComment extends Omit<Comment, 'camera'> {
-  id: string;
-}
+/** A comment as the table holds it (and as it is exported). */
+export type StoredComment = ExportedComment;
 
 export interface Store {
   readonly path: string;
@@ -157,16 +160,7 @@ export function openStore(
       const key = JSON.stringify(row);
       next.set(id, key);
       if (t.get(id) === key) continue;
-      upsertComment.run({
-        room,
-        id,
-        author: c.author,
-        text: c.text,
-        time: Math.round(c.time),
-        phase: c.phase,
-        parent: c.parent,
-        anchor: c.anchor ? JSON.stringify(c.anchor) : null,
-      });
+      upsertComment.run({ ...row, room, anchor: row.anchor ? JSON.stringify(row.anchor) : null });
     }
     for (const id of t.keys()) if (!next.has(id)) deleteComments.run(room, id);
     return next;

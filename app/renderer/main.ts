@@ -1094,9 +1094,9 @@ async function boot() {
   const arrivals: [number, number][] = [];
   let recording = false;
   doc.on('update', (_u: Uint8Array, origin: unknown) => {
+    if (!recording || origin === me) return;
     const pose = doc.getMap('occluder').get('pose');
-    if (recording && origin !== me && Array.isArray(pose))
-      arrivals.push([pose[0] as number, wallNow()]);
+    if (Array.isArray(pose)) arrivals.push([pose[0] as number, wallNow()]);
   });
   probe.arrivals = () => {
     recording = true;

@@ -255,7 +255,13 @@ let renderer = '';
     let d = ca.position - posB;
     d = ((d + 10) % 20) - 10;
     phaseSkews.push(Math.abs(d) / phasesPerMs);
-    await new Promise((r) => setTimeout(r, 100));
+    // Next reading at another phase: wait until the heart has moved on by half a phase.
+    await pages[0]!.waitForFunction((from) => {
+      const pos = (
+        window as unknown as { __atrium: { clocks(): { position: number } } }
+      ).__atrium.clocks().position;
+      return Math.abs(pos - from) >= 0.5;
+    }, ca.position);
   }
   result.phaseSkewMs = pct(phaseSkews, 50);
   result.phaseSkewDetail = {

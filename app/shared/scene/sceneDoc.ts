@@ -445,10 +445,10 @@ export function setOccluder(
     const m = doc.getMap('occluder');
     if (patch.position || patch.rotation) {
       // A partial pose keeps the other half as the document has it.
-      const now = readScene(doc).state.occluder;
-      const r = patch.rotation ?? now.rotation;
+      const now = patch.position && patch.rotation ? null : readScene(doc).state.occluder;
+      const r = patch.rotation ?? now!.rotation;
       const l = Math.hypot(...r);
-      m.set('pose', [...(patch.position ?? now.position), ...r.map((x) => x / l)]);
+      m.set('pose', [...(patch.position ?? now!.position), ...r.map((x) => x / l)]);
     }
     for (const k of ['visible', 'scale', 'waistMm', 'cableAttached', 'opacity'] as const)
       if (patch[k] !== undefined) m.set(k, patch[k]);
