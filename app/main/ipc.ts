@@ -41,7 +41,12 @@ export type Handlers = {
   [C in Channel]: (e: IpcCaller, ...args: unknown[]) => Promise<IpcContract[C]['result']>;
 };
 
-export function createHandlers(deps: { store: Store; recent: () => string[] }): Handlers {
+export function createHandlers(deps: {
+  store: Store;
+  recent: () => string[];
+  /** The window loaded this room (main's menu exports it). */
+  onLoad?: (room: string) => void;
+}): Handlers {
   const wrap =
     <C extends Channel>(c: C, fn: (...a: IpcContract[C]['args']) => IpcContract[C]['result']) =>
     async (e: IpcCaller, ...args: unknown[]) => {
@@ -51,7 +56,11 @@ export function createHandlers(deps: { store: Store; recent: () => string[] }): 
     };
   const h: Handlers = {
     'store:append': wrap('store:append', (room, update) => deps.store.append(room, update)),
-    'store:load': wrap('store:load', (room) => deps.store.load(room)),
+    'store:load': wrap('store:load', (room) => {
+      const doc = deps.store.load(room);
+      deps.onLoad?.(room);
+      return doc;
+    }),
     'store:compact': wrap('store:compact', (room) => deps.store.compact(room)),
     'comments:export': wrap('comments:export', (room, f) => deps.store.exportComments(room, f)),
     'comments:search': wrap('comments:search', (room, t) =>

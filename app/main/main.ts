@@ -1,13 +1,17 @@
 /**
  * Electron main: one secure window on the same renderer the browser build uses, served from the
  * atrium:// scheme (no file://, no remote content). The study opened is the demo phantom unless
- * --study=<dir> names another.
+ * --study=<dir> names another; File ▸ Open Study / Open Recent switch it (main validates the
+ * package, points the scheme's /study/ root at it and reloads the page).
  */
-import { app, BrowserWindow, ipcMain, net, protocol, session } from 'electron';
-import { basename, dirname, join } from 'node:path';
+import { app, BrowserWindow, dialog, ipcMain, Menu, net, protocol, session } from 'electron';
+import { dirname, join } from 'node:path';
 import { CHANNELS } from '../shared/ipc.ts';
 import { createHandlers } from './ipc.ts';
 import { openStore } from './store.ts';
+import { openRecentStudies } from './recent.ts';
+import { createCommands, type Dialogs } from './commands.ts';
+import { menuTemplate } from './menu.ts';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 import {
   APP_ORIGIN,
@@ -23,7 +27,11 @@ const here = dirname(fileURLToPath(import.meta.url));
 const repo = join(here, '..', '..', '..');
 const arg = (name: string) =>
   process.argv.find((a) => a.startsWith(`--${name}=`))?.slice(name.length + 3);
-const roots = { web: join(repo, 'dist', 'web'), study: arg('study') };
+// Packaged: the renderer and the demo study ship in the app's resources (electron-builder.yml).
+const roots: { web: string; study?: string } = {
+  web: join(repo, 'dist', 'web'),
+  study: arg('study') ?? (app.isPackaged ? join(process.resourcesPath, 'demo-study') : undefined),
+};
 
 protocol.registerSchemesAsPrivileged([
   {
@@ -56,10 +64,16 @@ app.whenReady().then(() => {
     headers.set('X-Content-Type-Options', 'nosniff');
     return new Response(res.body, { status: res.status, headers });
   });
-  // The local store (WAL, synchronous=FULL) and the IPC contract's handlers.
+  // The local store (WAL, synchronous=FULL), recent studies and the IPC contract's handlers.
   const store = openStore(join(app.getPath('userData'), 'atrium.sqlite'));
-  const recent: string[] = roots.study ? [basename(roots.study)] : [];
-  const handlers = createHandlers({ store, recent: () => recent });
+  const recent = openRecentStudies(join(app.getPath('userData'), 'recent-studies.json'));
+  if (recent.problem) console.warn(`recent studies: ${recent.problem}`);
+  let activeRoom: string | null = null;
+  const handlers = createHandlers({
+    store,
+    recent: () => recent.list().map((r) => r.label),
+    onLoad: (room) => (activeRoom = room),
+  });
   for (const channel of CHANNELS) ipcMain.handle(channel, handlers[channel]);
   app.on('will-quit', () => store.close());
   const win = new BrowserWindow({
@@ -69,7 +83,52 @@ app.whenReady().then(() => {
     backgroundColor: '#0b0d10',
     webPreferences: secureWebPreferences(join(here, 'preload.cjs')),
   });
-  win.removeMenu();
+  const dialogs: Dialogs = {
+    pickFolder: async (title) => {
+      const r = await dialog.showOpenDialog(win, { title, properties: ['openDirectory'] });
+      return r.canceled ? null : (r.filePaths[0] ?? null);
+    },
+    savePath: async (title, defaultName, ext) => {
+      const r = await dialog.showSaveDialog(win, {
+        title,
+        defaultPath: join(app.getPath('documents'), defaultName),
+        filters: [{ name: ext.toUpperCase(), extensions: [ext] }],
+      });
+      return r.canceled ? null : (r.filePath ?? null);
+    },
+    showError: (title, message) => dialog.showErrorBox(title, message),
+  };
+  const commands = createCommands({
+    store,
+    recent,
+    dialogs,
+    activeRoom: () => activeRoom,
+    showStudy: (dir) => {
+      roots.study = dir;
+      activeRoom = null;
+      win.webContents.reload();
+      buildMenu();
+    },
+  });
+  if (roots.study) commands.setInitial(roots.study);
+  const buildMenu = () =>
+    Menu.setApplicationMenu(
+      Menu.buildFromTemplate(
+        menuTemplate(recent.list(), {
+          openStudy: () => void commands.openStudy(),
+          importStudy: () =>
+            dialogs.showError('Import', 'The importer is not part of this build yet.'),
+          openRecent: (path) => void commands.openRecent(path).then(buildMenu),
+          clearRecent: () => {
+            recent.clear();
+            buildMenu();
+          },
+          exportComments: (format) => void commands.exportComments(format),
+          exportSnapshot: () => void commands.exportSnapshot(),
+        }),
+      ),
+    );
+  buildMenu();
   // The signaling server a new session uses (an invite names its own); ws/wss only.
   const signal = arg('signal');
   const query =

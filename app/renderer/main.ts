@@ -75,6 +75,9 @@ import { readPresence } from '../shared/scene/presence.ts';
 import { changedRoots } from '../shared/scene/changes.ts';
 import type * as Y from 'yjs';
 import { axisToQuaternion } from './ui/occluderPanel.ts';
+import { createStudyPicker } from './ui/studyPicker.ts';
+import { filesSource, loadPicked, LOCAL_STUDY } from './folderSource.ts';
+import { isDesktopHost } from './collab/persistence.ts';
 
 const $ = <T extends HTMLElement>(id: string) => document.getElementById(id) as T;
 const statusEl = $('status');
@@ -95,6 +98,11 @@ const clockSkewMs = Number(params.get('clockSkewMs') ?? 0) || 0;
 const iceServers: RTCIceServer[] = params.getAll('ice').map((urls) => ({ urls }));
 const wallNow = calibratedWallClock();
 
+/** What the Study section shows for a URL: the demo, or the study folder's name. */
+const studyLabel = (url: string) =>
+  url === './study/'
+    ? 'Demo phantom'
+    : decodeURIComponent(url.replace(/\/+$/, '').split('/').pop() ?? url);
 const setStatus = (text: string) => (statusEl.textContent = text);
 function showError(message: string) {
   errorEl.hidden = false;
@@ -145,6 +153,8 @@ const probe = {
   /** Sync bench: wall-clock arrival times of remote device-x values. */
   arrivals: () => [] as [number, number][],
   getCamera: () => null as unknown,
+  /** The open study: its label, MR phase count and grid dimensions. */
+  study: null as { label: string; mrPhases: number; mrDims: readonly number[] } | null,
   /** Local persistence adapters in use: key, kind, refused writes. */
   persistence: () => [] as { key: string; kind: string; errors: string[] }[],
 };
@@ -206,10 +216,17 @@ async function boot() {
     return { nan, inf, outOfRange, pixels: f.length / 4 };
   };
 
+  // The Study section exists before the study opens, so a study that fails can be replaced.
+  const picker = createStudyPicker({ desktop: isDesktopHost() });
+  $('panel').append(picker.root);
   setStatus('Loading study…');
   let study: Study;
+  let picked: Awaited<ReturnType<typeof loadPicked>> = null;
   try {
-    study = await openStudy(fetchSource(studyUrl));
+    picked = studyUrl === LOCAL_STUDY ? await loadPicked() : null;
+    if (studyUrl === LOCAL_STUDY && !picked) throw new Error('the picked folder is gone');
+    study = await openStudy(picked ? filesSource(picked) : fetchSource(studyUrl));
+    picker.show(picked ? `Folder: ${picked.label}` : studyLabel(studyUrl));
   } catch (e) {
     showError(`Cannot open study: ${(e as Error).message}`);
     return;
@@ -217,6 +234,11 @@ async function boot() {
   const m = study.manifest;
   const hasUs = !!m.modalities.us && m.channels.some((c) => c.id === 'us');
   const mrTimes = m.modalities.mr!.phaseTimes;
+  probe.study = {
+    label: picked ? picked.label : studyLabel(studyUrl),
+    mrPhases: mrTimes.length,
+    mrDims: m.grids[m.modalities.mr!.grid]!.dims,
+  };
   const usTimes = m.modalities.us?.phaseTimes ?? [];
 
   // ---- state: the document scope is a projection of the scene document ----

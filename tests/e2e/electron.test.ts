@@ -39,6 +39,14 @@ describe('Electron window', () => {
         host: (globalThis as { atriumHost?: { kind: string } }).atriumHost?.kind,
       }));
       expect(probe).toEqual({ require: 'undefined', process: 'undefined', host: 'electron' });
+      const menu = await app.evaluate(({ Menu }) =>
+        Menu.getApplicationMenu()?.items.map((i) => i.label),
+      );
+      expect(menu).toEqual(expect.arrayContaining(['File', 'Edit', 'View']));
+      const csp = await page.evaluate(async () =>
+        (await fetch(location.href)).headers.get('content-security-policy'),
+      );
+      expect(csp).toContain("default-src 'self'");
       await page.evaluate(() => (location.href = 'https://example.invalid/'));
       expect(page.url()).toMatch(/^atrium:\/\/app\//);
     } finally {

@@ -3,7 +3,11 @@
  * edit made offline survive a reload — and the page has no Node (`require`, `process`) and
  * carries its CSP. Real Chromium, real IndexedDB.
  */
-import { readFileSync } from 'node:fs';
+import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { writePhantom } from '../../preprocess/writePhantom.ts';
+import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
@@ -113,5 +117,39 @@ describe('browser host', () => {
     expect(csv.split('\r\n')[0]).toBe('id,author,time,phase,parent,anchor,text');
     expect(csv).toContain('"Kept across a reload"');
     expect(log.errors).toEqual([]);
+  });
+
+  it('opens a study from a picked folder, keeps it across a reload, and refuses a bad folder', async () => {
+    const tmp = mkdtempSync(join(tmpdir(), 'atrium-pick-'));
+    try {
+      const good = join(tmp, 'picked-study');
+      await writePhantom(good, {
+        mrPhases: 4,
+        usPhases: 3,
+        mrGrid: centeredGrid([24, 20, 16], [6, 6, 6], [5, 8, 10]),
+        usGrid: centeredGrid([16, 16, 16], [8, 8, 8], [5, 8, 10]),
+      });
+      const bad = join(tmp, 'not-a-study');
+      mkdirSync(bad);
+      writeFileSync(join(bad, 'manifest.json'), '{"format": "atrium-study", "version": 1');
+      const folder = page.getByLabel('Study folder');
+      // A bad folder: a clear message, the open study stays (no navigation).
+      await folder.setInputFiles(bad);
+      await page.getByText(/Cannot open not-a-study: manifest\.json/).waitFor();
+      expect(page.url()).not.toContain('study=local');
+      // A good one: checked, kept in IndexedDB, the page reloads onto it.
+      await Promise.all([page.waitForURL(/study=local/), folder.setInputFiles(good)]);
+      expect((await waitForApp(page)).ready).toBe(true);
+      const study = () =>
+        page.evaluate(() => (window as unknown as { __atrium: { study: unknown } }).__atrium.study);
+      expect(await study()).toEqual({ label: 'picked-study', mrPhases: 4, mrDims: [24, 20, 16] });
+      await page.getByText('Folder: picked-study').waitFor();
+      await page.reload(); // still there: the folder's files are in IndexedDB
+      expect((await waitForApp(page)).ready).toBe(true);
+      expect(await study()).toMatchObject({ label: 'picked-study', mrPhases: 4 });
+      expect(log.errors).toEqual([]);
+    } finally {
+      rmSync(tmp, { recursive: true, force: true });
+    }
   });
 });

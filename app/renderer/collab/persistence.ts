@@ -23,6 +23,10 @@ export interface Persistence {
   destroy(): void;
 }
 
+/** The Electron window's preload bridge is there (the host adapter is chosen once, at boot). */
+export const isDesktopHost = () =>
+  (window as unknown as { atriumHost?: ElectronHost }).atriumHost?.kind === 'electron';
+
 export function attachPersistence(doc: Y.Doc, key: string): Persistence {
   const host = (window as unknown as { atriumHost?: ElectronHost }).atriumHost;
   const errors: string[] = [];

@@ -1,0 +1,156 @@
+/**
+ * What the application menu does, as plain functions over injected dialogs, so vitest runs them
+ * against real files and a real store without the Electron binary; main.ts passes Electron's
+ * dialog module. Paths come only from the dialogs or from main's own recent list, never from
+ * the page. Every file written goes to a temp file first and is renamed into place.
+ */
+import { closeSync, fsyncSync, openSync, renameSync, rmSync, statSync, writeSync } from 'node:fs';
+import { basename, resolve } from 'node:path';
+import * as Y from 'yjs';
+import { openStudy } from '../shared/study/reader.ts';
+import { readScene } from '../shared/scene/sceneDoc.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import type { RecentStudies } from './recent.ts';
+import type { Store } from './store.ts';
+
+export interface Dialogs {
+  /** A folder the user picked, or null if cancelled. */
+  pickFolder(title: string): Promise<string | null>;
+  /** A file path to save to, or null if cancelled. */
+  savePath(title: string, defaultName: string, ext: string): Promise<string | null>;
+  showError(title: string, message: string): void;
+}
+
+export interface CommandDeps {
+  store: Store;
+  recent: RecentStudies;
+  dialogs: Dialogs;
+  /** Show this (validated) study package in the window. */
+  showStudy(dir: string): void;
+  /** The room the window works in (the one it loaded from the store), if any yet. */
+  activeRoom(): string | null;
+}
+
+export const SNAPSHOT_FORMAT = 'atrium-session-snapshot';
+
+/** Write text to a file atomically: a reader sees the old file or the whole new one. */
+export function writeFileAtomic(path: string, text: string): void {
+  const tmp = `${path}.${process.pid}.tmp`;
+  try {
+    const fd = openSync(tmp, 'w');
+    try {
+      writeSync(fd, text);
+      fsyncSync(fd);
+    } finally {
+      closeSync(fd);
+    }
+    renameSync(tmp, path);
+  } catch (e) {
+    rmSync(tmp, { force: true });
+    throw e;
+  }
+}
+
+/** A session snapshot: the validated scene, the comments and the document itself (mergeable). */
+export function sessionSnapshot(store: Store, room: string, studyLabel: string, now = Date.now()) {
+  const update = store.load(room);
+  const doc = new Y.Doc();
+  Y.applyUpdate(doc, update);
+  const { state, quarantined } = readScene(doc);
+  return JSON.stringify(
+    {
+      format: SNAPSHOT_FORMAT,
+      version: 1,
+      createdAt: new Date(now).toISOString(),
+      study: studyLabel,
+      scene: { ...state, comments: undefined },
+      comments: store.comments(room),
+      quarantinedFields: quarantined,
+      /** The Yjs document as one update, base64: merging it into a room restores the session. */
+      yjsUpdate: Buffer.from(update).toString('base64'),
+    },
+    null,
+    1,
+  );
+}
+
+/** Check that a folder is a study package (manifest parsed and validated) before showing it. */
+export async function checkStudyFolder(dir: string): Promise<string> {
+  const abs = resolve(dir);
+  if (!statSync(abs, { throwIfNoEntry: false })?.isDirectory())
+    throw new Error(`${abs} is not a folder`);
+  await openStudy(dirSource(abs)); // throws a StudyError naming the file and the problem
+  return abs;
+}
+
+export function createCommands(deps: CommandDeps) {
+  const { dialogs } = deps;
+  let current: { dir: string; label: string } | null = null;
+  const fail = (title: string, e: unknown) => dialogs.showError(title, (e as Error).message);
+
+  async function open(dir: string): Promise<boolean> {
+    try {
+      const abs = await checkStudyFolder(dir);
+      current = { dir: abs, label: basename(abs) };
+      deps.recent.add(abs, current.label);
+      deps.showStudy(abs);
+      return true;
+    } catch (e) {
+      fail('Cannot open the study', e);
+      return false;
+    }
+  }
+  const room = () => {
+    const r = deps.activeRoom();
+    if (!r) dialogs.showError('Nothing to export', 'The window has not opened a session yet.');
+    return r;
+  };
+  return {
+    current: () => current,
+    /** The study main.ts opened at start (command line or demo); not added to recent. */
+    setInitial(dir: string) {
+      current = { dir: resolve(dir), label: basename(dir) };
+    },
+    async openStudy(): Promise<boolean> {
+      const dir = await dialogs.pickFolder('Open study package');
+      return dir ? open(dir) : false;
+    },
+    async openRecent(path: string): Promise<boolean> {
+      if (!deps.recent.list().some((r) => r.path === path)) return false;
+      const ok = await open(path);
+      if (!ok) deps.recent.remove(path); // gone or damaged: drop it from the menu
+      return ok;
+    },
+    async exportComments(format: 'csv' | 'json'): Promise<string | null> {
+      const r = room();
+      if (!r) return null;
+      const path = await dialogs.savePath(
+        `Export comments as ${format.toUpperCase()}`,
+        `comments.${format}`,
+        format,
+      );
+      if (!path) return null;
+      try {
+        writeFileAtomic(path, deps.store.exportComments(r, format));
+        return path;
+      } catch (e) {
+        fail('Cannot export the comments', e);
+        return null;
+      }
+    },
+    async exportSnapshot(): Promise<string | null> {
+      const r = room();
+      if (!r) return null;
+      const path = await dialogs.savePath('Export session snapshot', 'session.atrium.json', 'json');
+      if (!path) return null;
+      try {
+        writeFileAtomic(path, sessionSnapshot(deps.store, r, current?.label ?? ''));
+        return path;
+      } catch (e) {
+        fail('Cannot export the snapshot', e);
+        return null;
+      }
+    },
+  };
+}
+export type Commands = ReturnType<typeof createCommands>;

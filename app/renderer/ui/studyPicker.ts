@@ -1,0 +1,91 @@
+/**
+ * The Study section: which study is open, and opening another — a folder picked or dropped
+ * (browser build; Electron uses File ▸ Open Study) or a URL. A folder is checked by the study
+ * reader before anything changes; a bad one says why and the open study stays.
+ */
+import { openStudy } from '../../shared/study/reader.ts';
+import {
+  filesSource,
+  fromDrop,
+  fromFileList,
+  LOCAL_STUDY,
+  savePicked,
+  type PickedStudy,
+} from '../folderSource.ts';
+import { el, section } from './dom.ts';
+
+export function createStudyPicker(opts: { desktop: boolean }) {
+  const label = el('p', { class: 'study-label' }, '—');
+  const problem = el('p', { class: 'study-problem', role: 'alert' });
+  problem.hidden = true;
+  const input = el('input', { type: 'file', 'aria-label': 'Study folder' });
+  input.webkitdirectory = true;
+  input.hidden = true;
+  const pick = el('button', { type: 'button' }, 'Open folder…');
+  pick.addEventListener('click', () => input.click());
+  const url = el('input', { type: 'url', placeholder: 'https://…/study/' });
+  const openUrl = el('button', { type: 'button' }, 'Open URL');
+  const urlRow = el('label', {}, 'Study URL', url);
+  const root = section(
+    'Study',
+    label,
+    ...(opts.desktop ? [] : [pick, input, el('span', { class: 'hint' }, ' or drop a folder')]),
+    urlRow,
+    openUrl,
+    problem,
+  );
+
+  const go = (study: string) => {
+    const p = new URLSearchParams(location.search);
+    p.set('study', study);
+    location.search = p.toString(); // keeps the fragment (an invite) as it is
+  };
+  const refuse = (message: string) => {
+    problem.hidden = false;
+    problem.textContent = message;
+  };
+  async function open(picked: PickedStudy) {
+    problem.hidden = true;
+    try {
+      await openStudy(filesSource(picked)); // the manifest is valid: chunks are checked as they load
+      await savePicked(picked);
+      go(LOCAL_STUDY);
+    } catch (e) {
+      refuse(`Cannot open ${picked.label}: ${(e as Error).message}`);
+    }
+  }
+  input.addEventListener('change', () => {
+    if (input.files?.length) void open(fromFileList(input.files));
+    input.value = '';
+  });
+  openUrl.addEventListener('click', () => {
+    const v = url.value.trim();
+    if (!v) return refuse('Enter the URL of a study package folder');
+    try {
+      go(new URL(v, location.href).toString());
+    } catch {
+      refuse(`Not a URL: ${v.slice(0, 80)}`);
+    }
+  });
+  if (!opts.desktop) {
+    window.addEventListener('dragover', (e) => {
+      if (e.dataTransfer?.types.includes('Files')) {
+        e.preventDefault();
+        document.body.classList.add('dropping');
+      }
+    });
+    window.addEventListener('dragleave', () => document.body.classList.remove('dropping'));
+    window.addEventListener('drop', (e) => {
+      e.preventDefault();
+      document.body.classList.remove('dropping');
+      if (!e.dataTransfer) return;
+      fromDrop(e.dataTransfer.items).then(open, (err: Error) => refuse(err.message));
+    });
+  }
+  return {
+    root,
+    show(text: string) {
+      label.textContent = text;
+    },
+  };
+}

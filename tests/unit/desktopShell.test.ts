@@ -1,0 +1,259 @@
+/**
+ * The desktop shell without the Electron binary: the application menu (structure and what each
+ * item does), the commands behind it against real files and a real SQLite store (open a study
+ * package, refuse a damaged one, recent list, export comments and a session snapshot to a file
+ * atomically), the recent-studies file (damage, caps, order) and the packaging config, checked
+ * by electron-builder's own schema.
+ */
+import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import * as Y from 'yjs';
+import type { MenuItemConstructorOptions } from 'electron';
+import { menuTemplate, type MenuActions } from '../../app/main/menu.ts';
+import { createCommands, SNAPSHOT_FORMAT, type Dialogs } from '../../app/main/commands.ts';
+import { MAX_RECENT, openRecentStudies } from '../../app/main/recent.ts';
+import { openStore, type Store } from '../../app/main/store.ts';
+import { addComment, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
+import { writePhantom } from '../../preprocess/writePhantom.ts';
+import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
+
+const dir = mkdtempSync(join(tmpdir(), 'atrium-shell-'));
+let store: Store;
+const studyDir = join(dir, 'study-a');
+beforeAll(async () => {
+  store = openStore(join(dir, 'store.sqlite'));
+  await writePhantom(studyDir, {
+    mrPhases: 2,
+    usPhases: 2,
+    mrGrid: centeredGrid([12, 10, 8], [12, 12, 12], [5, 8, 10]),
+    usGrid: centeredGrid([8, 8, 8], [15, 15, 15], [5, 8, 10]),
+  });
+}, 60_000);
+afterAll(() => {
+  store?.close();
+  rmSync(dir, { recursive: true, force: true });
+});
+
+function items(t: MenuItemConstructorOptions[], label: string): MenuItemConstructorOptions {
+  const found = t
+    .flatMap((m) => (Array.isArray(m.submenu) ? [m, ...m.submenu] : [m]))
+    .flatMap((m) => (Array.isArray(m.submenu) ? [m, ...m.submenu] : [m]))
+    .find((m) => m.label === label);
+  if (!found) throw new Error(`no menu item ${label}`);
+  return found;
+}
+const click = (m: MenuItemConstructorOptions) => (m.click as unknown as () => void | undefined)?.();
+
+describe('application menu', () => {
+  const calls: string[] = [];
+  const act: MenuActions = {
+    openStudy: () => calls.push('open'),
+    importStudy: () => calls.push('import'),
+    openRecent: (p) => calls.push(`recent ${p}`),
+    clearRecent: () => calls.push('clear'),
+    exportComments: (f) => calls.push(`comments ${f}`),
+    exportSnapshot: () => calls.push('snapshot'),
+  };
+  it('has File ▸ Open, Import, Open Recent, Export comments (CSV, JSON) and a snapshot', () => {
+    const recent = [
+      { path: '/data/a', label: 'study & a', openedAt: 2 },
+      { path: '/data/b', label: 'b', openedAt: 1 },
+    ];
+    const t = menuTemplate(recent, act, 'linux');
+    expect(t.map((m) => m.label ?? m.role)).toEqual(['&File', '&Edit', '&View']);
+    for (const l of ['Open Study…', 'Import…', 'As CSV…', 'As JSON…', 'Export Session Snapshot…'])
+      click(items(t, l));
+    click(items(t, '1  study && a')); // '&' is escaped, not an accelerator
+    click(items(t, '2  b'));
+    click(items(t, 'Clear Recent'));
+    expect(calls).toEqual([
+      'open',
+      'import',
+      'comments csv',
+      'comments json',
+      'snapshot',
+      'recent /data/a',
+      'recent /data/b',
+      'clear',
+    ]);
+    expect(items(t, 'Open Study…').accelerator).toBe('CmdOrCtrl+O');
+    const empty = menuTemplate([], act, 'linux');
+    expect(items(empty, 'No recent studies').enabled).toBe(false);
+    expect(menuTemplate([], act, 'darwin')[0]!.role).toBe('appMenu');
+  });
+});
+
+describe('recent studies file', () => {
+  it('keeps the newest first, moves a reopened one up, caps the list and survives a restart', () => {
+    const f = join(dir, 'recent.json');
+    const r = openRecentStudies(f);
+    for (let i = 0; i < MAX_RECENT + 3; i++) r.add(`/s/${i}`, `s${i}`, i);
+    r.add('/s/5', 's5', 100);
+    const again = openRecentStudies(f);
+    expect(again.problem).toBeNull();
+    expect(again.list()).toHaveLength(MAX_RECENT);
+    expect(again.list()[0]).toEqual({ path: '/s/5', label: 's5', openedAt: 100 });
+    expect(again.list()[1]!.path).toBe(`/s/${MAX_RECENT + 2}`);
+    expect(() => again.add('relative/path', 'x')).toThrow(/absolute/);
+  });
+  it('sets a damaged file aside and starts empty; drops invalid entries', () => {
+    const f = join(dir, 'damaged.json');
+    writeFileSync(f, '{"not": "a list"');
+    const r = openRecentStudies(f);
+    expect(r.list()).toEqual([]);
+    expect(r.problem).toMatch(/damaged\.json/);
+    expect(existsSync(`${f}.damaged`)).toBe(true);
+    const g = join(dir, 'mixed.json');
+    writeFileSync(
+      g,
+      JSON.stringify([
+        { path: '/ok', label: 'ok', openedAt: 1 },
+        { path: 'rel', label: 'x', openedAt: 1 },
+        { path: '/nan', label: 'x', openedAt: null },
+        { __proto__: { path: '/p' } },
+      ]),
+    );
+    const m = openRecentStudies(g);
+    expect(m.list().map((e) => e.path)).toEqual(['/ok']);
+    expect(m.problem).toMatch(/3 entries dropped/);
+  });
+});
+
+describe('menu commands', () => {
+  function setup(answers: { folder?: string | null; save?: string | null }) {
+    const errors: string[] = [];
+    const shown: string[] = [];
+    const dialogs: Dialogs = {
+      pickFolder: async () => answers.folder ?? null,
+      savePath: async () => answers.save ?? null,
+      showError: (t, m) => errors.push(`${t}: ${m}`),
+    };
+    const recent = openRecentStudies(join(dir, `recent-${Math.random()}.json`));
+    let room: string | null = 'room-a';
+    const commands = createCommands({
+      store,
+      recent,
+      dialogs,
+      showStudy: (d) => shown.push(d),
+      activeRoom: () => room,
+    });
+    return { commands, errors, shown, recent, noRoom: () => (room = null) };
+  }
+
+  it('open a valid study package: shown, added to recent, reopened from recent', async () => {
+    const s = setup({ folder: studyDir });
+    expect(await s.commands.openStudy()).toBe(true);
+    expect(s.shown).toEqual([studyDir]);
+    expect(s.recent.list().map((r) => r.label)).toEqual(['study-a']);
+    expect(await s.commands.openRecent(studyDir)).toBe(true);
+    expect(await s.commands.openRecent('/not/in/the/list')).toBe(false);
+    expect(s.shown).toHaveLength(2);
+    expect(s.errors).toEqual([]);
+  });
+
+  it('refuse a folder that is not a package, or a damaged one, naming the file; show nothing', async () => {
+    const notStudy = join(dir, 'empty');
+    mkdirSync(notStudy);
+    const s = setup({ folder: notStudy });
+    expect(await s.commands.openStudy()).toBe(false);
+    expect(s.errors[0]).toMatch(/manifest\.json/);
+    const damaged = join(dir, 'damaged-study');
+    mkdirSync(damaged);
+    writeFileSync(join(damaged, 'manifest.json'), '{"version": 99}');
+    const t = setup({ folder: damaged });
+    expect(await t.commands.openStudy()).toBe(false);
+    expect(t.errors[0]).toMatch(/manifest\.json: not an Atrium study/);
+    expect([...s.shown, ...t.shown]).toEqual([]);
+    expect(await setup({ folder: null }).commands.openStudy()).toBe(false); // cancelled
+  });
+
+  it('drop a recent study that has gone', async () => {
+    const gone = join(dir, 'gone');
+    const s = setup({});
+    s.recent.add(gone, 'gone');
+    expect(await s.commands.openRecent(gone)).toBe(false);
+    expect(s.recent.list()).toEqual([]);
+  });
+
+  it('export the comments (CSV, JSON) and a mergeable session snapshot to files', async () => {
+    const doc = new Y.Doc();
+    addComment(
+      doc,
+      {
+        author: 'Dr A',
+        text: '=cmd|calc, rim',
+        time: 5,
+        phase: 3,
+        anchor: [1, 2, 3],
+        camera: null,
+        parent: null,
+      },
+      'me',
+    );
+    setPlayback(doc, { bpm: 91 }, 'me');
+    store.append('room-a', Y.encodeStateAsUpdate(doc));
+    const csvPath = join(dir, 'c.csv');
+    const csv = setup({ save: csvPath });
+    expect(await csv.commands.exportComments('csv')).toBe(csvPath);
+    const text = readFileSync(csvPath, 'utf8');
+    expect(text).toContain('Dr A');
+    expect(text).toContain("'=cmd|calc"); // formula neutralised
+    const jsonPath = join(dir, 'c.json');
+    expect(await setup({ save: jsonPath }).commands.exportComments('json')).toBe(jsonPath);
+    expect(JSON.parse(readFileSync(jsonPath, 'utf8'))[0].text).toBe('=cmd|calc, rim');
+
+    const snapPath = join(dir, 'session.atrium.json');
+    const snap = setup({ save: snapPath });
+    snap.commands.setInitial(studyDir);
+    expect(await snap.commands.exportSnapshot()).toBe(snapPath);
+    const s = JSON.parse(readFileSync(snapPath, 'utf8'));
+    expect(s).toMatchObject({ format: SNAPSHOT_FORMAT, version: 1, study: 'study-a' });
+    expect(s.scene.playback.bpm).toBe(91);
+    expect(s.comments).toHaveLength(1);
+    const back = new Y.Doc();
+    Y.applyUpdate(back, new Uint8Array(Buffer.from(s.yjsUpdate, 'base64')));
+    expect((back.getMap('playback').get('bpm') as number) ?? null).toBe(91);
+    expect(readFileSync(snapPath, 'utf8')).not.toContain(dir); // no local paths inside
+  });
+
+  it('a cancelled dialog writes nothing; no session yet says so; a failed write keeps the old file', async () => {
+    expect(await setup({ save: null }).commands.exportSnapshot()).toBeNull();
+    const s = setup({ save: join(dir, 'x.csv') });
+    s.noRoom();
+    expect(await s.commands.exportComments('csv')).toBeNull();
+    expect(s.errors[0]).toMatch(/Nothing to export/);
+    expect(existsSync(join(dir, 'x.csv'))).toBe(false);
+    const keep = join(dir, 'keep.csv');
+    writeFileSync(keep, 'old');
+    const bad = setup({ save: join(dir, 'no-such-dir', 'y.csv') });
+    expect(await bad.commands.exportComments('csv')).toBeNull();
+    expect(bad.errors[0]).toMatch(/Cannot export the comments: .*ENOENT/);
+    expect(readFileSync(keep, 'utf8')).toBe('old');
+  });
+});
+
+describe('packaging config', () => {
+  const config = JSON.parse(readFileSync('electron-builder.json', 'utf8'));
+  it("passes electron-builder's own schema", async () => {
+    const require = createRequire(import.meta.url);
+    const { validateConfiguration } = require('app-builder-lib/out/util/config/config.js');
+    const { DebugLogger } = require('builder-util');
+    await expect(validateConfiguration(config, new DebugLogger(false))).resolves.toBeUndefined();
+    await expect(
+      validateConfiguration({ ...config, linux: { targett: 'x' } }, new DebugLogger(false)),
+    ).rejects.toThrow(/configuration\.linux/);
+  });
+  it('targets Linux (AppImage, deb), Windows and macOS; rebuilds and unpacks better-sqlite3', () => {
+    expect(config.linux.target).toEqual(['AppImage', 'deb']);
+    expect(config.win.target).toEqual(['nsis']);
+    expect(config.mac.target).toEqual(['dmg']);
+    expect(config.npmRebuild).toBe(true); // @electron/rebuild against Electron's ABI
+    expect(config.asarUnpack).toContain('**/node_modules/better-sqlite3/**/*.node');
+    expect(config.files).toContain('app/main/dist/**');
+    expect(config.files).toContain('dist/web/**');
+    expect(config.extraResources[0].to).toBe('demo-study');
+  });
+});
