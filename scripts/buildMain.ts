@@ -8,7 +8,9 @@ await build({
   platform: 'node',
   format: 'esm',
   target: 'node20',
-  external: ['electron', 'better-sqlite3'], // the native module stays a real require
+  // The native module and the itk-wasm pipelines (which load their .wasm files from their own
+  // package folders) stay real imports from node_modules.
+  external: ['electron', 'better-sqlite3', 'itk-wasm', '@itk-wasm/*'],
   logLevel: 'warning',
 });
 await build({

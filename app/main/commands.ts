@@ -11,6 +11,7 @@ import { openStudy } from '../shared/study/reader.ts';
 import { readScene } from '../shared/scene/sceneDoc.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import type { RecentStudies } from './recent.ts';
+import { runImport, type Progress } from '../../preprocess/import/pipeline.ts';
 import type { Store } from './store.ts';
 
 export interface Dialogs {
@@ -19,6 +20,15 @@ export interface Dialogs {
   /** A file path to save to, or null if cancelled. */
   savePath(title: string, defaultName: string, ext: string): Promise<string | null>;
   showError(title: string, message: string): void;
+  /** What to import (MR, optional ultrasound and labels) and where to write it, or null. */
+  pickImport?(): Promise<ImportChoice | null>;
+}
+
+export interface ImportChoice {
+  mr: string[];
+  us: string[];
+  labels?: string;
+  out: string;
 }
 
 export interface CommandDeps {
@@ -120,6 +130,21 @@ export function createCommands(deps: CommandDeps) {
       const ok = await open(path);
       if (!ok) deps.recent.remove(path); // gone or damaged: drop it from the menu
       return ok;
+    },
+    /**
+     * File ▸ Import: the importer runs here in main (Node, itk-wasm), then the package opens.
+     * A failure names the step and file; nothing is left at the output then.
+     */
+    async importStudy(onProgress?: (p: Progress) => void, signal?: AbortSignal): Promise<boolean> {
+      const choice = await dialogs.pickImport?.();
+      if (!choice) return false;
+      try {
+        await runImport({ ...choice, onProgress, signal });
+      } catch (e) {
+        fail('Import failed', e);
+        return false;
+      }
+      return open(choice.out);
     },
     async exportComments(format: 'csv' | 'json'): Promise<string | null> {
       const r = room();

@@ -97,6 +97,32 @@ app.whenReady().then(() => {
       return r.canceled ? null : (r.filePath ?? null);
     },
     showError: (title, message) => dialog.showErrorBox(title, message),
+    pickImport: async () => {
+      const mr = await dialog.showOpenDialog(win, {
+        title: 'Import: the MR (a DICOM cine folder, or NIfTI / NRRD / MetaImage files)',
+        properties: ['openFile', 'openDirectory', 'multiSelections'],
+      });
+      if (mr.canceled || !mr.filePaths.length) return null;
+      const us = await dialog.showOpenDialog(win, {
+        title: 'Import: the ultrasound volumes, in phase order (cancel for none)',
+        properties: ['openFile', 'multiSelections'],
+      });
+      const labels = await dialog.showOpenDialog(win, {
+        title: 'Import: the end-diastolic label map (cancel for none)',
+        properties: ['openFile'],
+      });
+      const out = await dialog.showSaveDialog(win, {
+        title: 'Import: where to write the study package (a new folder)',
+        defaultPath: join(app.getPath('documents'), 'atrium-study'),
+      });
+      if (out.canceled || !out.filePath) return null;
+      return {
+        mr: mr.filePaths,
+        us: us.canceled ? [] : us.filePaths,
+        labels: labels.canceled ? undefined : labels.filePaths[0],
+        out: out.filePath,
+      };
+    },
   };
   const commands = createCommands({
     store,
@@ -117,7 +143,15 @@ app.whenReady().then(() => {
         menuTemplate(recent.list(), {
           openStudy: () => void commands.openStudy(),
           importStudy: () =>
-            dialogs.showError('Import', 'The importer is not part of this build yet.'),
+            void commands
+              .importStudy((p) => {
+                win.setProgressBar(p.fraction < 1 ? p.fraction : -1);
+                win.setTitle(p.fraction < 1 ? `Atrium — importing: ${p.step}` : 'Atrium');
+              })
+              .finally(() => {
+                win.setProgressBar(-1);
+                win.setTitle('Atrium');
+              }),
           openRecent: (path) => void commands.openRecent(path).then(buildMenu),
           clearRecent: () => {
             recent.clear();

@@ -1,10 +1,18 @@
-/** npm run phantom -- --out <dir> [--seed N] [--asd MM] [--bpm N] */
+/**
+ * npm run phantom -- --out <dir> [--seed N] [--asd MM] [--bpm N]
+ * npm run phantom -- --export-inputs <dir> [--seed N] [--asd MM] [--bpm N]
+ *   (the phantom as scanner files for npm run import: mr.nii.gz, us/us-NN.mha, labels.nii.gz)
+ */
 import { fail, parseFlags } from './args.ts';
 import { truthPathFor, writePhantom } from '../writePhantom.ts';
+import { exportPhantomInputs } from '../import/exportPhantom.ts';
 
 const { flags } = parseFlags(process.argv.slice(2));
+const exportTo = flags.get('export-inputs');
 const out =
-  flags.get('out') ?? fail('usage: npm run phantom -- --out <dir> [--seed N] [--asd MM] [--bpm N]');
+  flags.get('out') ??
+  exportTo ??
+  fail('usage: npm run phantom -- --out <dir> [--seed N] [--asd MM] [--bpm N]');
 const num = (name: string, def: number, min: number, max: number) => {
   const v = flags.has(name) ? Number(flags.get(name)) : def;
   if (!Number.isFinite(v) || v < min || v > max)
@@ -13,17 +21,22 @@ const num = (name: string, def: number, min: number, max: number) => {
 };
 const seed = num('seed', 1, 0, 2 ** 32 - 1);
 const t0 = performance.now();
-await writePhantom(
-  out,
-  {
-    seed,
-    heartRateBpm: num('bpm', 70, 30, 200),
-    heart: { asdDiameterMm: num('asd', 18, 0, 38), edvMl: 130, esvMl: 52 },
-  },
-  (done, total) => {
-    process.stderr.write(`\rphantom: ${done}/${total} chunks`);
-  },
-);
+const options = {
+  seed,
+  heartRateBpm: num('bpm', 70, 30, 200),
+  heart: { asdDiameterMm: num('asd', 18, 0, 38), edvMl: 130, esvMl: 52 },
+};
+if (exportTo) {
+  const e = await exportPhantomInputs(exportTo, options);
+  process.stderr.write(
+    `wrote ${exportTo}: mr.nii.gz, ${e.us.length} ultrasound volumes in us/, labels.nii.gz, truth.json\n` +
+      `import with: npm run import -- --mr ${exportTo}/mr.nii.gz --us ${exportTo}/us --us-times ${e.usTimes.map((t) => +t.toFixed(4)).join(',')} --labels ${exportTo}/labels.nii.gz --bpm ${e.heartRateBpm} --out <dir>\n`,
+  );
+  process.exit(0);
+}
+await writePhantom(out, options, (done, total) => {
+  process.stderr.write(`\rphantom: ${done}/${total} chunks`);
+});
 process.stderr.write(
   `\nwrote ${out} and ${truthPathFor(out)} in ${((performance.now() - t0) / 1000).toFixed(1)} s\n`,
 );

@@ -13,7 +13,13 @@ import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import * as Y from 'yjs';
 import type { MenuItemConstructorOptions } from 'electron';
 import { menuTemplate, type MenuActions } from '../../app/main/menu.ts';
-import { createCommands, SNAPSHOT_FORMAT, type Dialogs } from '../../app/main/commands.ts';
+import {
+  createCommands,
+  SNAPSHOT_FORMAT,
+  type Dialogs,
+  type ImportChoice,
+} from '../../app/main/commands.ts';
+import { writeNifti } from '../../preprocess/import/writeFormats.ts';
 import { MAX_RECENT, openRecentStudies } from '../../app/main/recent.ts';
 import { openStore, type Store } from '../../app/main/store.ts';
 import { addComment, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
@@ -123,13 +129,18 @@ describe('recent studies file', () => {
 });
 
 describe('menu commands', () => {
-  function setup(answers: { folder?: string | null; save?: string | null }) {
+  function setup(answers: {
+    folder?: string | null;
+    save?: string | null;
+    importChoice?: ImportChoice | null;
+  }) {
     const errors: string[] = [];
     const shown: string[] = [];
     const dialogs: Dialogs = {
       pickFolder: async () => answers.folder ?? null,
       savePath: async () => answers.save ?? null,
       showError: (t, m) => errors.push(`${t}: ${m}`),
+      pickImport: async () => answers.importChoice ?? null,
     };
     const recent = openRecentStudies(join(dir, `recent-${Math.random()}.json`));
     let room: string | null = 'room-a';
@@ -168,6 +179,31 @@ describe('menu commands', () => {
     expect(t.errors[0]).toMatch(/manifest\.json: not an Atrium study/);
     expect([...s.shown, ...t.shown]).toEqual([]);
     expect(await setup({ folder: null }).commands.openStudy()).toBe(false); // cancelled
+  });
+
+  it('import: runs the importer, then opens the package; a failed import opens nothing', async () => {
+    const mr = join(dir, 'mr.nii.gz');
+    const v = {
+      dims: [12, 10, 8] as [number, number, number],
+      spacing: [2, 2, 3] as [number, number, number],
+      voxelToWorld: [2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 3, 0, 0, 0, 0, 1],
+      data: Float32Array.from({ length: 960 }, (_, i) => (i * 7) % 300),
+    };
+    writeNifti(mr, [v, v, v]);
+    const out = join(dir, 'imported');
+    const s = setup({ importChoice: { mr: [mr], us: [], out } });
+    const steps: string[] = [];
+    expect(await s.commands.importStudy((p) => steps.push(p.step))).toBe(true);
+    expect(s.shown).toEqual([out]);
+    expect(steps).toContain('write package');
+    expect(s.recent.list()[0]!.label).toBe('imported');
+    const bad = setup({
+      importChoice: { mr: [join(dir, 'nope.nii')], us: [], out: join(dir, 'x') },
+    });
+    expect(await bad.commands.importStudy()).toBe(false);
+    expect(bad.errors[0]).toMatch(/Import failed: read \(nope\.nii\): file not found/);
+    expect(bad.shown).toEqual([]);
+    expect(existsSync(join(dir, 'x'))).toBe(false);
   });
 
   it('drop a recent study that has gone', async () => {

@@ -1,0 +1,71 @@
+/**
+ * npm run import -- --mr <DICOM folder | 3D/4D file[,file…]> [--us <4D file | folder | a,b,…>]
+ *   [--us-times t0,t1,…] [--labels <ED label map>] --out <dir> [--bpm N] [--ed K]
+ *   [--setting quick|default|balanced|fine|…] [--label TEXT]
+ * Reads, validates, registers and segments, then writes a study package; a progress bar with
+ * the step and an ETA goes to stderr. Exit 1 with the step and file that failed; nothing is left
+ * at --out then.
+ */
+import { readdirSync, statSync } from 'node:fs';
+import { join } from 'node:path';
+import { runImport } from '../import/pipeline.ts';
+import { RIGID_SETTINGS } from '../import/register.ts';
+import { ImportError } from '../import/volume.ts';
+import { fail, parseFlags } from './args.ts';
+
+const { flags } = parseFlags(process.argv.slice(2));
+const list = (v: string | undefined) => {
+  if (!v) return [];
+  if (statSync(v, { throwIfNoEntry: false })?.isDirectory()) {
+    const inside = readdirSync(v).filter((f) => /\.(nii(\.gz)?|nrrd|nhdr|mha|mhd|dcm)$/i.test(f));
+    // A folder of volumes (one per phase), or a DICOM folder handed over whole.
+    return inside.some((f) => /\.dcm$/i.test(f)) || !inside.length
+      ? [v]
+      : inside.sort().map((f) => join(v, f));
+  }
+  return v.split(',');
+};
+const out = flags.get('out');
+const mr = list(flags.get('mr'));
+if (!out || !mr.length)
+  fail('usage: npm run import -- --mr <DICOM folder | file> [--us …] [--labels …] --out <dir>');
+const setting = flags.get('setting');
+const rigid = setting ? RIGID_SETTINGS.find((s) => s.name === setting) : undefined;
+if (setting && !rigid) fail(`--setting: one of ${RIGID_SETTINGS.map((s) => s.name).join(', ')}`);
+const num = (name: string) => (flags.has(name) ? Number(flags.get(name)) : undefined);
+
+const t0 = performance.now();
+let last = '';
+const bar = (step: string, f: number) => {
+  const el = (performance.now() - t0) / 1000;
+  const eta = f > 0.02 ? (el / f) * (1 - f) : NaN;
+  const w = 30;
+  const line = `[${'#'.repeat(Math.round(f * w)).padEnd(w, '.')}] ${(f * 100).toFixed(0).padStart(3)}%  ${step.padEnd(24)} ${el.toFixed(0)} s${Number.isFinite(eta) ? `, ETA ${eta.toFixed(0)} s` : ''}`;
+  if (line !== last) process.stderr.write(`\r${line}`);
+  last = line;
+};
+try {
+  const r = await runImport({
+    mr,
+    us: list(flags.get('us')),
+    usTimes: flags.get('us-times')?.split(',').map(Number),
+    labels: flags.get('labels'),
+    out: out!,
+    heartRateBpm: num('bpm'),
+    edPhase: num('ed'),
+    rigid,
+    label: flags.get('label'),
+    onProgress: (p) => bar(p.step, p.fraction),
+  });
+  process.stderr.write('\n');
+  process.stdout.write(
+    `wrote ${out}: ${r.mrPhases} MR phases, ${r.usPhases} ultrasound phases` +
+      (r.usPhases ? `, rigid registration ${r.rigidSecondsPerPhase.toFixed(2)} s per phase` : '') +
+      ` (${((performance.now() - t0) / 1000).toFixed(1)} s)\n`,
+  );
+} catch (e) {
+  process.stderr.write('\n');
+  if (e instanceof ImportError)
+    fail(`import failed at "${e.step}"${e.file ? ` in ${e.file}` : ''}: ${e.problem}`);
+  fail((e as Error).stack ?? String(e));
+}

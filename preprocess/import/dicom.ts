@@ -1,0 +1,208 @@
+/**
+ * DICOM cine MR (a folder of 2D images, one file per slice and phase): tags read with
+ * @itk-wasm/dicom, grouped into slices by position along the slice normal and into phases by
+ * trigger time, checked (one orientation, the same number of phases per slice, uniform slice
+ * spacing, sizes under the caps) before any pixel is read; pixels through @itk-wasm/image-io.
+ * The true oblique, anisotropic geometry is kept (LPS, as DICOM). No patient tag is read.
+ */
+import { readdirSync, statSync } from 'node:fs';
+import { join } from 'node:path';
+import { readDicomTagsNode } from '@itk-wasm/dicom';
+import { readImageNode } from '@itk-wasm/image-io';
+import { cross, dot, normalize } from '../../app/shared/math/mat4.ts';
+import { checkGeometry, ImportError, type Volume } from './volume.ts';
+
+const TAGS = {
+  position: '0020|0032',
+  orientation: '0020|0037',
+  pixelSpacing: '0028|0030',
+  rows: '0028|0010',
+  columns: '0028|0011',
+  instance: '0020|0013',
+  triggerTime: '0018|1060',
+  heartRate: '0018|1088',
+  modality: '0008|0060',
+};
+
+export interface Cine {
+  phases: Volume[];
+  phaseTimes: number[];
+  heartRateBpm: number | null;
+  slices: number;
+}
+
+const nums = (v: string | undefined) => (v ?? '').split('\\').map((x) => Number(x.trim()));
+
+export async function readDicomCine(
+  dir: string,
+  onFile?: (done: number, total: number) => void,
+): Promise<Cine> {
+  const files = readdirSync(dir)
+    .filter((f) => statSync(join(dir, f)).isFile() && !f.startsWith('.'))
+    .sort();
+  if (!files.length) throw new ImportError('read DICOM', dir, 'no files in the folder');
+  if (files.length > 20_000)
+    throw new ImportError('read DICOM', dir, `${files.length} files: too many`);
+  type Entry = { file: string; pos: number[]; s: number; t: number; inst: number };
+  const entries: Entry[] = [];
+  let iop: number[] | null = null;
+  let spacing: number[] | null = null;
+  let size: [number, number] | null = null;
+  let heartRate: number | null = null;
+  for (const [i, f] of files.entries()) {
+    let tags: Map<string, string>;
+    try {
+      tags = new Map(
+        (await readDicomTagsNode(join(dir, f), { tagsToRead: { tags: Object.values(TAGS) } })).tags,
+      );
+    } catch (e) {
+      throw new ImportError(
+        'read DICOM',
+        f,
+        `not a readable DICOM file (${String((e as Error).message ?? e).slice(0, 120)})`,
+      );
+    }
+    const fail = (p: string): never => {
+      throw new ImportError('read DICOM', f, p);
+    };
+    const o = nums(tags.get(TAGS.orientation));
+    const p = nums(tags.get(TAGS.position));
+    const ps = nums(tags.get(TAGS.pixelSpacing));
+    const rows = Number(tags.get(TAGS.rows)),
+      cols = Number(tags.get(TAGS.columns));
+    if (o.length !== 6 || o.some((x) => !Number.isFinite(x)))
+      fail('ImageOrientationPatient (0020,0037) missing or malformed');
+    if (p.length !== 3 || p.some((x) => !Number.isFinite(x)))
+      fail('ImagePositionPatient (0020,0032) missing or malformed');
+    if (ps.length !== 2) fail('PixelSpacing (0028,0030) missing or malformed');
+    if (!iop) {
+      iop = o;
+      spacing = ps;
+      size = [cols, rows];
+      checkGeometry(
+        f,
+        [cols, rows, 1],
+        [ps[1]!, ps[0]!, 1],
+        [o[0]!, o[3]!, 0, o[1]!, o[4]!, 0, o[2]!, o[5]!, 1].map((x, k) =>
+          k % 3 === 2 ? cross([o[0]!, o[1]!, o[2]!], [o[3]!, o[4]!, o[5]!])[Math.floor(k / 3)]! : x,
+        ),
+        'read DICOM',
+      );
+    } else {
+      if (o.some((x, k) => Math.abs(x - iop![k]!) > 1e-3))
+        fail('its orientation differs from the series (contradictory ImageOrientationPatient)');
+      if (ps.some((x, k) => Math.abs(x - spacing![k]!) > 1e-4))
+        fail('its PixelSpacing differs from the series');
+      if (cols !== size![0] || rows !== size![1])
+        fail(`its size ${cols}×${rows} differs from the series`);
+    }
+    const normal = cross([o[0]!, o[1]!, o[2]!], [o[3]!, o[4]!, o[5]!]);
+    const hr = Number(tags.get(TAGS.heartRate));
+    if (Number.isFinite(hr) && hr > 20 && hr < 250) heartRate ??= hr;
+    entries.push({
+      file: f,
+      pos: p,
+      s: dot(p as [number, number, number], normal),
+      t: Number(tags.get(TAGS.triggerTime) ?? NaN),
+      inst: Number(tags.get(TAGS.instance) ?? i),
+    });
+    onFile?.(i + 1, files.length * 2);
+  }
+  // Slices: positions along the normal (0.01 mm bins); phases: trigger time within a slice.
+  const bySlice = new Map<number, Entry[]>();
+  for (const e of entries) {
+    const key = Math.round(e.s * 100);
+    bySlice.set(key, [...(bySlice.get(key) ?? []), e]);
+  }
+  const slices = [...bySlice.entries()]
+    .sort((a, b) => a[0] - b[0])
+    .map(([, es]) =>
+      es.sort((a, b) =>
+        Number.isFinite(a.t) && Number.isFinite(b.t) ? a.t - b.t : a.inst - b.inst,
+      ),
+    );
+  const nPhases = slices[0]!.length;
+  for (const s of slices)
+    if (s.length !== nPhases)
+      throw new ImportError(
+        'read DICOM',
+        dir,
+        `slice at ${s[0]!.s.toFixed(2)} mm has ${s.length} phases, others ${nPhases}: an incomplete or mixed series`,
+      );
+  const pos = slices.map((s) => s[0]!.s);
+  const gaps = pos.slice(1).map((x, i) => x - pos[i]!);
+  const gap = gaps.length ? gaps.reduce((a, b) => a + b, 0) / gaps.length : 1;
+  if (gaps.some((g) => Math.abs(g - gap) > 0.01 * gap + 0.01))
+    throw new ImportError(
+      'read DICOM',
+      dir,
+      `slice spacing is not uniform (${gaps.map((g) => g.toFixed(2)).join(', ')} mm)`,
+    );
+  const o = iop!;
+  const rowDir = normalize([o[0]!, o[1]!, o[2]!]);
+  const colDir = normalize([o[3]!, o[4]!, o[5]!]);
+  const normal = cross(rowDir, colDir);
+  const [cols, rows] = size!;
+  const dx = spacing![1]!,
+    dy = spacing![0]!;
+  const origin = slices[0]![0]!.pos;
+  const voxelToWorld = [
+    rowDir[0] * dx,
+    colDir[0] * dy,
+    normal[0] * gap,
+    origin[0]!,
+    rowDir[1] * dx,
+    colDir[1] * dy,
+    normal[1] * gap,
+    origin[1]!,
+    rowDir[2] * dx,
+    colDir[2] * dy,
+    normal[2] * gap,
+    origin[2]!,
+    0,
+    0,
+    0,
+    1,
+  ];
+  const per = cols * rows;
+  const phases: Volume[] = [];
+  let done = files.length;
+  for (let k = 0; k < nPhases; k++) {
+    const data = new Float32Array(per * slices.length);
+    for (const [z, s] of slices.entries()) {
+      const e = s[k]!;
+      let im;
+      try {
+        im = await readImageNode(join(dir, e.file));
+      } catch (err) {
+        throw new ImportError(
+          'read DICOM',
+          e.file,
+          `pixel data cannot be read (${String((err as Error).message ?? err).slice(0, 120)})`,
+        );
+      }
+      if (!im.data || im.data.length !== per)
+        throw new ImportError(
+          'read DICOM',
+          e.file,
+          `pixel data holds ${im.data?.length ?? 0} values, not ${per}`,
+        );
+      for (let i = 0; i < per; i++) data[z * per + i] = Number(im.data[i]);
+      onFile?.(++done, files.length * 2);
+    }
+    phases.push({ dims: [cols, rows, slices.length], spacing: [dx, dy, gap], voxelToWorld, data });
+  }
+  // Phase times as fractions of the R-R interval: trigger times where they make sense, else even.
+  const rr = heartRate ? 60_000 / heartRate : NaN;
+  const tt = slices[0]!.map((e) => e.t / rr);
+  const even = Array.from({ length: nPhases }, (_, k) => k / nPhases);
+  const valid = tt.every(
+    (t, k) => Number.isFinite(t) && t >= 0 && t < 1 && (k === 0 || t > tt[k - 1]!),
+  );
+  return {
+    phases,
+    phaseTimes: valid ? tt.map((t) => t - tt[0]!) : even,
+    heartRateBpm: heartRate,
+    slices: slices.length,
+  };
+}

@@ -1,0 +1,434 @@
+/**
+ * Readers for NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd, .nhdr) and MetaImage (.mha, .mhd). Each
+ * header is parsed and checked here first — dimension and voxel caps, finite positive spacing,
+ * a non-singular orientation, the declared data size against the file's, contradictory fields
+ * (a NIfTI sform whose scale disagrees with pixdim) — and only then does @itk-wasm/image-io read
+ * the voxels. Every refusal is an ImportError naming the file and the field.
+ */
+import { closeSync, createReadStream, openSync, readSync, statSync } from 'node:fs';
+import { basename, dirname, resolve, sep } from 'node:path';
+import { createGunzip } from 'node:zlib';
+import { readImageNode } from '@itk-wasm/image-io';
+import { checkGeometry, fromItk, ImportError, type Volume } from './volume.ts';
+
+const MAX_HEADER = 64 * 1024;
+const MAX_FRAMES = 256;
+
+export interface Header {
+  format: 'nifti' | 'nrrd' | 'meta';
+  /** i, j, k and frames (the 4th dimension; 1 for a 3D file). */
+  size: [number, number, number, number];
+  spacing: [number, number, number];
+  /** Row-major 3×3 (direction cosines, or the scaled matrix where a format stores one). */
+  direction: number[];
+  bytesPerVoxel: number;
+  /** Raw bytes the header promises, and the bytes the file (or its gzip stream) has. */
+  declaredBytes: number;
+  availableBytes: number;
+}
+
+function readHead(file: string, n: number): Buffer {
+  const fd = openSync(file, 'r');
+  try {
+    const b = Buffer.alloc(n);
+    const got = readSync(fd, b, 0, n, 0);
+    return b.subarray(0, got);
+  } finally {
+    closeSync(fd);
+  }
+}
+
+/** Decompressed length of a gzip file (streamed, nothing kept), capped. */
+async function gunzippedLength(file: string, cap: number): Promise<number> {
+  let total = 0;
+  const z = createReadStream(file).pipe(createGunzip());
+  try {
+    for await (const chunk of z) {
+      total += (chunk as Buffer).length;
+      if (total > cap) break;
+    }
+  } catch (e) {
+    throw new ImportError(
+      'read',
+      basename(file),
+      `gzip stream is damaged (${(e as Error).message})`,
+    );
+  } finally {
+    z.destroy();
+  }
+  return total;
+}
+/** The first n decompressed bytes of a gzip file. */
+async function gunzipHead(file: string, n: number): Promise<Buffer> {
+  const parts: Buffer[] = [];
+  let total = 0;
+  const z = createReadStream(file).pipe(createGunzip());
+  try {
+    for await (const chunk of z) {
+      parts.push(chunk as Buffer);
+      total += (chunk as Buffer).length;
+      if (total >= n) break;
+    }
+  } catch (e) {
+    throw new ImportError(
+      'read',
+      basename(file),
+      `gzip stream is damaged (${(e as Error).message})`,
+    );
+  } finally {
+    z.destroy();
+  }
+  return Buffer.concat(parts).subarray(0, n);
+}
+
+const NIFTI_TYPES: Record<number, number> = {
+  2: 1,
+  4: 2,
+  8: 4,
+  16: 4,
+  64: 8,
+  256: 1,
+  512: 2,
+  768: 4,
+};
+
+async function niftiHeader(file: string): Promise<Header> {
+  const name = basename(file);
+  const gz = file.endsWith('.gz');
+  const h = gz ? await gunzipHead(file, 352) : readHead(file, 352);
+  const fail = (p: string): never => {
+    throw new ImportError('read', name, p);
+  };
+  if (h.length < 348) fail(`header is ${h.length} bytes, NIfTI-1 needs 348 (truncated?)`);
+  const le = h.readInt32LE(0) === 348;
+  if (!le && h.readInt32BE(0) !== 348) fail('sizeof_hdr is not 348: not a NIfTI-1 file');
+  const i16 = (o: number) => (le ? h.readInt16LE(o) : h.readInt16BE(o));
+  const f32 = (o: number) => (le ? h.readFloatLE(o) : h.readFloatBE(o));
+  const magic = h.subarray(344, 348).toString('latin1');
+  if (magic !== 'n+1\0' && magic !== 'ni1\0') fail(`magic is ${JSON.stringify(magic)}`);
+  if (magic === 'ni1\0') fail('a two-file NIfTI (.hdr/.img) is not supported; use .nii');
+  const ndim = i16(40);
+  if (ndim < 2 || ndim > 4) fail(`dim[0] is ${ndim}: 2 to 4 dimensions supported`);
+  const dims = [1, 2, 3, 4].map((i) => (i <= ndim ? i16(40 + 2 * i) : 1));
+  if (dims.some((d) => d < 1)) fail(`dim is [${dims.join(', ')}]: sizes must be positive`);
+  if (dims[3]! > MAX_FRAMES) fail(`dim[4] is ${dims[3]}, over ${MAX_FRAMES} frames`);
+  const datatype = i16(70);
+  const bpv = NIFTI_TYPES[datatype];
+  if (!bpv) fail(`datatype ${datatype} is not a supported scalar type`);
+  const pixdim = [1, 2, 3].map((i) => f32(76 + 4 * i));
+  const voxOffset = f32(108);
+  if (!Number.isFinite(voxOffset) || voxOffset < 348) fail(`vox_offset is ${voxOffset}`);
+  const sformCode = i16(254);
+  let direction = [1, 0, 0, 0, 1, 0, 0, 0, 1];
+  if (sformCode > 0) {
+    const srow = [280, 296, 312].map((o) => [0, 1, 2].map((c) => f32(o + 4 * c)));
+    const norms = [0, 1, 2].map((c) => Math.hypot(srow[0]![c]!, srow[1]![c]!, srow[2]![c]!));
+    for (let c = 0; c < ndim && c < 3; c++) {
+      const p = Math.abs(pixdim[c]!);
+      if (Number.isFinite(p) && p > 0 && Math.abs(norms[c]! - p) > 1e-3 * Math.max(1, p))
+        fail(
+          `sform column ${c + 1} has scale ${norms[c]!.toFixed(4)} mm but pixdim[${c + 1}] is ${p} mm (contradictory header)`,
+        );
+    }
+    direction = [0, 1, 2].flatMap((r) => [0, 1, 2].map((c) => srow[r]![c]! / (norms[c]! || 1)));
+  }
+  checkGeometry(name, dims.slice(0, 3), pixdim.map(Math.abs), direction);
+  const declared = dims.reduce((a, b) => a * b, 1) * bpv!;
+  const cap = Math.ceil(voxOffset) + declared;
+  const available = gz
+    ? (await gunzippedLength(file, cap)) - Math.ceil(voxOffset)
+    : statSync(file).size - Math.ceil(voxOffset);
+  return {
+    format: 'nifti',
+    size: dims as Header['size'],
+    spacing: pixdim.map(Math.abs) as Header['spacing'],
+    direction,
+    bytesPerVoxel: bpv!,
+    declaredBytes: declared,
+    availableBytes: available,
+  };
+}
+
+/** Text header up to the first empty line (NRRD) or ElementDataFile (MetaImage). */
+function textHeader(
+  file: string,
+  end: (line: string) => boolean,
+): { lines: string[]; bytes: number } {
+  const head = readHead(file, MAX_HEADER).toString('latin1');
+  const lines: string[] = [];
+  let off = 0;
+  for (;;) {
+    const nl = head.indexOf('\n', off);
+    if (nl < 0)
+      throw new ImportError(
+        'read',
+        basename(file),
+        `no end of header in the first ${MAX_HEADER} bytes`,
+      );
+    const line = head.slice(off, nl).replace(/\r$/, '');
+    off = nl + 1;
+    if (end(line)) {
+      lines.push(line);
+      return { lines, bytes: off };
+    }
+    lines.push(line);
+  }
+}
+
+const TYPE_BYTES: Record<string, number> = {
+  uchar: 1,
+  'unsigned char': 1,
+  uint8: 1,
+  MET_UCHAR: 1,
+  char: 1,
+  int8: 1,
+  'signed char': 1,
+  MET_CHAR: 1,
+  short: 2,
+  int16: 2,
+  ushort: 2,
+  uint16: 2,
+  'unsigned short': 2,
+  MET_SHORT: 2,
+  MET_USHORT: 2,
+  int: 4,
+  int32: 4,
+  uint: 4,
+  uint32: 4,
+  'unsigned int': 4,
+  MET_INT: 4,
+  MET_UINT: 4,
+  float: 4,
+  MET_FLOAT: 4,
+  double: 8,
+  MET_DOUBLE: 8,
+};
+
+function numbers(v: string | undefined, n: number, name: string, field: string): number[] {
+  const xs = (v ?? '').trim().split(/\s+/).map(Number);
+  if (!v || xs.length < n || xs.slice(0, n).some((x) => Number.isNaN(x)))
+    throw new ImportError(
+      'read',
+      name,
+      `${field} must hold ${n} numbers (got ${JSON.stringify((v ?? '').slice(0, 60))})`,
+    );
+  return xs.slice(0, n);
+}
+
+/** A data file named by a header must sit in the header's folder (no path escapes). */
+function dataFileBeside(file: string, rel: string): string {
+  const dir = resolve(dirname(file));
+  const p = resolve(dir, rel);
+  if (!p.startsWith(dir + sep))
+    throw new ImportError(
+      'read',
+      basename(file),
+      `data file ${rel} is outside the header's folder`,
+    );
+  return p;
+}
+
+async function nrrdHeader(file: string): Promise<Header> {
+  const name = basename(file);
+  const { lines, bytes } = textHeader(file, (l) => l === '');
+  if (!/^NRRD000[1-5]$/.test(lines[0] ?? ''))
+    throw new ImportError('read', name, 'not a NRRD file (magic)');
+  const f = new Map<string, string>();
+  for (const l of lines.slice(1)) {
+    if (l.startsWith('#') || !l.includes(':')) continue;
+    const i = l.indexOf(':');
+    f.set(
+      l.slice(0, i).trim().toLowerCase(),
+      l
+        .slice(i + 1)
+        .replace(/^=/, '')
+        .trim(),
+    );
+  }
+  const dim = Number(f.get('dimension'));
+  if (!(dim >= 2 && dim <= 4))
+    throw new ImportError('read', name, `dimension is ${f.get('dimension')}`);
+  const sizes = numbers(f.get('sizes'), dim, name, 'sizes');
+  const bpv = TYPE_BYTES[f.get('type') ?? ''];
+  if (!bpv) throw new ImportError('read', name, `type ${f.get('type')} is not supported`);
+  let spacing = [1, 1, 1];
+  let direction = [1, 0, 0, 0, 1, 0, 0, 0, 1];
+  const sd = f.get('space directions');
+  if (sd) {
+    const vecs = [...sd.matchAll(/\(([^)]*)\)/g)].map((m) => m[1]!.split(',').map(Number));
+    if (
+      vecs.length < Math.min(dim, 3) ||
+      vecs.some((v) => v.length !== 3 || v.some((x) => !Number.isFinite(x)))
+    )
+      throw new ImportError('read', name, 'space directions must be finite 3-vectors');
+    spacing = vecs.slice(0, 3).map((v) => Math.hypot(...v));
+    direction = [0, 1, 2].flatMap((r) => [0, 1, 2].map((c) => vecs[c]![r]! / (spacing[c] || 1)));
+  } else if (f.get('spacings'))
+    spacing = numbers(f.get('spacings'), Math.min(dim, 3), name, 'spacings');
+  while (spacing.length < 3) spacing.push(1);
+  const size = [...sizes, 1, 1, 1].slice(0, 4);
+  checkGeometry(name, size.slice(0, 3), spacing, direction);
+  const enc = (f.get('encoding') ?? 'raw').toLowerCase();
+  if (enc !== 'raw' && enc !== 'gzip' && enc !== 'gz')
+    throw new ImportError('read', name, `encoding ${enc} is not supported`);
+  const dataFile = f.get('data file') ?? f.get('datafile');
+  const target = dataFile ? dataFileBeside(file, dataFile) : file;
+  const skip = dataFile ? 0 : bytes;
+  const declared = size.reduce((a, b) => a * b, 1) * bpv;
+  const available =
+    enc === 'raw' ? statSync(target).size - skip : await gunzipAfter(target, skip, declared);
+  return {
+    format: 'nrrd',
+    size: size as Header['size'],
+    spacing: spacing as Header['spacing'],
+    direction,
+    bytesPerVoxel: bpv,
+    declaredBytes: declared,
+    availableBytes: available,
+  };
+}
+
+async function gunzipAfter(file: string, skip: number, cap: number): Promise<number> {
+  let total = 0;
+  const z = createReadStream(file, { start: skip }).pipe(createGunzip());
+  try {
+    for await (const chunk of z) {
+      total += (chunk as Buffer).length;
+      if (total > cap) break;
+    }
+  } catch (e) {
+    throw new ImportError('read', basename(file), `gzip data is damaged (${(e as Error).message})`);
+  } finally {
+    z.destroy();
+  }
+  return total;
+}
+
+async function metaHeader(file: string): Promise<Header> {
+  const name = basename(file);
+  const { lines, bytes } = textHeader(file, (l) => /^\s*ElementDataFile\s*=/.test(l));
+  const f = new Map<string, string>();
+  for (const l of lines) {
+    const i = l.indexOf('=');
+    if (i > 0) f.set(l.slice(0, i).trim(), l.slice(i + 1).trim());
+  }
+  const dim = Number(f.get('NDims'));
+  if (!(dim >= 2 && dim <= 4)) throw new ImportError('read', name, `NDims is ${f.get('NDims')}`);
+  const size = [...numbers(f.get('DimSize'), dim, name, 'DimSize'), 1, 1].slice(0, 4);
+  const spacing = [
+    ...numbers(
+      f.get('ElementSpacing') ?? f.get('ElementSize') ?? Array(dim).fill(1).join(' '),
+      dim,
+      name,
+      'ElementSpacing',
+    ),
+    1,
+  ].slice(0, 3);
+  let direction = [1, 0, 0, 0, 1, 0, 0, 0, 1];
+  const tm = f.get('TransformMatrix') ?? f.get('Rotation') ?? f.get('Orientation');
+  if (tm && dim >= 3) {
+    const m = numbers(tm, 9, name, 'TransformMatrix');
+    // MetaImage stores the direction column by column.
+    direction = [0, 1, 2].flatMap((r) => [0, 1, 2].map((c) => m[c * 3 + r]!));
+  }
+  checkGeometry(name, size.slice(0, 3), spacing, direction);
+  const bpv = TYPE_BYTES[f.get('ElementType') ?? ''];
+  if (!bpv)
+    throw new ImportError('read', name, `ElementType ${f.get('ElementType')} is not supported`);
+  const compressed = /^true$/i.test(f.get('CompressedData') ?? 'False');
+  const df = f.get('ElementDataFile') ?? '';
+  if (/^LIST/i.test(df) || /%/.test(df))
+    throw new ImportError('read', name, 'ElementDataFile lists are not supported');
+  const local = df === 'LOCAL';
+  const target = local ? file : dataFileBeside(file, df);
+  const declared = size.reduce((a, b) => a * b, 1) * bpv;
+  const skip = local ? bytes : 0;
+  let available: number;
+  if (compressed) available = await inflatedAfter(target, skip, declared);
+  else available = statSync(target).size - skip;
+  return {
+    format: 'meta',
+    size: size as Header['size'],
+    spacing: spacing as Header['spacing'],
+    direction,
+    bytesPerVoxel: bpv,
+    declaredBytes: declared,
+    availableBytes: available,
+  };
+}
+
+/** MetaImage compresses with zlib (deflate with a zlib header), not gzip. */
+async function inflatedAfter(file: string, skip: number, cap: number): Promise<number> {
+  const { createInflate } = await import('node:zlib');
+  let total = 0;
+  const z = createReadStream(file, { start: skip }).pipe(createInflate());
+  try {
+    for await (const chunk of z) {
+      total += (chunk as Buffer).length;
+      if (total > cap) break;
+    }
+  } catch (e) {
+    throw new ImportError(
+      'read',
+      basename(file),
+      `compressed data is damaged (${(e as Error).message})`,
+    );
+  } finally {
+    z.destroy();
+  }
+  return total;
+}
+
+export function formatOf(file: string): Header['format'] {
+  const f = file.toLowerCase();
+  if (f.endsWith('.nii') || f.endsWith('.nii.gz')) return 'nifti';
+  if (f.endsWith('.nrrd') || f.endsWith('.nhdr')) return 'nrrd';
+  if (f.endsWith('.mha') || f.endsWith('.mhd')) return 'meta';
+  throw new ImportError(
+    'read',
+    basename(file),
+    'unknown format (expected .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd or a DICOM folder)',
+  );
+}
+
+/** Parse and check a header; nothing of the voxel data is allocated. */
+export async function inspectImage(file: string): Promise<Header> {
+  const name = basename(file);
+  const st = statSync(file, { throwIfNoEntry: false });
+  if (!st?.isFile()) throw new ImportError('read', name, 'file not found');
+  const format = formatOf(file);
+  const h =
+    format === 'nifti'
+      ? await niftiHeader(file)
+      : format === 'nrrd'
+        ? await nrrdHeader(file)
+        : await metaHeader(file);
+  if (h.availableBytes < h.declaredBytes)
+    throw new ImportError(
+      'read',
+      name,
+      `the header declares ${h.declaredBytes} bytes of voxels, the file holds ${Math.max(0, h.availableBytes)} (truncated)`,
+    );
+  return h;
+}
+
+/** Read a 3D or 4D image file into 3D volumes (one per frame), after inspectImage accepts it. */
+export async function readImageFile(file: string): Promise<Volume[]> {
+  await inspectImage(file);
+  let image;
+  try {
+    image = await readImageNode(file);
+  } catch (e) {
+    throw new ImportError(
+      'read',
+      basename(file),
+      `image-io could not read it (${String((e as Error).message ?? e).slice(0, 200)})`,
+    );
+  }
+  const vols = fromItk(image, basename(file));
+  for (const v of vols)
+    for (let i = 0; i < v.data.length; i++)
+      if (!Number.isFinite(v.data[i]!))
+        throw new ImportError('read', basename(file), `voxel ${i} is not finite`);
+  return vols;
+}

@@ -1,0 +1,301 @@
+/**
+ * The import pipeline: scanner files in, a study package out (the shared writer, committed
+ * atomically: a failure at any step leaves nothing at the output).
+ *
+ *   read + validate → MR: robust 8-bit window over all phases
+ *   US: window → median 3³ → threshold 100/255 → field-of-view crop → Mattes-MI rigid to the
+ *       end-diastolic MR (multi-resolution) → per phase, starting from it
+ *   ED labels → B-spline ED → phase k → masks through the transform → Gaussian → soft u8 masks
+ *   → writeStudy
+ */
+import { statSync } from 'node:fs';
+import { basename } from 'node:path';
+import { identity } from '../../app/shared/math/mat4.ts';
+import { writeStudy, type StudyDescription } from '../../app/shared/study/writer.ts';
+import type { Channel } from '../../app/shared/study/schema.ts';
+import { dirSink } from '../studyFs.ts';
+import { readDicomCine } from './dicom.ts';
+import { gaussian, median3, percentiles, quantize, thresholdAndCrop } from './filters.ts';
+import { readImageFile } from './formats.ts';
+import {
+  DEFAULT_BSPLINE,
+  DEFAULT_RIGID,
+  PER_PHASE_RIGID,
+  propagateMasks,
+  registerRigid,
+  RIGID_SETTINGS,
+  type BsplineSetting,
+  type RigidSetting,
+} from './register.ts';
+import { gridOf, ImportError, sameGrid, type Volume } from './volume.ts';
+
+export const STRUCTURES = [
+  { id: 'laa', label: 1, structure: 'left-atrium+aorta' },
+  { id: 'myo', label: 2, structure: 'lv-myocardium' },
+  { id: 'rav', label: 3, structure: 'right-atrium+ventricle' },
+] as const;
+/** The seed's ultrasound threshold, on the 8-bit windowed intensities. */
+export const US_THRESHOLD = 100;
+export const MASK_SIGMA_MM = 1.2;
+
+export interface ImportOptions {
+  /** A DICOM cine folder, or a 3D/4D NIfTI, NRRD or MetaImage file (several 3D files: phases). */
+  mr: string[];
+  /** Ultrasound volumes: one 4D file or several 3D files (in phase order). */
+  us?: string[];
+  /** Ultrasound phase times (fractions of R-R); evenly spaced if absent. */
+  usTimes?: number[];
+  /** End-diastolic label map on the MR grid: 1 LA + aorta, 2 LV myocardium, 3 RA + RV. */
+  labels?: string;
+  out: string;
+  heartRateBpm?: number;
+  /** Index of the end-diastolic MR phase (default 0). */
+  edPhase?: number;
+  /** Initial US → MR transform (row-major 4×4); identity by default. */
+  usToMrInit?: number[];
+  rigid?: RigidSetting;
+  bspline?: BsplineSetting;
+  label?: string;
+  signal?: AbortSignal;
+  onProgress?: (p: Progress) => void;
+}
+
+export interface Progress {
+  step: string;
+  /** Overall fraction done, 0–1 (steps weighted by their usual cost). */
+  fraction: number;
+}
+
+export interface ImportReport {
+  mrPhases: number;
+  usPhases: number;
+  usToMr: number[][];
+  seconds: Record<string, number>;
+  rigidSecondsPerPhase: number;
+}
+
+const isDir = (p: string) => statSync(p, { throwIfNoEntry: false })?.isDirectory() ?? false;
+
+async function readPhases(files: string[], what: string, onFile?: (f: number) => void) {
+  const out: Volume[] = [];
+  for (const [i, f] of files.entries()) {
+    out.push(...(await readImageFile(f)));
+    onFile?.((i + 1) / files.length);
+  }
+  if (!out.length) throw new ImportError('read', null, `no ${what} volumes`);
+  for (const [k, v] of out.entries())
+    if (!sameGrid(v, out[0]!))
+      throw new ImportError(
+        'read',
+        files[Math.min(k, files.length - 1)]!,
+        `${what} phase ${k} is on another grid than phase 0`,
+      );
+  return out;
+}
+
+function evenTimes(n: number) {
+  return Array.from({ length: n }, (_, k) => k / n);
+}
+
+export async function runImport(opt: ImportOptions): Promise<ImportReport> {
+  const seconds: Record<string, number> = {};
+  // Weights of the steps in the overall progress (their share of a typical import's time).
+  const W = { read: 0.1, quantize: 0.03, us: 0.3, masks: 0.5, write: 0.07 };
+  let base = 0;
+  const report = (step: string, within: number, weight: number) =>
+    opt.onProgress?.({ step, fraction: Math.min(1, base + weight * within) });
+  const phase = async <T>(
+    step: string,
+    weight: number,
+    fn: (p: (f: number) => void) => Promise<T>,
+  ) => {
+    if (opt.signal?.aborted) throw new ImportError(step, null, 'cancelled');
+    const t0 = performance.now();
+    report(step, 0, weight);
+    const r = await fn((f) => {
+      if (opt.signal?.aborted) throw new ImportError(step, null, 'cancelled');
+      report(step, f, weight);
+    });
+    seconds[step] = (performance.now() - t0) / 1000;
+    base += weight;
+    return r;
+  };
+
+  // ---- read + validate ----
+  const { mr, mrTimes, bpm } = await phase('read MR', W.read * 0.6, async (p) => {
+    if (opt.mr.length === 1 && isDir(opt.mr[0]!)) {
+      const cine = await readDicomCine(opt.mr[0]!, (d, n) => p(d / n));
+      return { mr: cine.phases, mrTimes: cine.phaseTimes, bpm: cine.heartRateBpm };
+    }
+    const v = await readPhases(opt.mr, 'MR', p);
+    return { mr: v, mrTimes: evenTimes(v.length), bpm: null };
+  });
+  const heartRateBpm = opt.heartRateBpm ?? bpm ?? 70;
+  if (!(heartRateBpm >= 20 && heartRateBpm <= 250))
+    throw new ImportError(
+      'read MR',
+      null,
+      `heart rate ${heartRateBpm} bpm is out of range (20–250)`,
+    );
+  const ed = opt.edPhase ?? 0;
+  if (!(ed >= 0 && ed < mr.length))
+    throw new ImportError(
+      'read MR',
+      null,
+      `end-diastolic phase ${ed} does not exist (${mr.length} phases)`,
+    );
+  const us = opt.us?.length
+    ? await phase('read ultrasound', W.read * 0.3, (p) => readPhases(opt.us!, 'ultrasound', p))
+    : [];
+  const usTimes = opt.usTimes ?? evenTimes(us.length);
+  if (us.length && usTimes.length !== us.length)
+    throw new ImportError(
+      'read ultrasound',
+      null,
+      `${usTimes.length} phase times for ${us.length} volumes`,
+    );
+  if (usTimes.some((t, k) => !(t >= 0 && t < 1) || (k > 0 && t <= usTimes[k - 1]!)))
+    throw new ImportError(
+      'read ultrasound',
+      null,
+      'phase times must increase strictly within [0, 1)',
+    );
+  const labels = opt.labels
+    ? await phase('read labels', W.read * 0.1, async () => {
+        const [l, ...rest] = await readImageFile(opt.labels!);
+        if (rest.length || !l)
+          throw new ImportError('read labels', basename(opt.labels!), 'a 3D label map is expected');
+        if (!sameGrid(l, mr[ed]!, 0.01))
+          throw new ImportError(
+            'read labels',
+            basename(opt.labels!),
+            'the label map is not on the MR grid (dims and voxel→world must match)',
+          );
+        for (const x of l.data)
+          if (!(x === 0 || x === 1 || x === 2 || x === 3))
+            throw new ImportError(
+              'read labels',
+              basename(opt.labels!),
+              `label value ${x}: only 0–3 are defined (1 LA + aorta, 2 LV myocardium, 3 RA + RV)`,
+            );
+        return l;
+      })
+    : null;
+
+  // ---- intensities to 8 bits, one window per modality over all its phases ----
+  const { mr8, us8 } = await phase('quantize', W.quantize, async () => {
+    const [lo, hi] = percentiles(mr, 0.5, 99.5);
+    if (!(hi > lo)) throw new ImportError('quantize', null, 'the MR volume is constant');
+    const [ulo, uhi] = us.length ? percentiles(us, 0.5, 99.8) : [0, 1];
+    return { mr8: mr.map((v) => quantize(v, lo, hi)), us8: us.map((v) => quantize(v, ulo, uhi)) };
+  });
+  const as = (v: Volume, d: Uint8Array): Volume => ({ ...v, data: Float32Array.from(d) });
+
+  // ---- ultrasound → MR ----
+  const usToMr: number[][] = [];
+  let rigidSeconds = 0;
+  if (us.length)
+    await phase('register ultrasound', W.us, async (p) => {
+      const setting = opt.rigid ?? RIGID_SETTINGS.find((s) => s.name === DEFAULT_RIGID)!;
+      const prepared = us8.map((d, j) => {
+        const crop = thresholdAndCrop(median3(as(us[j]!, d)), US_THRESHOLD);
+        if (!crop)
+          throw new ImportError(
+            'register ultrasound to MR',
+            `ultrasound phase ${j}`,
+            `nothing above the threshold ${US_THRESHOLD}/255: the volume is empty or constant`,
+          );
+        return crop;
+      });
+      const nearestMr = (t: number) => {
+        let best = 0;
+        for (let k = 0; k < mrTimes.length; k++) {
+          const d = (x: number) => Math.min(Math.abs(x - t), 1 - Math.abs(x - t));
+          if (d(mrTimes[k]!) < d(mrTimes[best]!)) best = k;
+        }
+        return best;
+      };
+      const first = await registerRigid(
+        prepared[0]!,
+        as(mr[nearestMr(usTimes[0]!)]!, mr8[nearestMr(usTimes[0]!)]!),
+        opt.usToMrInit ?? identity(),
+        setting,
+        'ultrasound phase 0',
+      );
+      usToMr.push(first.usToMr);
+      rigidSeconds += first.seconds;
+      p(1 / us.length);
+      for (let j = 1; j < us.length; j++) {
+        const k = nearestMr(usTimes[j]!);
+        const r = await registerRigid(
+          prepared[j]!,
+          as(mr[k]!, mr8[k]!),
+          first.usToMr,
+          PER_PHASE_RIGID,
+          `ultrasound phase ${j}`,
+        );
+        usToMr.push(r.usToMr);
+        rigidSeconds += r.seconds;
+        p((j + 1) / us.length);
+      }
+    });
+
+  // ---- segmentation: ED labels carried to every phase ----
+  const soft: Uint8Array[][] = []; // [phase][structure]
+  if (labels)
+    await phase('propagate segmentation', W.masks, async (p) => {
+      const binary = STRUCTURES.map((s) => ({
+        ...labels,
+        data: labels.data.map((x) => (x === s.label ? 1 : 0)),
+      }));
+      const toSoft = (m: Volume) => quantize(gaussian(m, MASK_SIGMA_MM), 0, 1);
+      for (let k = 0; k < mr.length; k++) {
+        if (k === ed) soft[k] = binary.map(toSoft);
+        else {
+          const r = await propagateMasks(
+            as(mr[ed]!, mr8[ed]!),
+            as(mr[k]!, mr8[k]!),
+            binary,
+            opt.bspline ?? DEFAULT_BSPLINE,
+          );
+          soft[k] = r.masks.map(toSoft);
+        }
+        p((k + 1) / mr.length);
+      }
+    });
+
+  // ---- the package ----
+  const channels: Channel[] = [{ id: 'mr', kind: 'intensity', modality: 'mr' }];
+  if (labels)
+    for (const s of STRUCTURES)
+      channels.push({ id: s.id, kind: 'mask', modality: 'mr', structure: s.structure });
+  if (us.length) channels.push({ id: 'us', kind: 'intensity', modality: 'us' });
+  const desc: StudyDescription = {
+    label: opt.label ?? 'Imported study',
+    heartRateBpm,
+    grids: { mr: gridOf(mr[0]!), ...(us.length ? { us: gridOf(us[0]!) } : {}) },
+    modalities: {
+      mr: { grid: 'mr', phaseTimes: mrTimes },
+      ...(us.length ? { us: { grid: 'us', phaseTimes: usTimes } } : {}),
+    },
+    channels,
+    ...(us.length ? { registration: { method: 'elastix-mattes-mi-rigid', usToMr } } : {}),
+  };
+  await phase('write package', W.write, async (p) => {
+    const idx = { laa: 0, myo: 1, rav: 2 } as Record<string, number>;
+    await writeStudy(
+      dirSink(opt.out),
+      desc,
+      (ch, k) => (ch === 'mr' ? mr8[k]! : ch === 'us' ? us8[k]! : soft[k]![idx[ch]!]!),
+      (done, total) => p(done / total),
+    );
+  });
+  opt.onProgress?.({ step: 'done', fraction: 1 });
+  return {
+    mrPhases: mr.length,
+    usPhases: us.length,
+    usToMr,
+    seconds,
+    rigidSecondsPerPhase: us.length ? rigidSeconds / us.length : 0,
+  };
+}

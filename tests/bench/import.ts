@@ -1,0 +1,228 @@
+/**
+ * npm run bench:import: what registration accuracy costs in time, on the default phantom
+ * exported as scanner files (its truth holds the real US → MR transform and five landmarks).
+ * For each rigid setting (levels, iterations, samples, histogram bins): TRE mean and max over the
+ * landmarks and seconds per ultrasound phase, over three phases registered from the raw
+ * (misregistered) frames. Then the whole import with the default setting: Dice of the
+ * propagated masks against the phantom's true masks, per phase and structure.
+ * Writes docs/bench/import.{json,md,svg} and the README block.
+ */
+import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { identity } from '../../app/shared/math/mat4.ts';
+import { dice, exportPhantomInputs, tre } from '../../preprocess/import/exportPhantom.ts';
+import {
+  median3,
+  percentiles,
+  quantize,
+  thresholdAndCrop,
+} from '../../preprocess/import/filters.ts';
+import { readImageFile } from '../../preprocess/import/formats.ts';
+import { runImport, US_THRESHOLD } from '../../preprocess/import/pipeline.ts';
+import {
+  DEFAULT_BSPLINE,
+  DEFAULT_RIGID,
+  registerRigid,
+  RIGID_SETTINGS,
+} from '../../preprocess/import/register.ts';
+import { openStudy } from '../../app/shared/study/reader.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import { environment, linePlot, table, writeReadmeSummary } from './benchSupport.ts';
+
+const log = (s: string) => process.stderr.write(`${s}\n`);
+const inDir = '.cache/bench-import-in';
+const outDir = '.cache/bench-import-out';
+rmSync(inDir, { recursive: true, force: true });
+log('exporting the default phantom as scanner files…');
+const inputs = await exportPhantomInputs(inDir);
+
+// ---- rigid settings: accuracy versus time ----
+const mr = await readImageFile(inputs.mr[0]!);
+const us = (await Promise.all(inputs.us.map(readImageFile))).map((v) => v[0]!);
+const [mlo, mhi] = percentiles(mr, 0.5, 99.5);
+const [ulo, uhi] = percentiles(us, 0.5, 99.8);
+const as8 = (v: (typeof mr)[0], lo: number, hi: number) => ({
+  ...v,
+  data: Float32Array.from(quantize(v, lo, hi)),
+});
+const PHASES = [0, 5, 10];
+const nearest = (j: number) => Math.round(inputs.usTimes[j]! * mr.length) % mr.length;
+const prepared = PHASES.map((j) => thresholdAndCrop(median3(as8(us[j]!, ulo, uhi)), US_THRESHOLD)!);
+const registration: {
+  setting: string;
+  levels: number;
+  iterations: number;
+  samples: number;
+  bins: number;
+  meanTreMm: number;
+  maxTreMm: number;
+  secondsPerPhase: number;
+}[] = [];
+for (const s of RIGID_SETTINGS) {
+  const errs: number[] = [],
+    maxes: number[] = [],
+    secs: number[] = [];
+  for (const [i, j] of PHASES.entries()) {
+    const r = await registerRigid(prepared[i]!, as8(mr[nearest(j)]!, mlo, mhi), identity(), s);
+    const e = tre(r.usToMr, inputs.truth);
+    errs.push(e.mean);
+    maxes.push(e.max);
+    secs.push(r.seconds);
+  }
+  const row = {
+    setting: s.name,
+    levels: s.resolutions,
+    iterations: s.iterations,
+    samples: s.samples,
+    bins: s.bins,
+    meanTreMm: errs.reduce((a, b) => a + b, 0) / errs.length,
+    maxTreMm: Math.max(...maxes),
+    secondsPerPhase: secs.reduce((a, b) => a + b, 0) / secs.length,
+  };
+  registration.push(row);
+  log(
+    `${s.name}: TRE ${row.meanTreMm.toFixed(2)} mm (max ${row.maxTreMm.toFixed(2)}), ${row.secondsPerPhase.toFixed(2)} s per phase`,
+  );
+}
+
+// ---- the whole import with the default setting: Dice of the propagated masks ----
+log('full import (default settings)…');
+const t0 = performance.now();
+const report = await runImport({
+  mr: inputs.mr,
+  us: inputs.us,
+  usTimes: inputs.usTimes,
+  labels: inputs.labels,
+  out: outDir,
+  heartRateBpm: inputs.heartRateBpm,
+});
+const importSeconds = (performance.now() - t0) / 1000;
+const study = await openStudy(dirSource(outDir));
+const perPhase: { phase: number; laa: number; myo: number; rav: number }[] = [];
+for (let k = 0; k < mr.length; k++) {
+  const truth = inputs.trueMasks(k);
+  const d = await Promise.all(
+    ['laa', 'myo', 'rav'].map(async (c, s) => dice(await study.loadChunk(c, k), truth[s]!)),
+  );
+  perPhase.push({ phase: k, laa: d[0]!, myo: d[1]!, rav: d[2]! });
+}
+const all = perPhase.flatMap((p) => [p.laa, p.myo, p.rav]);
+const importTre = report.usToMr.map((m) => tre(m, inputs.truth).mean);
+
+const result = {
+  registration,
+  defaultSetting: DEFAULT_RIGID,
+  diceMin: Math.min(...all),
+  diceMean: all.reduce((a, b) => a + b, 0) / all.length,
+  dicePerPhase: perPhase,
+  propagation: {
+    setting: DEFAULT_BSPLINE,
+    secondsPerPhase: report.seconds['propagate segmentation']! / (mr.length - 1),
+  },
+  fullImport: {
+    seconds: importSeconds,
+    steps: report.seconds,
+    rigidSecondsPerPhase: report.rigidSecondsPerPhase,
+    meanTreMmOverUsPhases: importTre.reduce((a, b) => a + b, 0) / importTre.length,
+    maxTreMmOverUsPhases: Math.max(...importTre),
+  },
+  phantom: { mr: mr[0]!.dims, mrPhases: mr.length, us: us[0]!.dims, usPhases: us.length },
+  environment: {
+    ...environment('n/a', 'n/a (CPU: elastix compiled to WebAssembly, Node)'),
+    browser: undefined,
+    elastix: '@itk-wasm/elastix 1.0.1',
+  },
+};
+mkdirSync('docs/bench', { recursive: true });
+writeFileSync('docs/bench/import.json', JSON.stringify(result, null, 1) + '\n');
+const regTable = table(
+  [
+    'setting',
+    'levels',
+    'iterations',
+    'samples',
+    'bins',
+    'TRE mean (mm)',
+    'TRE max (mm)',
+    's per phase',
+  ],
+  registration.map((r) => [
+    r.setting === DEFAULT_RIGID ? `${r.setting} (importer's)` : r.setting,
+    r.levels,
+    r.iterations,
+    r.samples,
+    r.bins,
+    r.meanTreMm,
+    r.maxTreMm,
+    r.secondsPerPhase,
+  ]),
+);
+const def = registration.find((r) => r.setting === DEFAULT_RIGID)!;
+const md = [
+  '# Import benchmark',
+  '',
+  `Default phantom (MR ${mr[0]!.dims.join('×')} × ${mr.length} phases, ultrasound ${us[0]!.dims.join('×')} × ${us.length}), ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix}.`,
+  '',
+  '## Rigid US → MR (Mattes MI), accuracy versus time',
+  '',
+  'Ultrasound phases 0, 5 and 10, each registered from the raw misregistered frame (identity start) after median 3³, threshold 100/255 and field-of-view crop. TRE over the five truth landmarks.',
+  '',
+  regTable,
+  '',
+  '## Whole import (default settings)',
+  '',
+  table(
+    ['measure', 'result', 'target'],
+    [
+      [
+        'rigid registration, s per ultrasound phase (ED from identity, others from ED)',
+        report.rigidSecondsPerPhase,
+        '≤ 2',
+      ],
+      [
+        'TRE mean over the 14 ultrasound phases (mm)',
+        result.fullImport.meanTreMmOverUsPhases,
+        '≤ 2',
+      ],
+      ['Dice min over phases and structures', result.diceMin, '≥ 0.85'],
+      ['Dice mean', result.diceMean, ''],
+      ['B-spline propagation, s per MR phase', result.propagation.secondsPerPhase, ''],
+      ['whole import (s)', importSeconds, ''],
+    ],
+  ),
+  '',
+  '![TRE versus time](import.svg)',
+  '',
+].join('\n');
+writeFileSync('docs/bench/import.md', md);
+writeFileSync(
+  'docs/bench/import.svg',
+  linePlot(
+    'Rigid US → MR: accuracy versus time (phantom)',
+    's per phase (log)',
+    'TRE mean (mm)',
+    [
+      {
+        name: 'settings',
+        color: '#2471a3',
+        points: [...registration]
+          .sort((a, b) => a.secondsPerPhase - b.secondsPerPhase)
+          .map((r) => ({ x: r.secondsPerPhase, y: r.meanTreMm, label: r.setting })),
+      },
+    ],
+    { logX: true },
+  ),
+);
+process.stdout.write(`${md}\n`);
+writeReadmeSummary(
+  'import',
+  [
+    '<!-- bench:import (written by npm run bench:import) -->',
+    '',
+    `Measured by \`npm run bench:import\` on ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix} (WebAssembly). Default setting: TRE ${def.meanTreMm.toFixed(2)} mm mean in ${def.secondsPerPhase.toFixed(2)} s per phase; Dice min ${result.diceMin.toFixed(3)}, mean ${result.diceMean.toFixed(3)}; whole import ${importSeconds.toFixed(0)} s. Details: [docs/bench/import.md](docs/bench/import.md).`,
+    '',
+    regTable,
+    '',
+    '<!-- /bench:import -->',
+  ].join('\n'),
+  ['docs/bench/import.json', 'docs/bench/import.md'],
+);

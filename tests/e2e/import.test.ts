@@ -1,0 +1,101 @@
+/**
+ * The real Sunnybrook cine study (../shared/data/sunnybrook: 240 DICOM files, 12 short-axis
+ * slices × 20 phases, oblique, 1.367 × 1.367 mm pixels, 10 mm slices) through the importer:
+ * the package's geometry matches the DICOM tags, no patient tag reaches it, and it renders in
+ * the app (real Chromium, WebGL2).
+ */
+import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { readDicomTagsNode } from '@itk-wasm/dicom';
+import { cross } from '../../app/shared/math/mat4.ts';
+import { verifyStudy } from '../../app/shared/study/reader.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import { runImport } from '../../preprocess/import/pipeline.ts';
+import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp, watchConsole } from '../support/browser.ts';
+import type { Browser } from 'playwright-core';
+
+const DICOM = '../shared/data/sunnybrook/SCD0000101/dicom';
+const present = existsSync(DICOM);
+const dir = mkdtempSync(join(tmpdir(), 'atrium-sunnybrook-'));
+const out = join(dir, 'study');
+let server: StaticServer | undefined, browser: Browser | undefined;
+afterAll(async () => {
+  await browser?.close();
+  await server?.close();
+  rmSync(dir, { recursive: true, force: true });
+});
+
+describe.skipIf(!present)('Sunnybrook DICOM cine import', () => {
+  beforeAll(async () => {
+    await runImport({ mr: [DICOM], out, label: 'Sunnybrook short axis' });
+  }, 180_000);
+
+  it('keeps the DICOM geometry: 12 slices × 20 phases, spacing, oblique orientation', async () => {
+    const m = await verifyStudy(dirSource(out));
+    const g = m.grids.mr!;
+    expect(g.dims).toEqual([256, 256, 12]);
+    expect(m.modalities.mr!.phaseTimes).toHaveLength(20);
+    expect(m.heartRateBpm).toBe(80);
+    // Orientation and pixel spacing are the same in every file of the series (the importer checks).
+    const tags = new Map(
+      (
+        await readDicomTagsNode(join(DICOM, '1.dcm'), {
+          tagsToRead: { tags: ['0020|0037', '0028|0030', '0018|0050'] },
+        })
+      ).tags,
+    );
+    const iop = tags.get('0020|0037')!.split('\\').map(Number);
+    const ps = tags.get('0028|0030')!.split('\\').map(Number);
+    expect(g.spacing[0]).toBeCloseTo(ps[1]!, 5);
+    expect(g.spacing[1]).toBeCloseTo(ps[0]!, 5);
+    expect(g.spacing[2]).toBeCloseTo(10, 2); // slice spacing from the positions
+    const M = g.voxelToWorld;
+    const col = (c: number) => [M[c]!, M[4 + c]!, M[8 + c]!].map((x) => x / g.spacing[c]!);
+    col(0).forEach((x, i) => expect(x).toBeCloseTo(iop[i]!, 4)); // row direction
+    col(1).forEach((x, i) => expect(x).toBeCloseTo(iop[3 + i]!, 4)); // column direction
+    const n = cross(
+      iop.slice(0, 3) as [number, number, number],
+      iop.slice(3) as [number, number, number],
+    );
+    col(2).forEach((x, i) => expect(Math.abs(x)).toBeCloseTo(Math.abs(n[i]!), 3));
+    const text = readFileSync(join(out, 'manifest.json'), 'utf8');
+    expect(text).not.toMatch(/SCD0000101|SC-HF/); // no patient identifiers
+  });
+
+  it('renders in the app', async () => {
+    server = await startStaticServer({ webRoot: 'dist/web', studyDir: out });
+    browser = await launchChromium();
+    const page = await browser.newPage({ viewport: { width: 640, height: 480 } });
+    const log = watchConsole(page);
+    await page.goto(`${server.url}?dpr=1&persist=0`);
+    const state = await waitForApp(page);
+    expect(state.error).toBeNull();
+    expect(state.ready).toBe(true);
+    const study = await page.evaluate(
+      () => (window as unknown as { __atrium: { study: unknown } }).__atrium.study,
+    );
+    expect(study).toMatchObject({ mrPhases: 20, mrDims: [256, 256, 12] });
+    // Something of the heart is drawn: the float render is finite and not empty.
+    const nonFinite = await page.evaluate(() =>
+      (
+        window as unknown as {
+          __atrium: { nonFinite(): { nan: number; inf: number; pixels: number } };
+        }
+      ).__atrium.nonFinite(),
+    );
+    expect(nonFinite.nan + nonFinite.inf).toBe(0);
+    const drawn = await page.evaluate(() => {
+      const f = (
+        window as unknown as { __atrium: { renderFloat(): Float32Array } }
+      ).__atrium.renderFloat();
+      let lit = 0;
+      for (let i = 3; i < f.length; i += 4) if (f[i]! > 0.05) lit++;
+      return lit / (f.length / 4);
+    });
+    expect(drawn).toBeGreaterThan(0.01);
+    expect(log.errors).toEqual([]);
+  });
+});

@@ -1,0 +1,255 @@
+/**
+ * The importer: real files through the real readers (our header checks, then @itk-wasm/image-io)
+ * and real registration (@itk-wasm/elastix). Corrupt, truncated, contradictory and oversized
+ * files give their clear errors and write nothing; numerically hard inputs fail at a named step
+ * instead of returning NaN or a wild transform; the phantom, exported as a scanner would hand it
+ * over, comes back registered and segmented within the targets (TRE ≤ 2 mm, Dice ≥ 0.85).
+ */
+import { existsSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { gzipSync } from 'node:zlib';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { identity } from '../../app/shared/math/mat4.ts';
+import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
+import { openStudy, verifyStudy } from '../../app/shared/study/reader.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import {
+  dice,
+  exportPhantomInputs,
+  tre,
+  type PhantomInputs,
+} from '../../preprocess/import/exportPhantom.ts';
+import { readImageFile } from '../../preprocess/import/formats.ts';
+import { runImport } from '../../preprocess/import/pipeline.ts';
+import { registerRigid, RIGID_SETTINGS } from '../../preprocess/import/register.ts';
+import { writeMeta, writeNifti } from '../../preprocess/import/writeFormats.ts';
+import { ImportError, type Volume } from '../../preprocess/import/volume.ts';
+
+const dir = mkdtempSync(join(tmpdir(), 'atrium-import-'));
+afterAll(() => rmSync(dir, { recursive: true, force: true }));
+const small = (data?: Float32Array): Volume => ({
+  dims: [6, 5, 4],
+  spacing: [1.5, 2, 2.5],
+  voxelToWorld: [1.5, 0, 0, -4, 0, 2, 0, -5, 0, 0, 2.5, -5, 0, 0, 0, 1],
+  data: data ?? Float32Array.from({ length: 120 }, (_, i) => i % 17),
+});
+const reject = async (file: string, re: RegExp) => {
+  const e = await readImageFile(file).catch((x: unknown) => x);
+  expect(e, file).toBeInstanceOf(ImportError);
+  expect((e as Error).message).toMatch(re);
+};
+/** A valid NIfTI's bytes with a patch applied to its header. */
+function niftiWith(name: string, patch: (h: Buffer) => void, cut = 0): string {
+  const ok = join(dir, `ok-${name}.nii`);
+  writeNifti(ok, [small()]);
+  const b = readFileSync(ok);
+  patch(b);
+  const f = join(dir, `${name}.nii`);
+  writeFileSync(f, cut ? b.subarray(0, b.length - cut) : b);
+  return f;
+}
+
+describe('readers refuse bad files with the file and the field', () => {
+  it('read valid NIfTI (3D, 4D, gzip) and MetaImage back with their geometry', async () => {
+    const v = small();
+    writeNifti(join(dir, 'four.nii.gz'), [v, { ...v, data: v.data.map((x) => 2 * x) }]);
+    const four = await readImageFile(join(dir, 'four.nii.gz'));
+    expect(four).toHaveLength(2);
+    expect(four[1]!.data[5]).toBe(10);
+    expect(four[0]!.voxelToWorld.map((x) => Math.round(x * 1e4) / 1e4)).toEqual(v.voxelToWorld);
+    writeMeta(join(dir, 'v.mha'), v);
+    expect((await readImageFile(join(dir, 'v.mha')))[0]!.dims).toEqual([6, 5, 4]);
+  });
+  it('truncated, garbage, damaged gzip, unknown format, missing', async () => {
+    await reject(
+      niftiWith('trunc', () => undefined, 100),
+      /declares 480 bytes.*holds 380 \(truncated\)/,
+    );
+    writeFileSync(join(dir, 'garbage.nii'), Buffer.alloc(400, 7));
+    await reject(join(dir, 'garbage.nii'), /garbage\.nii.*sizeof_hdr/);
+    const gz = gzipSync(readFileSync(niftiWith('forgz', () => undefined)));
+    writeFileSync(
+      join(dir, 'damaged.nii.gz'),
+      Buffer.concat([gz.subarray(0, 200), Buffer.alloc(50, 1)]),
+    );
+    await reject(join(dir, 'damaged.nii.gz'), /damaged\.nii\.gz/);
+    writeFileSync(join(dir, 'x.png'), 'x');
+    await reject(join(dir, 'x.png'), /unknown format/);
+    await reject(join(dir, 'absent.nii'), /absent\.nii.*not found/);
+  });
+  it('contradictory, oversized, zero spacing, singular orientation', async () => {
+    await reject(
+      niftiWith('contra', (h) => h.writeFloatLE(3, 80)), // pixdim[1] 3 mm, sform says 1.5
+      /contra\.nii.*sform column 1 has scale 1\.5000 mm but pixdim\[1\] is 3 mm \(contradictory/,
+    );
+    await reject(
+      niftiWith('huge', (h) => h.writeInt16LE(4000, 42)),
+      /dimension 0 is 4000, over the 2048/,
+    );
+    await reject(
+      niftiWith('neg', (h) => h.writeInt16LE(-3, 44)),
+      /sizes must be positive/,
+    );
+    await reject(
+      niftiWith('zero', (h) => {
+        h.writeFloatLE(0, 84);
+        h.writeInt16LE(0, 254); // no sform: pixdim is the geometry
+      }),
+      /spacing 1 is 0: finite and positive/,
+    );
+    await reject(
+      niftiWith('singular', (h) => {
+        for (const o of [280, 296, 312]) h.writeFloatLE(0, o + 8); // third column all zero
+        h.writeFloatLE(0, 88);
+      }),
+      /singular|spacing 2/,
+    );
+    const mha = (name: string, header: string) => {
+      writeFileSync(join(dir, name), header + 'x'.repeat(10));
+      return join(dir, name);
+    };
+    await reject(
+      mha(
+        'escape.mhd',
+        'NDims = 3\nDimSize = 2 2 2\nElementType = MET_UCHAR\nElementDataFile = ../../etc/passwd\n',
+      ),
+      /outside the header's folder/,
+    );
+    await reject(
+      mha(
+        'short.mha',
+        'NDims = 3\nDimSize = 20 20 20\nElementSpacing = 1 1 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n',
+      ),
+      /declares 8000 bytes.*holds 10 \(truncated\)/,
+    );
+    await reject(
+      mha(
+        'nanspacing.mha',
+        'NDims = 3\nDimSize = 2 2 2\nElementSpacing = 1 nan 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n',
+      ),
+      /ElementSpacing must hold 3 numbers|spacing 1/,
+    );
+    writeFileSync(
+      join(dir, 'bad.nrrd'),
+      'NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2\nencoding: raw\n\nxxxxxxxx',
+    );
+    await reject(join(dir, 'bad.nrrd'), /sizes must hold 3 numbers/);
+  });
+  it('non-finite voxels are refused', async () => {
+    const v = small();
+    v.data[7] = NaN;
+    // (ITK's NIfTI reader turns NaN into 0 itself; MetaImage passes it through to our check.)
+    writeMeta(join(dir, 'nan.mha'), v, 'float32');
+    await reject(join(dir, 'nan.mha'), /nan\.mha.*voxel 7 is not finite/);
+  });
+});
+
+describe('the phantom through the importer', () => {
+  let inputs: PhantomInputs;
+  const out = join(dir, 'phantom-out');
+  let report: Awaited<ReturnType<typeof runImport>>;
+  const steps: string[] = [];
+  beforeAll(async () => {
+    inputs = await exportPhantomInputs(join(dir, 'phantom-in'), {
+      mrPhases: 4,
+      usPhases: 3,
+      mrGrid: centeredGrid([85, 58, 50], [2.96, 2.96, 3], [5, 8, 10]),
+      usGrid: centeredGrid([80, 104, 72], [2.48, 2.52, 1.6], [5, 8, 10]),
+    });
+    report = await runImport({
+      mr: inputs.mr,
+      us: inputs.us,
+      usTimes: inputs.usTimes,
+      labels: inputs.labels,
+      out,
+      heartRateBpm: inputs.heartRateBpm,
+      onProgress: (p) => steps.at(-1) !== p.step && steps.push(p.step),
+    });
+  }, 240_000);
+
+  it('registers the ultrasound to the MR within 2 mm at the landmarks, every phase', () => {
+    expect(report.usToMr).toHaveLength(3);
+    for (const m of report.usToMr) {
+      const e = tre(m, inputs.truth);
+      expect(e.mean).toBeLessThan(2);
+      expect(e.max).toBeLessThan(3.5);
+    }
+    expect(tre(identity(), inputs.truth).mean).toBeGreaterThan(5); // the misregistration is real
+  });
+
+  it('propagates the end-diastolic labels to every phase with Dice ≥ 0.85', async () => {
+    const study = await openStudy(dirSource(out));
+    const d: number[] = [];
+    for (let k = 0; k < 4; k++) {
+      const truth = inputs.trueMasks(k);
+      for (const [s, ch] of ['laa', 'myo', 'rav'].entries())
+        d.push(dice(await study.loadChunk(ch, k), truth[s]!));
+    }
+    expect(Math.min(...d)).toBeGreaterThanOrEqual(0.85);
+  });
+
+  it('writes a valid package with the registration and progress through every step', async () => {
+    const m = await verifyStudy(dirSource(out));
+    expect(m.registration?.method).toBe('elastix-mattes-mi-rigid');
+    expect(m.registration?.usToMr).toHaveLength(3);
+    expect(m.channels.map((c) => c.id)).toEqual(['mr', 'laa', 'myo', 'rav', 'us']);
+    expect(m.heartRateBpm).toBe(inputs.heartRateBpm);
+    expect(steps).toEqual([
+      'read MR',
+      'read ultrasound',
+      'read labels',
+      'quantize',
+      'register ultrasound',
+      'propagate segmentation',
+      'write package',
+      'done',
+    ]);
+  });
+
+  it('hard inputs fail at a named step, never NaN or a wild transform; nothing is written', async () => {
+    const mr = (await readImageFile(inputs.mr[0]!))[0]!;
+    const us = (await readImageFile(inputs.us[0]!))[0]!;
+    const setting = RIGID_SETTINGS.find((s) => s.name === 'quick')!;
+    const fails = async (v: Volume, init: number[], re: RegExp) => {
+      const e = await registerRigid(v, mr, init, setting).catch((x: unknown) => x);
+      expect(e).toBeInstanceOf(ImportError);
+      expect((e as ImportError).step).toBe('register ultrasound to MR');
+      expect((e as Error).message).toMatch(re);
+    };
+    await fails(
+      { ...us, data: new Float32Array(us.data.length).fill(180) },
+      identity(),
+      /constant/,
+    );
+    await fails({ ...us, data: new Float32Array(us.data.length) }, identity(), /constant/);
+    await fails(
+      us,
+      [1, 0, 0, 600, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1],
+      /do not overlap after initialisation \(0 %/,
+    );
+    const thin: Volume = {
+      ...us,
+      dims: [us.dims[0], us.dims[1], 1],
+      data: us.data.subarray(0, us.dims[0] * us.dims[1]),
+    };
+    await fails(thin, identity(), /1 voxel\(s\) thick along axis 2/);
+    // Through the importer: an empty ultrasound names its step, and --out stays untouched.
+    const empty = join(dir, 'empty-us.mha');
+    writeMeta(empty, { ...us, data: new Float32Array(us.data.length) });
+    const bad = join(dir, 'not-written');
+    const e = await runImport({ mr: inputs.mr, us: [empty], out: bad }).catch((x: unknown) => x);
+    expect((e as ImportError).step).toBe('register ultrasound to MR');
+    expect((e as Error).message).toMatch(/ultrasound phase 0.*empty or constant/);
+    expect(existsSync(bad)).toBe(false);
+  }, 120_000);
+
+  it('extreme intensity ranges register as well as 8-bit ones (robust windowing)', async () => {
+    const us = (await readImageFile(inputs.us[0]!))[0]!;
+    const huge = join(dir, 'huge-us.mha');
+    writeMeta(huge, { ...us, data: us.data.map((x) => x * 1e30 - 5e31) }, 'float32');
+    const r = await runImport({ mr: inputs.mr, us: [huge], out: join(dir, 'huge-out') });
+    expect(r.usToMr[0]!.every(Number.isFinite)).toBe(true);
+    expect(tre(r.usToMr[0]!, inputs.truth).mean).toBeLessThan(2);
+  }, 120_000);
+});
