@@ -17,8 +17,13 @@ import { startStaticServer, type StaticServer } from '../../scripts/staticServer
 import { launchChromium, waitForApp, watchConsole } from '../support/browser.ts';
 import type { Browser } from 'playwright-core';
 
-const DICOM = '../shared/data/sunnybrook/SCD0000101/dicom';
+/** The shared data folder sits beside the repository; SUNNYBROOK_DICOM names another place. */
+const DICOM = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
 const present = existsSync(DICOM);
+if (!present)
+  console.log(
+    `SKIPPED Sunnybrook import tests: ${DICOM} is not there (set SUNNYBROOK_DICOM to its dicom/ folder)`,
+  );
 const dir = mkdtempSync(join(tmpdir(), 'atrium-sunnybrook-'));
 const out = join(dir, 'study');
 let server: StaticServer | undefined, browser: Browser | undefined;
