@@ -4,7 +4,8 @@
  * dialog module. Paths come only from the dialogs or from main's own recent list, never from
  * the page. Every file written goes to a temp file first and is renamed into place.
  */
-import { closeSync, fsyncSync, openSync, renameSync, rmSync, statSync, writeSync } from 'node:fs';
+import { statSync } from 'node:fs';
+import { writeFileAtomic } from './atomicFile.ts';
 import { basename, resolve } from 'node:path';
 import * as Y from 'yjs';
 import { openStudy } from '../shared/study/reader.ts';
@@ -42,24 +43,6 @@ export interface CommandDeps {
 }
 
 export const SNAPSHOT_FORMAT = 'atrium-session-snapshot';
-
-/** Write text to a file atomically: a reader sees the old file or the whole new one. */
-export function writeFileAtomic(path: string, text: string): void {
-  const tmp = `${path}.${process.pid}.tmp`;
-  try {
-    const fd = openSync(tmp, 'w');
-    try {
-      writeSync(fd, text);
-      fsyncSync(fd);
-    } finally {
-      closeSync(fd);
-    }
-    renameSync(tmp, path);
-  } catch (e) {
-    rmSync(tmp, { force: true });
-    throw e;
-  }
-}
 
 /** A session snapshot: the validated scene, the comments and the document itself (mergeable). */
 export function sessionSnapshot(store: Store, room: string, studyLabel: string, now = Date.now()) {

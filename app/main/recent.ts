@@ -1,9 +1,10 @@
 /**
  * Recent studies (session scope: local to this machine, never synced): a small JSON file in
- * userData, written atomically (temp file, fsync, rename). A damaged or foreign file is set aside
+ * userData, written atomically (atomicFile.ts). A damaged or foreign file is set aside
  * and the list starts empty; it never stops the app. Paths stay in main; the page sees labels.
  */
-import { closeSync, fsyncSync, openSync, readFileSync, renameSync, writeSync } from 'node:fs';
+import { readFileSync, renameSync } from 'node:fs';
+import { writeFileAtomic } from './atomicFile.ts';
 import { isAbsolute } from 'node:path';
 
 export interface RecentStudy {
@@ -63,17 +64,7 @@ export function openRecentStudies(file: string): RecentStudies {
       }
     }
   }
-  const save = () => {
-    const tmp = `${file}.tmp`;
-    const fd = openSync(tmp, 'w');
-    try {
-      writeSync(fd, JSON.stringify(entries, null, 1));
-      fsyncSync(fd);
-    } finally {
-      closeSync(fd);
-    }
-    renameSync(tmp, file);
-  };
+  const save = () => writeFileAtomic(file, JSON.stringify(entries, null, 1));
   return {
     get problem() {
       return problem;

@@ -79,13 +79,13 @@ export async function readDicomCine(
       iop = o;
       spacing = ps;
       size = [cols, rows];
+      // Direction columns: the row and column cosines and the slice normal (row-major 3×3).
+      const n = cross([o[0]!, o[1]!, o[2]!], [o[3]!, o[4]!, o[5]!]);
       checkGeometry(
         f,
         [cols, rows, 1],
         [ps[1]!, ps[0]!, 1],
-        [o[0]!, o[3]!, 0, o[1]!, o[4]!, 0, o[2]!, o[5]!, 1].map((x, k) =>
-          k % 3 === 2 ? cross([o[0]!, o[1]!, o[2]!], [o[3]!, o[4]!, o[5]!])[Math.floor(k / 3)]! : x,
-        ),
+        [o[0]!, o[3]!, n[0], o[1]!, o[4]!, n[1], o[2]!, o[5]!, n[2]],
         'read DICOM',
       );
     } else {

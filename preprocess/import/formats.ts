@@ -7,7 +7,7 @@
  */
 import { closeSync, createReadStream, openSync, readSync, statSync } from 'node:fs';
 import { basename, dirname, resolve, sep } from 'node:path';
-import { createGunzip } from 'node:zlib';
+import { createGunzip, createInflate } from 'node:zlib';
 import { readImageNode } from '@itk-wasm/image-io';
 import { checkGeometry, fromItk, ImportError, type Volume } from './volume.ts';
 
@@ -38,47 +38,36 @@ function readHead(file: string, n: number): Buffer {
   }
 }
 
-/** Decompressed length of a gzip file (streamed, nothing kept), capped. */
-async function gunzippedLength(file: string, cap: number): Promise<number> {
-  let total = 0;
-  const z = createReadStream(file).pipe(createGunzip());
-  try {
-    for await (const chunk of z) {
-      total += (chunk as Buffer).length;
-      if (total > cap) break;
-    }
-  } catch (e) {
-    throw new ImportError(
-      'read',
-      basename(file),
-      `gzip stream is damaged (${(e as Error).message})`,
-    );
-  } finally {
-    z.destroy();
-  }
-  return total;
-}
-/** The first n decompressed bytes of a gzip file. */
-async function gunzipHead(file: string, n: number): Promise<Buffer> {
+/**
+ * Stream a compressed file (gzip, or zlib as MetaImage writes it) from byte `skip`, stopping once
+ * `cap` bytes have come out: their count, and the first `keep` of them. Nothing else is kept.
+ */
+async function decompress(
+  file: string,
+  o: { skip?: number; zlib?: boolean; cap: number; keep?: number },
+): Promise<{ length: number; head: Buffer }> {
   const parts: Buffer[] = [];
-  let total = 0;
-  const z = createReadStream(file).pipe(createGunzip());
+  let length = 0;
+  const z = createReadStream(file, { start: o.skip ?? 0 }).pipe(
+    o.zlib ? createInflate() : createGunzip(),
+  );
   try {
     for await (const chunk of z) {
-      parts.push(chunk as Buffer);
-      total += (chunk as Buffer).length;
-      if (total >= n) break;
+      const c = chunk as Buffer;
+      if (o.keep && length < o.keep) parts.push(c);
+      length += c.length;
+      if (length >= o.cap) break;
     }
   } catch (e) {
     throw new ImportError(
       'read',
       basename(file),
-      `gzip stream is damaged (${(e as Error).message})`,
+      `compressed data is damaged (${(e as Error).message})`,
     );
   } finally {
     z.destroy();
   }
-  return Buffer.concat(parts).subarray(0, n);
+  return { length, head: Buffer.concat(parts).subarray(0, o.keep ?? 0) };
 }
 
 const NIFTI_TYPES: Record<number, number> = {
@@ -95,7 +84,7 @@ const NIFTI_TYPES: Record<number, number> = {
 async function niftiHeader(file: string): Promise<Header> {
   const name = basename(file);
   const gz = file.endsWith('.gz');
-  const h = gz ? await gunzipHead(file, 352) : readHead(file, 352);
+  const h = gz ? (await decompress(file, { cap: 352, keep: 352 })).head : readHead(file, 352);
   const fail = (p: string): never => {
     throw new ImportError('read', name, p);
   };
@@ -136,7 +125,7 @@ async function niftiHeader(file: string): Promise<Header> {
   const declared = dims.reduce((a, b) => a * b, 1) * bpv!;
   const cap = Math.ceil(voxOffset) + declared;
   const available = gz
-    ? (await gunzippedLength(file, cap)) - Math.ceil(voxOffset)
+    ? (await decompress(file, { cap })).length - Math.ceil(voxOffset)
     : statSync(file).size - Math.ceil(voxOffset);
   return {
     format: 'nifti',
@@ -276,7 +265,9 @@ async function nrrdHeader(file: string): Promise<Header> {
   const skip = dataFile ? 0 : bytes;
   const declared = size.reduce((a, b) => a * b, 1) * bpv;
   const available =
-    enc === 'raw' ? statSync(target).size - skip : await gunzipAfter(target, skip, declared);
+    enc === 'raw'
+      ? statSync(target).size - skip
+      : (await decompress(target, { skip, cap: declared })).length;
   return {
     format: 'nrrd',
     size: size as Header['size'],
@@ -286,22 +277,6 @@ async function nrrdHeader(file: string): Promise<Header> {
     declaredBytes: declared,
     availableBytes: available,
   };
-}
-
-async function gunzipAfter(file: string, skip: number, cap: number): Promise<number> {
-  let total = 0;
-  const z = createReadStream(file, { start: skip }).pipe(createGunzip());
-  try {
-    for await (const chunk of z) {
-      total += (chunk as Buffer).length;
-      if (total > cap) break;
-    }
-  } catch (e) {
-    throw new ImportError('read', basename(file), `gzip data is damaged (${(e as Error).message})`);
-  } finally {
-    z.destroy();
-  }
-  return total;
 }
 
 async function metaHeader(file: string): Promise<Header> {
@@ -344,7 +319,8 @@ async function metaHeader(file: string): Promise<Header> {
   const declared = size.reduce((a, b) => a * b, 1) * bpv;
   const skip = local ? bytes : 0;
   let available: number;
-  if (compressed) available = await inflatedAfter(target, skip, declared);
+  if (compressed)
+    available = (await decompress(target, { skip, zlib: true, cap: declared })).length;
   else available = statSync(target).size - skip;
   return {
     format: 'meta',
@@ -355,28 +331,6 @@ async function metaHeader(file: string): Promise<Header> {
     declaredBytes: declared,
     availableBytes: available,
   };
-}
-
-/** MetaImage compresses with zlib (deflate with a zlib header), not gzip. */
-async function inflatedAfter(file: string, skip: number, cap: number): Promise<number> {
-  const { createInflate } = await import('node:zlib');
-  let total = 0;
-  const z = createReadStream(file, { start: skip }).pipe(createInflate());
-  try {
-    for await (const chunk of z) {
-      total += (chunk as Buffer).length;
-      if (total > cap) break;
-    }
-  } catch (e) {
-    throw new ImportError(
-      'read',
-      basename(file),
-      `compressed data is damaged (${(e as Error).message})`,
-    );
-  } finally {
-    z.destroy();
-  }
-  return total;
 }
 
 export function formatOf(file: string): Header['format'] {

@@ -190,6 +190,8 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
     return { mr8: mr.map((v) => quantize(v, lo, hi)), us8: us.map((v) => quantize(v, ulo, uhi)) };
   });
   const as = (v: Volume, d: Uint8Array): Volume => ({ ...v, data: Float32Array.from(d) });
+  /** The windowed MR phases as float volumes, made once: registration works on these. */
+  const mrQ = mr8.map((d, k) => as(mr[k]!, d));
 
   // ---- ultrasound → MR ----
   const usToMr: number[][] = [];
@@ -217,7 +219,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
       };
       const first = await registerRigid(
         prepared[0]!,
-        as(mr[nearestMr(usTimes[0]!)]!, mr8[nearestMr(usTimes[0]!)]!),
+        mrQ[nearestMr(usTimes[0]!)]!,
         opt.usToMrInit ?? identity(),
         setting,
         'ultrasound phase 0',
@@ -229,7 +231,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
         const k = nearestMr(usTimes[j]!);
         const r = await registerRigid(
           prepared[j]!,
-          as(mr[k]!, mr8[k]!),
+          mrQ[k]!,
           first.usToMr,
           PER_PHASE_RIGID,
           `ultrasound phase ${j}`,
@@ -252,12 +254,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
       for (let k = 0; k < mr.length; k++) {
         if (k === ed) soft[k] = binary.map(toSoft);
         else {
-          const r = await propagateMasks(
-            as(mr[ed]!, mr8[ed]!),
-            as(mr[k]!, mr8[k]!),
-            binary,
-            opt.bspline ?? DEFAULT_BSPLINE,
-          );
+          const r = await propagateMasks(mrQ[ed]!, mrQ[k]!, binary, opt.bspline ?? DEFAULT_BSPLINE);
           soft[k] = r.masks.map(toSoft);
         }
         p((k + 1) / mr.length);
