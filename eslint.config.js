@@ -105,6 +105,47 @@ export default tseslint.config(
     },
   },
   {
+    // The in-app import runs the importer's portable modules in a Web Worker (DESIGN.md).
+    files: ['app/renderer/import/**/*.ts'],
+    rules: {
+      'no-restricted-imports': [
+        'error',
+        restrict(
+          [
+            ...nodeModules,
+            'electron',
+            '**/main/**',
+            '**/preprocess/*.ts',
+            '**/preprocess/cli/**',
+            '**/preprocess/import/node*',
+            '**/preprocess/import/exportPhantom*',
+            '**/preprocess/import/writeFormats*',
+          ],
+          'The import worker runs in the page: the portable importer modules only.',
+        ),
+      ],
+    },
+  },
+  {
+    // The importer's core runs in Node and in the browser's import worker: no Node imports.
+    files: ['preprocess/import/*.ts'],
+    ignores: [
+      'preprocess/import/node*.ts',
+      'preprocess/import/exportPhantom.ts',
+      'preprocess/import/writeFormats.ts',
+    ],
+    rules: {
+      'no-restricted-imports': [
+        'error',
+        restrict(
+          [...nodeModules, 'electron', '**/studyFs*', '**/import/node*'],
+          'The importer core is portable (Node and the Web Worker): Node only in nodeIo/nodeImport.',
+        ),
+      ],
+      'no-restricted-globals': ['error', 'window', 'document', 'process', 'require', 'Buffer'],
+    },
+  },
+  {
     files: ['app/preload/**/*.ts'],
     rules: {
       'no-restricted-imports': [

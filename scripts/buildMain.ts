@@ -2,8 +2,9 @@
 import { build } from 'esbuild';
 
 await build({
-  entryPoints: ['app/main/main.ts'],
-  outfile: 'app/main/dist/main.js',
+  // main, and the worker thread File ▸ Import runs in (importThread.ts finds it beside main.js).
+  entryPoints: ['app/main/main.ts', 'app/main/importWorker.ts'],
+  outdir: 'app/main/dist',
   bundle: true,
   platform: 'node',
   format: 'esm',

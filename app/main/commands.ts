@@ -12,7 +12,8 @@ import { openStudy } from '../shared/study/reader.ts';
 import { readScene } from '../shared/scene/sceneDoc.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import type { RecentStudies } from './recent.ts';
-import { runImport, type Progress } from '../../preprocess/import/pipeline.ts';
+import type { Progress } from '../../preprocess/import/pipeline.ts';
+import { runImportInThread } from './importThread.ts';
 import type { Store } from './store.ts';
 
 export interface Dialogs {
@@ -40,6 +41,8 @@ export interface CommandDeps {
   showStudy(dir: string): void;
   /** The room the window works in (the one it loaded from the store), if any yet. */
   activeRoom(): string | null;
+  /** Told when an import starts and ends (the menu enables Cancel Import while one runs). */
+  onImporting?(running: boolean): void;
 }
 
 export const SNAPSHOT_FORMAT = 'atrium-session-snapshot';
@@ -79,6 +82,7 @@ export async function checkStudyFolder(dir: string): Promise<string> {
 export function createCommands(deps: CommandDeps) {
   const { dialogs } = deps;
   let current: { dir: string; label: string } | null = null;
+  let importing: AbortController | null = null;
   const fail = (title: string, e: unknown) => dialogs.showError(title, (e as Error).message);
 
   async function open(dir: string): Promise<boolean> {
@@ -115,20 +119,34 @@ export function createCommands(deps: CommandDeps) {
       return ok;
     },
     /**
-     * File ▸ Import: the importer runs here in main (Node, itk-wasm), then the package opens.
-     * A failure names the step and file; nothing is left at the output then.
+     * File ▸ Import: the importer runs on a worker thread (main stays responsive), then the
+     * package opens. A failure names the step and file; a cancel says nothing; either way nothing
+     * is left at the output. One import at a time.
      */
-    async importStudy(onProgress?: (p: Progress) => void, signal?: AbortSignal): Promise<boolean> {
+    async importStudy(onProgress?: (p: Progress) => void): Promise<boolean> {
+      if (importing) return false;
       const choice = await dialogs.pickImport?.();
       if (!choice) return false;
+      const ctl = (importing = new AbortController());
+      deps.onImporting?.(true);
       try {
-        await runImport({ ...choice, onProgress, signal });
+        await runImportInThread(choice, onProgress, ctl.signal);
       } catch (e) {
-        fail('Import failed', e);
+        if (!ctl.signal.aborted) fail('Import failed', e);
         return false;
+      } finally {
+        importing = null;
+        deps.onImporting?.(false);
       }
       return open(choice.out);
     },
+    /** File ▸ Cancel Import: stops the running import at once. */
+    cancelImport(): boolean {
+      if (!importing) return false;
+      importing.abort();
+      return true;
+    },
+    isImporting: () => importing !== null,
     async exportComments(format: 'csv' | 'json'): Promise<string | null> {
       const r = room();
       if (!r) return null;

@@ -135,31 +135,38 @@ app.whenReady().then(() => {
       win.webContents.reload();
       buildMenu();
     },
+    onImporting: () => buildMenu(),
   });
   if (roots.study) commands.setInitial(roots.study);
   const buildMenu = () =>
     Menu.setApplicationMenu(
       Menu.buildFromTemplate(
-        menuTemplate(recent.list(), {
-          openStudy: () => void commands.openStudy(),
-          importStudy: () =>
-            void commands
-              .importStudy((p) => {
-                win.setProgressBar(p.fraction < 1 ? p.fraction : -1);
-                win.setTitle(p.fraction < 1 ? `Atrium — importing: ${p.step}` : 'Atrium');
-              })
-              .finally(() => {
-                win.setProgressBar(-1);
-                win.setTitle('Atrium');
-              }),
-          openRecent: (path) => void commands.openRecent(path).then(buildMenu),
-          clearRecent: () => {
-            recent.clear();
-            buildMenu();
+        menuTemplate(
+          recent.list(),
+          {
+            openStudy: () => void commands.openStudy(),
+            importStudy: () =>
+              void commands
+                .importStudy((p) => {
+                  win.setProgressBar(p.fraction < 1 ? p.fraction : -1);
+                  win.setTitle(p.fraction < 1 ? `Atrium — importing: ${p.step}` : 'Atrium');
+                })
+                .finally(() => {
+                  win.setProgressBar(-1);
+                  win.setTitle('Atrium');
+                }),
+            cancelImport: () => void commands.cancelImport(),
+            openRecent: (path) => void commands.openRecent(path).then(buildMenu),
+            clearRecent: () => {
+              recent.clear();
+              buildMenu();
+            },
+            exportComments: (format) => void commands.exportComments(format),
+            exportSnapshot: () => void commands.exportSnapshot(),
           },
-          exportComments: (format) => void commands.exportComments(format),
-          exportSnapshot: () => void commands.exportSnapshot(),
-        }),
+          process.platform,
+          commands.isImporting(),
+        ),
       ),
     );
   buildMenu();

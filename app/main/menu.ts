@@ -10,6 +10,7 @@ import type { RecentStudy } from './recent.ts';
 export interface MenuActions {
   openStudy(): void;
   importStudy(): void;
+  cancelImport(): void;
   openRecent(path: string): void;
   clearRecent(): void;
   exportComments(format: 'csv' | 'json'): void;
@@ -20,6 +21,7 @@ export function menuTemplate(
   recent: readonly RecentStudy[],
   act: MenuActions,
   platform: NodeJS.Platform = process.platform,
+  importing = false,
 ): MenuItemConstructorOptions[] {
   const mac = platform === 'darwin';
   const recentItems: MenuItemConstructorOptions[] = recent.length
@@ -36,7 +38,13 @@ export function menuTemplate(
     label: '&File',
     submenu: [
       { label: 'Open Study…', accelerator: 'CmdOrCtrl+O', click: () => act.openStudy() },
-      { label: 'Import…', accelerator: 'CmdOrCtrl+I', click: () => act.importStudy() },
+      {
+        label: 'Import…',
+        accelerator: 'CmdOrCtrl+I',
+        enabled: !importing,
+        click: () => act.importStudy(),
+      },
+      { label: 'Cancel Import', enabled: importing, click: () => act.cancelImport() },
       { label: 'Open Recent', submenu: recentItems },
       { type: 'separator' },
       {

@@ -72,11 +72,19 @@ export async function fromDrop(items: DataTransferItemList): Promise<PickedStudy
   return { label: entry.name, files };
 }
 
-function db(): Promise<IDBDatabase> {
+/** The database, with its store (made by a version upgrade if an earlier open left it out). */
+function db(version?: number): Promise<IDBDatabase> {
   return new Promise((ok, fail) => {
-    const req = indexedDB.open(DB, 1);
-    req.onupgradeneeded = () => req.result.createObjectStore(STORE);
-    req.onsuccess = () => ok(req.result);
+    const req = indexedDB.open(DB, version);
+    req.onupgradeneeded = () => {
+      if (!req.result.objectStoreNames.contains(STORE)) req.result.createObjectStore(STORE);
+    };
+    req.onsuccess = () => {
+      const d = req.result;
+      if (d.objectStoreNames.contains(STORE)) return ok(d);
+      d.close();
+      db(d.version + 1).then(ok, fail);
+    };
     req.onerror = () => fail(req.error);
   });
 }

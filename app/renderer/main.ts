@@ -76,6 +76,7 @@ import { changedRoots } from '../shared/scene/changes.ts';
 import type * as Y from 'yjs';
 import { axisToQuaternion } from './ui/occluderPanel.ts';
 import { createStudyPicker } from './ui/studyPicker.ts';
+import { createImportPanel } from './ui/importPanel.ts';
 import { filesSource, loadPicked, LOCAL_STUDY } from './folderSource.ts';
 import { isDesktopHost } from './collab/persistence.ts';
 
@@ -219,6 +220,8 @@ async function boot() {
   // The Study section exists before the study opens, so a study that fails can be replaced.
   const picker = createStudyPicker({ desktop: isDesktopHost() });
   $('panel').append(picker.root);
+  // In-app import in a Web Worker (Electron imports from File ▸ Import, in its main process).
+  if (!isDesktopHost()) $('panel').append(createImportPanel({ open: picker.open }).root);
   setStatus('Loading study…');
   let study: Study;
   let picked: Awaited<ReturnType<typeof loadPicked>> = null;

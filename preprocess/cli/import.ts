@@ -8,7 +8,7 @@
  */
 import { readdirSync, statSync } from 'node:fs';
 import { join } from 'node:path';
-import { runImport } from '../import/pipeline.ts';
+import { runImport } from '../import/nodeImport.ts';
 import { RIGID_SETTINGS } from '../import/register.ts';
 import { ImportError } from '../import/volume.ts';
 import { fail, parseFlags } from './args.ts';

@@ -5,10 +5,7 @@
  * spacing, sizes under the caps) before any pixel is read; pixels through @itk-wasm/image-io.
  * The true oblique, anisotropic geometry is kept (LPS, as DICOM). No patient tag is read.
  */
-import { readdirSync, statSync } from 'node:fs';
-import { join } from 'node:path';
-import { readDicomTagsNode } from '@itk-wasm/dicom';
-import { readImageNode } from '@itk-wasm/image-io';
+import type { ImportFile, ItkBackend } from './io.ts';
 import { cross, dot, normalize } from '../../app/shared/math/mat4.ts';
 import { checkGeometry, ImportError, type Volume } from './volume.ts';
 
@@ -33,28 +30,28 @@ export interface Cine {
 
 const nums = (v: string | undefined) => (v ?? '').split('\\').map((x) => Number(x.trim()));
 
+/** `files`: the series' files (a folder's, hidden ones left out); `dir` names it in messages. */
 export async function readDicomCine(
   dir: string,
+  all: readonly ImportFile[],
+  itk: ItkBackend,
   onFile?: (done: number, total: number) => void,
 ): Promise<Cine> {
-  const files = readdirSync(dir)
-    .filter((f) => statSync(join(dir, f)).isFile() && !f.startsWith('.'))
-    .sort();
+  const files = [...all].sort((a, b) => (a.name < b.name ? -1 : a.name > b.name ? 1 : 0));
   if (!files.length) throw new ImportError('read DICOM', dir, 'no files in the folder');
   if (files.length > 20_000)
     throw new ImportError('read DICOM', dir, `${files.length} files: too many`);
-  type Entry = { file: string; pos: number[]; s: number; t: number; inst: number };
+  type Entry = { file: ImportFile; pos: number[]; s: number; t: number; inst: number };
   const entries: Entry[] = [];
   let iop: number[] | null = null;
   let spacing: number[] | null = null;
   let size: [number, number] | null = null;
   let heartRate: number | null = null;
-  for (const [i, f] of files.entries()) {
+  for (const [i, file] of files.entries()) {
+    const f = file.name;
     let tags: Map<string, string>;
     try {
-      tags = new Map(
-        (await readDicomTagsNode(join(dir, f), { tagsToRead: { tags: Object.values(TAGS) } })).tags,
-      );
+      tags = new Map(await itk.readDicomTags(file, Object.values(TAGS)));
     } catch (e) {
       throw new ImportError(
         'read DICOM',
@@ -100,7 +97,7 @@ export async function readDicomCine(
     const hr = Number(tags.get(TAGS.heartRate));
     if (Number.isFinite(hr) && hr > 20 && hr < 250) heartRate ??= hr;
     entries.push({
-      file: f,
+      file,
       pos: p,
       s: dot(p as [number, number, number], normal),
       t: Number(tags.get(TAGS.triggerTime) ?? NaN),
@@ -173,18 +170,18 @@ export async function readDicomCine(
       const e = s[k]!;
       let im;
       try {
-        im = await readImageNode(join(dir, e.file));
+        im = await itk.readDicomImage(e.file);
       } catch (err) {
         throw new ImportError(
           'read DICOM',
-          e.file,
+          e.file.name,
           `pixel data cannot be read (${String((err as Error).message ?? err).slice(0, 120)})`,
         );
       }
       if (!im.data || im.data.length !== per)
         throw new ImportError(
           'read DICOM',
-          e.file,
+          e.file.name,
           `pixel data holds ${im.data?.length ?? 0} values, not ${per}`,
         );
       for (let i = 0; i < per; i++) data[z * per + i] = Number(im.data[i]);

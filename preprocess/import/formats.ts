@@ -3,12 +3,10 @@
  * header is parsed and checked here first — dimension and voxel caps, finite positive spacing,
  * a non-singular orientation, the declared data size against the file's, contradictory fields
  * (a NIfTI sform whose scale disagrees with pixdim) — and only then does @itk-wasm/image-io read
- * the voxels. Every refusal is an ImportError naming the file and the field.
+ * the voxels. Every refusal is an ImportError naming the file and the field. Files are ImportFiles
+ * (named Blobs), so the same code runs in Node and in the browser's import worker.
  */
-import { closeSync, createReadStream, openSync, readSync, statSync } from 'node:fs';
-import { basename, dirname, resolve, sep } from 'node:path';
-import { createGunzip, createInflate } from 'node:zlib';
-import { readImageNode } from '@itk-wasm/image-io';
+import { decompress, head, type ImportFile, type ItkBackend } from './io.ts';
 import { checkGeometry, fromItk, ImportError, type Volume } from './volume.ts';
 
 const MAX_HEADER = 64 * 1024;
@@ -25,49 +23,8 @@ export interface Header {
   /** Raw bytes the header promises, and the bytes the file (or its gzip stream) has. */
   declaredBytes: number;
   availableBytes: number;
-}
-
-function readHead(file: string, n: number): Buffer {
-  const fd = openSync(file, 'r');
-  try {
-    const b = Buffer.alloc(n);
-    const got = readSync(fd, b, 0, n, 0);
-    return b.subarray(0, got);
-  } finally {
-    closeSync(fd);
-  }
-}
-
-/**
- * Stream a compressed file (gzip, or zlib as MetaImage writes it) from byte `skip`, stopping once
- * `cap` bytes have come out: their count, and the first `keep` of them. Nothing else is kept.
- */
-async function decompress(
-  file: string,
-  o: { skip?: number; zlib?: boolean; cap: number; keep?: number },
-): Promise<{ length: number; head: Buffer }> {
-  const parts: Buffer[] = [];
-  let length = 0;
-  const z = createReadStream(file, { start: o.skip ?? 0 }).pipe(
-    o.zlib ? createInflate() : createGunzip(),
-  );
-  try {
-    for await (const chunk of z) {
-      const c = chunk as Buffer;
-      if (o.keep && length < o.keep) parts.push(c);
-      length += c.length;
-      if (length >= o.cap) break;
-    }
-  } catch (e) {
-    throw new ImportError(
-      'read',
-      basename(file),
-      `compressed data is damaged (${(e as Error).message})`,
-    );
-  } finally {
-    z.destroy();
-  }
-  return { length, head: Buffer.concat(parts).subarray(0, o.keep ?? 0) };
+  /** A detached header's data file, and the header's lines (to attach it where needed). */
+  detached?: { data: ImportFile; lines: string[] };
 }
 
 const NIFTI_TYPES: Record<number, number> = {
@@ -81,19 +38,20 @@ const NIFTI_TYPES: Record<number, number> = {
   768: 4,
 };
 
-async function niftiHeader(file: string): Promise<Header> {
-  const name = basename(file);
-  const gz = file.endsWith('.gz');
-  const h = gz ? (await decompress(file, { cap: 352, keep: 352 })).head : readHead(file, 352);
+async function niftiHeader(file: ImportFile): Promise<Header> {
+  const name = file.name;
+  const gz = name.toLowerCase().endsWith('.gz');
+  const h = gz ? (await decompress(file, { cap: 352, keep: 352 })).head : await head(file, 352);
   const fail = (p: string): never => {
     throw new ImportError('read', name, p);
   };
   if (h.length < 348) fail(`header is ${h.length} bytes, NIfTI-1 needs 348 (truncated?)`);
-  const le = h.readInt32LE(0) === 348;
-  if (!le && h.readInt32BE(0) !== 348) fail('sizeof_hdr is not 348: not a NIfTI-1 file');
-  const i16 = (o: number) => (le ? h.readInt16LE(o) : h.readInt16BE(o));
-  const f32 = (o: number) => (le ? h.readFloatLE(o) : h.readFloatBE(o));
-  const magic = h.subarray(344, 348).toString('latin1');
+  const dv = new DataView(h.buffer, h.byteOffset, h.byteLength);
+  const le = dv.getInt32(0, true) === 348;
+  if (!le && dv.getInt32(0, false) !== 348) fail('sizeof_hdr is not 348: not a NIfTI-1 file');
+  const i16 = (o: number) => dv.getInt16(o, le);
+  const f32 = (o: number) => dv.getFloat32(o, le);
+  const magic = latin1(h.subarray(344, 348));
   if (magic !== 'n+1\0' && magic !== 'ni1\0') fail(`magic is ${JSON.stringify(magic)}`);
   if (magic === 'ni1\0') fail('a two-file NIfTI (.hdr/.img) is not supported; use .nii');
   const ndim = i16(40);
@@ -126,7 +84,7 @@ async function niftiHeader(file: string): Promise<Header> {
   const cap = Math.ceil(voxOffset) + declared;
   const available = gz
     ? (await decompress(file, { cap })).length - Math.ceil(voxOffset)
-    : statSync(file).size - Math.ceil(voxOffset);
+    : file.blob.size - Math.ceil(voxOffset);
   return {
     format: 'nifti',
     size: dims as Header['size'],
@@ -139,22 +97,20 @@ async function niftiHeader(file: string): Promise<Header> {
 }
 
 /** Text header up to the first empty line (NRRD) or ElementDataFile (MetaImage). */
-function textHeader(
-  file: string,
+const latin1 = (b: Uint8Array) => new TextDecoder('latin1').decode(b);
+
+async function textHeader(
+  file: ImportFile,
   end: (line: string) => boolean,
-): { lines: string[]; bytes: number } {
-  const head = readHead(file, MAX_HEADER).toString('latin1');
+): Promise<{ lines: string[]; bytes: number }> {
+  const text = latin1(await head(file, MAX_HEADER));
   const lines: string[] = [];
   let off = 0;
   for (;;) {
-    const nl = head.indexOf('\n', off);
+    const nl = text.indexOf('\n', off);
     if (nl < 0)
-      throw new ImportError(
-        'read',
-        basename(file),
-        `no end of header in the first ${MAX_HEADER} bytes`,
-      );
-    const line = head.slice(off, nl).replace(/\r$/, '');
+      throw new ImportError('read', file.name, `no end of header in the first ${MAX_HEADER} bytes`);
+    const line = text.slice(off, nl).replace(/\r$/, '');
     off = nl + 1;
     if (end(line)) {
       lines.push(line);
@@ -204,22 +160,16 @@ function numbers(v: string | undefined, n: number, name: string, field: string):
   return xs.slice(0, n);
 }
 
-/** A data file named by a header must sit in the header's folder (no path escapes). */
-function dataFileBeside(file: string, rel: string): string {
-  const dir = resolve(dirname(file));
-  const p = resolve(dir, rel);
-  if (!p.startsWith(dir + sep))
-    throw new ImportError(
-      'read',
-      basename(file),
-      `data file ${rel} is outside the header's folder`,
-    );
-  return p;
+/** The data file a detached header names, beside it (ImportFile.sibling refuses escapes). */
+async function dataFile(file: ImportFile, rel: string): Promise<ImportFile> {
+  const f = await file.sibling?.(rel);
+  if (!f) throw new ImportError('read', file.name, `data file ${rel} not found beside the header`);
+  return f;
 }
 
-async function nrrdHeader(file: string): Promise<Header> {
-  const name = basename(file);
-  const { lines, bytes } = textHeader(file, (l) => l === '');
+async function nrrdHeader(file: ImportFile): Promise<Header> {
+  const name = file.name;
+  const { lines, bytes } = await textHeader(file, (l) => l === '');
   if (!/^NRRD000[1-5]$/.test(lines[0] ?? ''))
     throw new ImportError('read', name, 'not a NRRD file (magic)');
   const f = new Map<string, string>();
@@ -260,13 +210,13 @@ async function nrrdHeader(file: string): Promise<Header> {
   const enc = (f.get('encoding') ?? 'raw').toLowerCase();
   if (enc !== 'raw' && enc !== 'gzip' && enc !== 'gz')
     throw new ImportError('read', name, `encoding ${enc} is not supported`);
-  const dataFile = f.get('data file') ?? f.get('datafile');
-  const target = dataFile ? dataFileBeside(file, dataFile) : file;
-  const skip = dataFile ? 0 : bytes;
+  const rel = f.get('data file') ?? f.get('datafile');
+  const target = rel ? await dataFile(file, rel) : file;
+  const skip = rel ? 0 : bytes;
   const declared = size.reduce((a, b) => a * b, 1) * bpv;
   const available =
     enc === 'raw'
-      ? statSync(target).size - skip
+      ? target.blob.size - skip
       : (await decompress(target, { skip, cap: declared })).length;
   return {
     format: 'nrrd',
@@ -276,12 +226,13 @@ async function nrrdHeader(file: string): Promise<Header> {
     bytesPerVoxel: bpv,
     declaredBytes: declared,
     availableBytes: available,
+    ...(rel ? { detached: { data: target, lines } } : {}),
   };
 }
 
-async function metaHeader(file: string): Promise<Header> {
-  const name = basename(file);
-  const { lines, bytes } = textHeader(file, (l) => /^\s*ElementDataFile\s*=/.test(l));
+async function metaHeader(file: ImportFile): Promise<Header> {
+  const name = file.name;
+  const { lines, bytes } = await textHeader(file, (l) => /^\s*ElementDataFile\s*=/.test(l));
   const f = new Map<string, string>();
   for (const l of lines) {
     const i = l.indexOf('=');
@@ -315,13 +266,13 @@ async function metaHeader(file: string): Promise<Header> {
   if (/^LIST/i.test(df) || /%/.test(df))
     throw new ImportError('read', name, 'ElementDataFile lists are not supported');
   const local = df === 'LOCAL';
-  const target = local ? file : dataFileBeside(file, df);
+  const target = local ? file : await dataFile(file, df);
   const declared = size.reduce((a, b) => a * b, 1) * bpv;
   const skip = local ? bytes : 0;
   let available: number;
   if (compressed)
     available = (await decompress(target, { skip, zlib: true, cap: declared })).length;
-  else available = statSync(target).size - skip;
+  else available = target.blob.size - skip;
   return {
     format: 'meta',
     size: size as Header['size'],
@@ -330,6 +281,7 @@ async function metaHeader(file: string): Promise<Header> {
     bytesPerVoxel: bpv,
     declaredBytes: declared,
     availableBytes: available,
+    ...(local ? {} : { detached: { data: target, lines } }),
   };
 }
 
@@ -340,17 +292,14 @@ export function formatOf(file: string): Header['format'] {
   if (f.endsWith('.mha') || f.endsWith('.mhd')) return 'meta';
   throw new ImportError(
     'read',
-    basename(file),
+    file,
     'unknown format (expected .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd or a DICOM folder)',
   );
 }
 
 /** Parse and check a header; nothing of the voxel data is allocated. */
-export async function inspectImage(file: string): Promise<Header> {
-  const name = basename(file);
-  const st = statSync(file, { throwIfNoEntry: false });
-  if (!st?.isFile()) throw new ImportError('read', name, 'file not found');
-  const format = formatOf(file);
+export async function inspectImage(file: ImportFile): Promise<Header> {
+  const format = formatOf(file.name);
   const h =
     format === 'nifti'
       ? await niftiHeader(file)
@@ -360,29 +309,48 @@ export async function inspectImage(file: string): Promise<Header> {
   if (h.availableBytes < h.declaredBytes)
     throw new ImportError(
       'read',
-      name,
+      file.name,
       `the header declares ${h.declaredBytes} bytes of voxels, the file holds ${Math.max(0, h.availableBytes)} (truncated)`,
     );
   return h;
 }
 
+/**
+ * A detached header and its data file as one attached file (NRRD: the header, a blank line, the
+ * data; MetaImage: the header with ElementDataFile = LOCAL, then the data), for readers that
+ * take one file of bytes.
+ */
+export function attached(file: ImportFile, h: Header): ImportFile {
+  if (!h.detached) return file;
+  const { data, lines } = h.detached;
+  const text =
+    h.format === 'nrrd'
+      ? [...lines.filter((l) => !/^data ?file\s*:/i.test(l) && l !== ''), '', ''].join('\n')
+      : [...lines.slice(0, -1), 'ElementDataFile = LOCAL', ''].join('\n');
+  const base = file.name.replace(/\.(nhdr|mhd)$/i, '');
+  return {
+    name: `${base}${h.format === 'nrrd' ? '.nrrd' : '.mha'}`,
+    blob: new Blob([new TextEncoder().encode(text), data.blob]),
+  };
+}
+
 /** Read a 3D or 4D image file into 3D volumes (one per frame), after inspectImage accepts it. */
-export async function readImageFile(file: string): Promise<Volume[]> {
-  await inspectImage(file);
+export async function readImageFile(file: ImportFile, itk: ItkBackend): Promise<Volume[]> {
+  const h = await inspectImage(file);
   let image;
   try {
-    image = await readImageNode(file);
+    image = await itk.readImage(itk.readsDetachedData ? file : attached(file, h), h.format);
   } catch (e) {
     throw new ImportError(
       'read',
-      basename(file),
+      file.name,
       `image-io could not read it (${String((e as Error).message ?? e).slice(0, 200)})`,
     );
   }
-  const vols = fromItk(image, basename(file));
+  const vols = fromItk(image, file.name);
   for (const v of vols)
     for (let i = 0; i < v.data.length; i++)
       if (!Number.isFinite(v.data[i]!))
-        throw new ImportError('read', basename(file), `voxel ${i} is not finite`);
+        throw new ImportError('read', file.name, `voxel ${i} is not finite`);
   return vols;
 }

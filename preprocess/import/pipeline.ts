@@ -7,21 +7,24 @@
  *       end-diastolic MR (multi-resolution) → per phase, starting from it
  *   ED labels → B-spline ED → phase k → masks through the transform → Gaussian → soft u8 masks
  *   → writeStudy
+ *
+ * It reads ImportFiles and writes a StudySink through an ItkBackend, so it runs unchanged in Node
+ * (nodeImport.ts: paths and a folder) and in the browser's import worker (picked files, and a
+ * package kept in IndexedDB).
  */
-import { statSync } from 'node:fs';
-import { basename } from 'node:path';
 import { identity } from '../../app/shared/math/mat4.ts';
 import { writeStudy, type StudyDescription } from '../../app/shared/study/writer.ts';
 import type { Channel } from '../../app/shared/study/schema.ts';
-import { dirSink } from '../studyFs.ts';
+import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
+import type { ImportFile, ItkBackend } from './io.ts';
 import { gaussian, median3, percentiles, quantize, thresholdAndCrop } from './filters.ts';
 import { readImageFile } from './formats.ts';
 import {
   DEFAULT_BSPLINE,
   DEFAULT_RIGID,
   PER_PHASE_RIGID,
-  propagateMasks,
+  propagateLabels,
   registerRigid,
   RIGID_SETTINGS,
   type BsplineSetting,
@@ -38,16 +41,17 @@ export const STRUCTURES = [
 export const US_THRESHOLD = 100;
 export const MASK_SIGMA_MM = 1.2;
 
-export interface ImportOptions {
-  /** A DICOM cine folder, or a 3D/4D NIfTI, NRRD or MetaImage file (several 3D files: phases). */
-  mr: string[];
+export interface ImportInput {
+  /** A 3D/4D NIfTI, NRRD or MetaImage file (several 3D files: phases), or a DICOM series. */
+  mr: ImportFile[];
+  /** Set when `mr` is the files of a DICOM cine folder: the folder's name, for messages. */
+  mrDicomFolder?: string;
   /** Ultrasound volumes: one 4D file or several 3D files (in phase order). */
-  us?: string[];
+  us?: ImportFile[];
   /** Ultrasound phase times (fractions of R-R); evenly spaced if absent. */
   usTimes?: number[];
   /** End-diastolic label map on the MR grid: 1 LA + aorta, 2 LV myocardium, 3 RA + RV. */
-  labels?: string;
-  out: string;
+  labels?: ImportFile;
   heartRateBpm?: number;
   /** Index of the end-diastolic MR phase (default 0). */
   edPhase?: number;
@@ -74,12 +78,15 @@ export interface ImportReport {
   rigidSecondsPerPhase: number;
 }
 
-const isDir = (p: string) => statSync(p, { throwIfNoEntry: false })?.isDirectory() ?? false;
-
-async function readPhases(files: string[], what: string, onFile?: (f: number) => void) {
+async function readPhases(
+  files: ImportFile[],
+  itk: ItkBackend,
+  what: string,
+  onFile?: (f: number) => void,
+) {
   const out: Volume[] = [];
   for (const [i, f] of files.entries()) {
-    out.push(...(await readImageFile(f)));
+    out.push(...(await readImageFile(f, itk)));
     onFile?.((i + 1) / files.length);
   }
   if (!out.length) throw new ImportError('read', null, `no ${what} volumes`);
@@ -87,7 +94,7 @@ async function readPhases(files: string[], what: string, onFile?: (f: number) =>
     if (!sameGrid(v, out[0]!))
       throw new ImportError(
         'read',
-        files[Math.min(k, files.length - 1)]!,
+        files[Math.min(k, files.length - 1)]!.name,
         `${what} phase ${k} is on another grid than phase 0`,
       );
   return out;
@@ -97,10 +104,40 @@ function evenTimes(n: number) {
   return Array.from({ length: n }, (_, k) => k / n);
 }
 
-export async function runImport(opt: ImportOptions): Promise<ImportReport> {
+/** Import into `sink` (committed at the end; aborted, with nothing visible, on any failure). */
+export async function importStudy(
+  opt: ImportInput,
+  sink: StudySink,
+  itk: ItkBackend,
+): Promise<ImportReport> {
+  try {
+    return await importInto(opt, sink, itk);
+  } catch (e) {
+    await sink.abort();
+    throw e;
+  }
+}
+
+async function importInto(
+  opt: ImportInput,
+  sink: StudySink,
+  itk: ItkBackend,
+): Promise<ImportReport> {
   const seconds: Record<string, number> = {};
   // Weights of the steps in the overall progress (their share of a typical import's time).
-  const W = { read: 0.1, quantize: 0.03, us: 0.3, masks: 0.5, write: 0.07 };
+  // Only the steps this import runs count, so the bar and the ETA do not jump over absent ones.
+  const hasUs = !!opt.us?.length,
+    hasLabels = !!opt.labels;
+  const raw = {
+    read: 0.1,
+    quantize: 0.03,
+    us: hasUs ? 0.3 : 0,
+    masks: hasLabels ? 0.5 : 0,
+    // An MR-only import is mostly reading and writing (Sunnybrook: 4 s and 2.5 s).
+    write: hasUs || hasLabels ? 0.07 : 0.04,
+  };
+  const sum = Object.values(raw).reduce((a, b) => a + b, 0);
+  const W = Object.fromEntries(Object.entries(raw).map(([k, v]) => [k, v / sum])) as typeof raw;
   let base = 0;
   const report = (step: string, within: number, weight: number) =>
     opt.onProgress?.({ step, fraction: Math.min(1, base + weight * within) });
@@ -123,11 +160,11 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
 
   // ---- read + validate ----
   const { mr, mrTimes, bpm } = await phase('read MR', W.read * 0.6, async (p) => {
-    if (opt.mr.length === 1 && isDir(opt.mr[0]!)) {
-      const cine = await readDicomCine(opt.mr[0]!, (d, n) => p(d / n));
+    if (opt.mrDicomFolder !== undefined) {
+      const cine = await readDicomCine(opt.mrDicomFolder, opt.mr, itk, (d, n) => p(d / n));
       return { mr: cine.phases, mrTimes: cine.phaseTimes, bpm: cine.heartRateBpm };
     }
-    const v = await readPhases(opt.mr, 'MR', p);
+    const v = await readPhases(opt.mr, itk, 'MR', p);
     return { mr: v, mrTimes: evenTimes(v.length), bpm: null };
   });
   const heartRateBpm = opt.heartRateBpm ?? bpm ?? 70;
@@ -145,7 +182,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
       `end-diastolic phase ${ed} does not exist (${mr.length} phases)`,
     );
   const us = opt.us?.length
-    ? await phase('read ultrasound', W.read * 0.3, (p) => readPhases(opt.us!, 'ultrasound', p))
+    ? await phase('read ultrasound', W.read * 0.3, (p) => readPhases(opt.us!, itk, 'ultrasound', p))
     : [];
   const usTimes = opt.usTimes ?? evenTimes(us.length);
   if (us.length && usTimes.length !== us.length)
@@ -162,20 +199,21 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
     );
   const labels = opt.labels
     ? await phase('read labels', W.read * 0.1, async () => {
-        const [l, ...rest] = await readImageFile(opt.labels!);
+        const name = opt.labels!.name;
+        const [l, ...rest] = await readImageFile(opt.labels!, itk);
         if (rest.length || !l)
-          throw new ImportError('read labels', basename(opt.labels!), 'a 3D label map is expected');
+          throw new ImportError('read labels', name, 'a 3D label map is expected');
         if (!sameGrid(l, mr[ed]!, 0.01))
           throw new ImportError(
             'read labels',
-            basename(opt.labels!),
+            name,
             'the label map is not on the MR grid (dims and voxel→world must match)',
           );
         for (const x of l.data)
           if (!(x === 0 || x === 1 || x === 2 || x === 3))
             throw new ImportError(
               'read labels',
-              basename(opt.labels!),
+              name,
               `label value ${x}: only 0–3 are defined (1 LA + aorta, 2 LV myocardium, 3 RA + RV)`,
             );
         return l;
@@ -218,6 +256,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
         return best;
       };
       const first = await registerRigid(
+        itk,
         prepared[0]!,
         mrQ[nearestMr(usTimes[0]!)]!,
         opt.usToMrInit ?? identity(),
@@ -230,6 +269,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
       for (let j = 1; j < us.length; j++) {
         const k = nearestMr(usTimes[j]!);
         const r = await registerRigid(
+          itk,
           prepared[j]!,
           mrQ[k]!,
           first.usToMr,
@@ -246,16 +286,19 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
   const soft: Uint8Array[][] = []; // [phase][structure]
   if (labels)
     await phase('propagate segmentation', W.masks, async (p) => {
-      const binary = STRUCTURES.map((s) => ({
-        ...labels,
-        data: labels.data.map((x) => (x === s.label ? 1 : 0)),
-      }));
-      const toSoft = (m: Volume) => quantize(gaussian(m, MASK_SIGMA_MM), 0, 1);
+      const toSoft = (l: Volume) =>
+        STRUCTURES.map((s) =>
+          quantize(
+            gaussian({ ...l, data: l.data.map((x) => (x === s.label ? 1 : 0)) }, MASK_SIGMA_MM),
+            0,
+            1,
+          ),
+        );
       for (let k = 0; k < mr.length; k++) {
-        if (k === ed) soft[k] = binary.map(toSoft);
+        if (k === ed) soft[k] = toSoft(labels);
         else {
-          const r = await propagateMasks(mrQ[ed]!, mrQ[k]!, binary, opt.bspline ?? DEFAULT_BSPLINE);
-          soft[k] = r.masks.map(toSoft);
+          const bs = opt.bspline ?? DEFAULT_BSPLINE;
+          soft[k] = toSoft((await propagateLabels(itk, mrQ[ed]!, mrQ[k]!, labels, bs)).labels);
         }
         p((k + 1) / mr.length);
       }
@@ -281,7 +324,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
   await phase('write package', W.write, async (p) => {
     const idx = { laa: 0, myo: 1, rav: 2 } as Record<string, number>;
     await writeStudy(
-      dirSink(opt.out),
+      sink,
       desc,
       (ch, k) => (ch === 'mr' ? mr8[k]! : ch === 'us' ? us8[k]! : soft[k]![idx[ch]!]!),
       (done, total) => p(done / total),

@@ -8,9 +8,9 @@
  * wildly far from where it started): the importer reports the step instead of writing NaN or a
  * transform that throws the ultrasound across the room.
  */
-import { defaultParameterMapNode, elastixNode, transformixNode } from '@itk-wasm/elastix';
 import { invertAffine, multiply, transformPoint } from '../../app/shared/math/mat4.ts';
 import { stats } from './filters.ts';
+import type { ItkBackend, ParameterMap } from './io.ts';
 import { ImportError, toItk, type Volume } from './volume.ts';
 
 export interface RigidSetting {
@@ -61,17 +61,21 @@ export const DEFAULT_BSPLINE: BsplineSetting = {
 export const MAX_SHIFT_MM = 40;
 export const MAX_ROTATION_DEG = 30;
 
-type ParameterMap = Record<string, string[]>;
-
-async function parameterMap(kind: 'rigid' | 'bspline', resolutions: number, gridMm?: number) {
-  const { parameterMap } = await defaultParameterMapNode(kind, {
+async function parameterMap(
+  itk: ItkBackend,
+  kind: 'rigid' | 'bspline',
+  resolutions: number,
+  gridMm?: number,
+) {
+  const pm = await itk.defaultParameterMap(kind, {
     numberOfResolutions: resolutions,
     ...(gridMm ? { finalGridSpacing: gridMm } : {}),
   });
-  return { ...(parameterMap as ParameterMap) };
+  return { ...pm };
 }
 
 async function runElastix(
+  itk: ItkBackend,
   step: string,
   file: string | null,
   pm: ParameterMap,
@@ -79,7 +83,7 @@ async function runElastix(
   moving: Volume,
 ) {
   try {
-    return await elastixNode([pm], { fixed: toItk(fixed), moving: toItk(moving) });
+    return await itk.elastix([pm], toItk(fixed), toItk(moving));
   } catch (e) {
     const msg = String((e as Error).message ?? e)
       .replace(/\s+/g, ' ')
@@ -190,6 +194,7 @@ export interface RigidResult {
  * `mr` the MR phase (moving), `init` the US → MR transform to start from.
  */
 export async function registerRigid(
+  itk: ItkBackend,
   us: Volume,
   mr: Volume,
   init: readonly number[],
@@ -209,7 +214,7 @@ export async function registerRigid(
   // Express the ultrasound in the MR frame through the initial transform; elastix then finds the
   // remaining correction E (US' → MR), and US → MR = E · init.
   const fixed: Volume = { ...us, voxelToWorld: multiply(init, us.voxelToWorld) };
-  const pm = await parameterMap('rigid', setting.resolutions);
+  const pm = await parameterMap(itk, 'rigid', setting.resolutions);
   Object.assign(pm, {
     Metric: ['AdvancedMattesMutualInformation'],
     NumberOfHistogramBins: [String(setting.bins)],
@@ -221,9 +226,9 @@ export async function registerRigid(
     AutomaticTransformInitialization: ['false'],
   });
   const t0 = performance.now();
-  const r = await runElastix(step, file, pm, fixed, mr);
+  const r = await runElastix(itk, step, file, pm, fixed, mr);
   const seconds = (performance.now() - t0) / 1000;
-  const tp = (r.transformParameterObject as ParameterMap[])[0]!;
+  const tp = r[0]!;
   const p = (tp.TransformParameters ?? []).map(Number);
   const c = (tp.CenterOfRotationPoint ?? []).map(Number);
   if (p.length !== 6 || c.length !== 3 || [...p, ...c].some((x) => !Number.isFinite(x)))
@@ -252,18 +257,20 @@ export async function registerRigid(
 }
 
 /**
- * B-spline registration of the end-diastolic MR (moving) to phase k (fixed), then each mask of
- * the end-diastolic phase resampled onto phase k through it (linear interpolation of 0/1 masks).
+ * B-spline registration of the end-diastolic MR (moving) to phase k (fixed), then the
+ * end-diastolic label map resampled onto phase k through it — one transformix call, nearest
+ * neighbour, so labels stay labels (the soft masks are made from them afterwards).
  */
-export async function propagateMasks(
+export async function propagateLabels(
+  itk: ItkBackend,
   edMr: Volume,
   phaseMr: Volume,
-  masks: readonly Volume[],
+  labels: Volume,
   setting: BsplineSetting = DEFAULT_BSPLINE,
-): Promise<{ masks: Volume[]; seconds: number }> {
+): Promise<{ labels: Volume; seconds: number }> {
   const step = 'propagate segmentation';
   checkRegistrable(step, null, phaseMr, 'the MR phase', setting.resolutions);
-  const pm = await parameterMap('bspline', setting.resolutions, setting.gridMm);
+  const pm = await parameterMap(itk, 'bspline', setting.resolutions, setting.gridMm);
   Object.assign(pm, {
     Metric: ['AdvancedMattesMutualInformation'],
     Registration: ['MultiResolutionRegistration'],
@@ -272,36 +279,28 @@ export async function propagateMasks(
     NumberOfSpatialSamples: [String(setting.samples)],
     MaximumNumberOfIterations: [String(setting.iterations)],
     WriteResultImage: ['false'],
-    ResampleInterpolator: ['FinalLinearInterpolator'],
-    FinalBSplineInterpolationOrder: ['1'],
   });
   const t0 = performance.now();
-  const r = await runElastix(step, null, pm, phaseMr, edMr);
-  const tp = JSON.parse(JSON.stringify(r.transformParameterObject)) as ParameterMap[];
+  const tp = structuredClone(await runElastix(itk, step, null, pm, phaseMr, edMr));
   for (const m of tp) {
-    m.ResampleInterpolator = ['FinalLinearInterpolator'];
-    m.FinalBSplineInterpolationOrder = ['1'];
+    m.ResampleInterpolator = ['FinalNearestNeighborInterpolator'];
     m.DefaultPixelValue = ['0'];
   }
   const params = tp.flatMap((m) => (m.TransformParameters ?? []).map(Number));
   if (params.some((x) => !Number.isFinite(x)))
     throw new ImportError(step, null, 'B-spline registration returned non-finite coefficients');
-  const out: Volume[] = [];
-  for (const m of masks) {
-    let w;
-    try {
-      w = await transformixNode(toItk(m), tp);
-    } catch (e) {
-      throw new ImportError(
-        step,
-        null,
-        `transformix failed: ${String((e as Error).message ?? e).slice(0, 200)}`,
-      );
-    }
-    const data = Float32Array.from(w.result.data as Float32Array);
-    if (data.length !== m.data.length)
-      throw new ImportError(step, null, 'transformix returned a different grid');
-    out.push({ ...phaseMr, data });
+  let w;
+  try {
+    w = await itk.transformix(toItk(labels), tp);
+  } catch (e) {
+    throw new ImportError(
+      step,
+      null,
+      `transformix failed: ${String((e as Error).message ?? e).slice(0, 200)}`,
+    );
   }
-  return { masks: out, seconds: (performance.now() - t0) / 1000 };
+  const data = Float32Array.from(w.data as Float32Array, Math.round);
+  if (data.length !== labels.data.length)
+    throw new ImportError(step, null, 'transformix returned a different grid');
+  return { labels: { ...phaseMr, data }, seconds: (performance.now() - t0) / 1000 };
 }

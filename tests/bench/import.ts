@@ -16,8 +16,9 @@ import {
   quantize,
   thresholdAndCrop,
 } from '../../preprocess/import/filters.ts';
-import { readImageFile } from '../../preprocess/import/formats.ts';
-import { runImport, US_THRESHOLD } from '../../preprocess/import/pipeline.ts';
+import { US_THRESHOLD } from '../../preprocess/import/pipeline.ts';
+import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';
+import { nodeBackend } from '../../preprocess/import/nodeIo.ts';
 import {
   DEFAULT_BSPLINE,
   DEFAULT_RIGID,
@@ -36,8 +37,8 @@ log('exporting the default phantom as scanner files…');
 const inputs = await exportPhantomInputs(inDir);
 
 // ---- rigid settings: accuracy versus time ----
-const mr = await readImageFile(inputs.mr[0]!);
-const us = (await Promise.all(inputs.us.map(readImageFile))).map((v) => v[0]!);
+const mr = await readImagePath(inputs.mr[0]!);
+const us = (await Promise.all(inputs.us.map(readImagePath))).map((v) => v[0]!);
 const [mlo, mhi] = percentiles(mr, 0.5, 99.5);
 const [ulo, uhi] = percentiles(us, 0.5, 99.8);
 const as8 = (v: (typeof mr)[0], lo: number, hi: number) => ({
@@ -62,7 +63,13 @@ for (const s of RIGID_SETTINGS) {
     maxes: number[] = [],
     secs: number[] = [];
   for (const [i, j] of PHASES.entries()) {
-    const r = await registerRigid(prepared[i]!, as8(mr[nearest(j)]!, mlo, mhi), identity(), s);
+    const r = await registerRigid(
+      nodeBackend,
+      prepared[i]!,
+      as8(mr[nearest(j)]!, mlo, mhi),
+      identity(),
+      s,
+    );
     const e = tre(r.usToMr, inputs.truth);
     errs.push(e.mean);
     maxes.push(e.max);

@@ -12,7 +12,7 @@ import { readDicomTagsNode } from '@itk-wasm/dicom';
 import { cross } from '../../app/shared/math/mat4.ts';
 import { verifyStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { runImport } from '../../preprocess/import/pipeline.ts';
+import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp, watchConsole } from '../support/browser.ts';
 import type { Browser } from 'playwright-core';

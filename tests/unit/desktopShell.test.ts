@@ -5,7 +5,15 @@
  * atomically), the recent-studies file (damage, caps, order) and the packaging config, checked
  * by electron-builder's own schema.
  */
-import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import {
+  existsSync,
+  mkdirSync,
+  mkdtempSync,
+  readdirSync,
+  readFileSync,
+  rmSync,
+  writeFileSync,
+} from 'node:fs';
 import { createRequire } from 'node:module';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -20,6 +28,7 @@ import {
   type ImportChoice,
 } from '../../app/main/commands.ts';
 import { writeNifti } from '../../preprocess/import/writeFormats.ts';
+import { exportPhantomInputs } from '../../preprocess/import/exportPhantom.ts';
 import { MAX_RECENT, openRecentStudies } from '../../app/main/recent.ts';
 import { openStore, type Store } from '../../app/main/store.ts';
 import { addComment, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
@@ -58,6 +67,7 @@ describe('application menu', () => {
   const act: MenuActions = {
     openStudy: () => calls.push('open'),
     importStudy: () => calls.push('import'),
+    cancelImport: () => calls.push('cancel import'),
     openRecent: (p) => calls.push(`recent ${p}`),
     clearRecent: () => calls.push('clear'),
     exportComments: (f) => calls.push(`comments ${f}`),
@@ -205,6 +215,48 @@ describe('menu commands', () => {
     expect(bad.shown).toEqual([]);
     expect(existsSync(join(dir, 'x'))).toBe(false);
   });
+
+  it('import runs on a worker thread; Cancel Import stops it mid-registration, leaving nothing', async () => {
+    const inputs = await exportPhantomInputs(join(dir, 'cancel-in'), {
+      mrPhases: 4,
+      usPhases: 3,
+      mrGrid: centeredGrid([85, 58, 50], [2.96, 2.96, 3], [5, 8, 10]),
+      usGrid: centeredGrid([80, 104, 72], [2.48, 2.52, 1.6], [5, 8, 10]),
+    });
+    const out = join(dir, 'cancelled-import');
+    const s = setup({
+      importChoice: { mr: inputs.mr, us: inputs.us, labels: inputs.labels!, out },
+    });
+    let reached!: () => void;
+    const registering = new Promise<void>((ok) => (reached = ok));
+    const running = s.commands.importStudy((p) => p.step === 'register ultrasound' && reached());
+    await registering; // an explicit signal from the thread: elastix is running
+    expect(s.commands.isImporting()).toBe(true);
+    expect(await s.commands.importStudy()).toBe(false); // one at a time
+    // The menu while it runs: Import disabled, Cancel Import enabled.
+    const none = () => {};
+    const act: MenuActions = {
+      openStudy: none,
+      importStudy: none,
+      cancelImport: none,
+      openRecent: none,
+      clearRecent: none,
+      exportComments: none,
+      exportSnapshot: none,
+    };
+    const t = menuTemplate([], act, 'linux', true);
+    expect(items(t, 'Import…').enabled).toBe(false);
+    expect(items(t, 'Cancel Import').enabled).toBe(true);
+    expect(items(menuTemplate([], act, 'linux'), 'Cancel Import').enabled).toBe(false);
+    expect(s.commands.cancelImport()).toBe(true);
+    expect(await running).toBe(false);
+    expect(s.commands.isImporting()).toBe(false);
+    expect(s.commands.cancelImport()).toBe(false);
+    expect(s.errors).toEqual([]); // a cancel is not an error
+    expect(s.shown).toEqual([]);
+    expect(existsSync(out)).toBe(false);
+    expect(readdirSync(dir).filter((f) => f.startsWith('cancelled-import'))).toEqual([]);
+  }, 120_000);
 
   it('drop a recent study that has gone', async () => {
     const gone = join(dir, 'gone');

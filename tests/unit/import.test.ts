@@ -20,11 +20,14 @@ import {
   tre,
   type PhantomInputs,
 } from '../../preprocess/import/exportPhantom.ts';
-import { readImageFile } from '../../preprocess/import/formats.ts';
-import { runImport } from '../../preprocess/import/pipeline.ts';
+import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';
+import { nodeBackend } from '../../preprocess/import/nodeIo.ts';
 import { registerRigid, RIGID_SETTINGS } from '../../preprocess/import/register.ts';
 import { writeMeta, writeNifti } from '../../preprocess/import/writeFormats.ts';
 import { ImportError, type Volume } from '../../preprocess/import/volume.ts';
+import { attached, inspectImage, readImageFile } from '../../preprocess/import/formats.ts';
+import { memoryFiles } from '../../preprocess/import/io.ts';
+import { nodeFile } from '../../preprocess/import/nodeIo.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-import-'));
 afterAll(() => rmSync(dir, { recursive: true, force: true }));
@@ -35,7 +38,7 @@ const small = (data?: Float32Array): Volume => ({
   data: data ?? Float32Array.from({ length: 120 }, (_, i) => i % 17),
 });
 const reject = async (file: string, re: RegExp) => {
-  const e = await readImageFile(file).catch((x: unknown) => x);
+  const e = await readImagePath(file).catch((x: unknown) => x);
   expect(e, file).toBeInstanceOf(ImportError);
   expect((e as Error).message).toMatch(re);
 };
@@ -54,12 +57,12 @@ describe('readers refuse bad files with the file and the field', () => {
   it('read valid NIfTI (3D, 4D, gzip) and MetaImage back with their geometry', async () => {
     const v = small();
     writeNifti(join(dir, 'four.nii.gz'), [v, { ...v, data: v.data.map((x) => 2 * x) }]);
-    const four = await readImageFile(join(dir, 'four.nii.gz'));
+    const four = await readImagePath(join(dir, 'four.nii.gz'));
     expect(four).toHaveLength(2);
     expect(four[1]!.data[5]).toBe(10);
     expect(four[0]!.voxelToWorld.map((x) => Math.round(x * 1e4) / 1e4)).toEqual(v.voxelToWorld);
     writeMeta(join(dir, 'v.mha'), v);
-    expect((await readImageFile(join(dir, 'v.mha')))[0]!.dims).toEqual([6, 5, 4]);
+    expect((await readImagePath(join(dir, 'v.mha')))[0]!.dims).toEqual([6, 5, 4]);
   });
   it('truncated, garbage, damaged gzip, unknown format, missing', async () => {
     await reject(
@@ -136,6 +139,46 @@ describe('readers refuse bad files with the file and the field', () => {
     );
     await reject(join(dir, 'bad.nrrd'), /sizes must hold 3 numbers/);
   });
+  it('detached headers (.mhd, .nhdr) read the same attached, as the browser worker reads them', async () => {
+    const raw = Uint8Array.from({ length: 120 }, (_, i) => (i * 7) % 251);
+    writeFileSync(join(dir, 'det.raw'), raw);
+    writeFileSync(
+      join(dir, 'det.mhd'),
+      'ObjectType = Image\nNDims = 3\nDimSize = 6 5 4\nElementSpacing = 1.5 2 2.5\nOffset = -4 -5 -5\nElementType = MET_UCHAR\nElementDataFile = det.raw\n',
+    );
+    writeFileSync(
+      join(dir, 'det.nhdr'),
+      'NRRD0004\ntype: uchar\ndimension: 3\nsizes: 6 5 4\nspace: left-posterior-superior\nspace directions: (1.5,0,0) (0,2,0) (0,0,2.5)\nspace origin: (-4,-5,-5)\nencoding: raw\ndata file: det.raw\n\n',
+    );
+    for (const name of ['det.mhd', 'det.nhdr']) {
+      const file = await nodeFile(join(dir, name));
+      const direct = (await readImagePath(join(dir, name)))[0]!;
+      const one = attached(file, await inspectImage(file));
+      expect(one.name).toBe(name.endsWith('.mhd') ? 'det.mha' : 'det.nrrd');
+      const copy = join(dir, `attached-${one.name}`);
+      writeFileSync(copy, new Uint8Array(await one.blob.arrayBuffer()));
+      const back = (await readImagePath(copy))[0]!;
+      expect(back.dims).toEqual([6, 5, 4]);
+      expect(Array.from(back.data)).toEqual(Array.from(raw));
+      expect(back.voxelToWorld).toEqual(direct.voxelToWorld);
+    }
+    // In memory (the worker's picked files): the data file is found by name, never outside.
+    const blob = (b: Uint8Array | string) => new Blob([b as BlobPart]);
+    const hdr = readFileSync(join(dir, 'det.mhd'), 'latin1');
+    const [mhd] = memoryFiles([
+      { name: 'det.mhd', blob: blob(hdr) },
+      { name: 'det.raw', blob: blob(raw) },
+    ]);
+    expect((await inspectImage(mhd!)).detached?.data.name).toBe('det.raw');
+    const [alone] = memoryFiles([{ name: 'det.mhd', blob: blob(hdr) }]);
+    await expect(readImageFile(alone!, nodeBackend)).rejects.toThrow(
+      /det\.mhd.*data file det\.raw not found beside the header/,
+    );
+    const [esc] = memoryFiles([
+      { name: 'e.mhd', blob: blob(hdr.replace('det.raw', '../det.raw')) },
+    ]);
+    await expect(inspectImage(esc!)).rejects.toThrow(/outside the header's folder/);
+  });
   it('non-finite voxels are refused', async () => {
     const v = small();
     v.data[7] = NaN;
@@ -208,11 +251,11 @@ describe('the phantom through the importer', () => {
   });
 
   it('hard inputs fail at a named step, never NaN or a wild transform; nothing is written', async () => {
-    const mr = (await readImageFile(inputs.mr[0]!))[0]!;
-    const us = (await readImageFile(inputs.us[0]!))[0]!;
+    const mr = (await readImagePath(inputs.mr[0]!))[0]!;
+    const us = (await readImagePath(inputs.us[0]!))[0]!;
     const setting = RIGID_SETTINGS.find((s) => s.name === 'quick')!;
     const fails = async (v: Volume, init: number[], re: RegExp) => {
-      const e = await registerRigid(v, mr, init, setting).catch((x: unknown) => x);
+      const e = await registerRigid(nodeBackend, v, mr, init, setting).catch((x: unknown) => x);
       expect(e).toBeInstanceOf(ImportError);
       expect((e as ImportError).step).toBe('register ultrasound to MR');
       expect((e as Error).message).toMatch(re);
@@ -245,7 +288,7 @@ describe('the phantom through the importer', () => {
   }, 120_000);
 
   it('extreme intensity ranges register as well as 8-bit ones (robust windowing)', async () => {
-    const us = (await readImageFile(inputs.us[0]!))[0]!;
+    const us = (await readImagePath(inputs.us[0]!))[0]!;
     const huge = join(dir, 'huge-us.mha');
     writeMeta(huge, { ...us, data: us.data.map((x) => x * 1e30 - 5e31) }, 'float32');
     const r = await runImport({ mr: inputs.mr, us: [huge], out: join(dir, 'huge-out') });

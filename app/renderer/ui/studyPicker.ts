@@ -84,6 +84,8 @@ export function createStudyPicker(opts: { desktop: boolean }) {
   }
   return {
     root,
+    /** Check, keep and open a package given as files (a picked folder, an import's result). */
+    open,
     show(text: string) {
       label.textContent = text;
     },

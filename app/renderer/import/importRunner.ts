@@ -1,0 +1,76 @@
+/**
+ * The page's side of the in-app import: one worker per import, its progress and an ETA, cancel
+ * (terminate: the worker stops wherever it is, nothing is stored), and the package as files.
+ */
+import type { PickedStudy } from '../folderSource.ts';
+import type { ImportRequest, WorkerMessage } from './protocol.ts';
+
+export interface ImportProgress {
+  step: string;
+  fraction: number;
+  /** Seconds left, from the pace so far; null until there is a pace to go by. */
+  etaSeconds: number | null;
+}
+
+export class ImportFailure extends Error {
+  constructor(
+    readonly step: string,
+    readonly file: string | null,
+    readonly problem: string,
+  ) {
+    super(`${step}${file ? ` (${file})` : ''}: ${problem}`);
+  }
+}
+export class ImportCancelled extends Error {
+  constructor() {
+    super('import cancelled');
+  }
+}
+
+export interface RunningImport {
+  result: Promise<PickedStudy & { seconds: number }>;
+  cancel(): void;
+}
+
+export function startImport(
+  request: Omit<ImportRequest, 'pipelinesBase'>,
+  onProgress: (p: ImportProgress) => void,
+): RunningImport {
+  const worker = new Worker(new URL('./importWorker.ts', import.meta.url), { type: 'module' });
+  const t0 = performance.now();
+  let settle: { ok: (v: PickedStudy & { seconds: number }) => void; fail: (e: Error) => void };
+  const result = new Promise<PickedStudy & { seconds: number }>((ok, fail) => {
+    settle = { ok, fail };
+  });
+  const end = () => worker.terminate();
+  worker.onmessage = (e: MessageEvent<WorkerMessage>) => {
+    const m = e.data;
+    if (m.type === 'progress') {
+      const elapsed = (performance.now() - t0) / 1000;
+      const etaSeconds =
+        m.fraction > 0.02 && elapsed > 1 ? (elapsed * (1 - m.fraction)) / m.fraction : null;
+      onProgress({ step: m.step, fraction: m.fraction, etaSeconds });
+    } else if (m.type === 'done') {
+      end();
+      settle.ok({ label: request.label, files: new Map(m.files), seconds: m.seconds });
+    } else if (m.type === 'failed') {
+      end();
+      settle.fail(new ImportFailure(m.step, m.file, m.problem));
+    }
+  };
+  worker.onerror = (e) => {
+    end();
+    settle.fail(new ImportFailure('import', null, e.message || 'the import worker failed'));
+  };
+  worker.postMessage({
+    ...request,
+    pipelinesBase: new URL('pipelines/', document.baseURI).href,
+  } satisfies ImportRequest);
+  return {
+    result,
+    cancel() {
+      end();
+      settle.fail(new ImportCancelled());
+    },
+  };
+}

@@ -1,0 +1,82 @@
+/**
+ * The in-app import (browser build), in a dedicated Web Worker so the page stays responsive: the
+ * same pipeline as `npm run import` over the picked files, the package assembled in memory and
+ * handed back whole only when every step succeeded. Cancel is the page terminating this worker:
+ * it stops mid-registration, and nothing was stored.
+ */
+import { isImageName, memoryFiles, type ImportFile } from '../../../preprocess/import/io.ts';
+import { importStudy } from '../../../preprocess/import/pipeline.ts';
+import { ImportError } from '../../../preprocess/import/volume.ts';
+import type { StudySink } from '../../shared/study/io.ts';
+import { browserBackend } from './browserBackend.ts';
+import type { ImportRequest, NamedFile, WorkerMessage } from './protocol.ts';
+
+const scope = self as unknown as {
+  onmessage: ((e: MessageEvent<ImportRequest>) => void) | null;
+  postMessage(m: WorkerMessage): void;
+};
+const post = (m: WorkerMessage) => scope.postMessage(m);
+
+function memorySink(): StudySink & { files: Map<string, Blob> | null } {
+  let pending = new Map<string, Blob>();
+  const sink = {
+    files: null as Map<string, Blob> | null,
+    async write(path: string, bytes: Uint8Array) {
+      pending.set(path, new Blob([bytes as Uint8Array<ArrayBuffer>]));
+    },
+    async commit() {
+      sink.files = pending;
+    },
+    async abort() {
+      pending = new Map();
+    },
+  };
+  return sink;
+}
+
+const files = (fs: NamedFile[]) => memoryFiles(fs.map((f) => ({ name: f.name, blob: f.file })));
+const natural = new Intl.Collator(undefined, { numeric: true });
+/** The image headers among the picked files, in natural name order (the rest are data files). */
+const volumes = (fs: NamedFile[]): ImportFile[] =>
+  files(fs)
+    .filter((f) => isImageName(f.name))
+    .sort((a, b) => natural.compare(a.name, b.name));
+
+scope.onmessage = (e) => {
+  const r = e.data;
+  void (async () => {
+    try {
+      const sink = memorySink();
+      const t0 = performance.now();
+      const report = await importStudy(
+        {
+          ...(r.mrDicomFolder !== undefined
+            ? { mr: files(r.mr), mrDicomFolder: r.mrDicomFolder }
+            : { mr: volumes(r.mr) }),
+          ...(r.us.length ? { us: volumes(r.us) } : {}),
+          ...(r.labels.length ? { labels: volumes(r.labels)[0]! } : {}),
+          ...(r.heartRateBpm ? { heartRateBpm: r.heartRateBpm } : {}),
+          label: r.label,
+          onProgress: (p) => post({ type: 'progress', ...p }),
+        },
+        sink,
+        browserBackend(r.pipelinesBase),
+      );
+      post({
+        type: 'done',
+        files: [...sink.files!],
+        seconds: (performance.now() - t0) / 1000,
+        usPhases: report.usPhases,
+        mrPhases: report.mrPhases,
+      });
+    } catch (err) {
+      const x = err as Error;
+      post(
+        x instanceof ImportError
+          ? { type: 'failed', step: x.step, file: x.file, problem: x.problem }
+          : { type: 'failed', step: 'import', file: null, problem: String(x?.message ?? x) },
+      );
+    }
+  })();
+};
+post({ type: 'ready' });

@@ -1,0 +1,153 @@
+/**
+ * The Import section (browser build; Electron has File ▸ Import): scanner files in — an MR DICOM
+ * folder or NIfTI/NRRD/MetaImage files, optional ultrasound volumes and an end-diastolic label
+ * map — through the importer in a Web Worker, with the step, a progress bar, an ETA and Cancel.
+ * The package it makes is opened like a picked folder; a failure names the step and the file,
+ * and the open study stays.
+ */
+import type { PickedStudy } from '../folderSource.ts';
+import {
+  ImportCancelled,
+  ImportFailure,
+  startImport,
+  type RunningImport,
+} from '../import/importRunner.ts';
+import { volumeCount } from '../import/picked.ts';
+import type { NamedFile } from '../import/protocol.ts';
+import { el, section } from './dom.ts';
+
+const fileInput = (label: string, o: { folder?: boolean; multiple?: boolean } = {}) => {
+  const input = el('input', { type: 'file', 'aria-label': label });
+  if (o.folder) input.webkitdirectory = true;
+  if (o.multiple) input.multiple = true;
+  return input;
+};
+
+/** A picked folder's files keep their path inside it; loose files their name. */
+const named = (list: FileList | null): NamedFile[] =>
+  Array.from(list ?? [])
+    .filter((f) => !f.name.startsWith('.'))
+    .map((f) => ({
+      name: (f.webkitRelativePath || f.name).split('/').slice(1).join('/') || f.name,
+      file: f,
+    }));
+
+export function formatEta(s: number | null): string {
+  if (s === null || !Number.isFinite(s)) return '';
+  if (s < 60) return `about ${Math.max(1, Math.round(s))} s left`;
+  return `about ${Math.floor(s / 60)} min ${Math.round(s % 60)} s left`;
+}
+
+export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void> }) {
+  const mrFolder = fileInput('MR DICOM folder', { folder: true });
+  const mrFiles = fileInput('MR image files', { multiple: true });
+  const usFiles = fileInput('Ultrasound files', { multiple: true });
+  const labelFiles = fileInput('End-diastolic labels', { multiple: true });
+  const bpm = el('input', {
+    type: 'number',
+    min: '20',
+    max: '250',
+    step: '1',
+    placeholder: 'from the files',
+  });
+  const name = el('input', { type: 'text', value: 'Imported study', maxlength: '80' });
+  const start = el('button', { type: 'button' }, 'Import');
+  const cancel = el('button', { type: 'button' }, 'Cancel import');
+  cancel.hidden = true;
+  const bar = el('progress', { max: '1', value: '0', 'aria-label': 'Import progress' });
+  bar.hidden = true;
+  const status = el('p', { class: 'import-status', role: 'status' });
+  const problem = el('p', { class: 'study-problem', role: 'alert' });
+  problem.hidden = true;
+  const root = section(
+    'Import',
+    el('label', {}, 'MR: DICOM cine folder', mrFolder),
+    el('label', {}, 'or MR: NIfTI / NRRD / MetaImage files', mrFiles),
+    el('label', {}, 'Ultrasound volumes (optional)', usFiles),
+    el('label', {}, 'End-diastolic labels (optional: 1 LA+Ao, 2 LV myo, 3 RA+RV)', labelFiles),
+    el('label', {}, 'Heart rate (bpm)', bpm),
+    el('label', {}, 'Study name', name),
+    start,
+    cancel,
+    bar,
+    status,
+    problem,
+  );
+  // The two MR inputs exclude each other: the last one picked counts.
+  mrFolder.addEventListener('change', () => (mrFiles.value = ''));
+  mrFiles.addEventListener('change', () => (mrFolder.value = ''));
+
+  let running: RunningImport | null = null;
+  const idle = (busy: boolean) => {
+    start.disabled = busy;
+    cancel.hidden = !busy;
+    bar.hidden = !busy;
+    for (const i of [mrFolder, mrFiles, usFiles, labelFiles, bpm, name]) i.disabled = busy;
+  };
+  const refuse = (message: string) => {
+    problem.hidden = false;
+    problem.textContent = message;
+  };
+
+  start.addEventListener('click', () => {
+    problem.hidden = true;
+    const dicom = (mrFolder.files?.length ?? 0) > 0;
+    const mr = named(dicom ? mrFolder.files : mrFiles.files);
+    const us = named(usFiles.files);
+    const labels = named(labelFiles.files);
+    if (!mr.length) return refuse('Pick the MR: a DICOM cine folder or image files');
+    if (!dicom && !volumeCount(mr))
+      return refuse('None of the MR files is a NIfTI, NRRD or MetaImage header');
+    if (us.length && !volumeCount(us))
+      return refuse('None of the ultrasound files is a NIfTI, NRRD or MetaImage header');
+    if (labels.length && volumeCount(labels) !== 1)
+      return refuse('Pick one label map (and its data file, for .mhd/.nhdr)');
+    const hr = bpm.value ? Number(bpm.value) : undefined;
+    if (hr !== undefined && !(hr >= 20 && hr <= 250)) return refuse('Heart rate: 20 to 250 bpm');
+    const folder = dicom
+      ? (mrFolder.files![0]!.webkitRelativePath.split('/')[0] ?? 'DICOM')
+      : undefined;
+    idle(true);
+    bar.value = 0;
+    status.textContent = 'Starting…';
+    running = startImport(
+      {
+        mr,
+        ...(folder !== undefined ? { mrDicomFolder: folder } : {}),
+        us,
+        labels,
+        ...(hr ? { heartRateBpm: hr } : {}),
+        label: name.value.trim().slice(0, 80) || 'Imported study',
+      },
+      (p) => {
+        bar.value = p.fraction;
+        status.textContent =
+          `${p.step} — ${Math.round(p.fraction * 100)} % ${formatEta(p.etaSeconds)}`.trim();
+      },
+    );
+    running.result.then(
+      async (pkg) => {
+        running = null;
+        status.textContent = `Imported in ${pkg.seconds.toFixed(0)} s; opening…`;
+        await opts.open(pkg);
+        idle(false);
+      },
+      (e: Error) => {
+        running = null;
+        idle(false);
+        if (e instanceof ImportCancelled)
+          status.textContent = 'Import cancelled; nothing was stored.';
+        else {
+          status.textContent = '';
+          refuse(
+            e instanceof ImportFailure
+              ? `Import failed at “${e.step}”${e.file ? ` (${e.file})` : ''}: ${e.problem}`
+              : `Import failed: ${e.message}`,
+          );
+        }
+      },
+    );
+  });
+  cancel.addEventListener('click', () => running?.cancel());
+  return { root };
+}

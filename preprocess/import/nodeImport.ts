@@ -1,0 +1,36 @@
+/**
+ * The importer over paths, for the CLI, Electron's main process, tests and benches: a DICOM
+ * folder or image files in, a package folder out (written beside it and renamed into place, so
+ * nothing appears at `out` unless the whole import succeeds).
+ */
+import { basename } from 'node:path';
+import { dirSink } from '../studyFs.ts';
+import { folderFiles, isDirectory, nodeBackend, nodeFile } from './nodeIo.ts';
+import { readImageFile } from './formats.ts';
+import { importStudy, type ImportInput, type ImportReport } from './pipeline.ts';
+
+export interface ImportOptions extends Omit<ImportInput, 'mr' | 'mrDicomFolder' | 'us' | 'labels'> {
+  /** A DICOM cine folder, or a 3D/4D NIfTI, NRRD or MetaImage file (several 3D files: phases). */
+  mr: string[];
+  us?: string[];
+  labels?: string;
+  out: string;
+}
+
+export async function runImport(opt: ImportOptions): Promise<ImportReport> {
+  const { mr, us, labels, out, ...rest } = opt;
+  const dicom = mr.length === 1 && isDirectory(mr[0]!);
+  const input: ImportInput = {
+    ...rest,
+    mr: dicom ? await folderFiles(mr[0]!) : await Promise.all(mr.map(nodeFile)),
+    ...(dicom ? { mrDicomFolder: basename(mr[0]!) } : {}),
+    ...(us?.length ? { us: await Promise.all(us.map(nodeFile)) } : {}),
+    ...(labels ? { labels: await nodeFile(labels) } : {}),
+  };
+  return importStudy(input, dirSink(out), nodeBackend);
+}
+
+/** One image file by path, through the same checks as the importer. */
+export async function readImagePath(path: string) {
+  return readImageFile(await nodeFile(path), nodeBackend);
+}

@@ -1,0 +1,217 @@
+/**
+ * The in-app import of the browser build: the Import section runs the importer in a Web Worker
+ * (itk-wasm pipelines from our own origin), shows the step and progress, can be cancelled
+ * without storing anything, names the step and file of a bad input, and opens the package it
+ * made. The phantom's package meets the importer's accuracy targets; the real Sunnybrook DICOM
+ * folder gives the same voxels as the Node importer. Real Chromium, real IndexedDB.
+ */
+import { existsSync, mkdtempSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { Browser, Page } from 'playwright-core';
+import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
+import { openStudy } from '../../app/shared/study/reader.ts';
+import type { StudySource } from '../../app/shared/study/io.ts';
+import {
+  dice,
+  exportPhantomInputs,
+  tre,
+  type PhantomInputs,
+} from '../../preprocess/import/exportPhantom.ts';
+import { runImport } from '../../preprocess/import/nodeImport.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+
+const dir = mkdtempSync(join(tmpdir(), 'atrium-inapp-import-'));
+let server: StaticServer, browser: Browser, page: Page, log: PageLog, inputs: PhantomInputs;
+
+beforeAll(async () => {
+  inputs = await exportPhantomInputs(join(dir, 'in'), {
+    mrPhases: 4,
+    usPhases: 3,
+    mrGrid: centeredGrid([85, 58, 50], [2.96, 2.96, 3], [5, 8, 10]),
+    usGrid: centeredGrid([80, 104, 72], [2.48, 2.52, 1.6], [5, 8, 10]),
+  });
+  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
+  browser = await launchChromium();
+  page = await browser.newPage({ viewport: { width: 900, height: 700 } });
+  log = watchConsole(page);
+  await page.goto(`${server.url}?dpr=1`);
+  expect((await waitForApp(page)).ready).toBe(true);
+}, 120_000);
+afterAll(async () => {
+  await browser?.close();
+  await server?.close();
+  rmSync(dir, { recursive: true, force: true });
+});
+
+const section = () => page.locator('section[aria-label="Import"]');
+const status = () => section().locator('.import-status');
+const problem = () => section().locator('.study-problem');
+
+async function pick(o: { mr?: string[]; dicom?: string; us?: string[]; labels?: string[] }) {
+  if (o.dicom) await page.getByLabel('MR DICOM folder').setInputFiles(o.dicom);
+  if (o.mr) await page.getByLabel('MR image files').setInputFiles(o.mr);
+  await page.getByLabel('Ultrasound files').setInputFiles(o.us ?? []);
+  await page.getByLabel('End-diastolic labels').setInputFiles(o.labels ?? []);
+}
+const importButton = () => page.getByRole('button', { name: 'Import', exact: true });
+
+/** The package the page kept in IndexedDB (folderSource's store), as a StudySource. */
+async function storedPackage(): Promise<{ label: string; source: StudySource } | null> {
+  const v = await page.evaluate(
+    () =>
+      new Promise<{ label: string; files: [string, string][] } | null>((ok, fail) => {
+        const req = indexedDB.open('atrium-studies');
+        // Never create the database here: that is the page's to do.
+        req.onupgradeneeded = () => req.transaction!.abort();
+        req.onerror = () => (req.error?.name === 'AbortError' ? ok(null) : fail(req.error));
+        req.onsuccess = () => {
+          const db = req.result;
+          if (!db.objectStoreNames.contains('picked')) return ok(null);
+          const get = db.transaction('picked').objectStore('picked').get('current');
+          get.onsuccess = async () => {
+            const r = get.result as { label: string; files: [string, Blob][] } | undefined;
+            db.close();
+            if (!r) return ok(null);
+            const b64 = async (b: Blob) => {
+              const u = new Uint8Array(await b.arrayBuffer());
+              let s = '';
+              for (let i = 0; i < u.length; i += 0x8000)
+                s += String.fromCharCode(...u.subarray(i, i + 0x8000));
+              return btoa(s);
+            };
+            ok({
+              label: r.label,
+              files: await Promise.all(
+                r.files.map(async ([n, b]) => [n, await b64(b)] as [string, string]),
+              ),
+            });
+          };
+          get.onerror = () => fail(get.error);
+        };
+      }),
+  );
+  if (!v) return null;
+  const files = new Map(v.files.map(([n, b]) => [n, new Uint8Array(Buffer.from(b, 'base64'))]));
+  return {
+    label: v.label,
+    source: {
+      location: 'indexeddb',
+      async read(p) {
+        const f = files.get(p);
+        if (!f) throw new Error(`${p} not stored`);
+        return f;
+      },
+      list: async () => [...files.keys()],
+    },
+  };
+}
+
+describe('in-app import (browser build, Web Worker)', () => {
+  it('a bad file fails at its step, naming the file; the open study stays', async () => {
+    const bad = join(dir, 'cut.nii.gz');
+    writeFileSync(bad, readFileSync(inputs.mr[0]!).subarray(0, 2000));
+    await pick({ mr: [bad] });
+    await importButton().click();
+    await expect.poll(() => problem().textContent(), { timeout: 60_000 }).toMatch(/cut\.nii\.gz/);
+    expect(await problem().textContent()).toMatch(
+      /Import failed at “read” \(cut\.nii\.gz\): compressed data is damaged|truncated/,
+    );
+    expect(page.url()).not.toContain('local');
+    expect(await importButton().isEnabled()).toBe(true);
+    expect(await storedPackage()).toBeNull();
+  });
+
+  it('shows the step and progress, and Cancel stops it with nothing stored', async () => {
+    await pick({ mr: inputs.mr, us: inputs.us, labels: [inputs.labels!] });
+    await importButton().click();
+    // An explicit signal: the worker has reached the registration.
+    await expect
+      .poll(() => status().textContent(), { timeout: 60_000, interval: 100 })
+      .toMatch(/register ultrasound — \d+ %/);
+    expect(await section().locator('progress').isVisible()).toBe(true);
+    await page.getByRole('button', { name: 'Cancel import' }).click();
+    expect(await status().textContent()).toBe('Import cancelled; nothing was stored.');
+    expect(await section().locator('progress').isVisible()).toBe(false);
+    expect(await storedPackage()).toBeNull();
+    expect(page.url()).not.toContain('local');
+  }, 90_000);
+
+  it('imports the phantom in the worker, stores and opens the package; TRE and Dice on target', async () => {
+    await pick({ mr: inputs.mr, us: inputs.us, labels: [inputs.labels!] });
+    await page.getByLabel('Study name').fill('Phantom import');
+    const steps = new Set<string>();
+    const watch = setInterval(() => {
+      void status()
+        .textContent()
+        .then((t) => t && steps.add(t.split(' — ')[0]!))
+        .catch(() => {});
+    }, 200);
+    await importButton().click();
+    await page.waitForURL(/study=local%3A/, { timeout: 240_000 });
+    clearInterval(watch);
+    expect((await waitForApp(page)).ready).toBe(true);
+    const probe = await page.evaluate(
+      () =>
+        (
+          window as unknown as {
+            __atrium: { study: { label: string; mrPhases: number; mrDims: number[] } };
+          }
+        ).__atrium.study,
+    );
+    expect(probe).toEqual({ label: 'Phantom import', mrPhases: 4, mrDims: [85, 58, 50] });
+    expect([...steps]).toEqual(
+      expect.arrayContaining(['register ultrasound', 'propagate segmentation']),
+    );
+
+    const pkg = (await storedPackage())!;
+    const study = await openStudy(pkg.source);
+    const m = study.manifest;
+    expect(m.channels.map((c) => c.id)).toEqual(['mr', 'laa', 'myo', 'rav', 'us']);
+    expect(m.registration?.usToMr).toHaveLength(3);
+    for (const t of m.registration!.usToMr) {
+      const e = tre(t.flat(), inputs.truth);
+      expect(e.mean).toBeLessThan(2);
+      expect(e.max).toBeLessThan(3.5);
+    }
+    const d: number[] = [];
+    for (let k = 0; k < 4; k++) {
+      const truth = inputs.trueMasks(k);
+      for (const [s, ch] of ['laa', 'myo', 'rav'].entries())
+        d.push(dice(await study.loadChunk(ch, k), truth[s]!));
+    }
+    expect(Math.min(...d)).toBeGreaterThanOrEqual(0.85);
+    expect(log.errors).toEqual([]);
+  }, 300_000);
+});
+
+const DICOM = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
+if (!existsSync(DICOM))
+  console.log(`SKIPPED in-app Sunnybrook import: ${DICOM} is not there (set SUNNYBROOK_DICOM)`);
+
+describe.skipIf(!existsSync(DICOM))('in-app import of a DICOM cine folder', () => {
+  it('gives the same voxels and geometry as the Node importer (Sunnybrook, 240 files)', async () => {
+    const nodeOut = join(dir, 'sunnybrook-node');
+    await runImport({ mr: [DICOM], out: nodeOut, label: 'Sunnybrook' });
+    await page.goto(`${server.url}?dpr=1`); // back on the demo study
+    expect((await waitForApp(page)).ready).toBe(true);
+    await pick({ dicom: DICOM });
+    await page.getByLabel('Study name').fill('Sunnybrook');
+    await importButton().click();
+    await page.waitForURL(/study=local%3A/, { timeout: 180_000 });
+    expect((await waitForApp(page)).ready).toBe(true);
+    expect((await storedPackage())!.label).toBe('Sunnybrook');
+    const inApp = await openStudy((await storedPackage())!.source);
+    const viaNode = await openStudy(dirSource(nodeOut));
+    expect(inApp.manifest.grids).toEqual(viaNode.manifest.grids);
+    expect(inApp.manifest.modalities).toEqual(viaNode.manifest.modalities);
+    expect(inApp.manifest.heartRateBpm).toBe(80);
+    for (const k of [0, 7, 19])
+      expect(Buffer.compare(await inApp.loadChunk('mr', k), await viaNode.loadChunk('mr', k))).toBe(
+        0,
+      );
+  }, 300_000);
+});
