@@ -1,8 +1,16 @@
-/** npm run screenshot: docs/screenshot.png of the app on the demo study, in real Chromium. */
+/**
+ * npm run screenshot: docs/screenshot.png of the app on the demo study, and
+ * docs/screenshot-import.png of the Import section while an import of the phantom's scanner
+ * files runs in its Web Worker — real Chromium.
+ */
 import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
 import { launchChromium, waitForApp, waitForResident } from '../tests/support/browser.ts';
 import { startStaticServer } from './staticServer.ts';
 import { execFileSync } from 'node:child_process';
+import { mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { exportPhantomInputs, SMALL_PHANTOM } from '../preprocess/import/exportPhantom.ts';
 
 execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
   stdio: 'inherit',
@@ -31,6 +39,29 @@ try {
   );
   await page.screenshot({ path: 'docs/screenshot.png' });
   process.stdout.write('wrote docs/screenshot.png\n');
+
+  const dir = mkdtempSync(join(tmpdir(), 'atrium-shot-'));
+  try {
+    const inputs = await exportPhantomInputs(dir, SMALL_PHANTOM);
+    const section = page.locator('section[aria-label="Import"]');
+    await page.getByLabel('MR image files').setInputFiles(inputs.mr);
+    await page.getByLabel('Ultrasound files').setInputFiles(inputs.us);
+    await page.getByLabel('End-diastolic labels').setInputFiles([inputs.labels!]);
+    await page.getByRole('button', { name: 'Import', exact: true }).click();
+    await page.waitForFunction(
+      () =>
+        /propagate segmentation — \d+ % about/.test(
+          document.querySelector('.import-status')?.textContent ?? '',
+        ),
+      null,
+      { timeout: 120_000 },
+    );
+    await section.screenshot({ path: 'docs/screenshot-import.png' });
+    await page.getByRole('button', { name: 'Cancel import' }).click();
+    process.stdout.write('wrote docs/screenshot-import.png\n');
+  } finally {
+    rmSync(dir, { recursive: true, force: true });
+  }
 } finally {
   await browser.close();
   await server.close();

@@ -1,7 +1,7 @@
 /** The worker thread of File ▸ Import (importThread.ts): runs the importer, posts progress. */
 import { parentPort, workerData } from 'node:worker_threads';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
-import { ImportError } from '../../preprocess/import/volume.ts';
+import { failureOf } from '../../preprocess/import/volume.ts';
 import type { ThreadImportOptions, ThreadMessage } from './importThread.ts';
 
 const post = (m: ThreadMessage) => parentPort!.postMessage(m);
@@ -12,10 +12,5 @@ try {
   });
   post({ type: 'done', report });
 } catch (e) {
-  const x = e as Error;
-  post(
-    x instanceof ImportError
-      ? { type: 'failed', step: x.step, file: x.file, problem: x.problem }
-      : { type: 'failed', step: 'import', file: null, problem: String(x?.message ?? x) },
-  );
+  post({ type: 'failed', ...failureOf(e) });
 }

@@ -7,6 +7,7 @@
 import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import {
+  centeredGrid,
   createPhantom,
   MASK_LABELS,
   type PhantomOptions,
@@ -101,4 +102,24 @@ export function dice(a: Uint8Array, b: Uint8Array): number {
     xy += +(p && q);
   }
   return x + y ? (2 * xy) / (x + y) : 1;
+}
+
+/** A small phantom (4 MR and 3 ultrasound phases on coarse grids): imports in tens of seconds. */
+export const SMALL_PHANTOM: Partial<PhantomOptions> = {
+  mrPhases: 4,
+  usPhases: 3,
+  mrGrid: centeredGrid([85, 58, 50], [2.96, 2.96, 3], [5, 8, 10]),
+  usGrid: centeredGrid([80, 104, 72], [2.48, 2.52, 1.6], [5, 8, 10]),
+};
+
+/** Dice of an imported package's masks (laa, myo, rav) at MR phase k against the true masks. */
+export async function diceOfPhase(
+  study: { loadChunk(channel: string, phase: number): Promise<Uint8Array> },
+  inputs: PhantomInputs,
+  k: number,
+): Promise<number[]> {
+  const truth = inputs.trueMasks(k);
+  return Promise.all(
+    ['laa', 'myo', 'rav'].map(async (c, s) => dice(await study.loadChunk(c, k), truth[s]!)),
+  );
 }

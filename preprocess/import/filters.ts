@@ -46,8 +46,50 @@ export function quantize(v: Volume, lo: number, hi: number): Uint8Array {
   return out;
 }
 
-/** 3×3×3 median (edges use the voxels that exist). */
+/**
+ * Median over the 3×3×3 neighbourhood (clipped at the borders; the upper median where fewer
+ * than 27 voxels remain). 8-bit data (the windowed ultrasound) take a sliding histogram along
+ * each row (Huang's method: 9 values in, 9 out per step, the median read from 256 bins); any
+ * other data sort each window.
+ */
 export function median3(v: Volume): Volume {
+  for (const x of v.data) if (!(x >= 0 && x <= 255 && Number.isInteger(x))) return median3Sorted(v);
+  return median3Histogram(v);
+}
+
+function median3Histogram(v: Volume): Volume {
+  const [X, Y, Z] = v.dims;
+  const d = v.data;
+  const out = new Float32Array(d.length);
+  const hist = new Int32Array(256);
+  const rows: number[] = [];
+  for (let z = 0; z < Z; z++)
+    for (let y = 0; y < Y; y++) {
+      rows.length = 0;
+      for (let zz = Math.max(0, z - 1); zz <= Math.min(Z - 1, z + 1); zz++)
+        for (let yy = Math.max(0, y - 1); yy <= Math.min(Y - 1, y + 1); yy++)
+          rows.push((zz * Y + yy) * X);
+      hist.fill(0);
+      let n = 0;
+      const column = (xx: number, s: number) => {
+        for (const r of rows) hist[d[r + xx]!]! += s;
+        n += s * rows.length;
+      };
+      column(0, 1);
+      if (X > 1) column(1, 1);
+      for (let x = 0; x < X; x++) {
+        if (x >= 1 && x + 1 < X) column(x + 1, 1);
+        if (x >= 2) column(x - 2, -1);
+        const k = n >> 1;
+        let b = 0;
+        for (let c = hist[0]!; c <= k; c += hist[++b]!);
+        out[(z * Y + y) * X + x] = b;
+      }
+    }
+  return { ...v, data: out };
+}
+
+function median3Sorted(v: Volume): Volume {
   const [X, Y, Z] = v.dims;
   const out = new Float32Array(v.data.length);
   const win = new Float32Array(27);

@@ -29,6 +29,12 @@ export class ImportError extends Error {
   }
 }
 
+/** A failure as plain data (crosses a worker boundary): an ImportError's parts, or 'import'. */
+export function failureOf(e: unknown): { step: string; file: string | null; problem: string } {
+  if (e instanceof ImportError) return { step: e.step, file: e.file, problem: e.problem };
+  return { step: 'import', file: null, problem: String((e as Error)?.message ?? e) };
+}
+
 /**
  * Geometry checks before any voxel is allocated: dims are positive integers under the caps,
  * spacing finite and positive, the direction matrix finite and non-singular.

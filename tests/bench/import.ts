@@ -9,7 +9,7 @@
  */
 import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { identity } from '../../app/shared/math/mat4.ts';
-import { dice, exportPhantomInputs, tre } from '../../preprocess/import/exportPhantom.ts';
+import { diceOfPhase, exportPhantomInputs, tre } from '../../preprocess/import/exportPhantom.ts';
 import {
   median3,
   percentiles,
@@ -106,10 +106,7 @@ const importSeconds = (performance.now() - t0) / 1000;
 const study = await openStudy(dirSource(outDir));
 const perPhase: { phase: number; laa: number; myo: number; rav: number }[] = [];
 for (let k = 0; k < mr.length; k++) {
-  const truth = inputs.trueMasks(k);
-  const d = await Promise.all(
-    ['laa', 'myo', 'rav'].map(async (c, s) => dice(await study.loadChunk(c, k), truth[s]!)),
-  );
+  const d = await diceOfPhase(study, inputs, k);
   perPhase.push({ phase: k, laa: d[0]!, myo: d[1]!, rav: d[2]! });
 }
 const all = perPhase.flatMap((p) => [p.laa, p.myo, p.rav]);

@@ -10,12 +10,12 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import type { StudySource } from '../../app/shared/study/io.ts';
 import {
-  dice,
+  diceOfPhase,
   exportPhantomInputs,
+  SMALL_PHANTOM,
   tre,
   type PhantomInputs,
 } from '../../preprocess/import/exportPhantom.ts';
@@ -28,12 +28,7 @@ const dir = mkdtempSync(join(tmpdir(), 'atrium-inapp-import-'));
 let server: StaticServer, browser: Browser, page: Page, log: PageLog, inputs: PhantomInputs;
 
 beforeAll(async () => {
-  inputs = await exportPhantomInputs(join(dir, 'in'), {
-    mrPhases: 4,
-    usPhases: 3,
-    mrGrid: centeredGrid([85, 58, 50], [2.96, 2.96, 3], [5, 8, 10]),
-    usGrid: centeredGrid([80, 104, 72], [2.48, 2.52, 1.6], [5, 8, 10]),
-  });
+  inputs = await exportPhantomInputs(join(dir, 'in'), SMALL_PHANTOM);
   server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
   browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 900, height: 700 } });
@@ -177,13 +172,8 @@ describe('in-app import (browser build, Web Worker)', () => {
       expect(e.mean).toBeLessThan(2);
       expect(e.max).toBeLessThan(3.5);
     }
-    const d: number[] = [];
-    for (let k = 0; k < 4; k++) {
-      const truth = inputs.trueMasks(k);
-      for (const [s, ch] of ['laa', 'myo', 'rav'].entries())
-        d.push(dice(await study.loadChunk(ch, k), truth[s]!));
-    }
-    expect(Math.min(...d)).toBeGreaterThanOrEqual(0.85);
+    const d = await Promise.all([0, 1, 2, 3].map((k) => diceOfPhase(study, inputs, k)));
+    expect(Math.min(...d.flat())).toBeGreaterThanOrEqual(0.85);
     expect(log.errors).toEqual([]);
   }, 300_000);
 });

@@ -28,7 +28,7 @@ import {
   type ImportChoice,
 } from '../../app/main/commands.ts';
 import { writeNifti } from '../../preprocess/import/writeFormats.ts';
-import { exportPhantomInputs } from '../../preprocess/import/exportPhantom.ts';
+import { exportPhantomInputs, SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
 import { MAX_RECENT, openRecentStudies } from '../../app/main/recent.ts';
 import { openStore, type Store } from '../../app/main/store.ts';
 import { addComment, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
@@ -217,12 +217,7 @@ describe('menu commands', () => {
   });
 
   it('import runs on a worker thread; Cancel Import stops it mid-registration, leaving nothing', async () => {
-    const inputs = await exportPhantomInputs(join(dir, 'cancel-in'), {
-      mrPhases: 4,
-      usPhases: 3,
-      mrGrid: centeredGrid([85, 58, 50], [2.96, 2.96, 3], [5, 8, 10]),
-      usGrid: centeredGrid([80, 104, 72], [2.48, 2.52, 1.6], [5, 8, 10]),
-    });
+    const inputs = await exportPhantomInputs(join(dir, 'cancel-in'), SMALL_PHANTOM);
     const out = join(dir, 'cancelled-import');
     const s = setup({
       importChoice: { mr: inputs.mr, us: inputs.us, labels: inputs.labels!, out },

@@ -11,12 +11,12 @@ import { join } from 'node:path';
 import { gzipSync } from 'node:zlib';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { identity } from '../../app/shared/math/mat4.ts';
-import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
 import { openStudy, verifyStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import {
-  dice,
+  diceOfPhase,
   exportPhantomInputs,
+  SMALL_PHANTOM,
   tre,
   type PhantomInputs,
 } from '../../preprocess/import/exportPhantom.ts';
@@ -27,6 +27,7 @@ import { writeMeta, writeNifti } from '../../preprocess/import/writeFormats.ts';
 import { ImportError, type Volume } from '../../preprocess/import/volume.ts';
 import { attached, inspectImage, readImageFile } from '../../preprocess/import/formats.ts';
 import { memoryFiles } from '../../preprocess/import/io.ts';
+import { median3 } from '../../preprocess/import/filters.ts';
 import { nodeFile } from '../../preprocess/import/nodeIo.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-import-'));
@@ -188,18 +189,31 @@ describe('readers refuse bad files with the file and the field', () => {
   });
 });
 
+describe('filters', () => {
+  it('the sliding-histogram median of 8-bit data equals the sorted-window median', () => {
+    let seed = 7;
+    const rnd = () => ((seed = (seed * 16807) % 2147483647) % 256) | 0;
+    for (const dims of [
+      [7, 6, 5],
+      [1, 4, 3],
+      [9, 1, 1],
+    ] as [number, number, number][]) {
+      const n = dims[0] * dims[1] * dims[2];
+      const v: Volume = { ...small(), dims, data: Float32Array.from({ length: n }, rnd) };
+      const fast = median3(v).data; // integers 0–255: the histogram path
+      const sorted = median3({ ...v, data: v.data.map((x) => x + 0.5) }).data; // the sort path
+      expect(Array.from(fast)).toEqual(Array.from(sorted, (x) => x - 0.5));
+    }
+  });
+});
+
 describe('the phantom through the importer', () => {
   let inputs: PhantomInputs;
   const out = join(dir, 'phantom-out');
   let report: Awaited<ReturnType<typeof runImport>>;
   const steps: string[] = [];
   beforeAll(async () => {
-    inputs = await exportPhantomInputs(join(dir, 'phantom-in'), {
-      mrPhases: 4,
-      usPhases: 3,
-      mrGrid: centeredGrid([85, 58, 50], [2.96, 2.96, 3], [5, 8, 10]),
-      usGrid: centeredGrid([80, 104, 72], [2.48, 2.52, 1.6], [5, 8, 10]),
-    });
+    inputs = await exportPhantomInputs(join(dir, 'phantom-in'), SMALL_PHANTOM);
     report = await runImport({
       mr: inputs.mr,
       us: inputs.us,
@@ -223,13 +237,8 @@ describe('the phantom through the importer', () => {
 
   it('propagates the end-diastolic labels to every phase with Dice ≥ 0.85', async () => {
     const study = await openStudy(dirSource(out));
-    const d: number[] = [];
-    for (let k = 0; k < 4; k++) {
-      const truth = inputs.trueMasks(k);
-      for (const [s, ch] of ['laa', 'myo', 'rav'].entries())
-        d.push(dice(await study.loadChunk(ch, k), truth[s]!));
-    }
-    expect(Math.min(...d)).toBeGreaterThanOrEqual(0.85);
+    const d = await Promise.all([0, 1, 2, 3].map((k) => diceOfPhase(study, inputs, k)));
+    expect(Math.min(...d.flat())).toBeGreaterThanOrEqual(0.85);
   });
 
   it('writes a valid package with the registration and progress through every step', async () => {

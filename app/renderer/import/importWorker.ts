@@ -6,7 +6,7 @@
  */
 import { isImageName, memoryFiles, type ImportFile } from '../../../preprocess/import/io.ts';
 import { importStudy } from '../../../preprocess/import/pipeline.ts';
-import { ImportError } from '../../../preprocess/import/volume.ts';
+import { failureOf } from '../../../preprocess/import/volume.ts';
 import type { StudySink } from '../../shared/study/io.ts';
 import { browserBackend } from './browserBackend.ts';
 import type { ImportRequest, NamedFile, WorkerMessage } from './protocol.ts';
@@ -70,12 +70,7 @@ scope.onmessage = (e) => {
         mrPhases: report.mrPhases,
       });
     } catch (err) {
-      const x = err as Error;
-      post(
-        x instanceof ImportError
-          ? { type: 'failed', step: x.step, file: x.file, problem: x.problem }
-          : { type: 'failed', step: 'import', file: null, problem: String(x?.message ?? x) },
-      );
+      post({ type: 'failed', ...failureOf(err) });
     }
   })();
 };

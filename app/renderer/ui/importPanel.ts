@@ -32,10 +32,10 @@ const named = (list: FileList | null): NamedFile[] =>
       file: f,
     }));
 
-export function formatEta(s: number | null): string {
-  if (s === null || !Number.isFinite(s)) return '';
-  if (s < 60) return `about ${Math.max(1, Math.round(s))} s left`;
-  return `about ${Math.floor(s / 60)} min ${Math.round(s % 60)} s left`;
+export function formatEta(seconds: number | null): string {
+  if (seconds === null || !Number.isFinite(seconds)) return '';
+  const s = Math.max(1, Math.round(seconds));
+  return s < 60 ? `about ${s} s left` : `about ${Math.floor(s / 60)} min ${s % 60} s left`;
 }
 
 export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void> }) {
