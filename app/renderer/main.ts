@@ -220,8 +220,11 @@ async function boot() {
   // The Study section exists before the study opens, so a study that fails can be replaced.
   const picker = createStudyPicker({ desktop: isDesktopHost() });
   $('panel').append(picker.root);
-  // In-app import in a Web Worker (Electron imports from File ▸ Import, in its main process).
-  if (!isDesktopHost()) $('panel').append(createImportPanel({ open: picker.open }).root);
+  // In-app import in a Web Worker (Electron imports from File ▸ Import, on a worker thread).
+  // Here from the start, so a study that fails to open can be replaced by an import; moved to
+  // the end of the panel once the study's own controls are there.
+  const importer = isDesktopHost() ? null : createImportPanel({ open: picker.open });
+  if (importer) $('panel').append(importer.root);
   setStatus('Loading study…');
   let study: Study;
   let picked: Awaited<ReturnType<typeof loadPicked>> = null;
@@ -844,6 +847,7 @@ async function boot() {
   });
   panel.prepend(collab.root);
   panel.append(collab.comments);
+  if (importer) panel.append(importer.root); // a rare action: last
   viewer.on('frame', () => collab.layout());
   viewer.controls.addEventListener('start', () => collab.cameraMovedByUser());
   let cameraTimer: ReturnType<typeof setTimeout> | undefined;

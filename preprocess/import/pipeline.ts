@@ -24,7 +24,7 @@ import {
   DEFAULT_BSPLINE,
   DEFAULT_RIGID,
   PER_PHASE_RIGID,
-  propagateLabels,
+  propagateMasks,
   registerRigid,
   RIGID_SETTINGS,
   type BsplineSetting,
@@ -286,19 +286,17 @@ async function importInto(
   const soft: Uint8Array[][] = []; // [phase][structure]
   if (labels)
     await phase('propagate segmentation', W.masks, async (p) => {
-      const toSoft = (l: Volume) =>
-        STRUCTURES.map((s) =>
-          quantize(
-            gaussian({ ...l, data: l.data.map((x) => (x === s.label ? 1 : 0)) }, MASK_SIGMA_MM),
-            0,
-            1,
-          ),
-        );
+      const toSoft = (m: Volume) => quantize(gaussian(m, MASK_SIGMA_MM), 0, 1);
+      const binary = STRUCTURES.map((s) => ({
+        ...labels,
+        data: labels.data.map((x) => (x === s.label ? 1 : 0)),
+      }));
       for (let k = 0; k < mr.length; k++) {
-        if (k === ed) soft[k] = toSoft(labels);
+        if (k === ed) soft[k] = binary.map(toSoft);
         else {
           const bs = opt.bspline ?? DEFAULT_BSPLINE;
-          soft[k] = toSoft((await propagateLabels(itk, mrQ[ed]!, mrQ[k]!, labels, bs)).labels);
+          const r = await propagateMasks(itk, mrQ[ed]!, mrQ[k]!, labels, STRUCTURES.length, bs);
+          soft[k] = r.masks.map(toSoft);
         }
         p((k + 1) / mr.length);
       }

@@ -10,6 +10,7 @@
  */
 import { invertAffine, multiply, transformPoint } from '../../app/shared/math/mat4.ts';
 import { stats } from './filters.ts';
+import { bsplineTransform, resampleThrough } from './bspline.ts';
 import type { ItkBackend, ParameterMap } from './io.ts';
 import { ImportError, toItk, type Volume } from './volume.ts';
 
@@ -258,16 +259,17 @@ export async function registerRigid(
 
 /**
  * B-spline registration of the end-diastolic MR (moving) to phase k (fixed), then the
- * end-diastolic label map resampled onto phase k through it — one transformix call, nearest
- * neighbour, so labels stay labels (the soft masks are made from them afterwards).
+ * end-diastolic label map carried onto phase k through it: each structure's mask linearly
+ * interpolated (bspline.ts evaluates elastix's transform, all structures in one pass).
  */
-export async function propagateLabels(
+export async function propagateMasks(
   itk: ItkBackend,
   edMr: Volume,
   phaseMr: Volume,
   labels: Volume,
+  structures: number,
   setting: BsplineSetting = DEFAULT_BSPLINE,
-): Promise<{ labels: Volume; seconds: number }> {
+): Promise<{ masks: Volume[]; seconds: number }> {
   const step = 'propagate segmentation';
   checkRegistrable(step, null, phaseMr, 'the MR phase', setting.resolutions);
   const pm = await parameterMap(itk, 'bspline', setting.resolutions, setting.gridMm);
@@ -281,26 +283,10 @@ export async function propagateLabels(
     WriteResultImage: ['false'],
   });
   const t0 = performance.now();
-  const tp = structuredClone(await runElastix(itk, step, null, pm, phaseMr, edMr));
-  for (const m of tp) {
-    m.ResampleInterpolator = ['FinalNearestNeighborInterpolator'];
-    m.DefaultPixelValue = ['0'];
-  }
-  const params = tp.flatMap((m) => (m.TransformParameters ?? []).map(Number));
-  if (params.some((x) => !Number.isFinite(x)))
-    throw new ImportError(step, null, 'B-spline registration returned non-finite coefficients');
-  let w;
-  try {
-    w = await itk.transformix(toItk(labels), tp);
-  } catch (e) {
-    throw new ImportError(
-      step,
-      null,
-      `transformix failed: ${String((e as Error).message ?? e).slice(0, 200)}`,
-    );
-  }
-  const data = Float32Array.from(w.data as Float32Array, Math.round);
-  if (data.length !== labels.data.length)
-    throw new ImportError(step, null, 'transformix returned a different grid');
-  return { labels: { ...phaseMr, data }, seconds: (performance.now() - t0) / 1000 };
+  const tp = await runElastix(itk, step, null, pm, phaseMr, edMr);
+  const masks = resampleThrough(bsplineTransform(tp), labels, phaseMr, structures).map((data) => ({
+    ...phaseMr,
+    data,
+  }));
+  return { masks, seconds: (performance.now() - t0) / 1000 };
 }

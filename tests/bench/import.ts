@@ -28,6 +28,11 @@ import {
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { environment, linePlot, table, writeReadmeSummary } from './benchSupport.ts';
+import { execFileSync } from 'node:child_process';
+import { SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
+import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
+import { startStaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp } from '../support/browser.ts';
 
 const log = (s: string) => process.stderr.write(`${s}\n`);
 const inDir = '.cache/bench-import-in';
@@ -112,6 +117,48 @@ for (let k = 0; k < mr.length; k++) {
 const all = perPhase.flatMap((p) => [p.laa, p.myo, p.rav]);
 const importTre = report.usToMr.map((m) => tre(m, inputs.truth).mean);
 
+// ---- the same import where it runs: Node, and Chromium's Web Worker (the browser build) ----
+log("small phantom: Node versus the browser build's import worker…");
+const smallIn = '.cache/bench-import-small';
+rmSync(smallIn, { recursive: true, force: true });
+const small = await exportPhantomInputs(smallIn, SMALL_PHANTOM);
+const smallOpts = { mr: small.mr, us: small.us, usTimes: small.usTimes, labels: small.labels };
+const n0 = performance.now();
+await runImport({ ...smallOpts, out: `${smallIn}-out`, heartRateBpm: small.heartRateBpm });
+const nodeSeconds = (performance.now() - n0) / 1000;
+execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn']);
+const server = await startStaticServer({ webRoot: 'dist/web', studyDir: await ensureDemoStudy() });
+const browser = await launchChromium();
+const chromiumVersion = browser.version();
+let workerSeconds: number;
+try {
+  const page = await browser.newPage();
+  await page.goto(`${server.url}?dpr=1`);
+  if (!(await waitForApp(page)).ready) throw new Error('the app did not start');
+  await page.getByLabel('MR image files').setInputFiles(small.mr);
+  await page.getByLabel('Ultrasound files').setInputFiles(small.us);
+  await page.getByLabel('End-diastolic labels').setInputFiles([small.labels]);
+  const w0 = performance.now();
+  await page.getByRole('button', { name: 'Import', exact: true }).click();
+  // The panel says how long the worker took, just before the page opens the package.
+  const said = await page.waitForFunction(
+    () =>
+      /Imported in (\d+(\.\d+)?) s/.exec(
+        document.querySelector('.import-status')?.textContent ?? '',
+      )?.[1],
+    null,
+    { timeout: 600_000, polling: 50 },
+  );
+  workerSeconds = Number(await said.jsonValue());
+  log(
+    `worker ${workerSeconds} s (${((performance.now() - w0) / 1000).toFixed(1)} s to the message)`,
+  );
+} finally {
+  await browser.close();
+  await server.close();
+}
+const where = { nodeSeconds, workerSeconds, phantom: SMALL_PHANTOM };
+
 const result = {
   registration,
   defaultSetting: DEFAULT_RIGID,
@@ -130,9 +177,9 @@ const result = {
     maxTreMmOverUsPhases: Math.max(...importTre),
   },
   phantom: { mr: mr[0]!.dims, mrPhases: mr.length, us: us[0]!.dims, usPhases: us.length },
+  whereItRuns: where,
   environment: {
-    ...environment('n/a', 'n/a (CPU: elastix compiled to WebAssembly, Node)'),
-    browser: undefined,
+    ...environment(chromiumVersion, 'n/a (CPU: elastix compiled to WebAssembly)'),
     elastix: '@itk-wasm/elastix 1.0.1',
   },
 };
@@ -194,6 +241,18 @@ const md = [
     ],
   ),
   '',
+  '## Where it runs',
+  '',
+  `The same pipeline on the small phantom (MR ${SMALL_PHANTOM.mrGrid!.dims.join('×')} × ${SMALL_PHANTOM.mrPhases}, ultrasound ${SMALL_PHANTOM.usGrid!.dims.join('×')} × ${SMALL_PHANTOM.usPhases}, with labels): in Node (\`npm run import\`, Electron's import thread) and in the browser build's Web Worker (${result.environment.browser}, itk-wasm's browser pipelines from our origin).`,
+  '',
+  table(
+    ['where', 'whole import (s)', 'relative'],
+    [
+      ['Node', nodeSeconds, 1],
+      ['Chromium Web Worker', workerSeconds, workerSeconds / nodeSeconds],
+    ],
+  ),
+  '',
   '![TRE versus time](import.svg)',
   '',
 ].join('\n');
@@ -222,7 +281,7 @@ writeReadmeSummary(
   [
     '<!-- bench:import (written by npm run bench:import) -->',
     '',
-    `Measured by \`npm run bench:import\` on ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix} (WebAssembly). Default setting: TRE ${def.meanTreMm.toFixed(2)} mm mean in ${def.secondsPerPhase.toFixed(2)} s per phase; Dice min ${result.diceMin.toFixed(3)}, mean ${result.diceMean.toFixed(3)}; whole import ${importSeconds.toFixed(0)} s. Details: [docs/bench/import.md](docs/bench/import.md).`,
+    `Measured by \`npm run bench:import\` on ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix} (WebAssembly). Default setting: TRE ${def.meanTreMm.toFixed(2)} mm mean in ${def.secondsPerPhase.toFixed(2)} s per phase; Dice min ${result.diceMin.toFixed(3)}, mean ${result.diceMean.toFixed(3)}; whole import ${importSeconds.toFixed(0)} s. The same import of a small phantom took ${nodeSeconds.toFixed(1)} s in Node and ${workerSeconds.toFixed(1)} s in the browser build's Web Worker. Details: [docs/bench/import.md](docs/bench/import.md).`,
     '',
     regTable,
     '',

@@ -28,6 +28,9 @@ import { ImportError, type Volume } from '../../preprocess/import/volume.ts';
 import { attached, inspectImage, readImageFile } from '../../preprocess/import/formats.ts';
 import { memoryFiles } from '../../preprocess/import/io.ts';
 import { median3 } from '../../preprocess/import/filters.ts';
+import { bsplineTransform, resampleThrough } from '../../preprocess/import/bspline.ts';
+import { multiply } from '../../app/shared/math/mat4.ts';
+import { toItk } from '../../preprocess/import/volume.ts';
 import { nodeFile } from '../../preprocess/import/nodeIo.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-import-'));
@@ -239,6 +242,54 @@ describe('the phantom through the importer', () => {
     const study = await openStudy(dirSource(out));
     const d = await Promise.all([0, 1, 2, 3].map((k) => diceOfPhase(study, inputs, k)));
     expect(Math.min(...d.flat())).toBeGreaterThanOrEqual(0.85);
+  });
+
+  it('our B-spline evaluation resamples as transformix does (oblique grid), all labels in one pass', async () => {
+    const mr = await readImagePath(inputs.mr[0]!);
+    const [a, b] = [0.4, 0.25];
+    const [ca, sa, cb, sb] = [Math.cos(a), Math.sin(a), Math.cos(b), Math.sin(b)];
+    const R = multiply(
+      [1, 0, 0, 0, 0, ca, -sa, 0, 0, sa, ca, 0, 0, 0, 0, 1],
+      [cb, 0, sb, 0, 0, 1, 0, 0, -sb, 0, cb, 0, 0, 0, 0, 1],
+    );
+    const oblique = (v: Volume): Volume => ({ ...v, voxelToWorld: multiply(R, v.voxelToWorld) });
+    const [fixed, moving] = [oblique(mr[2]!), oblique(mr[0]!)];
+    const pm = await nodeBackend.defaultParameterMap('bspline', {
+      numberOfResolutions: 2,
+      finalGridSpacing: 12,
+    });
+    Object.assign(pm, {
+      MaximumNumberOfIterations: ['100'],
+      ASGDParameterEstimationMethod: ['DisplacementDistribution'],
+      WriteResultImage: ['false'],
+    });
+    const tp = structuredClone(await nodeBackend.elastix([pm], toItk(fixed), toItk(moving)));
+    for (const m of tp) {
+      m.ResampleInterpolator = ['FinalLinearInterpolator'];
+      m.DefaultPixelValue = ['0'];
+    }
+    const coef = tp[0]!.TransformParameters!.map((x) => Math.abs(Number(x)));
+    expect(Math.max(...coef)).toBeGreaterThan(2); // a real deformation, not the identity
+    const ref = (await nodeBackend.transformix(toItk(moving), tp)).data as Float32Array;
+    const t = bsplineTransform(tp);
+    const ours = resampleThrough(t, moving, fixed)[0]!;
+    let worst = 0;
+    for (let i = 0; i < ref.length; i++) worst = Math.max(worst, Math.abs(ref[i]! - ours[i]!));
+    expect(worst).toBeLessThan(1e-3); // intensities 0–255
+    // Labels 1–3 in one pass equal each binary mask resampled alone.
+    const labels = { ...moving, data: (await readImagePath(inputs.labels!))[0]!.data };
+    const joint = resampleThrough(t, labels, fixed, 3);
+    for (const s of [1, 2, 3]) {
+      const alone = resampleThrough(
+        t,
+        { ...labels, data: labels.data.map((x) => +(x === s)) },
+        fixed,
+      )[0]!;
+      let d = 0;
+      for (let i = 0; i < alone.length; i++)
+        d = Math.max(d, Math.abs(alone[i]! - joint[s - 1]![i]!));
+      expect(d).toBeLessThan(1e-6);
+    }
   });
 
   it('writes a valid package with the registration and progress through every step', async () => {
