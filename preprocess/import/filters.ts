@@ -49,7 +49,7 @@ export function quantize(v: Volume, lo: number, hi: number): Uint8Array {
 /**
  * Median over the 3×3×3 neighbourhood (clipped at the borders; the upper median where fewer
  * than 27 voxels remain). 8-bit data (the windowed ultrasound) take a sliding histogram along
- * each row (Huang's method: 9 values in, 9 out per step, the median read from 256 bins); any
+ * each row (Huang's method: 9 values in and 9 out per step, the median moved from the last); any
  * other data sort each window.
  */
 export function median3(v: Volume): Volume {
@@ -70,9 +70,16 @@ function median3Histogram(v: Volume): Volume {
         for (let yy = Math.max(0, y - 1); yy <= Math.min(Y - 1, y + 1); yy++)
           rows.push((zz * Y + yy) * X);
       hist.fill(0);
-      let n = 0;
+      // The window's count, and Huang's running median: `med` with `lt` values below it.
+      let n = 0,
+        med = 0,
+        lt = 0;
       const column = (xx: number, s: number) => {
-        for (const r of rows) hist[d[r + xx]!]! += s;
+        for (const r of rows) {
+          const v = d[r + xx]!;
+          hist[v]! += s;
+          if (v < med) lt += s;
+        }
         n += s * rows.length;
       };
       column(0, 1);
@@ -80,10 +87,11 @@ function median3Histogram(v: Volume): Volume {
       for (let x = 0; x < X; x++) {
         if (x >= 1 && x + 1 < X) column(x + 1, 1);
         if (x >= 2) column(x - 2, -1);
+        // The median is the smallest value with more than k = ⌊n/2⌋ values at or below it.
         const k = n >> 1;
-        let b = 0;
-        for (let c = hist[0]!; c <= k; c += hist[++b]!);
-        out[(z * Y + y) * X + x] = b;
+        while (lt > k) lt -= hist[--med]!;
+        while (lt + hist[med]! <= k) lt += hist[med++]!;
+        out[(z * Y + y) * X + x] = med;
       }
     }
   return { ...v, data: out };

@@ -200,9 +200,12 @@ describe('filters', () => {
       [7, 6, 5],
       [1, 4, 3],
       [9, 1, 1],
+      [23, 17, 11],
     ] as [number, number, number][]) {
       const n = dims[0] * dims[1] * dims[2];
-      const v: Volume = { ...small(), dims, data: Float32Array.from({ length: n }, rnd) };
+      // Runs of black (outside the cone) between speckle, so the median moves both ways.
+      const data = Float32Array.from({ length: n }, (_, i) => (i % 29 < 11 ? 0 : rnd()));
+      const v: Volume = { ...small(), dims, data };
       const fast = median3(v).data; // integers 0–255: the histogram path
       const sorted = median3({ ...v, data: v.data.map((x) => x + 0.5) }).data; // the sort path
       expect(Array.from(fast)).toEqual(Array.from(sorted, (x) => x - 0.5));

@@ -48,7 +48,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
     min: '20',
     max: '250',
     step: '1',
-    placeholder: 'from the files',
+    placeholder: 'optional',
   });
   const name = el('input', { type: 'text', value: 'Imported study', maxlength: '80' });
   const start = el('button', { type: 'button' }, 'Import');
@@ -65,7 +65,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
     el('label', {}, 'or MR: NIfTI / NRRD / MetaImage files', mrFiles),
     el('label', {}, 'Ultrasound volumes (optional)', usFiles),
     el('label', {}, 'End-diastolic labels (optional: 1 LA+Ao, 2 LV myo, 3 RA+RV)', labelFiles),
-    el('label', {}, 'Heart rate (bpm)', bpm),
+    el('label', {}, 'Heart rate of the import (bpm; else from the files)', bpm),
     el('label', {}, 'Study name', name),
     start,
     cancel,
