@@ -118,6 +118,19 @@ describe('in-app import (browser build, Web Worker)', () => {
     expect(page.url()).not.toContain('local');
     expect(await importButton().isEnabled()).toBe(true);
     expect(await storedPackage()).toBeNull();
+    // Phase times that do not fit the volumes: the importer's own message, at its step.
+    await pick({ mr: inputs.mr, us: inputs.us });
+    await page.getByLabel('Ultrasound phase times').fill('0, 0.5');
+    await importButton().click();
+    await expect
+      .poll(() => problem().textContent(), { timeout: 60_000 })
+      .toBe('Import failed at “read ultrasound”: 2 phase times for 3 volumes');
+    await page.getByLabel('Ultrasound phase times').fill('0, 1.5, 0.7');
+    await importButton().click();
+    expect(await problem().textContent()).toBe(
+      'Ultrasound phase times: numbers in [0, 1), comma-separated',
+    );
+    await page.getByLabel('Ultrasound phase times').fill('');
   });
 
   it('shows the step and progress, and Cancel stops it with nothing stored', async () => {
@@ -138,6 +151,7 @@ describe('in-app import (browser build, Web Worker)', () => {
   it('imports the phantom in the worker, stores and opens the package; TRE and Dice on target', async () => {
     await pick({ mr: inputs.mr, us: inputs.us, labels: [inputs.labels!] });
     await page.getByLabel('Study name').fill('Phantom import');
+    await page.getByLabel('Ultrasound phase times').fill(inputs.usTimes.join(', '));
     const steps = new Set<string>();
     const watch = setInterval(() => {
       void status()
@@ -167,6 +181,7 @@ describe('in-app import (browser build, Web Worker)', () => {
     const m = study.manifest;
     expect(m.channels.map((c) => c.id)).toEqual(['mr', 'laa', 'myo', 'rav', 'us']);
     expect(m.registration?.usToMr).toHaveLength(3);
+    expect(m.modalities.us!.phaseTimes).toEqual(inputs.usTimes); // the field's times, kept
     for (const t of m.registration!.usToMr) {
       const e = tre(t.flat(), inputs.truth);
       expect(e.mean).toBeLessThan(2);

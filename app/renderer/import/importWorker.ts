@@ -56,6 +56,8 @@ scope.onmessage = (e) => {
           ...(r.us.length ? { us: volumes(r.us) } : {}),
           ...(r.labels.length ? { labels: volumes(r.labels)[0]! } : {}),
           ...(r.heartRateBpm ? { heartRateBpm: r.heartRateBpm } : {}),
+          ...(r.usTimes ? { usTimes: r.usTimes } : {}),
+          ...(r.edPhase !== undefined ? { edPhase: r.edPhase } : {}),
           label: r.label,
           onProgress: (p) => post({ type: 'progress', ...p }),
         },

@@ -18,6 +18,10 @@ export interface ImportRequest {
   us: NamedFile[];
   labels: NamedFile[];
   heartRateBpm?: number;
+  /** Ultrasound phase times (fractions of R-R); evenly spaced if absent. */
+  usTimes?: number[];
+  /** The end-diastolic MR phase (index; 0 if absent). */
+  edPhase?: number;
   label: string;
 }
 

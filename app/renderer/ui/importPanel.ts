@@ -50,6 +50,8 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
     step: '1',
     placeholder: 'optional',
   });
+  const usTimes = el('input', { type: 'text', placeholder: 'evenly spaced, e.g. 0, 0.07, 0.14' });
+  const edPhase = el('input', { type: 'number', min: '0', max: '255', step: '1', value: '0' });
   const name = el('input', { type: 'text', value: 'Imported study', maxlength: '80' });
   const start = el('button', { type: 'button' }, 'Import');
   const cancel = el('button', { type: 'button' }, 'Cancel import');
@@ -65,6 +67,8 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
     el('label', {}, 'or MR: NIfTI / NRRD / MetaImage files', mrFiles),
     el('label', {}, 'Ultrasound volumes (optional)', usFiles),
     el('label', {}, 'End-diastolic labels (optional: 1 LA+Ao, 2 LV myo, 3 RA+RV)', labelFiles),
+    el('label', {}, 'Ultrasound phase times (fractions of R-R, comma-separated)', usTimes),
+    el('label', {}, 'End-diastolic MR phase (index)', edPhase),
     el('label', {}, 'Heart rate of the import (bpm; else from the files)', bpm),
     el('label', {}, 'Study name', name),
     start,
@@ -82,7 +86,8 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
     start.disabled = busy;
     cancel.hidden = !busy;
     bar.hidden = !busy;
-    for (const i of [mrFolder, mrFiles, usFiles, labelFiles, bpm, name]) i.disabled = busy;
+    for (const i of [mrFolder, mrFiles, usFiles, labelFiles, usTimes, edPhase, bpm, name])
+      i.disabled = busy;
   };
   const refuse = (message: string) => {
     problem.hidden = false;
@@ -104,6 +109,14 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
       return refuse('Pick one label map (and its data file, for .mhd/.nhdr)');
     const hr = bpm.value ? Number(bpm.value) : undefined;
     if (hr !== undefined && !(hr >= 20 && hr <= 250)) return refuse('Heart rate: 20 to 250 bpm');
+    const times = usTimes.value.trim()
+      ? usTimes.value.split(',').map((t) => Number(t.trim()))
+      : undefined;
+    // The count against the volumes (a 4D file holds several) is the importer's to check.
+    if (times?.some((t) => !(t >= 0 && t < 1)))
+      return refuse('Ultrasound phase times: numbers in [0, 1), comma-separated');
+    const ed = Number(edPhase.value || 0);
+    if (!Number.isInteger(ed) || ed < 0) return refuse('End-diastolic MR phase: an index from 0');
     const folder = dicom
       ? (mrFolder.files![0]!.webkitRelativePath.split('/')[0] ?? 'DICOM')
       : undefined;
@@ -117,6 +130,8 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
         us,
         labels,
         ...(hr ? { heartRateBpm: hr } : {}),
+        ...(times ? { usTimes: times } : {}),
+        edPhase: ed,
         label: name.value.trim().slice(0, 80) || 'Imported study',
       },
       (p) => {
