@@ -38,7 +38,7 @@ export function formatEta(seconds: number | null): string {
   return s < 60 ? `about ${s} s left` : `about ${Math.floor(s / 60)} min ${s % 60} s left`;
 }
 
-export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void> }) {
+export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<boolean> }) {
   const mrFolder = fileInput('MR DICOM folder', { folder: true });
   const mrFiles = fileInput('MR image files', { multiple: true });
   const usFiles = fileInput('Ultrasound files', { multiple: true });
@@ -144,7 +144,8 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<void
       async (pkg) => {
         running = null;
         status.textContent = `Imported in ${pkg.seconds.toFixed(0)} s; opening…`;
-        await opts.open(pkg);
+        if (!(await opts.open(pkg)))
+          status.textContent = 'Imported, but the package could not be opened (see Study above).';
         idle(false);
       },
       (e: Error) => {

@@ -44,14 +44,17 @@ export function createStudyPicker(opts: { desktop: boolean }) {
     problem.hidden = false;
     problem.textContent = message;
   };
-  async function open(picked: PickedStudy) {
+  /** True once the page is on its way to the study; false (and why, shown) if it cannot be. */
+  async function open(picked: PickedStudy): Promise<boolean> {
     problem.hidden = true;
     try {
       await openStudy(filesSource(picked)); // the manifest is valid: chunks are checked as they load
       await savePicked(picked);
       go(LOCAL_STUDY);
+      return true;
     } catch (e) {
       refuse(`Cannot open ${picked.label}: ${(e as Error).message}`);
+      return false;
     }
   }
   input.addEventListener('change', () => {
