@@ -7,6 +7,7 @@ import { basename } from 'node:path';
 import { dirSink } from '../studyFs.ts';
 import { folderFiles, isDirectory, nodeBackend, nodeFile } from './nodeIo.ts';
 import { readImageFile } from './formats.ts';
+import type { ItkBackend } from './io.ts';
 import { importStudy, type ImportInput, type ImportReport } from './pipeline.ts';
 
 export interface ImportOptions extends Omit<ImportInput, 'mr' | 'mrDicomFolder' | 'us' | 'labels'> {
@@ -17,7 +18,11 @@ export interface ImportOptions extends Omit<ImportInput, 'mr' | 'mrDicomFolder' 
   out: string;
 }
 
-export async function runImport(opt: ImportOptions): Promise<ImportReport> {
+/** `itk`: where elastix and the readers run (the benchmark's side-by-side swaps in native elastix). */
+export async function runImport(
+  opt: ImportOptions,
+  itk: ItkBackend = nodeBackend,
+): Promise<ImportReport> {
   const { mr, us, labels, out, ...rest } = opt;
   const dicom = mr.length === 1 && isDirectory(mr[0]!);
   const input: ImportInput = {
@@ -27,7 +32,7 @@ export async function runImport(opt: ImportOptions): Promise<ImportReport> {
     ...(us?.length ? { us: await Promise.all(us.map(nodeFile)) } : {}),
     ...(labels ? { labels: await nodeFile(labels) } : {}),
   };
-  return importStudy(input, dirSink(out), nodeBackend);
+  return importStudy(input, dirSink(out), itk);
 }
 
 /** One image file by path, through the same checks as the importer. */

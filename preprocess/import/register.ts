@@ -21,6 +21,11 @@ export interface RigidSetting {
   /** Spatial samples per iteration (the sampling of the fixed image). */
   samples: number;
   bins: number;
+  /**
+   * elastix's image pyramid: 'smoothing' (Gaussian at full size, the default) or 'recursive'
+   * (smoothed and downsampled: cheaper to build, coarser levels sample fewer voxels).
+   */
+  pyramid?: 'smoothing' | 'recursive';
 }
 
 /** The rows of the accuracy-versus-time table (npm run bench:import); 'default' is the importer's. */
@@ -31,6 +36,22 @@ export const RIGID_SETTINGS: readonly RigidSetting[] = [
   { name: 'bins-64', resolutions: 2, iterations: 100, samples: 1000, bins: 64 },
   { name: 'samples-4000', resolutions: 2, iterations: 100, samples: 4000, bins: 24 },
   { name: 'balanced', resolutions: 3, iterations: 200, samples: 2000, bins: 32 },
+  {
+    name: 'recursive',
+    resolutions: 2,
+    iterations: 100,
+    samples: 1000,
+    bins: 24,
+    pyramid: 'recursive',
+  },
+  {
+    name: 'balanced-recursive',
+    resolutions: 3,
+    iterations: 200,
+    samples: 2000,
+    bins: 32,
+    pyramid: 'recursive',
+  },
   { name: 'fine', resolutions: 3, iterations: 400, samples: 5000, bins: 32 },
 ];
 export const DEFAULT_RIGID = 'default';
@@ -225,6 +246,10 @@ export async function registerRigid(
     ResampleInterpolator: ['FinalLinearInterpolator'],
     FinalBSplineInterpolationOrder: ['1'],
     AutomaticTransformInitialization: ['false'],
+    ...(setting.pyramid === 'recursive' && {
+      FixedImagePyramid: ['FixedRecursiveImagePyramid'],
+      MovingImagePyramid: ['MovingRecursiveImagePyramid'],
+    }),
   });
   const t0 = performance.now();
   const r = await runElastix(itk, step, file, pm, fixed, mr);

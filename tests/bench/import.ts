@@ -8,7 +8,7 @@
  * Writes docs/bench/import.{json,md,svg} and the README block.
  */
 import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
-import { identity } from '../../app/shared/math/mat4.ts';
+import { identity, transformPoint } from '../../app/shared/math/mat4.ts';
 import { diceOfPhase, exportPhantomInputs, tre } from '../../preprocess/import/exportPhantom.ts';
 import {
   median3,
@@ -19,16 +19,20 @@ import {
 import { US_THRESHOLD } from '../../preprocess/import/pipeline.ts';
 import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';
 import { nodeBackend } from '../../preprocess/import/nodeIo.ts';
+import type { ItkBackend } from '../../preprocess/import/io.ts';
 import {
   DEFAULT_BSPLINE,
   DEFAULT_RIGID,
   registerRigid,
   RIGID_SETTINGS,
+  type RigidSetting,
 } from '../../preprocess/import/register.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { environment, linePlot, table, writeReadmeSummary } from './benchSupport.ts';
 import { execFileSync } from 'node:child_process';
+import { cpus } from 'node:os';
+import { nativeBackend, nativeElastixVersion } from './nativeElastix.ts';
 import { SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
 import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
@@ -53,29 +57,41 @@ const as8 = (v: (typeof mr)[0], lo: number, hi: number) => ({
 const PHASES = [0, 5, 10];
 const nearest = (j: number) => Math.round(inputs.usTimes[j]! * mr.length) % mr.length;
 const prepared = PHASES.map((j) => thresholdAndCrop(median3(as8(us[j]!, ulo, uhi)), US_THRESHOLD)!);
-const registration: {
+interface RigidRow {
   setting: string;
   levels: number;
   iterations: number;
   samples: number;
   bins: number;
+  pyramid: string;
   meanTreMm: number;
   maxTreMm: number;
   secondsPerPhase: number;
-}[] = [];
-for (const s of RIGID_SETTINGS) {
+}
+const transformsOf = new Map<RigidRow, number[][]>();
+/** The largest distance between where two rows' transforms put the truth landmarks (mm). */
+function disagreement(a: RigidRow, b: RigidRow): number {
+  const ta = transformsOf.get(a)!,
+    tb = transformsOf.get(b)!;
+  let worst = 0;
+  ta.forEach((m, i) => {
+    for (const l of inputs.truth.landmarks) {
+      const p = transformPoint(m, l.usWorld),
+        q = transformPoint(tb[i]!, l.usWorld);
+      worst = Math.max(worst, Math.hypot(p[0] - q[0], p[1] - q[1], p[2] - q[2]));
+    }
+  });
+  return worst;
+}
+async function rigidRow(itk: ItkBackend, s: RigidSetting, label: string): Promise<RigidRow> {
   const errs: number[] = [],
     maxes: number[] = [],
-    secs: number[] = [];
+    secs: number[] = [],
+    transforms: number[][] = [];
   for (const [i, j] of PHASES.entries()) {
-    const r = await registerRigid(
-      nodeBackend,
-      prepared[i]!,
-      as8(mr[nearest(j)]!, mlo, mhi),
-      identity(),
-      s,
-    );
+    const r = await registerRigid(itk, prepared[i]!, as8(mr[nearest(j)]!, mlo, mhi), identity(), s);
     const e = tre(r.usToMr, inputs.truth);
+    transforms.push(r.usToMr);
     errs.push(e.mean);
     maxes.push(e.max);
     secs.push(r.seconds);
@@ -86,36 +102,73 @@ for (const s of RIGID_SETTINGS) {
     iterations: s.iterations,
     samples: s.samples,
     bins: s.bins,
+    pyramid: s.pyramid ?? 'smoothing',
     meanTreMm: errs.reduce((a, b) => a + b, 0) / errs.length,
     maxTreMm: Math.max(...maxes),
     secondsPerPhase: secs.reduce((a, b) => a + b, 0) / secs.length,
   };
-  registration.push(row);
+  transformsOf.set(row, transforms);
   log(
-    `${s.name}: TRE ${row.meanTreMm.toFixed(2)} mm (max ${row.maxTreMm.toFixed(2)}), ${row.secondsPerPhase.toFixed(2)} s per phase`,
+    `${label} ${s.name}: TRE ${row.meanTreMm.toFixed(2)} mm (max ${row.maxTreMm.toFixed(2)}), ${row.secondsPerPhase.toFixed(2)} s per phase`,
   );
+  return row;
 }
+const registration: RigidRow[] = [];
+for (const s of RIGID_SETTINGS) registration.push(await rigidRow(nodeBackend, s, 'wasm'));
+
+// ---- side by side: the native elastix program (Debian's package) with the same maps ----
+const nativeVersion = nativeElastixVersion();
+const threads = cpus().length;
+const nativeRows: RigidRow[] = [];
+let nativeOneThread: RigidRow | null = null;
+if (nativeVersion) {
+  const native = nativeBackend(nodeBackend, threads);
+  for (const s of RIGID_SETTINGS) nativeRows.push(await rigidRow(native, s, 'native'));
+  const def = RIGID_SETTINGS.find((s) => s.name === DEFAULT_RIGID)!;
+  nativeOneThread = await rigidRow(nativeBackend(nodeBackend, 1), def, 'native, 1 thread,');
+} else log('native elastix not installed (apt-get install elastix): no side-by-side');
 
 // ---- the whole import with the default setting: Dice of the propagated masks ----
-log('full import (default settings)…');
-const t0 = performance.now();
-const report = await runImport({
-  mr: inputs.mr,
-  us: inputs.us,
-  usTimes: inputs.usTimes,
-  labels: inputs.labels,
-  out: outDir,
-  heartRateBpm: inputs.heartRateBpm,
-});
-const importSeconds = (performance.now() - t0) / 1000;
-const study = await openStudy(dirSource(outDir));
-const perPhase: { phase: number; laa: number; myo: number; rav: number }[] = [];
-for (let k = 0; k < mr.length; k++) {
-  const d = await diceOfPhase(study, inputs, k);
-  perPhase.push({ phase: k, laa: d[0]!, myo: d[1]!, rav: d[2]! });
+async function wholeImport(itk: ItkBackend, out: string, label: string) {
+  log(`full import (default settings), ${label}…`);
+  const t0 = performance.now();
+  const report = await runImport(
+    {
+      mr: inputs.mr,
+      us: inputs.us,
+      usTimes: inputs.usTimes,
+      labels: inputs.labels,
+      out,
+      heartRateBpm: inputs.heartRateBpm,
+    },
+    itk,
+  );
+  const seconds = (performance.now() - t0) / 1000;
+  const study = await openStudy(dirSource(out));
+  const perPhase: { phase: number; laa: number; myo: number; rav: number }[] = [];
+  for (let k = 0; k < mr.length; k++) {
+    const d = await diceOfPhase(study, inputs, k);
+    perPhase.push({ phase: k, laa: d[0]!, myo: d[1]!, rav: d[2]! });
+  }
+  const all = perPhase.flatMap((p) => [p.laa, p.myo, p.rav]);
+  const importTre = report.usToMr.map((m) => tre(m, inputs.truth).mean);
+  return {
+    seconds,
+    report,
+    perPhase,
+    diceMin: Math.min(...all),
+    diceMean: all.reduce((a, b) => a + b, 0) / all.length,
+    propagationSecondsPerPhase: report.seconds['propagate segmentation']! / (mr.length - 1),
+    meanTre: importTre.reduce((a, b) => a + b, 0) / importTre.length,
+    maxTre: Math.max(...importTre),
+  };
 }
-const all = perPhase.flatMap((p) => [p.laa, p.myo, p.rav]);
-const importTre = report.usToMr.map((m) => tre(m, inputs.truth).mean);
+const whole = await wholeImport(nodeBackend, outDir, 'wasm');
+const { report, perPhase } = whole;
+const importSeconds = whole.seconds;
+const wholeNative = nativeVersion
+  ? await wholeImport(nativeBackend(nodeBackend, threads), `${outDir}-native`, 'native')
+  : null;
 
 // ---- the same import where it runs: Node, and Chromium's Web Worker (the browser build) ----
 log("small phantom: Node versus the browser build's import worker…");
@@ -138,21 +191,13 @@ try {
   await page.getByLabel('MR image files').setInputFiles(small.mr);
   await page.getByLabel('Ultrasound files').setInputFiles(small.us);
   await page.getByLabel('End-diastolic labels').setInputFiles([small.labels]);
+  // From the click to the page reloading onto the stored package: the worker's import and the
+  // package written to IndexedDB (the panel's own "Imported in … s" shows too briefly to read).
   const w0 = performance.now();
   await page.getByRole('button', { name: 'Import', exact: true }).click();
-  // The panel says how long the worker took, just before the page opens the package.
-  const said = await page.waitForFunction(
-    () =>
-      /Imported in (\d+(\.\d+)?) s/.exec(
-        document.querySelector('.import-status')?.textContent ?? '',
-      )?.[1],
-    null,
-    { timeout: 600_000, polling: 50 },
-  );
-  workerSeconds = Number(await said.jsonValue());
-  log(
-    `worker ${workerSeconds} s (${((performance.now() - w0) / 1000).toFixed(1)} s to the message)`,
-  );
+  await page.waitForURL(/study=local%3A/, { timeout: 600_000 });
+  workerSeconds = (performance.now() - w0) / 1000;
+  log(`worker ${workerSeconds.toFixed(1)} s`);
 } finally {
   await browser.close();
   await server.close();
@@ -162,20 +207,41 @@ const where = { nodeSeconds, workerSeconds, phantom: SMALL_PHANTOM };
 const result = {
   registration,
   defaultSetting: DEFAULT_RIGID,
-  diceMin: Math.min(...all),
-  diceMean: all.reduce((a, b) => a + b, 0) / all.length,
+  diceMin: whole.diceMin,
+  diceMean: whole.diceMean,
   dicePerPhase: perPhase,
   propagation: {
     setting: DEFAULT_BSPLINE,
-    secondsPerPhase: report.seconds['propagate segmentation']! / (mr.length - 1),
+    secondsPerPhase: whole.propagationSecondsPerPhase,
   },
   fullImport: {
     seconds: importSeconds,
     steps: report.seconds,
     rigidSecondsPerPhase: report.rigidSecondsPerPhase,
-    meanTreMmOverUsPhases: importTre.reduce((a, b) => a + b, 0) / importTre.length,
-    maxTreMmOverUsPhases: Math.max(...importTre),
+    meanTreMmOverUsPhases: whole.meanTre,
+    maxTreMmOverUsPhases: whole.maxTre,
   },
+  native: wholeNative
+    ? {
+        elastix: `${nativeVersion} (Debian package, native, ${threads} threads)`,
+        threads,
+        registration: nativeRows.map((r, i) => ({
+          ...r,
+          landmarkDisagreementMm: disagreement(registration[i]!, r),
+        })),
+        defaultOneThread: nativeOneThread,
+        fullImport: {
+          seconds: wholeNative.seconds,
+          steps: wholeNative.report.seconds,
+          rigidSecondsPerPhase: wholeNative.report.rigidSecondsPerPhase,
+          meanTreMmOverUsPhases: wholeNative.meanTre,
+          maxTreMmOverUsPhases: wholeNative.maxTre,
+          propagationSecondsPerPhase: wholeNative.propagationSecondsPerPhase,
+          diceMin: wholeNative.diceMin,
+          diceMean: wholeNative.diceMean,
+        },
+      }
+    : { skipped: 'the elastix program is not installed (apt-get install elastix)' },
   phantom: { mr: mr[0]!.dims, mrPhases: mr.length, us: us[0]!.dims, usPhases: us.length },
   whereItRuns: where,
   environment: {
@@ -192,6 +258,7 @@ const regTable = table(
     'iterations',
     'samples',
     'bins',
+    'pyramid',
     'TRE mean (mm)',
     'TRE max (mm)',
     's per phase',
@@ -202,12 +269,68 @@ const regTable = table(
     r.iterations,
     r.samples,
     r.bins,
+    r.pyramid,
     r.meanTreMm,
     r.maxTreMm,
     r.secondsPerPhase,
   ]),
 );
 const def = registration.find((r) => r.setting === DEFAULT_RIGID)!;
+function nativeSection(): string[] {
+  if (!wholeNative || !nativeOneThread)
+    return ['## Side by side: native elastix', '', `Not run: ${result.native.skipped}.`, ''];
+  const n = result.native as Exclude<typeof result.native, { skipped: string }>;
+  return [
+    '## Side by side: native elastix',
+    '',
+    `The same parameter maps given to the native elastix program (${n.elastix}; the importer's \`registerRigid\` and \`propagateMasks\` unchanged, behind the same backend interface: \`tests/bench/nativeElastix.ts\`). Its seconds include writing the two images as MetaImage, the parameter file and the process start. WebAssembly runs on one thread.`,
+    '',
+    table(
+      [
+        'setting',
+        'TRE mean wasm (mm)',
+        'TRE mean native (mm)',
+        's per phase wasm',
+        `s per phase native (${threads} threads)`,
+        'wasm / native time',
+        'wasm vs native, landmarks (mm, max)',
+      ],
+      registration.map((r, i) => [
+        r.setting,
+        r.meanTreMm,
+        nativeRows[i]!.meanTreMm,
+        r.secondsPerPhase,
+        nativeRows[i]!.secondsPerPhase,
+        r.secondsPerPhase / nativeRows[i]!.secondsPerPhase,
+        disagreement(r, nativeRows[i]!).toExponential(1),
+      ]),
+    ),
+    '',
+    `Native on one thread, setting ${DEFAULT_RIGID}: TRE ${nativeOneThread.meanTreMm.toFixed(2)} mm in ${nativeOneThread.secondsPerPhase.toFixed(2)} s per phase (WebAssembly ${def.secondsPerPhase.toFixed(2)} s).`,
+    '',
+    table(
+      ['whole import (default settings)', 'wasm', `native (${threads} threads)`],
+      [
+        ['TRE mean over the ultrasound phases (mm)', whole.meanTre, wholeNative.meanTre],
+        ['TRE max (mm)', whole.maxTre, wholeNative.maxTre],
+        [
+          'rigid, s per ultrasound phase',
+          report.rigidSecondsPerPhase,
+          wholeNative.report.rigidSecondsPerPhase,
+        ],
+        ['Dice min', whole.diceMin, wholeNative.diceMin],
+        ['Dice mean', whole.diceMean, wholeNative.diceMean],
+        [
+          'B-spline propagation, s per MR phase',
+          whole.propagationSecondsPerPhase,
+          wholeNative.propagationSecondsPerPhase,
+        ],
+        ['whole import (s)', whole.seconds, wholeNative.seconds],
+      ],
+    ),
+    '',
+  ];
+}
 const md = [
   '# Import benchmark',
   '',
@@ -249,10 +372,11 @@ const md = [
     ['where', 'whole import (s)', 'relative'],
     [
       ['Node', nodeSeconds, 1],
-      ['Chromium Web Worker', workerSeconds, workerSeconds / nodeSeconds],
+      ['Chromium Web Worker (click → package stored)', workerSeconds, workerSeconds / nodeSeconds],
     ],
   ),
   '',
+  ...nativeSection(),
   '![TRE versus time](import.svg)',
   '',
 ].join('\n');
@@ -265,23 +389,39 @@ writeFileSync(
     'TRE mean (mm)',
     [
       {
-        name: 'settings',
+        name: 'itk-wasm (WebAssembly)',
         color: '#2471a3',
         points: [...registration]
           .sort((a, b) => a.secondsPerPhase - b.secondsPerPhase)
           .map((r) => ({ x: r.secondsPerPhase, y: r.meanTreMm, label: r.setting })),
       },
+      ...(nativeRows.length
+        ? [
+            {
+              name: `native, ${threads} threads`,
+              color: '#c0392b',
+              points: [...nativeRows]
+                .sort((a, b) => a.secondsPerPhase - b.secondsPerPhase)
+                .map((r) => ({ x: r.secondsPerPhase, y: r.meanTreMm })),
+            },
+          ]
+        : []),
     ],
     { logX: true },
   ),
 );
 process.stdout.write(`${md}\n`);
+function nativeSummary(): string {
+  if (!wholeNative || !nativeRows.length) return '';
+  const nd = nativeRows.find((r) => r.setting === DEFAULT_RIGID)!;
+  return ` Side by side, native elastix (${nativeVersion}, ${threads} threads) with the same maps: default setting TRE ${nd.meanTreMm.toFixed(2)} mm in ${nd.secondsPerPhase.toFixed(2)} s per phase, whole import ${wholeNative.seconds.toFixed(0)} s, Dice min ${wholeNative.diceMin.toFixed(3)}.`;
+}
 writeReadmeSummary(
   'import',
   [
     '<!-- bench:import (written by npm run bench:import) -->',
     '',
-    `Measured by \`npm run bench:import\` on ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix} (WebAssembly). Default setting: TRE ${def.meanTreMm.toFixed(2)} mm mean in ${def.secondsPerPhase.toFixed(2)} s per phase; Dice min ${result.diceMin.toFixed(3)}, mean ${result.diceMean.toFixed(3)}; whole import ${importSeconds.toFixed(0)} s. The same import of a small phantom took ${nodeSeconds.toFixed(1)} s in Node and ${workerSeconds.toFixed(1)} s in the browser build's Web Worker. Details: [docs/bench/import.md](docs/bench/import.md).`,
+    `Measured by \`npm run bench:import\` on ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix} (WebAssembly). Default setting: TRE ${def.meanTreMm.toFixed(2)} mm mean in ${def.secondsPerPhase.toFixed(2)} s per phase; Dice min ${result.diceMin.toFixed(3)}, mean ${result.diceMean.toFixed(3)}; whole import ${importSeconds.toFixed(0)} s. The same import of a small phantom took ${nodeSeconds.toFixed(1)} s in Node and ${workerSeconds.toFixed(1)} s in the browser build's Web Worker.${nativeSummary()} Details: [docs/bench/import.md](docs/bench/import.md).`,
     '',
     regTable,
     '',
