@@ -74,6 +74,15 @@ export async function exportPhantomInputs(
   };
 }
 
+/** What the importer is given for the exported phantom (paths, phase times, heart rate). */
+export const importInputsOf = (i: PhantomInputs) => ({
+  mr: i.mr,
+  us: i.us,
+  usTimes: i.usTimes,
+  labels: i.labels,
+  heartRateBpm: i.heartRateBpm,
+});
+
 /** Target registration error of a US → MR transform over the truth's landmarks (mm). */
 export function tre(usToMr: readonly number[], truth: PhantomTruth): { mean: number; max: number } {
   const errs = truth.landmarks.map((l) => {

@@ -29,13 +29,17 @@ export interface Series {
   color: string;
 }
 
-/** A log-x line plot as standalone SVG (no dependencies). */
+/**
+ * A (log-x) line plot as standalone SVG (no dependencies). `scatter`: points only, each labelled
+ * point's label alternately above and below (settings, not a curve); `xTicks`: the ticks to
+ * draw (default: every point's x).
+ */
 export function linePlot(
   title: string,
   xLabel: string,
   yLabel: string,
   series: Series[],
-  opts: { logX?: boolean } = {},
+  opts: { logX?: boolean; scatter?: boolean; xTicks?: number[] } = {},
 ): string {
   const W = 640,
     H = 400,
@@ -67,7 +71,9 @@ export function linePlot(
       `<text x="${L - 6}" y="${py(y) + 4}" text-anchor="end">${y.toFixed(2)}</text><line x1="${L}" y1="${py(y)}" x2="${W - R}" y2="${py(y)}" stroke="#eee"/>`,
     );
   }
-  const ticks = [...new Set(all.map((p) => p.x))].sort((a, b) => a - b);
+  const ticks = (opts.xTicks ?? [...new Set(all.map((p) => p.x))])
+    .filter((t) => fx(t) >= x0 - 1e-9 && fx(t) <= x1 + 1e-9)
+    .sort((a, b) => a - b);
   for (const t of ticks)
     out.push(
       `<text x="${px(t)}" y="${H - B + 16}" text-anchor="middle">${t.toFixed(t < 10 ? 1 : 0)}</text>`,
@@ -78,13 +84,19 @@ export function linePlot(
   );
   series.forEach((s, k) => {
     const pts = [...s.points].sort((a, b) => a.x - b.x);
-    out.push(
-      `<polyline fill="none" stroke="${s.color}" stroke-width="2" points="${pts.map((p) => `${px(p.x)},${py(p.y)}`).join(' ')}"/>`,
-    );
-    for (const p of pts)
+    if (!opts.scatter)
       out.push(
-        `<circle cx="${px(p.x)}" cy="${py(p.y)}" r="3.5" fill="${s.color}"/>${p.label ? `<text x="${px(p.x) + 5}" y="${py(p.y) - 6}" fill="${s.color}">${p.label}</text>` : ''}`,
+        `<polyline fill="none" stroke="${s.color}" stroke-width="2" points="${pts.map((p) => `${px(p.x)},${py(p.y)}`).join(' ')}"/>`,
       );
+    pts.forEach((p, i) => {
+      const dy = opts.scatter && i % 2 ? 16 : -6;
+      // A label near the right edge ends at its point instead of running off the plot.
+      const end = px(p.x) > W - R - 80;
+      const label = `<text x="${px(p.x) + (end ? -5 : 5)}" y="${py(p.y) + dy}" fill="${s.color}"${end ? ' text-anchor="end"' : ''}>${p.label}</text>`;
+      out.push(
+        `<circle cx="${px(p.x)}" cy="${py(p.y)}" r="3.5" fill="${s.color}"/>${p.label ? label : ''}`,
+      );
+    });
     out.push(
       `<rect x="${W - R - 190}" y="${T + 4 + k * 18}" width="12" height="12" fill="${s.color}"/><text x="${W - R - 172}" y="${T + 14 + k * 18}">${s.name}</text>`,
     );

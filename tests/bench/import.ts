@@ -9,7 +9,12 @@
  */
 import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { identity, transformPoint } from '../../app/shared/math/mat4.ts';
-import { diceOfPhase, exportPhantomInputs, tre } from '../../preprocess/import/exportPhantom.ts';
+import {
+  diceOfPhase,
+  exportPhantomInputs,
+  importInputsOf,
+  tre,
+} from '../../preprocess/import/exportPhantom.ts';
 import {
   median3,
   percentiles,
@@ -29,7 +34,8 @@ import {
 } from '../../preprocess/import/register.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { environment, linePlot, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { importPlot } from './importPlot.ts';
 import { execFileSync } from 'node:child_process';
 import { cpus } from 'node:os';
 import { nativeBackend, nativeElastixVersion } from './nativeElastix.ts';
@@ -132,17 +138,7 @@ if (nativeVersion) {
 async function wholeImport(itk: ItkBackend, out: string, label: string) {
   log(`full import (default settings), ${label}…`);
   const t0 = performance.now();
-  const report = await runImport(
-    {
-      mr: inputs.mr,
-      us: inputs.us,
-      usTimes: inputs.usTimes,
-      labels: inputs.labels,
-      out,
-      heartRateBpm: inputs.heartRateBpm,
-    },
-    itk,
-  );
+  const report = await runImport({ ...importInputsOf(inputs), out }, itk);
   const seconds = (performance.now() - t0) / 1000;
   const study = await openStudy(dirSource(out));
   const perPhase: { phase: number; laa: number; myo: number; rav: number }[] = [];
@@ -175,9 +171,8 @@ log("small phantom: Node versus the browser build's import worker…");
 const smallIn = '.cache/bench-import-small';
 rmSync(smallIn, { recursive: true, force: true });
 const small = await exportPhantomInputs(smallIn, SMALL_PHANTOM);
-const smallOpts = { mr: small.mr, us: small.us, usTimes: small.usTimes, labels: small.labels };
 const n0 = performance.now();
-await runImport({ ...smallOpts, out: `${smallIn}-out`, heartRateBpm: small.heartRateBpm });
+await runImport({ ...importInputsOf(small), out: `${smallIn}-out` });
 const nodeSeconds = (performance.now() - n0) / 1000;
 execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn']);
 const server = await startStaticServer({ webRoot: 'dist/web', studyDir: await ensureDemoStudy() });
@@ -381,35 +376,7 @@ const md = [
   '',
 ].join('\n');
 writeFileSync('docs/bench/import.md', md);
-writeFileSync(
-  'docs/bench/import.svg',
-  linePlot(
-    'Rigid US → MR: accuracy versus time (phantom)',
-    's per phase (log)',
-    'TRE mean (mm)',
-    [
-      {
-        name: 'itk-wasm (WebAssembly)',
-        color: '#2471a3',
-        points: [...registration]
-          .sort((a, b) => a.secondsPerPhase - b.secondsPerPhase)
-          .map((r) => ({ x: r.secondsPerPhase, y: r.meanTreMm, label: r.setting })),
-      },
-      ...(nativeRows.length
-        ? [
-            {
-              name: `native, ${threads} threads`,
-              color: '#c0392b',
-              points: [...nativeRows]
-                .sort((a, b) => a.secondsPerPhase - b.secondsPerPhase)
-                .map((r) => ({ x: r.secondsPerPhase, y: r.meanTreMm })),
-            },
-          ]
-        : []),
-    ],
-    { logX: true },
-  ),
-);
+writeFileSync('docs/bench/import.svg', importPlot(registration, nativeRows, threads));
 process.stdout.write(`${md}\n`);
 function nativeSummary(): string {
   if (!wholeNative || !nativeRows.length) return '';

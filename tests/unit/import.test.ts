@@ -16,6 +16,7 @@ import { dirSource } from '../../preprocess/studyFs.ts';
 import {
   diceOfPhase,
   exportPhantomInputs,
+  importInputsOf,
   SMALL_PHANTOM,
   tre,
   type PhantomInputs,
@@ -221,12 +222,8 @@ describe('the phantom through the importer', () => {
   beforeAll(async () => {
     inputs = await exportPhantomInputs(join(dir, 'phantom-in'), SMALL_PHANTOM);
     report = await runImport({
-      mr: inputs.mr,
-      us: inputs.us,
-      usTimes: inputs.usTimes,
-      labels: inputs.labels,
+      ...importInputsOf(inputs),
       out,
-      heartRateBpm: inputs.heartRateBpm,
       onProgress: (p) => steps.at(-1) !== p.step && steps.push(p.step),
     });
   }, 240_000);
