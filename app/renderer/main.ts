@@ -18,7 +18,8 @@ import { checkbox, el, range, section, select } from './ui/dom.ts';
 import { createEcgStrip } from './ui/ecgStrip.ts';
 import { createOccluderPanel } from './ui/occluderPanel.ts';
 import { createCaliper } from './ui/caliper.ts';
-import { pickSurface, type ReferenceScene } from '../shared/render/cpuRaycast.ts';
+import { pickSurface } from '../shared/render/cpuRaycast.ts';
+import { referenceScene, snapshot } from './referenceView.ts';
 
 import type { V3 } from '../shared/occluder/sdf.ts';
 import { createLutEditor, type LutEditor } from './ui/lutEditor.ts';
@@ -32,7 +33,7 @@ import {
   type LutChoice,
   type LutPoint,
 } from '../shared/render/lut.ts';
-import { gridBounds, worldToTex } from '../shared/render/volumeGeometry.ts';
+import { gridBounds } from '../shared/render/volumeGeometry.ts';
 import {
   CHANNEL_IDS,
   defaultVolumeConfig,
@@ -945,48 +946,14 @@ async function boot() {
   });
   residency = res;
 
-  /** The CPU reference's view of what is on screen now (for picking and tests). */
-  function sceneNow(): ReferenceScene {
-    const gl = viewer.renderer.getContext();
-    const cam = viewer.camera;
-    cam.updateMatrixWorld();
-    const inv = new THREE.Matrix4()
-      .multiplyMatrices(cam.projectionMatrix, cam.matrixWorldInverse)
-      .invert()
-      .transpose();
-    const any = <T>(list: (T | undefined)[], k: number) =>
-      list[k] ?? list.find((x) => x !== undefined)!;
-    const scene: ReferenceScene = {
-      width: gl.drawingBufferWidth,
-      height: gl.drawingBufferHeight,
-      invViewProj: inv.elements.slice(),
-      cameraPosition: cam.position.toArray(),
-      worldToTex: worldToTex(res.mrGrid),
-      mrDims: res.mrGrid.dims,
-      mr0: any(res.mrData, probe.mr.k0),
-      mr1: any(res.mrData, probe.mr.k1),
-      phaseFrac: probe.mr.frac,
-      lut: lutRgba,
-      params: volumeMaterialParams(config, { hasUltrasound: hasUs }),
-      refStepMm: viewer.material.uniforms.uRefStepMm!.value as number,
-      background: (viewer.material.uniforms.uBackground!.value as THREE.Color).toArray() as [
-        number,
-        number,
-        number,
-      ],
-      pixelAngle: viewer.material.uniforms.uPixelAngle!.value as number,
-    };
-    if (probe.us && res.usGrid) {
-      Object.assign(scene, {
-        worldToUsTex: res.worldToUsTex(probe.us.k0),
-        usDims: res.usGrid.dims,
-        us0: any(res.usData, probe.us.k0),
-        us1: any(res.usData, probe.us.k1),
-        usFrac: probe.us.frac,
-      });
-    }
-    return scene;
-  }
+  /** What is on screen now, for the CPU reference (picking, tests). */
+  const shown = () => ({
+    mr: probe.mr,
+    us: probe.us,
+    lut: lutRgba,
+    params: volumeMaterialParams(config, { hasUltrasound: hasUs }),
+  });
+  const sceneNow = () => referenceScene(viewer, res, shown());
   probe.caliper = () => ({ points: caliper.points, diameterMm: caliper.diameterMm });
   probe.project = (p) => {
     viewer.camera.updateMatrixWorld();
@@ -994,38 +961,7 @@ async function boot() {
     const r = viewer.renderer.domElement.getBoundingClientRect();
     return [r.left + ((v.x + 1) / 2) * r.width, r.top + ((1 - v.y) / 2) * r.height];
   };
-  probe.snapshot = () => {
-    viewer.renderNow();
-    const gl = viewer.renderer.getContext();
-    const w = gl.drawingBufferWidth,
-      h = gl.drawingBufferHeight;
-    const pixels = new Uint8Array(w * h * 4);
-    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
-    const cam = viewer.camera;
-    const invViewProj = new THREE.Matrix4()
-      .multiplyMatrices(cam.projectionMatrix, cam.matrixWorldInverse)
-      .invert();
-    let bin = '';
-    for (let i = 0; i < pixels.length; i += 0x8000)
-      bin += String.fromCharCode(...pixels.subarray(i, i + 0x8000));
-    return {
-      width: w,
-      height: h,
-      pixelsBase64: btoa(bin),
-      invViewProj: invViewProj.clone().transpose().elements.slice(),
-      cameraPosition: cam.position.toArray(),
-      worldToTex: worldToTex(res.mrGrid),
-      worldToUsTex: probe.us ? res.worldToUsTex(probe.us.k0) : null,
-      params: volumeMaterialParams(config, { hasUltrasound: hasUs }),
-      refStepMm: viewer.material.uniforms.uRefStepMm!.value,
-      background: (viewer.material.uniforms.uBackground!.value as THREE.Color).toArray(),
-      lut: Array.from(lutRgba),
-      mr: probe.mr,
-      us: probe.us,
-      renderer: rendererInfo(gl),
-      pixelAngle: viewer.material.uniforms.uPixelAngle!.value as number,
-    };
-  };
+  probe.snapshot = () => snapshot(viewer, res, shown());
   /**
    * Tests and benches: document-scope fields go through the writers (as the UI's do), the rest
    * (step, quality, device tracing limits, instrumentation) is session-local.
@@ -1187,13 +1123,6 @@ function histogram(r: Residency, id: ChannelId): Uint32Array | null {
   const c = { mr: 0, laa: 1, myo: 2, rav: 3 }[id];
   for (let i = c; i < d.length; i += 4) h[d[i]!]!++;
   return h;
-}
-
-function rendererInfo(gl: WebGLRenderingContext | WebGL2RenderingContext): string {
-  const ext = gl.getExtension('WEBGL_debug_renderer_info');
-  return ext
-    ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL))
-    : String(gl.getParameter(gl.RENDERER));
 }
 
 boot().catch((e: unknown) => showError(`Unexpected error: ${(e as Error).message}`));
