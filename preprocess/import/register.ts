@@ -1,7 +1,7 @@
 /**
  * Registration with @itk-wasm/elastix: rigid Mattes mutual information of the ultrasound to the
  * MR (multi-resolution, adaptive stochastic gradient descent), and B-spline registration of the
- * end-diastolic MR phase to each other phase, whose transform carries the masks (transformix).
+ * end-diastolic MR phase to each other phase, whose transform carries the masks (bspline.ts).
  *
  * Hard inputs are refused before elastix sees them (constant or empty volumes, volumes too thin
  * for the pyramid, no overlap after initialisation), and a result is checked after (finite, not

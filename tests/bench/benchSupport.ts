@@ -89,12 +89,13 @@ export function linePlot(
         `<polyline fill="none" stroke="${s.color}" stroke-width="2" points="${pts.map((p) => `${px(p.x)},${py(p.y)}`).join(' ')}"/>`,
       );
     pts.forEach((p, i) => {
+      out.push(`<circle cx="${px(p.x)}" cy="${py(p.y)}" r="3.5" fill="${s.color}"/>`);
+      if (!p.label) return;
       const dy = opts.scatter && i % 2 ? 16 : -6;
       // A label near the right edge ends at its point instead of running off the plot.
       const end = px(p.x) > W - R - 80;
-      const label = `<text x="${px(p.x) + (end ? -5 : 5)}" y="${py(p.y) + dy}" fill="${s.color}"${end ? ' text-anchor="end"' : ''}>${p.label}</text>`;
       out.push(
-        `<circle cx="${px(p.x)}" cy="${py(p.y)}" r="3.5" fill="${s.color}"/>${p.label ? label : ''}`,
+        `<text x="${px(p.x) + (end ? -5 : 5)}" y="${py(p.y) + dy}" fill="${s.color}"${end ? ' text-anchor="end"' : ''}>${p.label}</text>`,
       );
     });
     out.push(

@@ -133,6 +133,13 @@ if (nativeVersion) {
   const def = RIGID_SETTINGS.find((s) => s.name === DEFAULT_RIGID)!;
   nativeOneThread = await rigidRow(nativeBackend(nodeBackend, 1), def, 'native, 1 thread,');
 } else log('native elastix not installed (apt-get install elastix): no side-by-side');
+const nativeSkipped = 'the elastix program is not installed (apt-get install elastix)';
+const nativeDescription = `${nativeVersion} (Debian package, native, ${threads} threads)`;
+/** The native rows, each with how far its landmarks land from the WebAssembly row's. */
+const nativeCompared = nativeRows.map((r, i) => ({
+  ...r,
+  landmarkDisagreementMm: disagreement(registration[i]!, r),
+}));
 
 // ---- the whole import with the default setting: Dice of the propagated masks ----
 async function wholeImport(itk: ItkBackend, out: string, label: string) {
@@ -218,12 +225,9 @@ const result = {
   },
   native: wholeNative
     ? {
-        elastix: `${nativeVersion} (Debian package, native, ${threads} threads)`,
+        elastix: nativeDescription,
         threads,
-        registration: nativeRows.map((r, i) => ({
-          ...r,
-          landmarkDisagreementMm: disagreement(registration[i]!, r),
-        })),
+        registration: nativeCompared,
         defaultOneThread: nativeOneThread,
         fullImport: {
           seconds: wholeNative.seconds,
@@ -236,7 +240,7 @@ const result = {
           diceMean: wholeNative.diceMean,
         },
       }
-    : { skipped: 'the elastix program is not installed (apt-get install elastix)' },
+    : { skipped: nativeSkipped },
   phantom: { mr: mr[0]!.dims, mrPhases: mr.length, us: us[0]!.dims, usPhases: us.length },
   whereItRuns: where,
   environment: {
@@ -273,12 +277,11 @@ const regTable = table(
 const def = registration.find((r) => r.setting === DEFAULT_RIGID)!;
 function nativeSection(): string[] {
   if (!wholeNative || !nativeOneThread)
-    return ['## Side by side: native elastix', '', `Not run: ${result.native.skipped}.`, ''];
-  const n = result.native as Exclude<typeof result.native, { skipped: string }>;
+    return ['## Side by side: native elastix', '', `Not run: ${nativeSkipped}.`, ''];
   return [
     '## Side by side: native elastix',
     '',
-    `The same parameter maps given to the native elastix program (${n.elastix}; the importer's \`registerRigid\` and \`propagateMasks\` unchanged, behind the same backend interface: \`tests/bench/nativeElastix.ts\`). Its seconds include writing the two images as MetaImage, the parameter file and the process start. WebAssembly runs on one thread.`,
+    `The same parameter maps given to the native elastix program (${nativeDescription}; the importer's \`registerRigid\` and \`propagateMasks\` unchanged, behind the same backend interface: \`tests/bench/nativeElastix.ts\`). Its seconds include writing the two images as MetaImage, the parameter file and the process start. WebAssembly runs on one thread.`,
     '',
     table(
       [
@@ -290,15 +293,18 @@ function nativeSection(): string[] {
         'wasm / native time',
         'wasm vs native, landmarks (mm, max)',
       ],
-      registration.map((r, i) => [
-        r.setting,
-        r.meanTreMm,
-        nativeRows[i]!.meanTreMm,
-        r.secondsPerPhase,
-        nativeRows[i]!.secondsPerPhase,
-        r.secondsPerPhase / nativeRows[i]!.secondsPerPhase,
-        disagreement(r, nativeRows[i]!).toExponential(1),
-      ]),
+      registration.map((r, i) => {
+        const n = nativeCompared[i]!;
+        return [
+          r.setting,
+          r.meanTreMm,
+          n.meanTreMm,
+          r.secondsPerPhase,
+          n.secondsPerPhase,
+          r.secondsPerPhase / n.secondsPerPhase,
+          n.landmarkDisagreementMm.toExponential(1),
+        ];
+      }),
     ),
     '',
     `Native on one thread, setting ${DEFAULT_RIGID}: TRE ${nativeOneThread.meanTreMm.toFixed(2)} mm in ${nativeOneThread.secondsPerPhase.toFixed(2)} s per phase (WebAssembly ${def.secondsPerPhase.toFixed(2)} s).`,
