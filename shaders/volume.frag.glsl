@@ -1,6 +1,8 @@
 // Fused 4D volume raycaster. Every discrete option is a #define chosen by volumeMaterialParams
 // (app/shared/render/volumeParams.ts): a channel that is off costs no fetch.
-//   CH_MR CH_LAA CH_MYO CH_RAV  channels on the MR grid (one RGBA8 texel: MR, LAA, MYO, RAV)
+//   CH_MR CH_LAA CH_MYO CH_RAV  channels on the MR grid (one RGBA8 texel; the component of each
+//                                is TEXEL_<ID>, its lookup-table row ROW_<ID>: defines from the
+//                                channel table, app/shared/study/channels.ts)
 //   CH_US                        ultrasound, on its own grid through the registration
 //   USE_TEMPORAL_INTERP USE_SHADING USE_JITTER USE_SKIPPING NUM_CLIP_PLANES COUNT_FETCHES
 //   USE_OCCLUDER                 the virtual septal occluder, composited at its true depth
@@ -62,9 +64,9 @@ uniform float uUsFrac;
 // Outside its own grid the ultrasound has no data: 0, and no fetch.
 float usValue(vec3 q) {
   if (any(lessThan(q, vec3(0.0))) || any(greaterThan(q, vec3(1.0)))) return 0.0;
-  float v = fetch(uUs0, q).r;
+  float v = fetch(uUs0, q)[TEXEL_US];
 #ifdef USE_TEMPORAL_INTERP
-  v = mix(v, fetch(uUs1, q).r, uUsFrac);
+  v = mix(v, fetch(uUs1, q)[TEXEL_US], uUsFrac);
 #endif
   return v;
 }
@@ -157,16 +159,16 @@ void main() {
 #ifdef USE_MR_GRID
       vec4 texel = mrTexel(p);
 #ifdef CH_MR
-      fuse(rgbSum, wSum, texel.r, ROW_MR);
+      fuse(rgbSum, wSum, texel[TEXEL_MR], ROW_MR);
 #endif
 #ifdef CH_LAA
-      fuse(rgbSum, wSum, texel.g, ROW_LAA);
+      fuse(rgbSum, wSum, texel[TEXEL_LAA], ROW_LAA);
 #endif
 #ifdef CH_MYO
-      fuse(rgbSum, wSum, texel.b, ROW_MYO);
+      fuse(rgbSum, wSum, texel[TEXEL_MYO], ROW_MYO);
 #endif
 #ifdef CH_RAV
-      fuse(rgbSum, wSum, texel.a, ROW_RAV);
+      fuse(rgbSum, wSum, texel[TEXEL_RAV], ROW_RAV);
 #endif
 #endif
 #ifdef CH_US
@@ -182,9 +184,9 @@ void main() {
 #ifdef USE_MR_GRID
         vec3 h = uGradStep;
         vec3 grad = vec3(
-          fetch(uMrGrid0, p + vec3(h.x, 0.0, 0.0)).r - fetch(uMrGrid0, p - vec3(h.x, 0.0, 0.0)).r,
-          fetch(uMrGrid0, p + vec3(0.0, h.y, 0.0)).r - fetch(uMrGrid0, p - vec3(0.0, h.y, 0.0)).r,
-          fetch(uMrGrid0, p + vec3(0.0, 0.0, h.z)).r - fetch(uMrGrid0, p - vec3(0.0, 0.0, h.z)).r) / (2.0 * h);
+          fetch(uMrGrid0, p + vec3(h.x, 0.0, 0.0))[TEXEL_MR] - fetch(uMrGrid0, p - vec3(h.x, 0.0, 0.0))[TEXEL_MR],
+          fetch(uMrGrid0, p + vec3(0.0, h.y, 0.0))[TEXEL_MR] - fetch(uMrGrid0, p - vec3(0.0, h.y, 0.0))[TEXEL_MR],
+          fetch(uMrGrid0, p + vec3(0.0, 0.0, h.z))[TEXEL_MR] - fetch(uMrGrid0, p - vec3(0.0, 0.0, h.z))[TEXEL_MR]) / (2.0 * h);
 #else
         vec3 h = uGradStep;
         vec3 grad = vec3(

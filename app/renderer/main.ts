@@ -33,6 +33,7 @@ import {
   type LutChoice,
   type LutPoint,
 } from '../shared/render/lut.ts';
+import { channelDef, TEXEL } from '../shared/study/channels.ts';
 import { gridBounds } from '../shared/render/volumeGeometry.ts';
 import {
   CHANNEL_IDS,
@@ -112,14 +113,6 @@ function showError(message: string) {
   setStatus('Error');
   probe.error = message;
 }
-
-const CHANNEL_NAMES: Record<ChannelId, string> = {
-  mr: 'MR',
-  us: 'Ultrasound',
-  laa: 'Left atrium + aorta',
-  myo: 'LV myocardium',
-  rav: 'Right atrium + ventricle',
-};
 
 /** Read-only probe for end-to-end tests and diagnostics; holds no patient data. */
 const probe = {
@@ -427,7 +420,7 @@ async function boot() {
   };
   const channelSections = CHANNEL_IDS.filter((id) => id !== 'us' || hasUs).map((id) => {
     const s = () => config.channels[id];
-    const name = CHANNEL_NAMES[id];
+    const name = channelDef(id).name;
     const write = (patch: Parameters<typeof setChannel>[2]) => setChannel(doc, id, patch, me);
     const editor = createLutEditor(name, (pts) => write({ points: pts }));
     editor.setPoints(points(id));
@@ -1112,7 +1105,7 @@ async function boot() {
 /** 256-bin histogram of a channel at phase 0 (what the user shapes the table over). */
 function histogram(r: Residency, id: ChannelId): Uint32Array | null {
   const h = new Uint32Array(256);
-  if (id === 'us') {
+  if (channelDef(id).grid === 'us') {
     const d = r.usData[0];
     if (!d) return null;
     for (const v of d) h[v]!++;
@@ -1120,8 +1113,7 @@ function histogram(r: Residency, id: ChannelId): Uint32Array | null {
   }
   const d = r.mrData[0];
   if (!d) return null;
-  const c = { mr: 0, laa: 1, myo: 2, rav: 3 }[id];
-  for (let i = c; i < d.length; i += 4) h[d[i]!]!++;
+  for (let i = TEXEL[id]; i < d.length; i += 4) h[d[i]!]!++;
   return h;
 }
 

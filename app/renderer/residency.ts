@@ -18,6 +18,7 @@ import {
 import { texToVoxel, worldToTex as gridWorldToTex } from '../shared/render/volumeGeometry.ts';
 import { invertAffine, multiply } from '../shared/math/mat4.ts';
 import type { Grid } from '../shared/study/schema.ts';
+import { MR_GRID_CHANNELS } from '../shared/study/channels.ts';
 
 export interface Residency {
   readonly mrGrid: Grid;
@@ -42,9 +43,6 @@ export interface LoadEvents {
   onPhase(kind: 'mr' | 'us', phase: number, loaded: number, total: number): void;
 }
 
-const hasMasks = (study: Study) =>
-  ['laa', 'myo', 'rav'].every((id) => study.manifest.channels.some((c) => c.id === id));
-
 export function startResidency(
   study: Study,
   renderer: THREE.WebGLRenderer,
@@ -58,9 +56,8 @@ export function startResidency(
   const mrPhases = m.modalities.mr!.phaseTimes.length;
   const usPhases = usMod?.phaseTimes.length ?? 0;
   const blocks = blockDims(mrGrid.dims);
-  const masks = hasMasks(study);
-  const nVoxels = mrGrid.dims[0] * mrGrid.dims[1] * mrGrid.dims[2];
-  const zeros = masks ? undefined : new Uint8Array(nVoxels);
+  // The MR grid's channels this study has (a study without masks packs them as zero).
+  const mrGridIds = MR_GRID_CHANNELS.filter((id) => m.channels.some((c) => c.id === id));
 
   const mrWorldToTex = gridWorldToTex(mrGrid);
   const usToMr = (phase: number) => {
@@ -96,12 +93,8 @@ export function startResidency(
   const load = async () => {
     for (let p = 0; p < Math.max(mrPhases, usPhases); p++) {
       if (p < mrPhases) {
-        const [mr, laa, myo, rav] = await Promise.all(
-          ['mr', 'laa', 'myo', 'rav'].map((id) =>
-            masks || id === 'mr' ? study.loadChunk(id, p) : Promise.resolve(zeros!),
-          ),
-        );
-        const texels = packMrGrid(mr!, laa!, myo!, rav!);
+        const data = await Promise.all(mrGridIds.map((id) => study.loadChunk(id, p)));
+        const texels = packMrGrid(Object.fromEntries(mrGridIds.map((id, i) => [id, data[i]!])));
         const tex = createVolumeTexture(texels, mrGrid.dims, 4);
         renderer.initTexture(tex); // upload now, never during playback
         r.mr[p] = tex;

@@ -17,6 +17,7 @@ import type { Residency } from './residency.ts';
 import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
+import { LUT_ROWS } from '../shared/study/channels.ts';
 import type { PhasePair } from '../shared/render/playback.ts';
 
 export interface ViewerEvents {
@@ -92,7 +93,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
   const controls = new OrbitControls(camera, renderer.domElement);
   controls.enableDamping = false;
 
-  const lut = createLutTexture(5);
+  const lut = createLutTexture(LUT_ROWS);
   const material = createVolumeMaterial(lut);
   const u = material.uniforms;
   const mesh = new THREE.Mesh(new THREE.BoxGeometry(1, 1, 1).translate(0.5, 0.5, 0.5), material);

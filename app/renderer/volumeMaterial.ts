@@ -2,7 +2,12 @@
 import * as THREE from 'three';
 import { volumeShaders } from './shaderSources.ts';
 import { LUT_SIZE } from '../shared/render/lut.ts';
-import { definesKey, type VolumeParams } from '../shared/render/volumeParams.ts';
+import {
+  defaultVolumeConfig,
+  definesKey,
+  volumeMaterialParams,
+  type VolumeParams,
+} from '../shared/render/volumeParams.ts';
 import type { Mat4 } from '../shared/math/mat4.ts';
 
 /** A row-major manifest matrix as a three.js Matrix4 (three's set() takes rows). */
@@ -42,8 +47,56 @@ export function createVolumeTexture(
 
 export type VolumeMaterial = THREE.ShaderMaterial & { uniforms: Record<string, THREE.IUniform> };
 
+type ParamUniforms = VolumeParams['uniforms'];
+type ParamValue = ParamUniforms[Exclude<keyof ParamUniforms, 'occluder'>];
+
+/** The params' uniforms by GLSL name (the occluder's are grouped in the params, flat here). */
+const paramUniforms = (p: VolumeParams): [string, ParamValue][] => {
+  const { occluder, ...rest } = p.uniforms;
+  return [...Object.entries(rest), ...Object.entries(occluder)] as [string, ParamValue][];
+};
+
+/** Uniforms the shader declares as `float name[N]`: plain arrays, never vectors. */
+const FLOAT_ARRAYS = new Set(['uBlend', 'uBrightness', 'uOccDims']);
+
+/**
+ * The three.js value a param uniform starts as. One rule: numbers stay numbers; `float[]`
+ * arrays and vec4 arrays stay arrays; uOccInvRot is a Matrix3 (row-major in the params, as the
+ * CPU twin reads it); a `*Color` is a Color; any other 2–4 numbers are a vector.
+ */
+function threeValue(name: string, v: ParamValue): unknown {
+  if (typeof v === 'number') return v;
+  if (FLOAT_ARRAYS.has(name)) return [...v];
+  if (name === 'uClipPlanes') return [];
+  if (name === 'uOccInvRot') return new THREE.Matrix3();
+  if (name.endsWith('Color')) return new THREE.Color();
+  const vector = [THREE.Vector2, THREE.Vector3, THREE.Vector4][v.length - 2];
+  if (!vector) throw new Error(`uniform ${name}: no three.js type for ${v.length} numbers`);
+  return new vector();
+}
+
+/** Copy one param value into its uniform (one rule for every uniform: no list to keep in step). */
+function setUniform(u: THREE.IUniform, v: ParamValue): void {
+  const cur = u.value as unknown;
+  if (typeof v === 'number') u.value = v;
+  else if (cur instanceof THREE.Matrix3) cur.set(...(v as Parameters<THREE.Matrix3['set']>));
+  else if (
+    cur instanceof THREE.Color ||
+    cur instanceof THREE.Vector2 ||
+    cur instanceof THREE.Vector3 ||
+    cur instanceof THREE.Vector4
+  )
+    cur.fromArray(v as number[]);
+  else
+    u.value = (v as readonly (number | readonly number[])[]).map((q) =>
+      typeof q === 'number' ? q : new THREE.Vector4().fromArray(q),
+    );
+}
+
 export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMaterial {
   const { vertex, fragment } = volumeShaders();
+  // Textures, matrices and per-frame values the viewer sets; everything volumeMaterialParams
+  // decides is added below from its own output, so a new param uniform needs no entry here.
   const uniforms: Record<string, THREE.IUniform> = {
     uMrGrid0: { value: null },
     uMrGrid1: { value: null },
@@ -56,37 +109,22 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
     uWorldToUsTex: { value: new THREE.Matrix4() },
     uPhaseFrac: { value: 0 },
     uUsFrac: { value: 0 },
-    uStepMm: { value: 0.75 },
     uRefStepMm: { value: 1 },
-    uMaxSteps: { value: 2048 },
     uBackground: { value: new THREE.Color(0, 0, 0) },
-    uBlend: { value: [1, 1, 1, 1, 1] },
-    uBrightness: { value: [1, 1, 1, 1, 1] },
-    uPhong: { value: new THREE.Vector4(0.35, 0.75, 0.25, 24) },
     uGradStep: { value: new THREE.Vector3(0.01, 0.01, 0.01) },
-    uCropMin: { value: new THREE.Vector3(0, 0, 0) },
-    uCropMax: { value: new THREE.Vector3(1, 1, 1) },
-    uClipPlanes: { value: [] as THREE.Vector4[] },
-    uJitterSeed: { value: 1 },
-    uOccInvRot: { value: new THREE.Matrix3() },
-    uOccPos: { value: new THREE.Vector3() },
-    uOccScale: { value: 1 },
-    uOccDims: { value: new Array<number>(18).fill(0) },
-    uOccCable: { value: 1 },
-    uOccBound: { value: 1 },
-    uOccMaxSteps: { value: 96 },
-    uOccEpsilon: { value: 0.02 },
     uPixelAngle: { value: 0.001 },
-    uOccColor: { value: new THREE.Color(0.78, 0.8, 0.84) },
-    uOccBrightness: { value: 1 },
-    uOccOpacity: { value: 1 },
   };
+  const initial = volumeMaterialParams(defaultVolumeConfig(), { hasUltrasound: true });
+  for (const [name, v] of paramUniforms(initial)) {
+    uniforms[name] = { value: threeValue(name, v) };
+    setUniform(uniforms[name], v);
+  }
   const material = new THREE.ShaderMaterial({
     glslVersion: THREE.GLSL3,
     vertexShader: vertex.code,
     fragmentShader: fragment.code,
     uniforms,
-    defines: {},
+    defines: { ...initial.defines },
     side: THREE.BackSide, // back faces: rays start at the camera even when it is inside the box
     depthTest: false,
     depthWrite: false,
@@ -97,30 +135,9 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
 
 /** Apply pure params; a change of defines recompiles (three caches programs by defines). */
 export function applyVolumeParams(material: VolumeMaterial, p: VolumeParams): void {
-  const u = material.uniforms;
   if (definesKey(material.defines as Record<string, string>) !== definesKey(p.defines)) {
     material.defines = { ...p.defines };
     material.needsUpdate = true;
   }
-  u.uBlend!.value = p.uniforms.uBlend;
-  u.uBrightness!.value = p.uniforms.uBrightness;
-  u.uStepMm!.value = p.uniforms.uStepMm;
-  u.uMaxSteps!.value = p.uniforms.uMaxSteps;
-  (u.uPhong!.value as THREE.Vector4).set(...p.uniforms.uPhong);
-  (u.uCropMin!.value as THREE.Vector3).set(...p.uniforms.uCropMin);
-  (u.uCropMax!.value as THREE.Vector3).set(...p.uniforms.uCropMax);
-  u.uClipPlanes!.value = p.uniforms.uClipPlanes.map((q) => new THREE.Vector4(...q));
-  u.uJitterSeed!.value = p.uniforms.uJitterSeed;
-  const o = p.uniforms.occluder;
-  (u.uOccInvRot!.value as THREE.Matrix3).set(...(o.uOccInvRot as Parameters<THREE.Matrix3['set']>));
-  (u.uOccPos!.value as THREE.Vector3).set(...o.uOccPos);
-  u.uOccScale!.value = o.uOccScale;
-  u.uOccDims!.value = o.uOccDims;
-  u.uOccCable!.value = o.uOccCable;
-  u.uOccBound!.value = o.uOccBound;
-  u.uOccMaxSteps!.value = o.uOccMaxSteps;
-  u.uOccEpsilon!.value = o.uOccEpsilon;
-  (u.uOccColor!.value as THREE.Color).setRGB(...o.uOccColor);
-  u.uOccBrightness!.value = o.uOccBrightness;
-  u.uOccOpacity!.value = o.uOccOpacity;
+  for (const [name, v] of paramUniforms(p)) setUniform(material.uniforms[name]!, v);
 }

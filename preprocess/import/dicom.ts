@@ -5,6 +5,7 @@
  * spacing, sizes under the caps) before any pixel is read; pixels through @itk-wasm/image-io.
  * The true oblique, anisotropic geometry is kept (LPS, as DICOM). No patient tag is read.
  */
+import { HEART_RATE_BPM, isValid } from '../../app/shared/scene/fields.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { cross, dot, normalize } from '../../app/shared/math/mat4.ts';
 import { checkGeometry, ImportError, type Volume } from './volume.ts';
@@ -95,7 +96,7 @@ export async function readDicomCine(
     }
     const normal = cross([o[0]!, o[1]!, o[2]!], [o[3]!, o[4]!, o[5]!]);
     const hr = Number(tags.get(TAGS.heartRate));
-    if (Number.isFinite(hr) && hr > 20 && hr < 250) heartRate ??= hr;
+    if (isValid(HEART_RATE_BPM, hr)) heartRate ??= hr;
     entries.push({
       file,
       pos: p,

@@ -14,6 +14,7 @@ import {
   type PhantomTruth,
 } from '../../app/shared/phantom/phantom.ts';
 import type { Grid } from '../../app/shared/study/schema.ts';
+import { MASK_CHANNELS } from '../../app/shared/study/channels.ts';
 import { writeMeta, writeNifti } from './writeFormats.ts';
 import type { Volume } from './volume.ts';
 
@@ -57,10 +58,10 @@ export async function exportPhantomInputs(
   }
   const hard = p.mrLabels(0);
   const labels = new Uint8Array(hard.length);
-  (['laa', 'myo', 'rav'] as const).forEach((id, s) => {
-    const set = new Set<number>(MASK_LABELS[id]);
-    for (let i = 0; i < hard.length; i++) if (set.has(hard[i]!)) labels[i] = s + 1;
-  });
+  for (const s of MASK_CHANNELS) {
+    const set = new Set<number>(MASK_LABELS[s.id]);
+    for (let i = 0; i < hard.length; i++) if (set.has(hard[i]!)) labels[i] = s.label;
+  }
   writeNifti(join(dir, 'labels.nii.gz'), [vol(mrGrid, labels)], 'uint8');
   writeFileSync(join(dir, 'truth.json'), JSON.stringify(p.truth, null, 1));
   return {
@@ -70,7 +71,7 @@ export async function exportPhantomInputs(
     labels: join(dir, 'labels.nii.gz'),
     heartRateBpm: d.heartRateBpm,
     truth: p.truth,
-    trueMasks: (k) => (['laa', 'myo', 'rav'] as const).map((id) => p.produce(id, k) as Uint8Array),
+    trueMasks: (k) => MASK_CHANNELS.map((s) => p.produce(s.id, k) as Uint8Array),
   };
 }
 
@@ -129,6 +130,6 @@ export async function diceOfPhase(
 ): Promise<number[]> {
   const truth = inputs.trueMasks(k);
   return Promise.all(
-    ['laa', 'myo', 'rav'].map(async (c, s) => dice(await study.loadChunk(c, k), truth[s]!)),
+    MASK_CHANNELS.map(async (c, s) => dice(await study.loadChunk(c.id, k), truth[s]!)),
   );
 }

@@ -12,6 +12,7 @@
  * (nodeImport.ts: paths and a folder) and in the browser's import worker (picked files, and a
  * package kept in IndexedDB).
  */
+import { HEART_RATE_BPM, isValid } from '../../app/shared/scene/fields.ts';
 import { identity } from '../../app/shared/math/mat4.ts';
 import { writeStudy, type StudyDescription } from '../../app/shared/study/writer.ts';
 import type { Channel } from '../../app/shared/study/schema.ts';
@@ -30,13 +31,12 @@ import {
   type BsplineSetting,
   type RigidSetting,
 } from './register.ts';
+import { MASK_CHANNELS } from '../../app/shared/study/channels.ts';
 import { gridOf, ImportError, sameGrid, type Volume } from './volume.ts';
 
-export const STRUCTURES = [
-  { id: 'laa', label: 1, structure: 'left-atrium+aorta' },
-  { id: 'myo', label: 2, structure: 'lv-myocardium' },
-  { id: 'rav', label: 3, structure: 'right-atrium+ventricle' },
-] as const;
+/** The segmented structures, label values 1..n in texel order (the channel table's masks). */
+export const STRUCTURES = MASK_CHANNELS;
+const STRUCTURE_LEGEND = STRUCTURES.map((s) => `${s.label} ${s.name}`).join(', ');
 /** The seed's ultrasound threshold, on the 8-bit windowed intensities. */
 export const US_THRESHOLD = 100;
 export const MASK_SIGMA_MM = 1.2;
@@ -167,12 +167,12 @@ async function importInto(
     const v = await readPhases(opt.mr, itk, 'MR', p);
     return { mr: v, mrTimes: evenTimes(v.length), bpm: null };
   });
-  const heartRateBpm = opt.heartRateBpm ?? bpm ?? 70;
-  if (!(heartRateBpm >= 20 && heartRateBpm <= 250))
+  const heartRateBpm = opt.heartRateBpm ?? bpm ?? HEART_RATE_BPM.default;
+  if (!isValid(HEART_RATE_BPM, heartRateBpm))
     throw new ImportError(
       'read MR',
       null,
-      `heart rate ${heartRateBpm} bpm is out of range (20–250)`,
+      `heart rate ${heartRateBpm} bpm is out of range (${HEART_RATE_BPM.min}–${HEART_RATE_BPM.max})`,
     );
   const ed = opt.edPhase ?? 0;
   if (!(ed >= 0 && ed < mr.length))
@@ -210,11 +210,11 @@ async function importInto(
             'the label map is not on the MR grid (dims and voxel→world must match)',
           );
         for (const x of l.data)
-          if (!(x === 0 || x === 1 || x === 2 || x === 3))
+          if (!(Number.isInteger(x) && x >= 0 && x <= STRUCTURES.length))
             throw new ImportError(
               'read labels',
               name,
-              `label value ${x}: only 0–3 are defined (1 LA + aorta, 2 LV myocardium, 3 RA + RV)`,
+              `label value ${x}: only 0–${STRUCTURES.length} are defined (${STRUCTURE_LEGEND})`,
             );
         return l;
       })
@@ -320,7 +320,7 @@ async function importInto(
     ...(us.length ? { registration: { method: 'elastix-mattes-mi-rigid', usToMr } } : {}),
   };
   await phase('write package', W.write, async (p) => {
-    const idx = { laa: 0, myo: 1, rav: 2 } as Record<string, number>;
+    const idx = Object.fromEntries(STRUCTURES.map((s, i) => [s.id, i])) as Record<string, number>;
     await writeStudy(
       sink,
       desc,

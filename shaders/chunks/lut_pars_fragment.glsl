@@ -1,14 +1,10 @@
-// Lookup tables: 256 RGBA entries per channel, one layer of a 2D array texture per channel
-// (MR, US, LAA, MYO, RAV), linearly filtered within a layer only, so one channel's table never
-// bleeds into another's. Blend and brightness factors per channel, in the same order.
+// Lookup tables: 256 RGBA entries per channel, one layer of a 2D array texture per channel,
+// linearly filtered within a layer only, so one channel's table never bleeds into another's.
+// Blend and brightness factors per channel, in the same order. The rows (ROW_<ID>) and their
+// count (NUM_LUT_ROWS) are defines from the channel table (app/shared/study/channels.ts).
 uniform highp sampler2DArray uLut;
-uniform float uBlend[5];
-uniform float uBrightness[5];
-#define ROW_MR 0
-#define ROW_US 1
-#define ROW_LAA 2
-#define ROW_MYO 3
-#define ROW_RAV 4
+uniform float uBlend[NUM_LUT_ROWS];
+uniform float uBrightness[NUM_LUT_ROWS];
 
 vec4 classify(float value, int row) {
   LUT_READ();

@@ -1,13 +1,17 @@
 /**
  * Every define combination of the volume shader compiles and links in real Chromium
- * (SwiftShader WebGL2): all 2⁵ channel subsets × shading × interpolation × jitter × skipping ×
- * occluder,
- * with the clipping-plane count cycling through 0…6, and the fetch-counting variant.
+ * (SwiftShader WebGL2): every subset of the switches volumeMaterialParams emits, with the
+ * clipping-plane count cycling through 0…6, and the fetch-counting variant.
  */
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp } from '../support/browser.ts';
+import {
+  MAX_CLIP_PLANES,
+  SHADER_SWITCHES,
+  variantDefines,
+} from '../../app/shared/render/volumeParams.ts';
 
 let server: StaticServer, browser: Browser, page: Page;
 
@@ -23,41 +27,27 @@ afterAll(async () => {
   await server?.close();
 });
 
+/**
+ * Every switch volumeMaterialParams can emit (SHADER_SWITCHES, the one list it emits them from)
+ * in every combination, the clip-plane count cycling 0…MAX; the bench-only fetch counter with
+ * everything on. A new switch joins the list and so this enumeration.
+ */
 function allVariants(): Record<string, string>[] {
-  const flags = [
-    'CH_MR',
-    'CH_LAA',
-    'CH_MYO',
-    'CH_RAV',
-    'CH_US',
-    'USE_SHADING',
-    'USE_TEMPORAL_INTERP',
-    'USE_JITTER',
-    'USE_SKIPPING',
-    'USE_OCCLUDER',
-  ];
+  const flags = SHADER_SWITCHES.filter((f) => f !== 'COUNT_FETCHES');
   const out: Record<string, string>[] = [];
-  for (let mask = 0; mask < 1 << flags.length; mask++) {
-    const d: Record<string, string> = { NUM_CLIP_PLANES: String(mask % 7) };
-    flags.forEach((f, i) => {
-      if (mask & (1 << i)) d[f] = '';
-    });
-    out.push(d);
-  }
-  out.push({
-    CH_MR: '',
-    CH_US: '',
-    USE_SHADING: '',
-    USE_SKIPPING: '',
-    USE_TEMPORAL_INTERP: '',
-    COUNT_FETCHES: '',
-    NUM_CLIP_PLANES: '6',
-  });
+  for (let mask = 0; mask < 1 << flags.length; mask++)
+    out.push(
+      variantDefines(
+        flags.filter((_, i) => mask & (1 << i)),
+        mask % (MAX_CLIP_PLANES + 1),
+      ),
+    );
+  out.push(variantDefines(SHADER_SWITCHES, MAX_CLIP_PLANES));
   return out;
 }
 
 describe('shader variants', () => {
-  it('all 1025 define combinations compile', async () => {
+  it(`all ${allVariants().length} define combinations compile`, async () => {
     const variants = allVariants();
     const failures: { defines: string; log: string }[] = [];
     // In batches, so one evaluate stays short and progress is visible.

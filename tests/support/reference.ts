@@ -1,4 +1,5 @@
 /** Build the CPU reference scene for a page snapshot from the study on disk (same bytes the GPU got). */
+import { MR_GRID_CHANNELS } from '../../app/shared/study/channels.ts';
 import type { Study } from '../../app/shared/study/reader.ts';
 import {
   packMrGrid,
@@ -34,10 +35,8 @@ function cached(key: string, f: () => Promise<Uint8Array>) {
 
 export async function mrTexels(study: Study, phase: number): Promise<Uint8Array> {
   return cached(`${study.location}/mr/${phase}`, async () => {
-    const [a, b, c, d] = await Promise.all(
-      ['mr', 'laa', 'myo', 'rav'].map((id) => study.loadChunk(id, phase)),
-    );
-    return packMrGrid(a!, b!, c!, d!);
+    const data = await Promise.all(MR_GRID_CHANNELS.map((id) => study.loadChunk(id, phase)));
+    return packMrGrid(Object.fromEntries(MR_GRID_CHANNELS.map((id, i) => [id, data[i]!])));
   });
 }
 

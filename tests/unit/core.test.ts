@@ -4,12 +4,20 @@ import { sha256Hex, sha256Pure } from '../../app/shared/study/sha256.ts';
 import { invertAffine, multiply, identity, rigid } from '../../app/shared/math/mat4.ts';
 import { annotateShaderLog, resolveIncludes } from '../../app/shared/render/shaderInclude.ts';
 import {
+  packMrGrid,
   renderPixel,
   renderReference,
   sampleTrilinear,
   type ReferenceScene,
 } from '../../app/shared/render/cpuRaycast.ts';
 import { buildLut } from '../../app/shared/render/lut.ts';
+import {
+  CHANNEL_IDS,
+  LUT_ROW,
+  LUT_ROWS,
+  MR_GRID_CHANNELS,
+  TEXEL,
+} from '../../app/shared/study/channels.ts';
 import { defaultVolumeConfig, volumeMaterialParams } from '../../app/shared/render/volumeParams.ts';
 
 describe('sha256', () => {
@@ -144,6 +152,35 @@ describe('CPU reference ray integral', () => {
     const [r] = renderPixel(p, 4, 4); // the centre ray crosses 40 mm
     const alpha = lut[3]! / 255;
     expect(r).toBeCloseTo(1 - (1 - alpha) ** 40, 6);
+  });
+
+  it('reads each MR-grid channel at its table texel component and LUT row, nowhere else', () => {
+    // One opaque white row, one value: a channel shows only if the twin reads it where the
+    // channel table says (texel component TEXEL[id], LUT row LUT_ROW[id]).
+    const white = buildLut([
+      { x: 0, r: 1, g: 1, b: 1, a: 0.5 },
+      { x: 1, r: 1, g: 1, b: 1, a: 0.5 },
+    ]);
+    for (const id of MR_GRID_CHANNELS) {
+      for (const other of MR_GRID_CHANNELS) {
+        const p = base(new Uint8Array(64), white);
+        p.mr0 = packMrGrid({
+          mr: new Uint8Array(64),
+          [id]: new Uint8Array(64).fill(255),
+        });
+        expect(p.mr0[TEXEL[id]]).toBe(255);
+        p.lut = new Uint8Array(LUT_ROWS * 256 * 4);
+        p.lut.set(white, LUT_ROW[id] * 256 * 4);
+        const config = defaultVolumeConfig();
+        config.shading = config.skipping = false;
+        for (const c of CHANNEL_IDS) config.channels[c].visible = c === other;
+        config.channels[other].blend = 1;
+        p.params = volumeMaterialParams(config, { hasUltrasound: false });
+        const [r] = renderPixel(p, 4, 4);
+        if (id === other) expect(r, `${id} read as itself`).toBeGreaterThan(0.9);
+        else expect(r, `${other} must not see ${id}'s data or row`).toBe(0);
+      }
+    }
   });
 
   it('trilinear sampling reproduces a linear ramp exactly and clamps at the edges', () => {

@@ -18,6 +18,7 @@ import {
   foldUsRanges,
   occupancyGrid,
 } from '../../app/shared/render/occupancy.ts';
+import { channelLayoutDefines } from '../../app/shared/study/channels.ts';
 import { buildLutRows, DEFAULT_LUTS, presetPoints } from '../../app/shared/render/lut.ts';
 
 const pb = (over: Partial<Playback> = {}): Playback => ({
@@ -65,7 +66,12 @@ describe('volumeMaterialParams', () => {
   it('turns discrete options into defines and continuous values into uniforms', () => {
     const c = defaultVolumeConfig();
     const p = volumeMaterialParams(c, { hasUltrasound: true });
-    expect(Object.keys(p.defines).sort()).toEqual([
+    const layout = Object.keys(channelLayoutDefines());
+    expect(
+      Object.keys(p.defines)
+        .filter((k) => !layout.includes(k))
+        .sort(),
+    ).toEqual([
       'CH_LAA',
       'CH_MR',
       'CH_MYO',

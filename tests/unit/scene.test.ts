@@ -73,7 +73,7 @@ describe('scene document', () => {
     expect(() => setOccluder(doc, { rotation: [0, 0, 0, 0] }, ME)).toThrow('occluder.rotation');
     expect(() => setChannel(doc, 'laa', { blend: 2 }, ME)).toThrow('blend');
     expect(() => setChannel(doc, 'mr', { points: [{ x: 2, r: 0, g: 0, b: 0, a: 0 }] }, ME)).toThrow(
-      'lookup table points',
+      'channels.mr.points',
     );
     expect(() => setCrop(doc, { min: [0.5, 0, 0], max: [0.4, 1, 1] }, ME)).toThrow('crop');
     expect(() =>

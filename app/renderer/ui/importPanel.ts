@@ -5,6 +5,7 @@
  * The package it makes is opened like a picked folder; a failure names the step and the file,
  * and the open study stays.
  */
+import { controlBounds, HEART_RATE_BPM, isValid } from '../../shared/scene/fields.ts';
 import type { PickedStudy } from '../folderSource.ts';
 import {
   ImportCancelled,
@@ -45,9 +46,8 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
   const labelFiles = fileInput('End-diastolic labels', { multiple: true });
   const bpm = el('input', {
     type: 'number',
-    min: '20',
-    max: '250',
-    step: '1',
+    ...controlBounds(HEART_RATE_BPM),
+    'data-field': 'import.heartRateBpm',
     placeholder: 'optional',
   });
   const usTimes = el('input', { type: 'text', placeholder: 'evenly spaced, e.g. 0, 0.07, 0.14' });
@@ -108,7 +108,8 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     if (labels.length && volumeCount(labels) !== 1)
       return refuse('Pick one label map (and its data file, for .mhd/.nhdr)');
     const hr = bpm.value ? Number(bpm.value) : undefined;
-    if (hr !== undefined && !(hr >= 20 && hr <= 250)) return refuse('Heart rate: 20 to 250 bpm');
+    if (hr !== undefined && !isValid(HEART_RATE_BPM, hr))
+      return refuse(`Heart rate: ${HEART_RATE_BPM.min} to ${HEART_RATE_BPM.max} bpm`);
     const times = usTimes.value.trim()
       ? usTimes.value.split(',').map((t) => Number(t.trim()))
       : undefined;

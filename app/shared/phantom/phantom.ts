@@ -17,6 +17,7 @@ import {
   type Vec3,
 } from '../math/mat4.ts';
 import type { Grid } from '../study/schema.ts';
+import { GRID_ORDER } from '../study/channels.ts';
 import type { ChunkProducer, StudyDescription } from '../study/writer.ts';
 
 export interface PhantomOptions {
@@ -332,13 +333,12 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
       mr: { grid: 'mr', phaseTimes: mrTimes },
       us: { grid: 'us', phaseTimes: usTimes },
     },
-    channels: [
-      { id: 'mr', kind: 'intensity', modality: 'mr' },
-      { id: 'laa', kind: 'mask', modality: 'mr', structure: 'left-atrium+aorta' },
-      { id: 'myo', kind: 'mask', modality: 'mr', structure: 'lv-myocardium' },
-      { id: 'rav', kind: 'mask', modality: 'mr', structure: 'right-atrium+ventricle' },
-      { id: 'us', kind: 'intensity', modality: 'us' },
-    ],
+    channels: GRID_ORDER.map((c) => ({
+      id: c.id,
+      kind: c.kind,
+      modality: c.grid,
+      ...(c.structure && { structure: c.structure }),
+    })),
     // As acquired: the scanner frames are not yet registered (the importer registers them).
     registration: { method: 'none', usToMr: [identity()] },
   };

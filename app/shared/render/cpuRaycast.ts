@@ -7,8 +7,19 @@
  * It is the oracle for the GPU image tests and the accuracy-versus-time tables.
  */
 import { transformDirection, transformPoint, type Mat4, type Vec3 } from '../math/mat4.ts';
-import { CHANNEL_IDS, LUT_ROW, type VolumeParams } from './volumeParams.ts';
+import type { VolumeParams } from './volumeParams.ts';
+import {
+  GRID_ORDER,
+  channelMacro,
+  LUT_ROW,
+  MR_GRID_CHANNELS,
+  TEXEL,
+  type ChannelId,
+} from '../study/channels.ts';
 import { dimensionsFromArray, occluderSdfFromDims } from '../occluder/sdf.ts';
+
+/** The MR intensity's texel component (the shading gradient's channel). */
+const MR_TEXEL = TEXEL.mr;
 
 export type Dims = readonly [number, number, number];
 
@@ -24,7 +35,7 @@ export interface ReferenceScene {
   /** MR world → MR texture. */
   worldToTex: Mat4;
   mrDims: Dims;
-  /** RGBA8 texels (MR, LAA, MYO, RAV) of phase k and, with interpolation, k + 1. */
+  /** RGBA8 texels (MR_GRID_CHANNELS, packMrGrid) of phase k and, with interpolation, k + 1. */
   mr0: Uint8Array;
   mr1?: Uint8Array;
   phaseFrac?: number;
@@ -33,7 +44,7 @@ export interface ReferenceScene {
   us0?: Uint8Array;
   us1?: Uint8Array;
   usFrac?: number;
-  /** 5 rows × 256 RGBA8 entries, rows in LUT_ROW order. */
+  /** One row of 256 RGBA8 entries per channel, at its LUT_ROW. */
   lut: Uint8Array;
   params: VolumeParams;
   refStepMm: number;
@@ -264,7 +275,7 @@ export function renderPixel(
         sg = 0,
         sb = 0,
         wSum = 0;
-      const fuse = (value: number, id: (typeof CHANNEL_IDS)[number]) => {
+      const fuse = (value: number, id: ChannelId) => {
         const row = LUT_ROW[id];
         classify(s.lut, row, value, lutOut);
         const w = U.uBlend[row]! * lutOut[3]!;
@@ -274,11 +285,9 @@ export function renderPixel(
         sb += w * k * lutOut[2]!;
         wSum += w;
       };
-      if (has('CH_MR')) fuse(mr(p, 0), 'mr');
-      if (has('CH_LAA')) fuse(mr(p, 1), 'laa');
-      if (has('CH_MYO')) fuse(mr(p, 2), 'myo');
-      if (has('CH_RAV')) fuse(mr(p, 3), 'rav');
-      if (has('CH_US')) fuse(us(q), 'us');
+      // In the shader's order: the MR grid's channels by texel component, then the ultrasound.
+      for (const c of GRID_ORDER)
+        if (has(channelMacro('CH', c.id))) fuse(c.grid === 'mr' ? mr(p, c.texel) : us(q), c.id);
       const alpha = Math.min(wSum, 1);
       let cr = wSum > 0 ? sr / wSum : 0,
         cg = wSum > 0 ? sg / wSum : 0,
@@ -286,7 +295,7 @@ export function renderPixel(
       if (has('USE_SHADING') && alpha >= SHADE_MIN_ALPHA) {
         const dims = mrGrid ? s.mrDims : s.usDims!;
         const h = [1 / dims[0], 1 / dims[1], 1 / dims[2]];
-        const f = mrGrid ? (pp: Vec3) => mr(pp, 0, true) : us;
+        const f = mrGrid ? (pp: Vec3) => mr(pp, MR_TEXEL, true) : us;
         const base = mrGrid ? p : q;
         const gt = [0, 1, 2].map((ax) => {
           const plus = [...base] as [number, number, number],
@@ -369,22 +378,20 @@ export function renderReference(s: ReferenceScene): Uint8Array {
   return out;
 }
 
-/** Interleave the four MR-grid channels of one phase into RGBA8 texels (one fetch per sample). */
-export function packMrGrid(
-  mr: Uint8Array,
-  laa: Uint8Array,
-  myo: Uint8Array,
-  rav: Uint8Array,
-): Uint8Array {
-  const n = mr.length;
-  if (laa.length !== n || myo.length !== n || rav.length !== n)
-    throw new Error('MR-grid channels differ in size');
+/**
+ * Interleave the MR grid's channels of one phase into RGBA8 texels (one fetch per sample), each
+ * at its texel component from the channel table; a missing channel packs as zero.
+ */
+export function packMrGrid(channels: Partial<Record<ChannelId, Uint8Array>>): Uint8Array {
+  const n = channels.mr?.length;
+  if (n === undefined) throw new Error('the MR grid needs its MR intensity channel');
   const out = new Uint8Array(n * 4);
-  for (let i = 0, j = 0; i < n; i++, j += 4) {
-    out[j] = mr[i]!;
-    out[j + 1] = laa[i]!;
-    out[j + 2] = myo[i]!;
-    out[j + 3] = rav[i]!;
+  for (const id of MR_GRID_CHANNELS) {
+    const d = channels[id];
+    if (!d) continue;
+    if (d.length !== n) throw new Error('MR-grid channels differ in size');
+    const c = TEXEL[id];
+    for (let i = 0, j = c; i < n; i++, j += 4) out[j] = d[i]!;
   }
   return out;
 }

@@ -3,6 +3,8 @@
  * The MR presets follow cine bSSFP contrast: blood bright, myocardium mid-grey, so a ramp that
  * starts above myocardium shows the blood pool and one that starts lower shows the muscle too.
  */
+import { CHANNELS, LUT_ROWS } from '../study/channels.ts';
+
 export interface LutPoint {
   x: number;
   r: number;
@@ -122,11 +124,9 @@ export function presetPoints(channel: keyof LutChoice, name: string): readonly L
   return pts;
 }
 
-/** The 5-row LUT texture (rows mr, us, laa, myo, rav) from one control-point list per channel. */
+/** The LUT texture (one row per channel, at the channel table's row) from control points. */
 export function buildLutRows(rows: Record<keyof LutChoice, readonly LutPoint[]>): Uint8Array {
-  const out = new Uint8Array(5 * LUT_SIZE * 4);
-  (['mr', 'us', 'laa', 'myo', 'rav'] as const).forEach((id, row) =>
-    out.set(buildLut(rows[id]), row * LUT_SIZE * 4),
-  );
+  const out = new Uint8Array(LUT_ROWS * LUT_SIZE * 4);
+  for (const c of CHANNELS) out.set(buildLut(rows[c.id]), c.lutRow * LUT_SIZE * 4);
   return out;
 }

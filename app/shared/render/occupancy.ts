@@ -6,7 +6,8 @@
  * the image.
  */
 import type { Mat4 } from '../math/mat4.ts';
-import { LUT_ROW, type ChannelId, type ChannelSettings } from './volumeParams.ts';
+import type { ChannelSettings } from './volumeParams.ts';
+import { LUT_ROW, MR_GRID_CHANNELS, TEXEL, type ChannelId } from '../study/channels.ts';
 
 export const BLOCK_SIZE = 8;
 export type Dims = readonly [number, number, number];
@@ -145,10 +146,7 @@ export function occupancyGrid(
 ): Uint8Array {
   const n = mrRanges.length / 8;
   const out = new Uint8Array(n);
-  const mrGrid: [ChannelId, number][] = (['mr', 'laa', 'myo', 'rav'] as const).map((id, c) => [
-    id,
-    c,
-  ]);
+  const mrGrid = MR_GRID_CHANNELS.map((id) => [id, TEXEL[id]] as const);
   const on = (id: ChannelId) => channels[id].visible && channels[id].blend > 0;
   for (let b = 0; b < n; b++) {
     let occ = false;

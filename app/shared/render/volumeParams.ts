@@ -12,12 +12,53 @@ import {
   type OccluderShape,
 } from '../occluder/sdf.ts';
 import { sizeForWaist } from '../occluder/catalogue.ts';
+import {
+  CHANNELS,
+  CHANNELS_BY_ROW,
+  channelLayoutDefines,
+  channelMacro,
+  type ChannelId,
+} from '../study/channels.ts';
 
-export const CHANNEL_IDS = ['mr', 'us', 'laa', 'myo', 'rav'] as const;
-export type ChannelId = (typeof CHANNEL_IDS)[number];
-/** Row of each channel in the lookup-table texture (and index in uBlend / uBrightness). */
-export const LUT_ROW: Record<ChannelId, number> = { mr: 0, us: 1, laa: 2, myo: 3, rav: 4 };
-export const MAX_CLIP_PLANES = 6;
+import {
+  channelFields,
+  defaultsOf,
+  describeField,
+  isValid,
+  MAX_CLIP_PLANES,
+  OCCLUDER_FIELDS,
+  RENDER_FIELDS,
+} from '../scene/fields.ts';
+
+export { CHANNEL_IDS, LUT_ROW, type ChannelId } from '../study/channels.ts';
+export { MAX_CLIP_PLANES } from '../scene/fields.ts';
+
+/**
+ * Every on/off switch of the volume shader, by its #define. volumeMaterialParams emits switches
+ * only through `variantDefines`, and the shader-variant test enumerates this list, so a new
+ * switch cannot go uncompiled.
+ */
+export const SHADER_SWITCHES = [
+  ...CHANNELS.map((c) => channelMacro('CH', c.id)),
+  'USE_SHADING',
+  'USE_TEMPORAL_INTERP',
+  'USE_JITTER',
+  'USE_SKIPPING',
+  'USE_OCCLUDER',
+  'COUNT_FETCHES',
+] as const;
+export type ShaderSwitch = (typeof SHADER_SWITCHES)[number];
+
+/** The full define set of one variant: its switches, the clip-plane count, the channel layout. */
+export function variantDefines(
+  on: Iterable<ShaderSwitch>,
+  clipPlanes: number,
+): Record<string, string> {
+  const d: Record<string, string> = channelLayoutDefines();
+  for (const k of on) d[k] = '';
+  d.NUM_CLIP_PLANES = String(clipPlanes);
+  return d;
+}
 
 export interface ChannelSettings {
   visible: boolean;
@@ -105,24 +146,24 @@ export interface VolumeParams {
   };
 }
 
+/**
+ * The config every default makes: the document-scope fields from the scene's field tables
+ * (../scene/fields.ts), the session-scope tracing settings from here.
+ */
 export function defaultVolumeConfig(): VolumeConfig {
-  const ch = (visible: boolean, blend = 1, brightness = 1): ChannelSettings => ({
-    visible,
-    blend,
-    brightness,
-  });
+  const render = defaultsOf(RENDER_FIELDS);
+  const occ = defaultsOf(OCCLUDER_FIELDS);
   return {
-    channels: {
-      mr: ch(true),
-      us: ch(false, 0.6),
-      laa: ch(true, 0.8),
-      myo: ch(true, 0.8),
-      rav: ch(true, 0.8),
-    },
-    shading: true,
-    temporalInterpolation: false,
-    jitter: false,
-    skipping: true,
+    channels: Object.fromEntries(
+      CHANNELS.map(({ id }) => {
+        const { visible, blend, brightness } = defaultsOf(channelFields(id));
+        return [id, { visible, blend, brightness }];
+      }),
+    ) as Record<ChannelId, ChannelSettings>,
+    shading: render.shading,
+    temporalInterpolation: render.interpolation,
+    jitter: render.jitter,
+    skipping: render.skipping,
     clipPlanes: [],
     crop: { min: [0, 0, 0], max: [1, 1, 1] },
     stepMm: 0.75,
@@ -130,18 +171,22 @@ export function defaultVolumeConfig(): VolumeConfig {
     phong: { ambient: 0.35, diffuse: 0.75, specular: 0.25, shininess: 24 },
     jitterSeed: 1,
     occluder: {
-      visible: false,
-      pose: { position: [0, 0, 0], rotation: [0, 0, 0, 1], scale: 1 },
+      visible: occ.visible,
+      pose: {
+        position: occ.pose.slice(0, 3) as [number, number, number],
+        rotation: occ.pose.slice(3) as [number, number, number, number],
+        scale: occ.scale,
+      },
       shape: {
-        size: sizeForWaist(20),
+        size: sizeForWaist(occ.waistMm),
         ...DEFAULT_SHAPE_PARAMS,
-        cableAttached: true,
+        cableAttached: occ.cableAttached,
       },
       maxSteps: 96,
       epsilonMm: 0.02,
       color: [0.78, 0.8, 0.84],
       brightness: 1,
-      opacity: 1,
+      opacity: occ.opacity,
     },
   };
 }
@@ -155,16 +200,17 @@ export function volumeMaterialParams(
   c: VolumeConfig,
   opts: { hasUltrasound: boolean },
 ): VolumeParams {
-  const defines: Record<string, string> = {};
-  for (const id of CHANNEL_IDS) {
+  const on: ShaderSwitch[] = [];
+  for (const { id } of CHANNELS) {
     const s = c.channels[id];
-    check(finite(s.blend) && s.blend >= 0 && s.blend <= 1, `${id}.blend must be in [0, 1]`);
+    const f = channelFields(id);
+    check(isValid(f.blend, s.blend), `${id}.blend must be ${describeField(f.blend)}`);
     check(
-      finite(s.brightness) && s.brightness >= 0 && s.brightness <= 4,
-      `${id}.brightness must be in [0, 4]`,
+      isValid(f.brightness, s.brightness),
+      `${id}.brightness must be ${describeField(f.brightness)}`,
     );
     if (s.visible && s.blend > 0 && (id !== 'us' || opts.hasUltrasound))
-      defines[`CH_${id.toUpperCase()}`] = '';
+      on.push(channelMacro('CH', id) as ShaderSwitch);
   }
   check(finite(c.stepMm) && c.stepMm >= 0.01 && c.stepMm <= 50, 'stepMm must be in [0.01, 50] mm');
   check(
@@ -202,8 +248,8 @@ export function volumeMaterialParams(
     'occluder rotation must be a non-zero finite quaternion',
   );
   check(
-    finite(o.pose.scale) && o.pose.scale >= 0 && o.pose.scale <= 1.5,
-    'occluder scale φ must be in [0, 1.5]',
+    isValid(OCCLUDER_FIELDS.scale, o.pose.scale),
+    `occluder scale φ must be ${describeField(OCCLUDER_FIELDS.scale)}`,
   );
   check(
     Number.isInteger(o.maxSteps) && o.maxSteps >= 1 && o.maxSteps <= 1024,
@@ -221,25 +267,25 @@ export function volumeMaterialParams(
     'occluder colour/brightness out of range',
   );
   check(
-    finite(o.opacity) && o.opacity >= 0 && o.opacity <= 1,
-    'occluder opacity must be in [0, 1]',
+    isValid(OCCLUDER_FIELDS.opacity, o.opacity),
+    `occluder opacity must be ${describeField(OCCLUDER_FIELDS.opacity)}`,
   );
   const dims = occluderDimensions(o.shape);
   const q = o.pose.rotation.map((v) => v / qn);
   const r = quaternionToMatrix(q);
-  if (o.visible) defines.USE_OCCLUDER = '';
-  if (c.shading) defines.USE_SHADING = '';
-  if (c.temporalInterpolation) defines.USE_TEMPORAL_INTERP = '';
-  if (c.jitter) defines.USE_JITTER = '';
-  if (c.skipping) defines.USE_SKIPPING = '';
-  if (c.countFetches) defines.COUNT_FETCHES = '';
-  defines.NUM_CLIP_PLANES = String(planes.length);
+  if (o.visible) on.push('USE_OCCLUDER');
+  if (c.shading) on.push('USE_SHADING');
+  if (c.temporalInterpolation) on.push('USE_TEMPORAL_INTERP');
+  if (c.jitter) on.push('USE_JITTER');
+  if (c.skipping) on.push('USE_SKIPPING');
+  if (c.countFetches) on.push('COUNT_FETCHES');
+  const defines = variantDefines(on, planes.length);
 
   return {
     defines,
     uniforms: {
-      uBlend: CHANNEL_IDS.map((id) => c.channels[id].blend),
-      uBrightness: CHANNEL_IDS.map((id) => c.channels[id].brightness),
+      uBlend: CHANNELS_BY_ROW.map((id) => c.channels[id].blend),
+      uBrightness: CHANNELS_BY_ROW.map((id) => c.channels[id].brightness),
       uStepMm: c.stepMm,
       uMaxSteps: c.maxSteps,
       uPhong: [ambient, diffuse, specular, shininess],

@@ -2,6 +2,7 @@
  * The study package manifest: one schema, one validator. See docs/study-format.md.
  * Everything here is pure so preprocess (Node), the renderer (browser, worker) and tests share it.
  */
+import { HEART_RATE_BPM } from '../scene/fields.ts';
 import { columnNorms, det3, invertAffine } from '../math/mat4.ts';
 
 export const STUDY_FORMAT = 'atrium-study';
@@ -220,7 +221,12 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
   ]);
 
   const label = o.label === undefined ? undefined : c.str(o.label, 'label', undefined, 128);
-  const heartRateBpm = c.num(o.heartRateBpm, 'heartRateBpm', 20, 250);
+  const heartRateBpm = c.num(
+    o.heartRateBpm,
+    'heartRateBpm',
+    HEART_RATE_BPM.min,
+    HEART_RATE_BPM.max,
+  );
 
   let ecg: Manifest['ecg'];
   if (o.ecg !== undefined) {
