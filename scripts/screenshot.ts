@@ -19,7 +19,7 @@ const server = await startStaticServer({ webRoot: 'dist/web', studyDir: await en
 const browser = await launchChromium();
 try {
   const page = await browser.newPage({ viewport: { width: 1100, height: 680 } });
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
   const state = await waitForApp(page);
   if (!state.ready) throw new Error(state.error ?? 'not ready');
   await waitForResident(page, 300_000);

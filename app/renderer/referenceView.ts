@@ -6,7 +6,7 @@
  */
 import * as THREE from 'three';
 import type { PhasePair } from '../shared/render/playback.ts';
-import type { ReferenceScene } from '../shared/render/cpuRaycast.ts';
+import { pickSurface, type ReferenceScene } from '../shared/render/cpuRaycast.ts';
 import { worldToTex } from '../shared/render/volumeGeometry.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
 import type { Residency } from './residency.ts';
@@ -103,4 +103,29 @@ export function rendererInfo(gl: WebGLRenderingContext | WebGL2RenderingContext)
   return ext
     ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL))
     : String(gl.getParameter(gl.RENDERER));
+}
+
+/** What the projection has on screen now, as the CPU reference reads it. */
+export const shownBy = (p: {
+  frame: { mr: PhasePair; us: PhasePair | null };
+  lutRgba: Uint8Array;
+  params: VolumeParams;
+}): ShownState => ({ mr: p.frame.mr, us: p.frame.us, lut: p.lutRgba, params: p.params });
+
+/** The anatomy under a page point (CPU twin of the shader), or null. */
+export function pickAt(
+  viewer: Viewer,
+  res: Residency,
+  s: ShownState,
+  clientX: number,
+  clientY: number,
+): [number, number, number] | null {
+  const rect = viewer.renderer.domElement.getBoundingClientRect();
+  const ratio = viewer.renderer.getContext().drawingBufferWidth / rect.width;
+  const hit = pickSurface(
+    referenceScene(viewer, res, s),
+    Math.floor((clientX - rect.left) * ratio),
+    Math.floor((rect.bottom - clientY) * ratio),
+  );
+  return hit ? [hit.point[0], hit.point[1], hit.point[2]] : null;
 }

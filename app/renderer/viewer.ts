@@ -17,7 +17,7 @@ import type { Residency } from './residency.ts';
 import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
-import { LUT_ROWS } from '../shared/study/channels.ts';
+import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channels.ts';
 import type { PhasePair } from '../shared/render/playback.ts';
 
 export interface ViewerEvents {
@@ -53,6 +53,8 @@ export interface Viewer {
   compileVariants(defineSets: Record<string, string>[]): { defines: string; log: string }[];
   on<K extends keyof ViewerEvents>(event: K, fn: ViewerEvents[K]): () => void;
   readonly frameId: number;
+  /** Stop drawing and free the GL resources and the canvas. */
+  dispose(): void;
 }
 
 export function createViewer(container: HTMLElement, pixelRatio: number): Viewer {
@@ -116,7 +118,8 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     camera.updateProjectionMatrix();
     requestRender();
   };
-  new ResizeObserver(resize).observe(container);
+  const resizeObserver = new ResizeObserver(resize);
+  resizeObserver.observe(container);
 
   function renderNow(): number {
     dirty = false;
@@ -193,13 +196,9 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     setParams(p) {
       applyVolumeParams(material, p);
       if (residency) {
-        const shadeGrid =
-          'CH_MR' in p.defines ||
-          'CH_LAA' in p.defines ||
-          'CH_MYO' in p.defines ||
-          'CH_RAV' in p.defines
-            ? residency.mrGrid
-            : (residency.usGrid ?? residency.mrGrid);
+        // Shading takes its gradient on the MR grid when any of its channels is on.
+        const onMrGrid = MR_GRID_CHANNELS.some((id) => channelMacro('CH', id) in p.defines);
+        const shadeGrid = onMrGrid ? residency.mrGrid : (residency.usGrid ?? residency.mrGrid);
         u.uGradStep!.value = new THREE.Vector3(
           1 / shadeGrid.dims[0],
           1 / shadeGrid.dims[1],
@@ -313,6 +312,14 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     },
     get frameId() {
       return frameId;
+    },
+    dispose() {
+      animator = null;
+      resizeObserver.disconnect();
+      controls.dispose();
+      for (const set of Object.values(listeners)) set.clear();
+      renderer.dispose();
+      renderer.domElement.remove();
     },
   };
 }

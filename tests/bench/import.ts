@@ -188,7 +188,7 @@ const chromiumVersion = browser.version();
 let workerSeconds: number;
 try {
   const page = await browser.newPage();
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
   if (!(await waitForApp(page)).ready) throw new Error('the app did not start');
   await page.getByLabel('MR image files').setInputFiles(small.mr);
   await page.getByLabel('Ultrasound files').setInputFiles(small.us);

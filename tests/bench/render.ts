@@ -13,7 +13,7 @@ import { launchChromium, waitForApp, waitForResident, callProbe } from '../suppo
 import { compareImages } from '../support/imageCompare.ts';
 import { QUALITY_PRESETS } from '../../app/shared/render/volumeParams.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
-import { axisToQuaternion } from '../../app/renderer/ui/occluderPanel.ts';
+import { axisToQuaternion } from '../../app/shared/occluder/pose.ts';
 import { environment, linePlot, median, table, writeReadmeSummary } from './benchSupport.ts';
 
 const MIN_SPACING = 1.48; // mm, the demo MR grid's finest axis
@@ -28,7 +28,7 @@ const server = await startStaticServer({
 });
 const browser = await launchChromium();
 const page = await browser.newPage({ viewport: { width: 640, height: 480 } });
-await page.goto(`${server.url}?dpr=1`);
+await page.goto(`${server.url}?probe=1&dpr=1`);
 if (!(await waitForApp(page)).ready) throw new Error('app did not start');
 await waitForResident(page, 300_000);
 

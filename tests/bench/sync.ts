@@ -71,7 +71,7 @@ async function peers(
       browsers.push(b);
       const p = await b.newPage({ viewport: { width: 520, height: 320 } });
       await p.goto(
-        `${web.url}?dpr=1&transport=${transport}&clockSkewMs=${skews[i] ?? 0}${extra}#${inviteFragment(invite)}`,
+        `${web.url}?probe=1&dpr=1&transport=${transport}&clockSkewMs=${skews[i] ?? 0}${extra}#${inviteFragment(invite)}`,
       );
       const r = await waitForApp(p);
       if (!r.ready) throw new Error(`peer ${i}: ${r.error}`);

@@ -26,7 +26,7 @@ async function openDamaged(name: string, damage: (dir: string) => Promise<void>)
   const server = await startStaticServer({ webRoot: 'dist/web', studyDir: dir });
   const page = await browser.newPage({ viewport: { width: 480, height: 320 } });
   try {
-    await page.goto(`${server.url}?dpr=1`);
+    await page.goto(`${server.url}?probe=1&dpr=1`);
     const state = await waitForApp(page);
     expect(state.ready).toBe(false);
     const alert = page.getByRole('alert');

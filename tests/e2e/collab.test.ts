@@ -84,7 +84,7 @@ async function peer(query = '', name?: string): Promise<Page> {
   // A small view: three SwiftShader renderers share two cores.
   const page = await b.newPage({ viewport: { width: 760, height: 520 } });
   logs.push(watchConsole(page));
-  await page.goto(`${web.url}?dpr=1${query}#${inviteFragment(invite)}`);
+  await page.goto(`${web.url}?probe=1&dpr=1${query}#${inviteFragment(invite)}`);
   expect((await waitForApp(page)).ready).toBe(true);
   if (name) {
     await page.getByLabel('Your name').fill(name);

@@ -75,7 +75,7 @@ describe.skipIf(!present)('Sunnybrook DICOM cine import', () => {
     browser = await launchChromium();
     const page = await browser.newPage({ viewport: { width: 640, height: 480 } });
     const log = watchConsole(page);
-    await page.goto(`${server.url}?dpr=1&persist=0`);
+    await page.goto(`${server.url}?probe=1&dpr=1&persist=0`);
     const state = await waitForApp(page);
     expect(state.error).toBeNull();
     expect(state.ready).toBe(true);

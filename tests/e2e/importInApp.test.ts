@@ -33,7 +33,7 @@ beforeAll(async () => {
   browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 900, height: 700 } });
   log = watchConsole(page);
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
 }, 120_000);
 afterAll(async () => {
@@ -201,7 +201,7 @@ describe.skipIf(!existsSync(DICOM))('in-app import of a DICOM cine folder', () =
   it('gives the same voxels and geometry as the Node importer (Sunnybrook, 240 files)', async () => {
     const nodeOut = join(dir, 'sunnybrook-node');
     await runImport({ mr: [DICOM], out: nodeOut, label: 'Sunnybrook' });
-    await page.goto(`${server.url}?dpr=1`); // back on the demo study
+    await page.goto(`${server.url}?probe=1&dpr=1`); // back on the demo study
     expect((await waitForApp(page)).ready).toBe(true);
     await pick({ dicom: DICOM });
     await page.getByLabel('Study name').fill('Sunnybrook');

@@ -7,7 +7,7 @@ import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
-import { axisToQuaternion } from '../../app/renderer/ui/occluderPanel.ts';
+import { axisToQuaternion } from '../../app/shared/occluder/pose.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import {
@@ -47,7 +47,7 @@ beforeAll(async () => {
   browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 640, height: 420 } });
   log = watchConsole(page);
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
   await waitForResident(page, 120_000);
   // The device in the defect, its axis along the septal normal; looking at it from the RA side,

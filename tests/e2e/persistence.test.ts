@@ -26,7 +26,7 @@ beforeAll(async () => {
   browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 760, height: 520 } });
   log = watchConsole(page);
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
 });
 afterAll(async () => {

@@ -27,7 +27,7 @@ beforeAll(async () => {
   browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 640, height: 420 } });
   log = watchConsole(page);
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
 });
 
 afterAll(async () => {

@@ -19,7 +19,7 @@ beforeAll(async () => {
   server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
   browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 200, height: 150 } });
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
 });
 afterAll(async () => {

@@ -94,7 +94,9 @@ afterAll(async () => {
 
 async function open(study: string): Promise<Page> {
   const page = await browser.newPage({ viewport: { width: 480, height: 340 } });
-  await page.goto(`${server.url}?dpr=1${study === 'demo' ? '' : `&study=./studies/${study}/`}`);
+  await page.goto(
+    `${server.url}?probe=1&dpr=1${study === 'demo' ? '' : `&study=./studies/${study}/`}`,
+  );
   const s = await waitForApp(page);
   expect(s.error).toBeNull();
   await waitForResident(page, 120_000);

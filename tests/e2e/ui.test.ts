@@ -2,6 +2,8 @@
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import { fieldAt } from '../../app/shared/scene/fields.ts';
 import {
   launchChromium,
   waitForApp,
@@ -11,21 +13,14 @@ import {
 } from '../support/browser.ts';
 
 let server: StaticServer, browser: Browser, page: Page, log: PageLog;
-type Probe = {
-  frame: number;
-  mr: { k0: number };
-  uploads(): { bytes: number; calls: number };
-  snapshot(): { lut: number[]; pixelsBase64: string };
-};
-const snapshot = () =>
-  page.evaluate(() => (window as unknown as { __atrium: Probe }).__atrium.snapshot());
+const snapshot = () => page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
 
 beforeAll(async () => {
   server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
   browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 900, height: 640 } });
   log = watchConsole(page);
-  await page.goto(`${server.url}?dpr=1`);
+  await page.goto(`${server.url}?probe=1&dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
   await waitForResident(page, 120_000);
 });
@@ -36,7 +31,7 @@ afterAll(async () => {
 
 const get = () =>
   page.evaluate(() => {
-    const a = (window as unknown as { __atrium: Probe }).__atrium;
+    const a = (window as unknown as ProbeWindow).__atrium;
     return { frame: a.frame, k0: a.mr.k0, uploads: a.uploads() };
   });
 
@@ -65,7 +60,7 @@ describe('playback and controls', () => {
       .poll(() => page.getByRole('button', { name: 'Pause' }).getAttribute('aria-pressed'))
       .toBe('true');
     await page.waitForFunction(
-      (f) => (window as unknown as { __atrium: Probe }).__atrium.frame >= f + 12,
+      (f) => (window as unknown as ProbeWindow).__atrium.frame >= f + 12,
       before.frame,
       { timeout: 60_000 },
     );
@@ -109,5 +104,41 @@ describe('playback and controls', () => {
     expect(b).not.toBe(a);
     await page.getByLabel('Show Right atrium + ventricle').check();
     expect(log.errors).toEqual([]);
+  });
+
+  it("every control bound to a scene field has the field table's min, max and step", async () => {
+    const controls = await page.$$eval('input[data-field]', (els) =>
+      els.map((e) => {
+        const i = e as HTMLInputElement;
+        return { path: i.dataset.field!, min: i.min, max: i.max, step: i.step };
+      }),
+    );
+    const paths = new Set(controls.map((c) => c.path));
+    // The demo study has every channel: each one's sliders, the device's, the playback bar's,
+    // the crop box's, the clip offset's and the import's heart rate.
+    for (const p of [
+      'playback.bpm',
+      'occluder.waistMm',
+      'occluder.scale',
+      'occluder.opacity',
+      'clip.crop',
+      'session.clipOffsetMm',
+      'import.heartRateBpm',
+      ...['mr', 'us', 'laa', 'myo', 'rav'].flatMap((id) => [
+        `channels.${id}.blend`,
+        `channels.${id}.brightness`,
+      ]),
+    ])
+      expect(paths, p).toContain(p);
+    for (const c of controls) {
+      const f = fieldAt(c.path);
+      expect(f?.kind, `${c.path} is a number field of the table`).toBe('number');
+      if (f?.kind !== 'number') continue;
+      expect([Number(c.min), Number(c.max), Number(c.step)], c.path).toEqual([
+        f.min,
+        f.max,
+        f.step,
+      ]);
+    }
   });
 });

@@ -6,11 +6,18 @@
 import { CATALOGUE, sizeForWaist } from '../../shared/occluder/catalogue.ts';
 import { raymarchOccluder, type V3 } from '../../shared/occluder/sdf.ts';
 import type { OccluderConfig } from '../../shared/render/volumeParams.ts';
-import { checkbox, el, range, section, select } from './dom.ts';
+import { OCCLUDER_FIELDS, type NumberField } from '../../shared/scene/fields.ts';
+import type { SceneState } from '../../shared/scene/sceneDoc.ts';
+import { axisToQuaternion } from '../../shared/occluder/pose.ts';
+import { checkbox, el, section, select } from './dom.ts';
+import { fieldInput } from './fieldControls.ts';
+
+/** The device as the document holds it. */
+export type Device = SceneState['occluder'];
 
 export interface OccluderPanel {
   root: HTMLElement;
-  /** Refresh the controls from the config (after a reset or a programmatic change). */
+  /** Refresh the controls from the device shown (after a remote change or an undo). */
   sync(): void;
   readonly selected: boolean;
   /** Hit-test a world ray against the device (CPU twin); selects it on a hit. */
@@ -19,75 +26,62 @@ export interface OccluderPanel {
   key(e: KeyboardEvent, right: V3, up: V3, forward: V3): boolean;
 }
 
-/** Quaternion turning local +z onto the unit axis a. */
-export function axisToQuaternion(a: V3): [number, number, number, number] {
-  const dot = a[2];
-  if (dot < -0.999999) return [1, 0, 0, 0];
-  const q: [number, number, number, number] = [-a[1], a[0], 0, 1 + dot]; // cross(z, a), 1 + z·a
-  const l = Math.hypot(...q);
-  return [q[0] / l, q[1] / l, q[2] / l, q[3] / l];
-}
-
+/**
+ * `state` is the device shown (the projection's); every edit makes a new device from it and
+ * hands it to `change` (which previews and commits it). The panel holds no device of its own.
+ */
 export function createOccluderPanel(
-  o: OccluderConfig,
+  state: () => Readonly<Device>,
   home: () => { position: V3; axis: V3 },
-  onChange: () => void,
+  change: (next: Device) => void,
+  /** The device as it is traced (the render config's), for picking. */
+  traced: () => Pick<OccluderConfig, 'visible' | 'pose' | 'shape'>,
   onSelect: (selected: boolean) => void = () => undefined,
 ): OccluderPanel {
   let selected = false;
+  let o: Device = structuredClone(state());
   /** The device axis: local +z rotated into the world. */
   const axisOf = (): V3 => {
-    const [x, y, z, w] = o.pose.rotation;
+    const [x, y, z, w] = o.rotation;
     return [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)];
   };
   const status = el('output', { 'aria-live': 'polite' }, 'Not selected');
   const setAxis = (a: V3) => {
     const l = Math.hypot(...a);
-    o.pose.rotation = axisToQuaternion([a[0] / l, a[1] / l, a[2] / l]);
+    o.rotation = axisToQuaternion([a[0] / l, a[1] / l, a[2] / l]);
   };
-  const changed = () => {
-    sync();
-    onChange();
+  /** Edit a copy of the device shown, then hand it on. */
+  const edit = (f: (d: Device) => void) => {
+    o = structuredClone(state());
+    f(o);
+    sync(false);
+    change(o);
   };
-  const show = checkbox('Show occluder', o.visible, (v) => ((o.visible = v), changed()));
+  const show = checkbox('Show occluder', o.visible, (v) => edit((d) => (d.visible = v)));
   const model = select(
     'Catalogue size',
     ['custom', ...CATALOGUE.map((c) => c.model!)],
-    o.shape.size.model ?? 'custom',
+    sizeForWaist(o.waistMm).model ?? 'custom',
     (v) => {
       const c = CATALOGUE.find((x) => x.model === v);
-      if (c) o.shape.size = c;
-      changed();
+      edit((d) => c && (d.waistMm = c.waistDiameterMm));
     },
   );
-  const waist = range(
-    'Waist diameter (mm)',
-    4,
-    38,
-    0.5,
-    o.shape.size.waistDiameterMm,
-    (v) => ((o.shape.size = sizeForWaist(v)), changed()),
-  );
-  const phi = range('Size φ', 0, 1.5, 0.01, o.pose.scale, (v) => ((o.pose.scale = v), changed()));
-  const opacity = range(
-    'Occluder opacity',
-    0,
-    1,
-    0.05,
-    o.opacity,
-    (v) => ((o.opacity = v), changed()),
-  );
+  const slider = (label: string, k: 'waistMm' | 'scale' | 'opacity', f: NumberField) => {
+    const input = fieldInput('range', `occluder.${k}`, f, o[k]);
+    input.addEventListener('input', () => edit((d) => (d[k] = Number(input.value))));
+    return { root: el('label', {}, label, input), input };
+  };
+  const waist = slider('Waist diameter (mm)', 'waistMm', OCCLUDER_FIELDS.waistMm);
+  const phi = slider('Size φ', 'scale', OCCLUDER_FIELDS.scale);
+  const opacity = slider('Occluder opacity', 'opacity', OCCLUDER_FIELDS.opacity);
   const cable = el('button', { type: 'button' }, 'Detach cable');
-  cable.addEventListener(
-    'click',
-    () => ((o.shape.cableAttached = !o.shape.cableAttached), changed()),
-  );
+  cable.addEventListener('click', () => edit((d) => (d.cableAttached = !d.cableAttached)));
   const coord = (label: string, i: 0 | 1 | 2) => {
     const input = el('input', { type: 'number', step: '0.5' });
     input.addEventListener('change', () => {
       const v = Number(input.value);
-      if (Number.isFinite(v) && Math.abs(v) < 1e6) o.pose.position[i] = v;
-      changed();
+      edit((d) => Number.isFinite(v) && Math.abs(v) < 1e5 && (d.position[i] = v));
     });
     return { root: el('label', {}, label, input), input };
   };
@@ -104,33 +98,38 @@ export function createOccluderPanel(
     const input = el('input', { type: 'number', step: '1' });
     input.addEventListener('change', () => {
       const v = (Number(input.value) * Math.PI) / 180;
-      if (!Number.isFinite(v)) return changed();
-      const a = angles();
-      const tilt = which === 'tilt' ? v : (a.tilt * Math.PI) / 180;
-      const az = which === 'azimuth' ? v : (a.azimuth * Math.PI) / 180;
-      setAxis([Math.sin(tilt) * Math.cos(az), Math.sin(tilt) * Math.sin(az), Math.cos(tilt)]);
-      changed();
+      edit(() => {
+        if (!Number.isFinite(v)) return;
+        const a = angles();
+        const tilt = which === 'tilt' ? v : (a.tilt * Math.PI) / 180;
+        const az = which === 'azimuth' ? v : (a.azimuth * Math.PI) / 180;
+        setAxis([Math.sin(tilt) * Math.cos(az), Math.sin(tilt) * Math.sin(az), Math.cos(tilt)]);
+      });
     });
     return { root: el('label', {}, label, input), input };
   };
   const tilt = angleInput('Occluder axis tilt (°)', 'tilt');
   const azimuth = angleInput('Occluder axis azimuth (°)', 'azimuth');
   const reset = el('button', { type: 'button' }, 'Reset occluder');
-  reset.addEventListener('click', () => {
-    const h = home();
-    o.pose.position = [...h.position];
-    o.pose.scale = 1;
-    setAxis(h.axis);
-    o.shape.cableAttached = true;
-    changed();
-  });
-  function sync() {
+  reset.addEventListener('click', () =>
+    edit((d) => {
+      const h = home();
+      d.position = [...h.position];
+      d.scale = OCCLUDER_FIELDS.scale.default;
+      setAxis(h.axis);
+      d.cableAttached = OCCLUDER_FIELDS.cableAttached.default;
+    }),
+  );
+  /** Show the device; from the projection unless an edit just made `o`. */
+  function sync(fromState = true) {
+    if (fromState) o = structuredClone(state());
     show.input.checked = o.visible;
-    model.input.value = o.shape.size.model ?? 'custom';
-    waist.input.value = String(o.shape.size.waistDiameterMm);
-    phi.input.value = String(o.pose.scale);
-    cable.textContent = o.shape.cableAttached ? 'Detach cable' : 'Attach cable';
-    xyz.forEach((c, i) => (c.input.value = o.pose.position[i]!.toFixed(1)));
+    model.input.value = sizeForWaist(o.waistMm).model ?? 'custom';
+    waist.input.value = String(o.waistMm);
+    phi.input.value = String(o.scale);
+    opacity.input.value = String(o.opacity);
+    cable.textContent = o.cableAttached ? 'Detach cable' : 'Attach cable';
+    xyz.forEach((c, i) => (c.input.value = o.position[i]!.toFixed(1)));
     const a = angles();
     tilt.input.value = a.tilt.toFixed(0);
     azimuth.input.value = a.azimuth.toFixed(0);
@@ -138,7 +137,6 @@ export function createOccluderPanel(
       ? 'Selected: arrows move, Shift+arrows along the view, [ ] tilt, Esc releases'
       : 'Not selected (click the device)';
   }
-  setAxis(home().axis);
   sync();
   const root = section(
     'Occluder',
@@ -161,8 +159,9 @@ export function createOccluderPanel(
       return selected;
     },
     pick(origin, dir) {
-      const hit = o.visible
-        ? raymarchOccluder(origin, dir, 0, 1e5, o.pose, o.shape, 256, 0.01, 0)
+      const d = traced();
+      const hit = d.visible
+        ? raymarchOccluder(origin, dir, 0, 1e5, d.pose, d.shape, 256, 0.01, 0)
         : null;
       selected = !!hit;
       sync();
@@ -171,13 +170,10 @@ export function createOccluderPanel(
     },
     key(e, right, up, forward) {
       if (!selected) return false;
+      o = structuredClone(state());
       const step = 0.5;
       const move = (v: V3, k: number) => {
-        o.pose.position = [
-          o.pose.position[0] + v[0] * k,
-          o.pose.position[1] + v[1] * k,
-          o.pose.position[2] + v[2] * k,
-        ];
+        o.position = [o.position[0] + v[0] * k, o.position[1] + v[1] * k, o.position[2] + v[2] * k];
       };
       if (e.key === 'Escape') {
         selected = false;
@@ -205,7 +201,8 @@ export function createOccluderPanel(
           v[2] * c + cr[2] * s + k[2] * kv * (1 - c),
         ]);
       } else return false;
-      changed();
+      sync(false);
+      change(o);
       return true;
     },
   };

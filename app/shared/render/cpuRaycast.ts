@@ -186,7 +186,7 @@ export function renderPixel(
 ): [number, number, number, number] {
   const { defines: D, uniforms: U } = s.params;
   const has = (k: string) => k in D;
-  const mrGrid = has('CH_MR') || has('CH_LAA') || has('CH_MYO') || has('CH_RAV');
+  const mrGrid = MR_GRID_CHANNELS.some((id) => has(channelMacro('CH', id)));
   const interp = has('USE_TEMPORAL_INTERP');
   const far = unproject(
     s.invViewProj,

@@ -1,0 +1,30 @@
+/**
+ * What every panel and input binding of the page is built from: the document and this user's
+ * origin, the session, the viewer, the projection (the only writer of the render config) and
+ * the commit throttle. Panels write the document (or Awareness) and read `projection.shown`.
+ */
+import type * as Y from 'yjs';
+import type { V3 } from '../shared/occluder/sdf.ts';
+import type { Session } from './collab/session.ts';
+import type { Committer } from './scene/commits.ts';
+import type { SceneProjection, StudyTiming } from './scene/sceneProjection.ts';
+import type { Viewer } from './viewer.ts';
+
+export interface AppContext {
+  doc: Y.Doc;
+  /** The origin of this user's writes (undo tracks it). */
+  me: Session['origin'];
+  session: Session;
+  viewer: Viewer;
+  projection: SceneProjection;
+  commits: Committer;
+  timing: StudyTiming;
+  /** The device's home pose: the centre of the MR volume, its axis along +x. */
+  home(): { position: V3; axis: V3 };
+}
+
+/** A panel's parts: its root element and its disposer. */
+export interface Panel {
+  root: HTMLElement;
+  dispose(): void;
+}

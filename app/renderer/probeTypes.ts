@@ -1,0 +1,143 @@
+/**
+ * The type of the page's test and benchmark probe (`window.__atrium`, installed only with
+ * `?probe=1`): the tests import it instead of re-declaring it. Types only, importing only pure
+ * modules, so the Node-side test code can read it.
+ */
+import type { V3 } from '../shared/occluder/sdf.ts';
+import type { PhasePair } from '../shared/render/playback.ts';
+import type { VolumeParams } from '../shared/render/volumeParams.ts';
+import type { CameraPose, SceneState } from '../shared/scene/sceneDoc.ts';
+import type { Presence } from '../shared/scene/presence.ts';
+
+/** The GPU's pixels and every number the CPU reference needs to redraw them. */
+export interface ProbeSnapshot {
+  width: number;
+  height: number;
+  pixelsBase64: string;
+  invViewProj: number[];
+  cameraPosition: [number, number, number];
+  worldToTex: number[];
+  worldToUsTex: number[] | null;
+  params: VolumeParams;
+  refStepMm: number;
+  background: [number, number, number];
+  lut: number[];
+  mr: PhasePair;
+  us: PhasePair | null;
+  renderer: string;
+  pixelAngle: number;
+}
+
+export interface ProbeCollab {
+  clientId: number;
+  status: {
+    online: boolean;
+    signalingConnected: boolean;
+    relayConnected: boolean;
+    directPeers: number;
+    participants: number;
+    transport: string;
+    invite: { room: string } | null;
+  };
+  clock: {
+    status: string;
+    offsetMs: number;
+    rttMs: number | null;
+    reference: number | null;
+    samples: number;
+  };
+  /** The validated scene with every comment. */
+  scene: SceneState;
+  quarantined: number;
+  following: number | null;
+  participants: { id: number; presence: Presence | null }[];
+  camera: CameraPose;
+  devicePosition: V3;
+  lastPick: V3 | null;
+}
+
+/**
+ * What a test or bench may change: the document-scope fields go through the writers (as the
+ * UI's do), the rest (step, quality, tracing limits, instrumentation) is session-local.
+ */
+export interface ProbeConfigure {
+  quality?: 'interactive' | 'standard' | 'reference';
+  stepMm?: number | null;
+  position?: number;
+  luts?: Record<string, string>;
+  lutPoints?: Record<string, { x: number; r: number; g: number; b: number; a: number }[] | null>;
+  channels?: Record<string, { visible?: boolean; blend?: number; brightness?: number }>;
+  shading?: boolean;
+  jitter?: boolean;
+  skipping?: boolean;
+  temporalInterpolation?: boolean;
+  clipPlanes?: [number, number, number, number][];
+  crop?: { min: V3; max: V3 };
+  maxSteps?: number;
+  jitterSeed?: number;
+  countFetches?: boolean;
+  phong?: { ambient: number; diffuse: number; specular: number; shininess: number };
+  occluder?: {
+    visible?: boolean;
+    opacity?: number;
+    pose?: { position?: V3; rotation?: [number, number, number, number]; scale?: number };
+    shape?: { size?: { waistDiameterMm: number }; cableAttached?: boolean } & Record<
+      string,
+      unknown
+    >;
+    maxSteps?: number;
+    epsilonMm?: number;
+    color?: [number, number, number];
+    brightness?: number;
+  };
+}
+
+export interface AtriumProbe {
+  ready: boolean;
+  allResident: boolean;
+  frame: number;
+  error: string | null;
+  mr: PhasePair;
+  us: PhasePair | null;
+  /** The compiled variant's defines, sorted, space-separated. */
+  compiledDefines: string;
+  /** The open study: its label, MR phase count and grid dimensions. */
+  study: { label: string; mrPhases: number; mrDims: readonly number[] } | null;
+  uploads(): { bytes: number; calls: number };
+  snapshot(): ProbeSnapshot;
+  /** Returns the compiled defines after the change. */
+  configure(patch: ProbeConfigure): string;
+  setCamera(pose: {
+    position: number[];
+    target: number[];
+    up?: number[];
+    fov?: number;
+    near?: number;
+    far?: number;
+  }): void;
+  getCamera(): CameraPose;
+  compileVariants(sets: Record<string, string>[]): { defines: string; log: string }[];
+  /** Counts of NaN / ±Inf / out-of-[0, 4] values in a float render of the current view. */
+  nonFinite(): { nan: number; inf: number; outOfRange: number; pixels: number };
+  /** Float render, RGBA, bottom row first. */
+  renderFloat(): Float32Array;
+  caliper(): { points: readonly V3[]; diameterMm: number | null };
+  /** World point → page CSS pixels (tests click on anatomy they know the position of). */
+  project(p: V3): [number, number];
+  /** Bench: draw n frames synchronously (each finished by a 1-pixel read), ms per frame. */
+  timeFrames(n: number, mode: 'static' | 'dynamic' | 'each-phase'): number[];
+  /** Bench: play for ms of wall time; frames drawn and bytes uploaded meanwhile. */
+  playFor(ms: number): Promise<{ frames: number; uploadBytes: number; uploadCalls: number }>;
+  collab(): ProbeCollab;
+  /** Sync bench: this window's clock readings at one instant. */
+  clocks(): { wall: number; session: number; position: number };
+  /** Sync bench: write change i (the device's x, mm); the update's byte length. */
+  benchWrite(i: number): number;
+  /** Sync bench: wall-clock arrival times of remote device-x values (recording starts on call). */
+  arrivals(): [number, number][];
+  /** Local persistence adapters in use: key, kind, refused writes. */
+  persistence(): { key: string; kind: string; errors: string[] }[];
+}
+
+/** `window` as the tests see it in `page.evaluate`. */
+export type ProbeWindow = { __atrium: AtriumProbe };

@@ -1,0 +1,354 @@
+/**
+ * The projection: document (+ presence + session) → the render config → the viewer. It is the
+ * only writer of the render config (DESIGN.md "the renderer is a projection of state and never
+ * a second copy of it"): panels write the document, or Awareness for a drag, and show a value
+ * mid-drag through `preview`, a session-scope overlay on the validated scene that this module
+ * folds in like any other state.
+ *
+ * What is shown = readScene(doc) (invalid remote values keep the last valid one, counted)
+ *   ⊕ a colleague's drag in progress (Awareness) ⊕ this window's previews (session).
+ * The config = the session's tracing settings ⊕ projectScene(shown) ⊕ the quality preset's step.
+ */
+import type * as Y from 'yjs';
+import type { Awareness } from 'y-protocols/awareness';
+import {
+  buildLutRows,
+  DEFAULT_LUTS,
+  presetPoints,
+  type LutPoint,
+} from '../../shared/render/lut.ts';
+import {
+  defaultVolumeConfig,
+  QUALITY_PRESETS,
+  volumeMaterialParams,
+  type OccluderConfig,
+  type QualityPreset,
+  type VolumeConfig,
+  type VolumeParams,
+} from '../../shared/render/volumeParams.ts';
+import { occupancyGrid } from '../../shared/render/occupancy.ts';
+import {
+  cycleTime,
+  mrPhases,
+  phasePosition,
+  usPhases,
+  type PhasePair,
+  type Playback,
+} from '../../shared/render/playback.ts';
+import { readScene, type SceneState } from '../../shared/scene/sceneDoc.ts';
+import { projectScene } from '../../shared/scene/project.ts';
+import { readPresence, type Presence } from '../../shared/scene/presence.ts';
+import { changedRoots } from '../../shared/scene/changes.ts';
+import { CHANNEL_IDS, type ChannelId } from '../../shared/study/channels.ts';
+import type { OccluderShape } from '../../shared/occluder/sdf.ts';
+import type { Residency } from '../residency.ts';
+import type { Viewer } from '../viewer.ts';
+
+/** Session-local tracing settings (tests and benches set them; never in the document). */
+export interface TracingOverrides {
+  maxSteps?: number;
+  phong?: VolumeConfig['phong'];
+  jitterSeed?: number;
+  countFetches?: boolean;
+  occluder?: Partial<Pick<OccluderConfig, 'maxSteps' | 'epsilonMm' | 'color' | 'brightness'>>;
+  shape?: Partial<Omit<OccluderShape, 'size' | 'cableAttached'>>;
+}
+
+export interface SessionSettings {
+  quality: QualityPreset;
+  /** A cheaper preset while the camera moves, refined when idle. */
+  interacting: boolean;
+  /** Tests and benches: an explicit step instead of the preset's. */
+  stepOverrideMm: number | null;
+  tracing: TracingOverrides;
+}
+
+/** The phases on screen and where in the R-R interval they are. */
+export interface Frame {
+  mr: PhasePair;
+  us: PhasePair | null;
+  /** Fraction of the R-R interval. */
+  t: number;
+}
+
+export interface ProjectionEvents {
+  /** The projected state changed: controls refresh from `shown`. */
+  change: () => void;
+  /** A new frame is on screen (every animated frame while playing). */
+  frame: (f: Frame) => void;
+}
+
+export interface StudyTiming {
+  mrTimes: readonly number[];
+  usTimes: readonly number[];
+  hasUs: boolean;
+  /** The finest MR voxel spacing, mm (the quality presets are fractions of it). */
+  minSpacingMm: number;
+}
+
+export interface SceneProjection {
+  /** The validated document state (what every peer holds). */
+  readonly scene: SceneState;
+  /** What this window shows: the scene with a colleague's drag and this window's previews. */
+  readonly shown: SceneState;
+  /** The render config, derived; read-only to everyone else. */
+  readonly config: Readonly<VolumeConfig>;
+  readonly params: VolumeParams;
+  readonly lutRgba: Uint8Array;
+  readonly frame: Frame;
+  readonly session: Readonly<SessionSettings>;
+  /** Values of the document this window refused to apply. */
+  readonly quarantined: number;
+  /** The control points a channel's table is drawn from (edited or its preset's). */
+  points(id: ChannelId): readonly LutPoint[];
+  /** Show `apply` over the scene until `endPreview(key)` (or a prefix of it). */
+  preview(key: string, apply: (s: SceneState) => void): void;
+  endPreview(keyPrefix: string): void;
+  setSession(patch: Partial<SessionSettings>): void;
+  /** The phase position now, from the shared clock. */
+  position(): number;
+  /** Put a phase position on screen (a paused heart, a bench's frame). */
+  showPosition(pos: number): void;
+  /** Every phase 0 is resident: start drawing. */
+  start(res: Residency): void;
+  /** More phases arrived: their value ranges widen the occupancy grid. */
+  rangesGrew(): void;
+  /** Project now (synchronously). */
+  project(): void;
+  on<K extends keyof ProjectionEvents>(event: K, fn: ProjectionEvents[K]): () => void;
+  dispose(): void;
+}
+
+export function createSceneProjection(opts: {
+  doc: Y.Doc;
+  awareness: Awareness;
+  /** The session clock, ms. */
+  now: () => number;
+  /** What the document does not hold yet (the study's heart rate, the device's home pose). */
+  base: SceneState;
+  viewer: Viewer;
+  timing: StudyTiming;
+}): SceneProjection {
+  const { doc, awareness, viewer, timing } = opts;
+  const listeners = { change: new Set<() => void>(), frame: new Set<(f: Frame) => void>() };
+  const previews = new Map<string, (s: SceneState) => void>();
+  const session: SessionSettings = {
+    quality: 'standard',
+    interacting: false,
+    stepOverrideMm: null,
+    tracing: {},
+  };
+  let scene = readScene(doc, opts.base).state;
+  let shown = scene;
+  let config = defaultVolumeConfig();
+  let params = volumeMaterialParams(config, { hasUltrasound: timing.hasUs });
+  let quarantined = 0;
+  let lutRgba: Uint8Array = new Uint8Array(0);
+  let customLuts: Partial<Record<ChannelId, LutPoint[]>> = {};
+  let luts = { ...DEFAULT_LUTS };
+  let frame: Frame = { mr: { k0: 0, k1: 0, frac: 0 }, us: null, t: 0 };
+  let residency: Residency | null = null;
+  let animating = false;
+  // Keys of what was last applied, so a change that alters nothing on screen costs nothing.
+  let lutKey = '';
+  let occupancyKey = '';
+  let playbackKey = '';
+  let paramsKey = '';
+
+  const points = (id: ChannelId) => customLuts[id] ?? presetPoints(id, luts[id]);
+  const position = () => phasePosition(shown.playback, opts.now(), timing.mrTimes.length);
+
+  /** The first colleague's drag in progress, by client id (deterministic across windows). */
+  function remoteDrag(): Presence['drag'] {
+    const states = [...awareness.getStates().entries()].sort((x, y) => x[0] - y[0]);
+    for (const [id, st] of states) {
+      const d = id === doc.clientID ? null : readPresence(st)?.drag;
+      if (d) return d;
+    }
+    return null;
+  }
+
+  function buildConfig(s: SceneState): VolumeConfig {
+    const c = defaultVolumeConfig();
+    const { occluder, shape, ...top } = session.tracing;
+    Object.assign(c, top);
+    Object.assign(c.occluder, occluder);
+    Object.assign(c.occluder.shape, shape);
+    const pr = projectScene(s, c, DEFAULT_LUTS);
+    luts = pr.luts;
+    customLuts = pr.customLuts;
+    quarantinedProjection = pr.rejected.length;
+    c.stepMm =
+      session.stepOverrideMm ??
+      QUALITY_PRESETS[session.interacting ? 'interactive' : session.quality].stepVoxels *
+        timing.minSpacingMm;
+    return c;
+  }
+  let quarantinedProjection = 0;
+
+  function showPosition(pos: number) {
+    const interp = config.temporalInterpolation;
+    const mr = mrPhases(pos, timing.mrTimes.length, shown.playback.mode, interp);
+    const t = cycleTime(mr, timing.mrTimes);
+    const us = timing.hasUs ? usPhases(t, timing.usTimes, interp) : null;
+    frame = { mr, us, t };
+    viewer.setFrame(mr, us);
+    for (const f of listeners.frame) f(frame);
+  }
+
+  function applyOccupancy(force: boolean) {
+    if (!residency) return;
+    const on = CHANNEL_IDS.map((id) =>
+      config.channels[id].visible && config.channels[id].blend > 0 ? 1 : 0,
+    ).join('');
+    const key = `${lutKey}|${on}`;
+    if (!force && key === occupancyKey) return;
+    occupancyKey = key;
+    viewer.setOccupancy(
+      occupancyGrid(residency.mrRanges, residency.usRanges, lutRgba, config.channels),
+    );
+  }
+
+  function project() {
+    const r = readScene(doc, scene);
+    scene = r.state;
+    const next = structuredClone(scene);
+    // A colleague's drag in progress shows live (the document gets it on release).
+    const drag = remoteDrag();
+    if (drag) Object.assign(next.occluder, { position: drag.position, rotation: drag.rotation });
+    for (const apply of previews.values()) apply(next);
+    shown = next;
+    config = buildConfig(shown);
+    quarantined = r.quarantined.length + quarantinedProjection;
+    params = volumeMaterialParams(config, { hasUltrasound: timing.hasUs });
+    const pk = JSON.stringify([params.defines, params.uniforms]);
+    if (pk !== paramsKey) {
+      paramsKey = pk;
+      viewer.setParams(params);
+    }
+    const lk = JSON.stringify([luts, customLuts]);
+    if (lk !== lutKey) {
+      lutKey = lk;
+      lutRgba = buildLutRows(
+        Object.fromEntries(CHANNEL_IDS.map((id) => [id, points(id)])) as Record<
+          ChannelId,
+          readonly LutPoint[]
+        >,
+      );
+      if (residency) viewer.setLutRows(lutRgba);
+    }
+    if (residency) {
+      applyOccupancy(false);
+      applyPlayback();
+    }
+    for (const f of listeners.change) f();
+  }
+
+  /** The playback record: the animator, or the paused phase. */
+  function applyPlayback() {
+    const pb: Playback = shown.playback;
+    const key = JSON.stringify([pb, config.temporalInterpolation]);
+    const changed = key !== playbackKey;
+    playbackKey = key;
+    if (pb.playing !== animating)
+      viewer.setAnimator(pb.playing ? () => showPosition(position()) : null);
+    animating = pb.playing;
+    if (!pb.playing) showPosition(changed ? pb.phaseAtAnchor : position());
+  }
+
+  // Comments never change the image: a transaction that touched only them is not projected.
+  // The projection runs in a microtask: after the providers have sent the update (they listen
+  // to 'update', which follows this event), and once for a burst of transactions.
+  let queued = false;
+  const schedule = () => {
+    if (queued) return;
+    queued = true;
+    queueMicrotask(() => {
+      queued = false;
+      project();
+    });
+  };
+  const onTransaction = (tr: Y.Transaction) => {
+    const roots = changedRoots(doc, tr);
+    if (roots.size && !(roots.size === 1 && roots.has('comments'))) schedule();
+  };
+  doc.on('afterTransaction', onTransaction);
+  // Presence reaches the image only through a colleague's drag.
+  let dragKey = 'null';
+  const onAwareness = () => {
+    const k = JSON.stringify(remoteDrag());
+    if (k !== dragKey) {
+      dragKey = k;
+      schedule();
+    }
+  };
+  awareness.on('change', onAwareness);
+  project();
+
+  return {
+    get scene() {
+      return scene;
+    },
+    get shown() {
+      return shown;
+    },
+    get config() {
+      return config;
+    },
+    get params() {
+      return params;
+    },
+    get lutRgba() {
+      return lutRgba;
+    },
+    get frame() {
+      return frame;
+    },
+    get session() {
+      return session;
+    },
+    get quarantined() {
+      return quarantined;
+    },
+    points,
+    // Synchronous: a commit that follows reads `shown` with the preview in it.
+    preview(key, apply) {
+      previews.set(key, apply);
+      project();
+    },
+    endPreview(prefix) {
+      const keys = [...previews.keys()].filter((k) => k.startsWith(prefix));
+      for (const k of keys) previews.delete(k);
+      if (keys.length) project();
+    },
+    setSession(patch) {
+      Object.assign(session, patch);
+      project();
+    },
+    position,
+    showPosition,
+    start(res) {
+      residency = res;
+      viewer.setResidency(res);
+      viewer.setParams(params); // the grid-dependent uniforms need the residency
+      viewer.setLutRows(lutRgba);
+      applyOccupancy(true);
+      playbackKey = '';
+      applyPlayback();
+      showPosition(shown.playback.playing ? position() : shown.playback.phaseAtAnchor);
+    },
+    rangesGrew: () => applyOccupancy(true),
+    project,
+    on(event, fn) {
+      const set = listeners[event] as Set<typeof fn>;
+      set.add(fn);
+      return () => void set.delete(fn);
+    },
+    dispose() {
+      doc.off('afterTransaction', onTransaction);
+      awareness.off('change', onAwareness);
+      viewer.setAnimator(null);
+      previews.clear();
+    },
+  };
+}

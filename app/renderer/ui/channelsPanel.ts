@@ -1,0 +1,91 @@
+/**
+ * The Channels section: for each channel of the study, show/hide, its lookup table (a preset
+ * or an edited curve over the channel's histogram), blend and brightness. Every control writes
+ * the document; what it shows comes from the projection.
+ */
+import { lutPresetNames } from '../../shared/render/lut.ts';
+import { channelFields } from '../../shared/scene/fields.ts';
+import { setChannel } from '../../shared/scene/sceneDoc.ts';
+import { CHANNELS, TEXEL, type ChannelId } from '../../shared/study/channels.ts';
+import type { AppContext, Panel } from '../appContext.ts';
+import type { Residency } from '../residency.ts';
+import { checkbox, el, section, select } from './dom.ts';
+import { fieldSlider } from './fieldControls.ts';
+import { createLutEditor, type LutEditor } from './lutEditor.ts';
+
+export interface ChannelsPanel extends Panel {
+  /** Draw each channel's phase-0 histogram behind its curve. */
+  setHistograms(res: Residency): void;
+}
+
+export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
+  const { projection: pj, doc, me } = ctx;
+  const editors = new Map<ChannelId, LutEditor>();
+  const refreshers: (() => void)[] = [];
+  const sections = CHANNELS.filter((c) => c.grid !== 'us' || ctx.timing.hasUs).map(
+    ({ id, name }) => {
+      const f = channelFields(id);
+      const s = () => pj.shown.channels[id];
+      const write = (patch: Parameters<typeof setChannel>[2]) => setChannel(doc, id, patch, me);
+      const editor = createLutEditor(name, (pts) => write({ points: pts }));
+      editor.setPoints(pj.points(id));
+      editors.set(id, editor);
+      const show = checkbox(`Show ${name}`, s().visible, (v) => write({ visible: v }));
+      // A preset replaces the edited table.
+      const table = select(`${name} lookup table`, lutPresetNames(id), s().lut, (v) =>
+        write({ lut: v, points: null }),
+      );
+      const slider = (k: 'blend' | 'brightness', label: string) =>
+        fieldSlider(ctx, {
+          key: `channels.${id}.${k}`,
+          label: `${name} ${label}`,
+          path: `channels.${id}.${k}`,
+          field: f[k],
+          get: (st) => st.channels[id][k],
+          preview: (st, v) => (st.channels[id][k] = v),
+          commit: (v) => write({ [k]: v }),
+        });
+      const blend = slider('blend', 'blend');
+      const brightness = slider('brightness', 'brightness');
+      let shownPoints = '';
+      refreshers.push(() => {
+        show.input.checked = s().visible;
+        table.input.value = s().lut;
+        const key = JSON.stringify(pj.points(id));
+        if (key !== shownPoints) editor.setPoints(pj.points(id));
+        shownPoints = key;
+        blend.refresh();
+        brightness.refresh();
+      });
+      return el(
+        'fieldset',
+        {},
+        el('legend', {}, name),
+        show.root,
+        table.root,
+        editor.root,
+        blend.root,
+        brightness.root,
+      );
+    },
+  );
+  const off = pj.on('change', () => refreshers.forEach((r) => r()));
+  return {
+    root: section('Channels', ...sections),
+    setHistograms(res) {
+      for (const [id, ed] of editors) ed.setHistogram(histogram(res, id));
+    },
+    dispose: off,
+  };
+}
+
+/** 256-bin histogram of a channel at phase 0 (what the user shapes the table over). */
+function histogram(r: Residency, id: ChannelId): Uint32Array | null {
+  const h = new Uint32Array(256);
+  const us = CHANNELS.find((c) => c.id === id)!.grid === 'us';
+  const d = us ? r.usData[0] : r.mrData[0];
+  if (!d) return null;
+  const stride = us ? 1 : 4;
+  for (let i = us ? 0 : TEXEL[id]; i < d.length; i += stride) h[d[i]!]!++;
+  return h;
+}

@@ -1,0 +1,94 @@
+/**
+ * The playback bar: play/pause, heart rate, the phase slider and its label, cyclic or
+ * ping-pong, temporal interpolation, the ECG strip. Playback is a clock in the document
+ * ({playing, bpm, phaseAtAnchor, anchorTime, mode}): every peer computes the phase from it.
+ */
+import { HEART_RATE_BPM, isValid } from '../../shared/scene/fields.ts';
+import { setPlayback, setRender, type SceneState } from '../../shared/scene/sceneDoc.ts';
+import type { AppContext, Panel } from '../appContext.ts';
+import { checkbox, el, select } from './dom.ts';
+import { createEcgStrip } from './ecgStrip.ts';
+import { fieldInput } from './fieldControls.ts';
+
+export interface PlaybackBar extends Panel {
+  setPlaying(on: boolean): void;
+  /** Pause and step the phase by ±n. */
+  stepPhase(delta: number): void;
+}
+
+/** Builds the bar's controls into `bar` (the page's footer). */
+export function createPlaybackBar(
+  ctx: AppContext,
+  bar: HTMLElement,
+  ecgSamplesMv?: readonly number[],
+): PlaybackBar {
+  const { projection: pj, doc, me, session } = ctx;
+  const n = ctx.timing.mrTimes.length;
+  const pb = () => pj.shown.playback;
+  const now = () => session.clock.now();
+  const write = (patch: Partial<SceneState['playback']>) => setPlayback(doc, patch, me);
+  const setPlaying = (on: boolean) => {
+    const pos = pj.position();
+    write({ playing: on, phaseAtAnchor: on ? pos : Math.floor(pos), anchorTime: now() });
+  };
+  const stepPhase = (delta: number) => {
+    const k = Math.floor(pb().playing ? pj.position() : pb().phaseAtAnchor);
+    write({ playing: false, phaseAtAnchor: (((k + delta) % n) + n) % n, anchorTime: now() });
+  };
+
+  const play = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Play');
+  play.addEventListener('click', () => setPlaying(!pb().playing));
+  const bpm = fieldInput('number', 'playback.bpm', HEART_RATE_BPM, pb().bpm);
+  bpm.addEventListener('change', () => {
+    const v = Number(bpm.value);
+    if (!isValid(HEART_RATE_BPM, v)) return void (bpm.value = String(pb().bpm));
+    write({ phaseAtAnchor: pj.position(), anchorTime: now(), bpm: v });
+  });
+  const phase = el('input', { type: 'range', min: '0', max: String(n - 1), step: '1', value: '0' });
+  phase.addEventListener('input', () =>
+    write({ playing: false, phaseAtAnchor: Number(phase.value), anchorTime: now() }),
+  );
+  const label = el('output', {}, '–');
+  const mode = select('Playback mode', ['cyclic', 'pingpong'], pb().mode, (v) =>
+    write({
+      phaseAtAnchor: pj.position(),
+      anchorTime: now(),
+      mode: v as SceneState['playback']['mode'],
+    }),
+  );
+  const interpolate = checkbox('Interpolate phases', pj.shown.render.interpolation, (v) =>
+    setRender(doc, { interpolation: v }, me),
+  );
+  const ecg = createEcgStrip(ecgSamplesMv);
+
+  const offChange = pj.on('change', () => {
+    play.textContent = pb().playing ? 'Pause' : 'Play';
+    play.setAttribute('aria-pressed', String(pb().playing));
+    bpm.value = String(pb().bpm);
+    mode.input.value = pb().mode;
+    interpolate.input.checked = pj.shown.render.interpolation;
+  });
+  const offFrame = pj.on('frame', (f) => {
+    ecg.setPhase(f.t);
+    if (!pb().playing) phase.value = String(f.mr.k0);
+    label.textContent = `${f.mr.k0 + 1} / ${n} · ${Math.round(f.t * 100)} % R-R`;
+  });
+  bar.append(
+    play,
+    el('label', {}, 'Heart rate (bpm)', bpm),
+    el('label', {}, 'Phase', phase),
+    label,
+    mode.root,
+    interpolate.root,
+    ecg.root,
+  );
+  return {
+    root: bar,
+    setPlaying,
+    stepPhase,
+    dispose() {
+      offChange();
+      offFrame();
+    },
+  };
+}

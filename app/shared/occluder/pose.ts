@@ -1,0 +1,11 @@
+/** The device's orientation: a unit quaternion from the axis its discs stand on. Pure. */
+import type { V3 } from './sdf.ts';
+
+/** Quaternion [x, y, z, w] turning local +z onto the unit axis a. */
+export function axisToQuaternion(a: V3): [number, number, number, number] {
+  const dot = a[2];
+  if (dot < -0.999999) return [1, 0, 0, 0];
+  const q: [number, number, number, number] = [-a[1], a[0], 0, 1 + dot]; // cross(z, a), 1 + z·a
+  const l = Math.hypot(...q);
+  return [q[0] / l, q[1] / l, q[2] / l, q[3] / l];
+}
