@@ -1,28 +1,30 @@
-// Lint: typescript-eslint recommended, zero warnings, and the layering rules of STYLE.md —
-// app/shared is pure (no DOM, Node or Electron), the renderer never imports Node or Electron,
-// the preload only bridges.
+// Lint: typescript-eslint recommended, zero warnings, and the layering of STYLE.md as an
+// allow-list (eslint/layers.js): app/shared is pure, the renderer never imports Node or
+// Electron, the preload only bridges, main and signaling never import the page.
 import js from '@eslint/js';
 import tseslint from 'typescript-eslint';
+import { layersPlugin } from './eslint/layers.js';
 
-const nodeModules = [
-  'node:*',
-  'fs',
-  'fs/*',
-  'path',
-  'os',
-  'crypto',
-  'child_process',
-  'http',
-  'https',
-  'net',
-  'url',
-  'zlib',
-  'worker_threads',
-  'stream',
-  'util',
-  'module',
+/** Globals only a page has. */
+const DOM_GLOBALS = [
+  'window',
+  'document',
+  'navigator',
+  'location',
+  'localStorage',
+  'sessionStorage',
+  'indexedDB',
+  'requestAnimationFrame',
+  'cancelAnimationFrame',
+  'HTMLElement',
+  'Element',
+  'HTMLCanvasElement',
+  'WebGL2RenderingContext',
+  'ResizeObserver',
+  'alert',
 ];
-const restrict = (patterns, message) => ({ patterns: [{ group: patterns, message }] });
+/** Globals only Node has. */
+const NODE_GLOBALS = ['process', 'require', 'Buffer', '__dirname', '__filename'];
 
 export default tseslint.config(
   {
@@ -33,6 +35,8 @@ export default tseslint.config(
       '.cache/**',
       'test-results/**',
       'docs/**',
+      // Sources linted by tests/unit/layering.test.ts as if they stood elsewhere.
+      'tests/fixtures/**',
     ],
   },
   js.configs.recommended,
@@ -60,100 +64,31 @@ export default tseslint.config(
     },
   },
   {
+    // Layers as an allow-list (eslint/layers.js): what each folder MAY import.
+    files: ['**/*.ts'],
+    plugins: { atrium: layersPlugin },
+    rules: { 'atrium/layers': 'error' },
+  },
+  {
+    // app/shared runs in every runtime: no DOM, Node or Electron globals (its tsconfig has no
+    // DOM library either: tsconfig.shared.json).
     files: ['app/shared/**/*.ts'],
     rules: {
-      'no-restricted-imports': [
-        'error',
-        restrict(
-          [
-            ...nodeModules,
-            'electron',
-            'three',
-            'three/*',
-            '**/renderer/**',
-            '**/main/**',
-            '**/preload/**',
-            '**/preprocess/**',
-          ],
-          'app/shared is pure: no DOM, Node, Electron or three.js.',
-        ),
-      ],
-      'no-restricted-globals': [
-        'error',
-        'window',
-        'document',
-        'navigator',
-        'location',
-        'process',
-        'require',
-        'Buffer',
-        '__dirname',
-      ],
+      'no-restricted-globals': ['error', ...DOM_GLOBALS, ...NODE_GLOBALS],
     },
   },
   {
-    files: ['app/renderer/**/*.ts'],
-    rules: {
-      'no-restricted-imports': [
-        'error',
-        restrict(
-          [...nodeModules, 'electron', '**/main/**', '**/preprocess/**'],
-          'The renderer runs in the page: no Node or Electron.',
-        ),
-      ],
-    },
-  },
-  {
-    // The in-app import runs the importer's portable modules in a Web Worker (DESIGN.md).
-    files: ['app/renderer/import/**/*.ts'],
-    rules: {
-      'no-restricted-imports': [
-        'error',
-        restrict(
-          [
-            ...nodeModules,
-            'electron',
-            '**/main/**',
-            '**/preprocess/*.ts',
-            '**/preprocess/cli/**',
-            '**/preprocess/import/node*',
-            '**/preprocess/import/exportPhantom*',
-            '**/preprocess/import/writeFormats*',
-          ],
-          'The import worker runs in the page: the portable importer modules only.',
-        ),
-      ],
-    },
-  },
-  {
-    // The importer's core runs in Node and in the browser's import worker: no Node imports.
+    // The importer's core runs in Node and in the browser's import worker.
     files: ['preprocess/import/*.ts'],
     ignores: [
       'preprocess/import/node*.ts',
       'preprocess/import/exportPhantom.ts',
       'preprocess/import/writeFormats.ts',
     ],
-    rules: {
-      'no-restricted-imports': [
-        'error',
-        restrict(
-          [...nodeModules, 'electron', '**/studyFs*', '**/import/node*'],
-          'The importer core is portable (Node and the Web Worker): Node only in nodeIo/nodeImport.',
-        ),
-      ],
-      'no-restricted-globals': ['error', 'window', 'document', 'process', 'require', 'Buffer'],
-    },
+    rules: { 'no-restricted-globals': ['error', ...DOM_GLOBALS, ...NODE_GLOBALS] },
   },
   {
-    files: ['app/preload/**/*.ts'],
-    rules: {
-      'no-restricted-imports': [
-        'error',
-        restrict(
-          [...nodeModules, '**/renderer/**', '**/preprocess/**'],
-          'The preload only bridges: electron and app/shared only.',
-        ),
-      ],
-    },
+    files: ['signaling/**/*.ts'],
+    rules: { 'no-restricted-globals': ['error', ...DOM_GLOBALS] },
   },
 );

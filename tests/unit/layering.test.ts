@@ -1,40 +1,95 @@
-/** The layering rules of STYLE.md are enforced by lint, not by convention. */
+/**
+ * The layering of STYLE.md is enforced by lint (an allow-list: eslint/layers.js) and by a
+ * DOM-free tsconfig for app/shared and signaling, not by convention. Small fixture files
+ * (tests/fixtures/layering/) are linted as if they stood in a layer's folder.
+ */
+import { readFileSync } from 'node:fs';
 import { describe, expect, it } from 'vitest';
 import { ESLint } from 'eslint';
+import ts from 'typescript';
 
-const eslint = new ESLint();
-const problems = async (code: string, filePath: string) =>
-  (await eslint.lintText(code, { filePath }))[0]!.messages.map((m) => m.ruleId);
+const eslint = new ESLint({ ignore: false });
+const fixture = (name: string) => readFileSync(`tests/fixtures/layering/${name}.ts`, 'utf8');
+/** The rules a fixture breaks when it stands at `at`. */
+const broken = async (name: string, at: string) =>
+  (await eslint.lintText(fixture(name), { filePath: at }))[0]!.messages.map(
+    (m) => `${m.ruleId}: ${m.message}`,
+  );
 
-describe('layering lint', () => {
-  it('app/shared may not import Node, Electron or three, nor touch the DOM', async () => {
-    expect(
-      await problems(
-        "import { readFileSync } from 'node:fs';\nexport const f = readFileSync;\n",
-        'app/shared/x.ts',
-      ),
-    ).toContain('no-restricted-imports');
-    expect(
-      await problems("import { app } from 'electron';\nexport const a = app;\n", 'app/shared/x.ts'),
-    ).toContain('no-restricted-imports');
-    expect(await problems('export const t = () => document.title;\n', 'app/shared/x.ts')).toContain(
-      'no-restricted-globals',
-    );
+describe('layering lint (allow-list)', () => {
+  it('main may not import the renderer', async () => {
+    expect(await broken('mainImportsRenderer', 'app/main/fixture.ts')).toEqual([
+      expect.stringMatching(/^atrium\/layers: app\/main may not import app\/renderer\/viewer\.ts/),
+    ]);
   });
-  it('the renderer may not import Node modules', async () => {
-    expect(
-      await problems(
-        "import { join } from 'node:path';\nexport const j = join;\n",
-        'app/renderer/x.ts',
-      ),
-    ).toContain('no-restricted-imports');
+  it('signaling may not import the renderer', async () => {
+    expect(await broken('signalingImportsRenderer', 'signaling/fixture.ts')).toEqual([
+      expect.stringMatching(/^atrium\/layers: signaling may not import app\/renderer\/viewer\.ts/),
+    ]);
   });
-  it('pure code passes', async () => {
+  it('app/shared may not import y-webrtc (a browser transport), nor Node or Electron', async () => {
+    expect(await broken('sharedImportsWebrtc', 'app/shared/fixture.ts')).toEqual([
+      expect.stringMatching(/^atrium\/layers: app\/shared may not import the package "y-webrtc"/),
+    ]);
+    for (const spec of ['node:fs', 'electron', 'three'])
+      expect(
+        await eslint.lintText(`import * as x from '${spec}';\nexport const y = x;\n`, {
+          filePath: 'app/shared/fixture.ts',
+        }),
+      ).toMatchObject([{ errorCount: 1 }]);
+  });
+  it('app/shared may not touch DOM globals: lint and its tsconfig both refuse', async () => {
+    const lint = await broken('sharedUsesDom', 'app/shared/fixture.ts');
+    for (const g of ['requestAnimationFrame', 'HTMLElement', 'localStorage'])
+      expect(
+        lint.some((m) => m.startsWith('no-restricted-globals') && m.includes(g)),
+        g,
+      ).toBe(true);
+    // The DOM-free compiler options of tsconfig.shared.json.
+    const cfg = ts.getParsedCommandLineOfConfigFile(
+      'tsconfig.shared.json',
+      {},
+      {
+        ...ts.sys,
+        onUnRecoverableConfigFileDiagnostic: () => undefined,
+      },
+    )!;
+    const program = ts.createProgram(['tests/fixtures/layering/sharedUsesDom.ts'], {
+      ...cfg.options,
+      noEmit: true,
+    });
+    const names = ts
+      .getPreEmitDiagnostics(program)
+      .map((d) => ts.flattenDiagnosticMessageText(d.messageText, '\n'));
+    for (const g of ['requestAnimationFrame', 'HTMLElement', 'localStorage'])
+      expect(
+        names.some((n) => n.includes(`Cannot find name '${g}'`)),
+        g,
+      ).toBe(true);
+  });
+  it('what each layer may import passes', async () => {
+    expect(await broken('allowedRenderer', 'app/renderer/fixture.ts')).toEqual([]);
+    expect(await broken('allowedMain', 'app/main/fixture.ts')).toEqual([]);
+    expect(await broken('allowedSignaling', 'signaling/fixture.ts')).toEqual([]);
+    expect(await broken('allowedShared', 'app/shared/fixture.ts')).toEqual([]);
+  });
+  it('the renderer may not import Node, and the importer core stays portable', async () => {
+    const at = async (code: string, filePath: string) =>
+      (await eslint.lintText(code, { filePath }))[0]!.errorCount;
     expect(
-      await problems(
-        'export const add = (a: number, b: number): number => a + b;\n',
-        'app/shared/x.ts',
+      await at("import { join } from 'node:path';\nexport const j = join;\n", 'app/renderer/x.ts'),
+    ).toBe(1);
+    expect(
+      await at(
+        "import { readFileSync } from 'node:fs';\nexport const r = readFileSync;\n",
+        'preprocess/import/x.ts',
       ),
-    ).toEqual([]);
+    ).toBe(1);
+    expect(
+      await at(
+        "import { readFileSync } from 'node:fs';\nexport const r = readFileSync;\n",
+        'preprocess/import/nodeIo.ts',
+      ),
+    ).toBe(0);
   });
 });

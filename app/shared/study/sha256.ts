@@ -4,7 +4,9 @@
  * be verified from a plain-http host too.
  */
 export async function sha256Hex(bytes: Uint8Array): Promise<string> {
-  const subtle = (globalThis as { crypto?: Crypto }).crypto?.subtle;
+  // WebCrypto as both Node and the browser have it (typed structurally: this module has no DOM).
+  type Subtle = { digest(alg: string, data: Uint8Array<ArrayBuffer>): Promise<ArrayBuffer> };
+  const subtle = (globalThis as { crypto?: { subtle?: Subtle } }).crypto?.subtle;
   if (subtle) {
     const digest = await subtle.digest('SHA-256', bytes as Uint8Array<ArrayBuffer>);
     return toHex(new Uint8Array(digest));

@@ -1,0 +1,122 @@
+// The layering of STYLE.md as an allow-list (VS Code's code-layering rule is the model): each
+// layer names the folders and the npm packages it MAY import; anything else fails lint. A
+// layer is the longest folder prefix that matches a file; files under no layer (tests, scripts,
+// configuration) may import anything. Relative specifiers are resolved against the importing
+// file, so `../../renderer/x.ts` is judged by where it lands, not by how it is spelt.
+import { builtinModules } from 'node:module';
+import path from 'node:path';
+
+const NODE = ['node:*', ...builtinModules];
+const YJS = ['yjs', 'lib0', 'lib0/*', 'y-protocols', 'y-protocols/*'];
+
+/** The importer's portable core (runs in Node and in the browser's Web Worker): no Node. */
+const PORTABLE_IMPORTER = {
+  folder: 'preprocess/import',
+  except: [/^preprocess\/import\/node/, /^preprocess\/import\/(exportPhantom|writeFormats)\.ts$/],
+};
+
+/** Folder → what it may import. Order does not matter: the longest matching folder wins. */
+export const LAYERS = {
+  // Pure: every runtime. Only pure npm packages.
+  'app/shared': { folders: ['app/shared'], packages: YJS },
+  // The page (Electron window or browser build): DOM, WebGL, the sync providers.
+  'app/renderer': {
+    folders: ['app/renderer', 'app/shared', 'shaders'],
+    packages: [...YJS, 'three', 'three/*', 'y-webrtc', 'y-websocket', 'y-indexeddb'],
+  },
+  // The in-app import: the importer's portable core in a Web Worker.
+  'app/renderer/import': {
+    folders: ['app/renderer', 'app/shared', PORTABLE_IMPORTER],
+    packages: [...YJS, 'itk-wasm', '@itk-wasm/*'],
+  },
+  // The preload only bridges.
+  'app/preload': { folders: ['app/preload', 'app/shared'], packages: ['electron'] },
+  // Electron main: Node, Electron, SQLite, and the importer on a worker thread.
+  'app/main': {
+    folders: ['app/main', 'app/shared', 'preprocess'],
+    packages: [...NODE, ...YJS, 'electron', 'better-sqlite3'],
+  },
+  // The signaling server and relay: Node and the socket library, never the app's UI.
+  signaling: { folders: ['signaling', 'app/shared'], packages: [...NODE, ...YJS, 'ws'] },
+  // Preprocessing in Node (CLIs, file I/O).
+  preprocess: {
+    folders: ['preprocess', 'app/shared'],
+    packages: [...NODE, 'itk-wasm', '@itk-wasm/*'],
+  },
+  // Its portable core: no Node.
+  'preprocess/import': {
+    folders: [PORTABLE_IMPORTER, 'app/shared'],
+    packages: ['itk-wasm', '@itk-wasm/*'],
+  },
+};
+// The Node-only files of the importer are the preprocess layer's, not the core's.
+const NODE_IMPORTER_FILES = PORTABLE_IMPORTER.except;
+
+/** The layer of a repo-relative file path, or null. */
+export function layerOf(file) {
+  if (file.startsWith('preprocess/import/') && NODE_IMPORTER_FILES.some((re) => re.test(file)))
+    return 'preprocess';
+  let best = null;
+  for (const name of Object.keys(LAYERS))
+    if ((file === name || file.startsWith(`${name}/`)) && (!best || name.length > best.length))
+      best = name;
+  return best;
+}
+
+const inFolder = (file, f) =>
+  typeof f === 'string'
+    ? file === f || file.startsWith(`${f}/`)
+    : (file === f.folder || file.startsWith(`${f.folder}/`)) &&
+      !f.except.some((re) => re.test(file));
+
+const packageMatches = (spec, pattern) => {
+  if (pattern.endsWith('/*')) return spec.startsWith(pattern.slice(0, -1));
+  if (pattern.endsWith(':*')) return spec.startsWith(pattern.slice(0, -1));
+  return spec === pattern;
+};
+
+/** Why `spec` may not be imported from `file` (repo-relative), or null when it may. */
+export function forbidden(file, spec, root) {
+  const layer = layerOf(file);
+  if (!layer) return null;
+  const rule = LAYERS[layer];
+  if (spec.startsWith('.') || spec.startsWith('/')) {
+    const target = path
+      .relative(root, path.resolve(root, path.dirname(file), spec.replace(/\?.*$/, '')))
+      .split(path.sep)
+      .join('/');
+    if (rule.folders.some((f) => inFolder(target, f))) return null;
+    return `${layer} may not import ${target} (it may import ${rule.folders
+      .map((f) => (typeof f === 'string' ? f : `${f.folder} (portable core)`))
+      .join(', ')})`;
+  }
+  if (rule.packages.some((p) => packageMatches(spec, p))) return null;
+  return `${layer} may not import the package "${spec}" (allowed: ${rule.packages
+    .filter((p) => !builtinModules.includes(p))
+    .join(', ')})`;
+}
+
+/** The ESLint plugin: `atrium/layers` checks every import, export-from and import(). */
+export const layersPlugin = {
+  rules: {
+    layers: {
+      meta: { type: 'problem', schema: [], messages: { forbidden: '{{why}}' } },
+      create(context) {
+        const root = context.cwd;
+        const file = path.relative(root, context.filename).split(path.sep).join('/');
+        const check = (node) => {
+          const spec = node.source?.value;
+          if (typeof spec !== 'string') return;
+          const why = forbidden(file, spec, root);
+          if (why) context.report({ node: node.source, messageId: 'forbidden', data: { why } });
+        };
+        return {
+          ImportDeclaration: check,
+          ExportNamedDeclaration: check,
+          ExportAllDeclaration: check,
+          ImportExpression: check,
+        };
+      },
+    },
+  },
+};
