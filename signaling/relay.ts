@@ -21,6 +21,9 @@ import {
   encodeAwarenessUpdate,
   removeAwarenessStates,
 } from 'y-protocols/awareness';
+import { MAX_UPDATE_BYTES, ROOM_ID_CHARS } from '../app/shared/limits.ts';
+import { tryApplyUpdate } from '../app/shared/scene/remote.ts';
+import { createTokenBucket } from '../app/shared/tokenBucket.ts';
 
 export interface RelayOptions {
   maxMessageBytes: number;
@@ -33,7 +36,7 @@ export interface RelayOptions {
 }
 
 export const DEFAULT_RELAY: RelayOptions = {
-  maxMessageBytes: 1024 * 1024,
+  maxMessageBytes: MAX_UPDATE_BYTES,
   messagesPerSecond: 400,
   burst: 800,
   maxRooms: 500,
@@ -48,7 +51,7 @@ const SYNC = 0,
 const STEP1 = 0,
   STEP2 = 1,
   UPDATE = 2;
-export const RELAY_PATH = /^\/relay\/([A-Za-z0-9_-]{1,128})$/;
+export const RELAY_PATH = new RegExp(`^/relay/(${ROOM_ID_CHARS})$`);
 
 interface Room {
   doc: Y.Doc;
@@ -133,8 +136,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     if (!r) return ws.close(1013, 'relay busy');
     if (r.conns.size >= o.maxConnectionsPerRoom) return ws.close(1013, 'room full');
     r.conns.set(ws, new Set());
-    let tokens = o.burst,
-      last = Date.now();
+    const bucket = createTokenBucket(o.messagesPerSecond, o.burst);
     const drop = (code: number, why: string) => {
       o.reason(`relay: ${why}`);
       ws.close(code, why);
@@ -143,11 +145,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     ws.on('error', () => undefined);
     ws.on('close', () => leave(name, r, ws));
     ws.on('message', (data: RawData, isBinary: boolean) => {
-      const now = Date.now();
-      tokens = Math.min(o.burst, tokens + ((now - last) / 1000) * o.messagesPerSecond);
-      last = now;
-      if (tokens < 1) return drop(1008, 'rate limit');
-      tokens--;
+      if (!bucket.take()) return drop(1008, 'rate limit');
       if (!isBinary) return drop(1008, 'text frame');
       const bytes = new Uint8Array(data as Buffer);
       try {
@@ -166,10 +164,11 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
               }),
             );
           } else if (step === STEP2 || step === UPDATE) {
-            Y.decodeUpdate(payload); // throws on a malformed update: rejected before applying
             if (r.bytes + payload.length > o.maxDocumentBytes)
               return drop(1009, 'document over the relay cap');
-            Y.applyUpdate(r.doc, payload, ws);
+            // Decoded whole before anything is applied: a malformed update is rejected.
+            if (!tryApplyUpdate(r.doc, payload, ws, o.maxMessageBytes).ok)
+              return drop(1008, 'malformed update');
           } else return drop(1008, 'unknown sync step');
         } else if (type === AWARENESS) {
           applyAwarenessUpdate(r.awareness, decoding.readVarUint8Array(d), ws);

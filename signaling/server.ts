@@ -5,6 +5,7 @@
  * closes that connection and nothing else. Logs carry counts and close reasons only — never a
  * topic (a room id) or message content.
  */
+import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
 import { createServer, type IncomingMessage, type ServerResponse } from 'node:http';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
 import { createRelay, type RelayOptions } from './relay.ts';
@@ -53,8 +54,7 @@ export interface SignalingServer {
 interface Conn {
   ws: WebSocket;
   topics: Set<string>;
-  tokens: number;
-  last: number;
+  bucket: TokenBucket;
   alive: boolean;
 }
 
@@ -133,7 +133,12 @@ export async function startSignalingServer(
       ws.close(1013, 'server busy');
       return;
     }
-    const c: Conn = { ws, topics: new Set(), tokens: o.burst, last: Date.now(), alive: true };
+    const c: Conn = {
+      ws,
+      topics: new Set(),
+      bucket: createTokenBucket(o.messagesPerSecond, o.burst),
+      alive: true,
+    };
     conns.add(c);
     ws.on('pong', () => (c.alive = true));
     ws.on('error', () => undefined); // a broken socket is closed below; never crash the server
@@ -143,11 +148,7 @@ export async function startSignalingServer(
     });
     ws.on('message', (data: RawData, isBinary: boolean) => {
       // Token bucket: sustained rate plus a burst.
-      const now = Date.now();
-      c.tokens = Math.min(o.burst, c.tokens + ((now - c.last) / 1000) * o.messagesPerSecond);
-      c.last = now;
-      if (c.tokens < 1) return drop(c, POLICY, 'rate limit');
-      c.tokens--;
+      if (!c.bucket.take()) return drop(c, POLICY, 'rate limit');
       messages++;
       if (isBinary) return drop(c, POLICY, 'binary frame');
       let msg: unknown;

@@ -12,14 +12,15 @@
 import Database from 'better-sqlite3';
 import * as Y from 'yjs';
 import { readScene } from '../shared/scene/sceneDoc.ts';
+import { ROOM_ID, ROOM_ID_RULE } from '../shared/limits.ts';
+import { tryApplyUpdate } from '../shared/scene/remote.ts';
 import {
   commentsToCsv,
   commentsToJson,
   type ExportedComment,
 } from '../shared/scene/commentsExport.ts';
 
-export const MAX_UPDATE_BYTES = 1024 * 1024;
-const ROOM_RE = /^[A-Za-z0-9_-]{1,128}$/;
+export { MAX_UPDATE_BYTES } from '../shared/limits.ts';
 
 /** Migration k takes the schema from version k to k + 1. Never edit a released one. */
 export const MIGRATIONS: readonly string[] = [
@@ -43,6 +44,9 @@ export const MIGRATIONS: readonly string[] = [
    ) STRICT;
    CREATE INDEX comments_time ON comments (room, time);`,
 ];
+
+/** Rows a room's log may reach before it is merged (a review session writes a few hundred). */
+export const DEFAULT_COMPACT_AFTER_ROWS = 500;
 
 export class StoreError extends Error {
   constructor(
@@ -87,8 +91,14 @@ export function openStore(
   opts: {
     readonly?: boolean;
     /** Tests: cap the file (SQLite's SQLITE_FULL). */ maxPageCount?: number;
+    /**
+     * The log compacts itself: a room with more rows than this is merged into one row when the
+     * store opens, and again each time appends take it past this.
+     */
+    compactAfterRows?: number;
   } = {},
 ): Store {
+  const compactAfter = Math.max(2, opts.compactAfterRows ?? DEFAULT_COMPACT_AFTER_ROWS);
   let db: Database.Database;
   try {
     db = new Database(path, { readonly: !!opts.readonly, fileMustExist: !!opts.readonly });
@@ -105,6 +115,7 @@ export function openStore(
   const insert = db.prepare('INSERT INTO updates (room, bytes, created) VALUES (?, ?, ?)');
   const selectRoom = db.prepare('SELECT seq, bytes FROM updates WHERE room = ? ORDER BY seq');
   const countRoom = db.prepare('SELECT count(*) AS n FROM updates WHERE room = ?');
+  const deleteUpTo = db.prepare('DELETE FROM updates WHERE room = ? AND seq <= ?');
   const upsertComment = db.prepare(
     `INSERT INTO comments (room, id, author, text, time, phase, parent, anchor)
      VALUES (@room, @id, @author, @text, @time, @phase, @parent, @anchor)
@@ -117,8 +128,8 @@ export function openStore(
   const docs = new Map<string, Y.Doc>();
 
   const checkRoom = (room: unknown): string => {
-    if (typeof room !== 'string' || !ROOM_RE.test(room))
-      throw new StoreError('room id: 1–128 characters of A–Z a–z 0–9 _ -', 'invalid');
+    if (typeof room !== 'string' || !ROOM_ID.test(room))
+      throw new StoreError(`room id: ${ROOM_ID_RULE}`, 'invalid');
     return room;
   };
   /** The room's live document, loaded from the log once. */
@@ -166,6 +177,41 @@ export function openStore(
     return next;
   };
 
+  /** Rows per room as appends see them, so a long session compacts without a count query. */
+  const rowCounts = new Map<string, number>();
+  const compact = (room: string) => {
+    try {
+      const r = db.transaction(() => {
+        const rows = selectRoom.all(room) as { seq: number; bytes: Buffer }[];
+        if (rows.length <= 1) return { rowsBefore: rows.length, rowsAfter: rows.length };
+        const merged = Y.mergeUpdates(rows.map((r) => new Uint8Array(r.bytes)));
+        insert.run(room, Buffer.from(merged), Date.now());
+        deleteUpTo.run(room, rows.at(-1)!.seq);
+        return { rowsBefore: rows.length, rowsAfter: 1 };
+      })();
+      rowCounts.set(room, r.rowsAfter);
+      return r;
+    } catch (e) {
+      throw classify(e);
+    }
+  };
+  /** Compact a room whose log has grown past the threshold; a failure loses nothing. */
+  const compactIfLong = (room: string) => {
+    const n = rowCounts.get(room) ?? (countRoom.get(room) as { n: number }).n;
+    rowCounts.set(room, n);
+    if (n <= compactAfter) return;
+    try {
+      compact(room);
+    } catch {
+      /* the log is intact (one transaction); it compacts at the next chance */
+    }
+  };
+  if (!opts.readonly)
+    for (const { room } of db
+      .prepare('SELECT room FROM updates GROUP BY room HAVING count(*) > ?')
+      .all(compactAfter) as { room: string }[])
+      compactIfLong(room);
+
   const appendTx = db.transaction((room: string, update: Uint8Array, doc: Y.Doc) => {
     const { lastInsertRowid } = insert.run(room, Buffer.from(update), Date.now());
     return { seq: Number(lastInsertRowid), comments: materialize(room, doc) };
@@ -175,25 +221,24 @@ export function openStore(
     path,
     append(roomIn, update) {
       const room = checkRoom(roomIn);
-      if (!(update instanceof Uint8Array)) throw new StoreError('update is not bytes', 'invalid');
-      if (update.length > MAX_UPDATE_BYTES)
-        throw new StoreError(`update of ${update.length} bytes is over the cap`, 'invalid');
-      // Try it on a copy first: a malformed update is refused before anything is written.
+      // Applied to a copy first: a refused update or a failed write leaves the live document
+      // and the log as they were.
       const live = docOf(room);
       const trial = new Y.Doc();
-      try {
-        Y.applyUpdate(trial, Y.encodeStateAsUpdate(live));
-        Y.decodeUpdate(update);
-        Y.applyUpdate(trial, update);
-      } catch (e) {
+      Y.applyUpdate(trial, Y.encodeStateAsUpdate(live));
+      const r = tryApplyUpdate(trial, update, null);
+      if (!r.ok) {
         trial.destroy();
-        throw new StoreError(`malformed update (${(e as Error).message})`, 'invalid');
+        throw new StoreError(r.error, 'invalid');
       }
       try {
         const { seq, comments } = appendTx(room, update, trial);
         docs.set(room, trial); // the stored state, now
         tableOf.set(room, comments);
         live.destroy();
+        const n = rowCounts.get(room);
+        if (n !== undefined) rowCounts.set(room, n + 1);
+        compactIfLong(room);
         return seq;
       } catch (e) {
         trial.destroy();
@@ -203,21 +248,7 @@ export function openStore(
     load(roomIn) {
       return Y.encodeStateAsUpdate(docOf(checkRoom(roomIn)));
     },
-    compact(roomIn) {
-      const room = checkRoom(roomIn);
-      try {
-        return db.transaction(() => {
-          const rows = selectRoom.all(room) as { seq: number; bytes: Buffer }[];
-          if (rows.length <= 1) return { rowsBefore: rows.length, rowsAfter: rows.length };
-          const merged = Y.mergeUpdates(rows.map((r) => new Uint8Array(r.bytes)));
-          insert.run(room, Buffer.from(merged), Date.now());
-          db.prepare('DELETE FROM updates WHERE room = ? AND seq <= ?').run(room, rows.at(-1)!.seq);
-          return { rowsBefore: rows.length, rowsAfter: 1 };
-        })();
-      } catch (e) {
-        throw classify(e);
-      }
-    },
+    compact: (roomIn) => compact(checkRoom(roomIn)),
     rows: (room) => (countRoom.get(checkRoom(room)) as { n: number }).n,
     comments: (room) => (listComments.all(checkRoom(room)) as Row[]).map(fromRow),
     search(room, text) {

@@ -4,9 +4,13 @@
  * "send anything" function. Main checks the sender and every argument again.
  */
 import { contextBridge, ipcRenderer } from 'electron';
-import { bridgeName, CHANNELS } from '../shared/ipc.ts';
+import { bridgeName, CHANNELS, type HostBridge } from '../shared/ipc.ts';
 
-const api: Record<string, unknown> = { kind: 'electron' };
-for (const channel of CHANNELS)
-  api[bridgeName(channel)] = (...args: unknown[]) => ipcRenderer.invoke(channel, ...args);
+const api = Object.fromEntries([
+  ['kind', 'electron'],
+  ...CHANNELS.map((channel) => [
+    bridgeName(channel),
+    (...args: unknown[]) => ipcRenderer.invoke(channel, ...args),
+  ]),
+]) as HostBridge; // one entry per channel of the contract, by construction
 contextBridge.exposeInMainWorld('atriumHost', Object.freeze(api));

@@ -38,6 +38,7 @@ export interface ProbeCollab {
     participants: number;
     transport: string;
     invite: { room: string } | null;
+    rejectedUpdates: number;
   };
   clock: {
     status: string;

@@ -4,8 +4,7 @@
  * and the names the preload exposes (one function per channel, never raw ipcRenderer).
  * Pure: used by app/main (handlers), app/preload (the bridge) and tests.
  */
-export const ROOM_RE = /^[A-Za-z0-9_-]{1,128}$/;
-export const MAX_IPC_UPDATE_BYTES = 1024 * 1024;
+import { MAX_UPDATE_BYTES, ROOM_ID, ROOM_ID_RULE } from './limits.ts';
 
 export interface IpcContract {
   /** Append a Yjs update to the room's log; resolves with its sequence number once durable. */
@@ -36,14 +35,31 @@ export const CHANNELS = [
 ] as const satisfies readonly Channel[];
 
 /** The preload's function name for a channel: 'store:append' → 'storeAppend'. */
-export const bridgeName = (c: Channel) =>
-  c.replace(/:(\w)/, (_, ch: string) => ch.toUpperCase()) as string;
+export type BridgeName<C extends string> = C extends `${infer D}:${infer V}`
+  ? `${D}${Capitalize<V>}`
+  : never;
+export const bridgeName = <C extends Channel>(c: C) =>
+  c.replace(/:(\w)/, (_, ch: string) => ch.toUpperCase()) as BridgeName<C>;
+
+/**
+ * What the preload exposes as `window.atriumHost`, derived from the contract (one function per
+ * channel, named by bridgeName): the preload builds it and the page calls it by this one type.
+ */
+export type HostBridge = { readonly kind: 'electron' } & {
+  readonly [C in Channel as BridgeName<C>]: (
+    ...args: IpcContract[C]['args']
+  ) => Promise<IpcContract[C]['result']>;
+};
+/** Compile-time: CHANNELS lists every channel of the contract. */
+export const EVERY_CHANNEL_LISTED: Exclude<Channel, (typeof CHANNELS)[number]> extends never
+  ? true
+  : never = true;
 
 export class IpcArgumentError extends Error {}
 
 const room = (v: unknown, what = 'room'): string => {
-  if (typeof v !== 'string' || !ROOM_RE.test(v))
-    throw new IpcArgumentError(`${what}: 1–128 characters of A–Z a–z 0–9 _ -`);
+  if (typeof v !== 'string' || !ROOM_ID.test(v))
+    throw new IpcArgumentError(`${what}: ${ROOM_ID_RULE}`);
   return v;
 };
 const bytes = (v: unknown): Uint8Array => {
@@ -51,8 +67,8 @@ const bytes = (v: unknown): Uint8Array => {
   // refused, as is one over the cap.
   if (!(v instanceof Uint8Array) || Object.getPrototypeOf(v) !== Uint8Array.prototype)
     throw new IpcArgumentError('update: bytes (Uint8Array) expected');
-  if (v.length > MAX_IPC_UPDATE_BYTES)
-    throw new IpcArgumentError(`update: ${v.length} bytes is over the ${MAX_IPC_UPDATE_BYTES}`);
+  if (v.length > MAX_UPDATE_BYTES)
+    throw new IpcArgumentError(`update: ${v.length} bytes is over the ${MAX_UPDATE_BYTES}`);
   return v;
 };
 const text = (v: unknown, max: number, what: string): string => {

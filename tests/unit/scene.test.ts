@@ -18,7 +18,7 @@ import {
   setCrop,
   type SceneState,
 } from '../../app/shared/scene/sceneDoc.ts';
-import { applyRemoteUpdate } from '../../app/shared/scene/remote.ts';
+import { tryApplyUpdate } from '../../app/shared/scene/remote.ts';
 import { createRng } from '../../app/shared/phantom/rng.ts';
 import { CHANNEL_IDS } from '../../app/shared/render/volumeParams.ts';
 
@@ -116,7 +116,7 @@ describe('scene document', () => {
     c.set('text', 'z'.repeat(10_000));
     evil.getMap('comments').set('bad', c);
     const doc = new Y.Doc();
-    const r = applyRemoteUpdate(doc, Y.encodeStateAsUpdate(evil), 'remote');
+    const r = tryApplyUpdate(doc, Y.encodeStateAsUpdate(evil), 'remote');
     expect(r.ok).toBe(true);
     const { state, quarantined } = readScene(doc);
     expect(quarantined.sort()).toEqual([
@@ -154,7 +154,7 @@ describe('scene document', () => {
       );
     let rejected = 0;
     for (const u of bad) {
-      const r = applyRemoteUpdate(doc, u, 'remote');
+      const r = tryApplyUpdate(doc, u, 'remote');
       if (!r.ok) rejected++;
     }
     expect(rejected).toBeGreaterThan(400);

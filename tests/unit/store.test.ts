@@ -113,6 +113,42 @@ describe('store', () => {
     again.close();
   });
 
+  it('compacts its log by itself: on open past the threshold, and as appends pass it', () => {
+    const path = fresh();
+    // Written by a store that never compacts (a threshold above what is written).
+    const big = openStore(path, { compactAfterRows: 10_000 });
+    const doc = tracked(big, 'long');
+    for (let i = 0; i < 40; i++) setOccluder(doc, { position: [i, 0, 0] }, 'me');
+    const id = addComment(doc, comment('kept through compaction'), 'me');
+    expect(big.rows('long')).toBe(41);
+    big.close();
+    // Opened with a threshold of 25 rows: merged to one row on open, the document the same.
+    const store = openStore(path, { compactAfterRows: 25 });
+    expect(store.rows('long')).toBe(1);
+    const back = new Y.Doc();
+    Y.applyUpdate(back, store.load('long'));
+    expect(readScene(back).state).toEqual(readScene(doc).state);
+    // Appends past the threshold merge again, with nothing lost.
+    const again = tracked(store, 'long');
+    for (let i = 0; i < 30; i++) setOccluder(again, { position: [100 + i, 0, 0] }, 'me');
+    expect(store.rows('long')).toBeLessThanOrEqual(25);
+    expect(store.rows('long')).toBeGreaterThanOrEqual(1);
+    store.close();
+    const reopened = openStore(path, { compactAfterRows: 25 });
+    const last = new Y.Doc();
+    Y.applyUpdate(last, reopened.load('long'));
+    expect(readScene(last).state.occluder.position[0]).toBe(129);
+    expect(reopened.comments('long').map((c) => c.id)).toEqual([id]);
+    // The file on disk holds what the store says (a real SQLite file, read independently).
+    const db = new Database(path, { readonly: true });
+    expect(
+      (db.prepare("SELECT count(*) AS n FROM updates WHERE room = 'long'").get() as { n: number })
+        .n,
+    ).toBe(reopened.rows('long'));
+    db.close();
+    reopened.close();
+  });
+
   it('materializes comments for search and export (CSV quoted, formulas neutralised)', () => {
     const store = openStore(fresh());
     const doc = tracked(store, 'room2');

@@ -6,12 +6,13 @@
  */
 import * as Y from 'yjs';
 import { IndexeddbPersistence } from 'y-indexeddb';
+import type { HostBridge } from '../../shared/ipc.ts';
 
-interface ElectronHost {
-  kind: 'electron';
-  storeAppend(room: string, update: Uint8Array): Promise<number>;
-  storeLoad(room: string): Promise<Uint8Array>;
-}
+/** The Electron preload's bridge (its type derived from the IPC contract), or null. */
+const HOST: HostBridge | null = (() => {
+  const h = (window as unknown as { atriumHost?: HostBridge }).atriumHost;
+  return h?.kind === 'electron' && typeof h.storeAppend === 'function' ? h : null;
+})();
 const LOADED = Symbol('persisted');
 
 export interface Persistence {
@@ -23,14 +24,13 @@ export interface Persistence {
   destroy(): void;
 }
 
-/** The Electron window's preload bridge is there (the host adapter is chosen once, at boot). */
-export const isDesktopHost = () =>
-  (window as unknown as { atriumHost?: ElectronHost }).atriumHost?.kind === 'electron';
+/** The Electron window's preload bridge is there (the host is chosen once, when this loads). */
+export const isDesktopHost = () => HOST !== null;
 
 export function attachPersistence(doc: Y.Doc, key: string): Persistence {
-  const host = (window as unknown as { atriumHost?: ElectronHost }).atriumHost;
+  const host = HOST;
   const errors: string[] = [];
-  if (host?.kind === 'electron' && typeof host.storeAppend === 'function') {
+  if (host) {
     const onUpdate = (u: Uint8Array, origin: unknown) => {
       if (origin === LOADED) return;
       host.storeAppend(key, u).catch((e: Error) => errors.push(e.message));

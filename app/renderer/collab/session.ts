@@ -15,6 +15,7 @@ import { WebrtcProvider } from 'y-webrtc';
 import { WebsocketProvider } from 'y-websocket';
 import { createClockSync, type ClockSync } from '../../shared/scene/clock.ts';
 import { relayUrl, type Invite } from '../../shared/scene/invite.ts';
+import { adaptWebrtc, adaptWebsocket } from './providerAdapter.ts';
 
 export type Transport = 'auto' | 'direct' | 'relay';
 
@@ -28,6 +29,8 @@ export interface SessionStatus {
   directPeers: number;
   /** Everyone present in awareness (including this window). */
   participants: number;
+  /** Updates from peers refused whole (malformed, oversized): counted, never applied. */
+  rejectedUpdates: number;
 }
 
 export interface Session {
@@ -42,35 +45,6 @@ export interface Session {
   status(): SessionStatus;
   on(fn: () => void): void;
   destroy(): void;
-}
-
-/**
- * y-webrtc forwards every update it receives (document and awareness) to all its other peers, so
- * that a partial mesh still floods. In a full mesh each change then crosses the wire n·(n − 1)
- * times and every peer decodes it n − 1 times: with 8 peers that made convergence ~90× slower
- * than with 2. Here every peer is connected to every other (maxConns 32), and the relay (in
- * 'auto') reaches everyone, so updates that came from a direct peer are not forwarded; updates
- * from this window or from the relay still go to all direct peers (bridging relay-only peers).
- * This replaces two handlers of y-webrtc's room (internal API, pinned version 10.3.0).
- */
-async function fullMeshOnly(provider: WebrtcProvider): Promise<void> {
-  await provider.key;
-  type Room = {
-    doc: Y.Doc;
-    awareness: Awareness;
-    _docUpdateHandler: (u: Uint8Array, origin: unknown) => void;
-    _awarenessUpdateHandler: (ch: unknown, origin: unknown) => void;
-  };
-  const room = (provider as unknown as { room: Room | null }).room;
-  if (!room || typeof room._docUpdateHandler !== 'function') return;
-  const docHandler = room._docUpdateHandler;
-  const awHandler = room._awarenessUpdateHandler;
-  room.doc.off('update', docHandler);
-  room.awareness.off('update', awHandler);
-  room._docUpdateHandler = (u, origin) => void (origin !== room && docHandler(u, origin));
-  room._awarenessUpdateHandler = (ch, origin) => void (origin !== room && awHandler(ch, origin));
-  room.doc.on('update', room._docUpdateHandler);
-  room.awareness.on('update', room._awarenessUpdateHandler);
 }
 
 export function createSession(opts: {
@@ -92,6 +66,11 @@ export function createSession(opts: {
   let online = true;
   let directPeers = 0;
   let signalingConnected = false;
+  let rejectedUpdates = 0;
+  const reject = () => {
+    rejectedUpdates++;
+    emit();
+  };
   const listeners = new Set<() => void>();
   const emit = () => listeners.forEach((f) => f());
   awareness.on('change', emit);
@@ -118,7 +97,7 @@ export function createSession(opts: {
         filterBcConns: true,
         peerOpts: { config: { iceServers: opts.iceServers } },
       });
-      void fullMeshOnly(webrtc);
+      void adaptWebrtc(webrtc, reject);
       webrtc.on('peers', (e: { webrtcPeers: string[] }) => {
         directPeers = e.webrtcPeers.length;
         emit();
@@ -135,17 +114,7 @@ export function createSession(opts: {
         maxBackoffTime: 4000,
       });
       relay.on('status', emit);
-      // The relay sends everyone's presence to everyone already: do not echo it back.
-      const r = relay as unknown as {
-        _awarenessUpdateHandler: (ch: unknown, origin: unknown) => void;
-      };
-      const send = r._awarenessUpdateHandler;
-      if (typeof send === 'function') {
-        const self = relay;
-        awareness.off('update', send);
-        r._awarenessUpdateHandler = (ch, origin) => void (origin !== self && send(ch, origin));
-        awareness.on('update', r._awarenessUpdateHandler);
-      }
+      adaptWebsocket(relay, awareness, reject);
     }
   }
   function disconnect() {
@@ -188,6 +157,7 @@ export function createSession(opts: {
       relayConnected: !!relay?.wsconnected,
       directPeers,
       participants: awareness.getStates().size,
+      rejectedUpdates,
     }),
     on: (fn) => void listeners.add(fn),
     destroy() {

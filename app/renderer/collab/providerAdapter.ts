@@ -1,0 +1,150 @@
+/**
+ * Every place the session reaches into a provider's private parts, in one small adapter over
+ * the pinned versions (y-webrtc 10.3.0, y-websocket 3.1.0). tests/unit/providerAdapter.test.ts
+ * fails when either changes a shape relied on here, so an upgrade cannot silently bypass it.
+ *
+ * - Untrusted updates: both providers apply what peers send to the document. The relay's sync
+ *   handler is replaced by one that applies through `tryApplyUpdate`; each WebRTC connection's
+ *   data handler is wrapped so a sync message whose update fails `checkUpdate` is dropped (and
+ *   counted) before y-webrtc applies it. y-webrtc's BroadcastChannel path (same-browser tabs,
+ *   a second way in that this adapter cannot check) is switched off: such tabs meet over WebRTC.
+ * - Full mesh: y-webrtc forwards every update it receives to all its other peers so a partial
+ *   mesh still floods; in a full mesh that is n·(n − 1) copies (8 peers: ~90× slower
+ *   convergence than 2). Updates from a direct peer are not forwarded; this window's and the
+ *   relay's still go to every direct peer (bridging relay-only peers).
+ * - The relay already sends everyone's presence to everyone: it is not echoed back.
+ */
+import type { Awareness } from 'y-protocols/awareness';
+import * as syncProtocol from 'y-protocols/sync';
+import * as bc from 'lib0/broadcastchannel';
+import * as decoding from 'lib0/decoding';
+import * as encoding from 'lib0/encoding';
+import type * as Y from 'yjs';
+import type { WebrtcProvider } from 'y-webrtc';
+import type { WebsocketProvider } from 'y-websocket';
+import { checkUpdate, tryApplyUpdate } from '../../shared/scene/remote.ts';
+
+/** The sync protocol's message kinds (y-protocols/sync). */
+const MESSAGE_SYNC = 0;
+const STEP1 = 0,
+  STEP2 = 1,
+  UPDATE = 2;
+
+/** What y-webrtc's room looks like to this adapter (private API of 10.3.0). */
+export interface WebrtcRoomShape {
+  name: string;
+  doc: Y.Doc;
+  awareness: Awareness;
+  webrtcConns: Map<string, { peer: { listeners(e: 'data'): ((d: Uint8Array) => void)[] } }>;
+  _bcSubscriber: (data: ArrayBuffer) => void;
+  _docUpdateHandler: (u: Uint8Array, origin: unknown) => void;
+  _awarenessUpdateHandler: (ch: unknown, origin: unknown) => void;
+}
+/** What y-websocket's provider looks like to this adapter (3.1.0). */
+export interface WebsocketShape {
+  doc: Y.Doc;
+  synced: boolean;
+  messageHandlers: ((
+    encoder: encoding.Encoder,
+    decoder: decoding.Decoder,
+    provider: WebsocketShape,
+    emitSynced: boolean,
+    messageType: number,
+  ) => void)[];
+  _awarenessUpdateHandler: (ch: unknown, origin: unknown) => void;
+}
+
+/** Why a sync message carrying an update must be dropped, or null (not an update, or fine). */
+export function refuseSyncMessage(message: Uint8Array): string | null {
+  try {
+    const d = decoding.createDecoder(message);
+    if (decoding.readVarUint(d) !== MESSAGE_SYNC) return null;
+    const step = decoding.readVarUint(d);
+    if (step !== STEP2 && step !== UPDATE) return null;
+    return checkUpdate(decoding.readVarUint8Array(d));
+  } catch (e) {
+    return `unparsable sync message (${(e as Error).message})`;
+  }
+}
+
+/** Guard y-webrtc's room: checked updates, full mesh, no BroadcastChannel. */
+export async function adaptWebrtc(
+  provider: WebrtcProvider,
+  reject: (why: string) => void,
+): Promise<void> {
+  await provider.key;
+  const room = (provider as unknown as { room: WebrtcRoomShape | null }).room;
+  if (!room) return;
+  assertShape(typeof room._docUpdateHandler === 'function', 'y-webrtc room._docUpdateHandler');
+  assertShape(room.webrtcConns instanceof Map, 'y-webrtc room.webrtcConns');
+  // Full mesh: do not forward what a direct peer sent.
+  const docHandler = room._docUpdateHandler;
+  const awHandler = room._awarenessUpdateHandler;
+  room.doc.off('update', docHandler);
+  room.awareness.off('update', awHandler);
+  room._docUpdateHandler = (u, origin) => void (origin !== room && docHandler(u, origin));
+  room._awarenessUpdateHandler = (ch, origin) => void (origin !== room && awHandler(ch, origin));
+  room.doc.on('update', room._docUpdateHandler);
+  room.awareness.on('update', room._awarenessUpdateHandler);
+  bc.unsubscribe(room.name, room._bcSubscriber as (d: unknown) => void);
+  // Each new connection's data handler is wrapped before any message of it is read (the
+  // data channel opens after the connection object exists).
+  const guarded = new WeakSet<object>();
+  const guard = () => {
+    for (const conn of room.webrtcConns.values()) {
+      const peer = conn.peer as unknown as {
+        listeners(e: 'data'): ((d: Uint8Array) => void)[];
+        removeListener(e: 'data', f: (d: Uint8Array) => void): void;
+        on(e: 'data', f: (d: Uint8Array) => void): void;
+      };
+      if (guarded.has(peer)) continue;
+      guarded.add(peer);
+      for (const original of peer.listeners('data')) {
+        peer.removeListener('data', original);
+        peer.on('data', (data) => {
+          const why = refuseSyncMessage(data);
+          if (why) reject(why);
+          else original(data);
+        });
+      }
+    }
+  };
+  guard();
+  // y-webrtc creates a connection, then emits 'peers' synchronously in the same signaling
+  // message handler, before the data channel can deliver anything.
+  provider.on('peers', guard);
+}
+
+/** Guard y-websocket's provider: its sync handler applies through tryApplyUpdate; no echo. */
+export function adaptWebsocket(
+  provider: WebsocketProvider,
+  awareness: Awareness,
+  reject: (why: string) => void,
+): void {
+  const p = provider as unknown as WebsocketShape;
+  assertShape(
+    typeof p.messageHandlers?.[MESSAGE_SYNC] === 'function',
+    'y-websocket messageHandlers',
+  );
+  assertShape(
+    typeof p._awarenessUpdateHandler === 'function',
+    'y-websocket _awarenessUpdateHandler',
+  );
+  p.messageHandlers[MESSAGE_SYNC] = (encoder, decoder, prov, emitSynced) => {
+    encoding.writeVarUint(encoder, MESSAGE_SYNC);
+    const step = decoding.readVarUint(decoder);
+    if (step === STEP1) return syncProtocol.readSyncStep1(decoder, encoder, prov.doc);
+    if (step !== STEP2 && step !== UPDATE) return reject(`unknown sync step ${step}`);
+    const r = tryApplyUpdate(prov.doc, decoding.readVarUint8Array(decoder), provider);
+    if (!r.ok) return reject(r.error);
+    if (emitSynced && step === STEP2 && !prov.synced) prov.synced = true;
+  };
+  const send = p._awarenessUpdateHandler;
+  awareness.off('update', send);
+  p._awarenessUpdateHandler = (ch, origin) => void (origin !== provider && send(ch, origin));
+  awareness.on('update', p._awarenessUpdateHandler);
+}
+
+function assertShape(ok: boolean, what: string): void {
+  if (!ok) throw new Error(`provider adapter: ${what} is not what the pinned version had`);
+}
