@@ -3,6 +3,7 @@
  * docs/screenshot-import.png of the Import section while an import of the phantom's scanner
  * files runs in its Web Worker — real Chromium.
  */
+import type { ProbeWindow } from '../app/renderer/probeTypes.ts';
 import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
 import { launchChromium, waitForApp, waitForResident } from '../tests/support/browser.ts';
 import { startStaticServer } from './staticServer.ts';
@@ -25,7 +26,7 @@ try {
   await waitForResident(page, 300_000);
   // A left anterior oblique view, the chambers enhanced by their masks.
   await page.evaluate(() =>
-    (window as unknown as { __atrium: { setCamera(p: unknown): void } }).__atrium.setCamera({
+    (window as unknown as ProbeWindow).__atrium.setCamera({
       position: [330, -520, 180],
       target: [5, 8, 5],
       up: [0, 0, 1],
@@ -34,9 +35,7 @@ try {
       far: 3000,
     }),
   );
-  await page.evaluate(() =>
-    (window as unknown as { __atrium: { snapshot(): unknown } }).__atrium.snapshot(),
-  );
+  await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
   await page.screenshot({ path: 'docs/screenshot.png' });
   process.stdout.write('wrote docs/screenshot.png\n');
 

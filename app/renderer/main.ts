@@ -8,22 +8,18 @@
  * panels through the typed writers with this user's origin; presence (pointer, camera, a drag)
  * in Awareness; the quality preset and the camera when not following are session-local.
  */
-import { gridBounds } from '../shared/render/volumeGeometry.ts';
-import { defaultScene, type SceneState } from '../shared/scene/sceneDoc.ts';
-import { HEART_RATE_BPM } from '../shared/scene/fields.ts';
+import type { Study } from '../shared/study/reader.ts';
 import { StudyError } from '../shared/study/schema.ts';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import { axisToQuaternion } from '../shared/occluder/pose.ts';
 import type { AppContext } from './appContext.ts';
 import { bindCollab } from './collab/bindCollab.ts';
 import { isDesktopHost } from './collab/persistence.ts';
 import { createSession, type Transport } from './collab/session.ts';
 import { calibratedWallClock } from './collab/wallClock.ts';
 import { installProbe, type BootStatus } from './probe.ts';
-import { startResidency } from './residency.ts';
+import { startResidency, type Residency } from './residency.ts';
 import { createCommitter } from './scene/commits.ts';
 import { createSceneProjection } from './scene/sceneProjection.ts';
-import { DEMO_STUDY, openPageStudy } from './studyOpen.ts';
+import { DEMO_STUDY, openPageStudy, studyScene } from './studyOpen.ts';
 import { createChannelsPanel } from './ui/channelsPanel.ts';
 import { createClippingPanel } from './ui/clippingPanel.ts';
 import { createDevicePanel } from './ui/devicePanel.ts';
@@ -32,7 +28,7 @@ import { createPlaybackBar } from './ui/playbackBar.ts';
 import { createRenderingPanel } from './ui/renderingPanel.ts';
 import { createStudyPicker } from './ui/studyPicker.ts';
 import { bindViewportInput } from './ui/viewportInput.ts';
-import { createViewer } from './viewer.ts';
+import { createViewer, type Viewer } from './viewer.ts';
 
 const $ = (id: string) => document.getElementById(id)!;
 const params = new URLSearchParams(location.search);
@@ -52,74 +48,34 @@ function showError(message: string) {
   status.error = message;
 }
 
-async function boot(): Promise<() => void> {
-  const panel = $('panel');
-  const viewer = createViewer($('viewport'), Number(params.get('dpr') ?? devicePixelRatio) || 1);
-  viewer.on('shaderError', showError);
-  // The Study section (and the browser build's Import, run in a Web Worker) exist before the
-  // study opens, so a study that fails can be replaced.
-  const picker = createStudyPicker({ desktop: isDesktopHost() });
-  const importer = isDesktopHost() ? null : createImportPanel({ open: picker.open });
-  panel.append(picker.root, ...(importer ? [importer.root] : []));
-  setStatus('Loading study…');
-  const opened = await openPageStudy(studyUrl).catch((e: Error) => e);
-  if (opened instanceof Error) {
-    showError(`Cannot open study: ${opened.message}`);
-    return () => viewer.dispose();
-  }
-  const { study } = opened;
-  picker.show(opened.shown);
-  const m = study.manifest;
-  const mrGrid = m.grids[m.modalities.mr!.grid]!;
-  const hasUs = !!m.modalities.us && m.channels.some((c) => c.id === 'us');
-  const timing = {
-    mrTimes: m.modalities.mr!.phaseTimes,
-    usTimes: m.modalities.us?.phaseTimes ?? [],
-    hasUs,
-    minSpacingMm: Math.min(...mrGrid.spacing),
-  };
-  status.study = { label: opened.label, mrPhases: timing.mrTimes.length, mrDims: mrGrid.dims };
-
-  const wallNow = calibratedWallClock();
+/** The app's context for an open study: session, projection, commit throttle. */
+function contextFor(viewer: Viewer, study: Study, wallNow: () => number): AppContext {
+  const { timing, home, base } = studyScene(study);
   const session = createSession({
     transport,
     iceServers: params.getAll('ice').map((urls) => ({ urls })), // none by default: host candidates
     localNow: () => wallNow() + clockSkewMs,
   });
-  // The device starts at the centre of the MR volume, its axis along +x (patient left: roughly
-  // right atrium → left atrium); the user moves it onto the defect.
-  const home = () => ({ position: gridBounds(mrGrid).center as V3, axis: [1, 0, 0] as V3 });
-  /** What the document does not hold yet comes from the study. */
-  const base: SceneState = defaultScene();
-  base.playback.bpm = Math.min(HEART_RATE_BPM.max, Math.max(HEART_RATE_BPM.min, m.heartRateBpm));
-  base.occluder.position = [...home().position];
-  base.occluder.rotation = axisToQuaternion(home().axis);
-  base.channels.us.visible &&= hasUs;
-  const { doc, origin: me } = session;
   const projection = createSceneProjection({
-    doc,
+    doc: session.doc,
     awareness: session.awareness,
     now: () => session.clock.now(),
     base,
     viewer,
     timing,
   });
-  const ctx: AppContext = {
-    doc,
-    me,
-    session,
-    viewer,
-    projection,
-    commits: createCommitter(),
-    timing,
-    home,
-  };
+  const commits = createCommitter();
+  const { doc, origin: me } = session;
+  return { doc, me, session, viewer, projection, commits, timing, home };
+}
 
+/** Every panel and binding, in the side panel's order; one disposer for all. */
+function mountPanels(ctx: AppContext, study: Study, importer: { root: HTMLElement } | null) {
   const channels = createChannelsPanel(ctx);
   const rendering = createRenderingPanel(ctx);
   const clipping = createClippingPanel(ctx);
   const device = createDevicePanel(ctx, $('viewport'));
-  const playback = createPlaybackBar(ctx, $('playback'), m.ecg?.samplesMv);
+  const playback = createPlaybackBar(ctx, $('playback'), study.manifest.ecg?.samplesMv);
   const input = bindViewportInput(ctx, { device, playback });
   const collab = bindCollab(ctx, {
     signal: params.get('signal') ?? 'ws://127.0.0.1:4444', // an invite names its own
@@ -130,41 +86,85 @@ async function boot(): Promise<() => void> {
     manifestDigest: study.order[0]?.sha256 ?? '',
   });
   input.onPointer((p) => collab.panel.publishPointer(p));
+  const panel = $('panel');
   panel.prepend(collab.panel.root);
   panel.append(channels.root, rendering.root, clipping.root, device.root, device.caliperRoot);
   panel.append(collab.panel.comments, ...(importer ? [importer.root] : [])); // a rare action: last
-  viewer.on('interaction', (active) => projection.setSession({ interacting: active }));
+  const parts = [input, collab, playback, device, clipping, rendering, channels];
+  return {
+    channels,
+    device,
+    playback,
+    input,
+    collab,
+    dispose: () => parts.forEach((p) => p.dispose()),
+  };
+}
 
-  // ---- data: every phase resident once, phase 0 first ----
+/** Stream every phase in (phase 0 first); start drawing once phase 0 is resident. */
+function loadPhases(ctx: AppContext, study: Study, onFirst: (res: Residency) => void) {
+  const { timing, projection, viewer } = ctx;
   const { residency, done } = startResidency(study, viewer.renderer, {
     onPhase(_kind, _phase, loaded, total) {
+      const us = timing.hasUs ? ` + ${timing.usTimes.length} ultrasound volumes` : '';
       setStatus(
         loaded < total
           ? `Loading phases… ${loaded}/${total} volumes resident`
-          : `${timing.mrTimes.length} MR phases${hasUs ? ` + ${timing.usTimes.length} ultrasound volumes` : ''} resident · ${projection.shown.playback.bpm} bpm`,
+          : `${timing.mrTimes.length} MR phases${us} resident · ${projection.shown.playback.bpm} bpm`,
       );
-      if (!status.ready && residency.mr[0] && (!hasUs || residency.us[0])) {
-        channels.setHistograms(residency);
+      if (!status.ready && residency.mr[0] && (!timing.hasUs || residency.us[0])) {
+        onFirst(residency);
         projection.start(residency);
-        input.setResidency(residency);
         viewer.renderNow();
         status.ready = true;
       } else if (status.ready) projection.rangesGrew();
     },
   });
-  probe?.attach({ ctx, residency, collab, device, playback, input, wallNow });
+  return { residency, done };
+}
+
+async function boot(): Promise<() => void> {
+  const viewer = createViewer($('viewport'), Number(params.get('dpr') ?? devicePixelRatio) || 1);
+  viewer.on('shaderError', showError);
+  // The Study section (and the browser build's Import, run in a Web Worker) exist before the
+  // study opens, so a study that fails can be replaced.
+  const picker = createStudyPicker({ desktop: isDesktopHost() });
+  const importer = isDesktopHost() ? null : createImportPanel({ open: picker.open });
+  $('panel').append(picker.root, ...(importer ? [importer.root] : []));
+  setStatus('Loading study…');
+  const opened = await openPageStudy(studyUrl).catch((e: Error) => e);
+  if (opened instanceof Error) {
+    showError(`Cannot open study: ${opened.message}`);
+    return () => viewer.dispose();
+  }
+  const { study } = opened;
+  picker.show(opened.shown);
+  const wallNow = calibratedWallClock();
+  const ctx = contextFor(viewer, study, wallNow);
+  const { timing } = ctx;
+  status.study = {
+    label: opened.label,
+    mrPhases: timing.mrTimes.length,
+    mrDims: studyScene(study).mrDims,
+  };
+  const ui = mountPanels(ctx, study, importer);
+  viewer.on('interaction', (active) => ctx.projection.setSession({ interacting: active }));
+  const { residency, done } = loadPhases(ctx, study, (res) => {
+    ui.channels.setHistograms(res);
+    ui.input.setResidency(res);
+  });
+  probe?.attach({ ctx, residency, wallNow, ...ui });
   await done.catch((e: unknown) =>
     showError(
-      `Cannot load study data: ${e instanceof StudyError ? e.message : String((e as Error).message)}`,
+      `Cannot load study data: ${e instanceof StudyError ? e.message : (e as Error).message}`,
     ),
   );
   if (!status.error) status.allResident = true;
   return () => {
-    for (const part of [input, collab, playback, device, clipping, rendering, channels])
-      part.dispose();
-    projection.dispose();
+    ui.dispose();
+    ctx.projection.dispose();
     ctx.commits.dispose();
-    session.destroy();
+    ctx.session.destroy();
     viewer.dispose();
   };
 }

@@ -5,6 +5,7 @@
  * the float64 CPU reference by the end-to-end tests), in 8-bit units: per pixel the largest
  * channel difference.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { mkdirSync, writeFileSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
@@ -56,9 +57,7 @@ async function msPerFrame(
 async function counts(): Promise<{ fetches: number; lutReads: number; sampleRatio: number }> {
   await call('configure', { countFetches: true });
   const sums = await page.evaluate(() => {
-    const f = (
-      window as unknown as { __atrium: { renderFloat(): Float32Array } }
-    ).__atrium.renderFloat();
+    const f = (window as unknown as ProbeWindow).__atrium.renderFloat();
     const s = [0, 0, 0, 0];
     for (let i = 0; i < f.length; i++) s[i % 4]! += f[i]!;
     return s;

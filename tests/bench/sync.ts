@@ -12,6 +12,7 @@
  * two cores) do not stand between a message and its handler.
  * Writes docs/bench/sync.json and .md and the README summary.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { execFileSync } from 'node:child_process';
 import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import type { Browser, Page } from 'playwright-core';
@@ -83,15 +84,7 @@ async function peers(
   for (const p of pages)
     await p.waitForFunction(
       ([k, relay]) => {
-        const c = (
-          window as unknown as {
-            __atrium: {
-              collab(): {
-                status: { directPeers: number; relayConnected: boolean; participants: number };
-              };
-            };
-          }
-        ).__atrium.collab();
+        const c = (window as unknown as ProbeWindow).__atrium.collab();
         return relay
           ? c.status.relayConnected && c.status.participants >= k + 1
           : c.status.directPeers >= k;
@@ -108,16 +101,10 @@ async function closeAll() {
 /** Changes written on pages[0] at `gapMs` spacing; per change, when each other page had it. */
 async function run(pages: Page[], n: number, gapMs: number, base: number) {
   for (const p of pages)
-    await p.evaluate(() =>
-      (window as unknown as { __atrium: { arrivals(): unknown } }).__atrium.arrivals(),
-    );
+    await p.evaluate(() => (window as unknown as ProbeWindow).__atrium.arrivals());
   const sent = await pages[0]!.evaluate(
     async ([count, gap, first]) => {
-      const a = (
-        window as unknown as {
-          __atrium: { benchWrite(i: number): number; clocks(): { wall: number } };
-        }
-      ).__atrium;
+      const a = (window as unknown as ProbeWindow).__atrium;
       const out: { i: number; t: number; bytes: number }[] = [];
       for (let k = 0; k < count; k++) {
         const i = first + k;
@@ -133,23 +120,14 @@ async function run(pages: Page[], n: number, gapMs: number, base: number) {
   const last = base + n - 1;
   for (const p of pages.slice(1))
     await p.waitForFunction(
-      (v) =>
-        (
-          window as unknown as { __atrium: { collab(): { devicePosition: number[] } } }
-        ).__atrium.collab().devicePosition[0] === v,
+      (v) => (window as unknown as ProbeWindow).__atrium.collab().devicePosition[0] === v,
       last,
       { timeout: 60_000 },
     );
   const arrivals = await Promise.all(
     pages
       .slice(1)
-      .map((p) =>
-        p.evaluate(() =>
-          (
-            window as unknown as { __atrium: { arrivals(): [number, number][] } }
-          ).__atrium.arrivals(),
-        ),
-      ),
+      .map((p) => p.evaluate(() => (window as unknown as ProbeWindow).__atrium.arrivals())),
   );
   const first = arrivals.map((list) => {
     const m = new Map<number, number>();
@@ -187,9 +165,7 @@ let renderer = '';
 {
   const pages = await peers(2, 'direct', [0, 250]);
   renderer = await pages[0]!.evaluate(
-    () =>
-      (window as unknown as { __atrium: { snapshot(): { renderer: string } } }).__atrium.snapshot()
-        .renderer,
+    () => (window as unknown as ProbeWindow).__atrium.snapshot().renderer,
   );
   await run(pages, 50, 5, 100_000 - 60_000); // warm-up
   const r = await run(pages, CHANGES, 10, 1);
@@ -205,23 +181,14 @@ let renderer = '';
   await pages[0]!.getByRole('button', { name: 'Play', exact: true }).click();
   for (const p of pages)
     await p.waitForFunction(
-      () =>
-        (
-          window as unknown as {
-            __atrium: { collab(): { scene: { playback: { playing: boolean } } } };
-          }
-        ).__atrium.collab().scene.playback.playing,
+      () => (window as unknown as ProbeWindow).__atrium.collab().scene.playback.playing,
     );
   // Whichever of the two follows the other's clock has its best-of-8 estimate.
   await Promise.race(
     pages.map((p) =>
       p.waitForFunction(
         () => {
-          const c = (
-            window as unknown as {
-              __atrium: { collab(): { clock: { status: string; samples: number } } };
-            }
-          ).__atrium.collab();
+          const c = (window as unknown as ProbeWindow).__atrium.collab();
           return c.clock.status === 'synced' && c.clock.samples >= 8;
         },
         null,
@@ -230,20 +197,11 @@ let renderer = '';
     ),
   );
   const clocks = (p: Page) =>
-    p.evaluate(() =>
-      (
-        window as unknown as {
-          __atrium: { clocks(): { wall: number; session: number; position: number } };
-        }
-      ).__atrium.clocks(),
-    );
+    p.evaluate(() => (window as unknown as ProbeWindow).__atrium.clocks());
   const skews: number[] = [];
   const phaseSkews: number[] = [];
   const bpm = await pages[0]!.evaluate(
-    () =>
-      (
-        window as unknown as { __atrium: { collab(): { scene: { playback: { bpm: number } } } } }
-      ).__atrium.collab().scene.playback.bpm,
+    () => (window as unknown as ProbeWindow).__atrium.collab().scene.playback.bpm,
   );
   const phasesPerMs = ((bpm / 60) * 20) / 1000;
   for (let i = 0; i < 40; i++) {
@@ -257,9 +215,7 @@ let renderer = '';
     phaseSkews.push(Math.abs(d) / phasesPerMs);
     // Next reading at another phase: wait until the heart has moved on by half a phase.
     await pages[0]!.waitForFunction((from) => {
-      const pos = (
-        window as unknown as { __atrium: { clocks(): { position: number } } }
-      ).__atrium.clocks().position;
+      const pos = (window as unknown as ProbeWindow).__atrium.clocks().position;
       return Math.abs(pos - from) >= 0.5;
     }, ca.position);
   }

@@ -6,6 +6,7 @@
  * follow-the-presenter and comments work, a relay-only peer takes part, and a hostile peer's
  * invalid values are rejected without harming anyone.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import WebSocket from 'ws';
@@ -29,39 +30,7 @@ let invite: Invite;
 const browsers: Browser[] = [];
 const logs: PageLog[] = [];
 
-interface Collab {
-  clientId: number;
-  status: { online: boolean; directPeers: number; relayConnected: boolean; participants: number };
-  clock: {
-    status: string;
-    offsetMs: number;
-    rttMs: number | null;
-    samples: number;
-    reference: number | null;
-  };
-  scene: {
-    playback: { playing: boolean; bpm: number; phaseAtAnchor: number };
-    occluder: { visible: boolean; position: number[]; waistMm: number };
-    channels: Record<string, { visible: boolean; lut: string; blend: number }>;
-    comments: Record<
-      string,
-      {
-        text: string;
-        author: string;
-        phase: number;
-        parent: string | null;
-        anchor: number[] | null;
-      }
-    >;
-  };
-  quarantined: number;
-  following: number | null;
-  participants: { id: number; presence: { user: { name: string }; presenting: boolean } }[];
-  camera: { position: number[]; target: number[] };
-  lastPick: number[] | null;
-}
-const collab = (p: Page) =>
-  p.evaluate(() => (window as unknown as { __atrium: { collab(): Collab } }).__atrium.collab());
+const collab = (p: Page) => p.evaluate(() => (window as unknown as ProbeWindow).__atrium.collab());
 /** Wait until a predicate over the page's collaboration state holds (explicit signal, no sleep). */
 const until = async (p: Page, body: string, timeout = 30_000) => {
   try {
@@ -123,8 +92,7 @@ describe('collaboration across browser processes', () => {
     expect(await b.getByLabel('Show occluder').isChecked()).toBe(true);
     expect(await b.getByLabel('MR lookup table').inputValue()).toBe('greyscale');
     const defines = await b.evaluate(
-      () =>
-        (window as unknown as { __atrium: { compiledDefines: string } }).__atrium.compiledDefines,
+      () => (window as unknown as ProbeWindow).__atrium.compiledDefines,
     );
     expect(defines).toContain('USE_OCCLUDER');
     // And back the other way.
@@ -150,13 +118,7 @@ describe('collaboration across browser processes', () => {
     expect(await b.getByRole('button', { name: 'Pause' }).isVisible()).toBe(true);
     // Session time minus wall time on each peer (same machine: one wall clock) is the skew.
     const clocks = (p: Page) =>
-      p.evaluate(() =>
-        (
-          window as unknown as {
-            __atrium: { clocks(): { wall: number; session: number } };
-          }
-        ).__atrium.clocks(),
-      );
+      p.evaluate(() => (window as unknown as ProbeWindow).__atrium.clocks());
     const skews: number[] = [];
     for (let i = 0; i < 5; i++) {
       const [ca, cb] = [await clocks(a), await clocks(b)];
@@ -216,11 +178,7 @@ describe('collaboration across browser processes', () => {
     await b.getByRole('button', { name: 'Follow Dr Able' }).click();
     await b.getByText('Following Dr Able').waitFor();
     const view = { position: [250, 120, -80], target: [5, 0, 10], up: [0, 0, 1] };
-    await a.evaluate(
-      (v) =>
-        (window as unknown as { __atrium: { setCamera(p: unknown): void } }).__atrium.setCamera(v),
-      view,
-    );
+    await a.evaluate((v) => (window as unknown as ProbeWindow).__atrium.setCamera(v), view);
     await until(
       b,
       'Math.abs(c.camera.position[0] - 250) < 1e-6 && Math.abs(c.camera.target[2] - 10) < 1e-6',
@@ -312,9 +270,7 @@ describe('collaboration across browser processes', () => {
       .filter({ hasText: /rejected/ })
       .waitFor(); // drawn next frame
     const nonFinite = await a.evaluate(() =>
-      (
-        window as unknown as { __atrium: { nonFinite(): { nan: number; inf: number } } }
-      ).__atrium.nonFinite(),
+      (window as unknown as ProbeWindow).__atrium.nonFinite(),
     );
     expect(nonFinite).toMatchObject({ nan: 0, inf: 0 });
     evil.destroy();

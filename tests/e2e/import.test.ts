@@ -4,6 +4,7 @@
  * the package's geometry matches the DICOM tags, no patient tag reaches it, and it renders in
  * the app (real Chromium, WebGL2).
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -79,23 +80,15 @@ describe.skipIf(!present)('Sunnybrook DICOM cine import', () => {
     const state = await waitForApp(page);
     expect(state.error).toBeNull();
     expect(state.ready).toBe(true);
-    const study = await page.evaluate(
-      () => (window as unknown as { __atrium: { study: unknown } }).__atrium.study,
-    );
+    const study = await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
     expect(study).toMatchObject({ mrPhases: 20, mrDims: [256, 256, 12] });
     // Something of the heart is drawn: the float render is finite and not empty.
     const nonFinite = await page.evaluate(() =>
-      (
-        window as unknown as {
-          __atrium: { nonFinite(): { nan: number; inf: number; pixels: number } };
-        }
-      ).__atrium.nonFinite(),
+      (window as unknown as ProbeWindow).__atrium.nonFinite(),
     );
     expect(nonFinite.nan + nonFinite.inf).toBe(0);
     const drawn = await page.evaluate(() => {
-      const f = (
-        window as unknown as { __atrium: { renderFloat(): Float32Array } }
-      ).__atrium.renderFloat();
+      const f = (window as unknown as ProbeWindow).__atrium.renderFloat();
       let lit = 0;
       for (let i = 3; i < f.length; i += 4) if (f[i]! > 0.05) lit++;
       return lit / (f.length / 4);

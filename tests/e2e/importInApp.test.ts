@@ -5,6 +5,7 @@
  * made. The phantom's package meets the importer's accuracy targets; the real Sunnybrook DICOM
  * folder gives the same voxels as the Node importer. Real Chromium, real IndexedDB.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { existsSync, mkdtempSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -163,14 +164,7 @@ describe('in-app import (browser build, Web Worker)', () => {
     await page.waitForURL(/study=local%3A/, { timeout: 240_000 });
     clearInterval(watch);
     expect((await waitForApp(page)).ready).toBe(true);
-    const probe = await page.evaluate(
-      () =>
-        (
-          window as unknown as {
-            __atrium: { study: { label: string; mrPhases: number; mrDims: number[] } };
-          }
-        ).__atrium.study,
-    );
+    const probe = await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
     expect(probe).toEqual({ label: 'Phantom import', mrPhases: 4, mrDims: [85, 58, 50] });
     expect([...steps]).toEqual(
       expect.arrayContaining(['register ultrasound', 'propagate segmentation']),

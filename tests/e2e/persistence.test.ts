@@ -3,6 +3,7 @@
  * edit made offline survive a reload — and the page has no Node (`require`, `process`) and
  * carries its CSP. Real Chromium, real IndexedDB.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -14,12 +15,6 @@ import { startStaticServer, type StaticServer } from '../../scripts/staticServer
 import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
 
 let server: StaticServer, browser: Browser, page: Page, log: PageLog;
-type Probe = {
-  collab(): {
-    scene: { comments: Record<string, { text: string }>; channels: { myo: { visible: boolean } } };
-  };
-  persistence(): { key: string; kind: string; errors: string[] }[];
-};
 
 beforeAll(async () => {
   server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
@@ -36,7 +31,7 @@ afterAll(async () => {
 
 const state = () =>
   page.evaluate(() => {
-    const a = (window as unknown as { __atrium: Probe }).__atrium;
+    const a = (window as unknown as ProbeWindow).__atrium;
     return { scene: a.collab().scene, persistence: a.persistence() };
   });
 /** Entries y-indexeddb has written for the document (explicit signal that it is stored). */
@@ -101,9 +96,9 @@ describe('browser host', () => {
     await page.reload();
     expect((await waitForApp(page)).ready).toBe(true);
     await page.waitForFunction(() =>
-      Object.values(
-        (window as unknown as { __atrium: Probe }).__atrium.collab().scene.comments,
-      ).some((c) => c.text === 'Kept across a reload'),
+      Object.values((window as unknown as ProbeWindow).__atrium.collab().scene.comments).some(
+        (c) => c.text === 'Kept across a reload',
+      ),
     );
     const after = await state();
     expect(after.scene.channels.myo.visible).toBe(false);
@@ -140,8 +135,7 @@ describe('browser host', () => {
       // A good one: checked, kept in IndexedDB, the page reloads onto it.
       await Promise.all([page.waitForURL(/study=local/), folder.setInputFiles(good)]);
       expect((await waitForApp(page)).ready).toBe(true);
-      const study = () =>
-        page.evaluate(() => (window as unknown as { __atrium: { study: unknown } }).__atrium.study);
+      const study = () => page.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
       expect(await study()).toEqual({ label: 'picked-study', mrPhases: 4, mrDims: [24, 20, 16] });
       await page.getByText('Folder: picked-study').waitFor();
       await page.reload(); // still there: the folder's files are in IndexedDB

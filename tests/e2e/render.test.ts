@@ -2,6 +2,7 @@
  * The served app loads the phantom and renders a frame in real Chromium (SwiftShader WebGL2)
  * that matches the float64 CPU reference of the same ray integral.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
@@ -36,9 +37,7 @@ afterAll(async () => {
 });
 
 async function snapshot(): Promise<Snapshot> {
-  return page.evaluate(() =>
-    (window as unknown as { __atrium: { snapshot(): Snapshot } }).__atrium.snapshot(),
-  );
+  return page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
 }
 
 async function expectMatchesReference(name: string) {
@@ -95,9 +94,7 @@ describe('first render', () => {
   it('changes phase and lookup table through accessible controls and still matches', async () => {
     const before = await snapshot();
     await page.getByLabel('Phase', { exact: true }).fill('7');
-    await page.waitForFunction(
-      () => (window as unknown as { __atrium: { mr: { k0: number } } }).__atrium.mr.k0 === 7,
-    );
+    await page.waitForFunction(() => (window as unknown as ProbeWindow).__atrium.mr.k0 === 7);
     await page.getByLabel('MR lookup table').selectOption('blood and muscle');
     const { snap } = await expectMatchesReference('phase7');
     expect(snap.mr.k0).toBe(7);

@@ -3,6 +3,7 @@
  * (SwiftShader WebGL2): every subset of the switches volumeMaterialParams emits, with the
  * clipping-plane count cycling through 0…6, and the fetch-counting variant.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
@@ -55,14 +56,7 @@ describe('shader variants', () => {
       const batch = variants.slice(i, i + 64);
       failures.push(
         ...(await page.evaluate(
-          (sets) =>
-            (
-              window as unknown as {
-                __atrium: {
-                  compileVariants(s: Record<string, string>[]): { defines: string; log: string }[];
-                };
-              }
-            ).__atrium.compileVariants(sets),
+          (sets) => (window as unknown as ProbeWindow).__atrium.compileVariants(sets),
           batch,
         )),
       );

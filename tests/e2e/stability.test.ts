@@ -20,16 +20,10 @@ import { dirSink, dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { referenceImage, type Snapshot } from '../support/reference.ts';
+import type { AtriumProbe } from '../../app/renderer/probeTypes.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
-type Pose = {
-  position: number[];
-  target: number[];
-  up?: number[];
-  fov?: number;
-  near?: number;
-  far?: number;
-};
+type Pose = Parameters<AtriumProbe['setCamera']>[0];
 let server: StaticServer, browser: Browser, work: string;
 const studies: Record<string, Study> = {};
 

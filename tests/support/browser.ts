@@ -2,6 +2,7 @@
  * Real Chromium for end-to-end tests: Debian's /usr/bin/chromium (or $CHROMIUM) driven by
  * playwright-core, WebGL2 on SwiftShader. No test contacts any host but loopback.
  */
+import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { existsSync } from 'node:fs';
 import { chromium, type Browser, type Page } from 'playwright-core';
 
@@ -46,16 +47,14 @@ export async function waitForApp(
 ): Promise<{ ready: boolean; error: string | null }> {
   await page.waitForFunction(
     () => {
-      const a = (window as unknown as { __atrium?: { ready: boolean; error: string | null } })
-        .__atrium;
+      const a = (window as unknown as ProbeWindow).__atrium;
       return a && (a.ready || a.error);
     },
     null,
     { timeout, polling: 100 },
   );
   return page.evaluate(() => {
-    const a = (window as unknown as { __atrium: { ready: boolean; error: string | null } })
-      .__atrium;
+    const a = (window as unknown as ProbeWindow).__atrium;
     return { ready: a.ready, error: a.error };
   });
 }
@@ -73,9 +72,7 @@ export function callProbe<T>(page: Page, fn: string, ...args: unknown[]): Promis
 
 /** Wait for the app's signal that every phase of every channel is resident on the GPU. */
 export async function waitForResident(page: Page, timeout = 120_000): Promise<void> {
-  await page.waitForFunction(
-    () => (window as unknown as { __atrium: { allResident: boolean } }).__atrium.allResident,
-    null,
-    { timeout },
-  );
+  await page.waitForFunction(() => (window as unknown as ProbeWindow).__atrium.allResident, null, {
+    timeout,
+  });
 }

@@ -1,4 +1,5 @@
 /** Build the CPU reference scene for a page snapshot from the study on disk (same bytes the GPU got). */
+import type { ProbeSnapshot } from '../../app/renderer/probeTypes.ts';
 import { MR_GRID_CHANNELS } from '../../app/shared/study/channels.ts';
 import type { Study } from '../../app/shared/study/reader.ts';
 import {
@@ -6,26 +7,9 @@ import {
   renderReference,
   type ReferenceScene,
 } from '../../app/shared/render/cpuRaycast.ts';
-import type { VolumeParams } from '../../app/shared/render/volumeParams.ts';
-import type { PhasePair } from '../../app/shared/render/playback.ts';
 
-export interface Snapshot {
-  width: number;
-  height: number;
-  pixelsBase64: string;
-  invViewProj: number[];
-  cameraPosition: [number, number, number];
-  worldToTex: number[];
-  worldToUsTex: number[] | null;
-  params: VolumeParams;
-  refStepMm: number;
-  background: [number, number, number];
-  lut: number[];
-  mr: PhasePair;
-  us: PhasePair | null;
-  renderer: string;
-  pixelAngle: number;
-}
+/** What the page's probe hands over: the GPU's pixels and the numbers to redraw them. */
+export type Snapshot = ProbeSnapshot;
 
 const cache = new Map<string, Promise<Uint8Array>>();
 function cached(key: string, f: () => Promise<Uint8Array>) {

@@ -4,20 +4,12 @@
  * estimated skew, participants with their colours, "present" and "follow", other users' 3D
  * pointers, comment threads anchored on the anatomy (click one to restore its phase and view).
  */
-import type * as Y from 'yjs';
 import { el, section } from '../ui/dom.ts';
-import { changedRoots } from '../../shared/scene/changes.ts';
-import { commentsToCsv, commentsToJson } from '../../shared/scene/commentsExport.ts';
 import type { Session } from './session.ts';
+import { createCommentsSection, sortedThreads } from './commentsSection.ts';
 import { inviteFragment, newInvite } from '../../shared/scene/invite.ts';
 import { PALETTE, readPresence, type Presence } from '../../shared/scene/presence.ts';
-import {
-  addComment,
-  MAX_COMMENT_CHARS,
-  readScene,
-  type CameraPose,
-  type Comment,
-} from '../../shared/scene/sceneDoc.ts';
+import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
 
 type V3 = [number, number, number];
 
@@ -135,80 +127,20 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
     followRow,
   );
 
-  // ---- comments section ----
-  const text = el('textarea', { maxlength: String(MAX_COMMENT_CHARS), rows: '3' });
-  const anchorOut = el('output', {}, 'Anchor: click the anatomy');
-  const add = el('button', { type: 'button' }, 'Add comment');
-  const replyTo = el('output', {}, '');
-  let parent: string | null = null;
-  const cancelReply = el('button', { type: 'button', hidden: '' }, 'Cancel reply');
-  cancelReply.addEventListener('click', () => setReply(null));
-  const list = el('ol', { id: 'comment-list', 'aria-label': 'Comment threads' });
-  const commentError = el('output', { 'aria-live': 'assertive' }, '');
-  function setReply(id: string | null) {
-    parent = id;
-    replyTo.textContent = id ? 'Replying to a comment' : '';
-    cancelReply.hidden = !id;
-  }
-  add.addEventListener('click', () => {
-    const t = text.value.trim();
-    if (!t) return void (commentError.textContent = 'Write a comment first');
-    const c: Comment = {
-      author: user.name,
-      text: t,
-      time: Math.max(0, Math.round(s.clock.now())),
-      phase: Math.min(256, Math.max(0, h.phase())),
-      anchor: parent ? null : h.anchor(),
-      camera: h.camera(),
-      parent,
-    };
-    try {
-      addComment(s.doc, c, s.origin);
-      text.value = '';
-      commentError.textContent = '';
-      setReply(null);
-    } catch (e) {
-      commentError.textContent = (e as Error).message;
-    }
+  // ---- comments section (its own module) ----
+  const commentsUi = createCommentsSection({
+    session: s,
+    author: () => user.name,
+    host: h,
+    onOpen(c) {
+      h.showPhase(c.phase);
+      if (c.camera) {
+        follow(null);
+        h.setCamera(c.camera);
+      }
+    },
+    onChange: () => layout(),
   });
-  const download = (format: 'csv' | 'json') => {
-    const list = Object.entries(comments)
-      .sort((x, y) => x[1].time - y[1].time || (x[0] < y[0] ? -1 : 1))
-      .map(([id, c]) => ({
-        id,
-        author: c.author,
-        text: c.text,
-        time: c.time,
-        phase: c.phase,
-        parent: c.parent,
-        anchor: c.anchor,
-      }));
-    const body = format === 'csv' ? commentsToCsv(list) : commentsToJson(list);
-    const a = el('a', {
-      href: URL.createObjectURL(
-        new Blob([body], { type: format === 'csv' ? 'text/csv' : 'application/json' }),
-      ),
-      download: `atrium-comments.${format}`,
-    });
-    a.click();
-    setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
-  };
-  const exportCsv = el('button', { type: 'button' }, 'Export comments (CSV)');
-  const exportJson = el('button', { type: 'button' }, 'Export comments (JSON)');
-  exportCsv.addEventListener('click', () => download('csv'));
-  exportJson.addEventListener('click', () => download('json'));
-  const commentsSection = section(
-    'Comments',
-    el('label', {}, 'Comment', text),
-    anchorOut,
-    replyTo,
-    cancelReply,
-    add,
-    commentError,
-    list,
-    exportCsv,
-    exportJson,
-  );
 
   // ---- overlay: pointers and comment pins ----
   const overlay = el('div', { class: 'overlay', 'aria-hidden': 'true' });
@@ -252,7 +184,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       m.style.transform = `translate(${xy[0]}px, ${xy[1]}px)`;
       seen.add(key);
     }
-    const cs = comments;
+    const cs = commentsUi.comments;
     let n = 0;
     for (const [id, c] of sortedThreads(cs)) {
       n++;
@@ -318,51 +250,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       }),
     );
     if (following !== null && !s.awareness.getStates().has(following)) follow(null);
-    const a = h.anchor();
-    anchorOut.textContent = a
-      ? `Anchor: ${a.map((v) => v.toFixed(1)).join(', ')} mm`
-      : 'Anchor: click the anatomy';
-  }
-
-  function renderComments() {
-    const cs = comments;
-    const threads = sortedThreads(cs);
-    list.replaceChildren(
-      ...threads.map(([id, c], i) => {
-        const replies = Object.entries(cs)
-          .filter(([, r]) => r.parent === id)
-          .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
-        const item = commentItem(id, c, `${i + 1}`);
-        if (replies.length)
-          item.append(el('ol', {}, ...replies.map(([rid, r]) => commentItem(rid, r, ''))));
-        return item;
-      }),
-    );
-  }
-  function commentItem(id: string, c: Comment, number: string): HTMLLIElement {
-    const open = el(
-      'button',
-      { type: 'button', class: 'comment-open', 'data-comment': id },
-      `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleTimeString()}`,
-    );
-    open.addEventListener('click', () => {
-      h.showPhase(c.phase);
-      if (c.camera) {
-        follow(null);
-        h.setCamera(c.camera);
-      }
-    });
-    const body = el('p', {}, c.text);
-    const li = el('li', {}, open, body);
-    if (!c.parent) {
-      const reply = el('button', { type: 'button' }, 'Reply');
-      reply.addEventListener('click', () => {
-        setReply(id);
-        text.focus();
-      });
-      li.append(reply);
-    }
-    return li;
+    commentsUi.showAnchor(h.anchor());
   }
 
   function follow(id: number | null) {
@@ -398,22 +286,12 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
     redraw();
   });
   s.on(redraw);
-  let comments = readScene(s.doc).state.comments;
-  s.doc.on('afterTransaction', (tr: Y.Transaction) => {
-    if (!changedRoots(s.doc, tr).has('comments')) return;
-    const next = readScene(s.doc).state.comments;
-    if (JSON.stringify(next) === JSON.stringify(comments)) return;
-    comments = next;
-    renderComments();
-    layout();
-  });
   renderPeople();
-  renderComments();
   publishCamera();
 
   return {
     root,
-    comments: commentsSection,
+    comments: commentsUi.root,
     get following() {
       return following;
     },
@@ -432,13 +310,6 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       redraw();
     },
   };
-}
-
-/** Top-level comments by time (ties by id: every peer shows the same order). */
-function sortedThreads(cs: Record<string, Comment>): [string, Comment][] {
-  return Object.entries(cs)
-    .filter(([, c]) => !c.parent || !cs[c.parent])
-    .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
 }
 
 function swatch(color: string): HTMLElement {

@@ -1,0 +1,174 @@
+/**
+ * The Comments section: write a comment (author, time, phase, its 3D anchor and the view), reply
+ * in threads, open one (its phase and view are restored), export the room's comments as CSV or
+ * JSON. Comments are document scope: every peer shows the same threads in the same order.
+ */
+import type * as Y from 'yjs';
+import { changedRoots } from '../../shared/scene/changes.ts';
+import { commentsToCsv, commentsToJson } from '../../shared/scene/commentsExport.ts';
+import { COMMENT_FIELDS, MAX_COMMENT_CHARS } from '../../shared/scene/fields.ts';
+import {
+  addComment,
+  readScene,
+  type CameraPose,
+  type Comment,
+} from '../../shared/scene/sceneDoc.ts';
+import { el, section } from '../ui/dom.ts';
+import type { Session } from './session.ts';
+
+type V3 = [number, number, number];
+
+export interface CommentsSection {
+  root: HTMLElement;
+  /** The validated comments now, by id. */
+  readonly comments: Record<string, Comment>;
+  /** Show where the next comment will be anchored. */
+  showAnchor(a: V3 | null): void;
+}
+
+export function createCommentsSection(o: {
+  session: Session;
+  author: () => string;
+  host: { phase(): number; anchor(): V3 | null; camera(): CameraPose };
+  /** A comment was opened: show its phase and view. */
+  onOpen(c: Comment): void;
+  /** The comments changed (pins move). */
+  onChange(): void;
+}): CommentsSection {
+  const s = o.session;
+  const text = el('textarea', { maxlength: String(MAX_COMMENT_CHARS), rows: '3' });
+  const anchorOut = el('output', {}, 'Anchor: click the anatomy');
+  const add = el('button', { type: 'button' }, 'Add comment');
+  const replyTo = el('output', {}, '');
+  let parent: string | null = null;
+  const cancelReply = el('button', { type: 'button', hidden: '' }, 'Cancel reply');
+  cancelReply.addEventListener('click', () => setReply(null));
+  const list = el('ol', { id: 'comment-list', 'aria-label': 'Comment threads' });
+  const commentError = el('output', { 'aria-live': 'assertive' }, '');
+  function setReply(id: string | null) {
+    parent = id;
+    replyTo.textContent = id ? 'Replying to a comment' : '';
+    cancelReply.hidden = !id;
+  }
+  const phaseField = COMMENT_FIELDS.phase;
+  add.addEventListener('click', () => {
+    const t = text.value.trim();
+    if (!t) return void (commentError.textContent = 'Write a comment first');
+    const c: Comment = {
+      author: o.author(),
+      text: t,
+      time: Math.max(0, Math.round(s.clock.now())),
+      phase: Math.min(phaseField.max, Math.max(phaseField.min, o.host.phase())),
+      anchor: parent ? null : o.host.anchor(),
+      camera: o.host.camera(),
+      parent,
+    };
+    try {
+      addComment(s.doc, c, s.origin);
+      text.value = '';
+      commentError.textContent = '';
+      setReply(null);
+    } catch (e) {
+      commentError.textContent = (e as Error).message;
+    }
+  });
+  const exportCsv = el('button', { type: 'button' }, 'Export comments (CSV)');
+  const exportJson = el('button', { type: 'button' }, 'Export comments (JSON)');
+  exportCsv.addEventListener('click', () => download(comments, 'csv'));
+  exportJson.addEventListener('click', () => download(comments, 'json'));
+  const root = section(
+    'Comments',
+    el('label', {}, 'Comment', text),
+    anchorOut,
+    replyTo,
+    cancelReply,
+    add,
+    commentError,
+    list,
+    exportCsv,
+    exportJson,
+  );
+
+  function item(id: string, c: Comment, number: string): HTMLLIElement {
+    const open = el(
+      'button',
+      { type: 'button', class: 'comment-open', 'data-comment': id },
+      `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleTimeString()}`,
+    );
+    open.addEventListener('click', () => o.onOpen(c));
+    const li = el('li', {}, open, el('p', {}, c.text));
+    if (!c.parent) {
+      const reply = el('button', { type: 'button' }, 'Reply');
+      reply.addEventListener('click', () => {
+        setReply(id);
+        text.focus();
+      });
+      li.append(reply);
+    }
+    return li;
+  }
+  function render() {
+    list.replaceChildren(
+      ...sortedThreads(comments).map(([id, c], i) => {
+        const replies = Object.entries(comments)
+          .filter(([, r]) => r.parent === id)
+          .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
+        const li = item(id, c, `${i + 1}`);
+        if (replies.length) li.append(el('ol', {}, ...replies.map(([rid, r]) => item(rid, r, ''))));
+        return li;
+      }),
+    );
+  }
+  let comments = readScene(s.doc).state.comments;
+  s.doc.on('afterTransaction', (tr: Y.Transaction) => {
+    if (!changedRoots(s.doc, tr).has('comments')) return;
+    const next = readScene(s.doc).state.comments;
+    if (JSON.stringify(next) === JSON.stringify(comments)) return;
+    comments = next;
+    render();
+    o.onChange();
+  });
+  render();
+  return {
+    root,
+    get comments() {
+      return comments;
+    },
+    showAnchor(a) {
+      anchorOut.textContent = a
+        ? `Anchor: ${a.map((v) => v.toFixed(1)).join(', ')} mm`
+        : 'Anchor: click the anatomy';
+    },
+  };
+}
+
+/** Top-level comments by time (ties by id: every peer shows the same order). */
+export function sortedThreads(cs: Record<string, Comment>): [string, Comment][] {
+  return Object.entries(cs)
+    .filter(([, c]) => !c.parent || !cs[c.parent])
+    .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
+}
+
+/** Offer the comments as a file (sorted by time, as the desktop export). */
+function download(comments: Record<string, Comment>, format: 'csv' | 'json') {
+  const rows = Object.entries(comments)
+    .sort((x, y) => x[1].time - y[1].time || (x[0] < y[0] ? -1 : 1))
+    .map(([id, c]) => ({
+      id,
+      author: c.author,
+      text: c.text,
+      time: c.time,
+      phase: c.phase,
+      parent: c.parent,
+      anchor: c.anchor,
+    }));
+  const body = format === 'csv' ? commentsToCsv(rows) : commentsToJson(rows);
+  const a = el('a', {
+    href: URL.createObjectURL(
+      new Blob([body], { type: format === 'csv' ? 'text/csv' : 'application/json' }),
+    ),
+    download: `atrium-comments.${format}`,
+  });
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+}
