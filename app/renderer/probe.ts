@@ -93,8 +93,7 @@ export function installProbe(status: BootStatus): { attach(app: RunningApp): voi
 }
 
 function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
-  const { ctx, residency } = app;
-  const { viewer, projection: pj, doc, me, session } = ctx;
+  const { viewer, projection: pj } = app.ctx;
   viewer.on('frame', (id) => (probe.frame = id));
   pj.on('frame', (f) => {
     probe.mr = f.mr;
@@ -103,7 +102,19 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
   const defines = () => Object.keys(pj.params.defines).sort().join(' ');
   probe.compiledDefines = defines();
   pj.on('change', () => (probe.compiledDefines = defines()));
+  return {
+    ...renderHooks(app, probe),
+    ...viewHooks(app),
+    ...syncHooks(app),
+    configure: (patch) => configure(app, patch),
+    persistence: () => app.collab.persistence(),
+  };
+}
 
+/** Rendering: uploads, variants, float renders, timed frames, timed playback. */
+function renderHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
+  const { viewer, projection: pj, timing } = app.ctx;
+  const uploads = () => ({ bytes: viewer.uploads.bytes, calls: viewer.uploads.calls });
   const timeFrames: AtriumProbe['timeFrames'] = (n, mode) => {
     const gl = viewer.renderer.getContext();
     const px = new Uint8Array(4);
@@ -116,7 +127,7 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
     for (let i = 0; i < n; i++) {
       // 'dynamic': a new phase every frame, as while beating. 'each-phase': the same phases, but
       // each drawn once untimed first, so the timed frame is a still one of that phase.
-      if (mode !== 'static') pj.showPosition((start + (i + 1) * 1.37) % ctx.timing.mrTimes.length);
+      if (mode !== 'static') pj.showPosition((start + (i + 1) * 1.37) % timing.mrTimes.length);
       if (mode === 'each-phase') draw();
       const t0 = performance.now();
       draw();
@@ -124,7 +135,6 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
     }
     return times;
   };
-  const uploads = () => ({ bytes: viewer.uploads.bytes, calls: viewer.uploads.calls });
   const playFor: AtriumProbe['playFor'] = (ms) =>
     new Promise((done) => {
       const before = uploads();
@@ -152,16 +162,6 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
     }
     return { nan, inf, outOfRange, pixels: f.length / 4 };
   };
-
-  // Recorded only once a bench asked for them (the first call starts recording).
-  const arrivals: [number, number][] = [];
-  let recording = false;
-  doc.on('update', (_u: Uint8Array, origin: unknown) => {
-    if (!recording || origin === me) return;
-    const pose = doc.getMap('occluder').get('pose');
-    if (Array.isArray(pose)) arrivals.push([pose[0] as number, app.wallNow()]);
-  });
-
   return {
     uploads,
     compileVariants: (sets) => viewer.compileVariants(sets),
@@ -169,8 +169,14 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
     timeFrames,
     playFor,
     nonFinite,
-    snapshot: () => snapshot(viewer, residency, shownBy(pj)),
-    configure: (patch) => configure(app, patch),
+    snapshot: () => snapshot(viewer, app.residency, shownBy(pj)),
+  };
+}
+
+/** The camera and the screen: project, set and read the camera, the caliper. */
+function viewHooks(app: RunningApp): Partial<AtriumProbe> {
+  const { viewer } = app.ctx;
+  return {
     caliper: () => ({
       points: app.device.caliper.points,
       diameterMm: app.device.caliper.diameterMm,
@@ -181,6 +187,34 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
       const r = viewer.renderer.domElement.getBoundingClientRect();
       return [r.left + ((v.x + 1) / 2) * r.width, r.top + ((1 - v.y) / 2) * r.height];
     },
+    getCamera: () => app.collab.cameraPose(),
+    setCamera: ({ position, target, up, fov, near, far }) => {
+      viewer.camera.position.fromArray(position);
+      if (up) viewer.camera.up.fromArray(up);
+      if (fov) viewer.camera.fov = fov;
+      if (near) viewer.camera.near = near;
+      if (far) viewer.camera.far = far;
+      viewer.camera.updateProjectionMatrix();
+      viewer.controls.target.fromArray(target);
+      viewer.controls.update();
+      viewer.requestRender();
+    },
+  };
+}
+
+/** Collaboration: the state across peers, clocks, and the sync bench's writes and arrivals. */
+function syncHooks(app: RunningApp): Partial<AtriumProbe> {
+  const { ctx } = app;
+  const { projection: pj, doc, me, session } = ctx;
+  // Recorded only once a bench asked for them (the first call starts recording).
+  const arrivals: [number, number][] = [];
+  let recording = false;
+  doc.on('update', (_u: Uint8Array, origin: unknown) => {
+    if (!recording || origin === me) return;
+    const pose = doc.getMap('occluder').get('pose');
+    if (Array.isArray(pose)) arrivals.push([pose[0] as number, app.wallNow()]);
+  });
+  return {
     collab: () => ({
       clientId: doc.clientID,
       status: session.status(),
@@ -201,7 +235,6 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
       devicePosition: [...pj.config.occluder.pose.position] as V3,
       lastPick: app.input.lastPick,
     }),
-    getCamera: () => app.collab.cameraPose(),
     clocks: () => ({ wall: app.wallNow(), session: session.clock.now(), position: pj.position() }),
     arrivals: () => {
       recording = true;
@@ -220,18 +253,6 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
       doc.off('update', onUpdate);
       return bytes;
     },
-    setCamera: ({ position, target, up, fov, near, far }) => {
-      viewer.camera.position.fromArray(position);
-      if (up) viewer.camera.up.fromArray(up);
-      if (fov) viewer.camera.fov = fov;
-      if (near) viewer.camera.near = near;
-      if (far) viewer.camera.far = far;
-      viewer.camera.updateProjectionMatrix();
-      viewer.controls.target.fromArray(target);
-      viewer.controls.update();
-      viewer.requestRender();
-    },
-    persistence: () => app.collab.persistence(),
   };
 }
 

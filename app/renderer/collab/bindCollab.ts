@@ -3,11 +3,11 @@
  * phase, anchor), the camera and pointer published to presence, an invite in the fragment
  * joined (never sent to a server), and local persistence of the document per room.
  */
-import * as THREE from 'three';
 import type { V3 } from '../../shared/occluder/sdf.ts';
 import { parseInvite } from '../../shared/scene/invite.ts';
 import { setPlayback, type CameraPose } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext } from '../appContext.ts';
+import { cameraOf, setCameraOf, toViewport } from '../cameraView.ts';
 import { createCollabPanel, type CollabPanel } from './panel.ts';
 import { attachPersistence, soloKey, type Persistence } from './persistence.ts';
 
@@ -34,35 +34,14 @@ export function bindCollab(
   },
 ): CollabBinding {
   const { viewer, session, projection: pj, doc, me } = ctx;
-  const cameraPose = (): CameraPose => ({
-    position: viewer.camera.position.toArray() as V3,
-    target: viewer.controls.target.toArray() as V3,
-    up: viewer.camera.up.toArray() as V3,
-    fov: viewer.camera.fov,
-  });
-  const setCamera = (c: CameraPose) => {
-    viewer.camera.position.fromArray(c.position);
-    viewer.camera.up.fromArray(c.up);
-    viewer.camera.fov = c.fov;
-    viewer.camera.updateProjectionMatrix();
-    viewer.controls.target.fromArray(c.target);
-    viewer.controls.update();
-    viewer.requestRender();
-  };
-  const toViewport = (p: V3): [number, number] | null => {
-    viewer.camera.updateMatrixWorld();
-    const v = new THREE.Vector3(...p).project(viewer.camera);
-    if (v.z < -1 || v.z > 1) return null;
-    const c = viewer.renderer.domElement;
-    return [((v.x + 1) / 2) * c.clientWidth, ((1 - v.y) / 2) * c.clientHeight];
-  };
+  const cameraPose = () => cameraOf(viewer);
   const panel = createCollabPanel({
     session,
     signal: opts.signal,
     viewport: opts.viewport,
     camera: cameraPose,
-    setCamera,
-    project: toViewport,
+    setCamera: (c) => setCameraOf(viewer, c),
+    project: (p) => toViewport(viewer, p),
     phase: () => (pj.shown.playback.playing ? pj.position() : pj.shown.playback.phaseAtAnchor),
     showPhase: (phase) =>
       setPlayback(
@@ -87,23 +66,7 @@ export function bindCollab(
   viewer.controls.addEventListener('start', onStart);
   viewer.controls.addEventListener('change', onCamera);
 
-  // Local persistence (SQLite through main in Electron, IndexedDB in the browser), per room;
-  // a study reviewed alone persists under a local key. Edits are stored at once, offline too.
-  const persisted = new Map<string, Persistence>();
-  const persist = (key: string) => {
-    if (opts.persist && !persisted.has(key)) persisted.set(key, attachPersistence(doc, key));
-  };
-  let inviteRoom: string | null = null;
-  try {
-    inviteRoom = parseInvite(location.hash)?.room ?? null;
-  } catch {
-    /* reported by joinFromFragment */
-  }
-  persist(inviteRoom ?? soloKey(opts.studyUrl, opts.manifestDigest));
-  session.on(() => {
-    const room = session.status().invite?.room;
-    if (room) persist(room);
-  });
+  const persisted = persistRooms(ctx, opts);
   // An invite in the fragment (never sent to any server) joins its room while the study loads.
   const joinFromFragment = () => {
     try {
@@ -130,4 +93,32 @@ export function bindCollab(
       for (const p of persisted.values()) p.destroy();
     },
   };
+}
+
+/**
+ * Local persistence (SQLite through main in Electron, IndexedDB in the browser), per room: a
+ * study reviewed alone persists under a local key, a shared session under its room. Edits are
+ * stored at once, offline too.
+ */
+function persistRooms(
+  ctx: AppContext,
+  opts: { persist: boolean; studyUrl: string; manifestDigest: string },
+): Map<string, Persistence> {
+  const { session, doc } = ctx;
+  const persisted = new Map<string, Persistence>();
+  const persist = (key: string) => {
+    if (opts.persist && !persisted.has(key)) persisted.set(key, attachPersistence(doc, key));
+  };
+  let inviteRoom: string | null = null;
+  try {
+    inviteRoom = parseInvite(location.hash)?.room ?? null;
+  } catch {
+    /* reported when the invite is joined */
+  }
+  persist(inviteRoom ?? soloKey(opts.studyUrl, opts.manifestDigest));
+  session.on(() => {
+    const room = session.status().invite?.room;
+    if (room) persist(room);
+  });
+  return persisted;
 }

@@ -119,6 +119,117 @@ export interface SceneProjection {
   dispose(): void;
 }
 
+/** The first colleague's drag in progress, by client id (deterministic across windows). */
+function remoteDrag(awareness: Awareness, self: number): Presence['drag'] {
+  const states = [...awareness.getStates().entries()].sort((x, y) => x[0] - y[0]);
+  for (const [id, st] of states) {
+    const d = id === self ? null : readPresence(st)?.drag;
+    if (d) return d;
+  }
+  return null;
+}
+
+/** The render config for what is shown: session settings, then the scene's fields. Pure. */
+function configFor(shown: SceneState, session: SessionSettings, timing: StudyTiming) {
+  const config = defaultVolumeConfig();
+  const { occluder, shape, ...top } = session.tracing;
+  Object.assign(config, top);
+  Object.assign(config.occluder, occluder);
+  Object.assign(config.occluder.shape, shape);
+  const projected = projectScene(shown, config, DEFAULT_LUTS);
+  const preset = session.interacting ? 'interactive' : session.quality;
+  config.stepMm =
+    session.stepOverrideMm ?? QUALITY_PRESETS[preset].stepVoxels * timing.minSpacingMm;
+  return { config, ...projected };
+}
+
+type Tables = Pick<ReturnType<typeof configFor>, 'luts' | 'customLuts'>;
+const pointsOf = (t: Tables, id: ChannelId): readonly LutPoint[] =>
+  t.customLuts[id] ?? presetPoints(id, t.luts[id]);
+
+/**
+ * What the viewer is given, each only when it changed: params, tables, occupancy, and the
+ * playback clock (the animator while playing, else the paused phase).
+ */
+function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number) {
+  const frameListeners = new Set<(f: Frame) => void>();
+  let residency: Residency | null = null;
+  let frame: Frame = { mr: { k0: 0, k1: 0, frac: 0 }, us: null, t: 0 };
+  let lutRgba: Uint8Array = new Uint8Array(0);
+  let keys = { params: '', luts: '', occupancy: '', playback: '' };
+  let animating = false;
+  let shown: SceneState | null = null;
+  let config: VolumeConfig | null = null;
+  const position = () => (shown ? phasePosition(shown.playback, now(), timing.mrTimes.length) : 0);
+  function showPosition(pos: number) {
+    if (!shown || !config) return;
+    const interp = config.temporalInterpolation;
+    const mr = mrPhases(pos, timing.mrTimes.length, shown.playback.mode, interp);
+    const t = cycleTime(mr, timing.mrTimes);
+    frame = { mr, us: timing.hasUs ? usPhases(t, timing.usTimes, interp) : null, t };
+    viewer.setFrame(frame.mr, frame.us);
+    for (const f of frameListeners) f(frame);
+  }
+  function occupancy(force: boolean) {
+    if (!residency || !config) return;
+    const c = config.channels;
+    const on = CHANNEL_IDS.map((id) => (c[id].visible && c[id].blend > 0 ? 1 : 0)).join('');
+    const key = `${keys.luts}|${on}`;
+    if (!force && key === keys.occupancy) return;
+    keys.occupancy = key;
+    viewer.setOccupancy(occupancyGrid(residency.mrRanges, residency.usRanges, lutRgba, c));
+  }
+  function playback() {
+    const pb: Playback = shown!.playback;
+    const key = JSON.stringify([pb, config!.temporalInterpolation]);
+    const changed = key !== keys.playback;
+    keys.playback = key;
+    if (pb.playing !== animating)
+      viewer.setAnimator(pb.playing ? () => showPosition(position()) : null);
+    animating = pb.playing;
+    if (!pb.playing) showPosition(changed ? pb.phaseAtAnchor : position());
+  }
+  return {
+    get frame() {
+      return frame;
+    },
+    get lutRgba() {
+      return lutRgba;
+    },
+    frameListeners,
+    position,
+    showPosition,
+    apply(s: SceneState, c: VolumeConfig, params: VolumeParams, tables: Tables) {
+      shown = s;
+      config = c;
+      const pk = JSON.stringify([params.defines, params.uniforms]);
+      if (pk !== keys.params) viewer.setParams(params);
+      keys.params = pk;
+      const lk = JSON.stringify(tables);
+      if (lk !== keys.luts) {
+        keys.luts = lk;
+        const rows = Object.fromEntries(CHANNEL_IDS.map((id) => [id, pointsOf(tables, id)]));
+        lutRgba = buildLutRows(rows as Record<ChannelId, readonly LutPoint[]>);
+        if (residency) viewer.setLutRows(lutRgba);
+      }
+      if (!residency) return;
+      occupancy(false);
+      playback();
+    },
+    start(res: Residency, params: VolumeParams) {
+      residency = res;
+      viewer.setResidency(res);
+      viewer.setParams(params); // the grid-dependent uniforms need the residency
+      viewer.setLutRows(lutRgba);
+      keys = { ...keys, occupancy: '', playback: '' };
+      occupancy(true);
+      playback();
+    },
+    rangesGrew: () => occupancy(true),
+    dispose: () => viewer.setAnimator(null),
+  };
+}
+
 export function createSceneProjection(opts: {
   doc: Y.Doc;
   awareness: Awareness;
@@ -129,8 +240,9 @@ export function createSceneProjection(opts: {
   viewer: Viewer;
   timing: StudyTiming;
 }): SceneProjection {
-  const { doc, awareness, viewer, timing } = opts;
-  const listeners = { change: new Set<() => void>(), frame: new Set<(f: Frame) => void>() };
+  const { doc, awareness, timing } = opts;
+  const sync = createViewerSync(opts.viewer, timing, opts.now);
+  const changeListeners = new Set<() => void>();
   const previews = new Map<string, (s: SceneState) => void>();
   const session: SessionSettings = {
     quality: 'standard',
@@ -140,149 +252,26 @@ export function createSceneProjection(opts: {
   };
   let scene = readScene(doc, opts.base).state;
   let shown = scene;
-  let config = defaultVolumeConfig();
-  let params = volumeMaterialParams(config, { hasUltrasound: timing.hasUs });
+  let projected = configFor(shown, session, timing);
+  let params = volumeMaterialParams(projected.config, { hasUltrasound: timing.hasUs });
   let quarantined = 0;
-  let lutRgba: Uint8Array = new Uint8Array(0);
-  let customLuts: Partial<Record<ChannelId, LutPoint[]>> = {};
-  let luts = { ...DEFAULT_LUTS };
-  let frame: Frame = { mr: { k0: 0, k1: 0, frac: 0 }, us: null, t: 0 };
-  let residency: Residency | null = null;
-  let animating = false;
-  // Keys of what was last applied, so a change that alters nothing on screen costs nothing.
-  let lutKey = '';
-  let occupancyKey = '';
-  let playbackKey = '';
-  let paramsKey = '';
-
-  const points = (id: ChannelId) => customLuts[id] ?? presetPoints(id, luts[id]);
-  const position = () => phasePosition(shown.playback, opts.now(), timing.mrTimes.length);
-
-  /** The first colleague's drag in progress, by client id (deterministic across windows). */
-  function remoteDrag(): Presence['drag'] {
-    const states = [...awareness.getStates().entries()].sort((x, y) => x[0] - y[0]);
-    for (const [id, st] of states) {
-      const d = id === doc.clientID ? null : readPresence(st)?.drag;
-      if (d) return d;
-    }
-    return null;
-  }
-
-  function buildConfig(s: SceneState): VolumeConfig {
-    const c = defaultVolumeConfig();
-    const { occluder, shape, ...top } = session.tracing;
-    Object.assign(c, top);
-    Object.assign(c.occluder, occluder);
-    Object.assign(c.occluder.shape, shape);
-    const pr = projectScene(s, c, DEFAULT_LUTS);
-    luts = pr.luts;
-    customLuts = pr.customLuts;
-    quarantinedProjection = pr.rejected.length;
-    c.stepMm =
-      session.stepOverrideMm ??
-      QUALITY_PRESETS[session.interacting ? 'interactive' : session.quality].stepVoxels *
-        timing.minSpacingMm;
-    return c;
-  }
-  let quarantinedProjection = 0;
-
-  function showPosition(pos: number) {
-    const interp = config.temporalInterpolation;
-    const mr = mrPhases(pos, timing.mrTimes.length, shown.playback.mode, interp);
-    const t = cycleTime(mr, timing.mrTimes);
-    const us = timing.hasUs ? usPhases(t, timing.usTimes, interp) : null;
-    frame = { mr, us, t };
-    viewer.setFrame(mr, us);
-    for (const f of listeners.frame) f(frame);
-  }
-
-  function applyOccupancy(force: boolean) {
-    if (!residency) return;
-    const on = CHANNEL_IDS.map((id) =>
-      config.channels[id].visible && config.channels[id].blend > 0 ? 1 : 0,
-    ).join('');
-    const key = `${lutKey}|${on}`;
-    if (!force && key === occupancyKey) return;
-    occupancyKey = key;
-    viewer.setOccupancy(
-      occupancyGrid(residency.mrRanges, residency.usRanges, lutRgba, config.channels),
-    );
-  }
 
   function project() {
     const r = readScene(doc, scene);
     scene = r.state;
     const next = structuredClone(scene);
     // A colleague's drag in progress shows live (the document gets it on release).
-    const drag = remoteDrag();
+    const drag = remoteDrag(awareness, doc.clientID);
     if (drag) Object.assign(next.occluder, { position: drag.position, rotation: drag.rotation });
     for (const apply of previews.values()) apply(next);
     shown = next;
-    config = buildConfig(shown);
-    quarantined = r.quarantined.length + quarantinedProjection;
-    params = volumeMaterialParams(config, { hasUltrasound: timing.hasUs });
-    const pk = JSON.stringify([params.defines, params.uniforms]);
-    if (pk !== paramsKey) {
-      paramsKey = pk;
-      viewer.setParams(params);
-    }
-    const lk = JSON.stringify([luts, customLuts]);
-    if (lk !== lutKey) {
-      lutKey = lk;
-      lutRgba = buildLutRows(
-        Object.fromEntries(CHANNEL_IDS.map((id) => [id, points(id)])) as Record<
-          ChannelId,
-          readonly LutPoint[]
-        >,
-      );
-      if (residency) viewer.setLutRows(lutRgba);
-    }
-    if (residency) {
-      applyOccupancy(false);
-      applyPlayback();
-    }
-    for (const f of listeners.change) f();
+    projected = configFor(shown, session, timing);
+    quarantined = r.quarantined.length + projected.rejected.length;
+    params = volumeMaterialParams(projected.config, { hasUltrasound: timing.hasUs });
+    sync.apply(shown, projected.config, params, projected);
+    for (const f of changeListeners) f();
   }
-
-  /** The playback record: the animator, or the paused phase. */
-  function applyPlayback() {
-    const pb: Playback = shown.playback;
-    const key = JSON.stringify([pb, config.temporalInterpolation]);
-    const changed = key !== playbackKey;
-    playbackKey = key;
-    if (pb.playing !== animating)
-      viewer.setAnimator(pb.playing ? () => showPosition(position()) : null);
-    animating = pb.playing;
-    if (!pb.playing) showPosition(changed ? pb.phaseAtAnchor : position());
-  }
-
-  // Comments never change the image: a transaction that touched only them is not projected.
-  // The projection runs in a microtask: after the providers have sent the update (they listen
-  // to 'update', which follows this event), and once for a burst of transactions.
-  let queued = false;
-  const schedule = () => {
-    if (queued) return;
-    queued = true;
-    queueMicrotask(() => {
-      queued = false;
-      project();
-    });
-  };
-  const onTransaction = (tr: Y.Transaction) => {
-    const roots = changedRoots(doc, tr);
-    if (roots.size && !(roots.size === 1 && roots.has('comments'))) schedule();
-  };
-  doc.on('afterTransaction', onTransaction);
-  // Presence reaches the image only through a colleague's drag.
-  let dragKey = 'null';
-  const onAwareness = () => {
-    const k = JSON.stringify(remoteDrag());
-    if (k !== dragKey) {
-      dragKey = k;
-      schedule();
-    }
-  };
-  awareness.on('change', onAwareness);
+  const offDoc = onProjectedChange(doc, awareness, project);
   project();
 
   return {
@@ -293,16 +282,16 @@ export function createSceneProjection(opts: {
       return shown;
     },
     get config() {
-      return config;
+      return projected.config;
     },
     get params() {
       return params;
     },
     get lutRgba() {
-      return lutRgba;
+      return sync.lutRgba;
     },
     get frame() {
-      return frame;
+      return sync.frame;
     },
     get session() {
       return session;
@@ -310,7 +299,7 @@ export function createSceneProjection(opts: {
     get quarantined() {
       return quarantined;
     },
-    points,
+    points: (id) => pointsOf(projected, id),
     // Synchronous: a commit that follows reads `shown` with the preview in it.
     preview(key, apply) {
       previews.set(key, apply);
@@ -325,30 +314,58 @@ export function createSceneProjection(opts: {
       Object.assign(session, patch);
       project();
     },
-    position,
-    showPosition,
+    position: sync.position,
+    showPosition: sync.showPosition,
     start(res) {
-      residency = res;
-      viewer.setResidency(res);
-      viewer.setParams(params); // the grid-dependent uniforms need the residency
-      viewer.setLutRows(lutRgba);
-      applyOccupancy(true);
-      playbackKey = '';
-      applyPlayback();
-      showPosition(shown.playback.playing ? position() : shown.playback.phaseAtAnchor);
+      sync.start(res, params);
+      sync.showPosition(shown.playback.playing ? sync.position() : shown.playback.phaseAtAnchor);
     },
-    rangesGrew: () => applyOccupancy(true),
+    rangesGrew: sync.rangesGrew,
     project,
     on(event, fn) {
-      const set = listeners[event] as Set<typeof fn>;
+      const set = (event === 'change' ? changeListeners : sync.frameListeners) as Set<typeof fn>;
       set.add(fn);
       return () => void set.delete(fn);
     },
     dispose() {
-      doc.off('afterTransaction', onTransaction);
-      awareness.off('change', onAwareness);
-      viewer.setAnimator(null);
+      offDoc();
+      sync.dispose();
       previews.clear();
     },
+  };
+}
+
+/**
+ * Schedule `project` for what can change the image: a transaction that touched more than the
+ * comments, or a colleague's drag. It runs in a microtask — after the providers have sent the
+ * update (they listen to 'update', which follows 'afterTransaction') and once for a burst.
+ */
+function onProjectedChange(doc: Y.Doc, awareness: Awareness, project: () => void): () => void {
+  let queued = false;
+  const schedule = () => {
+    if (queued) return;
+    queued = true;
+    queueMicrotask(() => {
+      queued = false;
+      project();
+    });
+  };
+  const onTransaction = (tr: Y.Transaction) => {
+    const roots = changedRoots(doc, tr);
+    if (roots.size && !(roots.size === 1 && roots.has('comments'))) schedule();
+  };
+  let dragKey = 'null';
+  const onAwareness = () => {
+    const k = JSON.stringify(remoteDrag(awareness, doc.clientID));
+    if (k !== dragKey) {
+      dragKey = k;
+      schedule();
+    }
+  };
+  doc.on('afterTransaction', onTransaction);
+  awareness.on('change', onAwareness);
+  return () => {
+    doc.off('afterTransaction', onTransaction);
+    awareness.off('change', onAwareness);
   };
 }

@@ -10,6 +10,7 @@ import { TransformControls } from 'three/addons/controls/TransformControls.js';
 import type { V3 } from '../../shared/occluder/sdf.ts';
 import { setOccluder } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext, Panel } from '../appContext.ts';
+import { toViewport } from '../cameraView.ts';
 import { createCaliper, type Caliper } from './caliper.ts';
 import { select } from './dom.ts';
 import { createOccluderPanel, type Device, type OccluderPanel } from './occluderPanel.ts';
@@ -88,13 +89,7 @@ export function createDevicePanel(ctx: AppContext, overlay: HTMLElement): Device
   const caliper = createCaliper(overlay, (size) =>
     setOccluder(doc, { waistMm: size.waistDiameterMm }, me),
   );
-  const toViewport = (p: V3): [number, number] | null => {
-    const v = new THREE.Vector3(...p).project(viewer.camera);
-    if (v.z < -1 || v.z > 1) return null;
-    const c = viewer.renderer.domElement;
-    return [((v.x + 1) / 2) * c.clientWidth, ((1 - v.y) / 2) * c.clientHeight];
-  };
-  const offFrame = viewer.on('frame', () => caliper.layout(toViewport));
+  const offFrame = viewer.on('frame', () => caliper.layout((p) => toViewport(viewer, p)));
   const offChange = pj.on('change', () => {
     if (!commits.pending('occluder')) occluder.sync();
     placeGizmo();
