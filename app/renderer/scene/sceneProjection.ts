@@ -187,7 +187,9 @@ function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number
     if (pb.playing !== animating)
       viewer.setAnimator(pb.playing ? () => showPosition(position()) : null);
     animating = pb.playing;
-    if (!pb.playing) showPosition(changed ? pb.phaseAtAnchor : position());
+    // Paused: the phase is drawn again only when the record changed (other changes draw
+    // through the params or the tables, and a change that alters nothing draws nothing).
+    if (!pb.playing && changed) showPosition(pb.phaseAtAnchor);
   }
   return {
     get frame() {
@@ -202,10 +204,14 @@ function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number
     apply(s: SceneState, c: VolumeConfig, params: VolumeParams, tables: Tables) {
       shown = s;
       config = c;
-      const pk = JSON.stringify([params.defines, params.uniforms]);
+      // A hidden device changes nothing on screen: its uniforms do not count, so a colleague
+      // moving it (or a bench writing it) costs no frame here.
+      const { occluder, ...volume } = params.uniforms;
+      const seen = 'USE_OCCLUDER' in params.defines ? occluder : null;
+      const pk = JSON.stringify([params.defines, volume, seen]);
       if (pk !== keys.params) viewer.setParams(params);
       keys.params = pk;
-      const lk = JSON.stringify(tables);
+      const lk = JSON.stringify([tables.luts, tables.customLuts]);
       if (lk !== keys.luts) {
         keys.luts = lk;
         const rows = Object.fromEntries(CHANNEL_IDS.map((id) => [id, pointsOf(tables, id)]));
@@ -259,7 +265,9 @@ export function createSceneProjection(opts: {
   function project() {
     const r = readScene(doc, scene);
     scene = r.state;
-    const next = structuredClone(scene);
+    // Comments never change the image and are not previewed: shared, not copied.
+    const { comments, ...rest } = scene;
+    const next: SceneState = { ...structuredClone(rest), comments };
     // A colleague's drag in progress shows live (the document gets it on release).
     const drag = remoteDrag(awareness, doc.clientID);
     if (drag) Object.assign(next.occluder, { position: drag.position, rotation: drag.rotation });

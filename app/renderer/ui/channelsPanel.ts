@@ -9,7 +9,7 @@ import { setChannel } from '../../shared/scene/sceneDoc.ts';
 import { CHANNELS, TEXEL, type ChannelId } from '../../shared/study/channels.ts';
 import type { AppContext, Panel } from '../appContext.ts';
 import type { Residency } from '../residency.ts';
-import { checkbox, el, section, select } from './dom.ts';
+import { assign, checkbox, el, section, select } from './dom.ts';
 import { fieldSlider } from './fieldControls.ts';
 import { createLutEditor, type LutEditor } from './lutEditor.ts';
 
@@ -49,8 +49,8 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
       const brightness = slider('brightness', 'brightness');
       let shownPoints = '';
       refreshers.push(() => {
-        show.input.checked = s().visible;
-        table.input.value = s().lut;
+        assign(show.input, 'checked', s().visible);
+        assign(table.input, 'value', s().lut);
         const key = JSON.stringify(pj.points(id));
         if (key !== shownPoints) editor.setPoints(pj.points(id));
         shownPoints = key;

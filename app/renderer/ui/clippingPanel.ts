@@ -7,7 +7,7 @@ import * as THREE from 'three';
 import { CROP_COMPONENT, MAX_CLIP_PLANES, SESSION_FIELDS } from '../../shared/scene/fields.ts';
 import { setClipPlanes, setCrop, type SceneState } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext, Panel } from '../appContext.ts';
-import { el, section } from './dom.ts';
+import { assign, el, section } from './dom.ts';
 import { fieldInput, fieldSlider } from './fieldControls.ts';
 
 type Plane = SceneState['clipPlanes'][number];
@@ -71,7 +71,7 @@ export function createClippingPanel(ctx: AppContext): Panel {
   clear.addEventListener('click', () => setClipPlanes(doc, [], me));
 
   const off = pj.on('change', () => {
-    count.textContent = `${pj.shown.clipPlanes.length} planes`;
+    assign(count, 'textContent', `${pj.shown.clipPlanes.length} planes`);
     for (const c of crop) c.refresh();
   });
   return {

@@ -37,12 +37,15 @@ export function createDevicePanel(ctx: AppContext, overlay: HTMLElement): Device
   const helper = gizmo.getHelper();
   viewer.scene.add(helper);
   let wanted = false;
+  /** Put the gizmo on the device; a frame is drawn only when the gizmo shows or hides. */
   const placeGizmo = () => {
     if (gizmo.dragging) return;
+    const visible = wanted && device().visible;
+    if (!visible && !helper.visible) return; // nothing on screen changes
     anchor.position.fromArray(device().position);
     anchor.quaternion.fromArray(device().rotation);
-    helper.visible = wanted && device().visible;
-    gizmo.enabled = helper.visible;
+    helper.visible = visible;
+    gizmo.enabled = visible;
     viewer.requestRender();
   };
   const dragPose = () => ({

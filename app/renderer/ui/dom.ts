@@ -55,3 +55,11 @@ export function select(
 export function section(title: string, ...children: Node[]): HTMLElement {
   return el('section', { 'aria-label': title }, el('h2', {}, title), ...children);
 }
+
+/**
+ * Set a property only when it differs: refreshing a control to the value it shows must not
+ * mutate the DOM (a mutation costs a style and layout pass, on every remote update).
+ */
+export function assign<E extends object, K extends keyof E>(e: E, key: K, value: E[K]): void {
+  if (e[key] !== value) e[key] = value;
+}

@@ -7,7 +7,7 @@
 import type { NumberField } from '../../shared/scene/fields.ts';
 import type { SceneState } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext } from '../appContext.ts';
-import { el } from './dom.ts';
+import { assign, el } from './dom.ts';
 
 export interface FieldSlider {
   root: HTMLLabelElement;
@@ -62,7 +62,7 @@ export function fieldSlider(
     root: el('label', {}, o.label, input),
     input,
     refresh() {
-      if (!commits.pending(o.key)) input.value = String(o.get(pj.shown));
+      if (!commits.pending(o.key)) assign(input, 'value', String(o.get(pj.shown)));
     },
   };
 }

@@ -9,7 +9,7 @@ import type { OccluderConfig } from '../../shared/render/volumeParams.ts';
 import { OCCLUDER_FIELDS, type NumberField } from '../../shared/scene/fields.ts';
 import type { SceneState } from '../../shared/scene/sceneDoc.ts';
 import { axisToQuaternion } from '../../shared/occluder/pose.ts';
-import { checkbox, el, section, select } from './dom.ts';
+import { assign, checkbox, el, section, select } from './dom.ts';
 import { fieldInput } from './fieldControls.ts';
 
 /** The device as the document holds it. */
@@ -123,19 +123,23 @@ export function createOccluderPanel(
   /** Show the device; from the projection unless an edit just made `o`. */
   function sync(fromState = true) {
     if (fromState) o = structuredClone(state());
-    show.input.checked = o.visible;
-    model.input.value = sizeForWaist(o.waistMm).model ?? 'custom';
-    waist.input.value = String(o.waistMm);
-    phi.input.value = String(o.scale);
-    opacity.input.value = String(o.opacity);
-    cable.textContent = o.cableAttached ? 'Detach cable' : 'Attach cable';
-    xyz.forEach((c, i) => (c.input.value = o.position[i]!.toFixed(1)));
+    assign(show.input, 'checked', o.visible);
+    assign(model.input, 'value', sizeForWaist(o.waistMm).model ?? 'custom');
+    assign(waist.input, 'value', String(o.waistMm));
+    assign(phi.input, 'value', String(o.scale));
+    assign(opacity.input, 'value', String(o.opacity));
+    assign(cable, 'textContent', o.cableAttached ? 'Detach cable' : 'Attach cable');
+    xyz.forEach((c, i) => assign(c.input, 'value', o.position[i]!.toFixed(1)));
     const a = angles();
-    tilt.input.value = a.tilt.toFixed(0);
-    azimuth.input.value = a.azimuth.toFixed(0);
-    status.textContent = selected
-      ? 'Selected: arrows move, Shift+arrows along the view, [ ] tilt, Esc releases'
-      : 'Not selected (click the device)';
+    assign(tilt.input, 'value', a.tilt.toFixed(0));
+    assign(azimuth.input, 'value', a.azimuth.toFixed(0));
+    assign(
+      status,
+      'textContent',
+      selected
+        ? 'Selected: arrows move, Shift+arrows along the view, [ ] tilt, Esc releases'
+        : 'Not selected (click the device)',
+    );
   }
   sync();
   const root = section(

@@ -6,7 +6,7 @@
 import { HEART_RATE_BPM, isValid } from '../../shared/scene/fields.ts';
 import { setPlayback, setRender, type SceneState } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext, Panel } from '../appContext.ts';
-import { checkbox, el, select } from './dom.ts';
+import { assign, checkbox, el, select } from './dom.ts';
 import { createEcgStrip } from './ecgStrip.ts';
 import { fieldInput } from './fieldControls.ts';
 
@@ -62,16 +62,17 @@ export function createPlaybackBar(
   const ecg = createEcgStrip(ecgSamplesMv);
 
   const offChange = pj.on('change', () => {
-    play.textContent = pb().playing ? 'Pause' : 'Play';
-    play.setAttribute('aria-pressed', String(pb().playing));
-    bpm.value = String(pb().bpm);
-    mode.input.value = pb().mode;
-    interpolate.input.checked = pj.shown.render.interpolation;
+    assign(play, 'textContent', pb().playing ? 'Pause' : 'Play');
+    if (play.getAttribute('aria-pressed') !== String(pb().playing))
+      play.setAttribute('aria-pressed', String(pb().playing));
+    if (document.activeElement !== bpm) assign(bpm, 'value', String(pb().bpm));
+    assign(mode.input, 'value', pb().mode);
+    assign(interpolate.input, 'checked', pj.shown.render.interpolation);
   });
   const offFrame = pj.on('frame', (f) => {
     ecg.setPhase(f.t);
-    if (!pb().playing) phase.value = String(f.mr.k0);
-    label.textContent = `${f.mr.k0 + 1} / ${n} · ${Math.round(f.t * 100)} % R-R`;
+    if (!pb().playing) assign(phase, 'value', String(f.mr.k0));
+    assign(label, 'textContent', `${f.mr.k0 + 1} / ${n} · ${Math.round(f.t * 100)} % R-R`);
   });
   bar.append(
     play,

@@ -7,7 +7,7 @@ import { RENDER_FIELDS } from '../../shared/scene/fields.ts';
 import { setRender } from '../../shared/scene/sceneDoc.ts';
 import { QUALITY_PRESETS, type QualityPreset } from '../../shared/render/volumeParams.ts';
 import type { AppContext, Panel } from '../appContext.ts';
-import { checkbox, el, section, select } from './dom.ts';
+import { assign, checkbox, el, section, select } from './dom.ts';
 
 const LABELS: Partial<Record<keyof typeof RENDER_FIELDS, string>> = {
   shading: 'Shading',
@@ -27,7 +27,7 @@ export function createRenderingPanel(ctx: AppContext): Panel {
   const reset = el('button', { type: 'button', id: 'reset-view' }, 'Reset view');
   reset.addEventListener('click', () => viewer.resetView());
   const off = pj.on('change', () => {
-    for (const { k, c } of switches) c.input.checked = pj.shown.render[k];
+    for (const { k, c } of switches) assign(c.input, 'checked', pj.shown.render[k]);
   });
   return {
     root: section('Rendering', quality.root, ...switches.map((s) => s.c.root), reset),
