@@ -172,8 +172,11 @@ app.whenReady().then(() => {
   buildMenu();
   // The signaling server a new session uses (an invite names its own); ws/wss only.
   const signal = arg('signal');
-  const query =
-    signal && /^wss?:\/\/[^\s?#]+$/.test(signal) ? `?signal=${encodeURIComponent(signal)}` : '';
+  const params = new URLSearchParams();
+  if (signal && /^wss?:\/\/[^\s?#]+$/.test(signal)) params.set('signal', signal);
+  // The smoke test's probe (window.__atrium), never in a packaged app.
+  if (arg('probe') === '1' && !app.isPackaged) params.set('probe', '1');
+  const query = params.toString() ? `?${params.toString()}` : '';
   void win.loadURL(`${APP_ORIGIN}/index.html${query}`);
 });
 

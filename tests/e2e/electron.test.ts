@@ -25,6 +25,7 @@ describe('Electron window', () => {
       args: [
         'app/main/dist/main.js',
         `--study=${inject('studyDir')}`,
+        '--probe=1',
         '--no-sandbox',
         '--enable-unsafe-swiftshader',
       ],
