@@ -20,8 +20,6 @@ import {
   type ExportedComment,
 } from '../shared/scene/commentsExport.ts';
 
-export { MAX_UPDATE_BYTES } from '../shared/limits.ts';
-
 /** Migration k takes the schema from version k to k + 1. Never edit a released one. */
 export const MIGRATIONS: readonly string[] = [
   `CREATE TABLE updates (

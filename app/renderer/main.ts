@@ -49,8 +49,11 @@ function showError(message: string) {
 }
 
 /** The app's context for an open study: session, projection, commit throttle. */
-function contextFor(viewer: Viewer, study: Study, wallNow: () => number): AppContext {
-  const { timing, home, base } = studyScene(study);
+function contextFor(
+  viewer: Viewer,
+  { timing, home, base }: ReturnType<typeof studyScene>,
+  wallNow: () => number,
+): AppContext {
   const session = createSession({
     transport,
     iceServers: params.getAll('ice').map((urls) => ({ urls })), // none by default: host candidates
@@ -140,12 +143,12 @@ async function boot(): Promise<() => void> {
   const { study } = opened;
   picker.show(opened.shown);
   const wallNow = calibratedWallClock();
-  const ctx = contextFor(viewer, study, wallNow);
-  const { timing } = ctx;
+  const scene = studyScene(study);
+  const ctx = contextFor(viewer, scene, wallNow);
   status.study = {
     label: opened.label,
-    mrPhases: timing.mrTimes.length,
-    mrDims: studyScene(study).mrDims,
+    mrPhases: scene.timing.mrTimes.length,
+    mrDims: scene.mrDims,
   };
   const ui = mountPanels(ctx, study, importer);
   viewer.on('interaction', (active) => ctx.projection.setSession({ interacting: active }));

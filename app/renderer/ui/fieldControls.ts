@@ -4,7 +4,7 @@
  * control to the table. A slider previews through the projection while it moves and commits to
  * the document at a low rate and on release.
  */
-import type { NumberField } from '../../shared/scene/fields.ts';
+import { controlBounds, type NumberField } from '../../shared/scene/fields.ts';
 import type { SceneState } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext } from '../appContext.ts';
 import { assign, el } from './dom.ts';
@@ -23,14 +23,7 @@ export function fieldInput(
   f: NumberField,
   value: number,
 ): HTMLInputElement {
-  return el('input', {
-    type,
-    min: String(f.min),
-    max: String(f.max),
-    step: String(f.step),
-    value: String(value),
-    'data-field': path,
-  });
+  return el('input', { type, ...controlBounds(f), value: String(value), 'data-field': path });
 }
 
 export function fieldSlider(

@@ -102,7 +102,7 @@ export interface CropBox {
   max: V3;
 }
 /** World coordinates of anything in the scene, mm. */
-export const COORD_MM = 1e5;
+const COORD_MM = 1e5;
 const finiteIn = (v: unknown, lo: number, hi: number): v is number =>
   typeof v === 'number' && Number.isFinite(v) && v >= lo && v <= hi;
 export const isV3 = (v: unknown, lo = -COORD_MM, hi = COORD_MM): v is V3 =>
@@ -118,7 +118,7 @@ const isPose = (v: unknown): v is number[] =>
   v.slice(0, 3).every((x) => finiteIn(x, -COORD_MM, COORD_MM)) &&
   v.slice(3).every((x) => finiteIn(x, -1, 1)) &&
   Math.hypot(...(v.slice(3) as number[])) > 1e-6;
-export const isClipPlanes = (v: unknown): v is ClipPlane[] =>
+const isClipPlanes = (v: unknown): v is ClipPlane[] =>
   Array.isArray(v) &&
   v.length <= MAX_CLIP_PLANES &&
   v.every(
@@ -162,7 +162,7 @@ export const HEART_RATE_BPM = number(20, 250, 1, 70);
 /** MR phase position (a phase index plus a fraction; far above any study's phase count). */
 export const PHASE_POSITION = number(0, 256, 1, 0);
 /** Epoch milliseconds, either clock. */
-export const EPOCH_MS = number(-1e15, 1e15, 1, 0);
+const EPOCH_MS = number(-1e15, 1e15, 1, 0);
 
 /** Map `playback`: the heart as a clock (DESIGN.md), never a stream of writes. */
 export const PLAYBACK_FIELDS = {
@@ -273,7 +273,7 @@ export interface CameraPose {
   up: V3;
   fov: number;
 }
-export const CAMERA_FOV = number(0.1, 179, 1, 30, 'presence');
+const CAMERA_FOV = number(0.1, 179, 1, 30, 'presence');
 export const isCamera = (v: unknown): v is CameraPose => {
   const c = v as CameraPose;
   return (

@@ -58,16 +58,3 @@ export function projectScene(
   config.occluder.shape.cableAttached = o.cableAttached;
   return { luts, customLuts, rejected };
 }
-
-/** The occluder writer patch for the device as the config holds it (a committed drag or edit). */
-export function occluderPatch(c: VolumeConfig['occluder']): Partial<SceneState['occluder']> {
-  return {
-    visible: c.visible,
-    position: [...c.pose.position] as [number, number, number],
-    rotation: [...c.pose.rotation] as [number, number, number, number],
-    scale: Math.min(1.5, Math.max(0, c.pose.scale)),
-    waistMm: c.shape.size.waistDiameterMm,
-    cableAttached: c.shape.cableAttached,
-    opacity: c.opacity,
-  };
-}

@@ -9,8 +9,6 @@
 import * as Y from 'yjs';
 import { MAX_UPDATE_BYTES } from '../limits.ts';
 
-export { MAX_UPDATE_BYTES } from '../limits.ts';
-
 export type ApplyResult = { ok: true } | { ok: false; error: string };
 
 /** Why an update must be refused (not bytes, over the cap, not decodable), or null. */

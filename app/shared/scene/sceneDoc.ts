@@ -166,7 +166,8 @@ function readFields<T extends Record<string, Field>>(
     const raw = map.get(key);
     // A JSON field cleared to null means its default (an edited table back to its preset).
     const v = raw === null && (f as ValueField<unknown>).json ? f.default : decode(f, raw);
-    if (isValid(f, v)) out[k] = structuredClone(v);
+    // Fresh already: primitives, freshly parsed JSON, or the pose (sliced by the caller).
+    if (isValid(f, v)) out[k] = v;
     else quarantined.push(path + k);
   }
   return out;

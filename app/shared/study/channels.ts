@@ -63,13 +63,11 @@ export const CHANNELS = [
 /** One row of the table, with its literal id. */
 export type Channel = (typeof CHANNELS)[number] & ChannelDef;
 export type ChannelId = Channel['id'];
-export type MaskChannelId = Extract<(typeof CHANNELS)[number], { kind: 'mask' }>['id'];
 
 /** Channel ids in table order (the order of uBlend / uBrightness is LUT_ROW's, not this). */
 export const CHANNEL_IDS: readonly ChannelId[] = CHANNELS.map((c) => c.id);
 
 const byId = Object.fromEntries(CHANNELS.map((c) => [c.id, c])) as Record<ChannelId, Channel>;
-export const channelDef = (id: ChannelId): Channel => byId[id];
 
 export const isChannelId = (v: unknown): v is ChannelId =>
   typeof v === 'string' && Object.hasOwn(byId, v);
