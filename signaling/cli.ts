@@ -1,15 +1,29 @@
-/** npm run signaling -- [--port N] [--host H]  (loopback by default; PORT and HOST env too) */
+/**
+ * npm run signaling -- [--port N] [--host H] [--allow-origin https://a,https://b] [--behind-tls]
+ * (loopback by default; PORT and HOST env too). Off loopback the server must sit behind a TLS
+ * terminator (clients accept only wss:// there): say so with --behind-tls.
+ */
 import { parseFlags } from '../app/shared/cliFlags.ts';
 import { startSignalingServer } from './server.ts';
 
 const { flags } = parseFlags(process.argv.slice(2));
 const port = Number(flags.get('port') ?? process.env.PORT ?? 4444);
 const host = flags.get('host') ?? process.env.HOST ?? '127.0.0.1';
-if (!Number.isInteger(port) || port < 0 || port > 65535) {
-  process.stderr.write('error: --port must be 0–65535\n');
+const fail = (why: string) => {
+  process.stderr.write(`error: ${why}\n`);
   process.exit(1);
-}
-const server = await startSignalingServer({ port, host });
+};
+if (!Number.isInteger(port) || port < 0 || port > 65535) fail('--port must be 0–65535');
+const loopback = /^(localhost|127(\.\d{1,3}){3}|::1)$/.test(host);
+if (!loopback && !flags.has('behind-tls'))
+  fail(
+    `--host ${host} is off loopback: put a TLS terminator in front (clients accept only wss:// there) and pass --behind-tls`,
+  );
+const allowedOrigins = (flags.get('allow-origin') ?? '')
+  .split(',')
+  .map((s) => s.trim())
+  .filter(Boolean);
+const server = await startSignalingServer({ port, host, allowedOrigins });
 process.stdout.write(`${JSON.stringify({ url: server.url, port: server.port })}\n`);
 const stop = () => void server.close().then(() => process.exit(0));
 process.on('SIGINT', stop);

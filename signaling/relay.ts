@@ -1,209 +1,188 @@
 /**
- * The y-websocket relay, for peers that cannot connect directly (a hospital firewall without
- * UDP): ws://host:port/relay/<room> speaks y-websocket's protocol (sync step 1/2, update,
- * awareness, awareness query). The room's document lives in memory only while someone is
- * connected — never on disk, never in a log — so a late joiner behind the firewall still gets
- * the full state from whoever is online.
+ * The blind relay, for peers that cannot connect directly (a hospital firewall without UDP):
+ * ws(s)://host:port/relay/<relay room>. It holds no Y.Doc and parses no Yjs: it forwards opaque
+ * sealed frames (app/shared/trust/frames.ts) among the members of a relay room, whose name is
+ * derived from the invite's read key (so the signaling topic, the room id, does not reach it).
+ * Members sync with each other through it: a late joiner's sync request goes to everyone, the
+ * editors online answer, sealed and signed.
  *
- * No trust in clients: frame cap, token bucket, a cap on rooms, on connections per room and on
- * the document size; every update is decoded (structure checked) before it is applied; a frame
- * that does not parse closes that connection and nothing else.
+ * No trust in clients, and a budget for everything: a frame cap, a token bucket (frames and
+ * bytes) per connection, caps on rooms and on connections per room (the server adds per-address
+ * and whole-process caps, an Origin allow-list and header timeouts), a heartbeat, an idle
+ * timeout, a ceiling on what one slow reader may have queued (it is dropped, not waited for) and
+ * a memory budget for what the whole process has queued (the sender that would exceed it is
+ * dropped). A frame that is not sealed closes that connection and nothing else.
+ *
+ * The relay speaks to its members only in control frames (version byte 0): the member count,
+ * on every join and leave and as a keepalive. They are not sealed and carry nothing but that.
  */
 import type { IncomingMessage } from 'node:http';
 import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
-import * as Y from 'yjs';
-import * as decoding from 'lib0/decoding';
-import * as encoding from 'lib0/encoding';
-import {
-  Awareness,
-  applyAwarenessUpdate,
-  encodeAwarenessUpdate,
-  removeAwarenessStates,
-} from 'y-protocols/awareness';
 import { MAX_UPDATE_BYTES, ROOM_ID_CHARS } from '../app/shared/limits.ts';
-import { tryApplyUpdate } from '../app/shared/scene/remote.ts';
-import { createTokenBucket } from '../app/shared/tokenBucket.ts';
+import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
+import { FRAME_OVERHEAD, FRAME_VERSION, SIGNATURE_BYTES } from '../app/shared/trust/frames.ts';
+import { membersFrame } from '../app/shared/trust/relayControl.ts';
 
 export interface RelayOptions {
-  maxMessageBytes: number;
+  maxFrameBytes: number;
   messagesPerSecond: number;
   burst: number;
+  /** Sustained bytes per second per connection, and the burst above it. */
+  bytesPerSecond: number;
+  byteBurst: number;
   maxRooms: number;
   maxConnectionsPerRoom: number;
-  maxDocumentBytes: number;
+  /** What one receiver may have queued before it is dropped as a slow reader. */
+  maxBufferedBytes: number;
+  /** What the whole process may have queued for all receivers together. */
+  memoryBudgetBytes: number;
+  heartbeatMs: number;
+  /** A member that sends nothing for this long is closed (honest peers renew presence ~15 s). */
+  idleMs: number;
+  keepaliveMs: number;
   reason: (why: string) => void;
 }
 
 export const DEFAULT_RELAY: RelayOptions = {
-  maxMessageBytes: MAX_UPDATE_BYTES,
+  maxFrameBytes: MAX_UPDATE_BYTES + FRAME_OVERHEAD + SIGNATURE_BYTES,
   messagesPerSecond: 400,
   burst: 800,
-  maxRooms: 500,
+  bytesPerSecond: 2 * 1024 * 1024,
+  byteBurst: 8 * 1024 * 1024,
+  maxRooms: 2000,
   maxConnectionsPerRoom: 64,
-  maxDocumentBytes: 16 * 1024 * 1024,
+  maxBufferedBytes: 8 * 1024 * 1024,
+  memoryBudgetBytes: 96 * 1024 * 1024,
+  heartbeatMs: 15_000,
+  idleMs: 60_000,
+  keepaliveMs: 10_000,
   reason: () => undefined,
 };
 
-const SYNC = 0,
-  AWARENESS = 1,
-  QUERY_AWARENESS = 3;
-const STEP1 = 0,
-  STEP2 = 1,
-  UPDATE = 2;
 export const RELAY_PATH = new RegExp(`^/relay/(${ROOM_ID_CHARS})$`);
 
-interface Room {
-  doc: Y.Doc;
-  awareness: Awareness;
-  conns: Map<WebSocket, Set<number>>;
-  bytes: number;
+interface Member {
+  ws: WebSocket;
+  frames: TokenBucket;
+  bytes: TokenBucket;
+  alive: boolean;
+  lastFrame: number;
+  dropped: boolean;
 }
 
 export interface Relay {
   handleUpgrade(req: IncomingMessage, socket: Duplex, head: Buffer): void;
-  stats(): { rooms: number; connections: number };
+  stats(): { rooms: number; connections: number; queuedBytes: number; slowReaders: number };
   close(): void;
 }
 
 export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   const o = { ...DEFAULT_RELAY, ...options };
-  const rooms = new Map<string, Room>();
+  const rooms = new Map<string, Set<Member>>();
+  let connections = 0;
+  let queuedBytes = 0;
+  let slowReaders = 0;
   const wss = new WebSocketServer({
     noServer: true,
-    maxPayload: o.maxMessageBytes,
+    maxPayload: o.maxFrameBytes,
     perMessageDeflate: false,
   });
 
-  const send = (ws: WebSocket, bytes: Uint8Array) => {
-    if (ws.readyState === ws.OPEN) ws.send(bytes, (err) => err && ws.terminate());
+  const drop = (m: Member, code: number, why: string) => {
+    if (m.dropped) return;
+    m.dropped = true;
+    o.reason(`relay: ${why}`);
+    m.ws.close(code, why);
+    setTimeout(() => m.ws.terminate(), 1000).unref();
   };
-  const frame = (type: number, write: (e: encoding.Encoder) => void) => {
-    const e = encoding.createEncoder();
-    encoding.writeVarUint(e, type);
-    write(e);
-    return encoding.toUint8Array(e);
-  };
-
-  function room(name: string): Room | null {
-    const existing = rooms.get(name);
-    if (existing) return existing;
-    if (rooms.size >= o.maxRooms) return null;
-    const doc = new Y.Doc();
-    const awareness = new Awareness(doc);
-    awareness.setLocalState(null); // the relay is not a participant
-    const r: Room = { doc, awareness, conns: new Map(), bytes: 0 };
-    doc.on('update', (update: Uint8Array, origin: unknown) => {
-      r.bytes += update.length;
-      const msg = frame(SYNC, (e) => {
-        encoding.writeVarUint(e, UPDATE);
-        encoding.writeVarUint8Array(e, update);
-      });
-      for (const ws of r.conns.keys()) if (ws !== origin) send(ws, msg);
-    });
-    awareness.on(
-      'update',
-      ({ added, updated, removed }: Record<string, number[]>, origin: unknown) => {
-        const changed = [...added!, ...updated!, ...removed!];
-        const owner = r.conns.get(origin as WebSocket);
-        if (owner) {
-          for (const id of added!) owner.add(id);
-          for (const id of removed!) owner.delete(id);
-        }
-        const msg = frame(AWARENESS, (e) =>
-          encoding.writeVarUint8Array(e, encodeAwarenessUpdate(awareness, changed)),
-        );
-        for (const ws of r.conns.keys()) if (ws !== origin) send(ws, msg);
-      },
-    );
-    rooms.set(name, r);
-    return r;
-  }
-
-  function leave(name: string, r: Room, ws: WebSocket) {
-    const ids = r.conns.get(ws);
-    r.conns.delete(ws);
-    if (ids && ids.size) removeAwarenessStates(r.awareness, [...ids], null);
-    if (r.conns.size === 0) {
-      r.awareness.destroy();
-      r.doc.destroy();
-      rooms.delete(name);
+  /** Queue bytes for one receiver, within its ceiling and the process's budget. */
+  const deliver = (to: Member, bytes: Uint8Array): boolean => {
+    if (to.ws.readyState !== to.ws.OPEN) return true;
+    if (to.ws.bufferedAmount + bytes.length > o.maxBufferedBytes) {
+      slowReaders++;
+      o.reason('relay: slow reader');
+      to.ws.terminate();
+      return true;
     }
-  }
+    if (queuedBytes + bytes.length > o.memoryBudgetBytes) return false;
+    queuedBytes += bytes.length;
+    to.ws.send(bytes, (err) => {
+      queuedBytes -= bytes.length;
+      if (err) to.ws.terminate();
+    });
+    return true;
+  };
+  const announce = (room: Set<Member>) => {
+    const msg = membersFrame(room.size);
+    for (const m of room) deliver(m, msg);
+  };
 
   function onConnection(ws: WebSocket, name: string) {
-    const r = room(name);
-    if (!r) return ws.close(1013, 'relay busy');
-    if (r.conns.size >= o.maxConnectionsPerRoom) return ws.close(1013, 'room full');
-    r.conns.set(ws, new Set());
-    const bucket = createTokenBucket(o.messagesPerSecond, o.burst);
-    const drop = (code: number, why: string) => {
-      o.reason(`relay: ${why}`);
-      ws.close(code, why);
-      setTimeout(() => ws.terminate(), 1000).unref();
+    let room = rooms.get(name);
+    if (!room) {
+      if (rooms.size >= o.maxRooms) return ws.close(1013, 'relay busy');
+      rooms.set(name, (room = new Set()));
+    }
+    if (room.size >= o.maxConnectionsPerRoom) return ws.close(1013, 'room full');
+    const me: Member = {
+      ws,
+      frames: createTokenBucket(o.messagesPerSecond, o.burst),
+      bytes: createTokenBucket(o.bytesPerSecond, o.byteBurst),
+      alive: true,
+      lastFrame: Date.now(),
+      dropped: false,
     };
+    room.add(me);
+    connections++;
+    const r = room;
     ws.on('error', () => undefined);
-    ws.on('close', () => leave(name, r, ws));
+    ws.on('pong', () => (me.alive = true));
+    ws.on('close', () => {
+      connections--;
+      r.delete(me);
+      if (r.size === 0) rooms.delete(name);
+      else announce(r);
+    });
     ws.on('message', (data: RawData, isBinary: boolean) => {
-      if (!bucket.take()) return drop(1008, 'rate limit');
-      if (!isBinary) return drop(1008, 'text frame');
-      const bytes = new Uint8Array(data as Buffer);
-      try {
-        const d = decoding.createDecoder(bytes);
-        const type = decoding.readVarUint(d);
-        if (type === SYNC) {
-          const step = decoding.readVarUint(d);
-          const payload = decoding.readVarUint8Array(d);
-          if (step === STEP1) {
-            const diff = Y.encodeStateAsUpdate(r.doc, payload);
-            send(
-              ws,
-              frame(SYNC, (e) => {
-                encoding.writeVarUint(e, STEP2);
-                encoding.writeVarUint8Array(e, diff);
-              }),
-            );
-          } else if (step === STEP2 || step === UPDATE) {
-            if (r.bytes + payload.length > o.maxDocumentBytes)
-              return drop(1009, 'document over the relay cap');
-            // Decoded whole before anything is applied: a malformed update is rejected.
-            if (!tryApplyUpdate(r.doc, payload, ws, o.maxMessageBytes).ok)
-              return drop(1008, 'malformed update');
-          } else return drop(1008, 'unknown sync step');
-        } else if (type === AWARENESS) {
-          applyAwarenessUpdate(r.awareness, decoding.readVarUint8Array(d), ws);
-        } else if (type === QUERY_AWARENESS) {
-          send(
-            ws,
-            frame(AWARENESS, (e) =>
-              encoding.writeVarUint8Array(
-                e,
-                encodeAwarenessUpdate(r.awareness, [...r.awareness.getStates().keys()]),
-              ),
-            ),
-          );
-        } else return drop(1008, 'unknown message type');
-      } catch {
-        return drop(1008, 'unparsable frame');
+      if (me.dropped) return;
+      if (!me.frames.take()) return drop(me, 1008, 'rate limit');
+      if (!isBinary) return drop(me, 1008, 'text frame');
+      const bytes = data as Buffer;
+      if (!me.bytes.take(bytes.length)) return drop(me, 1008, 'byte rate limit');
+      if (bytes.length < FRAME_OVERHEAD || bytes[0] !== FRAME_VERSION)
+        return drop(me, 1008, 'not a sealed frame');
+      me.lastFrame = Date.now();
+      for (const other of r) {
+        if (other === me) continue;
+        if (!deliver(other, bytes)) return drop(me, 1013, 'relay over its memory budget');
       }
     });
-    // Greet as the y-websocket server does: our state vector, then who is here.
-    send(
-      ws,
-      frame(SYNC, (e) => {
-        encoding.writeVarUint(e, STEP1);
-        encoding.writeVarUint8Array(e, Y.encodeStateVector(r.doc));
-      }),
-    );
-    const present = [...r.awareness.getStates().keys()];
-    if (present.length)
-      send(
-        ws,
-        frame(AWARENESS, (e) =>
-          encoding.writeVarUint8Array(e, encodeAwarenessUpdate(r.awareness, present)),
-        ),
-      );
+    announce(r);
   }
+
+  const heartbeat = setInterval(() => {
+    const now = Date.now();
+    for (const room of rooms.values())
+      for (const m of room) {
+        if (!m.alive) {
+          m.ws.terminate();
+          continue;
+        }
+        if (now - m.lastFrame > o.idleMs) {
+          drop(m, 1000, 'idle');
+          continue;
+        }
+        m.alive = false;
+        m.ws.ping();
+      }
+  }, o.heartbeatMs);
+  heartbeat.unref();
+  // Keepalive: the clients' watchdogs expect traffic; the member count is all it says.
+  const keepalive = setInterval(() => {
+    for (const room of rooms.values()) announce(room);
+  }, o.keepaliveMs);
+  keepalive.unref();
 
   return {
     handleUpgrade(req, socket, head) {
@@ -211,12 +190,11 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       if (!m) return void socket.destroy();
       wss.handleUpgrade(req, socket, head, (ws) => onConnection(ws, m[1]!));
     },
-    stats: () => ({
-      rooms: rooms.size,
-      connections: [...rooms.values()].reduce((n, r) => n + r.conns.size, 0),
-    }),
+    stats: () => ({ rooms: rooms.size, connections, queuedBytes, slowReaders }),
     close() {
-      for (const r of rooms.values()) for (const ws of r.conns.keys()) ws.terminate();
+      clearInterval(heartbeat);
+      clearInterval(keepalive);
+      for (const r of rooms.values()) for (const m of r) m.ws.terminate();
       wss.close();
     },
   };

@@ -1,12 +1,17 @@
 /**
- * Signaling server (and, on the same port at /relay/<room>, the y-websocket relay) speaking y-webrtc's protocol (subscribe, unsubscribe, publish, ping) with no
- * trust in clients: frame size cap, a token bucket per connection, a cap on topics per
- * connection and on connections, heartbeats, a health endpoint. A frame that does not parse
+ * Signaling server (and, on the same port at /relay/<relay room>, the blind relay) speaking
+ * y-webrtc's protocol (subscribe, unsubscribe, publish, ping) with no trust in clients: frame
+ * size cap, a token bucket per connection, a cap on topics per connection; caps on connections
+ * for the whole process (signaling and relay sockets together) and per remote address, on raw
+ * TCP sockets per address (half-open requests count), header and request timeouts (slowloris),
+ * an optional Origin allow-list, heartbeats, a health endpoint. A frame that does not parse
  * closes that connection and nothing else. Logs carry counts and close reasons only — never a
- * topic (a room id) or message content.
+ * topic (a room id) or message content. The signaling messages themselves are encrypted by
+ * y-webrtc with the invite's read key; the server routes them by topic and sees nothing else.
  */
 import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
 import { createServer, type IncomingMessage, type ServerResponse } from 'node:http';
+import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
 import { createRelay, type RelayOptions } from './relay.ts';
 
@@ -19,7 +24,16 @@ export interface SignalingOptions {
   /** Sustained messages per second per connection, and the burst above it. */
   messagesPerSecond: number;
   burst: number;
+  /** Signaling and relay sockets together. */
   maxConnections: number;
+  /** WebSocket connections from one remote address. */
+  maxConnectionsPerAddress: number;
+  /** Raw TCP sockets from one address (a half-open request holds one too). */
+  maxSocketsPerAddress: number;
+  /** Time allowed for a request's headers, and for the whole request (slowloris). */
+  headersTimeoutMs: number;
+  /** Origins allowed to open a socket (the page's own); empty: any, non-browser clients too. */
+  allowedOrigins: string[];
   heartbeatMs: number;
   log: (line: string) => void;
   relay?: Partial<RelayOptions>;
@@ -34,6 +48,10 @@ export const DEFAULT_SIGNALING: SignalingOptions = {
   messagesPerSecond: 100,
   burst: 200,
   maxConnections: 2000,
+  maxConnectionsPerAddress: 128,
+  maxSocketsPerAddress: 256,
+  headersTimeoutMs: 5_000,
+  allowedOrigins: [],
   heartbeatMs: 30_000,
   log: (line) => process.stderr.write(`${line}\n`),
 };
@@ -46,7 +64,8 @@ export interface SignalingServer {
     topics: number;
     closedForAbuse: number;
     messages: number;
-    relay: { rooms: number; connections: number };
+    relay: { rooms: number; connections: number; queuedBytes: number; slowReaders: number };
+    refused: Record<string, number>;
   };
   close(): Promise<void>;
 }
@@ -70,22 +89,68 @@ export async function startSignalingServer(
   let closedForAbuse = 0;
   let messages = 0;
 
-  const http = createServer((req: IncomingMessage, res: ServerResponse) => {
-    if (req.method === 'GET' && req.url === '/health') {
-      const body = JSON.stringify({
-        ok: true,
-        connections: conns.size,
-        topics: topics.size,
-        relay: relay.stats(),
-        rssBytes: process.memoryUsage().rss,
-      });
-      res
-        .writeHead(200, { 'content-type': 'application/json', 'cache-control': 'no-store' })
-        .end(body);
-      return;
+  const http = createServer(
+    {
+      headersTimeout: o.headersTimeoutMs,
+      requestTimeout: o.headersTimeoutMs * 2,
+      connectionsCheckingInterval: Math.min(1000, o.headersTimeoutMs),
+    },
+    (req: IncomingMessage, res: ServerResponse) => {
+      if (req.method === 'GET' && req.url === '/health') {
+        const body = JSON.stringify({
+          ok: true,
+          connections: conns.size,
+          topics: topics.size,
+          relay: relay.stats(),
+          rssBytes: process.memoryUsage().rss,
+        });
+        res
+          .writeHead(200, { 'content-type': 'application/json', 'cache-control': 'no-store' })
+          .end(body);
+        return;
+      }
+      res.writeHead(404).end();
+    },
+  );
+  // Raw sockets per address: a client that opens many and never finishes a request (slowloris)
+  // is refused past its share, and what it holds is closed by the header timeout.
+  const sockets = new Map<string, number>();
+  http.on('connection', (sock) => {
+    const addr = sock.remoteAddress ?? '?';
+    const n = (sockets.get(addr) ?? 0) + 1;
+    if (n > o.maxSocketsPerAddress) {
+      count('too many sockets from one address');
+      return void sock.destroy();
     }
-    res.writeHead(404).end();
+    sockets.set(addr, n);
+    // Node's own header timeout is checked lazily; a socket that has not sent a whole request
+    // within the limit is closed here, deterministically.
+    const timer = setTimeout(() => {
+      if (!answered.has(sock)) {
+        count('request headers too slow');
+        sock.destroy();
+      }
+    }, o.headersTimeoutMs);
+    timer.unref();
+    sock.once('close', () => {
+      clearTimeout(timer);
+      const left = (sockets.get(addr) ?? 1) - 1;
+      if (left <= 0) sockets.delete(addr);
+      else sockets.set(addr, left);
+    });
   });
+  const answered = new WeakSet<object>();
+  http.on('request', (req: IncomingMessage) => answered.add(req.socket));
+  const refused: Record<string, number> = {};
+  const count = (why: string) => (refused[why] = (refused[why] ?? 0) + 1);
+  /** WebSocket connections per remote address, signaling and relay together. */
+  const perAddress = new Map<string, number>();
+  const refuse = (socket: Duplex, status: string, why: string) => {
+    count(why);
+    pendingReasons.set(why, (pendingReasons.get(why) ?? 0) + 1);
+    socket.end(`HTTP/1.1 ${status}\r\nConnection: close\r\nContent-Length: 0\r\n\r\n`);
+    setTimeout(() => socket.destroy(), 1000).unref();
+  };
   const wss = new WebSocketServer({
     noServer: true,
     maxPayload: o.maxMessageBytes,
@@ -95,9 +160,25 @@ export async function startSignalingServer(
     ...o.relay,
     reason: (why) => pendingReasons.set(why, (pendingReasons.get(why) ?? 0) + 1),
   });
-  // One port: /relay/<room> is the y-websocket relay, anything else is signaling.
+  // One port: /relay/<room> is the blind relay, anything else is signaling.
   http.on('upgrade', (req, socket, head) => {
+    answered.add(socket);
     socket.on('error', () => undefined);
+    const origin = req.headers.origin;
+    if (o.allowedOrigins.length && !(origin && o.allowedOrigins.includes(origin)))
+      return refuse(socket, '403 Forbidden', 'origin not allowed');
+    if (conns.size + relay.stats().connections >= o.maxConnections)
+      return refuse(socket, '503 Service Unavailable', 'server busy');
+    const addr = req.socket.remoteAddress ?? '?';
+    const mine = perAddress.get(addr) ?? 0;
+    if (mine >= o.maxConnectionsPerAddress)
+      return refuse(socket, '503 Service Unavailable', 'too many connections from one address');
+    perAddress.set(addr, mine + 1);
+    socket.once('close', () => {
+      const left = (perAddress.get(addr) ?? 1) - 1;
+      if (left <= 0) perAddress.delete(addr);
+      else perAddress.set(addr, left);
+    });
     const path = new URL(req.url ?? '/', 'http://x').pathname;
     if (path.startsWith('/relay/')) return relay.handleUpgrade(req, socket, head);
     wss.handleUpgrade(req, socket, head, (ws) => wss.emit('connection', ws, req));
@@ -129,10 +210,6 @@ export async function startSignalingServer(
     typeof t === 'string' && t.length > 0 && t.length <= o.maxTopicLength;
 
   wss.on('connection', (ws) => {
-    if (conns.size >= o.maxConnections) {
-      ws.close(1013, 'server busy');
-      return;
-    }
     const c: Conn = {
       ws,
       topics: new Set(),
@@ -230,6 +307,7 @@ export async function startSignalingServer(
       closedForAbuse,
       messages,
       relay: relay.stats(),
+      refused: { ...refused },
     }),
     close: () =>
       new Promise((ok) => {

@@ -5,7 +5,8 @@
  * package, points the scheme's /study/ root at it and reloads the page).
  */
 import { app, BrowserWindow, dialog, ipcMain, Menu, net, protocol, session } from 'electron';
-import { dirname, join } from 'node:path';
+import { dirname, join, resolve, sep } from 'node:path';
+import { openRegularInside } from '../../preprocess/studyFs.ts';
 import { CHANNELS } from '../shared/ipc.ts';
 import { createHandlers } from './ipc.ts';
 import { openStore } from './store.ts';
@@ -40,8 +41,19 @@ protocol.registerSchemesAsPrivileged([
   },
 ]);
 
+// One instance: two would share one SQLite file with separate caches.
+if (!app.requestSingleInstanceLock()) app.quit();
+app.on('second-instance', () => {
+  const w = BrowserWindow.getAllWindows()[0];
+  if (w?.isMinimized()) w.restore();
+  w?.focus();
+});
+
 app.on('web-contents-created', (_e, contents) => {
   contents.on('will-navigate', (event, url) => {
+    if (!isAllowedNavigation(url)) event.preventDefault();
+  });
+  contents.on('will-redirect', (event, url) => {
     if (!isAllowedNavigation(url)) event.preventDefault();
   });
   contents.on('will-attach-webview', (event) => event.preventDefault());
@@ -55,9 +67,24 @@ app.whenReady().then(() => {
   session.defaultSession.setPermissionCheckHandler((_wc, permission) =>
     isAllowedPermission(permission),
   );
+  // No USB, HID or serial device, and no chooser for one.
+  session.defaultSession.setDevicePermissionHandler(() => false);
+  for (const ev of ['select-hid-device', 'select-serial-port', 'select-usb-device'] as const)
+    session.defaultSession.on(ev as 'select-hid-device', (event, _details, callback) => {
+      event.preventDefault();
+      (callback as (id?: string) => void)();
+    });
   protocol.handle(APP_SCHEME, async (request) => {
     const file = resolveAppRequest(request.url, roots);
     if (!file) return new Response('not found', { status: 404 });
+    // Regular files inside their root only: no symbolic link out, no FIFO to hang on.
+    const study = roots.study && file.startsWith(resolve(roots.study) + sep);
+    const root = study ? roots.study! : roots.web;
+    try {
+      await (await openRegularInside(root, file)).close();
+    } catch {
+      return new Response('not found', { status: 404 });
+    }
     const res = await net.fetch(pathToFileURL(file).toString());
     const headers = new Headers(res.headers);
     headers.set('Content-Security-Policy', CONTENT_SECURITY_POLICY);

@@ -8,12 +8,17 @@
  * implies commit together or not at all. Numbered migrations (PRAGMA user_version), STRICT
  * tables. Input is checked before anything is written: a malformed update, an oversized one or
  * a bad room id is refused whole and nothing already stored changes.
+ *
+ * Cost: an append applies the update to the room's live document and materializes only the
+ * comments it touched (observed while it applies), so it stays flat as a room grows (10,000
+ * comments: see bench:trust). Should the write fail after the update was applied, the live
+ * document is dropped and read again from the log: memory never runs ahead of the disk.
  */
 import Database from 'better-sqlite3';
 import * as Y from 'yjs';
-import { readScene } from '../shared/scene/sceneDoc.ts';
+import { readComment, type Comment } from '../shared/scene/sceneDoc.ts';
 import { ROOM_ID, ROOM_ID_RULE } from '../shared/limits.ts';
-import { tryApplyUpdate } from '../shared/scene/remote.ts';
+import { checkUpdate } from '../shared/scene/remote.ts';
 import {
   commentsToCsv,
   commentsToJson,
@@ -151,28 +156,48 @@ export function openStore(
     }
     return t;
   };
-  /** Bring the room's comment rows up to its document (inside the caller's transaction). */
-  const materialize = (room: string, doc: Y.Doc) => {
-    const now = readScene(doc).state.comments;
+  /** The row of one comment, as the table holds it. */
+  const rowOf = (id: string, c: Comment) => ({
+    id,
+    author: c.author,
+    text: c.text,
+    time: Math.round(c.time),
+    phase: c.phase,
+    parent: c.parent,
+    anchor: c.anchor,
+  });
+  /** Bring the rows of the comments `ids` up to the document (inside the caller's transaction). */
+  const materialize = (room: string, doc: Y.Doc, ids: Iterable<string>) => {
     const t = table(room);
-    const next = new Map<string, string>();
-    for (const [id, c] of Object.entries(now)) {
-      const row = {
-        id,
-        author: c.author,
-        text: c.text,
-        time: Math.round(c.time),
-        phase: c.phase,
-        parent: c.parent,
-        anchor: c.anchor,
-      };
+    for (const id of ids) {
+      const c = readComment(doc, id);
+      if (!c) {
+        if (t.delete(id)) deleteComments.run(room, id);
+        continue;
+      }
+      const row = rowOf(id, c);
       const key = JSON.stringify(row);
-      next.set(id, key);
       if (t.get(id) === key) continue;
       upsertComment.run({ ...row, room, anchor: row.anchor ? JSON.stringify(row.anchor) : null });
+      t.set(id, key);
     }
-    for (const id of t.keys()) if (!next.has(id)) deleteComments.run(room, id);
-    return next;
+  };
+  /** Apply an update to the live document; the ids of the comments it touched. */
+  const applyTracked = (doc: Y.Doc, update: Uint8Array): Set<string> => {
+    const ids = new Set<string>();
+    const cs = doc.getMap('comments');
+    const seen = (events: Y.YEvent<Y.AbstractType<unknown>>[]) => {
+      for (const ev of events)
+        if (ev.target === cs) for (const k of (ev as Y.YMapEvent<unknown>).keysChanged) ids.add(k);
+        else if (typeof ev.path[0] === 'string') ids.add(ev.path[0]);
+    };
+    cs.observeDeep(seen);
+    try {
+      Y.applyUpdate(doc, update);
+    } finally {
+      cs.unobserveDeep(seen);
+    }
+    return ids;
   };
 
   /** Rows per room as appends see them, so a long session compacts without a count query. */
@@ -212,35 +237,31 @@ export function openStore(
 
   const appendTx = db.transaction((room: string, update: Uint8Array, doc: Y.Doc) => {
     const { lastInsertRowid } = insert.run(room, Buffer.from(update), Date.now());
-    return { seq: Number(lastInsertRowid), comments: materialize(room, doc) };
+    materialize(room, doc, applyTracked(doc, update));
+    return Number(lastInsertRowid);
   });
 
   return {
     path,
     append(roomIn, update) {
       const room = checkRoom(roomIn);
-      // Applied to a copy first: a refused update or a failed write leaves the live document
-      // and the log as they were.
+      // Decoded whole before anything is written or applied: a refused update changes nothing.
+      const why = checkUpdate(update);
+      if (why) throw new StoreError(why, 'invalid');
       const live = docOf(room);
-      const trial = new Y.Doc();
-      Y.applyUpdate(trial, Y.encodeStateAsUpdate(live));
-      const r = tryApplyUpdate(trial, update, null);
-      if (!r.ok) {
-        trial.destroy();
-        throw new StoreError(r.error, 'invalid');
-      }
+      table(room);
       try {
-        const { seq, comments } = appendTx(room, update, trial);
-        docs.set(room, trial); // the stored state, now
-        tableOf.set(room, comments);
-        live.destroy();
+        const seq = appendTx(room, update, live);
         const n = rowCounts.get(room);
         if (n !== undefined) rowCounts.set(room, n + 1);
         compactIfLong(room);
         return seq;
       } catch (e) {
-        trial.destroy();
-        throw classify(e);
+        // Rolled back on disk; the live document and the table cache may be ahead: drop both.
+        docs.delete(room);
+        tableOf.delete(room);
+        live.destroy();
+        throw e instanceof StoreError ? e : classify(e);
       }
     },
     load(roomIn) {

@@ -57,6 +57,10 @@ function contextFor(
   const session = createSession({
     transport,
     iceServers: params.getAll('ice').map((urls) => ({ urls })), // none by default: host candidates
+    // 'relay': TURN only (a site that allows no direct media); with no TURN server given, WebRTC
+    // cannot connect and the auto transport falls back to the relay, as behind a firewall.
+    iceTransportPolicy: params.get('iceTransportPolicy') === 'relay' ? 'relay' : undefined,
+    relayAfterMs: Number(params.get('relayAfterMs')) || undefined,
     localNow: () => wallNow() + clockSkewMs,
   });
   const projection = createSceneProjection({

@@ -234,6 +234,7 @@ function syncHooks(app: RunningApp): Partial<AtriumProbe> {
       camera: app.collab.cameraPose(),
       devicePosition: [...pj.config.occluder.pose.position] as V3,
       lastPick: app.input.lastPick,
+      commentTrust: app.collab.panel.commentTrust(),
     }),
     clocks: () => ({ wall: app.wallNow(), session: session.clock.now(), position: pj.position() }),
     arrivals: () => {

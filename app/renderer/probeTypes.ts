@@ -39,6 +39,11 @@ export interface ProbeCollab {
     transport: string;
     invite: { room: string } | null;
     rejectedUpdates: number;
+    rejectReasons: string[];
+    role: 'editor' | 'viewer' | null;
+    refusedLocalWrites: number;
+    relayMembers: number;
+    relayFallback: boolean;
   };
   clock: {
     status: string;
@@ -54,6 +59,12 @@ export interface ProbeCollab {
   participants: { id: number; presence: Presence | null }[];
   camera: CameraPose;
   devicePosition: V3;
+  /** Comments as shown (as their authors signed them), each one's authorship, refused changes. */
+  commentTrust: {
+    shown: Record<string, { author: string; text: string }>;
+    authorship: Record<string, string>;
+    refusedChanges: number;
+  };
   lastPick: V3 | null;
 }
 

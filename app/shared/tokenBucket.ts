@@ -3,8 +3,8 @@
  * every connection). Pure; the clock is passed in.
  */
 export interface TokenBucket {
-  /** Take one token; false when the bucket is empty (the caller drops the message). */
-  take(): boolean;
+  /** Take `n` tokens (one by default); false when there are fewer (the caller drops it). */
+  take(n?: number): boolean;
 }
 
 export function createTokenBucket(
@@ -15,12 +15,12 @@ export function createTokenBucket(
   let tokens = burst,
     last = now();
   return {
-    take() {
+    take(n = 1) {
       const t = now();
       tokens = Math.min(burst, tokens + ((t - last) / 1000) * perSecond);
       last = t;
-      if (tokens < 1) return false;
-      tokens--;
+      if (tokens < n) return false;
+      tokens -= n;
       return true;
     },
   };

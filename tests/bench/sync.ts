@@ -65,7 +65,7 @@ async function peers(
   skews: number[] = [],
   extra = '',
 ): Promise<Page[]> {
-  const invite = newInvite(signalUrl);
+  const invite = await newInvite(signalUrl);
   const pages = await Promise.all(
     Array.from({ length: n }, async (_, i) => {
       const b = await launchChromium();

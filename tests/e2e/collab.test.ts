@@ -20,7 +20,17 @@ import {
   watchConsole,
   type PageLog,
 } from '../support/browser.ts';
-import { inviteFragment, newInvite, type Invite } from '../../app/shared/scene/invite.ts';
+import {
+  inviteFragment,
+  inviteKeys,
+  newInvite,
+  viewerInvite,
+  type Invite,
+} from '../../app/shared/scene/invite.ts';
+import { openSealedRelay } from '../../app/renderer/collab/relayProvider.ts';
+import { createFrameCodec } from '../../app/shared/trust/frames.ts';
+import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
+import { Awareness } from 'y-protocols/awareness';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 
 let signaling: SignalingProcess;
@@ -47,13 +57,13 @@ const until = async (p: Page, body: string, timeout = 30_000) => {
   }
 };
 
-async function peer(query = '', name?: string): Promise<Page> {
+async function peer(query = '', name?: string, link: Invite = invite): Promise<Page> {
   const b = await launchChromium(); // a separate browser process per peer
   browsers.push(b);
   // A small view: three SwiftShader renderers share two cores.
   const page = await b.newPage({ viewport: { width: 760, height: 520 } });
   logs.push(watchConsole(page));
-  await page.goto(`${web.url}?probe=1&dpr=1${query}#${inviteFragment(invite)}`);
+  await page.goto(`${web.url}?probe=1&dpr=1${query}#${inviteFragment(link)}`);
   expect((await waitForApp(page)).ready).toBe(true);
   if (name) {
     await page.getByLabel('Your name').fill(name);
@@ -68,7 +78,7 @@ beforeAll(async () => {
   signaling = await startSignalingProcess();
   signalUrl = signaling.url;
   web = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
-  invite = newInvite(signalUrl);
+  invite = await newInvite(signalUrl);
   [a, b] = await Promise.all([peer('', 'Dr Able'), peer('&clockSkewMs=250', 'Dr Baker')]);
   await until(b, 'c.status.directPeers >= 1 && c.participants.length === 2');
 });
@@ -79,10 +89,11 @@ afterAll(async () => {
 });
 
 describe('collaboration across browser processes', () => {
-  it('an invite holds an opaque room id and a ≥128-bit secret, and nothing else', () => {
+  it('an invite holds an opaque room id, a ≥128-bit read key and the write key, and nothing else', () => {
     expect(invite.room).toMatch(/^[A-Za-z0-9_-]{22}$/);
     expect(invite.secret.length * 6).toBeGreaterThanOrEqual(256);
-    expect(Object.keys(invite).sort()).toEqual(['room', 'secret', 'signal']);
+    expect(Object.keys(invite).sort()).toEqual(['pub', 'room', 'secret', 'signal', 'write']);
+    expect(inviteFragment(viewerInvite(invite))).not.toContain('write=');
   });
 
   it('edits made through the UI appear on the other peer, in its controls and its renderer', async () => {
@@ -194,8 +205,10 @@ describe('collaboration across browser processes', () => {
     await a.getByRole('button', { name: 'Stop presenting' }).click();
   });
 
-  it('a late joiner gets the full state, and a relay-only peer takes part', async () => {
-    const c = await peer('&transport=relay', 'Dr Cole');
+  it('a late joiner behind a firewall gets the full state through the sealed relay and takes part', async () => {
+    // TURN-only with no TURN server: WebRTC cannot connect, as behind a UDP-blocking firewall.
+    // Both sides see the attempt fail and fall back to the relay (auto).
+    const c = await peer('&iceTransportPolicy=relay&relayAfterMs=1000', 'Dr Cole');
     await until(
       c,
       "c.scene.occluder.visible && c.scene.channels.mr.lut === 'greyscale' && Object.keys(c.scene.comments).length === 2",
@@ -203,6 +216,8 @@ describe('collaboration across browser processes', () => {
     const info = await collab(c);
     expect(info.status.directPeers).toBe(0);
     expect(info.status.relayConnected).toBe(true);
+    expect(info.status.relayFallback).toBe(true);
+    await until(a, 'c.status.relayFallback && c.status.relayConnected');
     await c.getByLabel('Waist diameter (mm)').fill('24');
     await until(a, 'c.scene.occluder.waistMm === 24');
     await until(b, 'c.scene.occluder.waistMm === 24');
@@ -236,13 +251,117 @@ describe('collaboration across browser processes', () => {
     expect(states[1]).toBe(states[0]);
   });
 
-  it('a hostile peer on the relay: invalid values are quarantined, nobody crashes', async () => {
+  it('with only the room id an attacker reads nothing and writes nothing', async () => {
+    // The room id is y-webrtc's signaling topic: an attacker who learned it joins the relay
+    // under it (as the old relay accepted) and listens in the signaling topic.
     const doc = new Y.Doc();
     const evil = new WebsocketProvider(`${signalUrl}/relay`, invite.room, doc, {
       WebSocketPolyfill: WebSocket as unknown as typeof globalThis.WebSocket,
       disableBc: true,
     });
-    await new Promise<void>((ok) => evil.once('sync', () => ok()));
+    const heard: string[] = [];
+    const sig = new WebSocket(signalUrl);
+    sig.on('message', (d: Buffer) => heard.push(d.toString()));
+    await new Promise((ok) => sig.once('open', ok));
+    sig.send(JSON.stringify({ type: 'subscribe', topics: [invite.room] }));
+    await new Promise<void>((ok) => evil.once('status', () => ok()));
+    doc.transact(() => {
+      doc.getMap('occluder').set('waistMm', 38);
+      const c = new Y.Map<unknown>();
+      c.set('author', 'Dr Forger');
+      c.set('text', 'forged');
+      doc.getMap('comments').set('forged', c);
+    });
+    await a.getByLabel('Comment', { exact: true }).fill('Secret finding: aortic rim 1 mm');
+    await a.getByRole('button', { name: 'Add comment' }).click();
+    await until(
+      b,
+      "Object.values(c.scene.comments).some((x) => x.text.startsWith('Secret finding'))",
+    );
+    const info = await collab(b);
+    expect(info.scene.occluder.waistMm).not.toBe(38);
+    expect(Object.keys(info.scene.comments)).not.toContain('forged');
+    // Nothing it heard, on the relay or in signaling, holds the session's content.
+    expect(doc.getMap('comments').size).toBe(1); // only its own forgery
+    expect(heard.join('\n')).not.toMatch(/Secret finding|Dr Able|Dr Baker/);
+    evil.destroy();
+    sig.close();
+  });
+
+  it('a viewer link sees everything, shares presence, and can change nothing', async () => {
+    const v = await peer('', 'Dr Viewer', viewerInvite(invite));
+    await until(v, "c.status.role === 'viewer' && Object.keys(c.scene.comments).length >= 3");
+    await v.locator('#session-role').filter({ hasText: 'Viewer' }).waitFor();
+    expect(await v.getByLabel('Show occluder').isDisabled()).toBe(true);
+    expect(await v.getByRole('button', { name: 'Add comment' }).isDisabled()).toBe(true);
+    expect(await v.getByRole('button', { name: 'Copy editor link' }).isHidden()).toBe(true);
+    // Its presence reaches the editors.
+    await until(a, "c.participants.some((p) => p.presence.user.name === 'Dr Viewer')");
+    // A write forced past the disabled controls is refused at its own document.
+    const before = (await collab(a)).scene.playback;
+    await v.evaluate(() =>
+      (window as unknown as ProbeWindow).__atrium.configure({ position: 7, shading: false }),
+    );
+    await until(v, 'c.status.refusedLocalWrites >= 1');
+    expect((await collab(v)).scene.playback).toEqual(before);
+    // Editors' changes still reach it.
+    await a.getByLabel('Waist diameter (mm)').fill('18');
+    await until(v, 'c.scene.occluder.waistMm === 18');
+    expect((await collab(a)).scene.playback).toEqual(before);
+    expect((await collab(a)).scene.render.shading).toBe(true);
+    await v.context().browser()!.close();
+  });
+
+  it('following another room’s invite opens that room’s own document: nothing leaks across', async () => {
+    const other = await newInvite(signalUrl);
+    const x = await peer('', 'Dr Xavier', other);
+    await x.getByLabel('Comment', { exact: true }).fill('Only for room two');
+    await x.getByRole('button', { name: 'Add comment' }).click();
+    await until(x, 'Object.keys(c.scene.comments).length === 1');
+    // Follow the first room's invite in the same window.
+    // The page reloads into the other room.
+    await Promise.all([
+      x.waitForEvent('load'),
+      x.evaluate((h) => void (location.hash = h), inviteFragment(invite)),
+    ]);
+    await waitForApp(x);
+    await until(x, `c.status.invite && c.status.invite.room === ${JSON.stringify(invite.room)}`);
+    await until(x, 'Object.keys(c.scene.comments).length >= 3');
+    const inRoomOne = await collab(x);
+    expect(Object.values(inRoomOne.scene.comments).map((c) => c.text)).not.toContain(
+      'Only for room two',
+    );
+    expect(Object.values((await collab(a)).scene.comments).map((c) => c.text)).not.toContain(
+      'Only for room two',
+    );
+    // And room two's own document is still there, alone, when its invite is followed back.
+    await Promise.all([
+      x.waitForEvent('load'),
+      x.evaluate((h) => void (location.hash = h), inviteFragment(other)),
+    ]);
+    await waitForApp(x);
+    await until(x, `c.status.invite && c.status.invite.room === ${JSON.stringify(other.room)}`);
+    await until(x, 'Object.keys(c.scene.comments).length === 1');
+    await x.context().browser()!.close();
+  });
+
+  it('an insider editor on the relay: invalid values are quarantined, nobody crashes', async () => {
+    // The editor link's holder is trusted to write, not to write sense: values still checked.
+    const keys = await inviteKeys(invite);
+    const doc = new Y.Doc();
+    const awareness = new Awareness(doc);
+    const evil = openSealedRelay({
+      url: `${signalUrl}/relay`,
+      keys,
+      codec: createFrameCodec(keys),
+      doc,
+      awareness,
+      reject: () => undefined,
+      members: () => undefined,
+      WebSocket: WebSocket as unknown as SocketClass,
+    });
+    await until(a, 'c.status.relayConnected');
+    if (!evil.synced) await new Promise<void>((ok) => evil.once('sync', () => ok()));
     doc.transact(() => {
       doc.getMap('playback').set('bpm', Number.NaN);
       doc.getMap('occluder').set('pose', [1e300, 0, 0, 0, 0, 0, 1]);
@@ -254,7 +373,7 @@ describe('collaboration across browser processes', () => {
       c.set('text', 'y'.repeat(50_000));
       doc.getMap('comments').set('evil', c);
     });
-    evil.awareness.setLocalState({
+    awareness.setLocalState({
       user: { name: 'z'.repeat(10_000), color: 'red' },
       camera: { position: [Number.NaN, 0, 0] },
       clock: { status: 'reference', joined: -1e300 },
@@ -273,6 +392,40 @@ describe('collaboration across browser processes', () => {
       (window as unknown as ProbeWindow).__atrium.nonFinite(),
     );
     expect(nonFinite).toMatchObject({ nan: 0, inf: 0 });
+
+    // Forged authorship: the insider rewrites a colleague's signed comment, removes another
+    // and writes one under a colleague's name. Neither change is shown, both are put back in
+    // the document, and the impostor's comment shows as unverified.
+    const trust = (await collab(a)).commentTrust;
+    const signedIds = Object.keys(trust.authorship).filter(
+      (id) => trust.authorship[id] === 'verified',
+    );
+    expect(signedIds.length).toBeGreaterThanOrEqual(2);
+    const [edited, removed] = signedIds as [string, string];
+    const original = trust.shown[edited]!.text;
+    (doc.getMap('comments').get(edited) as Y.Map<unknown>).set('text', 'Forged: rims fine');
+    doc.getMap('comments').delete(removed);
+    const imp = new Y.Map<unknown>();
+    for (const [k, v] of Object.entries({
+      author: 'Dr Able',
+      text: 'Impostor',
+      time: 5,
+      phase: 0,
+      anchor: null,
+      camera: null,
+      parent: null,
+    }))
+      imp.set(k, v);
+    doc.getMap('comments').set('impostorcomment01', imp);
+    for (const p of [a, b]) {
+      await until(
+        p,
+        `c.commentTrust.refusedChanges >= 2 && c.scene.comments[${JSON.stringify(edited)}]?.text === ${JSON.stringify(original)} && ${JSON.stringify(removed)} in c.scene.comments && c.commentTrust.authorship.impostorcomment01 === 'unsigned'`,
+      );
+      expect((await collab(p)).commentTrust.shown[edited]!.text).toBe(original);
+    }
+    await a.locator('[data-comment="impostorcomment01"] [data-authorship="unsigned"]').waitFor();
+    await a.locator(`[data-comment="${edited}"] [data-authorship="verified"]`).waitFor();
     evil.destroy();
     for (const l of logs)
       expect(l.errors.filter((e) => !/WebSocket|ICE|webrtc/i.test(e))).toEqual([]);

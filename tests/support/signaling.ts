@@ -11,10 +11,12 @@ export interface SignalingProcess {
   stop(): void;
 }
 
-export async function startSignalingProcess(): Promise<SignalingProcess> {
-  const proc = spawn(process.execPath, ['--import', 'tsx', 'signaling/cli.ts', '--port', '0'], {
-    stdio: ['ignore', 'pipe', 'pipe'],
-  });
+export async function startSignalingProcess(args: string[] = []): Promise<SignalingProcess> {
+  const proc = spawn(
+    process.execPath,
+    ['--import', 'tsx', 'signaling/cli.ts', '--port', '0', ...args],
+    { stdio: ['ignore', 'pipe', 'pipe'] },
+  );
   const log: string[] = [];
   proc.stderr!.on('data', (d: Buffer) => log.push(d.toString())); // drained: never blocks
   const line = await new Promise<string>((ok, fail) => {

@@ -166,6 +166,8 @@ describe('scene field tables', () => {
       anchor: null,
       camera: null,
       parent: null,
+      authorKey: null,
+      sig: null,
     };
     // Structured fields' just-outside values; numbers come from their ranges.
     const outside: Record<string, unknown[]> = {
@@ -178,6 +180,8 @@ describe('scene field tables', () => {
       ],
       camera: [{}, 7],
       parent: ['not an id!', 7],
+      authorKey: ['short', 7, 'x'.repeat(44)],
+      sig: ['short', 7, 'x'.repeat(87)],
     };
     for (const [k, field] of Object.entries(COMMENT_FIELDS)) {
       for (const v of outside[k] ?? probes(field).bad) {

@@ -20,6 +20,8 @@ import {
   type WebrtcRoomShape,
   type WebsocketShape,
 } from '../../app/renderer/collab/providerAdapter.ts';
+import { inviteKeys, newInvite } from '../../app/shared/scene/invite.ts';
+import { createFrameCodec } from '../../app/shared/trust/frames.ts';
 
 const pkg = (name: string) =>
   JSON.parse(readFileSync(`node_modules/${name}/package.json`, 'utf8')) as { version: string };
@@ -44,6 +46,13 @@ describe('provider adapter', () => {
     // The connection's one data handler, which the adapter wraps.
     expect(src).toContain("this.peer.on('data', data => {");
     expect(src).toContain('readPeerMessage(this, data)');
+    // Every message y-webrtc sends goes through the connection's peer.send, which is sealed.
+    expect(src.match(/peer\.send\(/g)).toHaveLength(2);
+    expect(src).toContain('this.connected = true');
+    const ws = readFileSync('node_modules/y-websocket/src/y-websocket.js', 'utf8');
+    // The sealing socket stands in for the WebSocket class; the watchdog field it feeds.
+    expect(ws).toContain('new provider._WS(provider.url, provider.protocols)');
+    expect(ws).toContain('provider.wsLastMessageReceived = time.getUnixTime()');
   });
 
   it("y-webrtc's room has the handlers and maps the adapter replaces", async () => {
@@ -52,7 +61,8 @@ describe('provider adapter', () => {
       signaling: [],
       password: 'x'.repeat(32),
     });
-    await adaptWebrtc(p, () => undefined);
+    const keys = await inviteKeys(await newInvite('ws://127.0.0.1:9'));
+    await adaptWebrtc(p, createFrameCodec(keys), () => undefined);
     const room = (p as unknown as { room: WebrtcRoomShape }).room;
     expect(room.webrtcConns).toBeInstanceOf(Map);
     for (const k of ['_docUpdateHandler', '_awarenessUpdateHandler', '_bcSubscriber'] as const)

@@ -1,15 +1,30 @@
 /**
- * The y-websocket relay in the real signaling server process: real y-websocket providers sync a
- * scene through it, a late joiner gets the full state, awareness flows, and hostile frames
- * (garbage, truncated updates, text frames, oversized frames) close only their own connection
- * and leave the room's document unchanged. Rooms are dropped from memory when empty.
+ * The blind relay in the real signaling server process, used by real y-websocket providers over
+ * the sealing socket (the page's own relay path, app/renderer/collab/relayProvider.ts, with `ws`
+ * as the socket): members sync through it, a late joiner gets the full state from the members
+ * online, what a joiner wrote offline reaches them, presence flows. Then as an attacker: a client
+ * that eavesdrops in the relay room reads no plaintext; one that knows only the room id reaches
+ * nobody; unsealed and forged frames are refused and change nothing; garbage closes only its own
+ * connection; floods, room squatting and half-open requests (slowloris) leave the relay within
+ * its memory and honest members working. Rooms are dropped from memory when empty.
  */
 import { once } from 'node:events';
+import { connect, type Socket } from 'node:net';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import WebSocket from 'ws';
 import * as Y from 'yjs';
+import { Awareness } from 'y-protocols/awareness';
 import { WebsocketProvider } from 'y-websocket';
-import { readScene, setOccluder, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
+import { openSealedRelay } from '../../app/renderer/collab/relayProvider.ts';
+import { inviteKeys, newInvite, viewerInvite, type Invite } from '../../app/shared/scene/invite.ts';
+import {
+  addComment,
+  readScene,
+  setOccluder,
+  setPlayback,
+} from '../../app/shared/scene/sceneDoc.ts';
+import { createFrameCodec } from '../../app/shared/trust/frames.ts';
+import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 
 let server: SignalingProcess;
@@ -22,18 +37,32 @@ beforeAll(async () => {
 });
 afterAll(() => server?.stop());
 
+interface Member {
+  doc: Y.Doc;
+  awareness: Awareness;
+  p: WebsocketProvider;
+  refused: string[];
+  members: () => number;
+}
 const providers: WebsocketProvider[] = [];
-function join(room: string): { doc: Y.Doc; p: WebsocketProvider } {
-  const doc = new Y.Doc();
-  const p = new WebsocketProvider(`${url}/relay`, room, doc, {
-    WebSocketPolyfill: WebSocket as unknown as typeof globalThis.WebSocket,
-    disableBc: true,
+async function join(invite: Invite, doc = new Y.Doc()): Promise<Member> {
+  const keys = await inviteKeys(invite);
+  const awareness = new Awareness(doc);
+  const refused: string[] = [];
+  let members = 0;
+  const p = openSealedRelay({
+    url: `${url}/relay`,
+    keys,
+    codec: createFrameCodec(keys),
+    doc,
+    awareness,
+    reject: (why) => refused.push(why),
+    members: (n) => (members = n),
+    WebSocket: WebSocket as unknown as SocketClass,
   });
   providers.push(p);
-  return { doc, p };
+  return { doc, awareness, p, refused, members: () => members };
 }
-const synced = (p: WebsocketProvider) =>
-  p.synced ? Promise.resolve() : new Promise<void>((ok) => p.once('sync', () => ok()));
 const until = async (ok: () => boolean, ms = 10_000) => {
   const t0 = Date.now();
   while (!ok()) {
@@ -43,68 +72,242 @@ const until = async (ok: () => boolean, ms = 10_000) => {
 };
 const health = async () =>
   (await (await fetch(`http://127.0.0.1:${port}/health`)).json()) as {
-    relay: { rooms: number; connections: number };
+    rssBytes: number;
+    relay: { rooms: number; connections: number; queuedBytes: number; slowReaders: number };
   };
+const comment = (doc: Y.Doc, author: string, text: string) =>
+  addComment(
+    doc,
+    { author, text, time: 1, phase: 0, anchor: null, camera: null, parent: null },
+    'me',
+  );
+/** A raw socket in a relay room, recording every byte it is sent. */
+async function listener(room: string, localAddress?: string) {
+  const ws = new WebSocket(`${url}/relay/${room}`, { localAddress });
+  const seen: Buffer[] = [];
+  ws.on('message', (d: Buffer) => seen.push(d));
+  ws.on('error', () => undefined);
+  await once(ws, 'open');
+  return { ws, seen };
+}
 
-describe('y-websocket relay', () => {
-  it('syncs peers, serves a late joiner the full state, carries awareness', async () => {
-    const a = join('room-relay-1'),
-      b = join('room-relay-1');
-    await Promise.all([synced(a.p), synced(b.p)]);
+describe('blind relay', () => {
+  it('members sync sealed through it: late joiner, offline edits of a joiner, presence', async () => {
+    const invite = await newInvite(url);
+    const a = await join(invite);
+    const b = await join(invite);
+    await until(() => a.members() === 2 && b.members() === 2);
     setOccluder(a.doc, { visible: true, position: [3, 4, 5] }, 'a');
     await until(() => readScene(b.doc).state.occluder.visible);
     expect(readScene(b.doc).state.occluder.position).toEqual([3, 4, 5]);
     setPlayback(b.doc, { bpm: 99 }, 'b');
     await until(() => readScene(a.doc).state.playback.bpm === 99);
-    a.p.awareness.setLocalStateField('user', { name: 'A' });
+    a.awareness.setLocalStateField('user', { name: 'A' });
     await until(() =>
-      [...b.p.awareness.getStates().values()].some(
+      [...b.awareness.getStates().values()].some(
         (s) => (s as { user?: { name: string } }).user?.name === 'A',
       ),
     );
-    const c = join('room-relay-1');
-    await synced(c.p);
+    // A late joiner that wrote while offline: it gets the room's state and the room gets its.
+    const offline = new Y.Doc();
+    comment(offline, 'Dr Late', 'written on the train');
+    const c = await join(invite, offline);
     await until(() => readScene(c.doc).state.playback.bpm === 99);
+    await until(() => Object.keys(readScene(a.doc).state.comments).length === 1);
     expect(readScene(c.doc).state.occluder.position).toEqual([3, 4, 5]);
+    expect([a, b, c].flatMap((m) => m.refused)).toEqual([]);
   });
 
-  it('closes only the connection that sends garbage; the room document is unchanged', async () => {
-    const a = join('room-relay-2');
-    await synced(a.p);
-    setPlayback(a.doc, { bpm: 77 }, 'a');
-    const good = Y.encodeStateAsUpdate(a.doc);
+  it('an eavesdropper in the relay room reads no plaintext; the room id alone reaches nobody', async () => {
+    const invite = await newInvite(url);
+    const keys = await inviteKeys(invite);
+    const spy = await listener(keys.relayRoom); // even knowing the derived name
+    const byId = await listener(invite.room); // what the room id (signaling topic) gives
+    const a = await join(invite);
+    const b = await join(invite);
+    a.awareness.setLocalStateField('user', { name: 'Dr Confidential', color: '#112233' });
+    comment(a.doc, 'Dr Confidential', 'Aortic rim 2 mm, patient history of …');
+    setOccluder(a.doc, { waistMm: 21 }, 'a');
+    await until(() => Object.keys(readScene(b.doc).state.comments).length === 1);
+    await until(() => readScene(b.doc).state.occluder.waistMm === 21);
+    const all = Buffer.concat(spy.seen);
+    expect(spy.seen.length).toBeGreaterThan(3);
+    for (const plain of ['Dr Confidential', 'Aortic rim', 'patient', 'waistMm', 'comments'])
+      expect(all.includes(plain), plain).toBe(false);
+    // The room-id room holds only the listener itself: the members' frames never reach it.
+    expect(byId.seen.every((f) => f[0] === 0)).toBe(true);
+    spy.ws.close();
+    byId.ws.close();
+  });
+
+  it('refuses what is not sealed for the room: plain y-websocket, forged and viewer updates', async () => {
+    const invite = await newInvite(url);
+    const keys = await inviteKeys(invite);
+    const a = await join(invite);
+    const b = await join(invite);
+    setPlayback(a.doc, { bpm: 66 }, 'a');
+    await until(() => readScene(b.doc).state.playback.bpm === 66);
+    // 1. A plain y-websocket client in the relay room (as the old relay accepted): closed.
+    const plainDoc = new Y.Doc();
+    const plain = new WebsocketProvider(`${url}/relay`, keys.relayRoom, plainDoc, {
+      WebSocketPolyfill: WebSocket as unknown as typeof globalThis.WebSocket,
+      disableBc: true,
+    });
+    const closed = new Promise<{ code: number }>((ok) =>
+      plain.once('connection-close', (e) => ok(e as unknown as { code: number })),
+    );
+    expect((await closed).code).toBe(1008);
+    plain.destroy();
+    // 2. Frames that look sealed but are not under the room's key.
+    const raw = await listener(keys.relayRoom);
+    const stranger = createFrameCodec(await inviteKeys(await newInvite(url)));
+    const forgedDoc = new Y.Doc();
+    forgedDoc.getMap('occluder').set('waistMm', 38);
+    const upd = Uint8Array.from([0, 2, ...lenPrefixed(Y.encodeStateAsUpdate(forgedDoc))]);
+    raw.ws.send((await stranger.seal(upd))!);
+    // 3. A viewer who forges: the read key, an update sealed right but signed by its own key.
+    const viewerKeys = await inviteKeys(viewerInvite(invite));
+    const other = await inviteKeys(await newInvite(url));
+    const forger = createFrameCodec({ ...viewerKeys, sign: other.sign, canWrite: true });
+    raw.ws.send((await forger.seal(upd))!);
+    await until(() => a.refused.length >= 2 && b.refused.length >= 2);
+    expect(a.refused).toEqual([
+      expect.stringMatching(/does not open/),
+      'document update with a wrong signature',
+    ]);
+    expect(readScene(a.doc).state.occluder.waistMm).not.toBe(38);
+    expect(readScene(b.doc).state.occluder.waistMm).not.toBe(38);
+    // The honest pair still works.
+    setPlayback(b.doc, { bpm: 67 }, 'b');
+    await until(() => readScene(a.doc).state.playback.bpm === 67);
+    raw.ws.close();
+  });
+
+  it('closes only the connection that sends garbage', async () => {
+    const invite = await newInvite(url);
+    const keys = await inviteKeys(invite);
+    const a = await join(invite);
     const frames: (Buffer | string)[] = [
-      Buffer.from([0, 2, 50, 1, 2, 3]), // update whose declared length overruns
-      Buffer.from([0, 2, 5, 0xff, 0xff, 0xff, 0xff, 0xff]), // random update bytes
-      Buffer.from([0, 9, 0]), // unknown sync step
-      Buffer.from([7]), // unknown message type
-      Buffer.from([0, 2, ...good.subarray(0, good.length >> 1)]), // truncated
+      Buffer.from([0, 2, 50, 1, 2, 3]), // a y-websocket update in the clear
+      Buffer.from([7]), // too short to be sealed
       'not binary',
       Buffer.alloc(2 * 1024 * 1024, 1), // over the frame cap
     ];
     for (const f of frames) {
-      const ws = new WebSocket(`${url}/relay/room-relay-2`);
+      const ws = new WebSocket(`${url}/relay/${keys.relayRoom}`);
+      ws.on('error', () => undefined);
       await once(ws, 'open');
       ws.send(f);
       const [code] = (await once(ws, 'close')) as [number];
       expect([1008, 1009]).toContain(code);
     }
-    // The well-behaved peer is still connected and the state is intact.
-    const late = join('room-relay-2');
-    await synced(late.p);
-    await until(() => readScene(late.doc).state.playback.bpm === 77);
-    expect(a.p.wsconnected).toBe(true);
+    const late = await join(invite);
     setPlayback(late.doc, { bpm: 78 }, 'late');
     await until(() => readScene(a.doc).state.playback.bpm === 78);
+    expect(a.p.wsconnected).toBe(true);
   });
 
-  it('rejects paths that are not a room and drops empty rooms from memory', async () => {
+  it('floods, squatting and half-open requests leave the relay bounded and honest rooms working', async () => {
+    const invite = await newInvite(url);
+    const keys = await inviteKeys(invite);
+    const a = await join(invite);
+    const b = await join(invite);
+    await until(() => a.members() === 2);
+    // A reader that never reads, and a flooder sending big frames as fast as it may.
+    const slow = new WebSocket(`${url}/relay/${keys.relayRoom}`);
+    slow.on('error', () => undefined);
+    await once(slow, 'open');
+    (slow as unknown as { _socket: Socket })._socket.pause();
+    // Four flooders, each sending big frames as fast as it may: each is cut off at its byte
+    // budget, and what they got through fills the paused reader's queue past its ceiling.
+    const big = Buffer.alloc(256 * 1024, 7);
+    big[0] = 1; // looks like a sealed frame: the relay cannot tell
+    let sent = 0;
+    await Promise.all(
+      Array.from({ length: 4 }, async () => {
+        const flood = new WebSocket(`${url}/relay/${keys.relayRoom}`);
+        flood.on('error', () => undefined);
+        await once(flood, 'open');
+        const closed = new Promise((ok) => flood.on('close', ok));
+        // As fast as the socket drains, yielding so that this process's honest members read.
+        for (let i = 0; i < 400 && flood.readyState === WebSocket.OPEN; i++) {
+          flood.send(big);
+          sent++;
+          while (flood.bufferedAmount > 1 << 20 && flood.readyState === WebSocket.OPEN)
+            await new Promise((r) => setTimeout(r, 1));
+        }
+        await closed;
+      }),
+    );
+    // The paused reader is dropped, not waited for.
+    let slowReaders = 0;
+    while (slowReaders === 0) slowReaders = (await health()).relay.slowReaders;
+    // Squatting: many sockets in many rooms from one address are refused past its share.
+    const squat: WebSocket[] = [];
+    let refused = 0;
+    await Promise.all(
+      Array.from({ length: 200 }, async (_, i) => {
+        const ws = new WebSocket(`${url}/relay/squat${i}xxxxxxxxxxxxxxxx`, {
+          localAddress: '127.0.0.3',
+        });
+        squat.push(ws);
+        await new Promise<void>((ok) => {
+          ws.on('open', ok);
+          ws.on('error', () => ok());
+          ws.on('close', () => ok());
+          ws.on('unexpected-response', (_req, res) => {
+            refused += res.statusCode === 503 ? 1 : 0;
+            ok();
+          });
+        });
+      }),
+    );
+    expect(refused).toBeGreaterThan(0);
+    // Slowloris: half-open requests from another address.
+    const loris: Socket[] = [];
+    for (let i = 0; i < 200; i++) {
+      const s = connect({ host: '127.0.0.1', port, localAddress: '127.0.0.4' });
+      s.on('error', () => undefined);
+      s.write('GET /relay/x HTTP/1.1\r\nHost: 127.0.0.1\r\n');
+      loris.push(s);
+    }
+    // Honest members still work, and a new room opens.
+    setPlayback(a.doc, { bpm: 101 }, 'a');
+    await until(() => readScene(b.doc).state.playback.bpm === 101);
+    const fresh = await newInvite(url);
+    const c = await join(fresh);
+    const d = await join(fresh);
+    setPlayback(c.doc, { bpm: 55 }, 'c');
+    await until(() => readScene(d.doc).state.playback.bpm === 55);
+    const h = await health();
+    expect(h.rssBytes / 2 ** 20).toBeLessThan(300);
+    expect(sent).toBeGreaterThan(0);
+    // The half-open requests are closed by the header timeout.
+    await Promise.all(loris.map((s) => (s.destroyed ? null : once(s, 'close'))));
+    for (const ws of squat) ws.terminate();
+    slow.terminate();
+  }, 60_000);
+
+  it('drops empty rooms from memory', async () => {
     const bad = new WebSocket(`${url}/relay/not%20a%20room`);
     await new Promise((ok) => bad.once('error', ok).once('close', ok));
     for (const p of providers.splice(0)) p.destroy();
     const t0 = Date.now();
     let h = await health();
-    while (h.relay.rooms !== 0 && Date.now() - t0 < 10_000) h = await health();
-    expect(h.relay).toEqual({ rooms: 0, connections: 0 });
+    while ((h.relay.rooms !== 0 || h.relay.connections !== 0) && Date.now() - t0 < 10_000)
+      h = await health();
+    expect(h.relay.rooms).toBe(0);
+    expect(h.relay.connections).toBe(0);
   });
 });
+
+function lenPrefixed(b: Uint8Array): number[] {
+  const out: number[] = [];
+  let n = b.length;
+  while (n > 127) {
+    out.push((n & 127) | 128);
+    n >>>= 7;
+  }
+  out.push(n);
+  return [...out, ...b];
+}

@@ -258,3 +258,31 @@ function smallPhantomOptions() {
     },
   };
 }
+
+describe('the package folder reader', () => {
+  it('reads regular files inside the folder only: a link out, a FIFO or a link in is refused', async () => {
+    const { dirSource, openRegularInside } = await import('../../preprocess/studyFs.ts');
+    const { symlink, mkdir } = await import('node:fs/promises');
+    const run = promisify(execFile);
+    const root = await mkdtemp(join(tmpdir(), 'atrium-links-'));
+    try {
+      const dir = join(root, 'pkg');
+      await mkdir(dir);
+      await writeFile(join(dir, 'ok.bin'), 'fine');
+      await writeFile(join(root, 'secret.txt'), 'outside the package');
+      await symlink(join(root, 'secret.txt'), join(dir, 'out.bin'));
+      await symlink(join(dir, 'ok.bin'), join(dir, 'in.bin'));
+      await run('mkfifo', [join(dir, 'fifo.bin')]);
+      const src = dirSource(dir);
+      expect(new TextDecoder().decode(await src.read('ok.bin', 100))).toBe('fine');
+      await expect(src.read('out.bin', 100)).rejects.toThrow(/symbolic link/);
+      await expect(src.read('in.bin', 100)).rejects.toThrow(/symbolic link/);
+      // Refused at once, not hung on: a FIFO blocks an open() for reading until a writer comes.
+      await expect(src.read('fifo.bin', 100)).rejects.toThrow(/not a regular file/);
+      await expect(openRegularInside(dir, join(root, 'secret.txt'))).rejects.toThrow(/outside/);
+      expect((await src.list!()).sort()).toEqual(['ok.bin']);
+    } finally {
+      await rm(root, { recursive: true, force: true });
+    }
+  });
+});

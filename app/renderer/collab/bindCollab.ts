@@ -68,16 +68,22 @@ export function bindCollab(
 
   const persisted = persistRooms(ctx, opts);
   // An invite in the fragment (never sent to any server) joins its room while the study loads.
+  // One document per room: another room's invite, followed in this window, opens a new page
+  // (its own document and persistence) instead of joining this document to that room.
   const joinFromFragment = () => {
     try {
       const invite = parseInvite(location.hash);
-      if (invite && invite.room !== session.status().invite?.room) session.join(invite);
+      const current = session.status().invite;
+      if (!invite || invite.room === current?.room) return;
+      if (current) return void location.reload();
+      session.join(invite).catch((e: Error) => panel.notice(e.message));
     } catch (e) {
       panel.notice((e as Error).message);
     }
   };
   joinFromFragment();
   window.addEventListener('hashchange', joinFromFragment);
+  const offRole = bindReadOnly(ctx, panel.root);
 
   return {
     panel,
@@ -90,9 +96,33 @@ export function bindCollab(
       viewer.controls.removeEventListener('start', onStart);
       viewer.controls.removeEventListener('change', onCamera);
       window.removeEventListener('hashchange', joinFromFragment);
+      offRole();
       for (const p of persisted.values()) p.destroy();
     },
   };
+}
+
+/**
+ * A viewer link's page is visibly read-only: every control that writes the document is disabled
+ * (the session section, which is presence, and the buttons marked `data-reads` stay usable), and
+ * the body carries `data-role="viewer"`. The session refuses a viewer's writes in any case.
+ */
+function bindReadOnly(ctx: AppContext, sessionRoot: HTMLElement): () => void {
+  const apply = () => {
+    const viewer = ctx.session.status().role === 'viewer';
+    document.body.dataset.role = ctx.session.status().role ?? 'solo';
+    if (!viewer) return;
+    for (const root of [document.getElementById('panel'), document.getElementById('playback')])
+      for (const c of root?.querySelectorAll<HTMLInputElement>('input, select, textarea, button') ??
+        [])
+        if (!sessionRoot.contains(c) && !c.hasAttribute('data-reads') && !c.disabled) {
+          c.disabled = true;
+          c.dataset.readOnly = '';
+        }
+  };
+  apply();
+  ctx.session.on(apply);
+  return () => undefined;
 }
 
 /**
@@ -106,8 +136,8 @@ function persistRooms(
 ): Map<string, Persistence> {
   const { session, doc } = ctx;
   const persisted = new Map<string, Persistence>();
-  const persist = (key: string) => {
-    if (opts.persist && !persisted.has(key)) persisted.set(key, attachPersistence(doc, key));
+  const persist = (key: string, seed = false) => {
+    if (opts.persist && !persisted.has(key)) persisted.set(key, attachPersistence(doc, key, seed));
   };
   let inviteRoom: string | null = null;
   try {
@@ -115,10 +145,17 @@ function persistRooms(
   } catch {
     /* reported when the invite is joined */
   }
-  persist(inviteRoom ?? soloKey(opts.studyUrl, opts.manifestDigest));
+  const solo = soloKey(opts.studyUrl, opts.manifestDigest);
+  persist(inviteRoom ?? solo);
+  // A solo review that becomes a session: from then on it is the room's document only (the solo
+  // log does not take the colleagues' edits); the room's log starts with the whole state.
   session.on(() => {
     const room = session.status().invite?.room;
-    if (room) persist(room);
+    if (!room || persisted.has(room)) return;
+    const mine = persisted.get(solo);
+    mine?.destroy();
+    persisted.delete(solo);
+    persist(room, !!mine);
   });
   return persisted;
 }

@@ -2,6 +2,12 @@
  * The Comments section: write a comment (author, time, phase, its 3D anchor and the view), reply
  * in threads, open one (its phase and view are restored), export the room's comments as CSV or
  * JSON. Comments are document scope: every peer shows the same threads in the same order.
+ *
+ * Authorship: each comment is signed by its author's device key (identity.ts) and shown with a
+ * verified mark and the key's fingerprint, or as unverified (no signature: an older comment). A
+ * change to a comment that its author did not sign — an edit, or its removal — is not shown:
+ * the last version its author signed is, and an editor's window puts that version back into the
+ * document (so nothing is lost, for anyone). A comment that never verified is not shown at all.
  */
 import type * as Y from 'yjs';
 import { changedRoots } from '../../shared/scene/changes.ts';
@@ -10,9 +16,19 @@ import { COMMENT_FIELDS, MAX_COMMENT_CHARS } from '../../shared/scene/fields.ts'
 import {
   addComment,
   readScene,
+  restoreComment,
   type CameraPose,
   type Comment,
 } from '../../shared/scene/sceneDoc.ts';
+import {
+  commentIdFor,
+  signComment,
+  verifyComment,
+  type Authorship,
+} from '../../shared/trust/authorship.ts';
+import { fingerprint } from '../../shared/trust/keys.ts';
+import { fromB64url } from '../../shared/trust/bytes.ts';
+import { deviceIdentity } from './identity.ts';
 import { el, section } from '../ui/dom.ts';
 import type { Session } from './session.ts';
 
@@ -20,8 +36,11 @@ type V3 = [number, number, number];
 
 export interface CommentsSection {
   root: HTMLElement;
-  /** The validated comments now, by id. */
+  /** The comments shown now (valid, and as their authors signed them), by id. */
   readonly comments: Record<string, Comment>;
+  /** How each shown comment's authorship checked, by id; and forged changes refused so far. */
+  readonly authorship: Record<string, Authorship>;
+  readonly refusedChanges: number;
   /** Show where the next comment will be anchored. */
   showAnchor(a: V3 | null): void;
 }
@@ -51,10 +70,11 @@ export function createCommentsSection(o: {
     cancelReply.hidden = !id;
   }
   const phaseField = COMMENT_FIELDS.phase;
-  add.addEventListener('click', () => {
+  add.addEventListener('click', () => void addSigned());
+  async function addSigned() {
     const t = text.value.trim();
     if (!t) return void (commentError.textContent = 'Write a comment first');
-    const c: Comment = {
+    const c = {
       author: o.author(),
       text: t,
       time: Math.max(0, Math.round(s.clock.now())),
@@ -64,16 +84,20 @@ export function createCommentsSection(o: {
       parent,
     };
     try {
-      addComment(s.doc, c, s.origin);
+      const me = await deviceIdentity();
+      const id = await commentIdFor(me.publicKey);
+      addComment(s.doc, await signComment(me, id, c), s.origin, id);
       text.value = '';
-      commentError.textContent = '';
+      commentError.textContent = me.persistent
+        ? ''
+        : 'Your signing key is kept for this page only (this browser refuses local storage)';
       setReply(null);
     } catch (e) {
       commentError.textContent = (e as Error).message;
     }
-  });
-  const exportCsv = el('button', { type: 'button' }, 'Export comments (CSV)');
-  const exportJson = el('button', { type: 'button' }, 'Export comments (JSON)');
+  }
+  const exportCsv = el('button', { type: 'button', 'data-reads': '' }, 'Export comments (CSV)');
+  const exportJson = el('button', { type: 'button', 'data-reads': '' }, 'Export comments (JSON)');
   exportCsv.addEventListener('click', () => download(comments, 'csv'));
   exportJson.addEventListener('click', () => download(comments, 'json'));
   const root = section(
@@ -92,9 +116,18 @@ export function createCommentsSection(o: {
   function item(id: string, c: Comment, number: string): HTMLLIElement {
     const open = el(
       'button',
-      { type: 'button', class: 'comment-open', 'data-comment': id },
+      { type: 'button', class: 'comment-open', 'data-comment': id, 'data-reads': '' },
       `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleTimeString()}`,
     );
+    const who = authorship[id];
+    const mark = el(
+      'span',
+      { class: `authorship ${who ?? ''}`, 'data-authorship': who ?? '' },
+      who === 'verified'
+        ? ` ✓ verified · key ${prints.get(c.authorKey ?? '') ?? '…'}`
+        : ' (unverified: not signed)',
+    );
+    open.append(mark);
     open.addEventListener('click', () => o.onOpen(c));
     const li = el('li', {}, open, el('p', {}, c.text));
     if (!c.parent) {
@@ -119,20 +152,71 @@ export function createCommentsSection(o: {
       }),
     );
   }
-  let comments = readScene(s.doc).state.comments;
+  // What is shown: each comment as its author last signed it (see the header).
+  let comments: Record<string, Comment> = {};
+  const authorship: Record<string, Authorship> = {};
+  const signed = new Map<string, Comment>(); // the last verified version of each id
+  const prints = new Map<string, string>();
+  let refusedChanges = 0;
+  const restoreOrigin = { restore: true }; // not this user's edit: undo does not track it
+  let checking = Promise.resolve();
+  const check = () => {
+    checking = checking.then(async () => {
+      const raw = readScene(s.doc).state.comments;
+      const next: Record<string, Comment> = {};
+      const restore: [string, Comment][] = [];
+      for (const [id, c] of Object.entries(raw)) {
+        const a = await verifyComment(id, c);
+        if (a === 'verified') {
+          signed.set(id, c);
+          next[id] = c;
+          authorship[id] = a;
+          if (c.authorKey && !prints.has(c.authorKey))
+            prints.set(c.authorKey, await fingerprint(fromB64url(c.authorKey)));
+        } else if (a === 'unsigned' && !signed.has(id)) {
+          next[id] = c;
+          authorship[id] = a;
+        } else if (signed.has(id)) {
+          // A change its author did not sign: show, and put back, the signed version.
+          refusedChanges++;
+          next[id] = signed.get(id)!;
+          restore.push([id, signed.get(id)!]);
+        } else refusedChanges++; // never verified: not shown
+      }
+      for (const [id, c] of signed)
+        if (!(id in raw)) {
+          refusedChanges++; // removed by someone: its author's comment stays
+          next[id] = c;
+          restore.push([id, c]);
+        }
+      if (s.canWrite()) for (const [id, c] of restore) restoreComment(s.doc, id, c, restoreOrigin);
+      for (const id of Object.keys(authorship)) if (!(id in next)) delete authorship[id];
+      if (JSON.stringify(next) === JSON.stringify(comments)) return;
+      comments = next;
+      render();
+      o.onChange();
+    });
+  };
+  const cs = s.doc.getMap('comments');
   s.doc.on('afterTransaction', (tr: Y.Transaction) => {
     if (!changedRoots(s.doc, tr).has('comments')) return;
-    const next = readScene(s.doc).state.comments;
-    if (JSON.stringify(next) === JSON.stringify(comments)) return;
-    comments = next;
-    render();
-    o.onChange();
+    // This user's own removal (an undo of their comment) is theirs to make.
+    if (tr.local && tr.origin !== restoreOrigin)
+      for (const id of [...signed.keys()]) if (!cs.has(id)) signed.delete(id);
+    check();
   });
+  check();
   render();
   return {
     root,
     get comments() {
       return comments;
+    },
+    get authorship() {
+      return { ...authorship };
+    },
+    get refusedChanges() {
+      return refusedChanges;
     },
     showAnchor(a) {
       anchorOut.textContent = a

@@ -1,13 +1,13 @@
 /**
  * The session and comments panels and the presence overlay: start or join a shared session
- * (invite link with the room secret in its fragment), online/offline, the clock's sync state and
+ * (an editor link and a viewer link, keys in the fragment), the role badge, online/offline, the clock's sync state and
  * estimated skew, participants with their colours, "present" and "follow", other users' 3D
  * pointers, comment threads anchored on the anatomy (click one to restore its phase and view).
  */
 import { el, section } from '../ui/dom.ts';
 import type { Session } from './session.ts';
 import { createCommentsSection, sortedThreads } from './commentsSection.ts';
-import { inviteFragment, newInvite } from '../../shared/scene/invite.ts';
+import { inviteFragment, newInvite, viewerInvite } from '../../shared/scene/invite.ts';
 import { PALETTE, readPresence, type Presence } from '../../shared/scene/presence.ts';
 import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
 
@@ -47,6 +47,12 @@ export interface CollabPanel {
   publishPointer(p: V3 | null): void;
   /** Show a problem with the session (a broken invite link). */
   notice(message: string): void;
+  /** The comments as shown, how each one's authorship checked, forged changes refused. */
+  commentTrust(): {
+    shown: Record<string, { author: string; text: string }>;
+    authorship: Record<string, string>;
+    refusedChanges: number;
+  };
 }
 
 const NAME_KEY = 'atrium.userName';
@@ -76,16 +82,31 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   });
   const start = el('button', { type: 'button' }, 'Start shared session');
   start.addEventListener('click', () => {
-    const invite = newInvite(h.signal);
-    history.replaceState(null, '', `#${inviteFragment(invite)}`);
-    s.join(invite);
+    start.disabled = true;
+    void newInvite(h.signal)
+      .then((invite) => {
+        history.replaceState(null, '', `#${inviteFragment(invite)}`);
+        return s.join(invite);
+      })
+      .catch((e: Error) => {
+        start.disabled = false;
+        noticeText = `Could not start a session: ${e.message}`;
+        renderPeople();
+      });
   });
   const link = el('input', { type: 'text', readonly: '', value: '' });
-  const copy = el('button', { type: 'button' }, 'Copy invite link');
+  const copy = el('button', { type: 'button' }, 'Copy editor link');
   copy.addEventListener('click', () => {
     link.select();
     void navigator.clipboard?.writeText(link.value).catch(() => undefined);
   });
+  const viewLink = el('input', { type: 'text', readonly: '', value: '' });
+  const copyView = el('button', { type: 'button' }, 'Copy viewer link');
+  copyView.addEventListener('click', () => {
+    viewLink.select();
+    void navigator.clipboard?.writeText(viewLink.value).catch(() => undefined);
+  });
+  const badge = el('output', { id: 'session-role', class: 'badge', hidden: '' }, '');
   const online = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Work offline');
   online.addEventListener('click', () => s.setOnline(!s.status().online));
   const present = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Present');
@@ -109,13 +130,17 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   stopFollow.addEventListener('click', () => follow(null));
   const followRow = el('div', { hidden: '' }, followBanner, stopFollow);
 
-  const linkLabel = el('label', {}, 'Invite link', link);
+  const linkLabel = el('label', {}, 'Editor link (can change the plan)', link);
+  const viewLabel = el('label', {}, 'Viewer link (sees, cannot change)', viewLink);
   const root = section(
     'Session',
+    badge,
     el('label', {}, 'Your name', nameInput),
     start,
     linkLabel,
     copy,
+    viewLabel,
+    copyView,
     online,
     present,
     undo,
@@ -213,10 +238,19 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
         : !st.online
           ? 'Offline: edits are kept and merge when you are back online'
           : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.signalingConnected ? '' : st.transport === 'relay' ? '' : ' · signaling unreachable'}`;
-    link.value = st.invite ? `${location.href.split('#')[0]}#${inviteFragment(st.invite)}` : '';
+    const base = location.href.split('#')[0];
+    const editor = st.role === 'editor';
+    link.value = st.invite && editor ? `${base}#${inviteFragment(st.invite)}` : '';
+    viewLink.value = st.invite ? `${base}#${inviteFragment(viewerInvite(st.invite))}` : '';
     start.hidden = !!st.invite;
-    // Sharing controls appear once there is a session to share.
-    for (const e of [linkLabel, copy, online, present]) e.hidden = !st.invite;
+    // Sharing controls appear once there is a session to share; a viewer can pass on only a
+    // viewer link.
+    for (const e of [viewLabel, copyView, online, present]) e.hidden = !st.invite;
+    for (const e of [linkLabel, copy]) e.hidden = !st.invite || !editor;
+    badge.hidden = !st.role;
+    badge.textContent = st.role === 'viewer' ? 'Viewer · read-only' : st.role ? 'Editor' : '';
+    badge.dataset.role = st.role ?? '';
+    undo.hidden = redo.hidden = st.role === 'viewer';
     online.textContent = st.online ? 'Work offline' : 'Go online';
     online.setAttribute('aria-pressed', String(!st.online));
     const c = s.clock;
@@ -229,7 +263,13 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
             ? 'Clock: syncing…'
             : 'Clock: local';
     const q = h.quarantined();
-    rejected.textContent = q ? `${q} remote value${q === 1 ? '' : 's'} rejected` : '';
+    const f = st.rejectedUpdates;
+    rejected.textContent = [
+      q ? `${q} remote value${q === 1 ? '' : 's'} rejected` : '',
+      f ? `${f} frame${f === 1 ? '' : 's'} refused (not sealed for this room, or not signed)` : '',
+    ]
+      .filter(Boolean)
+      .join(' · ');
     people.replaceChildren(
       el('li', {}, swatch(user.color), `${user.name} (you)`),
       ...peers().map(({ id, p }) => {
@@ -301,6 +341,16 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       if (following !== null) follow(null);
     },
     publishCamera,
+    commentTrust: () => ({
+      shown: Object.fromEntries(
+        Object.entries(commentsUi.comments).map(([id, c]) => [
+          id,
+          { author: c.author, text: c.text },
+        ]),
+      ),
+      authorship: commentsUi.authorship,
+      refusedChanges: commentsUi.refusedChanges,
+    }),
     notice(message) {
       noticeText = message;
       renderPeople();

@@ -27,7 +27,11 @@ export interface Persistence {
 /** The Electron window's preload bridge is there (the host is chosen once, when this loads). */
 export const isDesktopHost = () => HOST !== null;
 
-export function attachPersistence(doc: Y.Doc, key: string): Persistence {
+/**
+ * Persist `doc` under `key`. `seed`: the document already holds content the key's log lacks (a
+ * solo review becoming a session's): the whole state is stored once first.
+ */
+export function attachPersistence(doc: Y.Doc, key: string, seed = false): Persistence {
   const host = HOST;
   const errors: string[] = [];
   if (host) {
@@ -37,6 +41,7 @@ export function attachPersistence(doc: Y.Doc, key: string): Persistence {
     };
     const ready = host.storeLoad(key).then((u) => {
       Y.applyUpdate(doc, u, LOADED);
+      if (seed) onUpdate(Y.encodeStateAsUpdate(doc), null);
       doc.on('update', onUpdate);
     });
     // Updates made before the load finished are stored too.

@@ -3,10 +3,13 @@
  * the pinned versions (y-webrtc 10.3.0, y-websocket 3.1.0). tests/unit/providerAdapter.test.ts
  * fails when either changes a shape relied on here, so an upgrade cannot silently bypass it.
  *
+ * - Sealed frames (app/shared/trust/frames.ts): each WebRTC connection's `send` seals what
+ *   y-webrtc sends, and its data handler opens what arrives, in order, before y-webrtc reads it;
+ *   a frame that does not open, or a document update without the write key's signature, is
+ *   dropped and counted. (The relay's socket seals in the same way: sealedSocket.ts.)
  * - Untrusted updates: both providers apply what peers send to the document. The relay's sync
- *   handler is replaced by one that applies through `tryApplyUpdate`; each WebRTC connection's
- *   data handler is wrapped so a sync message whose update fails `checkUpdate` is dropped (and
- *   counted) before y-webrtc applies it. y-webrtc's BroadcastChannel path (same-browser tabs,
+ *   handler is replaced by one that applies through `tryApplyUpdate`; on WebRTC a sync message
+ *   whose update fails `checkUpdate` is dropped (and counted) before y-webrtc applies it. y-webrtc's BroadcastChannel path (same-browser tabs,
  *   a second way in that this adapter cannot check) is switched off: such tabs meet over WebRTC.
  * - Full mesh: y-webrtc forwards every update it receives to all its other peers so a partial
  *   mesh still floods; in a full mesh that is n·(n − 1) copies (8 peers: ~90× slower
@@ -23,6 +26,7 @@ import type * as Y from 'yjs';
 import type { WebrtcProvider } from 'y-webrtc';
 import type { WebsocketProvider } from 'y-websocket';
 import { checkUpdate, tryApplyUpdate } from '../../shared/scene/remote.ts';
+import type { FrameCodec } from '../../shared/trust/frames.ts';
 
 /** The sync protocol's message kinds (y-protocols/sync). */
 const MESSAGE_SYNC = 0;
@@ -35,7 +39,10 @@ export interface WebrtcRoomShape {
   name: string;
   doc: Y.Doc;
   awareness: Awareness;
-  webrtcConns: Map<string, { peer: { listeners(e: 'data'): ((d: Uint8Array) => void)[] } }>;
+  webrtcConns: Map<
+    string,
+    { connected: boolean; peer: { listeners(e: 'data'): ((d: Uint8Array) => void)[] } }
+  >;
   _bcSubscriber: (data: ArrayBuffer) => void;
   _docUpdateHandler: (u: Uint8Array, origin: unknown) => void;
   _awarenessUpdateHandler: (ch: unknown, origin: unknown) => void;
@@ -67,9 +74,59 @@ export function refuseSyncMessage(message: Uint8Array): string | null {
   }
 }
 
-/** Guard y-webrtc's room: checked updates, full mesh, no BroadcastChannel. */
+interface PeerShape {
+  listeners(e: 'data'): ((d: Uint8Array) => void)[];
+  removeListener(e: 'data', f: (d: Uint8Array) => void): void;
+  on(e: 'data', f: (d: Uint8Array) => void): void;
+  send(d: Uint8Array): void;
+}
+
+/** Seal what a WebRTC peer sends and open what it receives, each strictly in order. */
+function sealPeer(peer: PeerShape, codec: FrameCodec, reject: (why: string) => void): void {
+  const rawSend = peer.send.bind(peer);
+  let out: Promise<void> = Promise.resolve();
+  peer.send = (data) => {
+    const message = new Uint8Array(data).slice();
+    out = out
+      .then(() => codec.seal(message))
+      .then((frame) => void (frame && rawSend(frame)))
+      .catch(() => undefined); // a closed channel: y-webrtc ignores failed sends too
+  };
+  for (const original of peer.listeners('data')) {
+    peer.removeListener('data', original);
+    let inq: Promise<void> = Promise.resolve();
+    peer.on('data', (data) => {
+      const frame = new Uint8Array(data).slice();
+      inq = inq
+        .then(() => codec.open(frame))
+        .then((opened) => {
+          if (!opened.ok) return reject(opened.error);
+          const why = refuseSyncMessage(opened.message);
+          if (why) return reject(why);
+          original(opened.message);
+        })
+        .catch((e: Error) => reject(`peer message failed (${e.message})`));
+    });
+  }
+}
+
+/** Remote peers y-webrtc is trying to reach and has not (yet) connected to. */
+export function pendingPeers(provider: WebrtcProvider): string[] {
+  const room = (provider as unknown as { room: WebrtcRoomShape | null }).room;
+  if (!room) return [];
+  return [...room.webrtcConns].filter(([, c]) => !c.connected).map(([id]) => id);
+}
+
+/** Remote peers connected over a WebRTC data channel. */
+export function connectedPeers(provider: WebrtcProvider): number {
+  const room = (provider as unknown as { room: WebrtcRoomShape | null }).room;
+  return room ? [...room.webrtcConns.values()].filter((c) => c.connected).length : 0;
+}
+
+/** Guard y-webrtc's room: sealed frames, checked updates, full mesh, no BroadcastChannel. */
 export async function adaptWebrtc(
   provider: WebrtcProvider,
+  codec: FrameCodec,
   reject: (why: string) => void,
 ): Promise<void> {
   await provider.key;
@@ -92,21 +149,10 @@ export async function adaptWebrtc(
   const guarded = new WeakSet<object>();
   const guard = () => {
     for (const conn of room.webrtcConns.values()) {
-      const peer = conn.peer as unknown as {
-        listeners(e: 'data'): ((d: Uint8Array) => void)[];
-        removeListener(e: 'data', f: (d: Uint8Array) => void): void;
-        on(e: 'data', f: (d: Uint8Array) => void): void;
-      };
+      const peer = conn.peer as unknown as PeerShape;
       if (guarded.has(peer)) continue;
       guarded.add(peer);
-      for (const original of peer.listeners('data')) {
-        peer.removeListener('data', original);
-        peer.on('data', (data) => {
-          const why = refuseSyncMessage(data);
-          if (why) reject(why);
-          else original(data);
-        });
-      }
+      sealPeer(peer, codec, reject);
     }
   };
   guard();
@@ -120,8 +166,8 @@ export function adaptWebsocket(
   provider: WebsocketProvider,
   awareness: Awareness,
   reject: (why: string) => void,
-): void {
-  const p = provider as unknown as WebsocketShape;
+): { alive(): void } {
+  const p = provider as unknown as WebsocketShape & { wsLastMessageReceived: number };
   assertShape(
     typeof p.messageHandlers?.[MESSAGE_SYNC] === 'function',
     'y-websocket messageHandlers',
@@ -143,6 +189,9 @@ export function adaptWebsocket(
   awareness.off('update', send);
   p._awarenessUpdateHandler = (ch, origin) => void (origin !== provider && send(ch, origin));
   awareness.on('update', p._awarenessUpdateHandler);
+  assertShape(typeof p.wsLastMessageReceived === 'number', 'y-websocket wsLastMessageReceived');
+  // The blind relay's keepalive is not a y-protocols message: it feeds the watchdog here.
+  return { alive: () => void (p.wsLastMessageReceived = Date.now()) };
 }
 
 function assertShape(ok: boolean, what: string): void {

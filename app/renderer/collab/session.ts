@@ -1,21 +1,36 @@
 /**
  * The collaboration session of one window: the scene Y.Doc, Awareness, the session clock, per-user
- * undo, and the providers. y-webrtc carries the document peer to peer, through our signaling
- * server only (never y-webrtc's public defaults), with the room secret as its password (signaling
- * messages are encrypted with it) and no public STUN server; the y-websocket relay on the same
- * server carries it where WebRTC cannot connect.
+ * undo, and the providers. Every frame either provider sends is sealed under the invite's keys
+ * (app/shared/trust): y-webrtc carries the document peer to peer, through our signaling server
+ * only (never y-webrtc's public defaults), with the read key as its password (signaling messages
+ * are encrypted with it) and no public STUN server; the blind relay on the same server carries
+ * the same sealed frames where WebRTC cannot connect.
  *
- * Transports: 'direct' (WebRTC only), 'relay' (relay only: what a peer behind a UDP-blocking
- * firewall has), 'auto' (both: Yjs merges duplicates, so a peer that reaches some colleagues
- * directly and others only through the relay still converges with all of them).
+ * Transports: 'direct' (WebRTC only), 'relay' (relay only), 'auto' (WebRTC; the relay joins as
+ * a fallback when the signaling server cannot be reached, or when a colleague announced on it
+ * cannot be connected to directly within `relayAfterMs` — what a peer behind a UDP-blocking
+ * firewall looks like from both sides. Once open it stays open for that room: Yjs merges
+ * duplicates, so a peer that reaches some colleagues directly and others only through the relay
+ * still converges with all of them).
+ *
+ * Roles: an editor link carries the write key, a viewer link does not. A viewer's own writes to
+ * the document are refused here, before they change anything (its controls are disabled too);
+ * its presence is shared like anyone's.
+ *
+ * One document per room: the session joins one room for its lifetime (a solo document becomes
+ * the session's when its user starts one). Following another room's invite opens a new page.
  */
 import * as Y from 'yjs';
 import { Awareness, removeAwarenessStates } from 'y-protocols/awareness';
 import { WebrtcProvider } from 'y-webrtc';
-import { WebsocketProvider } from 'y-websocket';
+import type { WebsocketProvider } from 'y-websocket';
 import { createClockSync, type ClockSync } from '../../shared/scene/clock.ts';
-import { relayUrl, type Invite } from '../../shared/scene/invite.ts';
-import { adaptWebrtc, adaptWebsocket } from './providerAdapter.ts';
+import { inviteKeys, relayUrl, roleOf, type Invite, type Role } from '../../shared/scene/invite.ts';
+import { createFrameCodec, type FrameCodec } from '../../shared/trust/frames.ts';
+import type { SocketClass } from '../../shared/trust/sealedSocket.ts';
+import type { RoomKeys } from '../../shared/trust/keys.ts';
+import { adaptWebrtc, connectedPeers, pendingPeers } from './providerAdapter.ts';
+import { openSealedRelay } from './relayProvider.ts';
 
 export type Transport = 'auto' | 'direct' | 'relay';
 
@@ -25,12 +40,23 @@ export interface SessionStatus {
   transport: Transport;
   signalingConnected: boolean;
   relayConnected: boolean;
-  /** Remote clients reached over WebRTC data channels. */
+  /** Remote clients reached over WebRTC data channels (connected, not merely attempted). */
   directPeers: number;
   /** Everyone present in awareness (including this window). */
   participants: number;
-  /** Updates from peers refused whole (malformed, oversized): counted, never applied. */
+  /** Frames from peers refused whole (sealed under another key, unsigned or wrongly signed
+   * updates, malformed, oversized): counted, never applied. */
   rejectedUpdates: number;
+  /** The last few reasons a frame was refused (for the panel and tests). */
+  rejectReasons: string[];
+  /** 'editor' or 'viewer' once an invite is joined; null when solo. */
+  role: Role | null;
+  /** This window's own writes refused because it holds a viewer link. */
+  refusedLocalWrites: number;
+  /** Members of the relay room (the relay's count), or 0 when the relay is not in use. */
+  relayMembers: number;
+  /** The relay was opened as a fallback (auto). */
+  relayFallback: boolean;
 }
 
 export interface Session {
@@ -40,7 +66,10 @@ export interface Session {
   undo: Y.UndoManager;
   /** The origin of this user's own writes (bindings skip it; undo tracks it). */
   origin: { user: number };
-  join(invite: Invite): void;
+  /** Join a room (once: another room's invite opens a new page). Resolves when keys are ready. */
+  join(invite: Invite): Promise<void>;
+  /** This window may write the document (solo, or an editor link). */
+  canWrite(): boolean;
   setOnline(on: boolean): void;
   status(): SessionStatus;
   on(fn: () => void): void;
@@ -50,11 +79,29 @@ export interface Session {
 export function createSession(opts: {
   transport: Transport;
   iceServers: RTCIceServer[];
+  /** 'relay' makes WebRTC use TURN only (none configured: it cannot connect, as behind a firewall). */
+  iceTransportPolicy?: RTCIceTransportPolicy;
   localNow: () => number;
+  /** Auto transport: how long a direct connection may take before the relay joins. */
+  relayAfterMs?: number;
 }): Session {
   const doc = new Y.Doc();
   const awareness = new Awareness(doc);
   const origin = { user: doc.clientID };
+  let keys: RoomKeys | null = null;
+  let codec: FrameCodec | null = null;
+  let refusedLocalWrites = 0;
+  const canWrite = () => !invite || !!keys?.canWrite;
+  // A viewer's writes are refused at the document: nothing changes, nothing is sent.
+  const transact = doc.transact.bind(doc);
+  doc.transact = (<T>(fn: (tr: Y.Transaction) => T, o?: unknown): T => {
+    if (o === origin && invite && !keys?.canWrite) {
+      refusedLocalWrites++;
+      queueMicrotask(emit);
+      return undefined as T;
+    }
+    return transact(fn, o);
+  }) as Y.Doc['transact'];
   const undo = new Y.UndoManager(
     ['playback', 'occluder', 'channels', 'render', 'clip', 'comments'].map((k) => doc.getMap(k)),
     { trackedOrigins: new Set([origin]), captureTimeout: 400 },
@@ -64,11 +111,15 @@ export function createSession(opts: {
   let relay: WebsocketProvider | null = null;
   let invite: Invite | null = null;
   let online = true;
-  let directPeers = 0;
   let signalingConnected = false;
   let rejectedUpdates = 0;
-  const reject = () => {
+  const rejectReasons: string[] = [];
+  let relayMembers = 0;
+  let relayFallback = false;
+  const reject = (why: string) => {
     rejectedUpdates++;
+    rejectReasons.push(why);
+    if (rejectReasons.length > 8) rejectReasons.shift();
     emit();
   };
   const listeners = new Set<() => void>();
@@ -87,7 +138,7 @@ export function createSession(opts: {
   });
 
   function connect() {
-    if (!invite) return;
+    if (!invite || !codec || !keys) return;
     if (opts.transport !== 'relay' && !webrtc) {
       webrtc = new WebrtcProvider(invite.room, doc, {
         signaling: [invite.signal],
@@ -95,34 +146,68 @@ export function createSession(opts: {
         awareness,
         maxConns: 32,
         filterBcConns: true,
-        peerOpts: { config: { iceServers: opts.iceServers } },
+        peerOpts: {
+          config: {
+            iceServers: opts.iceServers,
+            ...(opts.iceTransportPolicy ? { iceTransportPolicy: opts.iceTransportPolicy } : {}),
+          },
+        },
       });
-      void adaptWebrtc(webrtc, reject);
-      webrtc.on('peers', (e: { webrtcPeers: string[] }) => {
-        directPeers = e.webrtcPeers.length;
-        emit();
-      });
+      void adaptWebrtc(webrtc, codec, reject);
+      webrtc.on('peers', emit);
       webrtc.on('status', (e: { connected: boolean }) => {
         signalingConnected = e.connected;
         emit();
       });
     }
-    if (opts.transport !== 'direct' && !relay) {
-      relay = new WebsocketProvider(relayUrl(invite.signal), invite.room, doc, {
-        awareness,
-        disableBc: true,
-        maxBackoffTime: 4000,
-      });
-      relay.on('status', emit);
-      adaptWebsocket(relay, awareness, reject);
-    }
+    if (opts.transport === 'relay' || relayFallback) openRelay();
+    else if (opts.transport === 'auto') watchFallback();
+  }
+  function openRelay() {
+    if (relay || !invite || !codec || !keys) return;
+    relay = openSealedRelay({
+      url: relayUrl(invite.signal),
+      keys,
+      codec,
+      doc,
+      awareness,
+      reject,
+      members: (n) => {
+        relayMembers = n;
+        emit();
+      },
+      WebSocket: globalThis.WebSocket as unknown as SocketClass,
+    });
+    relay.on('status', emit);
+    emit();
+  }
+  /** Auto: open the relay when direct connections do not come (see the header). */
+  let fallbackTimer: ReturnType<typeof setInterval> | undefined;
+  function watchFallback() {
+    clearInterval(fallbackTimer);
+    const after = opts.relayAfterMs ?? 4000;
+    const since = Date.now();
+    const firstSeen = new Map<string, number>();
+    fallbackTimer = setInterval(() => {
+      if (!webrtc || relay) return clearInterval(fallbackTimer);
+      const now = Date.now();
+      const pending = pendingPeers(webrtc);
+      for (const id of pending) if (!firstSeen.has(id)) firstSeen.set(id, now);
+      const stuck = pending.some((id) => now - firstSeen.get(id)! > after);
+      if (stuck || (!signalingConnected && now - since > after)) {
+        relayFallback = true;
+        clearInterval(fallbackTimer);
+        openRelay();
+      }
+    }, 250);
   }
   function disconnect() {
+    clearInterval(fallbackTimer);
     webrtc?.destroy();
     relay?.destroy();
     webrtc = null;
     relay = null;
-    directPeers = 0;
+    relayMembers = 0;
     signalingConnected = false;
     // The others are gone from this window's view until it is back.
     const others = [...awareness.getStates().keys()].filter((id) => id !== doc.clientID);
@@ -136,12 +221,25 @@ export function createSession(opts: {
     clock,
     undo,
     origin,
-    join(i) {
-      disconnect();
+    async join(i) {
+      if (invite && invite.room !== i.room)
+        throw new Error('session: one room per document (open another room in a new page)');
+      if (invite) return;
       invite = i;
+      emit();
+      try {
+        keys = await inviteKeys(i);
+      } catch (e) {
+        invite = null;
+        emit();
+        throw e;
+      }
+      if (closed) return;
+      codec = createFrameCodec(keys);
       if (online) connect();
       emit();
     },
+    canWrite,
     setOnline(on) {
       if (on === online) return;
       online = on;
@@ -155,9 +253,14 @@ export function createSession(opts: {
       transport: opts.transport,
       signalingConnected,
       relayConnected: !!relay?.wsconnected,
-      directPeers,
+      directPeers: webrtc ? connectedPeers(webrtc) : 0,
       participants: awareness.getStates().size,
       rejectedUpdates,
+      rejectReasons: [...rejectReasons],
+      role: invite ? roleOf(invite) : null,
+      refusedLocalWrites,
+      relayMembers,
+      relayFallback,
     }),
     on: (fn) => void listeners.add(fn),
     destroy() {

@@ -324,7 +324,25 @@ export const COMMENT_FIELDS = {
     (v): v is string => typeof v === 'string' && ID_RE.test(v),
     'null or a comment id',
   ),
+  /** The author's identity key (Ed25519, raw, base64url), or null (unsigned: shown as such). */
+  authorKey: nullable(
+    (v): v is string => typeof v === 'string' && /^[A-Za-z0-9_-]{43}$/.test(v),
+    'null or a public key',
+  ),
+  /** The author's signature over the comment (app/shared/trust/authorship.ts), or null. */
+  sig: nullable(
+    (v): v is string => typeof v === 'string' && /^[A-Za-z0-9_-]{86}$/.test(v),
+    'null or a signature',
+  ),
 } as const;
+
+/**
+ * A display name with the characters that reorder text removed (bidi embeddings, overrides and
+ * isolates, the marks), and other control characters: "Dr \u202Eelbl" must not read as another.
+ */
+export const cleanName = (s: string): string =>
+  // eslint-disable-next-line no-control-regex
+  s.replace(/[\u0000-\u001f\u007f-\u009f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]/g, '').trim();
 
 /** A table's defaults as a record. */
 export function defaultsOf<T extends Record<string, Field>>(

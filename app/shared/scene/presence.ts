@@ -4,6 +4,7 @@
  * untrusted, so every field is read through a check; what fails is ignored.
  */
 import { isCamera, MAX_NAME_CHARS, type CameraPose } from './sceneDoc.ts';
+import { cleanName } from './fields.ts';
 
 export interface Presence {
   user: { name: string; color: string };
@@ -50,8 +51,10 @@ export function readPresence(state: unknown): Presence | null {
     return null;
   const ptr = s.pointer as Record<string, unknown> | null | undefined;
   const drag = s.drag as Record<string, unknown> | null | undefined;
+  const name = cleanName(u.name);
+  if (!name) return null;
   return {
-    user: { name: u.name, color: u.color },
+    user: { name, color: u.color },
     pointer:
       ptr && vec(ptr.p, 3) && finite(ptr.phase, 256)
         ? { p: ptr.p as [number, number, number], phase: ptr.phase as number }

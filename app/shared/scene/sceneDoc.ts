@@ -23,6 +23,7 @@ import type { LutPoint } from '../render/lut.ts';
 import {
   channelFields,
   CLIP_FIELDS,
+  cleanName,
   COMMENT_FIELDS,
   defaultsOf,
   describeField,
@@ -99,7 +100,13 @@ export interface Comment {
   camera: CameraPose | null;
   /** Thread parent comment id, or null. */
   parent: string | null;
+  /** The author's identity key and signature (see trust/authorship.ts), or null: unsigned. */
+  authorKey: string | null;
+  sig: string | null;
 }
+/** A comment as a writer gives it: unsigned when the key and signature are left out. */
+export type NewComment = Omit<Comment, 'authorKey' | 'sig'> &
+  Partial<Pick<Comment, 'authorKey' | 'sig'>>;
 
 /** The scene every field's default makes (the study's heart rate and the home pose come later). */
 export function defaultScene(): SceneState {
@@ -244,25 +251,31 @@ export function readScene(doc: Y.Doc, base: SceneState = defaultScene()): ReadRe
 
 function readComments(doc: Y.Doc, q: string[]): Record<string, Comment> {
   const comments: Record<string, Comment> = {};
-  const cs = doc.getMap<unknown>('comments');
-  let n = 0;
-  // Sorted ids: map iteration order is local, the state must not depend on it.
-  [...cs.keys()].sort().forEach((id) => {
-    const v = cs.get(id);
-    if (++n > MAX_COMMENTS) return void q.push(`comments.${id.slice(0, 40)}`);
-    const c = v instanceof Y.Map ? (v.toJSON() as Record<string, unknown>) : undefined;
-    // Comments written before views were stored have no camera: read as null.
-    if (c && c.camera === undefined) c.camera = null;
-    const ok =
-      !!c &&
-      ID_RE.test(id) &&
-      Object.entries(COMMENT_FIELDS).every(([k, f]) => isValid(f as Field, c[k]));
-    if (!ok) return void q.push(`comments.${id.slice(0, 40)}`);
-    comments[id] = Object.fromEntries(
-      Object.keys(COMMENT_FIELDS).map((k) => [k, c[k]]),
-    ) as unknown as Comment;
-  });
+  // Sorted ids: map iteration order is local, the state must not depend on it. Every valid
+  // comment is read: the cap is the writer's (new comments are refused past it), so comments
+  // written first are never pushed out by others whose ids sort before them.
+  for (const id of [...doc.getMap<unknown>('comments').keys()].sort()) {
+    const c = readComment(doc, id);
+    if (c) comments[id] = c;
+    else q.push(`comments.${id.slice(0, 40)}`);
+  }
   return comments;
+}
+
+/** One comment, validated; null when it is absent or invalid (what the store materializes). */
+export function readComment(doc: Y.Doc, id: string): Comment | null {
+  const v = doc.getMap<unknown>('comments').get(id);
+  const c = v instanceof Y.Map ? (v.toJSON() as Record<string, unknown>) : undefined;
+  // Comments written before views or signatures were stored lack them: read as null.
+  if (c) for (const k of ['camera', 'authorKey', 'sig']) if (c[k] === undefined) c[k] = null;
+  const ok =
+    !!c &&
+    ID_RE.test(id) &&
+    Object.entries(COMMENT_FIELDS).every(([k, f]) => isValid(f as Field, c[k]));
+  if (!ok) return null;
+  return Object.fromEntries(
+    Object.keys(COMMENT_FIELDS).map((k) => [k, c[k]]),
+  ) as unknown as Comment;
 }
 
 // ---- writers: validated local input, one transaction each, tagged with the writer's origin ----
@@ -361,15 +374,35 @@ export function setCrop(doc: Y.Doc, crop: SceneState['crop'], origin: unknown): 
 }
 
 /** Add a comment under a fresh random id (ids from different peers never collide). */
-export function addComment(doc: Y.Doc, c: Comment, origin: unknown, id = randomId()): string {
+export function addComment(
+  doc: Y.Doc,
+  given: NewComment,
+  origin: unknown,
+  id = randomId(),
+): string {
+  const author = typeof given.author === 'string' ? cleanName(given.author) : given.author;
+  const c: Comment = { authorKey: null, sig: null, ...given, author };
   checkPatch(COMMENT_FIELDS, c, 'comment.');
   for (const k of Object.keys(COMMENT_FIELDS)) assert(k in c, `comment.${k} is missing`);
+  assert(
+    doc.getMap('comments').size < MAX_COMMENTS,
+    `this session holds ${MAX_COMMENTS} comments, the most it keeps: nothing was added (export and start a new session)`,
+  );
   doc.transact(() => {
     const m = new Y.Map<unknown>();
     for (const [k, v] of Object.entries(c)) m.set(k, v);
     doc.getMap('comments').set(id, m);
   }, origin);
   return id;
+}
+
+/** Put a comment back exactly as it was signed (its author's version, after a forged change). */
+export function restoreComment(doc: Y.Doc, id: string, c: Comment, origin: unknown): void {
+  doc.transact(() => {
+    const m = new Y.Map<unknown>();
+    for (const [k, v] of Object.entries(c)) m.set(k, v);
+    doc.getMap('comments').set(id, m);
+  }, origin);
 }
 
 export function deleteComment(doc: Y.Doc, id: string, origin: unknown): void {

@@ -1,0 +1,121 @@
+/**
+ * A sealing WebSocket for y-websocket's `WebSocketPolyfill` option: y-websocket speaks its
+ * protocol as usual, and every frame it sends leaves sealed (frames.ts); every frame that
+ * arrives is opened and checked before y-websocket sees it. So the relay forwards only
+ * ciphertext and y-websocket never reads a frame that failed a check.
+ *
+ * The relay is blind, so it cannot answer a sync request itself: a joiner's request (marked
+ * HELLO, the first on its connection) reaches every member, the editors answer it with what the
+ * joiner lacks, and each member also asks the joiner back (`onHello`), so what the joiner wrote
+ * offline reaches them too. Frames are sealed and opened strictly in order on each socket.
+ */
+import { CONTROL_MEMBERS, CONTROL_VERSION_BYTE } from './relayControl.ts';
+import { FRAME_KINDS } from './keys.ts';
+import { kindOf, type FrameCodec } from './frames.ts';
+
+/** The part of a WebSocket (the browser's, or the `ws` package's) this class uses. */
+export interface SocketLike {
+  binaryType: string;
+  readonly readyState: number;
+  readonly bufferedAmount: number;
+  send(data: Uint8Array): void;
+  close(code?: number, reason?: string): void;
+  onopen: ((ev: unknown) => void) | null;
+  onclose: ((ev: unknown) => void) | null;
+  onerror: ((ev: unknown) => void) | null;
+  onmessage: ((ev: { data: unknown }) => void) | null;
+}
+export type SocketClass = new (url: string, protocols?: string | string[]) => SocketLike;
+
+export interface SealedSocketHooks {
+  /** A frame refused (does not open, unsigned update, …): counted by the caller, never used. */
+  refused(why: string): void;
+  /** Another member has just joined: ask it for what it has (a sync request on `socket`). */
+  hello(socket: SocketLike): void;
+  /** Any frame arrived (the relay's keepalive too): y-websocket's watchdog is fed from this. */
+  alive(): void;
+  /** The relay's member count for this room. */
+  members(n: number): void;
+}
+
+const toBytes = (data: unknown): Uint8Array | null =>
+  data instanceof ArrayBuffer
+    ? new Uint8Array(data)
+    : ArrayBuffer.isView(data)
+      ? new Uint8Array(data.buffer, data.byteOffset, data.byteLength)
+      : null;
+
+export function sealedSocketClass(
+  Base: SocketClass,
+  codec: FrameCodec,
+  hooks: SealedSocketHooks,
+): SocketClass {
+  return class SealedSocket implements SocketLike {
+    static readonly CONNECTING = 0;
+    static readonly OPEN = 1;
+    static readonly CLOSING = 2;
+    static readonly CLOSED = 3;
+    readonly CONNECTING = 0;
+    readonly OPEN = 1;
+    readonly CLOSING = 2;
+    readonly CLOSED = 3;
+    binaryType = 'arraybuffer';
+    onopen: SocketLike['onopen'] = null;
+    onclose: SocketLike['onclose'] = null;
+    onerror: SocketLike['onerror'] = null;
+    onmessage: SocketLike['onmessage'] = null;
+    private readonly ws: SocketLike;
+    private out: Promise<void> = Promise.resolve();
+    private inq: Promise<void> = Promise.resolve();
+    private helloSent = false;
+
+    constructor(url: string, protocols?: string | string[]) {
+      this.ws = new Base(url, protocols);
+      this.ws.binaryType = 'arraybuffer';
+      this.ws.onopen = (ev) => this.onopen?.(ev);
+      this.ws.onclose = (ev) => this.onclose?.(ev);
+      this.ws.onerror = (ev) => this.onerror?.(ev);
+      this.ws.onmessage = (ev) => this.receive(ev.data);
+    }
+    get readyState() {
+      return this.ws.readyState;
+    }
+    get bufferedAmount() {
+      return this.ws.bufferedAmount;
+    }
+    send(data: Uint8Array | ArrayBuffer): void {
+      const message = new Uint8Array(data instanceof ArrayBuffer ? data.slice(0) : data.slice());
+      const hello = !this.helloSent && kindOf(message) === FRAME_KINDS.syncRequest;
+      if (hello) this.helloSent = true;
+      this.out = this.out
+        .then(() => codec.seal(message, { hello }))
+        .then((frame) => {
+          if (frame && this.ws.readyState === 1) this.ws.send(frame);
+        })
+        .catch((e: Error) => hooks.refused(`could not seal a frame (${e.message})`));
+    }
+    close(code?: number, reason?: string): void {
+      this.ws.close(code, reason);
+    }
+    private receive(data: unknown): void {
+      const bytes = toBytes(data);
+      hooks.alive();
+      if (!bytes || bytes.length === 0) return hooks.refused('not a binary frame');
+      if (bytes[0] === CONTROL_VERSION_BYTE) {
+        if (bytes[1] === CONTROL_MEMBERS && bytes.length >= 4)
+          hooks.members(bytes[2]! | (bytes[3]! << 8));
+        return;
+      }
+      const copy = bytes.slice();
+      this.inq = this.inq
+        .then(() => codec.open(copy))
+        .then((opened) => {
+          if (!opened.ok) return hooks.refused(opened.error);
+          const m = opened.message;
+          this.onmessage?.({ data: m.buffer.slice(m.byteOffset, m.byteOffset + m.byteLength) });
+          if (opened.hello && opened.kind === FRAME_KINDS.syncRequest) hooks.hello(this);
+        })
+        .catch((e: Error) => hooks.refused(`frame handling failed (${e.message})`));
+    }
+  };
+}

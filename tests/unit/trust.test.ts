@@ -1,0 +1,216 @@
+/**
+ * The trust layer (app/shared/trust) through Node's WebCrypto: invites with editor and viewer
+ * keys, sealed frames that open only with the room's keys, in their room and kind, updates that
+ * must carry the write key's signature, a viewer that cannot send updates, presence from a viewer
+ * without its device drag.
+ */
+import { describe, expect, it } from 'vitest';
+import * as Y from 'yjs';
+import * as encoding from 'lib0/encoding';
+import { Awareness, encodeAwarenessUpdate } from 'y-protocols/awareness';
+import {
+  checkSignalUrl,
+  inviteFragment,
+  inviteKeys,
+  newInvite,
+  parseInvite,
+  roleOf,
+  viewerInvite,
+} from '../../app/shared/scene/invite.ts';
+import { createFrameCodec, FRAME_OVERHEAD, kindOf } from '../../app/shared/trust/frames.ts';
+import { FRAME_KINDS } from '../../app/shared/trust/keys.ts';
+import { utf8 } from '../../app/shared/trust/bytes.ts';
+import {
+  commentIdFor,
+  newIdentity,
+  signComment,
+  verifyComment,
+} from '../../app/shared/trust/authorship.ts';
+import { cleanName } from '../../app/shared/scene/fields.ts';
+import { readPresence } from '../../app/shared/scene/presence.ts';
+
+const syncMsg = (step: number, payload: Uint8Array) => {
+  const e = encoding.createEncoder();
+  encoding.writeVarUint(e, 0);
+  encoding.writeVarUint(e, step);
+  encoding.writeVarUint8Array(e, payload);
+  return encoding.toUint8Array(e);
+};
+const update = () => {
+  const d = new Y.Doc();
+  d.getMap('occluder').set('waistMm', 38);
+  return syncMsg(2, Y.encodeStateAsUpdate(d));
+};
+const awarenessMsg = (state: Record<string, unknown>) => {
+  const a = new Awareness(new Y.Doc());
+  a.setLocalState(state);
+  const e = encoding.createEncoder();
+  encoding.writeVarUint(e, 1);
+  encoding.writeVarUint8Array(e, encodeAwarenessUpdate(a, [a.clientID]));
+  return encoding.toUint8Array(e);
+};
+const contains = (hay: Uint8Array, needle: Uint8Array) =>
+  Buffer.from(hay).indexOf(Buffer.from(needle)) >= 0;
+
+describe('invites', () => {
+  it('an editor link carries the write key, its viewer link only the public half', async () => {
+    const editor = await newInvite('ws://127.0.0.1:4444');
+    const viewer = viewerInvite(editor);
+    expect(roleOf(editor)).toBe('editor');
+    expect(roleOf(viewer)).toBe('viewer');
+    expect(parseInvite(inviteFragment(editor))).toEqual(editor);
+    expect(parseInvite(inviteFragment(viewer))).toEqual(viewer);
+    expect(inviteFragment(viewer)).not.toContain('write=');
+    expect(inviteFragment(viewer)).not.toContain(editor.write!);
+    const ek = await inviteKeys(editor);
+    const vk = await inviteKeys(viewer);
+    expect(ek.canWrite).toBe(true);
+    expect(vk.canWrite).toBe(false);
+    // The relay room is derived from the read key: neither the room id nor guessable from it.
+    expect(ek.relayRoom).toBe(vk.relayRoom);
+    expect(ek.relayRoom).not.toBe(editor.room);
+    const other = await inviteKeys({
+      ...editor,
+      secret: (await newInvite('ws://127.0.0.1:1')).secret,
+    });
+    expect(other.relayRoom).not.toBe(ek.relayRoom);
+  });
+
+  it('refuses links from older versions, stitched links and plain ws:// off loopback', async () => {
+    const a = await newInvite('ws://127.0.0.1:4444');
+    const b = await newInvite('ws://127.0.0.1:4444');
+    expect(() => parseInvite(`room=${a.room}&key=${a.secret}&signal=ws://127.0.0.1:4444`)).toThrow(
+      /write key is missing/,
+    );
+    await expect(inviteKeys({ ...a, write: b.write })).rejects.toThrow(/does not belong/);
+    expect(() => checkSignalUrl('ws://signal.example.org')).toThrow(/must be wss/);
+    expect(checkSignalUrl('wss://signal.example.org/')).toBe('wss://signal.example.org');
+    expect(checkSignalUrl('ws://localhost:4444')).toBe('ws://localhost:4444');
+  });
+});
+
+describe('sealed frames', () => {
+  it('seal every kind; open only with the room’s keys; no plaintext on the wire', async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444');
+    const editor = createFrameCodec(await inviteKeys(inv));
+    const viewer = createFrameCodec(await inviteKeys(viewerInvite(inv)));
+    const stranger = createFrameCodec(await inviteKeys(await newInvite('ws://127.0.0.1:4444')));
+    const secretText = utf8('Dr Secret: rim deficient');
+    const awareness = awarenessMsg({
+      user: { name: 'Dr Secret: rim deficient', color: '#ffffff' },
+    });
+    const messages = [
+      syncMsg(0, Y.encodeStateVector(new Y.Doc())),
+      update(),
+      awareness,
+      Uint8Array.of(3),
+    ];
+    for (const m of messages) {
+      const f = (await editor.seal(m))!;
+      expect(f.length).toBeGreaterThanOrEqual(m.length + FRAME_OVERHEAD);
+      expect(contains(f, secretText)).toBe(false);
+      const opened = await viewer.open(f);
+      expect(opened.ok).toBe(true);
+      if (opened.ok) expect(kindOf(opened.message)).toBe(kindOf(m));
+      const refused = await stranger.open(f);
+      expect(refused).toEqual({ ok: false, error: expect.stringMatching(/does not open/) });
+    }
+    // Two seals of one message differ (fresh nonces).
+    const m = update();
+    expect(Buffer.from((await editor.seal(m))!).equals(Buffer.from((await editor.seal(m))!))).toBe(
+      false,
+    );
+  });
+
+  it('a frame moved to another kind, flipped or truncated does not open', async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444');
+    const c = createFrameCodec(await inviteKeys(inv));
+    const f = (await c.seal(update()))!;
+    const relabeled = f.slice();
+    relabeled[1] = FRAME_KINDS.awareness;
+    expect((await c.open(relabeled)).ok).toBe(false);
+    const flipped = f.slice();
+    flipped[flipped.length - 1]! ^= 1;
+    expect((await c.open(flipped)).ok).toBe(false);
+    expect((await c.open(f.slice(0, 20))).ok).toBe(false);
+    expect((await c.open(Uint8Array.of(9, 9, 9))).ok).toBe(false);
+  });
+
+  it('a viewer cannot send updates; an update without the write key’s signature is refused', async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444');
+    const viewer = createFrameCodec(await inviteKeys(viewerInvite(inv)));
+    const editor = createFrameCodec(await inviteKeys(inv));
+    expect(await viewer.seal(update())).toBeNull();
+    expect(await viewer.seal(syncMsg(0, Y.encodeStateVector(new Y.Doc())))).not.toBeNull();
+    // A forger who holds the read key but not the write key: a sealed, unsigned update, and
+    // one signed by a key of its own.
+    const forged = await inviteKeys({ ...viewerInvite(inv), write: null });
+    const forger = createFrameCodec({
+      ...forged,
+      canWrite: true,
+      sign: (await inviteKeys(await newInvite('ws://127.0.0.1:1'))).sign,
+    });
+    const unsigned = createFrameCodec({ ...forged, canWrite: true, sign: null });
+    expect(await unsigned.seal(update())).toBeNull();
+    const wrong = (await forger.seal(update()))!;
+    expect(await editor.open(wrong)).toEqual({
+      ok: false,
+      error: 'document update with a wrong signature',
+    });
+    const good = (await editor.seal(update()))!;
+    const opened = await viewer.open(good);
+    expect(opened.ok && opened.signed).toBe(true);
+  });
+
+  it('a viewer’s presence arrives without its device drag; an editor’s keeps it', async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444');
+    const viewer = createFrameCodec(await inviteKeys(viewerInvite(inv)));
+    const editor = createFrameCodec(await inviteKeys(inv));
+    const state = {
+      user: { name: 'V', color: '#123456' },
+      drag: { position: [1, 2, 3], rotation: [0, 0, 0, 1] },
+    };
+    const fromViewer = await editor.open((await viewer.seal(awarenessMsg(state)))!);
+    const fromEditor = await viewer.open((await editor.seal(awarenessMsg(state)))!);
+    expect(fromViewer.ok && fromEditor.ok).toBe(true);
+    const text = (o: typeof fromViewer) => (o.ok ? Buffer.from(o.message).toString('latin1') : '');
+    expect(text(fromViewer)).toContain('"name":"V"');
+    expect(text(fromViewer)).toContain('"drag":null');
+    expect(text(fromEditor)).toContain('"position":[1,2,3]');
+  });
+});
+
+describe('signed authorship', () => {
+  const base = {
+    author: 'Dr Able',
+    text: 'Aortic rim 4 mm',
+    time: 1,
+    phase: 3,
+    anchor: [1, 2, 3] as [number, number, number],
+    camera: null,
+    parent: null,
+  };
+  it('a comment verifies under its author’s key; edits, key swaps and strays do not', async () => {
+    const me = await newIdentity();
+    const other = await newIdentity();
+    const id = await commentIdFor(me.publicKey);
+    const c = await signComment(me, id, base);
+    expect(await verifyComment(id, c)).toBe('verified');
+    expect(await verifyComment(id, { ...c, text: 'Aortic rim 9 mm' })).toBe('forged');
+    expect(await verifyComment(id, { ...c, phase: 4 })).toBe('forged');
+    // Re-signed by someone else under the same id: the id's key tag no longer matches.
+    const stolen = await signComment(other, id, { ...base, text: 'Aortic rim 9 mm' });
+    expect(await verifyComment(id, stolen)).toBe('forged');
+    // Moved to another id.
+    expect(await verifyComment(await commentIdFor(me.publicKey), c)).toBe('forged');
+    expect(await verifyComment(id, { ...c, sig: null })).toBe('forged');
+    expect(await verifyComment(id, { ...base, authorKey: null, sig: null })).toBe('unsigned');
+  });
+
+  it('names lose the characters that reorder or hide text', () => {
+    expect(cleanName('Dr \u202Eelba\u202C')).toBe('Dr elba');
+    expect(cleanName('\u2066Dr Able\u2069\u200f')).toBe('Dr Able');
+    expect(cleanName('Dr\u0000 Baker\u0007')).toBe('Dr Baker');
+    expect(readPresence({ user: { name: '\u202E\u202D', color: '#123456' } })).toBeNull();
+  });
+});
