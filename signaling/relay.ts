@@ -21,7 +21,7 @@ import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
 import { MAX_UPDATE_BYTES, ROOM_ID_CHARS } from '../app/shared/limits.ts';
 import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
-import { FRAME_OVERHEAD, FRAME_VERSION, SIGNATURE_BYTES } from '../app/shared/trust/frames.ts';
+import { FRAME_OVERHEAD, FRAME_VERSION } from '../app/shared/trust/frames.ts';
 import { membersFrame } from '../app/shared/trust/relayControl.ts';
 
 export interface RelayOptions {
@@ -45,7 +45,7 @@ export interface RelayOptions {
 }
 
 export const DEFAULT_RELAY: RelayOptions = {
-  maxFrameBytes: MAX_UPDATE_BYTES + FRAME_OVERHEAD + SIGNATURE_BYTES,
+  maxFrameBytes: MAX_UPDATE_BYTES + FRAME_OVERHEAD,
   messagesPerSecond: 400,
   burst: 800,
   bytesPerSecond: 2 * 1024 * 1024,

@@ -263,7 +263,7 @@ export const SESSION_FIELDS = {
 
 // ---- comments: a map of records, one table for each record's fields ----
 export const MAX_COMMENT_CHARS = 4000;
-export const MAX_COMMENTS = 5000;
+export const MAX_COMMENTS = 10_000;
 export const MAX_NAME_CHARS = 80;
 export const ID_RE = /^[A-Za-z0-9_-]{1,64}$/;
 

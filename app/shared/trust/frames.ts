@@ -4,15 +4,21 @@
  * data channel, on top of DTLS; the relay, which is what keeps the server blind).
  *
  *   frame     = version (1) · kind (1) · nonce (12, fresh random) · AES-GCM-256 ciphertext
+ *               · trailer (64)
  *   AD        = "atrium/v1 frame|<room>|<kind>"  (a frame cannot be moved to another room/kind)
- *   plaintext = flags (1) · [Ed25519 signature (64) when SIGNED] · the y-protocols message
- *   signed    = "atrium/v1 sign|<room>|<kind>|" · message
+ *   plaintext = flags (1) · the y-protocols message
+ *   trailer   = Ed25519 signature by the write key over "atrium/v1 sign|<room>|<kind>|" · nonce ·
+ *               ciphertext when the flags say SIGNED, else 64 random bytes (every frame looks
+ *               alike, so the relay cannot tell an editor's from a viewer's)
+ *
+ * Encrypt-then-sign: the signature covers the ciphertext, so it confirms no guess about the
+ * plaintext to whoever sees the frame, and a receiver verifies and decrypts at once.
  *
  * Policy, in `open`: a frame that does not decrypt is refused; a document update (sync step 2 or
  * update) must carry a valid signature by the session's write key, else it is refused, counted
  * and never applied; an awareness frame that is not signed by the write key (a viewer's) loses
  * its device drag before anyone sees it (a viewer cannot move the device on others' screens,
- * even as a preview). A viewer's `seal` refuses to send document updates at all.
+ * even as a preview); an editor signs the presence frames that carry a drag. A viewer's `seal` refuses to send document updates at all.
  *
  * Replaying a frame inside its room is harmless: Yjs updates are idempotent and awareness
  * ignores older clocks.
@@ -30,9 +36,9 @@ import {
 } from './keys.ts';
 
 export const FRAME_VERSION = 1;
-/** Bytes a frame adds to its message: header, nonce, GCM tag, flags (and 64 when signed). */
-export const FRAME_OVERHEAD = 2 + 12 + 16 + 1;
 export const SIGNATURE_BYTES = 64;
+/** Bytes a frame adds to its message: header, nonce, GCM tag, flags, trailer. */
+export const FRAME_OVERHEAD = 2 + 12 + 16 + 1 + SIGNATURE_BYTES;
 const SIGNED = 1;
 const HELLO = 2;
 
@@ -76,8 +82,8 @@ export interface FrameCodec {
 
 export function createFrameCodec(keys: RoomKeys): FrameCodec {
   const ad = (kind: FrameKind) => utf8(`atrium/v1 frame|${keys.room}|${kind}`);
-  const toSign = (kind: FrameKind, message: Uint8Array) =>
-    concat(utf8(`atrium/v1 sign|${keys.room}|${kind}|`), message);
+  const toSign = (kind: FrameKind, sealed: Uint8Array) =>
+    concat(utf8(`atrium/v1 sign|${keys.room}|${kind}|`), sealed);
   const subtle = globalThis.crypto.subtle;
 
   return {
@@ -86,20 +92,27 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
       const kind = kindOf(message);
       if (kind === null) throw new Error('seal: not a message this app sends');
       if (kind === FRAME_KINDS.syncUpdate && !keys.sign) return null;
-      // Editors sign updates and their presence; the signature is inside the ciphertext.
-      const sign = keys.sign && (kind === FRAME_KINDS.syncUpdate || kind === FRAME_KINDS.awareness);
+      // Editors sign updates, and their presence when it carries a device drag (the only part
+      // of presence a viewer may not send): the rest of presence goes unsigned, which keeps
+      // clock pings and pointers from queueing behind signatures.
+      const sign =
+        keys.sign &&
+        (kind === FRAME_KINDS.syncUpdate ||
+          (kind === FRAME_KINDS.awareness && carriesDrag(message)));
       const flags = (sign ? SIGNED : 0) | (opts.hello ? HELLO : 0);
-      const sig = sign ? await signBytes(keys.sign!, toSign(kind, message)) : new Uint8Array(0);
-      const plain = concat(Uint8Array.of(flags), sig, message);
       const nonce = randomBytes(12);
       const ct = new Uint8Array(
         await subtle.encrypt(
           { name: 'AES-GCM', iv: nonce, additionalData: ad(kind) },
           keys.seal.get(kind)!,
-          plain,
+          concat(Uint8Array.of(flags), message),
         ),
       );
-      return concat(Uint8Array.of(FRAME_VERSION, kind), nonce, ct);
+      const sealed = concat(nonce, ct);
+      const trailer = sign
+        ? await signBytes(keys.sign!, toSign(kind, sealed))
+        : randomBytes(SIGNATURE_BYTES);
+      return concat(Uint8Array.of(FRAME_VERSION, kind), sealed, trailer);
     },
     async open(frame) {
       if (!(frame instanceof Uint8Array) || frame.length < FRAME_OVERHEAD)
@@ -107,26 +120,30 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
       if (frame[0] !== FRAME_VERSION) return { ok: false, error: 'unknown frame version' };
       const kind = frame[1]!;
       if (!isFrameKind(kind)) return { ok: false, error: 'unknown frame kind' };
+      const sealed = frame.slice(2, frame.length - SIGNATURE_BYTES);
+      const trailer = frame.slice(frame.length - SIGNATURE_BYTES);
+      // An update is verified while it is decrypted; presence only when it says it is signed.
+      const check = () => verifyBytes(keys.verify, trailer, toSign(kind, sealed));
+      const verified = kind === FRAME_KINDS.syncUpdate ? check() : Promise.resolve(false);
       let plain: Uint8Array;
       try {
         plain = new Uint8Array(
           await subtle.decrypt(
-            { name: 'AES-GCM', iv: frame.slice(2, 14), additionalData: ad(kind) },
+            { name: 'AES-GCM', iv: sealed.slice(0, 12), additionalData: ad(kind) },
             keys.seal.get(kind)!,
-            frame.slice(14),
+            sealed.slice(12),
           ),
         );
       } catch {
+        await verified;
         return { ok: false, error: 'frame does not open with this room’s key' };
       }
       const flags = plain[0]!;
       const signed = (flags & SIGNED) !== 0;
-      const at = signed ? 1 + SIGNATURE_BYTES : 1;
-      if (plain.length < at + 1) return { ok: false, error: 'truncated frame' };
-      let message = plain.subarray(at);
+      if (plain.length < 2) return { ok: false, error: 'truncated frame' };
+      let message = plain.subarray(1);
       if (kindOf(message) !== kind) return { ok: false, error: 'frame kind and message differ' };
-      const valid =
-        signed && (await verifyBytes(keys.verify, plain.slice(1, at), toSign(kind, message)));
+      const valid = signed && (kind === FRAME_KINDS.awareness ? await check() : await verified);
       if (kind === FRAME_KINDS.syncUpdate && !valid)
         return {
           ok: false,
@@ -145,6 +162,16 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
       return { ok: true, kind, message, signed: valid, hello: (flags & HELLO) !== 0 };
     },
   };
+}
+
+const DRAG = utf8('"drag":{');
+/** The awareness message carries a device drag (its JSON has a non-null `drag`). */
+function carriesDrag(message: Uint8Array): boolean {
+  outer: for (let i = 0; i + DRAG.length <= message.length; i++) {
+    for (let j = 0; j < DRAG.length; j++) if (message[i + j] !== DRAG[j]) continue outer;
+    return true;
+  }
+  return false;
 }
 
 /**
