@@ -2,7 +2,7 @@
 import * as THREE from 'three';
 import type { V3 } from '../shared/occluder/sdf.ts';
 import type { CameraPose } from '../shared/scene/sceneDoc.ts';
-import type { Viewer } from './viewer.ts';
+import { orbitAbout, type Viewer } from './viewer.ts';
 
 /** The camera as presence and comments hold it. */
 export const cameraOf = (viewer: Viewer): CameraPose => ({
@@ -15,6 +15,7 @@ export const cameraOf = (viewer: Viewer): CameraPose => ({
 export function setCameraOf(viewer: Viewer, c: CameraPose) {
   viewer.camera.position.fromArray(c.position);
   viewer.camera.up.fromArray(c.up);
+  orbitAbout(viewer.controls, viewer.camera.up);
   viewer.camera.fov = c.fov;
   viewer.camera.updateProjectionMatrix();
   viewer.controls.target.fromArray(c.target);

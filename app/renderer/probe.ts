@@ -22,6 +22,7 @@ import type { AppContext } from './appContext.ts';
 import type { CollabBinding } from './collab/bindCollab.ts';
 import type { AtriumProbe, ProbeConfigure } from './probeTypes.ts';
 import { shownBy, snapshot } from './referenceView.ts';
+import { orbitAbout } from './viewer.ts';
 import type { Residency } from './residency.ts';
 import type { TracingOverrides } from './scene/sceneProjection.ts';
 import type { DevicePanel } from './ui/devicePanel.ts';
@@ -190,7 +191,7 @@ function viewHooks(app: RunningApp): Partial<AtriumProbe> {
     getCamera: () => app.collab.cameraPose(),
     setCamera: ({ position, target, up, fov, near, far }) => {
       viewer.camera.position.fromArray(position);
-      if (up) viewer.camera.up.fromArray(up);
+      if (up) orbitAbout(viewer.controls, viewer.camera.up.fromArray(up));
       if (fov) viewer.camera.fov = fov;
       if (near) viewer.camera.near = near;
       if (far) viewer.camera.far = far;

@@ -155,6 +155,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     const { center, radius } = bounds;
     const dist = (radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2))) * 0.85;
     camera.up.set(0, 0, 1); // superior up
+    orbitAbout(controls, camera.up);
     camera.position.set(center[0], center[1] - dist, center[2]); // anterior view (LPS: −y is anterior)
     // No depth test is used, so a small near plane costs nothing and never cuts into the volume
     // when the user orbits close or flies inside.
@@ -322,4 +323,18 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
       renderer.domElement.remove();
     },
   };
+}
+
+/**
+ * Tell the orbit control which way is up. three.js's OrbitControls (0.187) takes the camera's up
+ * vector once, when it is made, into a private quaternion; the app sets the camera head-up
+ * (superior, +z) afterwards and a shared or restored view may bring another up, so without this
+ * a sideways drag rotates about the wrong axis (from the front view: hardly at all).
+ */
+export function orbitAbout(controls: OrbitControls, up: THREE.Vector3): void {
+  const c = controls as unknown as { _quat?: THREE.Quaternion; _quatInverse?: THREE.Quaternion };
+  if (!(c._quat instanceof THREE.Quaternion) || !(c._quatInverse instanceof THREE.Quaternion))
+    throw new Error('OrbitControls: _quat/_quatInverse are not what three 0.187 had');
+  c._quat.setFromUnitVectors(up.clone().normalize(), new THREE.Vector3(0, 1, 0));
+  c._quatInverse.copy(c._quat).invert();
 }

@@ -72,6 +72,40 @@ describe('playback and controls', () => {
       .toBe('false');
   });
 
+  it('orbit: a sideways drag turns the view about the head-foot axis, an upward drag tilts it', async () => {
+    const cam = () => page.evaluate(() => (window as unknown as ProbeWindow).__atrium.getCamera());
+    const angles = (c: Awaited<ReturnType<typeof cam>>) => {
+      const d = c.position.map((x, i) => x - c.target[i]!);
+      return {
+        azimuth: (Math.atan2(d[1]!, d[0]!) * 180) / Math.PI,
+        elevation: (Math.atan2(d[2]!, Math.hypot(d[0]!, d[1]!)) * 180) / Math.PI,
+      };
+    };
+    const drag = async (dx: number, dy: number) => {
+      const box = (await page.locator('#viewport canvas').boundingBox())!;
+      const [x, y] = [box.x + box.width / 2, box.y + box.height / 2];
+      await page.mouse.move(x, y);
+      await page.mouse.down();
+      await page.mouse.move(x + dx, y + dy, { steps: 10 });
+      await page.mouse.up();
+    };
+    const start = await cam();
+    expect(start.up).toEqual([0, 0, 1]); // head-up: superior is up on screen
+    await drag(200, 0);
+    const turned = await cam();
+    const a0 = angles(start),
+      a1 = angles(turned);
+    const dAz = Math.abs(((a1.azimuth - a0.azimuth + 540) % 360) - 180);
+    expect(dAz).toBeGreaterThan(30); // it was 0.0006 mm of movement before the fix
+    expect(Math.abs(a1.elevation - a0.elevation)).toBeLessThan(1);
+    await drag(0, 120);
+    const tilted = angles(await cam());
+    expect(Math.abs(tilted.elevation - a1.elevation)).toBeGreaterThan(10);
+    expect(Math.abs(((tilted.azimuth - a1.azimuth + 540) % 360) - 180)).toBeLessThan(1);
+    expect((await cam()).up).toEqual([0, 0, 1]);
+    await page.evaluate((c) => (window as unknown as ProbeWindow).__atrium.setCamera(c), start);
+  });
+
   it('arrow keys step through the phases, wrapping', async () => {
     await page.getByLabel('Phase', { exact: true }).fill('0');
     await page.locator('canvas').first().focus();
@@ -104,6 +138,31 @@ describe('playback and controls', () => {
     expect(b).not.toBe(a);
     await page.getByLabel('Show Right atrium + ventricle').check();
     expect(log.errors).toEqual([]);
+  });
+
+  it('Ctrl+Z undoes a table choice and a hidden channel, with focus still in their controls', async () => {
+    const before = (await snapshot()).pixelsBase64;
+    const table = page.getByLabel('Left atrium + aorta lookup table');
+    const was = await table.inputValue();
+    const other = await table.evaluate(
+      (s: HTMLSelectElement, v) => [...s.options].map((o) => o.value).find((x) => x !== v)!,
+      was,
+    );
+    await table.selectOption(other);
+    expect((await snapshot()).pixelsBase64).not.toBe(before);
+    await table.press('Control+z'); // focus is still on the select
+    await expect.poll(() => table.inputValue()).toBe(was);
+    expect((await snapshot()).pixelsBase64).toBe(before);
+    const mr = page.getByLabel('Show MR');
+    await mr.uncheck();
+    expect((await snapshot()).pixelsBase64).not.toBe(before);
+    await mr.press('Control+z');
+    await expect.poll(() => mr.isChecked()).toBe(true);
+    expect((await snapshot()).pixelsBase64).toBe(before);
+    // Redo brings it back; a text field keeps its own undo.
+    await mr.press('Control+Shift+z');
+    await expect.poll(() => mr.isChecked()).toBe(false);
+    await mr.check();
   });
 
   it("every control bound to a scene field has the field table's min, max and step", async () => {

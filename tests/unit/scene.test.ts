@@ -164,6 +164,47 @@ describe('scene document', () => {
     expect(Y.encodeStateAsUpdate(doc).length).toBeGreaterThanOrEqual(before.length);
   });
 
+  it('two offline edits of different device fields both survive, though panels pass whole records', () => {
+    const a = new Y.Doc(),
+      b = new Y.Doc();
+    setOccluder(a, { visible: true, position: [1, 2, 3], opacity: 1, waistMm: 20 }, 'a');
+    Y.applyUpdate(b, Y.encodeStateAsUpdate(a));
+    // Apart: each panel writes the whole device record with one field changed.
+    const now = readScene(a).state.occluder;
+    setOccluder(a, { ...now, position: [9, 9, 9] }, 'a');
+    setOccluder(b, { ...readScene(b).state.occluder, opacity: 0.4 }, 'b');
+    Y.applyUpdate(a, Y.encodeStateAsUpdate(b));
+    Y.applyUpdate(b, Y.encodeStateAsUpdate(a));
+    for (const d of [a, b]) {
+      const o = readScene(d).state.occluder;
+      expect(o.position).toEqual([9, 9, 9]);
+      expect(o.opacity).toBe(0.4);
+    }
+    // A write that changes nothing makes no update (and so no undo step).
+    setPlayback(a, readScene(a).state.playback, 'a'); // its defaults, stored once
+    let updates = 0;
+    a.on('update', () => updates++);
+    setOccluder(a, readScene(a).state.occluder, 'a');
+    setPlayback(a, readScene(a).state.playback, 'a');
+    expect(updates).toBe(0);
+  });
+
+  it('a field an undo removes reads as its default again; an invalid one keeps what was shown', () => {
+    const doc = new Y.Doc();
+    const me = { user: 1 };
+    const undo = new Y.UndoManager(doc.getMap('channels'), { trackedOrigins: new Set([me]) });
+    const base = readScene(doc).state;
+    setChannel(doc, 'laa', { lut: 'outline' }, me);
+    const shown = readScene(doc, base, base).state;
+    expect(shown.channels.laa.lut).toBe('outline');
+    undo.undo();
+    expect(readScene(doc, base, shown).state.channels.laa.lut).toBe(base.channels.laa.lut);
+    doc.getMap('channels').set('laa.lut', 'no such table');
+    const r = readScene(doc, base, shown);
+    expect(r.state.channels.laa.lut).toBe('outline');
+    expect(r.quarantined).toEqual(['channels.laa.lut']);
+  });
+
   it('undo is per user: my edit is undone, a peer edit stays', () => {
     const a = new Y.Doc(),
       b = new Y.Doc();

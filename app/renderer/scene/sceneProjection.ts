@@ -263,7 +263,8 @@ export function createSceneProjection(opts: {
   let quarantined = 0;
 
   function project() {
-    const r = readScene(doc, scene);
+    // Absent fields are the study's defaults (an undo can remove one); invalid ones keep what was shown.
+    const r = readScene(doc, opts.base, scene);
     scene = r.state;
     // Comments never change the image and are not previewed: shared, not copied.
     const { comments, ...rest } = scene;

@@ -73,6 +73,20 @@ export function bindViewportInput(
 
   const onKey = (e: KeyboardEvent) => {
     const t = e.target as HTMLElement;
+    const mod = e.ctrlKey || e.metaKey;
+    // Undo and redo are the document's wherever focus is — after choosing a table in a select
+    // or ticking a box, focus is still there — except in a text field, whose own undo edits it.
+    if (mod && (e.key === 'z' || e.key === 'Z' || e.key === 'y')) {
+      const text = t.closest(
+        'textarea, [contenteditable], input:not([type=checkbox]):not([type=radio]):not([type=range]):not([type=button])',
+      );
+      if (text) return;
+      e.preventDefault();
+      ctx.commits.flush(); // a throttled edit still pending is part of what is undone
+      if (e.key === 'y' || e.shiftKey) session.undo.redo();
+      else session.undo.undo();
+      return;
+    }
     if (t.closest('input, select, textarea, button')) return;
     const m = viewer.camera.matrixWorld;
     const column = (i: number) => new THREE.Vector3().setFromMatrixColumn(m, i);
@@ -81,12 +95,7 @@ export function bindViewportInput(
       e.preventDefault();
       return;
     }
-    const mod = e.ctrlKey || e.metaKey;
-    if (mod && (e.key === 'z' || e.key === 'Z' || e.key === 'y')) {
-      e.preventDefault();
-      if (e.key === 'y' || e.shiftKey) session.undo.redo();
-      else session.undo.undo();
-    } else if (e.key === ' ') {
+    if (e.key === ' ') {
       e.preventDefault();
       playback.setPlaying(!pj.shown.playback.playing);
     } else if (e.key === 'ArrowRight') playback.stepPhase(1);

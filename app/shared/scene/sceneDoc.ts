@@ -155,6 +155,17 @@ function encode(f: Field, v: unknown): unknown {
 }
 
 /**
+ * Write a key only when its value changes: a panel that passes a whole record (all seven device
+ * fields for one moved slider) writes just the field that moved, so two users' offline edits of
+ * different fields both survive the merge (the CRDT merges per key), and an edit that changes
+ * nothing makes no update and no undo step.
+ */
+function setIfChanged(m: Y.Map<unknown>, key: string, value: unknown): void {
+  if (m.has(key) && JSON.stringify(m.get(key)) === JSON.stringify(value)) return;
+  m.set(key, value);
+}
+
+/**
  * Read a table's fields from one Y.Map (keys `prefix + field`): a missing key keeps `base`'s
  * value, an invalid one keeps it too and is reported under `path + field`.
  */
@@ -165,6 +176,7 @@ function readFields<T extends Record<string, Field>>(
   path: string,
   quarantined: string[],
   prefix = '',
+  last: Record<keyof T, unknown> = base,
 ): Record<keyof T, unknown> {
   const out = { ...base };
   for (const [k, f] of Object.entries(table) as [keyof T & string, Field][]) {
@@ -175,16 +187,25 @@ function readFields<T extends Record<string, Field>>(
     const v = raw === null && (f as ValueField<unknown>).json ? f.default : decode(f, raw);
     // Fresh already: primitives, freshly parsed JSON, or the pose (sliced by the caller).
     if (isValid(f, v)) out[k] = v;
-    else quarantined.push(path + k);
+    else {
+      out[k] = last[k];
+      quarantined.push(path + k);
+    }
   }
   return out;
 }
 
 /**
  * The validated scene. Never throws; whatever is invalid is reported and replaced. Fields the
- * document does not hold yet come from `base` (the study's heart rate, the device's home pose).
+ * document does not hold (yet, or again after an undo removed them) come from `base` (the
+ * defaults, the study's heart rate, the device's home pose); an invalid value keeps `last`'s
+ * (what was shown before it arrived).
  */
-export function readScene(doc: Y.Doc, base: SceneState = defaultScene()): ReadResult {
+export function readScene(
+  doc: Y.Doc,
+  base: SceneState = defaultScene(),
+  last: SceneState = base,
+): ReadResult {
   const q: string[] = [];
   const playback = readFields(
     doc.getMap('playback'),
@@ -192,13 +213,18 @@ export function readScene(doc: Y.Doc, base: SceneState = defaultScene()): ReadRe
     base.playback,
     'playback.',
     q,
+    '',
+    last.playback,
   ) as SceneState['playback'];
+  const poseOf = (o: SceneState['occluder']) => ({ ...o, pose: [...o.position, ...o.rotation] });
   const { pose, ...oc } = readFields(
     doc.getMap('occluder'),
     OCCLUDER_FIELDS,
-    { ...base.occluder, pose: [...base.occluder.position, ...base.occluder.rotation] },
+    poseOf(base.occluder),
     'occluder.',
     q,
+    '',
+    poseOf(last.occluder),
   ) as Omit<SceneState['occluder'], 'position' | 'rotation'> & { pose: number[] };
   const occluder = {
     ...oc,
@@ -217,6 +243,7 @@ export function readScene(doc: Y.Doc, base: SceneState = defaultScene()): ReadRe
         `channels.${id}.`,
         q,
         `${id}.`,
+        last.channels[id],
       ),
     ]),
   ) as SceneState['channels'];
@@ -226,6 +253,8 @@ export function readScene(doc: Y.Doc, base: SceneState = defaultScene()): ReadRe
     base.render,
     'render.',
     q,
+    '',
+    last.render,
   ) as SceneState['render'];
   const clip = readFields(
     doc.getMap('clip'),
@@ -234,6 +263,8 @@ export function readScene(doc: Y.Doc, base: SceneState = defaultScene()): ReadRe
     { planes: [], crop: base.crop },
     'clip.',
     q,
+    '',
+    { planes: last.clipPlanes, crop: last.crop },
   ) as { planes: SceneState['clipPlanes']; crop: SceneState['crop'] };
   return {
     state: {
@@ -306,7 +337,7 @@ function writeFields(
   checkPatch(table, patch, `${name}.${prefix}`);
   doc.transact(() => {
     const m = doc.getMap(name);
-    for (const [k, v] of Object.entries(patch)) m.set(prefix + k, encode(table[k]!, v));
+    for (const [k, v] of Object.entries(patch)) setIfChanged(m, prefix + k, encode(table[k]!, v));
   }, origin);
 }
 
@@ -345,9 +376,11 @@ export function setOccluder(
       const now = position && rotation ? null : readScene(doc).state.occluder;
       const r = rotation ?? now!.rotation;
       const l = Math.hypot(...r);
-      m.set('pose', [...(position ?? now!.position), ...r.map((x) => x / l)]);
+      // Already unit length (as read back): kept bit for bit, so an unchanged pose stays unwritten.
+      const unit = Math.abs(l - 1) < 1e-12 ? r : r.map((x) => x / l);
+      setIfChanged(m, 'pose', [...(position ?? now!.position), ...unit]);
     }
-    for (const [k, v] of Object.entries(rest)) m.set(k, v);
+    for (const [k, v] of Object.entries(rest)) setIfChanged(m, k, v);
   }, origin);
 }
 
