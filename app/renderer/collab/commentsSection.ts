@@ -159,6 +159,7 @@ export function createCommentsSection(o: {
   const prints = new Map<string, string>();
   let refusedChanges = 0;
   const restoreOrigin = { restore: true }; // not this user's edit: undo does not track it
+  const checked = new Map<string, { key: string; a: Authorship }>();
   let checking = Promise.resolve();
   const check = () => {
     checking = checking.then(async () => {
@@ -166,7 +167,11 @@ export function createCommentsSection(o: {
       const next: Record<string, Comment> = {};
       const restore: [string, Comment][] = [];
       for (const [id, c] of Object.entries(raw)) {
-        const a = await verifyComment(id, c);
+        // A comment whose content is what was last checked is not verified again: a change to
+        // one comment costs one signature check, not one per comment in the session.
+        const key = JSON.stringify(c);
+        let a = checked.get(id)?.key === key ? checked.get(id)!.a : undefined;
+        if (!a) checked.set(id, { key, a: (a = await verifyComment(id, c)) });
         if (a === 'verified') {
           signed.set(id, c);
           next[id] = c;
