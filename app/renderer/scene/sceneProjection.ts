@@ -231,7 +231,12 @@ function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number
       occupancy(true);
       playback();
     },
-    rangesGrew: () => occupancy(true),
+    rangesGrew: () => {
+      occupancy(true);
+      // The phase on screen may have been a stand-in (the nearest resident one): bind it again
+      // now that more phases are resident, or a paused view keeps the stand-in.
+      viewer.setFrame(frame.mr, frame.us);
+    },
     dispose: () => viewer.setAnimator(null),
   };
 }
