@@ -19,7 +19,7 @@
 import type { IncomingMessage } from 'node:http';
 import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
-import { MAX_UPDATE_BYTES, ROOM_ID_CHARS } from '../app/shared/limits.ts';
+import { MAX_UPDATE_BYTES, RELAY_BYTES_PER_SECOND, ROOM_ID_CHARS } from '../app/shared/limits.ts';
 import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
 import { FRAME_OVERHEAD, FRAME_VERSION } from '../app/shared/trust/frames.ts';
 import { membersFrame } from '../app/shared/trust/relayControl.ts';
@@ -48,7 +48,7 @@ export const DEFAULT_RELAY: RelayOptions = {
   maxFrameBytes: MAX_UPDATE_BYTES + FRAME_OVERHEAD,
   messagesPerSecond: 400,
   burst: 800,
-  bytesPerSecond: 2 * 1024 * 1024,
+  bytesPerSecond: RELAY_BYTES_PER_SECOND,
   byteBurst: 8 * 1024 * 1024,
   maxRooms: 2000,
   maxConnectionsPerRoom: 64,

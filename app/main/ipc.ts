@@ -13,6 +13,7 @@ import {
   type IpcContract,
 } from '../shared/ipc.ts';
 import { APP_ORIGIN } from './security.ts';
+import type { Library } from './library.ts';
 import type { Store } from './store.ts';
 
 /** What main knows about the caller of an IPC invoke (a subset of IpcMainInvokeEvent). */
@@ -43,6 +44,7 @@ export type Handlers = {
 
 export function createHandlers(deps: {
   store: Store;
+  library: Library;
   recent: () => string[];
   /** The window loaded this room (main's menu exports it). */
   onLoad?: (room: string) => void;
@@ -73,6 +75,21 @@ export function createHandlers(deps: {
       })),
     ),
     'study:recent': wrap('study:recent', () => deps.recent().slice(0, 20)),
+    'library:list': wrap('library:list', () => deps.library.list()),
+    'library:free': wrap('library:free', () => deps.library.free()),
+    'library:read': wrap('library:read', (id, path) => deps.library.read(id, path)),
+    'library:keep': wrap('library:keep', (id, path, bytes) => {
+      deps.library.keep(id, path, bytes);
+      return true as const;
+    }),
+    'library:mark': wrap('library:mark', (id, bytes, complete) => {
+      deps.library.mark(id, bytes, complete);
+      return true as const;
+    }),
+    'library:remove': wrap('library:remove', (id) => {
+      deps.library.remove(id);
+      return true as const;
+    }),
   };
   for (const c of CHANNELS) if (!h[c]) throw new IpcArgumentError(`no handler for ${c}`);
   return h;

@@ -8,6 +8,7 @@ import { app, BrowserWindow, dialog, ipcMain, Menu, net, protocol, session } fro
 import { dirname, join, resolve, sep } from 'node:path';
 import { openRegularInside } from '../../preprocess/studyFs.ts';
 import { CHANNELS } from '../shared/ipc.ts';
+import { openLibrary } from './library.ts';
 import { createHandlers } from './ipc.ts';
 import { openStore } from './store.ts';
 import { openRecentStudies } from './recent.ts';
@@ -98,6 +99,7 @@ app.whenReady().then(() => {
   let activeRoom: string | null = null;
   const handlers = createHandlers({
     store,
+    library: openLibrary(join(app.getPath('userData'), 'library')),
     recent: () => recent.list().map((r) => r.label),
     onLoad: (room) => (activeRoom = room),
   });

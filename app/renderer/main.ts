@@ -13,13 +13,16 @@ import { StudyError } from '../shared/study/schema.ts';
 import type { AppContext } from './appContext.ts';
 import { bindCollab } from './collab/bindCollab.ts';
 import { isDesktopHost } from './collab/persistence.ts';
-import { createSession, type Transport } from './collab/session.ts';
+import type { Session } from './collab/session.ts';
+import { newSession, pageInvite } from './pageSession.ts';
+import { createStudyShare } from './collab/studyShare.ts';
+import { storageBudget } from './studyLibrary.ts';
 import { calibratedWallClock } from './collab/wallClock.ts';
 import { installProbe, type BootStatus } from './probe.ts';
 import { startResidency, type Residency } from './residency.ts';
 import { createCommitter } from './scene/commits.ts';
 import { createSceneProjection } from './scene/sceneProjection.ts';
-import { DEMO_STUDY, openPageStudy, studyScene } from './studyOpen.ts';
+import { DEMO_STUDY, openForSession, studyScene } from './studyOpen.ts';
 import { createChannelsPanel } from './ui/channelsPanel.ts';
 import { createClippingPanel } from './ui/clippingPanel.ts';
 import { createDevicePanel } from './ui/devicePanel.ts';
@@ -33,10 +36,6 @@ import { createViewer, type Viewer } from './viewer.ts';
 const $ = (id: string) => document.getElementById(id)!;
 const params = new URLSearchParams(location.search);
 const studyUrl = params.get('study') ?? DEMO_STUDY;
-const transport = (['direct', 'relay'].find((t) => t === params.get('transport')) ??
-  'auto') as Transport;
-/** Tests and the sync bench: a deliberately wrong local clock, to show the session clock works. */
-const clockSkewMs = Number(params.get('clockSkewMs') ?? 0) || 0;
 const status: BootStatus = { ready: false, allResident: false, error: null, study: null };
 const probe = params.get('probe') === '1' ? installProbe(status) : null;
 
@@ -52,17 +51,8 @@ function showError(message: string) {
 function contextFor(
   viewer: Viewer,
   { timing, home, base }: ReturnType<typeof studyScene>,
-  wallNow: () => number,
+  session: Session,
 ): AppContext {
-  const session = createSession({
-    transport,
-    iceServers: params.getAll('ice').map((urls) => ({ urls })), // none by default: host candidates
-    // 'relay': TURN only (a site that allows no direct media); with no TURN server given, WebRTC
-    // cannot connect and the auto transport falls back to the relay, as behind a firewall.
-    iceTransportPolicy: params.get('iceTransportPolicy') === 'relay' ? 'relay' : undefined,
-    relayAfterMs: Number(params.get('relayAfterMs')) || undefined,
-    localNow: () => wallNow() + clockSkewMs,
-  });
   const projection = createSceneProjection({
     doc: session.doc,
     awareness: session.awareness,
@@ -91,6 +81,7 @@ function mountPanels(ctx: AppContext, study: Study, importer: { root: HTMLElemen
     persist: params.get('persist') !== '0',
     studyUrl,
     manifestDigest: study.order[0]?.sha256 ?? '',
+    study: study.identity,
   });
   input.onPointer((p) => collab.panel.publishPointer(p));
   const panel = $('panel');
@@ -139,18 +130,41 @@ async function boot(): Promise<() => void> {
   const importer = isDesktopHost() ? null : createImportPanel({ open: picker.open });
   $('panel').append(picker.root, ...(importer ? [importer.root] : []));
   setStatus('Loading study…');
-  const opened = await openPageStudy(studyUrl).catch((e: Error) => e);
+  const wallNow = calibratedWallClock();
+  const session = newSession(params, wallNow);
+  // `?transferHighWaterKB=`: bench:transfer measures what the sender's queue costs the session.
+  const highWater = Number(params.get('transferHighWaterKB')) * 1024 || undefined;
+  const share = createStudyShare(session, { highWaterBytes: highWater });
+  probe?.attachShare(share);
+  const opened = await openForSession({
+    studyUrl,
+    invite: pageInvite(),
+    offer: async (want, why) => {
+      setStatus('The session reviews another study');
+      const budget = await storageBudget(Number(params.get('studyBudgetMB')) || null);
+      return picker.sharing.offer(want, why, budget);
+    },
+    fetch: async (want) => {
+      setStatus('Fetching the study from the session’s peers…');
+      picker.sharing.watch(share);
+      await session.join(pageInvite()!);
+      return share.fetch(want, await storageBudget(Number(params.get('studyBudgetMB')) || null));
+    },
+  }).catch((e: Error) => e);
   if (opened instanceof Error) {
     showError(`Cannot open study: ${opened.message}`);
     return () => viewer.dispose();
   }
   const { study } = opened;
   picker.show(opened.shown);
-  const wallNow = calibratedWallClock();
+  session.setStudy(study.identity.id);
+  share.serve(study);
+  picker.sharing.attach(share, study.identity);
   const scene = studyScene(study);
-  const ctx = contextFor(viewer, scene, wallNow);
+  const ctx = contextFor(viewer, scene, session);
   status.study = {
     label: opened.label,
+    id: study.identity.id,
     mrPhases: scene.timing.mrTimes.length,
     mrDims: scene.mrDims,
   };
@@ -171,6 +185,7 @@ async function boot(): Promise<() => void> {
     ui.dispose();
     ctx.projection.dispose();
     ctx.commits.dispose();
+    share.dispose();
     ctx.session.destroy();
     viewer.dispose();
   };

@@ -24,6 +24,7 @@ import type { AtriumProbe, ProbeConfigure } from './probeTypes.ts';
 import { shownBy, snapshot } from './referenceView.ts';
 import { orbitAbout } from './viewer.ts';
 import type { Residency } from './residency.ts';
+import type { StudyShare } from './collab/studyShare.ts';
 import type { TracingOverrides } from './scene/sceneProjection.ts';
 import type { DevicePanel } from './ui/devicePanel.ts';
 import type { PlaybackBar } from './ui/playbackBar.ts';
@@ -53,7 +54,10 @@ const notYet = (): never => {
 };
 
 /** Install `window.__atrium` over the boot status; `attach` adds the running app's hooks. */
-export function installProbe(status: BootStatus): { attach(app: RunningApp): void } {
+export function installProbe(status: BootStatus): {
+  attach(app: RunningApp): void;
+  attachShare(share: StudyShare): void;
+} {
   const probe = {
     get ready() {
       return status.ready;
@@ -88,9 +92,18 @@ export function installProbe(status: BootStatus): { attach(app: RunningApp): voi
     benchWrite: notYet,
     arrivals: notYet,
     persistence: () => [],
+    studyTransfer: notYet,
+    tamperServing: notYet,
   } as AtriumProbe;
   (window as unknown as { __atrium: AtriumProbe }).__atrium = probe;
-  return { attach: (app) => Object.assign(probe, appHooks(app, probe)) };
+  return {
+    attach: (app) => Object.assign(probe, appHooks(app, probe)),
+    // The transfer exists before the study opens (a study fetched from the peers).
+    attachShare(share) {
+      probe.studyTransfer = () => share.status();
+      probe.tamperServing = (on) => share.tamper(on);
+    },
+  };
 }
 
 function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {

@@ -3,6 +3,7 @@
  * `?probe=1`): the tests import it instead of re-declaring it. Types only, importing only pure
  * modules, so the Node-side test code can read it.
  */
+import type { TransferStatus } from '../shared/study/peerTransfer.ts';
 import type { V3 } from '../shared/occluder/sdf.ts';
 import type { PhasePair } from '../shared/render/playback.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
@@ -113,8 +114,8 @@ export interface AtriumProbe {
   us: PhasePair | null;
   /** The compiled variant's defines, sorted, space-separated. */
   compiledDefines: string;
-  /** The open study: its label, MR phase count and grid dimensions. */
-  study: { label: string; mrPhases: number; mrDims: readonly number[] } | null;
+  /** The open study: its label, package id (sha256 of its manifest), MR phase count and grid. */
+  study: { label: string; id: string; mrPhases: number; mrDims: readonly number[] } | null;
   uploads(): { bytes: number; calls: number };
   snapshot(): ProbeSnapshot;
   /** Returns the compiled defines after the change. */
@@ -149,6 +150,10 @@ export interface AtriumProbe {
   arrivals(): [number, number][];
   /** Local persistence adapters in use: key, kind, refused writes. */
   persistence(): { key: string; kind: string; errors: string[] }[];
+  /** The study transfer: fetching from the peers, serving them. */
+  studyTransfer(): TransferStatus & { serving: boolean; kept: boolean };
+  /** Tests: serve damaged chunk bytes (a hostile peer). */
+  tamperServing(on: boolean): void;
 }
 
 /** `window` as the tests see it in `page.evaluate`. */

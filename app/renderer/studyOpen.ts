@@ -1,6 +1,9 @@
 /**
- * Which study the page opens: `?study=<url>` (default: the demo phantom served at ./study/), or
- * `?study=local:`, the folder last picked or imported (kept in IndexedDB).
+ * Which study the page opens: `?study=<url>` (default: the demo phantom served at ./study/),
+ * `?study=local:`, the folder last picked or imported (kept in IndexedDB), or `?study=kept:<id>`,
+ * a study fetched from a session's peers earlier. An invite that names its study wins: the page
+ * opens that study — the one asked for if it is it, else the kept copy, else (once the user
+ * accepts) the one fetched from the session's peers — and never joins a session with another.
  */
 import { axisToQuaternion } from '../shared/occluder/pose.ts';
 import type { V3 } from '../shared/occluder/sdf.ts';
@@ -11,6 +14,9 @@ import { openStudy, type Study } from '../shared/study/reader.ts';
 import type { StudyTiming } from './scene/sceneProjection.ts';
 import { fetchSource } from './fetchSource.ts';
 import { filesSource, loadPicked, LOCAL_STUDY } from './folderSource.ts';
+import type { Invite } from '../shared/scene/invite.ts';
+import type { StudyIdentity } from '../shared/study/identity.ts';
+import { KEPT_PREFIX, keptSource, keptStudy } from './studyLibrary.ts';
 
 export const DEMO_STUDY = './study/';
 
@@ -20,9 +26,28 @@ export const studyLabel = (url: string) =>
     ? 'Demo phantom'
     : decodeURIComponent(url.replace(/\/+$/, '').split('/').pop() ?? url);
 
-export async function openPageStudy(
-  studyUrl: string,
-): Promise<{ study: Study; label: string; shown: string }> {
+export interface OpenedStudy {
+  study: Study;
+  label: string;
+  shown: string;
+}
+
+/** A study kept from an earlier fetch, if it is complete and still what its id says. */
+async function openKept(id: string): Promise<OpenedStudy | null> {
+  const k = await keptStudy(id);
+  if (!k?.complete) return null;
+  const study = await openStudy(keptSource(id));
+  if (study.identity.id !== id) return null;
+  const label = `Kept study ${id.slice(0, 12)}`;
+  return { study, label, shown: `${label} (fetched from a session)` };
+}
+
+export async function openPageStudy(studyUrl: string): Promise<OpenedStudy> {
+  if (studyUrl.startsWith(KEPT_PREFIX)) {
+    const kept = await openKept(studyUrl.slice(KEPT_PREFIX.length));
+    if (!kept) throw new Error('that study is no longer kept on this machine');
+    return kept;
+  }
   if (studyUrl !== LOCAL_STUDY) {
     const study = await openStudy(fetchSource(studyUrl));
     return { study, label: studyLabel(studyUrl), shown: studyLabel(studyUrl) };
@@ -31,6 +56,34 @@ export async function openPageStudy(
   if (!picked) throw new Error('the picked folder is gone');
   const study = await openStudy(filesSource(picked));
   return { study, label: picked.label, shown: `Folder: ${picked.label}` };
+}
+
+/**
+ * The study for a page whose invite may name one. `offer` tells the user which study the session
+ * reviews and why theirs is not it, and resolves true to fetch it from the peers (then `fetch`),
+ * false to review the page's own study without the session (the invite is dropped).
+ */
+export async function openForSession(o: {
+  studyUrl: string;
+  invite: Invite | null;
+  offer(want: StudyIdentity, why: string): Promise<boolean>;
+  fetch(want: StudyIdentity): Promise<Study>;
+}): Promise<OpenedStudy | Error> {
+  const own = await openPageStudy(o.studyUrl).catch((e: Error) => e);
+  const want = o.invite?.study;
+  if (!want || (!(own instanceof Error) && own.study.identity.id === want.id)) return own;
+  const kept = await openKept(want.id).catch(() => null);
+  if (kept) return kept;
+  const why =
+    own instanceof Error
+      ? `This window cannot open its own study (${own.message}).`
+      : `The study open here (${own.label}) is another study: the session’s edits would land on the wrong dataset.`;
+  if (!(await o.offer(want, why))) {
+    history.replaceState(null, '', location.pathname + location.search);
+    return own;
+  }
+  const study = await o.fetch(want);
+  return { study, label: 'Fetched from the session', shown: 'From the session’s peers' };
 }
 
 /** What the page takes from an open study: its timing, the device's home, the scene's base. */

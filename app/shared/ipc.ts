@@ -5,6 +5,18 @@
  * Pure: used by app/main (handlers), app/preload (the bridge) and tests.
  */
 import { MAX_UPDATE_BYTES, ROOM_ID, ROOM_ID_RULE } from './limits.ts';
+import { MAX_STUDY_BYTES, STUDY_ID } from './study/identity.ts';
+import { isPackageFile } from './study/schema.ts';
+
+/** One file of a study kept in the library (the largest chunk a package may hold). */
+export const MAX_LIBRARY_FILE_BYTES = 1024 * 1024 * 1024;
+
+/** A study kept in the library (fetched from a session's peers). */
+export interface KeptEntry {
+  identity: { id: string; bytes: number };
+  complete: boolean;
+  keptAt: number;
+}
 
 export interface IpcContract {
   /** Append a Yjs update to the room's log; resolves with its sequence number once durable. */
@@ -22,6 +34,18 @@ export interface IpcContract {
   };
   /** Recently opened studies (display names only). */
   'study:recent': { args: []; result: string[] };
+  /** Studies kept in the library folder (fetched from sessions' peers). */
+  'library:list': { args: []; result: KeptEntry[] };
+  /** Free bytes where the library lives. */
+  'library:free': { args: []; result: number };
+  /** One kept file of a study, or null. */
+  'library:read': { args: [id: string, path: string]; result: Uint8Array | null };
+  /** Keep one verified file of a study (written atomically). */
+  'library:keep': { args: [id: string, path: string, bytes: Uint8Array]; result: true };
+  /** Record a study in the library, complete or not yet. */
+  'library:mark': { args: [id: string, bytes: number, complete: boolean]; result: true };
+  /** Remove a kept study and its files. */
+  'library:remove': { args: [id: string]; result: true };
 }
 export type Channel = keyof IpcContract;
 
@@ -32,6 +56,12 @@ export const CHANNELS = [
   'comments:export',
   'comments:search',
   'study:recent',
+  'library:list',
+  'library:free',
+  'library:read',
+  'library:keep',
+  'library:mark',
+  'library:remove',
 ] as const satisfies readonly Channel[];
 
 /** The preload's function name for a channel: 'store:append' → 'storeAppend'. */
@@ -77,6 +107,24 @@ const text = (v: unknown, max: number, what: string): string => {
   return v;
 };
 
+const studyId = (v: unknown): string => {
+  if (typeof v !== 'string' || !STUDY_ID.test(v))
+    throw new IpcArgumentError('study id: 64 lowercase hex digits (sha256 of the manifest)');
+  return v;
+};
+const packageFile = (v: unknown): string => {
+  if (typeof v !== 'string' || !isPackageFile(v))
+    throw new IpcArgumentError('file: manifest.json or chunks/<name>.gz');
+  return v;
+};
+const fileBytes = (v: unknown): Uint8Array => {
+  if (!(v instanceof Uint8Array) || Object.getPrototypeOf(v) !== Uint8Array.prototype)
+    throw new IpcArgumentError('file: bytes (Uint8Array) expected');
+  if (v.length > MAX_LIBRARY_FILE_BYTES)
+    throw new IpcArgumentError(`file: ${v.length} bytes is over the ${MAX_LIBRARY_FILE_BYTES}`);
+  return v;
+};
+
 /** Check a call's arguments; returns them typed or throws IpcArgumentError. */
 export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcContract[C]['args'] {
   const n = {
@@ -86,6 +134,12 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
     'comments:export': 2,
     'comments:search': 2,
     'study:recent': 0,
+    'library:list': 0,
+    'library:free': 0,
+    'library:read': 2,
+    'library:keep': 3,
+    'library:mark': 3,
+    'library:remove': 1,
   }[channel as Channel];
   if (n === undefined)
     throw new IpcArgumentError(`unknown channel ${String(channel).slice(0, 40)}`);
@@ -104,7 +158,22 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
     case 'comments:search':
       return [room(args[0]), text(args[1], 200, 'search text')] as IpcContract[C]['args'];
     case 'study:recent':
+    case 'library:list':
+    case 'library:free':
       return [] as IpcContract[C]['args'];
+    case 'library:read':
+      return [studyId(args[0]), packageFile(args[1])] as IpcContract[C]['args'];
+    case 'library:keep':
+      return [studyId(args[0]), packageFile(args[1]), fileBytes(args[2])] as IpcContract[C]['args'];
+    case 'library:mark': {
+      const n = args[1];
+      if (typeof n !== 'number' || !Number.isSafeInteger(n) || n <= 0 || n > MAX_STUDY_BYTES)
+        throw new IpcArgumentError('bytes: the study’s size, a positive integer');
+      if (typeof args[2] !== 'boolean') throw new IpcArgumentError('complete: true or false');
+      return [studyId(args[0]), n, args[2]] as IpcContract[C]['args'];
+    }
+    case 'library:remove':
+      return [studyId(args[0])] as IpcContract[C]['args'];
   }
   throw new IpcArgumentError('unreachable');
 }

@@ -13,3 +13,9 @@ export const ROOM_ID_RULE = '1–128 characters of A–Z a–z 0–9 _ -';
 
 /** One Yjs update, in bytes: a scene edit is a few hundred; a whole late-join state far less. */
 export const MAX_UPDATE_BYTES = 1024 * 1024;
+
+/** The relay's sustained byte rate per member (its token bucket). */
+export const RELAY_BYTES_PER_SECOND = 2 * 1024 * 1024;
+/** What the study transfer sends through the relay per member: under the relay's rate, so the
+ * session's own messages keep their share and the relay never drops the sender. */
+export const RELAY_STUDY_BYTES_PER_SECOND = Math.floor(RELAY_BYTES_PER_SECOND * 0.7);

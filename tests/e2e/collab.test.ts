@@ -92,7 +92,14 @@ describe('collaboration across browser processes', () => {
   it('an invite holds an opaque room id, a ≥128-bit read key and the write key, and nothing else', () => {
     expect(invite.room).toMatch(/^[A-Za-z0-9_-]{22}$/);
     expect(invite.secret.length * 6).toBeGreaterThanOrEqual(256);
-    expect(Object.keys(invite).sort()).toEqual(['pub', 'room', 'secret', 'signal', 'write']);
+    expect(Object.keys(invite).sort()).toEqual([
+      'pub',
+      'room',
+      'secret',
+      'signal',
+      'study',
+      'write',
+    ]);
     expect(inviteFragment(viewerInvite(invite))).not.toContain('write=');
   });
 

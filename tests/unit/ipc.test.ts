@@ -12,12 +12,16 @@ import * as Y from 'yjs';
 import { CHANNELS, bridgeName, type Channel } from '../../app/shared/ipc.ts';
 import { createHandlers, type IpcCaller } from '../../app/main/ipc.ts';
 import { openStore } from '../../app/main/store.ts';
+import { openLibrary } from '../../app/main/library.ts';
 import { addComment } from '../../app/shared/scene/sceneDoc.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-ipc-'));
 afterAll(() => rmSync(dir, { recursive: true, force: true }));
 const store = openStore(join(dir, 'store.sqlite'));
-const handlers = createHandlers({ store, recent: () => ['phantom'] });
+const library = openLibrary(join(dir, 'library'));
+const handlers = createHandlers({ store, library, recent: () => ['phantom'] });
+const ID = 'ab'.repeat(32);
+const libraryFiles = () => JSON.stringify(library.list());
 const app: IpcCaller = { senderFrame: { url: 'atrium://app/index.html', parent: null } };
 const doc = new Y.Doc();
 addComment(
@@ -34,6 +38,12 @@ const valid: Record<Channel, unknown[]> = {
   'comments:export': ['room1', 'csv'],
   'comments:search': ['room1', 'kept'],
   'study:recent': [],
+  'library:list': [],
+  'library:free': [],
+  'library:read': [ID, 'manifest.json'],
+  'library:keep': [ID, 'chunks/mr-000.gz', new Uint8Array([1, 2, 3])],
+  'library:mark': [ID, 100, false],
+  'library:remove': [ID],
 };
 
 describe('IPC handlers', () => {
@@ -43,8 +53,27 @@ describe('IPC handlers', () => {
     expect(await handlers['study:recent'](app)).toEqual(['phantom']);
   });
 
+  it('keep fetched studies in the library folder, atomically, and remove them', async () => {
+    expect(await handlers['library:keep'](app, ID, 'manifest.json', new Uint8Array([123]))).toBe(
+      true,
+    );
+    await handlers['library:keep'](app, ID, 'chunks/mr-000.gz', new Uint8Array([1, 2]));
+    await handlers['library:mark'](app, ID, 3, true);
+    expect(Array.from((await handlers['library:read'](app, ID, 'chunks/mr-000.gz'))!)).toEqual([
+      1, 2,
+    ]);
+    expect(await handlers['library:read'](app, ID, 'chunks/us-000.gz')).toBeNull();
+    expect((await handlers['library:list'](app)).map((k) => [k.identity, k.complete])).toEqual([
+      [{ id: ID, bytes: 3 }, true],
+    ]);
+    expect(await handlers['library:free'](app)).toBeGreaterThan(0);
+    await handlers['library:remove'](app, ID);
+    expect(await handlers['library:list'](app)).toEqual([]);
+  });
+
   it('refuse every foreign sender on every channel, with no side effect', async () => {
     const rows = store.rows('room1');
+    const kept = libraryFiles();
     const foreign: IpcCaller[] = [
       { senderFrame: null },
       { senderFrame: { url: 'https://evil.example/index.html', parent: null } },
@@ -60,6 +89,7 @@ describe('IPC handlers', () => {
           `${c} from ${f.senderFrame?.url}`,
         ).rejects.toThrow(/refused/);
     expect(store.rows('room1')).toBe(rows);
+    expect(libraryFiles()).toBe(kept);
   });
 
   it('refuse malformed arguments on every channel, with no side effect', async () => {
@@ -83,13 +113,25 @@ describe('IPC handlers', () => {
       ['comments:search', ['room1', 'x'.repeat(1_000_000)]],
       ['comments:search', ['room1', ['kept']]],
       ['study:recent', ['anything']],
+      ['library:read', ['../../etc', 'manifest.json']],
+      ['library:read', [ID, '../../../etc/passwd']],
+      ['library:read', [ID, 'chunks/../../x.gz']],
+      ['library:keep', [ID, 'kept.json', new Uint8Array(1)]],
+      ['library:keep', [ID, 'chunks/a.gz', [1, 2]]],
+      ['library:keep', [ID.toUpperCase(), 'chunks/a.gz', new Uint8Array(1)]],
+      ['library:mark', [ID, -1, true]],
+      ['library:mark', [ID, 10, 'yes']],
+      ['library:remove', ['..']],
+      ['library:list', [1]],
     ];
+    const kept = libraryFiles();
     for (const [c, args] of bad)
       await expect(
         handlers[c](app, ...args),
         `${c} ${String(args[0]).slice(0, 20)}`,
       ).rejects.toThrow();
     expect(store.rows('room1')).toBe(rows);
+    expect(libraryFiles()).toBe(kept);
     expect(({} as Record<string, unknown>).polluted).toBeUndefined();
   });
 
@@ -104,6 +146,12 @@ describe('IPC handlers', () => {
       'commentsExport',
       'commentsSearch',
       'studyRecent',
+      'libraryList',
+      'libraryFree',
+      'libraryRead',
+      'libraryKeep',
+      'libraryMark',
+      'libraryRemove',
     ]);
     for (const c of CHANNELS) expect(c).toMatch(/^[a-z]+:[a-z]+$/);
   });

@@ -49,6 +49,10 @@ describe('provider adapter', () => {
     // Every message y-webrtc sends goes through the connection's peer.send, which is sealed.
     expect(src.match(/peer\.send\(/g)).toHaveLength(2);
     expect(src).toContain('this.connected = true');
+    // The study transfer paces itself by the data channel's buffered bytes.
+    expect(readFileSync('node_modules/simple-peer/index.js', 'utf8')).toContain(
+      'get bufferSize ()',
+    );
     const ws = readFileSync('node_modules/y-websocket/src/y-websocket.js', 'utf8');
     // The sealing socket stands in for the WebSocket class; the watchdog field it feeds.
     expect(ws).toContain('new provider._WS(provider.url, provider.protocols)');
@@ -62,7 +66,10 @@ describe('provider adapter', () => {
       password: 'x'.repeat(32),
     });
     const keys = await inviteKeys(await newInvite('ws://127.0.0.1:9'));
-    await adaptWebrtc(p, createFrameCodec(keys), () => undefined);
+    const port = { receive: () => undefined, changed: () => undefined };
+    const adapted = adaptWebrtc(p, createFrameCodec(keys), () => undefined, port);
+    await adapted.ready;
+    expect(adapted.links()).toEqual([]);
     const room = (p as unknown as { room: WebrtcRoomShape }).room;
     expect(room.webrtcConns).toBeInstanceOf(Map);
     for (const k of ['_docUpdateHandler', '_awarenessUpdateHandler', '_bcSubscriber'] as const)

@@ -8,6 +8,7 @@ import { parseInvite } from '../../shared/scene/invite.ts';
 import { setPlayback, type CameraPose } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext } from '../appContext.ts';
 import { cameraOf, setCameraOf, toViewport } from '../cameraView.ts';
+import type { StudyIdentity } from '../../shared/study/identity.ts';
 import { createCollabPanel, type CollabPanel } from './panel.ts';
 import { attachPersistence, soloKey, type Persistence } from './persistence.ts';
 
@@ -31,6 +32,8 @@ export function bindCollab(
     /** The study's own key, for a review without a shared session. */
     studyUrl: string;
     manifestDigest: string;
+    /** The open study: sessions name it; an invite for another reloads the page onto it. */
+    study: StudyIdentity;
   },
 ): CollabBinding {
   const { viewer, session, projection: pj, doc, me } = ctx;
@@ -51,6 +54,7 @@ export function bindCollab(
       ),
     anchor: opts.anchor,
     quarantined: () => pj.quarantined,
+    study: opts.study,
   });
 
   const offFrame = viewer.on('frame', () => panel.layout());
@@ -75,7 +79,9 @@ export function bindCollab(
       const invite = parseInvite(location.hash);
       const current = session.status().invite;
       if (!invite || invite.room === current?.room) return;
-      if (current) return void location.reload();
+      // Another room, or a session about another study: the page opens anew for it.
+      if (current || (invite.study && invite.study.id !== opts.study.id))
+        return void location.reload();
       session.join(invite).catch((e: Error) => panel.notice(e.message));
     } catch (e) {
       panel.notice((e as Error).message);
@@ -136,7 +142,9 @@ function persistRooms(
 ): Map<string, Persistence> {
   const { session, doc } = ctx;
   const persisted = new Map<string, Persistence>();
-  const persist = (key: string, seed = false) => {
+  // A document that already holds state (synced while the study was fetched from the peers)
+  // is stored whole first.
+  const persist = (key: string, seed = doc.store.clients.size > 0) => {
     if (opts.persist && !persisted.has(key)) persisted.set(key, attachPersistence(doc, key, seed));
   };
   let inviteRoom: string | null = null;

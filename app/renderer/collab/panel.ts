@@ -8,6 +8,8 @@ import { el, section } from '../ui/dom.ts';
 import type { Session } from './session.ts';
 import { createCommentsSection, sortedThreads } from './commentsSection.ts';
 import { inviteFragment, newInvite, viewerInvite } from '../../shared/scene/invite.ts';
+import { bindStudy } from '../../shared/scene/studyBinding.ts';
+import type { StudyIdentity } from '../../shared/study/identity.ts';
 import { PALETTE, readPresence, type Presence } from '../../shared/scene/presence.ts';
 import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
 
@@ -29,6 +31,8 @@ export interface CollabHost {
   anchor(): V3 | null;
   /** Values of the document this window refused to apply. */
   quarantined(): number;
+  /** The study open here: a new session names it, and its document is bound to it. */
+  study: StudyIdentity;
 }
 
 export interface CollabPanel {
@@ -83,10 +87,11 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   const start = el('button', { type: 'button' }, 'Start shared session');
   start.addEventListener('click', () => {
     start.disabled = true;
-    void newInvite(h.signal)
-      .then((invite) => {
+    void newInvite(h.signal, h.study)
+      .then(async (invite) => {
         history.replaceState(null, '', `#${inviteFragment(invite)}`);
-        return s.join(invite);
+        await s.join(invite);
+        bindStudy(s.doc, h.study, s.origin);
       })
       .catch((e: Error) => {
         start.disabled = false;
@@ -94,13 +99,18 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
         renderPeople();
       });
   });
-  const link = el('input', { type: 'text', readonly: '', value: '' });
+  const link = el('input', { type: 'text', readonly: '', value: '', id: 'session-editor-link' });
   const copy = el('button', { type: 'button' }, 'Copy editor link');
   copy.addEventListener('click', () => {
     link.select();
     void navigator.clipboard?.writeText(link.value).catch(() => undefined);
   });
-  const viewLink = el('input', { type: 'text', readonly: '', value: '' });
+  const viewLink = el('input', {
+    type: 'text',
+    readonly: '',
+    value: '',
+    id: 'session-viewer-link',
+  });
   const copyView = el('button', { type: 'button' }, 'Copy viewer link');
   copyView.addEventListener('click', () => {
     viewLink.select();

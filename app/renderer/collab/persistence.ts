@@ -26,6 +26,8 @@ export interface Persistence {
 
 /** The Electron window's preload bridge is there (the host is chosen once, when this loads). */
 export const isDesktopHost = () => HOST !== null;
+/** The preload's bridge, or null in the browser build. */
+export const desktopHost = () => HOST;
 
 /**
  * Persist `doc` under `key`. `seed`: the document already holds content the key's log lacks (a

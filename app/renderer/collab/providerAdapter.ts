@@ -26,7 +26,9 @@ import type * as Y from 'yjs';
 import type { WebrtcProvider } from 'y-webrtc';
 import type { WebsocketProvider } from 'y-websocket';
 import { checkUpdate, tryApplyUpdate } from '../../shared/scene/remote.ts';
+import type { TransferLink } from '../../shared/study/peerTransfer.ts';
 import type { FrameCodec } from '../../shared/trust/frames.ts';
+import { FRAME_KINDS } from '../../shared/trust/keys.ts';
 
 /** The sync protocol's message kinds (y-protocols/sync). */
 const MESSAGE_SYNC = 0;
@@ -61,14 +63,18 @@ export interface WebsocketShape {
   _awarenessUpdateHandler: (ch: unknown, origin: unknown) => void;
 }
 
+/** A further check of remote updates (a window refuses another study's document). */
+export type UpdateGuard = (update: Uint8Array) => string | null;
+
 /** Why a sync message carrying an update must be dropped, or null (not an update, or fine). */
-export function refuseSyncMessage(message: Uint8Array): string | null {
+export function refuseSyncMessage(message: Uint8Array, guard?: UpdateGuard): string | null {
   try {
     const d = decoding.createDecoder(message);
     if (decoding.readVarUint(d) !== MESSAGE_SYNC) return null;
     const step = decoding.readVarUint(d);
     if (step !== STEP2 && step !== UPDATE) return null;
-    return checkUpdate(decoding.readVarUint8Array(d));
+    const update = decoding.readVarUint8Array(d);
+    return checkUpdate(update) ?? guard?.(update) ?? null;
   } catch (e) {
     return `unparsable sync message (${(e as Error).message})`;
   }
@@ -77,13 +83,41 @@ export function refuseSyncMessage(message: Uint8Array): string | null {
 interface PeerShape {
   listeners(e: 'data'): ((d: Uint8Array) => void)[];
   removeListener(e: 'data', f: (d: Uint8Array) => void): void;
-  on(e: 'data', f: (d: Uint8Array) => void): void;
+  on(e: 'data' | 'connect', f: (d: Uint8Array) => void): void;
   send(d: Uint8Array): void;
+  /** simple-peer: the data channel's bufferedAmount. */
+  readonly bufferSize?: number;
 }
 
-/** Seal what a WebRTC peer sends and open what it receives, each strictly in order. */
-function sealPeer(peer: PeerShape, codec: FrameCodec, reject: (why: string) => void): void {
+/** Where study-transfer messages go, and who is told that the links changed. */
+export interface StudyPort {
+  receive(link: TransferLink, message: Uint8Array): void;
+  changed(): void;
+}
+
+/**
+ * Seal what a WebRTC peer sends and open what it receives, each strictly in order. Study
+ * messages go to the study port (never to y-webrtc); the returned link sends them sealed.
+ */
+function sealPeer(
+  id: string,
+  peer: PeerShape,
+  codec: FrameCodec,
+  reject: (why: string) => void,
+  port: StudyPort,
+  guard?: UpdateGuard,
+): TransferLink {
   const rawSend = peer.send.bind(peer);
+  const link: TransferLink = {
+    id: `rtc:${id}`,
+    broadcast: false,
+    rate: Infinity,
+    buffered: () => peer.bufferSize ?? 0,
+    send: async (m) => {
+      const frame = await codec.seal(m);
+      if (frame) rawSend(frame);
+    },
+  };
   let out: Promise<void> = Promise.resolve();
   peer.send = (data) => {
     const message = new Uint8Array(data).slice();
@@ -95,19 +129,35 @@ function sealPeer(peer: PeerShape, codec: FrameCodec, reject: (why: string) => v
   for (const original of peer.listeners('data')) {
     peer.removeListener('data', original);
     let inq: Promise<void> = Promise.resolve();
+    // The study transfer's frames are opened in their own order, so the session's messages never
+    // wait behind the chunk pieces that arrived before them (the kind is the frame's header).
+    let studyq: Promise<void> = Promise.resolve();
     peer.on('data', (data) => {
       const frame = new Uint8Array(data).slice();
+      if (frame[1] === FRAME_KINDS.study) {
+        studyq = studyq
+          .then(() => codec.open(frame))
+          .then((opened) => {
+            if (!opened.ok) return reject(opened.error);
+            if (opened.kind === FRAME_KINDS.study) port.receive(link, opened.message);
+          })
+          .catch((e: Error) => reject(`peer message failed (${e.message})`));
+        return;
+      }
       inq = inq
         .then(() => codec.open(frame))
         .then((opened) => {
           if (!opened.ok) return reject(opened.error);
-          const why = refuseSyncMessage(opened.message);
+          if (opened.kind === FRAME_KINDS.study) return reject('study frame out of its order');
+          const why = refuseSyncMessage(opened.message, guard);
           if (why) return reject(why);
           original(opened.message);
         })
         .catch((e: Error) => reject(`peer message failed (${e.message})`));
     });
   }
+  peer.on('connect', () => port.changed());
+  return link;
 }
 
 /** Remote peers y-webrtc is trying to reach and has not (yet) connected to. */
@@ -123,13 +173,43 @@ export function connectedPeers(provider: WebrtcProvider): number {
   return room ? [...room.webrtcConns.values()].filter((c) => c.connected).length : 0;
 }
 
-/** Guard y-webrtc's room: sealed frames, checked updates, full mesh, no BroadcastChannel. */
-export async function adaptWebrtc(
+/**
+ * Guard y-webrtc's room: sealed frames, checked updates, full mesh, no BroadcastChannel. Returns
+ * the study-transfer links of the connected peers (one per data channel), and `ready`, which
+ * rejects when the pinned version's shapes are not there.
+ */
+export function adaptWebrtc(
   provider: WebrtcProvider,
   codec: FrameCodec,
   reject: (why: string) => void,
-): Promise<void> {
-  await provider.key;
+  port: StudyPort,
+  guard?: UpdateGuard,
+): { links(): TransferLink[]; ready: Promise<void> } {
+  const links = new Map<string, { peer: object; link: TransferLink }>();
+  const roomOf = () => (provider as unknown as { room: WebrtcRoomShape | null }).room;
+  const ready = Promise.resolve(provider.key).then(() =>
+    guardRoom(provider, codec, reject, port, links, guard),
+  );
+  return {
+    ready,
+    links() {
+      const room = roomOf();
+      if (!room) return [];
+      return [...room.webrtcConns]
+        .filter(([id, c]) => c.connected && links.get(id)?.peer === c.peer)
+        .map(([id]) => links.get(id)!.link);
+    },
+  };
+}
+
+function guardRoom(
+  provider: WebrtcProvider,
+  codec: FrameCodec,
+  reject: (why: string) => void,
+  port: StudyPort,
+  links: Map<string, { peer: object; link: TransferLink }>,
+  guard?: UpdateGuard,
+): void {
   const room = (provider as unknown as { room: WebrtcRoomShape | null }).room;
   if (!room) return;
   assertShape(typeof room._docUpdateHandler === 'function', 'y-webrtc room._docUpdateHandler');
@@ -147,18 +227,20 @@ export async function adaptWebrtc(
   // Each new connection's data handler is wrapped before any message of it is read (the
   // data channel opens after the connection object exists).
   const guarded = new WeakSet<object>();
-  const guard = () => {
-    for (const conn of room.webrtcConns.values()) {
+  const wrap = () => {
+    for (const [id, conn] of room.webrtcConns) {
       const peer = conn.peer as unknown as PeerShape;
       if (guarded.has(peer)) continue;
       guarded.add(peer);
-      sealPeer(peer, codec, reject);
+      links.set(id, { peer, link: sealPeer(id, peer, codec, reject, port, guard) });
     }
+    for (const id of links.keys()) if (!room.webrtcConns.has(id)) links.delete(id);
+    port.changed();
   };
-  guard();
+  wrap();
   // y-webrtc creates a connection, then emits 'peers' synchronously in the same signaling
   // message handler, before the data channel can deliver anything.
-  provider.on('peers', guard);
+  provider.on('peers', wrap);
 }
 
 /** Guard y-websocket's provider: its sync handler applies through tryApplyUpdate; no echo. */
@@ -166,6 +248,7 @@ export function adaptWebsocket(
   provider: WebsocketProvider,
   awareness: Awareness,
   reject: (why: string) => void,
+  guard?: UpdateGuard,
 ): { alive(): void } {
   const p = provider as unknown as WebsocketShape & { wsLastMessageReceived: number };
   assertShape(
@@ -181,7 +264,15 @@ export function adaptWebsocket(
     const step = decoding.readVarUint(decoder);
     if (step === STEP1) return syncProtocol.readSyncStep1(decoder, encoder, prov.doc);
     if (step !== STEP2 && step !== UPDATE) return reject(`unknown sync step ${step}`);
-    const r = tryApplyUpdate(prov.doc, decoding.readVarUint8Array(decoder), provider);
+    const update = decoding.readVarUint8Array(decoder);
+    let why: string | null = null;
+    try {
+      why = guard?.(update) ?? null;
+    } catch (e) {
+      why = `malformed update (${(e as Error).message})`;
+    }
+    if (why) return reject(why);
+    const r = tryApplyUpdate(prov.doc, update, provider);
     if (!r.ok) return reject(r.error);
     if (emitSynced && step === STEP2 && !prov.synced) prov.synced = true;
   };

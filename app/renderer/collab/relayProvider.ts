@@ -12,7 +12,12 @@ import type * as Y from 'yjs';
 import { WebsocketProvider } from 'y-websocket';
 import type { FrameCodec } from '../../shared/trust/frames.ts';
 import type { RoomKeys } from '../../shared/trust/keys.ts';
-import { sealedSocketClass, type SocketClass } from '../../shared/trust/sealedSocket.ts';
+import type { TransferLink } from '../../shared/study/peerTransfer.ts';
+import {
+  sealedSocketClass,
+  type SocketClass,
+  type SocketLike,
+} from '../../shared/trust/sealedSocket.ts';
 import { adaptWebsocket } from './providerAdapter.ts';
 
 export function openSealedRelay(o: {
@@ -24,6 +29,10 @@ export function openSealedRelay(o: {
   awareness: Awareness;
   reject(why: string): void;
   members(n: number): void;
+  /** A study-transfer message arrived (see app/shared/study/peerTransfer.ts). */
+  study?(message: Uint8Array): void;
+  /** Why a remote update must be refused besides the usual checks (another study's), or null. */
+  guard?(update: Uint8Array): string | null;
   WebSocket: SocketClass;
 }): WebsocketProvider {
   let fed = () => undefined as void;
@@ -37,6 +46,7 @@ export function openSealedRelay(o: {
     },
     alive: () => fed(),
     members: o.members,
+    study: o.study,
   });
   const relay = new WebsocketProvider(o.url, o.keys.relayRoom, o.doc, {
     awareness: o.awareness,
@@ -44,6 +54,26 @@ export function openSealedRelay(o: {
     maxBackoffTime: 4000,
     WebSocketPolyfill: Sealed as unknown as typeof WebSocket,
   });
-  fed = adaptWebsocket(relay, o.awareness, o.reject).alive;
+  fed = adaptWebsocket(relay, o.awareness, o.reject, o.guard).alive;
   return relay;
+}
+
+/**
+ * The relay as a link for the study transfer: every member sees its frames (sealed). `relay`
+ * gives the provider now (a window that went offline and back has another).
+ */
+export function relayLink(
+  relay: () => WebsocketProvider | null,
+  bytesPerSecond: number,
+): TransferLink {
+  const socket = () =>
+    relay()?.ws as unknown as (SocketLike & { sendSealed?(m: Uint8Array): Promise<void> }) | null;
+  return {
+    id: 'relay',
+    broadcast: true,
+    rate: bytesPerSecond,
+    buffered: () => socket()?.bufferedAmount ?? 0,
+    send: (m) =>
+      socket()?.sendSealed?.(m) ?? Promise.reject(new Error('the relay is not connected')),
+  };
 }

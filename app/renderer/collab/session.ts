@@ -17,6 +17,10 @@
  * the document are refused here, before they change anything (its controls are disabled too);
  * its presence is shared like anyone's.
  *
+ * The study travels over the same links (studyShare.ts): each direct peer's data channel and the
+ * relay are links of the study transfer, its frames sealed like the rest; a window refuses, whole,
+ * any remote update that binds the document to another study than the one it has open.
+ *
  * One document per room: the session joins one room for its lifetime (a solo document becomes
  * the session's when its user starts one). Following another room's invite opens a new page.
  */
@@ -29,8 +33,11 @@ import { inviteKeys, relayUrl, roleOf, type Invite, type Role } from '../../shar
 import { createFrameCodec, type FrameCodec } from '../../shared/trust/frames.ts';
 import type { SocketClass } from '../../shared/trust/sealedSocket.ts';
 import type { RoomKeys } from '../../shared/trust/keys.ts';
-import { adaptWebrtc, connectedPeers, pendingPeers } from './providerAdapter.ts';
-import { openSealedRelay } from './relayProvider.ts';
+import { RELAY_STUDY_BYTES_PER_SECOND } from '../../shared/limits.ts';
+import { refuseOtherStudy } from '../../shared/scene/studyBinding.ts';
+import type { TransferLink } from '../../shared/study/peerTransfer.ts';
+import { adaptWebrtc, connectedPeers, pendingPeers, type StudyPort } from './providerAdapter.ts';
+import { openSealedRelay, relayLink } from './relayProvider.ts';
 
 export type Transport = 'auto' | 'direct' | 'relay';
 
@@ -57,6 +64,8 @@ export interface SessionStatus {
   relayMembers: number;
   /** The relay was opened as a fallback (auto). */
   relayFallback: boolean;
+  /** The study this window has open (its updates binding the document to another are refused). */
+  studyId: string | null;
 }
 
 export interface Session {
@@ -71,6 +80,12 @@ export interface Session {
   /** This window may write the document (solo, or an editor link). */
   canWrite(): boolean;
   setOnline(on: boolean): void;
+  /** The study this window has open: remote updates for another study's document are refused. */
+  setStudy(id: string | null): void;
+  /** The links the study transfer uses (connected direct peers, the relay when open). */
+  studyLinks(): TransferLink[];
+  /** Where study-transfer messages go (one port per session). */
+  setStudyPort(port: StudyPort): void;
   status(): SessionStatus;
   on(fn: () => void): void;
   destroy(): void;
@@ -116,6 +131,15 @@ export function createSession(opts: {
   const rejectReasons: string[] = [];
   let relayMembers = 0;
   let relayFallback = false;
+  let studyId: string | null = null;
+  let studyPort: StudyPort | null = null;
+  let rtcLinks: ReturnType<typeof adaptWebrtc> | null = null;
+  const relayStudyLink = relayLink(() => relay, RELAY_STUDY_BYTES_PER_SECOND);
+  const port: StudyPort = {
+    receive: (link, m) => studyPort?.receive(link, m),
+    changed: () => studyPort?.changed(),
+  };
+  const guard = (update: Uint8Array) => refuseOtherStudy(update, studyId);
   const reject = (why: string) => {
     rejectedUpdates++;
     rejectReasons.push(why);
@@ -153,7 +177,8 @@ export function createSession(opts: {
           },
         },
       });
-      void adaptWebrtc(webrtc, codec, reject);
+      rtcLinks = adaptWebrtc(webrtc, codec, reject, port, guard);
+      rtcLinks.ready.catch((e: Error) => reject(e.message));
       webrtc.on('peers', emit);
       webrtc.on('status', (e: { connected: boolean }) => {
         signalingConnected = e.connected;
@@ -175,10 +200,16 @@ export function createSession(opts: {
       members: (n) => {
         relayMembers = n;
         emit();
+        port.changed(); // a member came or went: the transfer asks again
       },
+      study: (m) => port.receive(relayStudyLink, m),
+      guard,
       WebSocket: globalThis.WebSocket as unknown as SocketClass,
     });
-    relay.on('status', emit);
+    relay.on('status', () => {
+      emit();
+      port.changed();
+    });
     emit();
   }
   /** Auto: open the relay when direct connections do not come (see the header). */
@@ -207,6 +238,7 @@ export function createSession(opts: {
     relay?.destroy();
     webrtc = null;
     relay = null;
+    rtcLinks = null;
     relayMembers = 0;
     signalingConnected = false;
     // The others are gone from this window's view until it is back.
@@ -240,6 +272,16 @@ export function createSession(opts: {
       emit();
     },
     canWrite,
+    setStudy(id) {
+      studyId = id;
+    },
+    studyLinks: () => [
+      ...(rtcLinks?.links() ?? []),
+      ...(relay?.wsconnected ? [relayStudyLink] : []),
+    ],
+    setStudyPort(p) {
+      studyPort = p;
+    },
     setOnline(on) {
       if (on === online) return;
       online = on;
@@ -261,6 +303,7 @@ export function createSession(opts: {
       refusedLocalWrites,
       relayMembers,
       relayFallback,
+      studyId,
     }),
     on: (fn) => void listeners.add(fn),
     destroy() {

@@ -13,6 +13,7 @@ import {
   type PickedStudy,
 } from '../folderSource.ts';
 import { el, section } from './dom.ts';
+import { createStudySharing } from './studySharing.ts';
 
 export function createStudyPicker(opts: { desktop: boolean }) {
   const label = el('p', { class: 'study-label' }, '—');
@@ -26,20 +27,22 @@ export function createStudyPicker(opts: { desktop: boolean }) {
   const url = el('input', { type: 'url', placeholder: 'https://…/study/' });
   const openUrl = el('button', { type: 'button' }, 'Open URL');
   const urlRow = el('label', {}, 'Study URL', url);
+  const go = (study: string) => {
+    const p = new URLSearchParams(location.search);
+    p.set('study', study);
+    location.search = p.toString(); // keeps the fragment (an invite) as it is
+  };
+  const sharing = createStudySharing({ go });
   const root = section(
     'Study',
     label,
+    ...sharing.nodes,
     ...(opts.desktop ? [] : [pick, input, el('span', { class: 'hint' }, ' or drop a folder')]),
     urlRow,
     openUrl,
     problem,
   );
 
-  const go = (study: string) => {
-    const p = new URLSearchParams(location.search);
-    p.set('study', study);
-    location.search = p.toString(); // keeps the fragment (an invite) as it is
-  };
   const refuse = (message: string) => {
     problem.hidden = false;
     problem.textContent = message;
@@ -87,6 +90,8 @@ export function createStudyPicker(opts: { desktop: boolean }) {
   }
   return {
     root,
+    /** The study's identity, the session's offer and transfer, the kept studies. */
+    sharing,
     /** Check, keep and open a package given as files (a picked folder, an import's result). */
     open,
     show(text: string) {

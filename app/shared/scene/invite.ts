@@ -8,7 +8,11 @@
  *   document update against it.
  * - `write`: the write key's 32-byte seed, in **editor** links only. A **viewer** link is the
  *   same link without it: it reads and shares presence, and can never write.
+ * - `study`: the study package the session reviews — the sha256 of its manifest and its size
+ *   (app/shared/study/identity.ts). A joiner without it fetches it from the peers and checks
+ *   every byte against this; a window with another study open does not join.
  */
+import { parseStudyRef, studyRef, type StudyIdentity } from '../study/identity.ts';
 import { fromB64url, randomBytes, toB64url } from '../trust/bytes.ts';
 import { deriveRoomKeys, ed25519FromSeed, type RoomKeys } from '../trust/keys.ts';
 
@@ -23,6 +27,8 @@ export interface Invite {
   pub: string;
   /** The write key's seed (editor links), or null (viewer links). */
   write: string | null;
+  /** The study the session reviews (null: a link from before studies were named). */
+  study: StudyIdentity | null;
 }
 
 export type Role = 'editor' | 'viewer';
@@ -35,8 +41,11 @@ const ROOM_RE = /^[A-Za-z0-9_-]{22,64}$/;
 const SECRET_RE = new RegExp(`^[A-Za-z0-9_-]{${charsFor(MIN_SECRET_BITS)},128}$`);
 const KEY32_RE = /^[A-Za-z0-9_-]{43}$/;
 
-/** A new session: fresh room id, read key and write key pair. The editor's invite. */
-export async function newInvite(signal: string): Promise<Invite> {
+/** A new session about `study`: fresh room id, read key and write key pair. The editor's invite. */
+export async function newInvite(
+  signal: string,
+  study: StudyIdentity | null = null,
+): Promise<Invite> {
   const seed = randomBytes(32);
   const { publicRaw } = await ed25519FromSeed(seed);
   return {
@@ -45,6 +54,7 @@ export async function newInvite(signal: string): Promise<Invite> {
     signal: checkSignalUrl(signal),
     pub: toB64url(publicRaw),
     write: toB64url(seed),
+    study,
   };
 }
 
@@ -78,6 +88,7 @@ export function checkSignalUrl(url: string): string {
 export function inviteFragment(i: Invite): string {
   const p = new URLSearchParams({ room: i.room, key: i.secret, pub: i.pub });
   if (i.write) p.set('write', i.write);
+  if (i.study) p.set('study', studyRef(i.study));
   p.set('signal', i.signal);
   return p.toString();
 }
@@ -101,7 +112,16 @@ export function parseInvite(fragment: string): Invite | null {
   if (write !== null && !KEY32_RE.test(write))
     throw new Error('invite: the write key is malformed');
   fromB64url(pub);
-  return { room, secret, pub, write, signal: checkSignalUrl(p.get('signal') ?? '') };
+  let study: StudyIdentity | null = null;
+  const ref = p.get('study');
+  if (ref !== null) {
+    try {
+      study = parseStudyRef(ref);
+    } catch (e) {
+      throw new Error(`invite: ${(e as Error).message}`);
+    }
+  }
+  return { room, secret, pub, write, study, signal: checkSignalUrl(p.get('signal') ?? '') };
 }
 
 /** Every key of the invite's room (async: WebCrypto). */

@@ -8,11 +8,19 @@ import {
   type ChunkEntry,
   type Manifest,
 } from './schema.ts';
+import type { StudyIdentity } from './identity.ts';
 import { sha256Hex } from './sha256.ts';
 
 export interface Study {
   readonly manifest: Manifest;
   readonly location: string;
+  /** sha256 of the manifest's bytes and the package's size: what invites name. */
+  readonly identity: StudyIdentity;
+  /**
+   * A package file's bytes as stored (the manifest, or a chunk's gzip), for serving the study to
+   * peers; chunk files are checked against the manifest first.
+   */
+  readFile(path: string): Promise<Uint8Array>;
   /** The verified, decompressed uint8 voxels of one (channel, phase). */
   loadChunk(channel: string, phase: number): Promise<Uint8Array>;
   /** Chunks in package order (phase 0 first), for progressive loading. */
@@ -44,10 +52,13 @@ export async function openStudy(source: StudySource): Promise<Study> {
   }
   const manifest = parseManifest(json, MANIFEST_FILE);
   const index = new Map(manifest.chunks.map((c) => [`${c.channel}/${c.phase}`, c]));
+  const byFile = new Map(manifest.chunks.map((c) => [c.file, c]));
+  const identity: StudyIdentity = {
+    id: await sha256Hex(bytes),
+    bytes: manifest.chunks.reduce((n, c) => n + c.bytes, bytes.length),
+  };
 
-  async function loadChunk(channel: string, phase: number): Promise<Uint8Array> {
-    const entry = index.get(`${channel}/${phase}`);
-    if (!entry) throw new StudyError(MANIFEST_FILE, `has no chunk ${channel}/${phase}`);
+  async function packedChunk(entry: ChunkEntry): Promise<Uint8Array> {
     const packed = await readChecked(source, entry.file, entry.bytes);
     if (packed.length !== entry.bytes)
       throw new StudyError(
@@ -60,6 +71,13 @@ export async function openStudy(source: StudySource): Promise<Study> {
         entry.file,
         `checksum mismatch (sha256 ${digest.slice(0, 12)}…, manifest ${entry.sha256.slice(0, 12)}…)`,
       );
+    return packed;
+  }
+
+  async function loadChunk(channel: string, phase: number): Promise<Uint8Array> {
+    const entry = index.get(`${channel}/${phase}`);
+    if (!entry) throw new StudyError(MANIFEST_FILE, `has no chunk ${channel}/${phase}`);
+    const packed = await packedChunk(entry);
     try {
       return await gunzipExact(packed, entry.rawBytes);
     } catch (e) {
@@ -67,7 +85,20 @@ export async function openStudy(source: StudySource): Promise<Study> {
       throw e;
     }
   }
-  return { manifest, location: source.location, loadChunk, order: manifest.chunks };
+  async function readFile(path: string): Promise<Uint8Array> {
+    if (path === MANIFEST_FILE) return bytes;
+    const entry = byFile.get(path);
+    if (!entry) throw new StudyError(path, 'is not a file of this package');
+    return packedChunk(entry);
+  }
+  return {
+    manifest,
+    location: source.location,
+    identity,
+    readFile,
+    loadChunk,
+    order: manifest.chunks,
+  };
 }
 
 /** Verify every chunk (and, where the source lists files, that no unlisted file is present). */

@@ -98,6 +98,8 @@ export class StudyError extends Error {
 }
 
 const CHUNK_FILE = /^chunks\/[a-z0-9][a-z0-9_-]{0,63}\.gz$/;
+/** A name a package file may have: the manifest, or a chunk (no other path, no traversal). */
+export const isPackageFile = (path: string) => path === MANIFEST_FILE || CHUNK_FILE.test(path);
 const ID = /^[a-z][a-z0-9_-]{0,31}$/;
 const HEX64 = /^[0-9a-f]{64}$/;
 

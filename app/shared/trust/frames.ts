@@ -46,6 +46,8 @@ const HELLO = 2;
 const SYNC = 0,
   AWARENESS = 1,
   QUERY_AWARENESS = 3;
+/** This app's own message type, beside y-protocols': the study transfer (peerTransfer.ts). */
+export const STUDY_MESSAGE = 100;
 
 /** The frame kind of a y-protocols message, or null when it is none this app sends. */
 export function kindOf(message: Uint8Array): FrameKind | null {
@@ -60,6 +62,7 @@ export function kindOf(message: Uint8Array): FrameKind | null {
     }
     if (type === AWARENESS) return FRAME_KINDS.awareness;
     if (type === QUERY_AWARENESS) return FRAME_KINDS.queryAwareness;
+    if (type === STUDY_MESSAGE) return FRAME_KINDS.study;
     return null;
   } catch {
     return null;

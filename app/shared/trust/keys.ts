@@ -24,6 +24,11 @@ export const FRAME_KINDS = {
   awareness: 3,
   /** Awareness query. */
   queryAwareness: 4,
+  /**
+   * The study package travelling between peers (app/shared/study/peerTransfer.ts): never
+   * signed — every byte is checked against the manifest's sha256, which the invite names.
+   */
+  study: 5,
 } as const;
 export type FrameKind = (typeof FRAME_KINDS)[keyof typeof FRAME_KINDS];
 const KIND_VALUES = Object.values(FRAME_KINDS) as FrameKind[];

@@ -36,6 +36,8 @@ export interface SealedSocketHooks {
   alive(): void;
   /** The relay's member count for this room. */
   members(n: number): void;
+  /** A study-transfer message (peerTransfer.ts), opened; y-websocket never sees these. */
+  study?(message: Uint8Array): void;
 }
 
 const toBytes = (data: unknown): Uint8Array | null =>
@@ -67,6 +69,7 @@ export function sealedSocketClass(
     private readonly ws: SocketLike;
     private out: Promise<void> = Promise.resolve();
     private inq: Promise<void> = Promise.resolve();
+    private studyq: Promise<void> = Promise.resolve();
     private helloSent = false;
 
     constructor(url: string, protocols?: string | string[]) {
@@ -94,6 +97,17 @@ export function sealedSocketClass(
         })
         .catch((e: Error) => hooks.refused(`could not seal a frame (${e.message})`));
     }
+    /** Seal and send one message in order; resolves once the socket has it (the study transfer
+     * paces itself by this and `bufferedAmount`). */
+    sendSealed(message: Uint8Array): Promise<void> {
+      const done = this.out.then(async () => {
+        const frame = await codec.seal(message);
+        if (!frame || this.ws.readyState !== 1) throw new Error('the relay is not connected');
+        this.ws.send(frame);
+      });
+      this.out = done.catch(() => undefined);
+      return done;
+    }
     close(code?: number, reason?: string): void {
       this.ws.close(code, reason);
     }
@@ -107,11 +121,23 @@ export function sealedSocketClass(
         return;
       }
       const copy = bytes.slice();
+      // Study frames in their own order: the session's never wait behind chunk pieces.
+      if (copy[1] === FRAME_KINDS.study) {
+        this.studyq = this.studyq
+          .then(() => codec.open(copy))
+          .then((opened) => {
+            if (!opened.ok) return hooks.refused(opened.error);
+            if (opened.kind === FRAME_KINDS.study) hooks.study?.(opened.message);
+          })
+          .catch((e: Error) => hooks.refused(`frame handling failed (${e.message})`));
+        return;
+      }
       this.inq = this.inq
         .then(() => codec.open(copy))
         .then((opened) => {
           if (!opened.ok) return hooks.refused(opened.error);
           const m = opened.message;
+          if (opened.kind === FRAME_KINDS.study) return hooks.refused('study frame out of order');
           this.onmessage?.({ data: m.buffer.slice(m.byteOffset, m.byteOffset + m.byteLength) });
           if (opened.hello && opened.kind === FRAME_KINDS.syncRequest) hooks.hello(this);
         })

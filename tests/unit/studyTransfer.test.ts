@@ -1,0 +1,353 @@
+/**
+ * The study transfer protocol (app/shared/study/peerTransfer.ts) between exchanges joined by
+ * in-process links, and through the real blind relay process with the app's sealing: a study
+ * arrives verified against the invite's identity, phase 0 first; a peer that sends wrong bytes,
+ * stalls or claims a study it does not serve is dropped and its files fetched elsewhere; a study
+ * over the budget is refused before anything is fetched; malformed messages are counted.
+ */
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import * as Y from 'yjs';
+import WebSocket from 'ws';
+import { Awareness } from 'y-protocols/awareness';
+import { createPhantom, centeredGrid } from '../../app/shared/phantom/phantom.ts';
+import { openStudy, type Study } from '../../app/shared/study/reader.ts';
+import { writeStudy } from '../../app/shared/study/writer.ts';
+import { MANIFEST_FILE } from '../../app/shared/study/schema.ts';
+import {
+  createStudyExchange,
+  decodeTransfer,
+  encodeTransfer,
+  type ExchangeOptions,
+  type StudyExchange,
+  type TransferLink,
+} from '../../app/shared/study/peerTransfer.ts';
+import { STUDY_MESSAGE, createFrameCodec } from '../../app/shared/trust/frames.ts';
+import {
+  inviteFragment,
+  inviteKeys,
+  newInvite,
+  parseInvite,
+} from '../../app/shared/scene/invite.ts';
+import {
+  bindStudy,
+  readStudyBinding,
+  refuseOtherStudy,
+} from '../../app/shared/scene/studyBinding.ts';
+import { openSealedRelay, relayLink } from '../../app/renderer/collab/relayProvider.ts';
+import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
+import { RELAY_STUDY_BYTES_PER_SECOND } from '../../app/shared/limits.ts';
+import { memoryStore } from '../support/memoryStudy.ts';
+import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
+
+let study: Study;
+
+beforeAll(async () => {
+  const store = memoryStore();
+  const p = createPhantom({
+    seed: 3,
+    mrPhases: 4,
+    usPhases: 2,
+    mrGrid: centeredGrid([40, 36, 30], [4, 4, 5], [5, 8, 10]),
+    usGrid: {
+      dims: [20, 22, 18],
+      spacing: [8, 8, 8],
+      voxelToWorld: [8, 0, 0, -70, 0, -8, 0, 80, 0, 0, 8, -30, 0, 0, 0, 1],
+    },
+  });
+  await writeStudy(store.sink, p.description, p.produce);
+  study = await openStudy(store.source);
+});
+
+interface Node {
+  ex: StudyExchange;
+  links: TransferLink[];
+  served: Study | null;
+  serving: boolean;
+}
+
+/** Exchanges joined pairwise by in-process links (messages delivered asynchronously, in order). */
+function mesh(
+  n: number,
+  opts: (
+    i: number,
+  ) => Partial<Omit<ExchangeOptions, 'served'>> & { served?: Study | null } = () => ({}),
+): Node[] {
+  const nodes: Node[] = [];
+  for (let i = 0; i < n; i++) {
+    const { served = null, ...o } = opts(i);
+    const node: Node = { ex: null!, links: [], served, serving: true };
+    node.ex = createStudyExchange({
+      links: () => node.links,
+      served: () =>
+        node.served && {
+          identity: node.served.identity,
+          files: node.served.manifest.chunks.map((c) => c.file),
+          read: (p) => node.served!.readFile(p),
+        },
+      serving: () => node.serving,
+      stallMs: 400,
+      askEveryMs: 100,
+      ...o,
+    });
+    nodes.push(node);
+  }
+  for (let i = 0; i < n; i++)
+    for (let j = i + 1; j < n; j++) {
+      const link = (from: number, to: number): TransferLink => {
+        let chain = Promise.resolve();
+        return {
+          id: `mem:${from}-${to}`,
+          broadcast: false,
+          rate: Infinity,
+          buffered: () => 0,
+          send: (m) => {
+            const copy = m.slice();
+            chain = chain.then(() => new Promise((r) => setTimeout(r, 0)));
+            return chain.then(() => nodes[to]!.ex.receive(back(to, from), copy));
+          },
+        };
+      };
+      const ij = link(i, j),
+        ji = link(j, i);
+      const back = (a: number, b: number) => (a === i && b === j ? ij : ji);
+      nodes[i]!.links.push(ij);
+      nodes[j]!.links.push(ji);
+    }
+  return nodes;
+}
+
+function fetchInto(node: Node, budget = 1e9) {
+  const kept = new Map<string, Uint8Array>();
+  const f = node.ex.fetch({
+    want: study.identity,
+    budgetBytes: budget,
+    kept: async (p) => kept.get(p) ?? null,
+    keep: async (p, b) => void kept.set(p, b),
+  });
+  return { f, kept };
+}
+
+async function expectWhole(kept: Map<string, Uint8Array>) {
+  expect(kept.get(MANIFEST_FILE)!.length).toBeGreaterThan(0);
+  for (const c of study.manifest.chunks)
+    expect(Buffer.from(kept.get(c.file)!).equals(Buffer.from(await study.readFile(c.file)))).toBe(
+      true,
+    );
+}
+
+describe('study transfer between peers', () => {
+  it('fetches every file from two peers, verified, phase 0 first; the reader opens it', async () => {
+    const [x, y, z] = mesh(3, (i) => ({ served: i > 0 ? study : null }));
+    const { f, kept } = fetchInto(x!);
+    const order: string[] = [];
+    const source = {
+      location: 'peers',
+      read: async (p: string) => {
+        const b = await f.read(p);
+        order.push(p);
+        return b;
+      },
+    };
+    const opened = await openStudy(source);
+    expect(opened.identity).toEqual(study.identity);
+    const first = await opened.loadChunk('mr', 0);
+    expect(first.length).toBe(study.manifest.chunks[0]!.rawBytes);
+    await f.done;
+    await expectWhole(kept);
+    const st = x!.ex.status();
+    expect(st.state).toBe('done');
+    expect(st.bytesDone).toBe(study.identity.bytes);
+    expect(st.peers).toBe(2);
+    // Both served a share.
+    expect(y!.ex.status().servedBytes).toBeGreaterThan(0);
+    expect(z!.ex.status().servedBytes).toBeGreaterThan(0);
+    expect(order[0]).toBe(MANIFEST_FILE);
+  });
+
+  it('drops a peer that sends wrong bytes and fetches its files elsewhere', async () => {
+    const [x, , bad] = mesh(3, (i) => ({
+      served: i > 0 ? study : null,
+      tamper:
+        i === 2
+          ? (p, b) => {
+              if (p === MANIFEST_FILE) return b;
+              const c = b.slice();
+              c[0]! ^= 1;
+              return c;
+            }
+          : undefined,
+    }));
+    const { f, kept } = fetchInto(x!);
+    await f.done;
+    await expectWhole(kept);
+    const st = x!.ex.status();
+    expect(st.refusedFiles).toBeGreaterThanOrEqual(1);
+    expect(st.dropped.map((d) => d.why).join()).toMatch(/do not match the manifest/);
+    expect(bad!.ex.status().servedBytes).toBeGreaterThan(0);
+  });
+
+  it('drops a peer that stalls, and one that claims the study and then does not serve it', async () => {
+    const [x, stall, liar, good] = mesh(4, (i) => ({ served: i > 0 ? study : null }));
+    // The staller answers `who`, takes requests and never sends a piece.
+    const orig = stall!.ex.receive.bind(stall!.ex);
+    stall!.ex.receive = (link, m) => {
+      if (decodeTransfer(m).op === 'get') return; // takes the request, sends nothing
+      orig(link, m);
+    };
+    // The liar says it has the study and then refuses every file.
+    const liarReceive = liar!.ex.receive.bind(liar!.ex);
+    liar!.ex.receive = (link, m) => {
+      const msg = decodeTransfer(m);
+      if (msg.op === 'get')
+        return void link.send(
+          encodeTransfer({
+            op: 'nack',
+            from: liar!.ex.tag,
+            to: msg.from,
+            req: msg.req,
+            why: 'gone',
+          }),
+        );
+      liarReceive(link, m);
+    };
+    const { f, kept } = fetchInto(x!);
+    await f.done;
+    await expectWhole(kept);
+    const why = x!.ex
+      .status()
+      .dropped.map((d) => d.why)
+      .join(' | ');
+    expect(why).toMatch(/stalled/);
+    expect(why).toMatch(/claimed the study, then: gone/);
+    expect(good!.ex.status().servedBytes).toBeGreaterThan(0);
+  });
+
+  it('a peer that declines is counted, not used', async () => {
+    const [x, y, z] = mesh(3, (i) => ({ served: i > 0 ? study : null }));
+    y!.serving = false;
+    const { f } = fetchInto(x!);
+    await f.done;
+    expect(x!.ex.status().declined).toBe(1);
+    expect(y!.ex.status().servedBytes).toBe(0);
+    expect(z!.ex.status().servedBytes).toBeGreaterThan(0);
+  });
+
+  it('refuses a study over the budget before anything is fetched', async () => {
+    const [x, y] = mesh(2, (i) => ({ served: i > 0 ? study : null }));
+    const { f } = fetchInto(x!, study.identity.bytes - 1);
+    await expect(f.manifest).rejects.toThrow(/over this window’s .* budget/);
+    expect(x!.ex.status().state).toBe('refused');
+    expect(y!.ex.status().servedBytes).toBe(0);
+  });
+
+  it('counts malformed and oversized messages and goes on', async () => {
+    const [x] = mesh(2, (i) => ({ served: i > 0 ? study : null }));
+    const link = x!.links[0]!;
+    for (const m of [
+      new Uint8Array([STUDY_MESSAGE]),
+      new Uint8Array([STUDY_MESSAGE, 9, 1, 65]),
+      Uint8Array.of(...encodeTransfer({ op: 'who', from: 'x', study: 'a'.repeat(64) }), 0),
+      encodeTransfer({
+        op: 'piece',
+        from: 'x',
+        to: 'y',
+        req: 1,
+        offset: 0,
+        total: 10,
+        bytes: new Uint8Array(11),
+      }),
+    ])
+      x!.ex.receive(link, m);
+    expect(x!.ex.status().malformed).toBe(4);
+    const { f } = fetchInto(x!);
+    await f.done;
+  });
+});
+
+describe('study transfer through the blind relay', () => {
+  let signaling: SignalingProcess;
+  beforeAll(async () => {
+    signaling = await startSignalingProcess();
+  });
+  afterAll(() => signaling?.stop());
+
+  it('arrives sealed, paced under the relay’s rate, verified', async () => {
+    const invite = await newInvite(signaling.url, study.identity);
+    const keys = await inviteKeys(invite);
+    const member = (served: Study | null) => {
+      const doc = new Y.Doc();
+      const awareness = new Awareness(doc);
+      let ex: StudyExchange | null = null;
+      const relay = openSealedRelay({
+        url: `${signaling.url}/relay`,
+        keys,
+        codec: createFrameCodec(keys),
+        doc,
+        awareness,
+        reject: () => undefined,
+        members: () => ex?.linksChanged(),
+        study: (m) => ex?.receive(link, m),
+        WebSocket: WebSocket as unknown as SocketClass,
+      });
+      const link = relayLink(() => relay, RELAY_STUDY_BYTES_PER_SECOND);
+      ex = createStudyExchange({
+        links: () => (relay.wsconnected ? [link] : []),
+        served: () =>
+          served && {
+            identity: served.identity,
+            files: served.manifest.chunks.map((c) => c.file),
+            read: (p) => served.readFile(p),
+          },
+        serving: () => true,
+        askEveryMs: 200,
+      });
+      relay.on('status', () => ex?.linksChanged());
+      return { ex, relay, doc };
+    };
+    const server = member(study);
+    const client = member(null);
+    const kept = new Map<string, Uint8Array>();
+    const t0 = Date.now();
+    const f = client.ex.fetch({
+      want: study.identity,
+      budgetBytes: 1e9,
+      kept: async () => null,
+      keep: async (p, b) => void kept.set(p, b),
+    });
+    await f.done;
+    await expectWhole(kept);
+    expect(client.ex.status().dropped).toEqual([]);
+    expect(server.ex.status().servedBytes).toBe(study.identity.bytes);
+    // Paced: no faster than the study's share of the relay's rate, after a half-second burst.
+    const seconds = (Date.now() - t0) / 1000;
+    expect(study.identity.bytes).toBeLessThan(RELAY_STUDY_BYTES_PER_SECOND * (seconds + 0.5) * 1.1);
+    for (const m of [server, client]) {
+      m.relay.destroy();
+      m.ex.dispose();
+    }
+  }, 60_000);
+});
+
+describe('the session names its study', () => {
+  it('an invite carries the study identity, and a malformed one is refused', async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444', study.identity);
+    const back = parseInvite(inviteFragment(inv));
+    expect(back?.study).toEqual(study.identity);
+    expect(parseInvite(inviteFragment({ ...inv, study: null }))?.study).toBeNull();
+    const bad = inviteFragment(inv).replace(/study=[0-9a-f]+/, 'study=abc');
+    expect(() => parseInvite(bad)).toThrow(/study identity is malformed/);
+  });
+
+  it('a document bound to another study is refused whole; the same study merges', () => {
+    const doc = new Y.Doc();
+    bindStudy(doc, study.identity, null);
+    doc.getMap('occluder').set('visible', true);
+    const update = Y.encodeStateAsUpdate(doc);
+    expect(readStudyBinding(doc)).toEqual(study.identity);
+    expect(refuseOtherStudy(update, study.identity.id)).toBeNull();
+    expect(refuseOtherStudy(update, 'f'.repeat(64))).toMatch(/update for another study/);
+    // Binding is first-writer-wins: a second bind does not move the document to another study.
+    bindStudy(doc, { id: 'e'.repeat(64), bytes: 1 }, null);
+    expect(readStudyBinding(doc)?.id).toBe(study.identity.id);
+  });
+});
