@@ -165,7 +165,8 @@ describe('in-app import (browser build, Web Worker)', () => {
     clearInterval(watch);
     expect((await waitForApp(page)).ready).toBe(true);
     const probe = await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
-    expect(probe).toEqual({ label: 'Phantom import', mrPhases: 4, mrDims: [85, 58, 50] });
+    expect(probe).toMatchObject({ label: 'Phantom import', mrPhases: 4, mrDims: [85, 58, 50] });
+    expect(probe!.id).toMatch(/^[0-9a-f]{64}$/);
     expect([...steps]).toEqual(
       expect.arrayContaining(['register ultrasound', 'propagate segmentation']),
     );

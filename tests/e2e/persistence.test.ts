@@ -136,7 +136,11 @@ describe('browser host', () => {
       await Promise.all([page.waitForURL(/study=local/), folder.setInputFiles(good)]);
       expect((await waitForApp(page)).ready).toBe(true);
       const study = () => page.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
-      expect(await study()).toEqual({ label: 'picked-study', mrPhases: 4, mrDims: [24, 20, 16] });
+      expect(await study()).toMatchObject({
+        label: 'picked-study',
+        mrPhases: 4,
+        mrDims: [24, 20, 16],
+      });
       await page.getByText('Folder: picked-study').waitFor();
       await page.reload(); // still there: the folder's files are in IndexedDB
       expect((await waitForApp(page)).ready).toBe(true);
