@@ -26,7 +26,7 @@ export function demoStudyDir(): string {
 export async function ensureDemoStudy(log: (s: string) => void = () => undefined): Promise<string> {
   const dir = demoStudyDir();
   if (existsSync(join(dir, 'manifest.json'))) return dir;
-  log(`generating the demo phantom study in ${dir} (once, about a minute)…`);
+  log(`generating the demo phantom study in ${dir} (once, one to two minutes on two cores)…`);
   await writePhantom(dir, {}, (done, total) => log(`  ${done}/${total} chunks`));
   return dir;
 }

@@ -102,14 +102,16 @@ function mountPanels(ctx: AppContext, study: Study, importer: { root: HTMLElemen
 /** Stream every phase in (phase 0 first); start drawing once phase 0 is resident. */
 function loadPhases(ctx: AppContext, study: Study, onFirst: (res: Residency) => void) {
   const { timing, projection, viewer } = ctx;
+  const us = timing.hasUs ? ` + ${timing.usTimes.length} ultrasound volumes` : '';
+  // The header follows the heart rate as it changes, here or at a colleague's.
+  const line = () =>
+    residency.loaded < residency.total
+      ? `Loading phases… ${residency.loaded}/${residency.total} volumes resident`
+      : `${timing.mrTimes.length} MR phases${us} resident · ${projection.shown.playback.bpm} bpm`;
+  projection.on('change', () => void (status.error || setStatus(line())));
   const { residency, done } = startResidency(study, viewer.renderer, {
-    onPhase(_kind, _phase, loaded, total) {
-      const us = timing.hasUs ? ` + ${timing.usTimes.length} ultrasound volumes` : '';
-      setStatus(
-        loaded < total
-          ? `Loading phases… ${loaded}/${total} volumes resident`
-          : `${timing.mrTimes.length} MR phases${us} resident · ${projection.shown.playback.bpm} bpm`,
-      );
+    onPhase() {
+      setStatus(line());
       if (!status.ready && residency.mr[0] && (!timing.hasUs || residency.us[0])) {
         onFirst(residency);
         projection.start(residency);

@@ -106,6 +106,31 @@ describe('playback and controls', () => {
     await page.evaluate((c) => (window as unknown as ProbeWindow).__atrium.setCamera(c), start);
   });
 
+  it('the header and the phase slider follow the heart; an impossible rate says why', async () => {
+    const rate = page.getByLabel('Heart rate (bpm)');
+    const was = await rate.inputValue();
+    await rate.fill('90');
+    await rate.press('Enter');
+    await expect.poll(() => page.locator('#status').innerText()).toMatch(/· 90 bpm$/);
+    await rate.fill('500');
+    await rate.press('Enter');
+    await expect
+      .poll(() => page.locator('#bpm-problem').innerText())
+      .toMatch(/^500 is not a heart rate here: \d+–\d+ bpm$/);
+    expect(await rate.inputValue()).toBe('90');
+    expect(await page.locator('#status').innerText()).toMatch(/· 90 bpm$/);
+    // While playing, the phase slider moves with the phase.
+    const slider = page.getByLabel('Phase', { exact: true });
+    await page.getByRole('button', { name: 'Play', exact: true }).click();
+    const seen = new Set<string>();
+    await expect
+      .poll(async () => seen.add(await slider.inputValue()).size, { timeout: 30_000 })
+      .toBeGreaterThanOrEqual(3);
+    await page.getByRole('button', { name: 'Pause' }).click();
+    await rate.fill(was);
+    await rate.press('Enter');
+  });
+
   it('arrow keys step through the phases, wrapping', async () => {
     await page.getByLabel('Phase', { exact: true }).fill('0');
     await page.locator('canvas').first().focus();
@@ -128,6 +153,56 @@ describe('playback and controls', () => {
     // Choosing a preset replaces the edited table.
     await page.getByLabel('MR lookup table').selectOption('blood pool');
     expect((await snapshot()).lut.slice(0, 1024)).toEqual(before.lut.slice(0, 1024));
+  });
+
+  it('a table point follows a drag to within a pixel, keeps focus under the arrow keys, and the end handles are whole', async () => {
+    await page.getByLabel('MR lookup table').selectOption('blood pool');
+    const editor = page.getByRole('group', { name: 'MR opacity curve' });
+    await editor.scrollIntoViewIfNeeded();
+    const box = (await editor.boundingBox())!;
+    const point = page.getByRole('slider', { name: 'MR opacity point 2' });
+    const centre = async () => {
+      const b = (await point.boundingBox())!;
+      return { x: b.x + b.width / 2, y: b.y + b.height / 2 };
+    };
+    const p0 = await centre();
+    // A 30 px drag to the right and 12 px up, in small steps as a hand makes it (point 2 of
+    // 'blood pool' stays between its neighbours).
+    await page.mouse.move(p0.x, p0.y);
+    await page.mouse.down();
+    for (let k = 1; k <= 6; k++) await page.mouse.move(p0.x + 5 * k, p0.y - 2 * k);
+    await page.mouse.up();
+    const p1 = await centre();
+    expect(Math.abs(p1.x - (p0.x + 30))).toBeLessThanOrEqual(1);
+    expect(Math.abs(p1.y - (p0.y - 12))).toBeLessThanOrEqual(1);
+    // The document holds the edited table.
+    const stored = await page.evaluate(
+      () => (window as unknown as ProbeWindow).__atrium.collab().scene.channels.mr.points,
+    );
+    expect(stored).not.toBeNull();
+    // The table is no longer the preset, and the select says so.
+    const table = page.getByLabel('MR lookup table');
+    expect(await table.inputValue()).toBe('(edited)');
+    expect(await table.locator('option:checked').innerText()).toBe('edited (from blood pool)');
+    // Arrow keys: each press moves the point by 1 % and focus stays on it (not the phase).
+    const k0 = (await get()).k0;
+    await point.focus();
+    const before = Number((await point.getAttribute('aria-valuetext'))!.match(/value (\d+)/)![1]);
+    for (let i = 0; i < 5; i++) await page.keyboard.press('ArrowLeft');
+    const focused = await page.evaluate(() => document.activeElement?.getAttribute('aria-label'));
+    expect(focused).toBe('MR opacity point 2');
+    const moved = Number((await point.getAttribute('aria-valuetext'))!.match(/value (\d+)/)![1]);
+    expect(before - moved).toBeGreaterThanOrEqual(12); // 5 × 1 % of 255 (rounded)
+    expect(before - moved).toBeLessThanOrEqual(13);
+    expect((await get()).k0).toBe(k0);
+    // The first and last handles lie wholly inside the editor.
+    const n = await page.getByRole('slider', { name: /^MR opacity point/ }).count();
+    for (const i of [1, n]) {
+      const h = (await page.getByRole('slider', { name: `MR opacity point ${i}` }).boundingBox())!;
+      expect(h.x).toBeGreaterThanOrEqual(box.x);
+      expect(h.x + h.width).toBeLessThanOrEqual(box.x + box.width);
+    }
+    await page.getByLabel('MR lookup table').selectOption('blood pool');
   });
 
   it('hiding channels and changing blend re-renders without errors', async () => {
@@ -202,5 +277,62 @@ describe('playback and controls', () => {
         f.step,
       ]);
     }
+  });
+});
+
+describe('the device and the session panel', () => {
+  const status = () =>
+    page.getByRole('region', { name: 'Occluder' }).locator('output').last().innerText();
+
+  it('a drag is not a click: orbiting or letting a gizmo handle go off the device keeps it selected', async () => {
+    await page.getByLabel('Show occluder').check();
+    const at = await page.evaluate(() => {
+      const a = (window as unknown as ProbeWindow).__atrium;
+      return a.project(a.collab().devicePosition);
+    });
+    await page.mouse.click(at[0], at[1]);
+    await expect.poll(status).toMatch(/^Selected/);
+    // An orbit from empty space, ending on empty space.
+    const canvas = (await page.locator('canvas').first().boundingBox())!;
+    const bg = { x: canvas.x + 30, y: canvas.y + canvas.height - 30 };
+    await page.mouse.move(bg.x, bg.y);
+    await page.mouse.down();
+    for (let k = 1; k <= 10; k++) await page.mouse.move(bg.x + 8 * k, bg.y - 3 * k);
+    await page.mouse.up();
+    expect(await status()).toMatch(/^Selected/);
+    // A drag that starts on the device (its gizmo) and ends well off it.
+    const on = await page.evaluate(() => {
+      const a = (window as unknown as ProbeWindow).__atrium;
+      return a.project(a.collab().devicePosition);
+    });
+    await page.mouse.move(on[0], on[1]);
+    await page.mouse.down();
+    for (let k = 1; k <= 10; k++) await page.mouse.move(on[0] + 12 * k, on[1] + 6 * k);
+    await page.mouse.up();
+    expect(await status()).toMatch(/^Selected/);
+    await page.keyboard.press('Escape');
+    await page.getByLabel('Show occluder').uncheck();
+  });
+
+  it('a mistyped study URL says why and the open study stays', async () => {
+    const search = await page.evaluate(() => location.search);
+    await page.getByLabel('Study URL').fill('/no/such/study/');
+    await page.getByRole('button', { name: 'Open URL' }).click();
+    await expect
+      .poll(() => page.getByRole('region', { name: 'Study' }).locator('.study-problem').innerText())
+      .toMatch(/^Cannot open \/no\/such\/study\/: manifest\.json/);
+    expect(await page.evaluate(() => location.search)).toBe(search);
+    expect(await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.ready)).toBe(true);
+  });
+
+  it('a session whose signaling server cannot be reached says so, not "Online"', async () => {
+    const p = await browser.newPage({ viewport: { width: 900, height: 640 } });
+    await p.goto(`${server.url}?probe=1&dpr=1&signal=${encodeURIComponent('ws://127.0.0.1:9')}`);
+    expect((await waitForApp(p)).ready).toBe(true);
+    await p.getByRole('button', { name: 'Start shared session' }).click();
+    await expect
+      .poll(() => p.locator('#session-connection').innerText(), { timeout: 30_000 })
+      .toMatch(/^Not connected: the signaling server 127\.0\.0\.1:9 cannot be reached/);
+    await p.close();
   });
 });

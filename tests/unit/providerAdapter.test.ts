@@ -49,6 +49,8 @@ describe('provider adapter', () => {
     // Every message y-webrtc sends goes through the connection's peer.send, which is sealed.
     expect(src.match(/peer\.send\(/g)).toHaveLength(2);
     expect(src).toContain('this.connected = true');
+    // The signaling connections whose state the session reads (its 'status' event is the room's).
+    expect(src).toContain('this.signalingConns.push(signalingConn)');
     // The study transfer paces itself by the data channel's buffered bytes.
     expect(readFileSync('node_modules/simple-peer/index.js', 'utf8')).toContain(
       'get bufferSize ()',

@@ -159,6 +159,8 @@ describe('store', () => {
     const csv = store.exportComments('room2', 'csv');
     expect(csv).toContain('"Aortic rim deficient, ""3 mm"""');
     expect(csv).toContain(`"'=HYPERLINK(""http://x"")"`);
+    // The phase as the app shows it ("phase 4" for the document's phase 3).
+    expect(csv.split('\r\n')[1]!.split(',')[3]).toBe('"4"');
     const json = JSON.parse(store.exportComments('room2', 'json')) as { parent: string | null }[];
     expect(json.map((c) => c.parent)).toEqual([null, a]);
     doc.getMap('comments').delete(a);

@@ -117,7 +117,7 @@ export function createCommentsSection(o: {
     const open = el(
       'button',
       { type: 'button', class: 'comment-open', 'data-comment': id, 'data-reads': '' },
-      `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleTimeString()}`,
+      `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleString()}`,
     );
     const who = authorship[id];
     const mark = el(

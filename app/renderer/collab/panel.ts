@@ -247,7 +247,9 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
         ? 'Solo (start a shared session to invite colleagues)'
         : !st.online
           ? 'Offline: edits are kept and merge when you are back online'
-          : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.signalingConnected ? '' : st.transport === 'relay' ? '' : ' · signaling unreachable'}`;
+          : !st.signalingConnected && !st.relayConnected
+            ? `Not connected: ${signalHost(st.invite.signal)} cannot be reached. Edits are kept here and merge once it can`
+            : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.signalingConnected || st.transport === 'relay' ? '' : ' · signaling unreachable'}`;
     const base = location.href.split('#')[0];
     const editor = st.role === 'editor';
     link.value = st.invite && editor ? `${base}#${inviteFragment(st.invite)}` : '';
@@ -383,5 +385,14 @@ function safeStorage(): Storage | null {
     return window.localStorage;
   } catch {
     return null;
+  }
+}
+
+/** The signaling server as people read it: host and port, never a path or key. */
+function signalHost(url: string): string {
+  try {
+    return `the signaling server ${new URL(url).host}`;
+  } catch {
+    return 'the signaling server';
   }
 }

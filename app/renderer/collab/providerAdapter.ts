@@ -160,6 +160,38 @@ function sealPeer(
   return link;
 }
 
+/** What y-webrtc's signaling connections look like (lib0 WebsocketClient, 10.3.0). */
+interface SignalingShape {
+  connected: boolean;
+  on(e: 'connect' | 'disconnect', f: () => void): void;
+  off(e: 'connect' | 'disconnect', f: () => void): void;
+}
+
+/**
+ * Whether any signaling server of the provider is connected, and a watch on it. (y-webrtc's own
+ * 'status' event says only that the room was joined locally: it reads "connected" with no
+ * server listening.) Returns the disposer.
+ */
+export function watchSignaling(
+  provider: WebrtcProvider,
+  onChange: (connected: boolean) => void,
+): () => void {
+  const conns = (provider as unknown as { signalingConns: SignalingShape[] }).signalingConns;
+  assertShape(Array.isArray(conns), 'y-webrtc provider.signalingConns');
+  const update = () => onChange(conns.some((c) => c.connected));
+  for (const c of conns) {
+    c.on('connect', update);
+    c.on('disconnect', update);
+  }
+  update();
+  return () => {
+    for (const c of conns) {
+      c.off('connect', update);
+      c.off('disconnect', update);
+    }
+  };
+}
+
 /** Remote peers y-webrtc is trying to reach and has not (yet) connected to. */
 export function pendingPeers(provider: WebrtcProvider): string[] {
   const room = (provider as unknown as { room: WebrtcRoomShape | null }).room;

@@ -36,7 +36,13 @@ import type { RoomKeys } from '../../shared/trust/keys.ts';
 import { RELAY_STUDY_BYTES_PER_SECOND } from '../../shared/limits.ts';
 import { refuseOtherStudy } from '../../shared/scene/studyBinding.ts';
 import type { TransferLink } from '../../shared/study/peerTransfer.ts';
-import { adaptWebrtc, connectedPeers, pendingPeers, type StudyPort } from './providerAdapter.ts';
+import {
+  adaptWebrtc,
+  connectedPeers,
+  pendingPeers,
+  watchSignaling,
+  type StudyPort,
+} from './providerAdapter.ts';
 import { openSealedRelay, relayLink } from './relayProvider.ts';
 
 export type Transport = 'auto' | 'direct' | 'relay';
@@ -134,6 +140,7 @@ export function createSession(opts: {
   let studyId: string | null = null;
   let studyPort: StudyPort | null = null;
   let rtcLinks: ReturnType<typeof adaptWebrtc> | null = null;
+  let unwatchSignaling = () => undefined as void;
   const relayStudyLink = relayLink(() => relay, RELAY_STUDY_BYTES_PER_SECOND);
   const port: StudyPort = {
     receive: (link, m) => studyPort?.receive(link, m),
@@ -180,8 +187,9 @@ export function createSession(opts: {
       rtcLinks = adaptWebrtc(webrtc, codec, reject, port, guard);
       rtcLinks.ready.catch((e: Error) => reject(e.message));
       webrtc.on('peers', emit);
-      webrtc.on('status', (e: { connected: boolean }) => {
-        signalingConnected = e.connected;
+      unwatchSignaling = watchSignaling(webrtc, (connected) => {
+        if (connected === signalingConnected) return;
+        signalingConnected = connected;
         emit();
       });
     }
@@ -234,6 +242,8 @@ export function createSession(opts: {
   }
   function disconnect() {
     clearInterval(fallbackTimer);
+    unwatchSignaling();
+    unwatchSignaling = () => undefined;
     webrtc?.destroy();
     relay?.destroy();
     webrtc = null;

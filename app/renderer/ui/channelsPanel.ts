@@ -18,8 +18,11 @@ export interface ChannelsPanel extends Panel {
   setHistograms(res: Residency): void;
 }
 
+/** The lookup-table select's value while the table is an edited one. */
+const EDITED = '(edited)';
+
 export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
-  const { projection: pj, doc, me } = ctx;
+  const { projection: pj, doc, me, commits } = ctx;
   const editors = new Map<ChannelId, LutEditor>();
   const refreshers: (() => void)[] = [];
   const sections = CHANNELS.filter((c) => c.grid !== 'us' || ctx.timing.hasUs).map(
@@ -27,7 +30,17 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
       const f = channelFields(id);
       const s = () => pj.shown.channels[id];
       const write = (patch: Parameters<typeof setChannel>[2]) => setChannel(doc, id, patch, me);
-      const editor = createLutEditor(name, (pts) => write({ points: pts }));
+      // A drag previews here and commits at the throttle's rate; release commits at once.
+      const pointsKey = `channels.${id}.points`;
+      const editor = createLutEditor(name, (pts, final) => {
+        const commit = () => {
+          write({ points: pts });
+          pj.endPreview(pointsKey);
+        };
+        if (final) return commits.now(pointsKey, commit);
+        pj.preview(pointsKey, (st) => void (st.channels[id].points = pts));
+        commits.soon(pointsKey, commit);
+      });
       editor.setPoints(pj.points(id));
       editors.set(id, editor);
       const show = checkbox(`Show ${name}`, s().visible, (v) => write({ visible: v }));
@@ -35,6 +48,11 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
       const table = select(`${name} lookup table`, lutPresetNames(id), s().lut, (v) =>
         write({ lut: v, points: null }),
       );
+      // An edited table is not the preset any more: the select says so (choosing the preset
+      // again goes back to it).
+      const edited = new Option('edited', EDITED, false, false);
+      edited.disabled = true;
+      table.input.add(edited);
       const slider = (k: 'blend' | 'brightness', label: string) =>
         fieldSlider(ctx, {
           key: `channels.${id}.${k}`,
@@ -50,7 +68,8 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
       let shownPoints = '';
       refreshers.push(() => {
         assign(show.input, 'checked', s().visible);
-        assign(table.input, 'value', s().lut);
+        assign(table.input, 'value', s().points ? EDITED : s().lut);
+        assign(edited, 'textContent', `edited (from ${s().lut})`);
         const key = JSON.stringify(pj.points(id));
         if (key !== shownPoints) editor.setPoints(pj.points(id));
         shownPoints = key;

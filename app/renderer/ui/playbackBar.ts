@@ -39,15 +39,26 @@ export function createPlaybackBar(
   const play = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Play');
   play.addEventListener('click', () => setPlaying(!pb().playing));
   const bpm = fieldInput('number', 'playback.bpm', HEART_RATE_BPM, pb().bpm);
+  // A heart rate out of range is refused and says why (the field keeps the shown rate).
+  const bpmProblem = el('output', { id: 'bpm-problem', role: 'alert' }, '');
   bpm.addEventListener('change', () => {
     const v = Number(bpm.value);
-    if (!isValid(HEART_RATE_BPM, v)) return void (bpm.value = String(pb().bpm));
+    if (!isValid(HEART_RATE_BPM, v)) {
+      bpmProblem.textContent = `${bpm.value || 'That'} is not a heart rate here: ${HEART_RATE_BPM.min}–${HEART_RATE_BPM.max} bpm`;
+      return void (bpm.value = String(pb().bpm));
+    }
+    bpmProblem.textContent = '';
     write({ phaseAtAnchor: pj.position(), anchorTime: now(), bpm: v });
   });
   const phase = el('input', { type: 'range', min: '0', max: String(n - 1), step: '1', value: '0' });
   phase.addEventListener('input', () =>
     write({ playing: false, phaseAtAnchor: Number(phase.value), anchorTime: now() }),
   );
+  // The slider follows the beat, except under the user's pointer.
+  let holding = false;
+  phase.addEventListener('pointerdown', () => (holding = true));
+  phase.addEventListener('pointerup', () => (holding = false));
+  phase.addEventListener('pointercancel', () => (holding = false));
   const label = el('output', {}, '–');
   const mode = select('Playback mode', ['cyclic', 'pingpong'], pb().mode, (v) =>
     write({
@@ -71,12 +82,13 @@ export function createPlaybackBar(
   });
   const offFrame = pj.on('frame', (f) => {
     ecg.setPhase(f.t);
-    if (!pb().playing) assign(phase, 'value', String(f.mr.k0));
+    if (!holding) assign(phase, 'value', String(f.mr.k0));
     assign(label, 'textContent', `${f.mr.k0 + 1} / ${n} · ${Math.round(f.t * 100)} % R-R`);
   });
   bar.append(
     play,
     el('label', {}, 'Heart rate (bpm)', bpm),
+    bpmProblem,
     el('label', {}, 'Phase', phase),
     label,
     mode.root,

@@ -1,9 +1,10 @@
 /**
  * The Study section: which study is open, and opening another — a folder picked or dropped
- * (browser build; Electron uses File ▸ Open Study) or a URL. A folder is checked by the study
- * reader before anything changes; a bad one says why and the open study stays.
+ * (browser build; Electron uses File ▸ Open Study) or a URL. A folder or URL is checked by the
+ * study reader before anything changes; a bad one says why and the open study stays.
  */
 import { openStudy } from '../../shared/study/reader.ts';
+import { fetchSource } from '../fetchSource.ts';
 import {
   filesSource,
   fromDrop,
@@ -67,11 +68,19 @@ export function createStudyPicker(opts: { desktop: boolean }) {
   openUrl.addEventListener('click', () => {
     const v = url.value.trim();
     if (!v) return refuse('Enter the URL of a study package folder');
+    let target: string;
     try {
-      go(new URL(v, location.href).toString());
+      target = new URL(v, location.href).toString();
     } catch {
-      refuse(`Not a URL: ${v.slice(0, 80)}`);
+      return refuse(`Not a URL: ${v.slice(0, 80)}`);
     }
+    // Checked before the page leaves: a mistyped URL says why and the open study stays.
+    problem.hidden = true;
+    openUrl.disabled = true;
+    openStudy(fetchSource(target))
+      .then(() => go(target))
+      .catch((e: Error) => refuse(`Cannot open ${v.slice(0, 80)}: ${e.message}`))
+      .finally(() => (openUrl.disabled = false));
   });
   if (!opts.desktop) {
     window.addEventListener('dragover', (e) => {

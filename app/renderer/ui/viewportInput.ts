@@ -38,7 +38,15 @@ export function bindViewportInput(
   const pick = (x: number, y: number) =>
     residency ? pickAt(viewer, residency, shownBy(pj), x, y) : null;
 
+  // A click that ends a drag (an orbit, a gizmo handle let go off the device) is no pick: it
+  // would deselect the device or move the comment anchor.
+  let downAt: [number, number] | null = null;
+  const onDown = (e: PointerEvent) => void (downAt = [e.clientX, e.clientY]);
+  const DRAG_PX = 4;
   const onClick = (e: MouseEvent) => {
+    const dragged = downAt && Math.hypot(e.clientX - downAt[0], e.clientY - downAt[1]) > DRAG_PX;
+    downAt = null;
+    if (dragged) return;
     if (device.gizmoHasPointer()) return; // a gizmo handle, not a pick
     if (device.caliper.active && residency) {
       device.caliper.add(pick(e.clientX, e.clientY));
@@ -87,7 +95,8 @@ export function bindViewportInput(
       else session.undo.undo();
       return;
     }
-    if (t.closest('input, select, textarea, button')) return;
+    // Focus on a control (a table's point is a slider too): the keys are that control's.
+    if (t.closest('input, select, textarea, button, [role=slider]')) return;
     const m = viewer.camera.matrixWorld;
     const column = (i: number) => new THREE.Vector3().setFromMatrixColumn(m, i);
     const forward = column(2).negate().toArray() as V3;
@@ -102,6 +111,7 @@ export function bindViewportInput(
     else if (e.key === 'ArrowLeft') playback.stepPhase(-1);
   };
 
+  canvas.addEventListener('pointerdown', onDown, { capture: true });
   canvas.addEventListener('click', onClick);
   canvas.addEventListener('pointermove', onMove);
   canvas.addEventListener('pointerleave', onLeave);
@@ -118,6 +128,7 @@ export function bindViewportInput(
     },
     dispose() {
       clearTimeout(pointerTimer);
+      canvas.removeEventListener('pointerdown', onDown, { capture: true });
       canvas.removeEventListener('click', onClick);
       canvas.removeEventListener('pointermove', onMove);
       canvas.removeEventListener('pointerleave', onLeave);

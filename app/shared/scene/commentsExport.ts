@@ -1,4 +1,7 @@
-/** Comments as CSV (every cell quoted, spreadsheet formulas neutralised) or JSON. Pure. */
+/**
+ * Comments as CSV (every cell quoted, spreadsheet formulas neutralised; the phase numbered as the
+ * app shows it, from 1) or JSON (the document's values: phase from 0). Pure.
+ */
 export interface ExportedComment {
   id: string;
   author: string;
@@ -23,7 +26,7 @@ export function commentsToCsv(list: readonly ExportedComment[]): string {
         c.id,
         c.author,
         new Date(c.time).toISOString(),
-        c.phase,
+        Math.floor(c.phase) + 1,
         c.parent,
         c.anchor?.join(' '),
         c.text,
