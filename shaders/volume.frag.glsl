@@ -85,7 +85,7 @@ float usValue(vec3 q) {
 
 #ifdef USE_SKIPPING
 uniform sampler3D uOccupancy;        // one R8 texel per block: non-zero = may contribute
-uniform vec3 uBlocks;                // blocks per texture unit along each axis
+uniform vec3 uBlocks;                // blocks per texture unit along each axis (voxels / block size)
 #endif
 
 in vec3 vWorldPos;

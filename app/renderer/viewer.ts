@@ -15,6 +15,7 @@ import {
 import { instrumentUploads, type UploadCounter } from './uploadCounter.ts';
 import type { Residency } from './residency.ts';
 import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
+import { BLOCK_SIZE } from '../shared/render/occupancy.ts';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
 import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channels.ts';
@@ -191,7 +192,11 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
       mesh.matrixWorldNeedsUpdate = true;
       u.uWorldToTex!.value = toMatrix4(worldToTex(g));
       u.uRefStepMm!.value = Math.min(...g.spacing); // opacities are defined per voxel of the finest axis
-      u.uBlocks!.value = new THREE.Vector3(...r.blocks);
+      // Blocks per texture unit: a block is BLOCK_SIZE voxels, as the CPU folds the ranges (the
+      // last block of an axis whose size is no multiple of it is partial). Taking the block count
+      // instead shifted the shader's blocks off the CPU's by up to most of a block at the far
+      // side of the volume, and a narrow table then skipped blocks that were visible.
+      u.uBlocks!.value = new THREE.Vector3(...g.dims.map((d) => d / BLOCK_SIZE));
       resetView();
     },
     setParams(p) {

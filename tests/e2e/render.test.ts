@@ -91,6 +91,50 @@ describe('first render', () => {
     );
   });
 
+  it('empty-space skipping never changes the image, for random narrow tables', async () => {
+    // A narrow table shows a thin shell of values: only a few blocks are occupied, and a block
+    // that is skipped wrongly shows as a black hole. Seeded, so a failure repeats.
+    expect((await waitForApp(page)).ready).toBe(true);
+    await waitForResident(page); // every phase's ranges are in the grid
+    let seed = 7;
+    const rnd = () => (seed = (seed * 1103515245 + 12345) % 2 ** 31) / 2 ** 31;
+    const narrow = (c: number, w: number, a: number) => [
+      { x: 0, r: 0, g: 0, b: 0, a: 0 },
+      { x: c - w, r: 1, g: 0.5, b: 0.4, a: 0 },
+      { x: c, r: 1, g: 0.6, b: 0.5, a },
+      { x: c + w, r: 1, g: 0.5, b: 0.4, a: 0 },
+      { x: 1, r: 0, g: 0, b: 0, a: 0 },
+    ];
+    const shot = async (skipping: boolean) => {
+      await page.evaluate(
+        (s) => (window as unknown as ProbeWindow).__atrium.configure({ skipping: s }),
+        skipping,
+      );
+      const s = await snapshot();
+      return new Uint8Array(Buffer.from(s.pixelsBase64, 'base64'));
+    };
+    for (let t = 0; t < 6; t++) {
+      const lutPoints = {
+        mr: narrow(0.25 + 0.65 * rnd(), 0.01 + 0.03 * rnd(), 0.2 + 0.3 * rnd()),
+        laa: narrow(0.2 + 0.6 * rnd(), 0.01 + 0.03 * rnd(), 0.3),
+      };
+      await page.evaluate(
+        (p) => (window as unknown as ProbeWindow).__atrium.configure({ lutPoints: p }),
+        lutPoints,
+      );
+      const [on, off] = [await shot(true), await shot(false)];
+      const st = compareImages(on, off, [0, 0, 0]);
+      // Stated tolerance: the same samples are taken either way, so the images are the same.
+      expect(st.maxError, `table ${t}: ${JSON.stringify(lutPoints)}`).toBeLessThanOrEqual(1);
+    }
+    await page.evaluate(() =>
+      (window as unknown as ProbeWindow).__atrium.configure({
+        lutPoints: { mr: null, laa: null },
+        skipping: true,
+      }),
+    );
+  });
+
   it('changes phase and lookup table through accessible controls and still matches', async () => {
     const before = await snapshot();
     await page.getByLabel('Phase', { exact: true }).fill('7');
