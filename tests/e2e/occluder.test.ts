@@ -18,7 +18,8 @@ import {
   waitForResident,
   callProbe,
 } from '../support/browser.ts';
-import { referenceImage, type Snapshot } from '../support/reference.ts';
+import { referenceImage, referenceScene, type Snapshot } from '../support/reference.ts';
+import { MIN_PICK_ALPHA, renderPixel } from '../../app/shared/render/cpuRaycast.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
 let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Study;
@@ -212,6 +213,61 @@ describe('occluder in the volume', () => {
       .toMatch(/Defect diameter 2\d\.\d mm — suggested ASO 2\d mm/);
     await page.getByRole('button', { name: 'Use suggested size' }).click();
     await expect.poll(() => page.getByLabel('Catalogue size').inputValue()).toMatch(/^ASO 2\d mm$/);
+    expect(log.errors).toEqual([]);
+  });
+
+  it('the caliper picks on translucent tissue, draws its line, clears, and Esc ends measuring', async () => {
+    // A translucent view (no clip plane, a faint table): the ray never reaches ½ opacity there,
+    // which is where the caliper used to say "No surface under that point".
+    await call('configure', { clipPlanes: [] });
+    const [x, y] = await call<[number, number]>('project', asd);
+    const rect = (await page.locator('canvas').first().boundingBox())!;
+    let found = false;
+    for (const a of [0.02, 0.01, 0.005, 0.0025, 0.00125]) {
+      await call('configure', {
+        lutPoints: {
+          mr: [
+            { x: 0, r: 1, g: 1, b: 1, a: 0 },
+            { x: 0.3, r: 1, g: 1, b: 1, a: 0 },
+            { x: 0.35, r: 1, g: 1, b: 1, a },
+            { x: 1, r: 1, g: 1, b: 1, a },
+          ],
+        },
+      });
+      const scene = await referenceScene(study, await call<Snapshot>('snapshot'));
+      const surface: { alpha: number; t: number; final?: number } = { alpha: 0.5, t: -1 };
+      renderPixel(scene, Math.floor(x - rect.x), Math.floor(rect.y + rect.height - y), surface);
+      if (surface.t < 0 && surface.final! >= MIN_PICK_ALPHA) {
+        found = true;
+        break;
+      }
+    }
+    expect(found, 'a table under which the pixel stays below ½ opacity').toBe(true);
+    await page.getByRole('button', { name: 'Measure defect' }).click();
+    expect(await page.locator('#viewport').getAttribute('data-measuring')).toBe('');
+    await page.getByRole('button', { name: 'Measuring… (Esc stops)' }).waitFor();
+    await page.mouse.click(x, y);
+    await page.mouse.click(x + 40, y);
+    const result = await call<{ points: number[][]; diameterMm: number }>('caliper');
+    expect(result.points).toHaveLength(2);
+    // The line joins the two markers on the view.
+    await page.locator('.caliper-line').waitFor();
+    const line = page.locator('.caliper-line line');
+    const ends = await line.evaluate((l) =>
+      ['x1', 'y1', 'x2', 'y2'].map((k) => Number(l.getAttribute(k))),
+    );
+    const view = (await page.locator('#viewport').boundingBox())!;
+    expect(Math.abs(view.x + ends[0]! - x)).toBeLessThan(3);
+    expect(Math.abs(view.x + ends[2]! - (x + 40))).toBeLessThan(3);
+    // Clear removes them.
+    await page.getByRole('button', { name: 'Clear measurement' }).click();
+    expect((await call<{ points: number[][] }>('caliper')).points).toHaveLength(0);
+    await page.locator('.caliper-line').waitFor({ state: 'hidden' });
+    // Esc ends a measurement in progress.
+    await page.getByRole('button', { name: 'Measure defect' }).click();
+    await page.keyboard.press('Escape');
+    await page.getByRole('button', { name: 'Measure defect' }).waitFor();
+    expect(await page.locator('#viewport').getAttribute('data-measuring')).toBeNull();
     expect(log.errors).toEqual([]);
   });
 });

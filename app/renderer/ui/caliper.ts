@@ -1,6 +1,9 @@
 /**
- * Defect caliper: two clicks on the anatomy (the point where the ray's opacity reaches ½, found
- * with the CPU twin of the ray integral) give a 3D distance, and the catalogue size to use.
+ * Defect caliper: two clicks on the anatomy (the point where the ray's opacity reaches ½ — or,
+ * in a translucent view, half of what the ray ends with —, found with the CPU twin of the ray
+ * integral) give a 3D distance, and the catalogue size to use. The two points are joined by a
+ * line on the view; Clear removes them; while measuring, the view says so (a crosshair, the
+ * button "Measuring…") and Esc stops.
  */
 import { suggestSize, type OccluderSize } from '../../shared/occluder/catalogue.ts';
 import type { V3 } from '../../shared/occluder/sdf.ts';
@@ -28,12 +31,21 @@ export function createCaliper(overlay: HTMLElement, useSize: (s: OccluderSize) =
     'Click “Measure defect”, then two points on the rim.',
   );
   const use = el('button', { type: 'button', disabled: '' }, 'Use suggested size');
+  const clear = el('button', { type: 'button', disabled: '' }, 'Clear measurement');
   const markers = [0, 1].map(() => {
     const m = el('div', { class: 'caliper-marker', 'aria-hidden': 'true' });
     m.hidden = true;
     overlay.append(m);
     return m;
   });
+  const NS = 'http://www.w3.org/2000/svg';
+  const lineSvg = document.createElementNS(NS, 'svg');
+  lineSvg.setAttribute('class', 'caliper-line');
+  lineSvg.setAttribute('aria-hidden', 'true');
+  const line = document.createElementNS(NS, 'line');
+  lineSvg.append(line);
+  lineSvg.style.display = 'none';
+  overlay.append(lineSvg);
   const diameter = () =>
     points.length === 2
       ? Math.hypot(
@@ -54,16 +66,34 @@ export function createCaliper(overlay: HTMLElement, useSize: (s: OccluderSize) =
     if (suggestion) use.removeAttribute('disabled');
     else use.setAttribute('disabled', '');
     toggle.setAttribute('aria-pressed', String(active));
+    toggle.textContent = active ? 'Measuring… (Esc stops)' : 'Measure defect';
+    if (active) overlay.dataset.measuring = '';
+    else delete overlay.dataset.measuring;
+    if (points.length) clear.removeAttribute('disabled');
+    else clear.setAttribute('disabled', '');
   };
+  const stop = (e: KeyboardEvent) => {
+    if (e.key !== 'Escape' || !active) return;
+    active = false;
+    show();
+  };
+  document.addEventListener('keydown', stop);
   toggle.addEventListener('click', () => {
     active = !active;
     if (active) points = [];
     show();
   });
+  clear.addEventListener('click', () => {
+    points = [];
+    active = false;
+    show();
+    for (const m of markers) m.hidden = true;
+    lineSvg.style.display = 'none';
+  });
   use.addEventListener('click', () => suggestion && useSize(suggestion));
   show();
   return {
-    root: section('Defect caliper', toggle, result, use),
+    root: section('Defect caliper', toggle, result, use, clear),
     get active() {
       return active;
     },
@@ -85,12 +115,21 @@ export function createCaliper(overlay: HTMLElement, useSize: (s: OccluderSize) =
       show();
     },
     layout(project) {
-      markers.forEach((m, i) => {
+      const at = markers.map((m, i) => {
         const p = points[i];
         const s = p ? project(p) : null;
         m.hidden = !s;
         if (s) m.style.transform = `translate(${s[0] - 5}px, ${s[1] - 5}px)`;
+        return s;
       });
+      const [a, b] = at;
+      lineSvg.style.display = a && b ? '' : 'none';
+      if (a && b) {
+        line.setAttribute('x1', String(a[0]));
+        line.setAttribute('y1', String(a[1]));
+        line.setAttribute('x2', String(b[0]));
+        line.setAttribute('y2', String(b[1]));
+      }
     },
   };
 }

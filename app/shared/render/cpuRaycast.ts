@@ -182,7 +182,7 @@ export function renderPixel(
   s: ReferenceScene,
   x: number,
   y: number,
-  surface?: { alpha: number; t: number; dir?: Vec3 },
+  surface?: { alpha: number; t: number; dir?: Vec3; final?: number },
 ): [number, number, number, number] {
   const { defines: D, uniforms: U } = s.params;
   const has = (k: string) => k in D;
@@ -336,6 +336,7 @@ export function renderPixel(
       if (a >= 0.99) break;
     }
   }
+  if (surface) surface.final = a;
   if (!surfaceDone && a < 0.99) compositeSurface();
   return [
     r + (1 - a) * s.background[0],
@@ -345,9 +346,15 @@ export function renderPixel(
   ];
 }
 
+/** Below this accumulated opacity a ray shows (almost) nothing: no surface to pick. */
+export const MIN_PICK_ALPHA = 0.1;
+
 /**
  * The anatomy surface under a pixel: where the ray's accumulated opacity first reaches `alpha`
- * (what the user sees as the surface), in world mm; null where the ray stays more transparent.
+ * (what the user sees as the surface), in world mm. A translucent view (a blood-pool table, the
+ * views where the defect shows) may never reach it: then the point where the ray has half of
+ * the opacity it ends with, if that is at least MIN_PICK_ALPHA; null where the ray stays
+ * (almost) transparent.
  */
 export function pickSurface(
   s: ReferenceScene,
@@ -355,8 +362,12 @@ export function pickSurface(
   y: number,
   alpha = 0.5,
 ): { t: number; point: Vec3 } | null {
-  const surface: { alpha: number; t: number; dir?: Vec3 } = { alpha, t: -1 };
+  const surface: { alpha: number; t: number; dir?: Vec3; final?: number } = { alpha, t: -1 };
   renderPixel(s, x, y, surface);
+  if (surface.t < 0 && (surface.final ?? 0) >= MIN_PICK_ALPHA) {
+    surface.alpha = surface.final! / 2;
+    renderPixel(s, x, y, surface);
+  }
   if (surface.t < 0 || !surface.dir) return null;
   const c = s.cameraPosition,
     d = surface.dir;
