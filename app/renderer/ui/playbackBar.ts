@@ -40,14 +40,17 @@ export function createPlaybackBar(
   play.addEventListener('click', () => setPlaying(!pb().playing));
   const bpm = fieldInput('number', 'playback.bpm', HEART_RATE_BPM, pb().bpm);
   // A heart rate out of range is refused and says why (the field keeps the shown rate).
-  const bpmProblem = el('output', { id: 'bpm-problem', role: 'alert' }, '');
+  const bpmProblem = el('output', { id: 'bpm-problem', 'aria-live': 'assertive' }, '');
+  bpmProblem.hidden = true; // takes no room in the bar (nor from the view) until it says something
   bpm.addEventListener('change', () => {
     const v = Number(bpm.value);
     if (!isValid(HEART_RATE_BPM, v)) {
       bpmProblem.textContent = `${bpm.value || 'That'} is not a heart rate here: ${HEART_RATE_BPM.min}–${HEART_RATE_BPM.max} bpm`;
+      bpmProblem.hidden = false;
       return void (bpm.value = String(pb().bpm));
     }
     bpmProblem.textContent = '';
+    bpmProblem.hidden = true;
     write({ phaseAtAnchor: pj.position(), anchorTime: now(), bpm: v });
   });
   const phase = el('input', { type: 'range', min: '0', max: String(n - 1), step: '1', value: '0' });
