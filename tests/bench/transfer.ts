@@ -153,17 +153,41 @@ async function scenario(
     st.filesDone === st.files &&
     (await b.evaluate(() => (window as unknown as ProbeWindow).__atrium.study?.id)) === identity.id;
   await Promise.all(browsers.splice(0).map((x) => x.close()));
-  const seconds = (st.doneAt! - t0) / 1000;
+  return rowOf(path, {
+    bytes: st.bytesDone,
+    seconds: (st.doneAt! - t0) / 1000,
+    firstImage,
+    verified,
+    dropped: st.dropped.length,
+    during,
+    after,
+  });
+}
+
+/** One table row (printed as it is measured). */
+function rowOf(
+  path: string,
+  r: {
+    bytes: number;
+    seconds: number;
+    firstImage: number;
+    verified: boolean;
+    dropped: number;
+    during: number[];
+    after: number[];
+  },
+): Row {
+  const lat = (xs: number[]) => ({ p50: pct(xs, 0.5), p95: pct(xs, 0.95), n: xs.length });
   const row: Row = {
     path,
-    bytes: st.bytesDone,
-    seconds,
-    firstImageSeconds: firstImage,
-    megabytesPerSecond: st.bytesDone / 1e6 / seconds,
-    verified,
-    peersDropped: st.dropped.length,
-    sessionLatencyDuringMs: { p50: pct(during, 0.5), p95: pct(during, 0.95), n: during.length },
-    sessionLatencyAfterMs: { p50: pct(after, 0.5), p95: pct(after, 0.95), n: after.length },
+    bytes: r.bytes,
+    seconds: r.seconds,
+    firstImageSeconds: r.firstImage,
+    megabytesPerSecond: r.bytes / 1e6 / r.seconds,
+    verified: r.verified,
+    peersDropped: r.dropped,
+    sessionLatencyDuringMs: lat(r.during),
+    sessionLatencyAfterMs: lat(r.after),
   };
   console.log(JSON.stringify(row));
   return row;
@@ -179,21 +203,15 @@ async function fromServer(path: string, a: Page, b: Page): Promise<Row> {
   for (let k = 0; !(await resident()); k++)
     during.push(...(await edits(a, b, 20_000 + k * 40, 40)));
   const seconds = (Date.now() - t0) / 1000;
+  // Verified as any load is: the reader checks every chunk's sha256, and a failure is an error.
+  const verified = await b.evaluate(() => {
+    const x = (window as unknown as ProbeWindow).__atrium;
+    return x.allResident && x.error === null;
+  });
   const after = await edits(a, b, 60_000, 100);
   await Promise.all(browsers.splice(0).map((x) => x.close()));
-  const row: Row = {
-    path,
-    bytes: identity.bytes,
-    seconds,
-    firstImageSeconds: firstImage,
-    megabytesPerSecond: identity.bytes / 1e6 / seconds,
-    verified: true,
-    peersDropped: 0,
-    sessionLatencyDuringMs: { p50: pct(during, 0.5), p95: pct(during, 0.95), n: during.length },
-    sessionLatencyAfterMs: { p50: pct(after, 0.5), p95: pct(after, 0.95), n: after.length },
-  };
-  console.log(JSON.stringify(row));
-  return row;
+  const bytes = identity.bytes;
+  return rowOf(path, { bytes, seconds, firstImage, verified, dropped: 0, during, after });
 }
 
 const version = await (async () => {

@@ -19,7 +19,8 @@ import {
   callProbe,
 } from '../support/browser.ts';
 import { referenceImage, referenceScene, type Snapshot } from '../support/reference.ts';
-import { MIN_PICK_ALPHA, renderPixel } from '../../app/shared/render/cpuRaycast.ts';
+import { renderPixel } from '../../app/shared/render/cpuRaycast.ts';
+import { MIN_PICK_ALPHA } from '../../app/shared/render/pick.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
 let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Study;

@@ -4,7 +4,7 @@
  * estimated skew, participants with their colours, "present" and "follow", other users' 3D
  * pointers, comment threads anchored on the anatomy (click one to restore its phase and view).
  */
-import { el, section } from '../ui/dom.ts';
+import { el, safeStorage, section } from '../ui/dom.ts';
 import type { Session } from './session.ts';
 import { createCommentsSection, sortedThreads } from './commentsSection.ts';
 import { inviteFragment, newInvite, viewerInvite } from '../../shared/scene/invite.ts';
@@ -378,14 +378,6 @@ function swatch(color: string): HTMLElement {
   const e = el('span', { class: 'swatch', 'aria-hidden': 'true' });
   e.style.background = color;
   return e;
-}
-
-function safeStorage(): Storage | null {
-  try {
-    return window.localStorage;
-  } catch {
-    return null;
-  }
 }
 
 /** The signaling server as people read it: host and port, never a path or key. */

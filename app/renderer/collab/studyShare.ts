@@ -14,6 +14,7 @@ import { TooLargeError, type StudySource } from '../../shared/study/io.ts';
 import { openStudy, type Study } from '../../shared/study/reader.ts';
 import { MANIFEST_FILE } from '../../shared/study/schema.ts';
 import { keepFile, keptFile, markKept } from '../studyLibrary.ts';
+import { safeStorage } from '../ui/dom.ts';
 import type { Session } from './session.ts';
 
 const SERVE_KEY = 'atrium.serveStudy';
@@ -36,20 +37,12 @@ export interface StudyShare {
   dispose(): void;
 }
 
-const storage = () => {
-  try {
-    return localStorage;
-  } catch {
-    return null;
-  }
-};
-
 export function createStudyShare(
   session: Session,
   opts: { highWaterBytes?: number } = {},
 ): StudyShare {
   let served: Study | null = null;
-  let serving = storage()?.getItem(SERVE_KEY) !== '0';
+  let serving = safeStorage()?.getItem(SERVE_KEY) !== '0';
   let tampering = false;
   let kept = false;
   const listeners = new Set<() => void>();
@@ -90,7 +83,7 @@ export function createStudyShare(
     serving: () => serving,
     setServing(on) {
       serving = on;
-      storage()?.setItem(SERVE_KEY, on ? '1' : '0');
+      safeStorage()?.setItem(SERVE_KEY, on ? '1' : '0');
       emit();
     },
     async fetch(want, budgetBytes) {

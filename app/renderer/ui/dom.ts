@@ -63,3 +63,12 @@ export function section(title: string, ...children: Node[]): HTMLElement {
 export function assign<E extends object, K extends keyof E>(e: E, key: K, value: E[K]): void {
   if (e[key] !== value) e[key] = value;
 }
+
+/** The page's localStorage, or null where it is refused (a sandboxed frame, privacy settings). */
+export function safeStorage(): Storage | null {
+  try {
+    return window.localStorage;
+  } catch {
+    return null;
+  }
+}
