@@ -7,6 +7,7 @@ import type * as Y from 'yjs';
 import type { V3 } from '../shared/occluder/sdf.ts';
 import type { Session } from './collab/session.ts';
 import type { Committer } from './scene/commits.ts';
+import type { PlaybackControl } from './scene/playbackControl.ts';
 import type { SceneProjection, StudyTiming } from './scene/sceneProjection.ts';
 import type { Viewer } from './viewer.ts';
 
@@ -18,6 +19,8 @@ export interface AppContext {
   viewer: Viewer;
   projection: SceneProjection;
   commits: Committer;
+  /** Playback edits: shared through the document, or this window's alone ("Look alone"). */
+  playback: PlaybackControl;
   timing: StudyTiming;
   /** The device's home pose: the centre of the MR volume, its axis along +x. */
   home(): { position: V3; axis: V3 };

@@ -11,7 +11,6 @@
 import type { Study } from '../shared/study/reader.ts';
 import { StudyError } from '../shared/study/schema.ts';
 import type { AppContext } from './appContext.ts';
-import { bindCollab } from './collab/bindCollab.ts';
 import { isDesktopHost } from './collab/persistence.ts';
 import type { Session } from './collab/session.ts';
 import { newSession, pageInvite } from './pageSession.ts';
@@ -21,16 +20,13 @@ import { calibratedWallClock } from './collab/wallClock.ts';
 import { installProbe, type BootStatus } from './probe.ts';
 import { startResidency, type Residency } from './residency.ts';
 import { createCommitter } from './scene/commits.ts';
+import { mountPanels } from './mountPanels.ts';
+import { createPlaybackControl } from './scene/playbackControl.ts';
 import { createSceneProjection } from './scene/sceneProjection.ts';
 import { DEMO_STUDY, openForSession, studyScene } from './studyOpen.ts';
-import { createChannelsPanel } from './ui/channelsPanel.ts';
-import { createClippingPanel } from './ui/clippingPanel.ts';
-import { createDevicePanel } from './ui/devicePanel.ts';
 import { createImportPanel } from './ui/importPanel.ts';
-import { createPlaybackBar } from './ui/playbackBar.ts';
-import { createRenderingPanel } from './ui/renderingPanel.ts';
+import { createShortcuts } from './ui/shortcuts.ts';
 import { createStudyPicker } from './ui/studyPicker.ts';
-import { bindViewportInput } from './ui/viewportInput.ts';
 import { createViewer, type Viewer } from './viewer.ts';
 
 const $ = (id: string) => document.getElementById(id)!;
@@ -63,40 +59,8 @@ function contextFor(
   });
   const commits = createCommitter();
   const { doc, origin: me } = session;
-  return { doc, me, session, viewer, projection, commits, timing, home };
-}
-
-/** Every panel and binding, in the side panel's order; one disposer for all. */
-function mountPanels(ctx: AppContext, study: Study, importer: { root: HTMLElement } | null) {
-  const channels = createChannelsPanel(ctx);
-  const rendering = createRenderingPanel(ctx);
-  const clipping = createClippingPanel(ctx);
-  const device = createDevicePanel(ctx, $('viewport'));
-  const playback = createPlaybackBar(ctx, $('playback'), study.manifest.ecg?.samplesMv);
-  const input = bindViewportInput(ctx, { device, playback });
-  const collab = bindCollab(ctx, {
-    signal: params.get('signal') ?? 'ws://127.0.0.1:4444', // an invite names its own
-    viewport: $('viewport'),
-    anchor: () => input.lastPick,
-    persist: params.get('persist') !== '0',
-    studyUrl,
-    manifestDigest: study.order[0]?.sha256 ?? '',
-    study: study.identity,
-  });
-  input.onPointer((p) => collab.panel.publishPointer(p));
-  const panel = $('panel');
-  panel.prepend(collab.panel.root);
-  panel.append(channels.root, rendering.root, clipping.root, device.root, device.caliperRoot);
-  panel.append(collab.panel.comments, ...(importer ? [importer.root] : [])); // a rare action: last
-  const parts = [input, collab, playback, device, clipping, rendering, channels];
-  return {
-    channels,
-    device,
-    playback,
-    input,
-    collab,
-    dispose: () => parts.forEach((p) => p.dispose()),
-  };
+  const playback = createPlaybackControl(doc, me, projection);
+  return { doc, me, session, viewer, projection, commits, playback, timing, home };
 }
 
 /** Stream every phase in (phase 0 first); start drawing once phase 0 is resident. */
@@ -128,6 +92,7 @@ async function boot(): Promise<() => void> {
   viewer.on('shaderError', showError);
   // The Study section (and the browser build's Import, run in a Web Worker) exist before the
   // study opens, so a study that fails can be replaced.
+  createShortcuts(document.querySelector('header')!);
   const picker = createStudyPicker({ desktop: isDesktopHost() });
   const importer = isDesktopHost() ? null : createImportPanel({ open: picker.open });
   $('panel').append(picker.root, ...(importer ? [importer.root] : []));
@@ -170,11 +135,17 @@ async function boot(): Promise<() => void> {
     mrPhases: scene.timing.mrTimes.length,
     mrDims: scene.mrDims,
   };
-  const ui = mountPanels(ctx, study, importer);
+  const ui = mountPanels(ctx, study, importer, {
+    signal: params.get('signal') ?? 'ws://127.0.0.1:4444', // an invite names its own
+    persist: params.get('persist') !== '0',
+    studyUrl,
+    slices: params.get('slices') === '1',
+  });
   viewer.on('interaction', (active) => ctx.projection.setSession({ interacting: active }));
   const { residency, done } = loadPhases(ctx, study, (res) => {
     ui.channels.setHistograms(res);
     ui.input.setResidency(res);
+    ui.views.setResidency(res);
   });
   probe?.attach({ ctx, residency, wallNow, ...ui });
   await done.catch((e: unknown) =>

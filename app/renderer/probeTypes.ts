@@ -55,6 +55,10 @@ export interface ProbeCollab {
   };
   /** The validated scene with every comment. */
   scene: SceneState;
+  /** What this window shows (the scene with its previews, a drag, looking alone). */
+  shown: SceneState['playback'];
+  /** This user's undo and redo stack depths. */
+  undo: { undo: number; redo: number };
   quarantined: number;
   following: number | null;
   participants: { id: number; presence: Presence | null }[];
@@ -150,10 +154,48 @@ export interface AtriumProbe {
   arrivals(): [number, number][];
   /** Local persistence adapters in use: key, kind, refused writes. */
   persistence(): { key: string; kind: string; errors: string[] }[];
+  /** The slice views: open, crosshair, each pane's plane (world mm) and size (CSS px). */
+  slices(): ProbeSlices;
+  /**
+   * One pane's slice as the GPU drew it (grey, before overlays; masks outlined or not) and the
+   * CPU's float64 twin of the same samples (trilinear on the resident data, same window).
+   */
+  sliceCheck(
+    pane: ProbePane,
+    masks: boolean,
+  ): {
+    width: number;
+    height: number;
+    gpu: number[];
+    cpu: number[];
+    /** GPU pixels in each mask's outline colour. */
+    outline: Record<string, number>;
+  } | null;
+  /** The Views section's standard views: go to one; the panel's line. */
+  standardView(id: 'la-en-face' | 'ra-en-face' | 'four-chamber' | 'short-axis' | 'front'): string;
+  /** The study's septal plane and LV axis at the phase on screen, as the views use them. */
+  anatomy(): {
+    septum: { normal: V3; center: V3; rmsMm: number } | null;
+    lv: { axis: V3; center: V3 } | null;
+  } | null;
   /** The study transfer: fetching from the peers, serving them. */
   studyTransfer(): TransferStatus & { serving: boolean; kept: boolean };
   /** Tests: serve damaged chunk bytes (a hostile peer). */
   tamperServing(on: boolean): void;
+}
+
+export type ProbePane = 'axial' | 'coronal' | 'sagittal' | 'oblique';
+
+export interface ProbeSlices {
+  open: boolean;
+  crosshair: V3;
+  drawn: number;
+  planes: Record<
+    ProbePane,
+    { origin: V3; right: V3; up: V3; normal: V3; width: number; height: number } | null
+  >;
+  /** Each pane's canvas, page CSS pixels. */
+  rects: Record<ProbePane, { x: number; y: number; width: number; height: number }>;
 }
 
 /** `window` as the tests see it in `page.evaluate`. */

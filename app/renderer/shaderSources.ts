@@ -1,6 +1,8 @@
 /** The .glsl files of shaders/, bundled as strings, with chunks resolved by the shared resolver. */
 import volumeVert from '../../shaders/volume.vert.glsl?raw';
 import volumeFrag from '../../shaders/volume.frag.glsl?raw';
+import sliceVert from '../../shaders/slice.vert.glsl?raw';
+import sliceFrag from '../../shaders/slice.frag.glsl?raw';
 import { resolveIncludes, type ResolvedShader } from '../shared/render/shaderInclude.ts';
 
 const chunkFiles = import.meta.glob('../../shaders/chunks/*.glsl', {
@@ -16,5 +18,12 @@ export function volumeShaders(): { vertex: ResolvedShader; fragment: ResolvedSha
   return {
     vertex: resolveIncludes('volume.vert.glsl', volumeVert, chunks),
     fragment: resolveIncludes('volume.frag.glsl', volumeFrag, chunks),
+  };
+}
+
+export function sliceShaders(): { vertex: ResolvedShader; fragment: ResolvedShader } {
+  return {
+    vertex: resolveIncludes('slice.vert.glsl', sliceVert, chunks),
+    fragment: resolveIncludes('slice.frag.glsl', sliceFrag, chunks),
   };
 }

@@ -244,6 +244,9 @@ describe('playback and controls', () => {
   });
 
   it("every control bound to a scene field has the field table's min, max and step", async () => {
+    // A clip plane's depth slider exists once there is a plane.
+    await page.getByRole('button', { name: 'Add clip plane facing the view' }).click();
+    await page.getByLabel(/^Plane 1 depth/).waitFor();
     const controls = await page.$$eval('input[data-field]', (els) =>
       els.map((e) => {
         const i = e as HTMLInputElement;
@@ -277,6 +280,8 @@ describe('playback and controls', () => {
         f.step,
       ]);
     }
+
+    await page.getByRole('button', { name: 'Remove clip planes' }).click();
   });
 });
 
@@ -334,5 +339,96 @@ describe('the device and the session panel', () => {
       .poll(() => p.locator('#session-connection').innerText(), { timeout: 30_000 })
       .toMatch(/^Not connected: the signaling server 127\.0\.0\.1:9 cannot be reached/);
     await p.close();
+  });
+});
+
+describe('undo steps, looking alone, the shortcut list', () => {
+  const collab = () =>
+    page.evaluate(() => {
+      const c = (window as unknown as ProbeWindow).__atrium.collab();
+      return { undo: c.undo, scene: c.scene, shown: c.shown, devicePosition: c.devicePosition };
+    });
+
+  it('undo restores the screen pixel for pixel, three times over', async () => {
+    const table = page.getByLabel('Left atrium + aorta lookup table');
+    const was = await table.inputValue();
+    const other = await table.evaluate(
+      (s: HTMLSelectElement, v) => [...s.options].map((o) => o.value).find((x) => x !== v)!,
+      was,
+    );
+    for (let round = 0; round < 3; round++) {
+      const before = (await snapshot()).pixelsBase64;
+      await table.selectOption(other);
+      await expect.poll(async () => (await collab()).scene.channels.laa!.lut).toBe(other);
+      expect((await snapshot()).pixelsBase64).not.toBe(before);
+      await table.press('Control+z');
+      await expect.poll(async () => (await collab()).scene.channels.laa!.lut).toBe(was);
+      expect((await snapshot()).pixelsBase64, `round ${round + 1}`).toBe(before);
+    }
+  });
+
+  it('a click on a slider is one undo step, and Esc releasing the device is none', async () => {
+    const blend = page.getByLabel('Left atrium + aorta blend');
+    const before = await collab();
+    await blend.click({ position: { x: 20, y: 5 } });
+    await expect
+      .poll(async () => (await collab()).scene.channels.laa!.blend)
+      .not.toBe(before.scene.channels.laa!.blend);
+    expect((await collab()).undo.undo).toBe(before.undo.undo + 1);
+    await blend.press('Control+z');
+    await expect
+      .poll(async () => (await collab()).scene.channels.laa!.blend)
+      .toBe(before.scene.channels.laa!.blend);
+    // Select the device, release it with Esc: nothing shared changed, so no undo step.
+    await page.getByLabel('Show occluder').check();
+    const depth = (await collab()).undo.undo;
+    const at = await page.evaluate(() => {
+      const a = (window as unknown as ProbeWindow).__atrium;
+      return a.project(a.collab().devicePosition);
+    });
+    await page.mouse.click(at[0], at[1]);
+    const occluderStatus = () =>
+      page.getByRole('region', { name: 'Occluder' }).locator('output').last().innerText();
+    await expect.poll(occluderStatus).toMatch(/^Selected/);
+    await page.keyboard.press('Escape');
+    await expect.poll(occluderStatus).not.toMatch(/^Selected/);
+    expect((await collab()).undo.undo).toBe(depth);
+    await page.getByLabel('Show occluder').uncheck();
+  });
+
+  it('"Look alone" steps this window\'s phase and not the shared one; one click goes back', async () => {
+    const shared = (await collab()).scene.playback.phaseAtAnchor;
+    await page.getByLabel('Look alone').check();
+    await page.locator('canvas').first().focus();
+    await page.keyboard.press('ArrowRight');
+    await page.keyboard.press('ArrowRight');
+    await expect
+      .poll(async () => (await collab()).shown.phaseAtAnchor)
+      .toBe((Math.floor(shared) + 2) % 20);
+    expect((await collab()).scene.playback.phaseAtAnchor).toBe(shared); // the others stay
+    await expect
+      .poll(() => page.locator('.alone-note').innerText())
+      .toBe(`Looking alone: the others see phase ${Math.floor(shared) + 1}`);
+    await expect.poll(() => page.locator('#playback').getAttribute('class')).toMatch(/alone/);
+    await page.getByRole('button', { name: 'Back to the shared phase' }).click();
+    await expect.poll(async () => (await collab()).shown.phaseAtAnchor).toBe(shared);
+    expect(await page.getByLabel('Look alone').isChecked()).toBe(false);
+    // Back in the shared phase, a step is everyone's again.
+    await page.locator('canvas').first().focus();
+    await page.keyboard.press('ArrowRight');
+    await expect
+      .poll(async () => (await collab()).scene.playback.phaseAtAnchor)
+      .toBe((Math.floor(shared) + 1) % 20);
+    await page.keyboard.press('ArrowLeft');
+  });
+
+  it('? lists the shortcuts; Esc closes the list', async () => {
+    const open = () => page.locator('#shortcuts').evaluate((d) => (d as HTMLDialogElement).open);
+    await page.locator('canvas').first().focus();
+    await page.keyboard.press('?');
+    await expect.poll(open).toBe(true);
+    expect(await page.locator('#shortcuts').innerText()).toMatch(/Space\s+Play or pause the heart/);
+    await page.keyboard.press('Escape');
+    await expect.poll(open).toBe(false);
   });
 });

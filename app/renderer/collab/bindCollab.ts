@@ -5,7 +5,7 @@
  */
 import type { V3 } from '../../shared/occluder/sdf.ts';
 import { parseInvite } from '../../shared/scene/invite.ts';
-import { setPlayback, type CameraPose } from '../../shared/scene/sceneDoc.ts';
+import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext } from '../appContext.ts';
 import { cameraOf, setCameraOf, toViewport } from '../cameraView.ts';
 import type { StudyIdentity } from '../../shared/study/identity.ts';
@@ -36,7 +36,7 @@ export function bindCollab(
     study: StudyIdentity;
   },
 ): CollabBinding {
-  const { viewer, session, projection: pj, doc, me } = ctx;
+  const { viewer, session, projection: pj } = ctx;
   const cameraPose = () => cameraOf(viewer);
   const panel = createCollabPanel({
     session,
@@ -46,12 +46,13 @@ export function bindCollab(
     setCamera: (c) => setCameraOf(viewer, c),
     project: (p) => toViewport(viewer, p),
     phase: () => (pj.shown.playback.playing ? pj.position() : pj.shown.playback.phaseAtAnchor),
+    // A comment's phase: everyone's, or this window's while it looks alone.
     showPhase: (phase) =>
-      setPlayback(
-        doc,
-        { playing: false, phaseAtAnchor: Math.floor(phase), anchorTime: session.clock.now() },
-        me,
-      ),
+      ctx.playback.write({
+        playing: false,
+        phaseAtAnchor: Math.floor(phase),
+        anchorTime: session.clock.now(),
+      }),
     anchor: opts.anchor,
     quarantined: () => pj.quarantined,
     study: opts.study,

@@ -16,6 +16,8 @@ export interface Caliper {
   readonly diameterMm: number | null;
   /** Add a picked point (null: the click hit no surface). */
   add(p: V3 | null): void;
+  /** Called whenever the points or the mode change (the slice views draw them too). */
+  onChange(fn: () => void): () => void;
   /** Place the markers: project world points to CSS pixels inside the view. */
   layout(project: (p: V3) => [number, number] | null): void;
 }
@@ -54,7 +56,9 @@ export function createCaliper(overlay: HTMLElement, useSize: (s: OccluderSize) =
           points[0]![2] - points[1]![2],
         )
       : null;
+  const changed = new Set<() => void>();
   const show = () => {
+    for (const fn of changed) fn();
     const d = diameter();
     suggestion = d === null ? null : suggestSize(d);
     if (d === null)
@@ -113,6 +117,10 @@ export function createCaliper(overlay: HTMLElement, useSize: (s: OccluderSize) =
       points.push(p);
       if (points.length === 2) active = false;
       show();
+    },
+    onChange(fn) {
+      changed.add(fn);
+      return () => void changed.delete(fn);
     },
     layout(project) {
       const at = markers.map((m, i) => {

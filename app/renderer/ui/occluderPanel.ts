@@ -180,8 +180,11 @@ export function createOccluderPanel(
         o.position = [o.position[0] + v[0] * k, o.position[1] + v[1] * k, o.position[2] + v[2] * k];
       };
       if (e.key === 'Escape') {
+        // Releasing the device changes nothing shared: no write, so no undo step.
         selected = false;
         onSelect(false);
+        sync();
+        return true;
       } else if (e.key === 'ArrowLeft') move(right, -step);
       else if (e.key === 'ArrowRight') move(right, step);
       else if (e.key === 'ArrowUp') move(e.shiftKey ? forward : up, step);

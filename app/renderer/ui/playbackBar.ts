@@ -4,7 +4,7 @@
  * ({playing, bpm, phaseAtAnchor, anchorTime, mode}): every peer computes the phase from it.
  */
 import { HEART_RATE_BPM, isValid } from '../../shared/scene/fields.ts';
-import { setPlayback, setRender, type SceneState } from '../../shared/scene/sceneDoc.ts';
+import { setRender, type SceneState } from '../../shared/scene/sceneDoc.ts';
 import type { AppContext, Panel } from '../appContext.ts';
 import { assign, checkbox, el, select } from './dom.ts';
 import { createEcgStrip } from './ecgStrip.ts';
@@ -26,7 +26,7 @@ export function createPlaybackBar(
   const n = ctx.timing.mrTimes.length;
   const pb = () => pj.shown.playback;
   const now = () => session.clock.now();
-  const write = (patch: Partial<SceneState['playback']>) => setPlayback(doc, patch, me);
+  const write = (patch: Partial<SceneState['playback']>) => ctx.playback.write(patch);
   const setPlaying = (on: boolean) => {
     const pos = pj.position();
     write({ playing: on, phaseAtAnchor: on ? pos : Math.floor(pos), anchorTime: now() });
@@ -74,6 +74,29 @@ export function createPlaybackBar(
     setRender(doc, { interpolation: v }, me),
   );
   const ecg = createEcgStrip(ecgSamplesMv);
+  // Look alone: this window's phase, clearly marked, one click back to the shared one.
+  const alone = checkbox('Look alone', false, (v) => ctx.playback.setAlone(v));
+  const aloneNote = el('output', { class: 'alone-note', 'aria-live': 'polite' }, '');
+  const back = el('button', { type: 'button' }, 'Back to the shared phase');
+  back.addEventListener('click', () => ctx.playback.setAlone(false));
+  const aloneBox = el('span', { class: 'alone-box' }, aloneNote, back);
+  aloneBox.hidden = true;
+  const offAlone = ctx.playback.onAlone((on) => {
+    assign(alone.input, 'checked', on);
+    aloneBox.hidden = !on;
+    bar.classList.toggle('alone', on);
+    showAlone();
+  });
+  const showAlone = () => {
+    if (!ctx.playback.alone) return;
+    const shared = pj.scene.playback;
+    const k = Math.floor(shared.playing ? pj.position() : shared.phaseAtAnchor) % n;
+    assign(
+      aloneNote,
+      'textContent',
+      `Looking alone: the others see ${shared.playing ? 'the heart beating' : `phase ${k + 1}`}`,
+    );
+  };
 
   const offChange = pj.on('change', () => {
     assign(play, 'textContent', pb().playing ? 'Pause' : 'Play');
@@ -82,6 +105,7 @@ export function createPlaybackBar(
     if (document.activeElement !== bpm) assign(bpm, 'value', String(pb().bpm));
     assign(mode.input, 'value', pb().mode);
     assign(interpolate.input, 'checked', pj.shown.render.interpolation);
+    showAlone();
   });
   const offFrame = pj.on('frame', (f) => {
     ecg.setPhase(f.t);
@@ -96,6 +120,8 @@ export function createPlaybackBar(
     label,
     mode.root,
     interpolate.root,
+    alone.root,
+    aloneBox,
     ecg.root,
   );
   return {
@@ -105,6 +131,7 @@ export function createPlaybackBar(
     dispose() {
       offChange();
       offFrame();
+      offAlone();
     },
   };
 }

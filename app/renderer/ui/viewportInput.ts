@@ -19,6 +19,8 @@ export interface ViewportInput {
   setResidency(res: Residency): void;
   /** The anatomy under a page point, or null (nothing resident yet, or no surface). */
   pick(clientX: number, clientY: number): V3 | null;
+  /** A click's anatomy point (the slice views' crosshair follows it); returns the disposer. */
+  onPick(fn: (p: V3) => void): () => void;
   /** The pointer's anatomy point, throttled (for presence); returns the disposer. */
   onPointer(fn: (p: V3 | null) => void): () => void;
   dispose(): void;
@@ -33,6 +35,7 @@ export function bindViewportInput(
   const canvas = viewer.renderer.domElement;
   let residency: Residency | null = null;
   const pointerListeners = new Set<(p: V3 | null) => void>();
+  const pickListeners = new Set<(p: V3) => void>();
   const pointer = (p: V3 | null) => pointerListeners.forEach((fn) => fn(p));
   let lastPick: V3 | null = null;
   const pick = (x: number, y: number) =>
@@ -60,8 +63,11 @@ export function bindViewportInput(
     );
     const ray = new THREE.Raycaster();
     ray.setFromCamera(ndc, viewer.camera);
-    if (!device.occluder.pick(ray.ray.origin.toArray() as V3, ray.ray.direction.toArray() as V3))
-      lastPick = pick(e.clientX, e.clientY) ?? lastPick;
+    if (!device.occluder.pick(ray.ray.origin.toArray() as V3, ray.ray.direction.toArray() as V3)) {
+      const p = pick(e.clientX, e.clientY);
+      if (p) pickListeners.forEach((fn) => fn(p));
+      lastPick = p ?? lastPick;
+    }
   };
 
   let pointerTimer: ReturnType<typeof setTimeout> | undefined;
@@ -122,6 +128,10 @@ export function bindViewportInput(
     },
     setResidency: (res) => void (residency = res),
     pick,
+    onPick(fn) {
+      pickListeners.add(fn);
+      return () => void pickListeners.delete(fn);
+    },
     onPointer(fn) {
       pointerListeners.add(fn);
       return () => void pointerListeners.delete(fn);

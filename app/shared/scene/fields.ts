@@ -258,7 +258,7 @@ export const DOCUMENT_MAPS = {
 /** Session-scope fields with a control: never synced, never persisted in the document. */
 export const SESSION_FIELDS = {
   /** The clip offset slider: the last plane's distance from the orbit target, mm. */
-  clipOffsetMm: number(-100, 100, 1, 0, 'session'),
+  clipOffsetMm: number(-150, 150, 0.5, 0, 'session'),
 } as const;
 
 // ---- comments: a map of records, one table for each record's fields ----

@@ -1,0 +1,68 @@
+/**
+ * Every panel and binding of an open study, in the side panel's order, with one disposer: the
+ * collaboration's, the channels', rendering, views (with the slice views), clipping, the device
+ * and its caliper, comments, import; the playback bar; the input on the 3D view.
+ */
+import type { Study } from '../shared/study/reader.ts';
+import type { AppContext } from './appContext.ts';
+import { bindCollab } from './collab/bindCollab.ts';
+import { createChannelsPanel } from './ui/channelsPanel.ts';
+import { createClippingPanel } from './ui/clippingPanel.ts';
+import { createDevicePanel } from './ui/devicePanel.ts';
+import { createPlaybackBar } from './ui/playbackBar.ts';
+import { createRenderingPanel } from './ui/renderingPanel.ts';
+import { createSliceViews } from './ui/sliceViews.ts';
+import { bindViewportInput } from './ui/viewportInput.ts';
+import { createViewsPanel } from './ui/viewsPanel.ts';
+
+const $ = (id: string) => document.getElementById(id)!;
+
+export function mountPanels(
+  ctx: AppContext,
+  study: Study,
+  importer: { root: HTMLElement } | null,
+  o: { signal: string; persist: boolean; studyUrl: string; slices: boolean },
+) {
+  const mrGrid = study.manifest.grids[study.manifest.modalities.mr!.grid]!;
+  const channels = createChannelsPanel(ctx);
+  const rendering = createRenderingPanel(ctx);
+  const device = createDevicePanel(ctx, $('viewport'));
+  // The slice views take the septum from the Views section, measured when first asked for.
+  const slices = createSliceViews(ctx, $('viewport').parentElement!, mrGrid, device.caliper, () =>
+    views.septum(),
+  );
+  const views = createViewsPanel(ctx, [slices.controls]);
+  const clipping = createClippingPanel(ctx, mrGrid, $('viewport'));
+  views.onSeptum((s) => clipping.setSeptum(s?.normal ?? null));
+  const playback = createPlaybackBar(ctx, $('playback'), study.manifest.ecg?.samplesMv);
+  const input = bindViewportInput(ctx, { device, playback });
+  input.onPick((p) => slices.setCrosshair(p));
+  const collab = bindCollab(ctx, {
+    signal: o.signal,
+    viewport: $('viewport'),
+    anchor: () => input.lastPick,
+    persist: o.persist,
+    studyUrl: o.studyUrl,
+    manifestDigest: study.order[0]?.sha256 ?? '',
+    study: study.identity,
+  });
+  input.onPointer((p) => collab.panel.publishPointer(p));
+  const panel = $('panel');
+  panel.prepend(collab.panel.root);
+  panel.append(channels.root, rendering.root, views.root, clipping.root);
+  panel.append(device.root, device.caliperRoot, collab.panel.comments);
+  if (importer) panel.append(importer.root); // a rare action: last
+  if (o.slices) slices.setOpen(true);
+  const parts = [input, collab, playback, slices, device, clipping, views, rendering, channels];
+  return {
+    channels,
+    views,
+    clipping,
+    slices,
+    device,
+    playback,
+    input,
+    collab,
+    dispose: () => parts.forEach((p) => p.dispose()),
+  };
+}

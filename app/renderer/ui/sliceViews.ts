@@ -1,0 +1,463 @@
+/**
+ * Slice views beside the 3D view, the layout 3D Slicer, OHIF and NiiVue users expect: axial,
+ * coronal and sagittal slices through one crosshair point, and an oblique slice through the
+ * device (or, with no device placed, the septum) — along its axis, or across it (en face). Each
+ * shows the phase on screen and follows the beat from the resident textures (sliceRenderer.ts:
+ * nothing uploaded), windowed (sliders, or a right-drag on a slice), with the masks shown in 3D
+ * drawn as outlines and the device's cross-section from the CPU twin of its SDF.
+ *
+ * A click (or a drag) on a slice moves the crosshair, so the other slices follow; a click on the
+ * 3D view moves it to the anatomy under the pointer (`setCrosshair`). The wheel or PageUp/Down
+ * steps a slice through the volume. While the caliper measures, clicks on a slice place its
+ * points there — in a slice the defect's edge is unambiguous. Layout, crosshair and window are
+ * this window's (session scope), like the camera.
+ */
+import type { V3 } from '../../shared/occluder/sdf.ts';
+import { occluderFromUniforms } from '../../shared/render/cpuRaycast.ts';
+import { gridBounds } from '../../shared/render/volumeGeometry.ts';
+import type { Grid } from '../../shared/study/schema.ts';
+import { MASK_CHANNELS, type ChannelId } from '../../shared/study/channels.ts';
+import type { AppContext, Panel } from '../appContext.ts';
+import { createSliceRenderer, type SlicePlane, type SliceLook } from '../sliceRenderer.ts';
+import type { Caliper } from './caliper.ts';
+import { el, range, select } from './dom.ts';
+
+export type PaneId = 'axial' | 'coronal' | 'sagittal' | 'oblique';
+export type ObliqueMode = 'along' | 'across';
+
+export interface SliceViews extends Panel {
+  /** The controls, for the Views section. */
+  readonly controls: HTMLElement;
+  readonly open: boolean;
+  setOpen(open: boolean): void;
+  readonly crosshair: V3;
+  setCrosshair(p: V3): void;
+  /** A pane's plane and size in CSS pixels (tests and the probe). */
+  plane(id: PaneId): (SlicePlane & { width: number; height: number; normal: V3 }) | null;
+  /** The world point under a pane's CSS pixel. */
+  worldAt(id: PaneId, x: number, y: number): V3 | null;
+  readonly look: SliceLook;
+  setOblique(mode: ObliqueMode): void;
+  /** Frames drawn (tests wait on it). */
+  readonly drawn: number;
+  /** A pane's slice as the GPU draws it, before the canvas overlays (tests hold it to the CPU). */
+  image(
+    id: PaneId,
+    masks: boolean,
+  ): { rgba: Uint8ClampedArray; width: number; height: number } | null;
+}
+
+const sub = (a: V3, b: V3): V3 => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+const add = (a: V3, b: V3, s = 1): V3 => [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]];
+const dot = (a: V3, b: V3) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+const scale = (a: V3, s: number): V3 => [a[0] * s, a[1] * s, a[2] * s];
+const cross = (a: V3, b: V3): V3 => [
+  a[1] * b[2] - a[2] * b[1],
+  a[2] * b[0] - a[0] * b[2],
+  a[0] * b[1] - a[1] * b[0],
+];
+const unit = (a: V3): V3 => scale(a, 1 / (Math.hypot(...a) || 1));
+
+/** The patient letter at the end of a screen axis (LPS: +x left, +y posterior, +z superior). */
+function letter(v: V3): string {
+  const a = [0, 1, 2].sort((i, j) => Math.abs(v[j]!) - Math.abs(v[i]!))[0]!;
+  return [v[0] > 0 ? 'L' : 'R', v[1] > 0 ? 'P' : 'A', v[2] > 0 ? 'S' : 'I'][a]!;
+}
+
+/** Slicer's colours: red axial, green coronal, yellow sagittal; the oblique is blue. */
+const PANES: { id: PaneId; name: string; colour: string }[] = [
+  { id: 'axial', name: 'Axial', colour: '#e05252' },
+  { id: 'coronal', name: 'Coronal', colour: '#5bbf5b' },
+  { id: 'sagittal', name: 'Sagittal', colour: '#e0c040' },
+  { id: 'oblique', name: 'Device axis', colour: '#6fb7ff' },
+];
+
+export function createSliceViews(
+  ctx: AppContext,
+  main: HTMLElement,
+  grid: Grid,
+  caliper: Caliper,
+  /** The septum (centre, right → left normal) as last measured: the oblique slice's fallback. */
+  septumOf: () => { center: V3; normal: V3 } | null,
+): SliceViews {
+  const { viewer, projection: pj } = ctx;
+  const bounds = gridBounds(grid);
+  const halfExtent = bounds.radius * 0.62;
+  const step = Math.min(...grid.spacing);
+  let open = false;
+  let crosshair: V3 = [...bounds.center];
+  let oblique: ObliqueMode = 'along';
+  let obliqueOffset = 0;
+  let drawn = 0;
+  const look: { window: number; level: number; source: 'mr' | 'us'; masks: ChannelId[] } = {
+    window: 1,
+    level: 0.5,
+    source: 'mr',
+    masks: [],
+  };
+  const gl = createSliceRenderer(viewer);
+
+  const root = el('div', { id: 'slices', 'aria-label': 'Slice views' });
+  root.hidden = true;
+  main.insertBefore(root, main.querySelector('#panel'));
+  const panes = PANES.map((p) => {
+    const canvas = el('canvas', {
+      tabindex: '0',
+      'aria-label': `${p.name} slice`,
+      'data-pane': p.id,
+    });
+    const caption = el('div', { class: 'slice-caption' }, p.name);
+    const box = el('div', { class: 'slice-pane' }, canvas, caption);
+    box.style.borderColor = p.colour;
+    root.append(box);
+    return { ...p, canvas, caption, box };
+  });
+
+  /** The oblique slice's frame: the device's pose where it is shown, else the septum's. */
+  const obliqueFrame = (): { center: V3; axis: V3; from: string } | null => {
+    const o = pj.shown.occluder;
+    const septum = septumOf();
+    if (o.visible) {
+      const [x, y, z, w] = o.rotation;
+      // Local +z turned by the quaternion.
+      const axis: V3 = [2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)];
+      const flip = septum && dot(axis, septum.normal) < 0 ? -1 : 1;
+      return { center: [...o.position], axis: scale(axis, flip), from: 'Device axis' };
+    }
+    if (septum) return { center: septum.center, axis: septum.normal, from: 'Septal normal' };
+    return null;
+  };
+
+  const planeOf = (id: PaneId, width: number, height: number) => {
+    const aspect = width / Math.max(1, height);
+    let right: V3, up: V3, origin: V3;
+    if (id === 'oblique') {
+      const f = obliqueFrame();
+      if (!f) return null;
+      const sup: V3 = [0, 0, 1];
+      const perp = (v: V3, a: V3) => unit(sub(v, scale(a, dot(v, a))));
+      if (oblique === 'along') {
+        right = f.axis;
+        up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
+      } else {
+        up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
+        right = cross(scale(f.axis, -1), up); // seen from the left atrium, as the en face view
+      }
+      const normal = unit(cross(right, up));
+      origin = add(f.center, normal, obliqueOffset);
+      return {
+        origin,
+        right: scale(right, halfExtent * aspect),
+        up: scale(up, halfExtent),
+        normal,
+      };
+    }
+    const axes: Record<Exclude<PaneId, 'oblique'>, [V3, V3, V3]> = {
+      // right, up, and the normal a scroll moves along (superior, posterior, left)
+      axial: [
+        [1, 0, 0],
+        [0, -1, 0],
+        [0, 0, 1],
+      ],
+      coronal: [
+        [1, 0, 0],
+        [0, 0, 1],
+        [0, 1, 0],
+      ],
+      sagittal: [
+        [0, 1, 0],
+        [0, 0, 1],
+        [1, 0, 0],
+      ],
+    };
+    const [r0, u0, normal] = axes[id];
+    [right, up] = [r0, u0];
+    // The pane stays centred on the volume; only the slice's depth follows the crosshair.
+    origin = add(bounds.center, normal, dot(sub(crosshair, bounds.center), normal));
+    return { origin, right: scale(right, halfExtent * aspect), up: scale(up, halfExtent), normal };
+  };
+
+  const sizeOf = (c: HTMLCanvasElement) => ({
+    width: Math.max(8, Math.round(c.clientWidth)),
+    height: Math.max(8, Math.round(c.clientHeight)),
+  });
+
+  const worldAt = (id: PaneId, x: number, y: number): V3 | null => {
+    const pane = panes.find((p) => p.id === id)!;
+    const { width, height } = sizeOf(pane.canvas);
+    const pl = planeOf(id, width, height);
+    if (!pl) return null;
+    const sx = (x / width) * 2 - 1,
+      sy = 1 - (y / height) * 2;
+    return add(add(pl.origin, pl.right, sx), pl.up, sy);
+  };
+  /** World → pane CSS pixels and the distance from the plane. */
+  const toPane = (pl: SlicePlane & { normal: V3 }, w: number, h: number, p: V3) => {
+    const d = sub(p, pl.origin);
+    const sx = dot(d, pl.right) / dot(pl.right, pl.right),
+      sy = dot(d, pl.up) / dot(pl.up, pl.up);
+    return { x: ((sx + 1) / 2) * w, y: ((1 - sy) / 2) * h, depth: dot(d, pl.normal) };
+  };
+
+  const drawDevice = (
+    g: CanvasRenderingContext2D,
+    pl: SlicePlane & { normal: V3 },
+    w: number,
+    h: number,
+  ) => {
+    if (!pj.shown.occluder.visible) return;
+    const sdf = occluderFromUniforms(pj.params.uniforms.occluder);
+    const cell = 3;
+    const gw = Math.ceil(w / cell) + 1,
+      gh = Math.ceil(h / cell) + 1;
+    const at = (i: number, j: number): V3 =>
+      add(add(pl.origin, pl.right, ((i * cell) / w) * 2 - 1), pl.up, 1 - ((j * cell) / h) * 2);
+    // Only where the device's bound can reach: cheap rejection by its distance from the plane.
+    const c = pj.params.uniforms.occluder.uOccPos as V3;
+    if (Math.abs(dot(sub(c, pl.origin), pl.normal)) > pj.params.uniforms.occluder.uOccBound) return;
+    const v = new Float32Array(gw * gh);
+    for (let j = 0; j < gh; j++) for (let i = 0; i < gw; i++) v[j * gw + i] = sdf(at(i, j));
+    g.fillStyle = 'rgba(150, 200, 255, 0.35)';
+    const edge: [number, number][] = [];
+    for (let j = 0; j + 1 < gh; j++)
+      for (let i = 0; i + 1 < gw; i++) {
+        const a = v[j * gw + i]!,
+          b = v[j * gw + i + 1]!,
+          c2 = v[(j + 1) * gw + i]!,
+          d = v[(j + 1) * gw + i + 1]!;
+        const inside = [a, b, c2, d].filter((x) => x < 0).length;
+        if (inside === 4) g.fillRect(i * cell, j * cell, cell, cell);
+        else if (inside > 0) edge.push([i, j]);
+      }
+    g.fillStyle = '#cfe6ff';
+    for (const [i, j] of edge) g.fillRect(i * cell, j * cell, cell, cell);
+  };
+
+  const drawPane = (pane: (typeof panes)[number]) => {
+    const { width, height } = sizeOf(pane.canvas);
+    if (pane.canvas.width !== width) pane.canvas.width = width;
+    if (pane.canvas.height !== height) pane.canvas.height = height;
+    const g = pane.canvas.getContext('2d')!;
+    const pl = planeOf(pane.id, width, height);
+    if (!pl || !viewer.material.uniforms.uMrGrid0!.value) {
+      g.fillStyle = '#0f1114';
+      g.fillRect(0, 0, width, height);
+      g.fillStyle = '#9ab';
+      g.font = '12px system-ui';
+      g.fillText(pl ? 'Loading…' : 'No device placed and no septum measured', 8, height / 2);
+      pane.caption.textContent = pane.name;
+      return;
+    }
+    g.putImageData(new ImageData(gl.render(pl, look, width, height), width, height), 0, 0);
+    drawDevice(g, pl, width, height);
+    // Crosshair: the other slices' traces through the crosshair point.
+    const x = toPane(pl, width, height, crosshair);
+    if (Math.abs(x.depth) <= Math.max(2, step)) {
+      g.strokeStyle = 'rgba(255, 255, 255, 0.55)';
+      g.lineWidth = 1;
+      g.beginPath();
+      g.moveTo(x.x, 0);
+      g.lineTo(x.x, height);
+      g.moveTo(0, x.y);
+      g.lineTo(width, x.y);
+      g.stroke();
+    }
+    // The caliper's points near this plane, and its line.
+    const near = caliper.points
+      .map((p) => toPane(pl, width, height, p))
+      .filter((q) => Math.abs(q.depth) <= 2);
+    g.strokeStyle = g.fillStyle = '#f5c542';
+    g.lineWidth = 2;
+    for (const q of near) {
+      g.beginPath();
+      g.arc(q.x, q.y, 4, 0, 2 * Math.PI);
+      g.stroke();
+    }
+    if (near.length === 2) {
+      g.beginPath();
+      g.moveTo(near[0]!.x, near[0]!.y);
+      g.lineTo(near[1]!.x, near[1]!.y);
+      g.stroke();
+      g.font = '12px system-ui';
+      g.fillText(`${caliper.diameterMm!.toFixed(1)} mm`, near[1]!.x + 6, near[1]!.y - 6);
+    }
+    // Orientation letters at the right and top edges, as every viewer marks them.
+    g.fillStyle = '#dde';
+    g.font = '12px system-ui';
+    g.fillText(letter(pl.right), width - 12, height / 2);
+    g.fillText(letter(pl.up), width / 2 - 4, 13);
+    const depth = dot(crosshair, pl.normal);
+    pane.caption.textContent =
+      pane.id === 'oblique'
+        ? `${obliqueFrame()!.from} · ${oblique === 'along' ? 'along' : 'across (en face)'}${obliqueOffset ? ` · ${obliqueOffset > 0 ? '+' : ''}${obliqueOffset.toFixed(1)} mm` : ''}`
+        : `${pane.name} · ${['x', 'y', 'z'][[0, 1, 2].find((a) => Math.abs(pl.normal[a]!) > 0.5)!]} = ${depth.toFixed(1)} mm`;
+  };
+
+  let scheduled = false;
+  const schedule = () => {
+    if (!open || scheduled) return;
+    scheduled = true;
+    requestAnimationFrame(() => {
+      scheduled = false;
+      if (!open) return;
+      look.masks = MASK_CHANNELS.filter((c) => pj.shown.channels[c.id]?.visible).map(
+        (c) => c.id as ChannelId,
+      );
+      for (const p of panes) drawPane(p);
+      drawn++;
+    });
+  };
+
+  // Input on the panes.
+  for (const pane of panes) {
+    let wl: { x: number; y: number; window: number; level: number } | null = null;
+    let down: { x: number; y: number } | null = null;
+    const local = (e: MouseEvent) => {
+      const r = pane.canvas.getBoundingClientRect();
+      return [e.clientX - r.left, e.clientY - r.top] as const;
+    };
+    pane.canvas.addEventListener('contextmenu', (e) => e.preventDefault());
+    pane.canvas.addEventListener('pointerdown', (e) => {
+      pane.canvas.setPointerCapture(e.pointerId);
+      if (e.button === 2)
+        wl = { x: e.clientX, y: e.clientY, window: look.window, level: look.level };
+      else if (e.button === 0) down = { x: e.clientX, y: e.clientY };
+    });
+    pane.canvas.addEventListener('pointermove', (e) => {
+      if (wl) {
+        setWindow(wl.window + (e.clientX - wl.x) / 300, wl.level - (e.clientY - wl.y) / 300);
+        return;
+      }
+      if (down && !caliper.active && Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) {
+        const p = worldAt(pane.id, ...local(e));
+        if (p) api.setCrosshair(p);
+      }
+    });
+    pane.canvas.addEventListener('pointerup', (e) => {
+      const was = down;
+      down = null;
+      wl = null;
+      if (!was || e.button !== 0) return;
+      const p = worldAt(pane.id, ...local(e));
+      if (!p) return;
+      if (caliper.active) caliper.add(p);
+      else api.setCrosshair(p);
+    });
+    const scroll = (steps: number) => {
+      const pl = planeOf(pane.id, 100, 100);
+      if (!pl) return;
+      if (pane.id === 'oblique') obliqueOffset += steps * step;
+      else api.setCrosshair(add(crosshair, pl.normal, steps * step));
+      schedule();
+    };
+    pane.canvas.addEventListener(
+      'wheel',
+      (e) => {
+        e.preventDefault();
+        scroll(e.deltaY > 0 ? -1 : 1);
+      },
+      { passive: false },
+    );
+    pane.canvas.addEventListener('keydown', (e) => {
+      if (e.key === 'PageUp' || e.key === 'ArrowUp') scroll(1);
+      else if (e.key === 'PageDown' || e.key === 'ArrowDown') scroll(-1);
+      else return;
+      e.preventDefault();
+      e.stopPropagation();
+    });
+  }
+
+  // Controls: open, window and level, source, the oblique's orientation.
+  const toggle = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Show slice views');
+  toggle.addEventListener('click', () => api.setOpen(!open));
+  const win = range('Slice window', 0.02, 1, 0.01, look.window, (v) => setWindow(v, look.level));
+  const lev = range('Slice level', 0, 1, 0.01, look.level, (v) => setWindow(look.window, v));
+  const source = select('Slice source', ['MR', 'Ultrasound'], 'MR', (v) => {
+    look.source = v === 'Ultrasound' ? 'us' : 'mr';
+    schedule();
+  });
+  const obl = select(
+    'Oblique slice',
+    ['along the axis', 'across the axis (en face)'],
+    'along the axis',
+    (v) => api.setOblique(v.startsWith('along') ? 'along' : 'across'),
+  );
+  const settings = el(
+    'div',
+    { class: 'slice-settings' },
+    win.root,
+    lev.root,
+    source.root,
+    obl.root,
+  );
+  settings.hidden = true;
+  const controls = el('div', {}, toggle, settings);
+  function setWindow(w: number, l: number) {
+    look.window = Math.min(1, Math.max(0.02, w));
+    look.level = Math.min(1, Math.max(0, l));
+    win.input.value = String(look.window);
+    lev.input.value = String(look.level);
+    schedule();
+  }
+
+  const offs = [pj.on('frame', schedule), pj.on('change', schedule), caliper.onChange(schedule)];
+  const resize = new ResizeObserver(schedule);
+  resize.observe(root);
+
+  const api: SliceViews = {
+    root,
+    controls,
+    get open() {
+      return open;
+    },
+    setOpen(v) {
+      open = v;
+      root.hidden = !v;
+      settings.hidden = !v;
+      toggle.setAttribute('aria-pressed', String(v));
+      toggle.textContent = v ? 'Hide slice views' : 'Show slice views';
+      schedule();
+    },
+    get crosshair() {
+      return crosshair;
+    },
+    setCrosshair(p) {
+      crosshair = [...p];
+      schedule();
+    },
+    plane(id) {
+      const pane = panes.find((p) => p.id === id)!;
+      const size = sizeOf(pane.canvas);
+      const pl = planeOf(id, size.width, size.height);
+      return pl && { ...pl, ...size };
+    },
+    worldAt,
+    get look() {
+      return look as SliceLook;
+    },
+    setOblique(mode) {
+      oblique = mode;
+      obliqueOffset = 0;
+      obl.input.value = mode === 'along' ? 'along the axis' : 'across the axis (en face)';
+      schedule();
+    },
+    get drawn() {
+      return drawn;
+    },
+    image(id, masks) {
+      const pane = panes.find((p) => p.id === id)!;
+      const { width, height } = sizeOf(pane.canvas);
+      const pl = planeOf(id, width, height);
+      if (!pl || !viewer.material.uniforms.uMrGrid0!.value) return null;
+      const rgba = gl.render(pl, { ...look, masks: masks ? look.masks : [] }, width, height);
+      return { rgba, width, height };
+    },
+    dispose() {
+      offs.forEach((f) => f());
+      resize.disconnect();
+      gl.dispose();
+      root.remove();
+    },
+  };
+  return api;
+}
