@@ -4,6 +4,8 @@ import { createPhantom, type PhantomOptions } from '../app/shared/phantom/phanto
 import { writeStudy, type WriteProgress } from '../app/shared/study/writer.ts';
 import type { Manifest } from '../app/shared/study/schema.ts';
 import { dirSink } from './studyFs.ts';
+import type { ItkBackend } from './import/io.ts';
+import { registerPhantom, type DemoRegistration } from './registerPhantom.ts';
 
 /** The truth file sits beside the package, never inside it: the manifest must not leak it. */
 export const truthPathFor = (outDir: string) => `${outDir.replace(/\/+$/, '')}.truth.json`;
@@ -12,14 +14,18 @@ export async function writePhantom(
   outDir: string,
   options: Partial<PhantomOptions> = {},
   onProgress?: WriteProgress,
-): Promise<Manifest> {
+  /** Register the ultrasound as the importer does (the demo): else the package says 'none'. */
+  register?: { itk: ItkBackend; log?: (s: string) => void },
+): Promise<Manifest & { demoRegistration?: DemoRegistration }> {
   const phantom = createPhantom(options);
+  const r = register ? await registerPhantom(phantom, register.itk, register.log) : null;
   const manifest = await writeStudy(
     dirSink(outDir),
-    phantom.description,
-    phantom.produce,
+    r?.description ?? phantom.description,
+    r?.produce ?? phantom.produce,
     onProgress,
   );
-  await writeFile(truthPathFor(outDir), JSON.stringify(phantom.truth, null, 1) + '\n');
-  return manifest;
+  const truth = { ...phantom.truth, ...(r && { demoRegistration: r.score }) };
+  await writeFile(truthPathFor(outDir), JSON.stringify(truth, null, 1) + '\n');
+  return { ...manifest, ...(r && { demoRegistration: r.score }) };
 }

@@ -110,6 +110,7 @@ export function studyScene(study: Study): {
       mrTimes: m.modalities.mr!.phaseTimes,
       usTimes: m.modalities.us?.phaseTimes ?? [],
       hasUs,
+      usRegistered: hasUs && !!m.registration && m.registration.method !== 'none',
       minSpacingMm: Math.min(...mrGrid.spacing),
     },
     mrDims: mrGrid.dims,

@@ -13,21 +13,17 @@
  * package kept in IndexedDB).
  */
 import { HEART_RATE_BPM, isValid } from '../../app/shared/scene/fields.ts';
-import { identity } from '../../app/shared/math/mat4.ts';
 import { writeStudy, type StudyDescription } from '../../app/shared/study/writer.ts';
 import type { Channel } from '../../app/shared/study/schema.ts';
 import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
-import { gaussian, median3, percentiles, quantize, thresholdAndCrop } from './filters.ts';
+import { gaussian, percentiles, quantize } from './filters.ts';
 import { readImageFile } from './formats.ts';
 import {
   DEFAULT_BSPLINE,
-  DEFAULT_RIGID,
-  PER_PHASE_RIGID,
   propagateMasks,
-  registerRigid,
-  RIGID_SETTINGS,
+  registerUltrasound,
   type BsplineSetting,
   type RigidSetting,
 } from './register.ts';
@@ -38,7 +34,7 @@ import { gridOf, ImportError, sameGrid, type Volume } from './volume.ts';
 export const STRUCTURES = MASK_CHANNELS;
 const STRUCTURE_LEGEND = STRUCTURES.map((s) => `${s.label} ${s.name}`).join(', ');
 /** The seed's ultrasound threshold, on the 8-bit windowed intensities. */
-export const US_THRESHOLD = 100;
+export { US_THRESHOLD } from './register.ts';
 export const MASK_SIGMA_MM = 1.2;
 
 export interface ImportInput {
@@ -236,50 +232,20 @@ async function importInto(
   let rigidSeconds = 0;
   if (us.length)
     await phase('register ultrasound', W.us, async (p) => {
-      const setting = opt.rigid ?? RIGID_SETTINGS.find((s) => s.name === DEFAULT_RIGID)!;
-      const prepared = us8.map((d, j) => {
-        const crop = thresholdAndCrop(median3(as(us[j]!, d)), US_THRESHOLD);
-        if (!crop)
-          throw new ImportError(
-            'register ultrasound to MR',
-            `ultrasound phase ${j}`,
-            `nothing above the threshold ${US_THRESHOLD}/255: the volume is empty or constant`,
-          );
-        return crop;
-      });
-      const nearestMr = (t: number) => {
-        let best = 0;
-        for (let k = 0; k < mrTimes.length; k++) {
-          const d = (x: number) => Math.min(Math.abs(x - t), 1 - Math.abs(x - t));
-          if (d(mrTimes[k]!) < d(mrTimes[best]!)) best = k;
-        }
-        return best;
-      };
-      const first = await registerRigid(
+      const r = await registerUltrasound(
         itk,
-        prepared[0]!,
-        mrQ[nearestMr(usTimes[0]!)]!,
-        opt.usToMrInit ?? identity(),
-        setting,
-        'ultrasound phase 0',
+        us8.map((d, j) => as(us[j]!, d)),
+        mrQ,
+        {
+          usTimes,
+          mrTimes,
+          init: opt.usToMrInit,
+          rigid: opt.rigid,
+          onPhase: (done) => p(done / us.length),
+        },
       );
-      usToMr.push(first.usToMr);
-      rigidSeconds += first.seconds;
-      p(1 / us.length);
-      for (let j = 1; j < us.length; j++) {
-        const k = nearestMr(usTimes[j]!);
-        const r = await registerRigid(
-          itk,
-          prepared[j]!,
-          mrQ[k]!,
-          first.usToMr,
-          PER_PHASE_RIGID,
-          `ultrasound phase ${j}`,
-        );
-        usToMr.push(r.usToMr);
-        rigidSeconds += r.seconds;
-        p((j + 1) / us.length);
-      }
+      usToMr.push(...r.usToMr);
+      rigidSeconds += r.seconds;
     });
 
   // ---- segmentation: ED labels carried to every phase ----

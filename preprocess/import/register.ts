@@ -8,8 +8,8 @@
  * wildly far from where it started): the importer reports the step instead of writing NaN or a
  * transform that throws the ultrasound across the room.
  */
-import { invertAffine, multiply, transformPoint } from '../../app/shared/math/mat4.ts';
-import { stats } from './filters.ts';
+import { identity, invertAffine, multiply, transformPoint } from '../../app/shared/math/mat4.ts';
+import { median3, stats, thresholdAndCrop } from './filters.ts';
 import { bsplineTransform, resampleThrough } from './bspline.ts';
 import type { ItkBackend, ParameterMap } from './io.ts';
 import { ImportError, toItk, type Volume } from './volume.ts';
@@ -280,6 +280,74 @@ export async function registerRigid(
       `registration diverged (it moved the ultrasound ${shiftMm.toFixed(0)} mm and ${rotationDeg.toFixed(0)}°, limits ${MAX_SHIFT_MM} mm and ${MAX_ROTATION_DEG}°): check the initial alignment`,
     );
   return { usToMr, seconds, shiftMm, rotationDeg };
+}
+
+/** Ultrasound below this (of 255, after windowing) is background: cropped away before registering. */
+export const US_THRESHOLD = 100;
+
+/**
+ * The importer's ultrasound → MR registration of a whole sequence: each ultrasound phase
+ * (windowed to 0–255) median-filtered and cropped to what is above US_THRESHOLD, the first
+ * registered to its nearest MR phase (in the R-R interval) with the chosen rigid setting from
+ * `init`, every later one refined from the first's result with PER_PHASE_RIGID. The demo study
+ * is registered by this same function.
+ */
+export async function registerUltrasound(
+  itk: ItkBackend,
+  us: readonly Volume[],
+  mr: readonly Volume[],
+  o: {
+    usTimes: readonly number[];
+    mrTimes: readonly number[];
+    init?: readonly number[];
+    rigid?: RigidSetting;
+    onPhase?: (done: number) => void;
+  },
+): Promise<{ usToMr: number[][]; seconds: number }> {
+  const setting = o.rigid ?? RIGID_SETTINGS.find((s) => s.name === DEFAULT_RIGID)!;
+  const prepared = us.map((v, j) => {
+    const crop = thresholdAndCrop(median3(v), US_THRESHOLD);
+    if (!crop)
+      throw new ImportError(
+        'register ultrasound to MR',
+        `ultrasound phase ${j}`,
+        `nothing above the threshold ${US_THRESHOLD}/255: the volume is empty or constant`,
+      );
+    return crop;
+  });
+  const nearestMr = (t: number) => {
+    let best = 0;
+    for (let k = 0; k < o.mrTimes.length; k++) {
+      const d = (x: number) => Math.min(Math.abs(x - t), 1 - Math.abs(x - t));
+      if (d(o.mrTimes[k]!) < d(o.mrTimes[best]!)) best = k;
+    }
+    return best;
+  };
+  const first = await registerRigid(
+    itk,
+    prepared[0]!,
+    mr[nearestMr(o.usTimes[0]!)]!,
+    o.init ?? identity(),
+    setting,
+    'ultrasound phase 0',
+  );
+  const usToMr = [first.usToMr];
+  let seconds = first.seconds;
+  o.onPhase?.(1);
+  for (let j = 1; j < us.length; j++) {
+    const r = await registerRigid(
+      itk,
+      prepared[j]!,
+      mr[nearestMr(o.usTimes[j]!)]!,
+      first.usToMr,
+      PER_PHASE_RIGID,
+      `ultrasound phase ${j}`,
+    );
+    usToMr.push(r.usToMr);
+    seconds += r.seconds;
+    o.onPhase?.(j + 1);
+  }
+  return { usToMr, seconds };
 }
 
 /**

@@ -142,6 +142,13 @@ describe('browser host', () => {
         mrDims: [24, 20, 16],
       });
       await page.getByText('Folder: picked-study').waitFor();
+      // Its ultrasound was never registered (the phantom's package says 'none'): said so, in the
+      // ultrasound's section and the header.
+      await page.locator('#us-unregistered').waitFor();
+      expect(await page.locator('#us-unregistered').innerText()).toMatch(
+        /^Not registered to the MR/,
+      );
+      await page.getByText(/resident · \d+ bpm · ultrasound not registered$/).waitFor();
       await page.reload(); // still there: the folder's files are in IndexedDB
       expect((await waitForApp(page)).ready).toBe(true);
       expect(await study()).toMatchObject({ label: 'picked-study', mrPhases: 4 });

@@ -82,6 +82,11 @@ export interface StudyTiming {
   mrTimes: readonly number[];
   usTimes: readonly number[];
   hasUs: boolean;
+  /**
+   * The ultrasound was aligned to the MR by a registration (false: the package says 'none' or
+   * has none, and the ultrasound sits where it was scanned; the app warns).
+   */
+  usRegistered: boolean;
   /** The finest MR voxel spacing, mm (the quality presets are fractions of it). */
   minSpacingMm: number;
 }

@@ -76,10 +76,22 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
         blend.refresh();
         brightness.refresh();
       });
+      // An ultrasound placed as scanned, not aligned to the MR: said where it is shown.
+      const unregistered =
+        id === 'us' && !ctx.timing.usRegistered
+          ? [
+              el(
+                'p',
+                { class: 'warning', role: 'note', id: 'us-unregistered' },
+                'Not registered to the MR: this study’s ultrasound sits where it was scanned (its registration is “none”), so what it shows may be millimetres from the MR’s anatomy. Import it with registration to align it.',
+              ),
+            ]
+          : [];
       return el(
         'fieldset',
         {},
         el('legend', {}, name),
+        ...unregistered,
         show.root,
         table.root,
         editor.root,
