@@ -7,9 +7,12 @@ export function electronBinary(): { path: string } | { missing: string } {
     const path = createRequire(import.meta.url)('electron') as unknown as string;
     if (typeof path === 'string' && existsSync(path)) return { path };
     return { missing: `the electron package points at ${String(path)}, which does not exist` };
-  } catch (e) {
+  } catch {
+    // electron's own message says to delete node_modules/electron and reinstall, which changes
+    // nothing where its download is blocked: say what is true and what to do instead.
     return {
-      missing: `the Electron binary is not installed (${(e as Error).message.split('\n')[0]}); its download is blocked here, and npm skips electron's install script (allowScripts)`,
+      missing:
+        "the Electron binary is not installed: npm skips electron's install script (package.json allowScripts), and its download needs github.com. Where that is reachable, `node node_modules/electron/install.js` fetches it",
     };
   }
 }

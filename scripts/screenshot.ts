@@ -1,6 +1,7 @@
 /**
- * npm run screenshot: docs/screenshot.png of the app on the demo study, and
- * docs/screenshot-import.png of the Import section while an import of the phantom's scanner
+ * npm run screenshot: docs/screenshot.png of the app on the demo study, docs/views/*.png of its
+ * standard views, docs/screenshot-slices.png of the slice layout with the device in the defect,
+ * and docs/screenshot-import.png of the Import section while an import of the phantom's scanner
  * files runs in its Web Worker — real Chromium.
  */
 import type { ProbeWindow } from '../app/renderer/probeTypes.ts';
@@ -12,6 +13,9 @@ import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { exportPhantomInputs, SMALL_PHANTOM } from '../preprocess/import/exportPhantom.ts';
+import { createHeart } from '../app/shared/phantom/anatomy.ts';
+import { axisToQuaternion } from '../app/shared/occluder/pose.ts';
+import { mkdirSync } from 'node:fs';
 
 execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
   stdio: 'inherit',
@@ -38,6 +42,54 @@ try {
   await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
   await page.screenshot({ path: 'docs/screenshot.png' });
   process.stdout.write('wrote docs/screenshot.png\n');
+
+  // The standard views, the 3D view alone, from the study's own masks.
+  const probe = <T>(fn: string, ...args: unknown[]) =>
+    page.evaluate(
+      ([f, a]) =>
+        (window as unknown as Record<string, Record<string, (...x: unknown[]) => T>>).__atrium![
+          f as string
+        ]!(...(a as unknown[])),
+      [fn, args] as const,
+    );
+  mkdirSync('docs/views', { recursive: true });
+  await page.setViewportSize({ width: 860, height: 560 });
+  for (const id of ['la-en-face', 'ra-en-face', 'four-chamber', 'short-axis']) {
+    process.stdout.write(`${await probe<string>('standardView', id)}\n`);
+    await probe('snapshot');
+    await page.locator('#viewport').screenshot({ path: `docs/views/${id}.png` });
+  }
+  process.stdout.write('wrote docs/views/*.png\n');
+  // The slice layout: the device in the defect (its axis along the septal normal), the oblique
+  // slice across its axis (en face, in the septal plane), the left atrium seen en face.
+  const septum = createHeart(0).septum;
+  await page.setViewportSize({ width: 1400, height: 820 });
+  await probe('configure', {
+    occluder: {
+      visible: true,
+      pose: {
+        position: septum.center,
+        rotation: axisToQuaternion([...septum.normal] as [number, number, number]),
+        scale: 1,
+      },
+    },
+  });
+  await page.getByRole('button', { name: 'Show slice views' }).click();
+  await page.getByLabel('Oblique slice').selectOption('across the axis (en face)');
+  await probe('standardView', 'la-en-face');
+  const drawn = await page.evaluate(
+    () => (window as unknown as ProbeWindow).__atrium.slices().drawn,
+  );
+  await probe('setCrosshair', septum.center); // the orthogonal slices through the defect
+  await page.waitForFunction(
+    (n) => (window as unknown as ProbeWindow).__atrium.slices().drawn > n,
+    drawn,
+  );
+  await probe('snapshot');
+  await page.screenshot({ path: 'docs/screenshot-slices.png' });
+  process.stdout.write('wrote docs/screenshot-slices.png\n');
+  await page.getByRole('button', { name: 'Hide slice views' }).click();
+  await page.setViewportSize({ width: 1100, height: 680 });
 
   const dir = mkdtempSync(join(tmpdir(), 'atrium-shot-'));
   try {

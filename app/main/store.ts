@@ -171,7 +171,8 @@ export function openStore(
     const t = table(room);
     for (const id of ids) {
       const c = readComment(doc, id);
-      if (!c) {
+      // A deleted comment (its author's tombstone) leaves the table: search and export skip it.
+      if (!c || c.status === 'deleted') {
         if (t.delete(id)) deleteComments.run(room, id);
         continue;
       }

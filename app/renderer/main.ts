@@ -71,7 +71,7 @@ function loadPhases(ctx: AppContext, study: Study, onFirst: (res: Residency) => 
   const line = () =>
     residency.loaded < residency.total
       ? `Loading phases… ${residency.loaded}/${residency.total} volumes resident`
-      : `${timing.mrTimes.length} MR phases${us} resident · ${projection.shown.playback.bpm} bpm`;
+      : `${timing.mrTimes.length} MR phases${us} resident · ${projection.shown.playback.bpm} bpm${timing.hasUs && !timing.usRegistered ? ' · ultrasound not registered' : ''}`;
   projection.on('change', () => void (status.error || setStatus(line())));
   const { residency, done } = startResidency(study, viewer.renderer, {
     onPhase() {

@@ -97,6 +97,7 @@ export function installProbe(status: BootStatus): {
     playFor: notYet,
     collab: notYet,
     slices: notYet,
+    setCrosshair: notYet,
     sliceCheck: notYet,
     standardView: notYet,
     anatomy: notYet,
@@ -295,6 +296,7 @@ function sliceHooks(app: RunningApp): Partial<AtriumProbe> {
       ) as ReturnType<AtriumProbe['slices']>['rects'],
     }),
     sliceCheck,
+    setCrosshair: (p) => slices.setCrosshair(p),
     standardView: (id) => views.go(id),
     anatomy: () => views.anatomy(),
   };

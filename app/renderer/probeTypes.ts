@@ -156,6 +156,8 @@ export interface AtriumProbe {
   persistence(): { key: string; kind: string; errors: string[] }[];
   /** The slice views: open, crosshair, each pane's plane (world mm) and size (CSS px). */
   slices(): ProbeSlices;
+  /** Put the slice views' crosshair at a world point (mm). */
+  setCrosshair(p: V3): void;
   /**
    * One pane's slice as the GPU drew it (grey, before overlays; masks outlined or not) and the
    * CPU's float64 twin of the same samples (trilinear on the resident data, same window).

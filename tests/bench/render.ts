@@ -327,7 +327,7 @@ const result = {
   environment: env,
   view: {
     canvas: await page.evaluate(() => {
-      const c = document.querySelector('canvas')!;
+      const c = document.querySelector<HTMLCanvasElement>('#viewport canvas')!;
       return [c.width, c.height];
     }),
     views: views.map((v) => v.name),

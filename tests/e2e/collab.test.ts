@@ -167,8 +167,14 @@ describe('collaboration across browser processes', () => {
       anchor: lastPick,
       parent: null,
     });
-    // Its pin is drawn on the anatomy for the other reader.
+    // Its pin is drawn on the anatomy for the other reader, who is told it arrived; the writer
+    // is not told of their own.
     await b.locator('.overlay .pin').first().waitFor({ state: 'attached' });
+    await b.locator('#comment-notice').waitFor();
+    expect(await b.locator('#comment-notice').innerText()).toMatch(
+      /^New comment from Dr Able \(phase 3\): “Retro-aortic rim looks deficient here”/,
+    );
+    expect(await a.locator('#comment-notice').isVisible()).toBe(false);
     // A reply in the thread, from the other peer.
     await b.locator('#comment-list').getByRole('button', { name: 'Reply' }).click();
     await b.getByLabel('Comment', { exact: true }).fill('Agreed, consider a larger disc');
@@ -188,6 +194,58 @@ describe('collaboration across browser processes', () => {
     cam.position.forEach((v, i) => expect(v).toBeCloseTo(view.position[i]!, 3));
     cam.target.forEach((v, i) => expect(v).toBeCloseTo(view.target[i]!, 3));
     await a.getByLabel('Show occluder').check();
+  });
+
+  it('its author edits and deletes a comment, anyone resolves a thread; every peer agrees', async () => {
+    await a.getByLabel('Comment', { exact: true }).fill('Inferior rim: check');
+    await a.getByRole('button', { name: 'Add comment' }).click();
+    const find = `Object.entries(c.scene.comments).find(([, x]) => x.text.startsWith('Inferior rim'))`;
+    await until(b, `!!${find}`);
+    const id = (await b.evaluate(
+      new Function(`const c = window.__atrium.collab(); return ${find}[0];`) as () => string,
+    ))!;
+    const row = (p: Page) => p.locator(`#comment-list li:has(> [data-comment="${id}"])`);
+    await row(b).waitFor();
+    // Only its author is offered Edit and Delete.
+    await row(a)
+      .getByRole('button', { name: /^Edit comment/ })
+      .waitFor();
+    expect(
+      await row(b)
+        .getByRole('button', { name: /^Edit comment/ })
+        .count(),
+    ).toBe(0);
+    await row(a)
+      .getByRole('button', { name: /^Edit comment/ })
+      .click();
+    await a.getByLabel('Comment', { exact: true }).fill('Inferior rim 4 mm: deficient');
+    await a.getByRole('button', { name: 'Save edit' }).click();
+    await until(
+      b,
+      `c.scene.comments['${id}']?.text === 'Inferior rim 4 mm: deficient' && c.scene.comments['${id}'].edited !== null`,
+    );
+    await row(b).getByText('(edited)').waitFor(); // verified: the author signed the edit
+    // The other reader resolves the thread; the author sees it resolved, and a reply reopens it.
+    await row(b)
+      .getByRole('button', { name: /^Resolve thread/ })
+      .click();
+    await until(
+      a,
+      `Object.values(c.scene.comments).some((x) => x.parent === '${id}' && x.status === 'resolved')`,
+    );
+    await row(a)
+      .getByRole('button', { name: /^Reopen thread/ })
+      .waitFor();
+    expect(await row(a).getAttribute('class')).toMatch(/thread-resolved/);
+    // Its author deletes it: a signed tombstone, which the other peer does not put back; the
+    // thread stays as a placeholder for its reply.
+    await row(a)
+      .getByRole('button', { name: /^Delete comment/ })
+      .click();
+    await until(b, `c.scene.comments['${id}']?.status === 'deleted'`);
+    await b.getByText('(deleted by its author)').waitFor();
+    await until(a, `c.scene.comments['${id}']?.status === 'deleted'`);
+    expect((await collab(a)).scene.comments[id]!.text).toBe('(deleted)');
   });
 
   it('follow the presenter: the follower sees the presenter’s view until it moves its own', async () => {
@@ -218,7 +276,7 @@ describe('collaboration across browser processes', () => {
     const c = await peer('&iceTransportPolicy=relay&relayAfterMs=1000', 'Dr Cole');
     await until(
       c,
-      "c.scene.occluder.visible && c.scene.channels.mr.lut === 'greyscale' && Object.keys(c.scene.comments).length === 2",
+      "c.scene.occluder.visible && c.scene.channels.mr.lut === 'greyscale' && Object.keys(c.scene.comments).length === 4",
     );
     const info = await collab(c);
     expect(info.status.directPeers).toBe(0);
@@ -250,7 +308,7 @@ describe('collaboration across browser processes', () => {
     ])
       await until(
         p,
-        'Object.keys(c.scene.comments).length === 4 && c.scene.playback.bpm === 84 && c.scene.channels.laa.visible === false',
+        'Object.keys(c.scene.comments).length === 6 && c.scene.playback.bpm === 84 && c.scene.channels.laa.visible === false',
       );
     const states = await Promise.all(
       [a, b].map(async (p) => JSON.stringify((await collab(p)).scene)),

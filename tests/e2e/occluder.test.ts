@@ -222,7 +222,7 @@ describe('occluder in the volume', () => {
     // which is where the caliper used to say "No surface under that point".
     await call('configure', { clipPlanes: [] });
     const [x, y] = await call<[number, number]>('project', asd);
-    const rect = (await page.locator('canvas').first().boundingBox())!;
+    const rect = (await page.locator('#viewport canvas').boundingBox())!;
     let found = false;
     for (const a of [0.02, 0.01, 0.005, 0.0025, 0.00125]) {
       await call('configure', {

@@ -1,7 +1,10 @@
 /** Playback, keyboard and the lookup-table editor, driven through accessible controls. */
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
+import { readFileSync } from 'node:fs';
+import { join } from 'node:path';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { truthPathFor } from '../../preprocess/writePhantom.ts';
 import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { fieldAt } from '../../app/shared/scene/fields.ts';
 import {
@@ -36,6 +39,20 @@ const get = () =>
   });
 
 describe('playback and controls', () => {
+  it('the demo ships registered by the importer: no unregistered warning', async () => {
+    // Registered by the importer's registration, scored against the phantom's truth.
+    const dir = inject('studyDir');
+    const manifest = JSON.parse(readFileSync(join(dir, 'manifest.json'), 'utf8'));
+    expect(manifest.registration.method).toBe('elastix-mattes-mi-rigid');
+    expect(manifest.registration.usToMr).toHaveLength(manifest.modalities.us.phaseTimes.length);
+    const truth = JSON.parse(readFileSync(truthPathFor(dir), 'utf8'));
+    expect(truth.demoRegistration.unregisteredMeanMm).toBeGreaterThan(5);
+    expect(truth.demoRegistration.treMeanMm).toBeLessThan(1);
+    expect(truth.demoRegistration.treMaxMm).toBeLessThan(2);
+    expect(await page.locator('#us-unregistered').count()).toBe(0);
+    expect(await page.locator('#status').innerText()).not.toMatch(/not registered/);
+  });
+
   it('every control has an accessible name', async () => {
     const unnamed = await page.evaluate(() =>
       [...document.querySelectorAll('input, select, button, [role="slider"]')]
@@ -54,7 +71,7 @@ describe('playback and controls', () => {
 
   it('space plays the heart without uploading a byte, and pauses again', async () => {
     const before = await get();
-    await page.locator('canvas').first().focus();
+    await page.locator('#viewport canvas').focus();
     await page.keyboard.press('Space');
     await expect
       .poll(() => page.getByRole('button', { name: 'Pause' }).getAttribute('aria-pressed'))
@@ -133,7 +150,7 @@ describe('playback and controls', () => {
 
   it('arrow keys step through the phases, wrapping', async () => {
     await page.getByLabel('Phase', { exact: true }).fill('0');
-    await page.locator('canvas').first().focus();
+    await page.locator('#viewport canvas').focus();
     await page.keyboard.press('ArrowLeft');
     await expect.poll(async () => (await get()).k0).toBe(19);
     await page.keyboard.press('ArrowRight');
@@ -298,7 +315,7 @@ describe('the device and the session panel', () => {
     await page.mouse.click(at[0], at[1]);
     await expect.poll(status).toMatch(/^Selected/);
     // An orbit from empty space, ending on empty space.
-    const canvas = (await page.locator('canvas').first().boundingBox())!;
+    const canvas = (await page.locator('#viewport canvas').boundingBox())!;
     const bg = { x: canvas.x + 30, y: canvas.y + canvas.height - 30 };
     await page.mouse.move(bg.x, bg.y);
     await page.mouse.down();
@@ -399,7 +416,7 @@ describe('undo steps, looking alone, the shortcut list', () => {
   it('"Look alone" steps this window\'s phase and not the shared one; one click goes back', async () => {
     const shared = (await collab()).scene.playback.phaseAtAnchor;
     await page.getByLabel('Look alone').check();
-    await page.locator('canvas').first().focus();
+    await page.locator('#viewport canvas').focus();
     await page.keyboard.press('ArrowRight');
     await page.keyboard.press('ArrowRight');
     await expect
@@ -414,7 +431,7 @@ describe('undo steps, looking alone, the shortcut list', () => {
     await expect.poll(async () => (await collab()).shown.phaseAtAnchor).toBe(shared);
     expect(await page.getByLabel('Look alone').isChecked()).toBe(false);
     // Back in the shared phase, a step is everyone's again.
-    await page.locator('canvas').first().focus();
+    await page.locator('#viewport canvas').focus();
     await page.keyboard.press('ArrowRight');
     await expect
       .poll(async () => (await collab()).scene.playback.phaseAtAnchor)
@@ -422,9 +439,20 @@ describe('undo steps, looking alone, the shortcut list', () => {
     await page.keyboard.press('ArrowLeft');
   });
 
+  it('Play is the second Tab stop of the page', async () => {
+    // A click on the title starts sequential focus navigation at the top of the page.
+    await page.locator('header h1').click();
+    const stops: string[] = [];
+    for (let i = 0; i < 2; i++) {
+      await page.keyboard.press('Tab');
+      stops.push(await page.evaluate(() => document.activeElement?.textContent ?? ''));
+    }
+    expect(stops).toEqual(['Shortcuts (?)', 'Play']);
+  });
+
   it('? lists the shortcuts; Esc closes the list', async () => {
     const open = () => page.locator('#shortcuts').evaluate((d) => (d as HTMLDialogElement).open);
-    await page.locator('canvas').first().focus();
+    await page.locator('#viewport canvas').focus();
     await page.keyboard.press('?');
     await expect.poll(open).toBe(true);
     expect(await page.locator('#shortcuts').innerText()).toMatch(/Space\s+Play or pause the heart/);

@@ -72,7 +72,7 @@ describe('standard views', () => {
       (await page.locator('svg.clip-outlines polygon').getAttribute('points'))!.split(' ').length,
     ).toBeGreaterThanOrEqual(3);
     // The view's clip plane is one undo step.
-    await page.locator('canvas').first().focus();
+    await page.locator('#viewport canvas').focus();
     await page.keyboard.press('Control+z');
     await expect.poll(async () => (await scene()).clipPlanes.length, T).toBe(0);
     await page.keyboard.press('Control+Shift+z');
@@ -178,7 +178,7 @@ describe('slice views', () => {
   };
 
   it('open beside the 3D view: each pane matches the CPU twin of its samples', async () => {
-    const canvas = page.locator('canvas').first();
+    const canvas = page.locator('#viewport canvas');
     const wide = (await canvas.boundingBox())!.width;
     await page.getByRole('button', { name: 'Show slice views' }).click();
     await expect.poll(async () => (await slices()).drawn, T).toBeGreaterThan(0);

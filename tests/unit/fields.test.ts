@@ -166,6 +166,8 @@ describe('scene field tables', () => {
       anchor: null,
       camera: null,
       parent: null,
+      status: 'open',
+      edited: null,
       authorKey: null,
       sig: null,
     };
@@ -180,6 +182,7 @@ describe('scene field tables', () => {
       ],
       camera: [{}, 7],
       parent: ['not an id!', 7],
+      edited: [-1, NaN, 'yesterday', 1e15 + 1],
       authorKey: ['short', 7, 'x'.repeat(44)],
       sig: ['short', 7, 'x'.repeat(87)],
     };

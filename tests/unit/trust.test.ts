@@ -204,7 +204,58 @@ describe('signed authorship', () => {
     // Moved to another id.
     expect(await verifyComment(await commentIdFor(me.publicKey), c)).toBe('forged');
     expect(await verifyComment(id, { ...c, sig: null })).toBe('forged');
-    expect(await verifyComment(id, { ...base, authorKey: null, sig: null })).toBe('unsigned');
+    expect(
+      await verifyComment(id, {
+        ...base,
+        status: 'open',
+        edited: null,
+        authorKey: null,
+        sig: null,
+      }),
+    ).toBe('unsigned');
+    // An edit, a resolution and a deletion are new versions only the author's key can sign.
+    const edited = await signComment(me, id, { ...base, text: 'Rim 4 mm', edited: 5 });
+    expect(await verifyComment(id, edited)).toBe('verified');
+    expect(await verifyComment(id, { ...edited, status: 'deleted' })).toBe('forged');
+    const gone = await signComment(me, id, { ...base, text: '(deleted)', status: 'deleted' });
+    expect(await verifyComment(id, gone)).toBe('verified');
+    expect(
+      await verifyComment(id, await signComment(other, id, { ...base, status: 'deleted' })),
+    ).toBe('forged');
+  });
+
+  it('a comment signed before edits existed (v1) still verifies, and only as it was', async () => {
+    const me = await newIdentity();
+    const id = await commentIdFor(me.publicKey);
+    const c = {
+      author: 'Dr A',
+      text: 'Rim',
+      time: 1,
+      phase: 0,
+      anchor: null,
+      camera: null,
+      parent: null,
+      authorKey: me.publicKey,
+    };
+    const v1 = new TextEncoder().encode(
+      JSON.stringify([
+        'atrium/v1 comment',
+        id,
+        c.author,
+        c.text,
+        c.time,
+        c.phase,
+        c.anchor,
+        c.camera,
+        c.parent,
+        c.authorKey,
+      ]),
+    );
+    const sig = new Uint8Array(await crypto.subtle.sign('Ed25519', me.sign, v1));
+    const b64 = Buffer.from(sig).toString('base64url');
+    const old = { ...c, status: 'open' as const, edited: null, sig: b64 };
+    expect(await verifyComment(id, old)).toBe('verified');
+    expect(await verifyComment(id, { ...old, status: 'deleted' })).toBe('forged');
   });
 
   it('names lose the characters that reorder or hide text', () => {

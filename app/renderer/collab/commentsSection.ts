@@ -2,6 +2,9 @@
  * The Comments section: write a comment (author, time, phase, its 3D anchor and the view), reply
  * in threads, open one (its phase and view are restored), export the room's comments as CSV or
  * JSON. Comments are document scope: every peer shows the same threads in the same order.
+ * Its author edits or deletes a comment (a new version signed by the same key: a deletion is a
+ * signed tombstone, so peers do not put it back); anyone who may write resolves a thread with a
+ * signed "Resolved" reply, and a later reply reopens it.
  *
  * Authorship: each comment is signed by its author's device key (identity.ts) and shown with a
  * verified mark and the key's fingerprint, or as unverified (no signature: an older comment). A
@@ -36,6 +39,8 @@ type V3 = [number, number, number];
 
 export interface CommentsSection {
   root: HTMLElement;
+  /** The notice of a colleague's new comment (placed over the view). */
+  notice: HTMLElement;
   /** The comments shown now (valid, and as their authors signed them), by id. */
   readonly comments: Record<string, Comment>;
   /** How each shown comment's authorship checked, by id; and forged changes refused so far. */
@@ -70,23 +75,62 @@ export function createCommentsSection(o: {
     cancelReply.hidden = !id;
   }
   const phaseField = COMMENT_FIELDS.phase;
-  add.addEventListener('click', () => void addSigned());
-  async function addSigned() {
+  add.addEventListener('click', () => void (editing ? saveEdit() : addSigned()));
+  // Editing one of this user's comments: the text field holds it until Save or Cancel.
+  let editing: string | null = null;
+  const cancelEdit = el('button', { type: 'button', hidden: '' }, 'Cancel edit');
+  cancelEdit.addEventListener('click', () => setEditing(null));
+  function setEditing(id: string | null) {
+    editing = id;
+    text.value = id ? (comments[id]?.text ?? '') : '';
+    add.textContent = id ? 'Save edit' : 'Add comment';
+    cancelEdit.hidden = !id;
+    if (id) text.focus();
+  }
+  /** A new version of one of this user's comments, signed by their key under the same id. */
+  async function resign(id: string, patch: Partial<Comment>) {
+    const c = comments[id];
+    if (!c) return;
+    try {
+      const me = await deviceIdentity();
+      if (c.authorKey !== me.publicKey) throw new Error('Only its author can change a comment');
+      const { authorKey: _k, sig: _s, ...rest } = c;
+      const next = await signComment(me, id, {
+        ...rest,
+        ...patch,
+        edited: Math.round(s.clock.now()),
+      });
+      restoreComment(s.doc, id, next, s.origin);
+      commentError.textContent = '';
+    } catch (e) {
+      commentError.textContent = (e as Error).message;
+    }
+  }
+  async function saveEdit() {
     const t = text.value.trim();
+    if (!t) return void (commentError.textContent = 'Write a comment first');
+    await resign(editing!, { text: t });
+    setEditing(null);
+  }
+  async function addSigned(status: Comment['status'] = 'open', replyText?: string, to = parent) {
+    const t = replyText ?? text.value.trim();
     if (!t) return void (commentError.textContent = 'Write a comment first');
     const c = {
       author: o.author(),
       text: t,
       time: Math.max(0, Math.round(s.clock.now())),
       phase: Math.min(phaseField.max, Math.max(phaseField.min, o.host.phase())),
-      anchor: parent ? null : o.host.anchor(),
+      anchor: to ? null : o.host.anchor(),
       camera: o.host.camera(),
-      parent,
+      parent: to,
+      status,
     };
     try {
       const me = await deviceIdentity();
       const id = await commentIdFor(me.publicKey);
+      mine.add(id);
       addComment(s.doc, await signComment(me, id, c), s.origin, id);
+      if (replyText !== undefined) return; // a resolution: the text field is not its
       text.value = '';
       commentError.textContent = me.persistent
         ? ''
@@ -107,6 +151,7 @@ export function createCommentsSection(o: {
     replyTo,
     cancelReply,
     add,
+    cancelEdit,
     commentError,
     list,
     exportCsv,
@@ -129,29 +174,86 @@ export function createCommentsSection(o: {
     );
     open.append(mark);
     open.addEventListener('click', () => o.onOpen(c));
-    const li = el('li', {}, open, el('p', {}, c.text));
+    if (c.status === 'deleted')
+      return el('li', { class: 'comment-deleted' }, el('p', {}, '(deleted by its author)'));
+    const body = el('p', {}, c.text);
+    if (c.edited !== null) body.append(el('span', { class: 'comment-edited' }, ' (edited)'));
+    if (c.status === 'resolved') body.classList.add('comment-resolution');
+    const li = el('li', {}, open, body);
+    if (myKey && c.authorKey === myKey && c.status === 'open') {
+      const edit = el(
+        'button',
+        { type: 'button', 'aria-label': `Edit comment ${number || id}` },
+        'Edit',
+      );
+      edit.addEventListener('click', () => setEditing(id));
+      const del = el(
+        'button',
+        { type: 'button', 'aria-label': `Delete comment ${number || id}` },
+        'Delete',
+      );
+      del.addEventListener(
+        'click',
+        () => void resign(id, { status: 'deleted', text: '(deleted)', anchor: null }),
+      );
+      li.append(edit, del);
+    }
     if (!c.parent) {
       const reply = el('button', { type: 'button' }, 'Reply');
       reply.addEventListener('click', () => {
         setReply(id);
         text.focus();
       });
-      li.append(reply);
+      const resolved = threadResolved(id);
+      const resolve = el(
+        'button',
+        { type: 'button', 'aria-label': `${resolved ? 'Reopen' : 'Resolve'} thread ${number}` },
+        resolved ? 'Reopen' : 'Resolve',
+      );
+      resolve.addEventListener(
+        'click',
+        () =>
+          void addSigned(resolved ? 'open' : 'resolved', resolved ? 'Reopened' : 'Resolved', id),
+      );
+      if (resolved) li.classList.add('thread-resolved');
+      li.append(reply, resolve);
     }
     return li;
   }
+  /** A thread is resolved when its latest reply resolves it (a later reply reopens it). */
+  function threadResolved(id: string): boolean {
+    const last = Object.values(comments)
+      .filter((r) => r.parent === id && r.status !== 'deleted')
+      .sort((a, b) => b.time - a.time)[0];
+    return last?.status === 'resolved';
+  }
   function render() {
+    // A deleted reply is gone; a deleted thread stays as a placeholder while it has replies.
+    const visible = (id: string, c: Comment) =>
+      c.status !== 'deleted' ||
+      (!c.parent && Object.values(comments).some((r) => r.parent === id && r.status !== 'deleted'));
     list.replaceChildren(
-      ...sortedThreads(comments).map(([id, c], i) => {
-        const replies = Object.entries(comments)
-          .filter(([, r]) => r.parent === id)
-          .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
-        const li = item(id, c, `${i + 1}`);
-        if (replies.length) li.append(el('ol', {}, ...replies.map(([rid, r]) => item(rid, r, ''))));
-        return li;
-      }),
+      ...sortedThreads(comments)
+        .filter(([id, c]) => visible(id, c))
+        .map(([id, c], i) => {
+          const replies = Object.entries(comments)
+            .filter(([, r]) => r.parent === id && r.status !== 'deleted')
+            .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
+          const li = item(id, c, `${i + 1}`);
+          if (replies.length)
+            li.append(el('ol', {}, ...replies.map(([rid, r]) => item(rid, r, ''))));
+          return li;
+        }),
     );
   }
+  // This device's key, once known: its comments get Edit and Delete.
+  let myKey: string | null = null;
+  void deviceIdentity()
+    .then((me) => {
+      myKey = me.publicKey;
+      render();
+    })
+    .catch(() => undefined);
   // What is shown: each comment as its author last signed it (see the header).
   let comments: Record<string, Comment> = {};
   const authorship: Record<string, Authorship> = {};
@@ -159,6 +261,31 @@ export function createCommentsSection(o: {
   const prints = new Map<string, string>();
   let refusedChanges = 0;
   const restoreOrigin = { restore: true }; // not this user's edit: undo does not track it
+  // A colleague's new comment is announced (not those the page opened with, nor this user's own;
+  // a batch, as on joining a session that has comments, is announced as one notice).
+  const mine = new Set<string>();
+  let known: Set<string> | null = null;
+  const notice = el('div', { id: 'comment-notice', role: 'status', 'aria-live': 'polite' });
+  notice.hidden = true;
+  const announce = (ids: string[], all: Record<string, Comment>) => {
+    if (!ids.length) return;
+    const c = all[ids.at(-1)!]!;
+    const open = el('button', { type: 'button' }, 'Open');
+    open.addEventListener('click', () => {
+      notice.hidden = true;
+      o.onOpen(c);
+    });
+    const dismiss = el('button', { type: 'button', 'aria-label': 'Dismiss' }, '×');
+    dismiss.addEventListener('click', () => (notice.hidden = true));
+    const what =
+      ids.length === 1 && c.status === 'resolved'
+        ? `${c.author} resolved a thread`
+        : ids.length === 1
+          ? `New comment from ${c.author} (phase ${Math.floor(c.phase) + 1}): “${c.text.length > 80 ? `${c.text.slice(0, 79)}…` : c.text}”`
+          : `${ids.length} new comments, the last from ${c.author}`;
+    notice.replaceChildren(el('span', {}, what), open, dismiss);
+    notice.hidden = false;
+  };
   const checked = new Map<string, { key: string; a: Authorship }>();
   let checking = Promise.resolve();
   const check = () => {
@@ -196,6 +323,11 @@ export function createCommentsSection(o: {
         }
       if (s.canWrite()) for (const [id, c] of restore) restoreComment(s.doc, id, c, restoreOrigin);
       for (const id of Object.keys(authorship)) if (!(id in next)) delete authorship[id];
+      const arrived = known
+        ? Object.keys(next).filter((id) => !known!.has(id) && !mine.has(id))
+        : [];
+      known = new Set([...(known ?? []), ...Object.keys(next)]);
+      announce(arrived, next);
       if (JSON.stringify(next) === JSON.stringify(comments)) return;
       comments = next;
       render();
@@ -214,6 +346,7 @@ export function createCommentsSection(o: {
   render();
   return {
     root,
+    notice,
     get comments() {
       return comments;
     },
@@ -241,6 +374,7 @@ export function sortedThreads(cs: Record<string, Comment>): [string, Comment][] 
 /** Offer the comments as a file (sorted by time, as the desktop export). */
 function download(comments: Record<string, Comment>, format: 'csv' | 'json') {
   const rows = Object.entries(comments)
+    .filter(([, c]) => c.status !== 'deleted')
     .sort((x, y) => x[1].time - y[1].time || (x[0] < y[0] ? -1 : 1))
     .map(([id, c]) => ({
       id,

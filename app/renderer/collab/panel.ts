@@ -176,6 +176,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
     },
     onChange: () => layout(),
   });
+  h.viewport.append(commentsUi.notice);
 
   // ---- overlay: pointers and comment pins ----
   const overlay = el('div', { class: 'overlay', 'aria-hidden': 'true' });

@@ -324,6 +324,17 @@ export const COMMENT_FIELDS = {
     (v): v is string => typeof v === 'string' && ID_RE.test(v),
     'null or a comment id',
   ),
+  /**
+   * 'open'; 'resolved' on a reply marks its thread resolved (a later open reply reopens it);
+   * 'deleted' is its author's signed tombstone (peers put back an unsigned removal, so a removal
+   * is a signed state, not a missing key).
+   */
+  status: oneOf(['open', 'resolved', 'deleted'] as const, 'open'),
+  /** When its author last edited it (ms since the epoch), or null. */
+  edited: nullable(
+    (v): v is number => typeof v === 'number' && Number.isFinite(v) && v >= 0 && v <= 1e15,
+    'null or ms since the epoch',
+  ),
   /** The author's identity key (Ed25519, raw, base64url), or null (unsigned: shown as such). */
   authorKey: nullable(
     (v): v is string => typeof v === 'string' && /^[A-Za-z0-9_-]{43}$/.test(v),

@@ -100,13 +100,17 @@ export interface Comment {
   camera: CameraPose | null;
   /** Thread parent comment id, or null. */
   parent: string | null;
+  /** 'open'; 'resolved' (a reply resolving its thread); 'deleted' (its author's tombstone). */
+  status: 'open' | 'resolved' | 'deleted';
+  /** When its author last edited it (ms since the epoch), or null. */
+  edited: number | null;
   /** The author's identity key and signature (see trust/authorship.ts), or null: unsigned. */
   authorKey: string | null;
   sig: string | null;
 }
 /** A comment as a writer gives it: unsigned when the key and signature are left out. */
-export type NewComment = Omit<Comment, 'authorKey' | 'sig'> &
-  Partial<Pick<Comment, 'authorKey' | 'sig'>>;
+export type NewComment = Omit<Comment, 'authorKey' | 'sig' | 'status' | 'edited'> &
+  Partial<Pick<Comment, 'authorKey' | 'sig' | 'status' | 'edited'>>;
 
 /** The scene every field's default makes (the study's heart rate and the home pose come later). */
 export function defaultScene(): SceneState {
@@ -297,8 +301,10 @@ function readComments(doc: Y.Doc, q: string[]): Record<string, Comment> {
 export function readComment(doc: Y.Doc, id: string): Comment | null {
   const v = doc.getMap<unknown>('comments').get(id);
   const c = v instanceof Y.Map ? (v.toJSON() as Record<string, unknown>) : undefined;
-  // Comments written before views or signatures were stored lack them: read as null.
-  if (c) for (const k of ['camera', 'authorKey', 'sig']) if (c[k] === undefined) c[k] = null;
+  // Comments written before views, signatures, edits or status were stored lack them.
+  if (c)
+    for (const k of ['camera', 'authorKey', 'sig', 'edited']) if (c[k] === undefined) c[k] = null;
+  if (c && c.status === undefined) c.status = 'open';
   const ok =
     !!c &&
     ID_RE.test(id) &&
@@ -414,7 +420,14 @@ export function addComment(
   id = randomId(),
 ): string {
   const author = typeof given.author === 'string' ? cleanName(given.author) : given.author;
-  const c: Comment = { authorKey: null, sig: null, ...given, author };
+  const c: Comment = {
+    authorKey: null,
+    sig: null,
+    status: 'open',
+    edited: null,
+    ...given,
+    author,
+  };
   checkPatch(COMMENT_FIELDS, c, 'comment.');
   for (const k of Object.keys(COMMENT_FIELDS)) assert(k in c, `comment.${k} is missing`);
   assert(

@@ -6,8 +6,12 @@
  * would fail).
  *
  *   id      = base64url(SHA-256(authorKey)[0..9]) (12 chars) · 12 random base64url chars
- *   signed  = JSON ["atrium/v1 comment", id, author, text, time, phase, anchor, camera, parent,
- *                   authorKey]
+ *   signed  = JSON ["atrium/v2 comment", id, author, text, time, phase, anchor, camera, parent,
+ *                   authorKey, status, edited]
+ *
+ * (v1, without status and edited, still verifies an open, never edited comment signed before
+ * edits existed.) An edit, a resolving reply's status and a deletion (a signed tombstone) are
+ * new signed versions under the same id: only the author's key can make them.
  *
  * `verifyComment` says what a reader may trust: 'verified' (the key's signature, the id's tag),
  * 'unsigned' (no key: a comment from before signatures, shown as unverified) or 'forged'.
@@ -36,29 +40,31 @@ export async function commentIdFor(publicKey: string): Promise<string> {
   return `${await keyTag(publicKey)}${toB64url(randomBytes(9))}`;
 }
 
-const signedBytes = (id: string, c: Comment): Bytes =>
-  utf8(
-    JSON.stringify([
-      'atrium/v1 comment',
-      id,
-      c.author,
-      c.text,
-      c.time,
-      c.phase,
-      c.anchor,
-      c.camera,
-      c.parent,
-      c.authorKey,
-    ]),
+const signedBytes = (id: string, c: Comment, version: 1 | 2 = 2): Bytes => {
+  const v1 = [id, c.author, c.text, c.time, c.phase, c.anchor, c.camera, c.parent, c.authorKey];
+  return utf8(
+    JSON.stringify(
+      version === 1
+        ? ['atrium/v1 comment', ...v1]
+        : ['atrium/v2 comment', ...v1, c.status, c.edited],
+    ),
   );
+};
 
 /** The comment with this identity's key and signature. */
 export async function signComment(
   me: Identity,
   id: string,
-  c: Omit<Comment, 'authorKey' | 'sig'>,
+  c: Omit<Comment, 'authorKey' | 'sig' | 'status' | 'edited'> &
+    Partial<Pick<Comment, 'status' | 'edited'>>,
 ): Promise<Comment> {
-  const withKey: Comment = { ...c, authorKey: me.publicKey, sig: null };
+  const withKey: Comment = {
+    status: 'open',
+    edited: null,
+    ...c,
+    authorKey: me.publicKey,
+    sig: null,
+  };
   const sig = await signBytes(me.sign, signedBytes(id, withKey));
   return { ...withKey, sig: toB64url(sig) };
 }
@@ -71,7 +77,10 @@ export async function verifyComment(id: string, c: Comment): Promise<Authorship>
     if (!id.startsWith(await keyTag(c.authorKey))) return 'forged';
     let key = verifyKeys.get(c.authorKey);
     if (!key) verifyKeys.set(c.authorKey, (key = importVerifyKey(fromB64url(c.authorKey))));
-    return (await verifyBytes(await key, fromB64url(c.sig), signedBytes(id, c)))
+    const sig = fromB64url(c.sig);
+    if (await verifyBytes(await key, sig, signedBytes(id, c))) return 'verified';
+    const legacy = c.status === 'open' && c.edited === null;
+    return legacy && (await verifyBytes(await key, sig, signedBytes(id, c, 1)))
       ? 'verified'
       : 'forged';
   } catch {
