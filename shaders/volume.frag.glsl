@@ -88,11 +88,16 @@ uniform sampler3D uOccupancy;        // one R8 texel per block: non-zero = may c
 uniform vec3 uBlocks;                // blocks per texture unit along each axis (voxels / block size)
 #endif
 
-in vec3 vWorldPos;
+// The pixel's ray, formed as the CPU twin forms it: the far-plane point under the pixel centre.
+// (The proxy box's interpolated position gave a direction in a face's plane when the camera
+// lay in that plane — a face seen edge-on — and the ray then ran along the face.)
+uniform mat4 uInvViewProj; // inverse of projection · view
+uniform vec2 uViewport;    // drawing buffer, pixels
 out vec4 outColor;
 
 void main() {
-  vec3 dirWorld = normalize(vWorldPos - cameraPosition);
+  vec4 farH = uInvViewProj * vec4(gl_FragCoord.xy / uViewport * 2.0 - 1.0, 1.0, 1.0);
+  vec3 dirWorld = normalize(farH.xyz / farH.w - cameraPosition);
   vec3 origin = (uWorldToTex * vec4(cameraPosition, 1.0)).xyz;
   vec3 dir = mat3(uWorldToTex) * dirWorld; // texture units per world millimetre
 #ifdef CH_US

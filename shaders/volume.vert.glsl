@@ -1,8 +1,5 @@
 // Volume proxy: the unit texture-space box, placed in the world by modelMatrix (= texToWorld).
-out vec3 vWorldPos;
-
+// It only decides which pixels run the fragment shader, which forms each pixel's ray itself.
 void main() {
-  vec4 world = modelMatrix * vec4(position, 1.0);
-  vWorldPos = world.xyz;
-  gl_Position = projectionMatrix * viewMatrix * world;
+  gl_Position = projectionMatrix * viewMatrix * modelMatrix * vec4(position, 1.0);
 }

@@ -122,12 +122,20 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
   const resizeObserver = new ResizeObserver(resize);
   resizeObserver.observe(container);
 
+  /** Per-frame camera uniforms: each pixel's ray, and the angle one pixel subtends. */
+  const cameraUniforms = (width: number, height: number) => {
+    camera.updateMatrixWorld();
+    (u.uInvViewProj!.value as THREE.Matrix4)
+      .multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse)
+      .invert();
+    (u.uViewport!.value as THREE.Vector2).set(width, height);
+    // The occluder's hit threshold follows the pixel footprint.
+    u.uPixelAngle!.value = THREE.MathUtils.degToRad(camera.fov) / Math.max(1, height);
+  };
   function renderNow(): number {
     dirty = false;
-    camera.updateMatrixWorld();
-    // Angle one pixel subtends: the occluder's hit threshold follows the pixel footprint.
-    u.uPixelAngle!.value =
-      THREE.MathUtils.degToRad(camera.fov) / Math.max(1, renderer.getContext().drawingBufferHeight);
+    const gl = renderer.getContext();
+    cameraUniforms(gl.drawingBufferWidth, gl.drawingBufferHeight);
     renderer.render(scene, camera);
     frameId++;
     emit('frame', frameId);
@@ -259,7 +267,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
         depthBuffer: false,
       });
       try {
-        camera.updateMatrixWorld();
+        cameraUniforms(size.x, size.y);
         renderer.setRenderTarget(target);
         renderer.render(scene, camera);
         const out = new Float32Array(size.x * size.y * 4);

@@ -113,6 +113,8 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
     uBackground: { value: new THREE.Color(0, 0, 0) },
     uGradStep: { value: new THREE.Vector3(0.01, 0.01, 0.01) },
     uPixelAngle: { value: 0.001 },
+    uInvViewProj: { value: new THREE.Matrix4() },
+    uViewport: { value: new THREE.Vector2(1, 1) },
   };
   const initial = volumeMaterialParams(defaultVolumeConfig(), { hasUltrasound: true });
   for (const [name, v] of paramUniforms(initial)) {

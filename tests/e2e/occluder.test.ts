@@ -8,6 +8,7 @@ import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
 import { axisToQuaternion } from '../../app/shared/occluder/pose.ts';
+import { suggestSize } from '../../app/shared/occluder/catalogue.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import {
@@ -209,11 +210,14 @@ describe('occluder in the volume', () => {
     // …and the distance is the rim-to-rim distance the anatomy has (18 mm hole + 2 × 4 mm).
     expect(result.diameterMm).toBeGreaterThan(2 * r - 1.5);
     expect(result.diameterMm).toBeLessThan(2 * r + 1.5);
+    // The catalogue size for what was measured (2 mm over the diameter: 28 or 30 mm here).
+    const model = suggestSize(result.diameterMm)!.model;
     await expect
       .poll(() => page.getByLabel('Defect diameter').textContent())
-      .toMatch(/Defect diameter 2\d\.\d mm — suggested ASO 2\d mm/);
+      .toBe(`Defect diameter ${result.diameterMm.toFixed(1)} mm — suggested ${model}`);
+    expect(model).toMatch(/^ASO (28|30) mm$/);
     await page.getByRole('button', { name: 'Use suggested size' }).click();
-    await expect.poll(() => page.getByLabel('Catalogue size').inputValue()).toMatch(/^ASO 2\d mm$/);
+    await expect.poll(() => page.getByLabel('Catalogue size').inputValue()).toBe(model);
     expect(log.errors).toEqual([]);
   });
 

@@ -16,6 +16,7 @@ import {
   watchConsole,
   type PageLog,
   waitForResident,
+  callProbe,
 } from '../support/browser.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
@@ -35,6 +36,8 @@ afterAll(async () => {
   await browser?.close();
   await server?.close();
 });
+
+const call = <T>(fn: string, ...args: unknown[]): Promise<T> => callProbe<T>(page, fn, ...args);
 
 async function snapshot(): Promise<Snapshot> {
   return page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
@@ -133,6 +136,52 @@ describe('first render', () => {
         skipping: true,
       }),
     );
+  });
+
+  it('no wood grain: the standard step jitters its ray start by default, turning rings into noise at no cost in error', async () => {
+    // Wood-grain rings are the standard step's error, coherent from pixel to pixel along the
+    // sampling shells; a jittered start makes the same error incoherent. Measured as the error
+    // image's autocorrelation one pixel over, against the reference step.
+    expect(
+      await page.evaluate(
+        () => (window as unknown as ProbeWindow).__atrium.collab().scene.render.jitter,
+      ),
+    ).toBe(true); // the default
+    const grey = async () => {
+      const s = await snapshot();
+      const px = Buffer.from(s.pixelsBase64, 'base64');
+      const g = new Float64Array(s.width * s.height);
+      for (let i = 0; i < g.length; i++) g[i] = px[4 * i]! + px[4 * i + 1]! + px[4 * i + 2]!;
+      return { g, w: s.width, h: s.height };
+    };
+    await call('configure', { quality: 'reference', jitter: false });
+    const ref = await grey();
+    const stats = async (jitter: boolean) => {
+      await call('configure', { quality: 'standard', jitter });
+      const { g, w, h } = await grey();
+      let e2 = 0,
+        lag = 0,
+        abs = 0;
+      for (let y = 0; y < h; y++)
+        for (let x = 0; x + 1 < w; x++) {
+          const i = y * w + x;
+          const e = g[i]! - ref.g[i]!,
+            f = g[i + 1]! - ref.g[i + 1]!;
+          e2 += e * e;
+          lag += e * f;
+          abs += Math.abs(e);
+        }
+      return { corr: lag / e2, meanAbs: abs / (w * h) };
+    };
+    const rings = await stats(false);
+    const noise = await stats(true);
+    console.log(
+      `standard vs reference: error autocorrelation at 1 px ${rings.corr.toFixed(2)} without jitter, ${noise.corr.toFixed(2)} with; mean |error| ${rings.meanAbs.toFixed(2)} vs ${noise.meanAbs.toFixed(2)} (sum of RGB, 8-bit)`,
+    );
+    expect(rings.corr, 'the fixed start leaves structure in the error').toBeGreaterThan(0.05);
+    expect(noise.corr).toBeLessThan(rings.corr * 0.6);
+    expect(noise.meanAbs).toBeLessThan(rings.meanAbs * 1.25);
+    await call('configure', { quality: 'standard', jitter: true });
   });
 
   it('changes phase and lookup table through accessible controls and still matches', async () => {

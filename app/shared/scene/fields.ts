@@ -222,7 +222,8 @@ const CHANNEL_TABLES = Object.fromEntries(CHANNELS.map((c) => [c.id, channelTabl
 /** Map `render`: switches every peer sees alike (the quality preset is session scope). */
 export const RENDER_FIELDS = {
   shading: bool(true),
-  jitter: bool(false),
+  // On: a fixed ray start draws the sampling shells as wood-grain rings (tests/e2e/render.test.ts).
+  jitter: bool(true),
   skipping: bool(true),
   interpolation: bool(false),
 } as const;
