@@ -46,7 +46,10 @@ export function mountPanels(
     manifestDigest: study.order[0]?.sha256 ?? '',
     study: study.identity,
   });
-  input.onPointer((p) => collab.panel.publishPointer(p));
+  input.onPointer((p, shift) => {
+    collab.panel.publishPointer(p);
+    if (p && shift) slices.setCrosshair(p); // Shift + hover: the slices follow the pointer
+  });
   const panel = $('panel');
   panel.prepend(collab.panel.root);
   panel.append(channels.root, rendering.root, views.root, clipping.root);

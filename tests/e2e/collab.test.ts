@@ -225,7 +225,9 @@ describe('collaboration across browser processes', () => {
       `c.scene.comments['${id}']?.text === 'Inferior rim 4 mm: deficient' && c.scene.comments['${id}'].edited !== null`,
     );
     await row(b).getByText('(edited)').waitFor(); // verified: the author signed the edit
-    // The other reader resolves the thread; the author sees it resolved, and a reply reopens it.
+    // The other reader resolves the thread; the author sees it resolved, its pin put away.
+    expect((await collab(a)).scene.comments[id]!.anchor).not.toBeNull();
+    const pinned = await a.locator('.overlay .pin').count();
     await row(b)
       .getByRole('button', { name: /^Resolve thread/ })
       .click();
@@ -237,6 +239,10 @@ describe('collaboration across browser processes', () => {
       .getByRole('button', { name: /^Reopen thread/ })
       .waitFor();
     expect(await row(a).getAttribute('class')).toMatch(/thread-resolved/);
+    await a.waitForFunction(
+      (n) => document.querySelectorAll('.overlay .pin').length === n,
+      pinned - 1,
+    );
     // Its author deletes it: a signed tombstone, which the other peer does not put back; the
     // thread stays as a placeholder for its reply.
     await row(a)

@@ -121,7 +121,10 @@ describe('the study travels with the session', () => {
     expect(early.bytesDone).toBeLessThan(demo.bytes);
     const bStudy = await b.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
     expect(bStudy?.id).toBe(demo.id);
-    expect(await b.locator('#study-transfer').innerText()).toContain('every file verified');
+    // The line follows the transfer's status on its next refresh.
+    await expect
+      .poll(() => b.locator('#study-transfer').innerText())
+      .toContain('every file verified');
     // A served it.
     expect((await transfer(a)).servedBytes).toBeGreaterThanOrEqual(demo.bytes);
     // Same phase, same camera, same pixels.

@@ -249,6 +249,20 @@ describe('slice views', () => {
       .toBeCloseTo(s1.crosshair[2] + 1.48, 3);
   });
 
+  it('Shift + hover over the 3D view moves the crosshair to the anatomy under the pointer', async () => {
+    const before = (await slices()).crosshair;
+    const box = (await page.locator('#viewport canvas').boundingBox())!;
+    await page.keyboard.down('Shift');
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+    await page.mouse.move(box.x + box.width / 2 + 3, box.y + box.height / 2 + 2);
+    await expect.poll(async () => (await slices()).crosshair, T).not.toEqual(before);
+    await page.keyboard.up('Shift');
+    const p = (await slices()).crosshair;
+    // A point on the anatomy: inside the MR volume's box, not the old crosshair.
+    expect(p.every((x) => Number.isFinite(x))).toBe(true);
+    expect(Math.hypot(...p.map((x, i) => x - before[i]!))).toBeGreaterThan(1);
+  });
+
   it('outline the masks shown in 3D, and only those', async () => {
     // The oblique slice (no device: along the septal normal) crosses both atria.
     expect((await scene()).channels.laa!.visible).toBe(true);

@@ -77,6 +77,7 @@ describe('volumeMaterialParams', () => {
       'CH_MYO',
       'CH_RAV',
       'NUM_CLIP_PLANES',
+      'USE_JITTER', // on by default (no wood-grain rings)
       'USE_SHADING',
       'USE_SKIPPING',
     ]);

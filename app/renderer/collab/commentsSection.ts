@@ -41,6 +41,8 @@ export interface CommentsSection {
   root: HTMLElement;
   /** The notice of a colleague's new comment (placed over the view). */
   notice: HTMLElement;
+  /** The threads as listed, with their numbers and whether each is resolved (the pins'). */
+  threads(): { id: string; c: Comment; number: number; resolved: boolean }[];
   /** The comments shown now (valid, and as their authors signed them), by id. */
   readonly comments: Record<string, Comment>;
   /** How each shown comment's authorship checked, by id; and forged changes refused so far. */
@@ -227,23 +229,26 @@ export function createCommentsSection(o: {
       .sort((a, b) => b.time - a.time)[0];
     return last?.status === 'resolved';
   }
-  function render() {
+  /** The threads as the list shows them, numbered: the pins use the same numbers. */
+  function shownThreads() {
     // A deleted reply is gone; a deleted thread stays as a placeholder while it has replies.
     const visible = (id: string, c: Comment) =>
       c.status !== 'deleted' ||
       (!c.parent && Object.values(comments).some((r) => r.parent === id && r.status !== 'deleted'));
+    return sortedThreads(comments)
+      .filter(([id, c]) => visible(id, c))
+      .map(([id, c], i) => ({ id, c, number: i + 1, resolved: threadResolved(id) }));
+  }
+  function render() {
     list.replaceChildren(
-      ...sortedThreads(comments)
-        .filter(([id, c]) => visible(id, c))
-        .map(([id, c], i) => {
-          const replies = Object.entries(comments)
-            .filter(([, r]) => r.parent === id && r.status !== 'deleted')
-            .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
-          const li = item(id, c, `${i + 1}`);
-          if (replies.length)
-            li.append(el('ol', {}, ...replies.map(([rid, r]) => item(rid, r, ''))));
-          return li;
-        }),
+      ...shownThreads().map(({ id, c, number }) => {
+        const replies = Object.entries(comments)
+          .filter(([, r]) => r.parent === id && r.status !== 'deleted')
+          .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
+        const li = item(id, c, String(number));
+        if (replies.length) li.append(el('ol', {}, ...replies.map(([rid, r]) => item(rid, r, ''))));
+        return li;
+      }),
     );
   }
   // This device's key, once known: its comments get Edit and Delete.
@@ -347,6 +352,7 @@ export function createCommentsSection(o: {
   return {
     root,
     notice,
+    threads: () => shownThreads(),
     get comments() {
       return comments;
     },

@@ -6,7 +6,7 @@
  */
 import { el, safeStorage, section } from '../ui/dom.ts';
 import type { Session } from './session.ts';
-import { createCommentsSection, sortedThreads } from './commentsSection.ts';
+import { createCommentsSection } from './commentsSection.ts';
 import { inviteFragment, newInvite, viewerInvite } from '../../shared/scene/invite.ts';
 import { bindStudy } from '../../shared/scene/studyBinding.ts';
 import type { StudyIdentity } from '../../shared/study/identity.ts';
@@ -220,11 +220,9 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       m.style.transform = `translate(${xy[0]}px, ${xy[1]}px)`;
       seen.add(key);
     }
-    const cs = commentsUi.comments;
-    let n = 0;
-    for (const [id, c] of sortedThreads(cs)) {
-      n++;
-      if (!c.anchor) continue;
+    // The pins of the threads as listed, numbered alike; a resolved thread's pin is put away.
+    for (const { id, c, number: n, resolved } of commentsUi.threads()) {
+      if (!c.anchor || resolved) continue;
       const xy = h.project(c.anchor);
       if (!xy) continue;
       const key = `pin:${id}`;

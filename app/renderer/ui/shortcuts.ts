@@ -16,6 +16,7 @@ const SHORTCUTS: readonly (readonly [string, string])[] = [
   ['[ / ]', 'Tilt the selected device by 2°'],
   ['Esc', 'Release the device, stop measuring, close this list'],
   ['Click a slice / drag', 'Move the crosshair (the other slices follow)'],
+  ['Shift + move over the 3D view', 'The crosshair follows the anatomy under the pointer'],
   ['Wheel or PageUp/PageDown on a slice', 'Step the slice through the volume'],
   ['Right-drag on a slice', 'Window (across) and level (up/down)'],
   ['?', 'Show or hide this list'],

@@ -21,8 +21,11 @@ export interface ViewportInput {
   pick(clientX: number, clientY: number): V3 | null;
   /** A click's anatomy point (the slice views' crosshair follows it); returns the disposer. */
   onPick(fn: (p: V3) => void): () => void;
-  /** The pointer's anatomy point, throttled (for presence); returns the disposer. */
-  onPointer(fn: (p: V3 | null) => void): () => void;
+  /**
+   * The pointer's anatomy point, throttled (for presence; with Shift held, the slice views'
+   * crosshair follows it); returns the disposer.
+   */
+  onPointer(fn: (p: V3 | null, shift: boolean) => void): () => void;
   dispose(): void;
 }
 
@@ -34,9 +37,10 @@ export function bindViewportInput(
   const { device, playback } = parts;
   const canvas = viewer.renderer.domElement;
   let residency: Residency | null = null;
-  const pointerListeners = new Set<(p: V3 | null) => void>();
+  const pointerListeners = new Set<(p: V3 | null, shift: boolean) => void>();
   const pickListeners = new Set<(p: V3) => void>();
-  const pointer = (p: V3 | null) => pointerListeners.forEach((fn) => fn(p));
+  let shift = false;
+  const pointer = (p: V3 | null) => pointerListeners.forEach((fn) => fn(p, shift));
   let lastPick: V3 | null = null;
   const pick = (x: number, y: number) =>
     residency ? pickAt(viewer, residency, shownBy(pj), x, y) : null;
@@ -74,6 +78,7 @@ export function bindViewportInput(
   let pointerAt: [number, number] | null = null;
   const onMove = (e: PointerEvent) => {
     pointerAt = [e.clientX, e.clientY];
+    shift = e.shiftKey;
     if (pointerTimer || e.buttons) return;
     pointerTimer = setTimeout(() => {
       pointerTimer = undefined;
