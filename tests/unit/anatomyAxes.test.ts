@@ -61,6 +61,9 @@ describe('anatomy axes', () => {
       const s = a.septum!;
       expect(dot(s.normal, truth.normal)).toBeGreaterThan(0); // oriented right → left
       expect(deg(s.normal, truth.normal)).toBeLessThan(5);
+      console.log(
+        `phase ${phase + 1}: septal normal ${deg(s.normal, truth.normal).toFixed(2)}° from the phantom's (README quotes phase 1)`,
+      );
       // The fitted plane passes through the septum's mid-plane (the ASD centre lies in it).
       expect(
         Math.abs(

@@ -200,3 +200,19 @@ describe('whole device', () => {
     expect(occluderNormal([0, 0, 0], pose, s).every(Number.isFinite)).toBe(true);
   });
 });
+
+describe('the device axis from its quaternion', () => {
+  it('inverts axisToQuaternion', async () => {
+    const { axisToQuaternion, quaternionToAxis } =
+      await import('../../app/shared/occluder/pose.ts');
+    for (const a of [
+      [1, 0, 0],
+      [0, 0, 1],
+      [0.6, -0.48, 0.64],
+      [0, 0, -1],
+    ] as [number, number, number][]) {
+      const b = quaternionToAxis(axisToQuaternion(a));
+      a.forEach((x, i) => expect(b[i]).toBeCloseTo(x, 12));
+    }
+  });
+});

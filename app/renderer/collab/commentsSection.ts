@@ -32,6 +32,7 @@ import {
 import { fingerprint } from '../../shared/trust/keys.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
 import { deviceIdentity } from './identity.ts';
+import { createCommentNotice } from './commentNotice.ts';
 import { el, section } from '../ui/dom.ts';
 import type { Session } from './session.ts';
 
@@ -270,27 +271,7 @@ export function createCommentsSection(o: {
   // a batch, as on joining a session that has comments, is announced as one notice).
   const mine = new Set<string>();
   let known: Set<string> | null = null;
-  const notice = el('div', { id: 'comment-notice', role: 'status', 'aria-live': 'polite' });
-  notice.hidden = true;
-  const announce = (ids: string[], all: Record<string, Comment>) => {
-    if (!ids.length) return;
-    const c = all[ids.at(-1)!]!;
-    const open = el('button', { type: 'button' }, 'Open');
-    open.addEventListener('click', () => {
-      notice.hidden = true;
-      o.onOpen(c);
-    });
-    const dismiss = el('button', { type: 'button', 'aria-label': 'Dismiss' }, '×');
-    dismiss.addEventListener('click', () => (notice.hidden = true));
-    const what =
-      ids.length === 1 && c.status === 'resolved'
-        ? `${c.author} resolved a thread`
-        : ids.length === 1
-          ? `New comment from ${c.author} (phase ${Math.floor(c.phase) + 1}): “${c.text.length > 80 ? `${c.text.slice(0, 79)}…` : c.text}”`
-          : `${ids.length} new comments, the last from ${c.author}`;
-    notice.replaceChildren(el('span', {}, what), open, dismiss);
-    notice.hidden = false;
-  };
+  const { notice, announce } = createCommentNotice(o.onOpen);
   const checked = new Map<string, { key: string; a: Authorship }>();
   let checking = Promise.resolve();
   const check = () => {

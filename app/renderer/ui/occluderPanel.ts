@@ -8,7 +8,7 @@ import { raymarchOccluder, type V3 } from '../../shared/occluder/sdf.ts';
 import type { OccluderConfig } from '../../shared/render/volumeParams.ts';
 import { OCCLUDER_FIELDS, type NumberField } from '../../shared/scene/fields.ts';
 import type { SceneState } from '../../shared/scene/sceneDoc.ts';
-import { axisToQuaternion } from '../../shared/occluder/pose.ts';
+import { axisToQuaternion, quaternionToAxis } from '../../shared/occluder/pose.ts';
 import { assign, checkbox, el, section, select } from './dom.ts';
 import { fieldInput } from './fieldControls.ts';
 
@@ -41,10 +41,7 @@ export function createOccluderPanel(
   let selected = false;
   let o: Device = structuredClone(state());
   /** The device axis: local +z rotated into the world. */
-  const axisOf = (): V3 => {
-    const [x, y, z, w] = o.rotation;
-    return [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)];
-  };
+  const axisOf = (): V3 => quaternionToAxis(o.rotation);
   const status = el('output', { 'aria-live': 'polite' }, 'Not selected');
   const setAxis = (a: V3) => {
     const l = Math.hypot(...a);

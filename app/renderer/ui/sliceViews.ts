@@ -13,13 +13,14 @@
  * this window's (session scope), like the camera.
  */
 import type { V3 } from '../../shared/occluder/sdf.ts';
-import { occluderFromUniforms } from '../../shared/render/cpuRaycast.ts';
+import { quaternionToAxis } from '../../shared/occluder/pose.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
 import type { Grid } from '../../shared/study/schema.ts';
 import { MASK_CHANNELS, type ChannelId } from '../../shared/study/channels.ts';
 import type { AppContext, Panel } from '../appContext.ts';
 import { createSliceRenderer, type SlicePlane, type SliceLook } from '../sliceRenderer.ts';
 import type { Caliper } from './caliper.ts';
+import { createDeviceSection, drawCaliper, drawCrosshair, drawLetters } from './sliceOverlays.ts';
 import { el, range, select } from './dom.ts';
 
 export type PaneId = 'axial' | 'coronal' | 'sagittal' | 'oblique';
@@ -57,12 +58,6 @@ const cross = (a: V3, b: V3): V3 => [
   a[0] * b[1] - a[1] * b[0],
 ];
 const unit = (a: V3): V3 => scale(a, 1 / (Math.hypot(...a) || 1));
-
-/** The patient letter at the end of a screen axis (LPS: +x left, +y posterior, +z superior). */
-function letter(v: V3): string {
-  const a = [0, 1, 2].sort((i, j) => Math.abs(v[j]!) - Math.abs(v[i]!))[0]!;
-  return [v[0] > 0 ? 'L' : 'R', v[1] > 0 ? 'P' : 'A', v[2] > 0 ? 'S' : 'I'][a]!;
-}
 
 /** Slicer's colours: red axial, green coronal, yellow sagittal; the oblique is blue. */
 const PANES: { id: PaneId; name: string; colour: string }[] = [
@@ -110,7 +105,7 @@ export function createSliceViews(
     const box = el('div', { class: 'slice-pane' }, canvas, caption);
     box.style.borderColor = p.colour;
     root.append(box);
-    return { ...p, canvas, caption, box };
+    return { ...p, canvas, caption, box, device: createDeviceSection() };
   });
 
   /** The oblique slice's frame: the device's pose where it is shown, else the septum's. */
@@ -118,9 +113,7 @@ export function createSliceViews(
     const o = pj.shown.occluder;
     const septum = septumOf();
     if (o.visible) {
-      const [x, y, z, w] = o.rotation;
-      // Local +z turned by the quaternion.
-      const axis: V3 = [2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)];
+      const axis = quaternionToAxis(o.rotation);
       const flip = septum && dot(axis, septum.normal) < 0 ? -1 : 1;
       return { center: [...o.position], axis: scale(axis, flip), from: 'Device axis' };
     }
@@ -191,48 +184,6 @@ export function createSliceViews(
       sy = 1 - (y / height) * 2;
     return add(add(pl.origin, pl.right, sx), pl.up, sy);
   };
-  /** World → pane CSS pixels and the distance from the plane. */
-  const toPane = (pl: SlicePlane & { normal: V3 }, w: number, h: number, p: V3) => {
-    const d = sub(p, pl.origin);
-    const sx = dot(d, pl.right) / dot(pl.right, pl.right),
-      sy = dot(d, pl.up) / dot(pl.up, pl.up);
-    return { x: ((sx + 1) / 2) * w, y: ((1 - sy) / 2) * h, depth: dot(d, pl.normal) };
-  };
-
-  const drawDevice = (
-    g: CanvasRenderingContext2D,
-    pl: SlicePlane & { normal: V3 },
-    w: number,
-    h: number,
-  ) => {
-    if (!pj.shown.occluder.visible) return;
-    const sdf = occluderFromUniforms(pj.params.uniforms.occluder);
-    const cell = 3;
-    const gw = Math.ceil(w / cell) + 1,
-      gh = Math.ceil(h / cell) + 1;
-    const at = (i: number, j: number): V3 =>
-      add(add(pl.origin, pl.right, ((i * cell) / w) * 2 - 1), pl.up, 1 - ((j * cell) / h) * 2);
-    // Only where the device's bound can reach: cheap rejection by its distance from the plane.
-    const c = pj.params.uniforms.occluder.uOccPos as V3;
-    if (Math.abs(dot(sub(c, pl.origin), pl.normal)) > pj.params.uniforms.occluder.uOccBound) return;
-    const v = new Float32Array(gw * gh);
-    for (let j = 0; j < gh; j++) for (let i = 0; i < gw; i++) v[j * gw + i] = sdf(at(i, j));
-    g.fillStyle = 'rgba(150, 200, 255, 0.35)';
-    const edge: [number, number][] = [];
-    for (let j = 0; j + 1 < gh; j++)
-      for (let i = 0; i + 1 < gw; i++) {
-        const a = v[j * gw + i]!,
-          b = v[j * gw + i + 1]!,
-          c2 = v[(j + 1) * gw + i]!,
-          d = v[(j + 1) * gw + i + 1]!;
-        const inside = [a, b, c2, d].filter((x) => x < 0).length;
-        if (inside === 4) g.fillRect(i * cell, j * cell, cell, cell);
-        else if (inside > 0) edge.push([i, j]);
-      }
-    g.fillStyle = '#cfe6ff';
-    for (const [i, j] of edge) g.fillRect(i * cell, j * cell, cell, cell);
-  };
-
   const drawPane = (pane: (typeof panes)[number]) => {
     const { width, height } = sizeOf(pane.canvas);
     if (pane.canvas.width !== width) pane.canvas.width = width;
@@ -249,43 +200,16 @@ export function createSliceViews(
       return;
     }
     g.putImageData(new ImageData(gl.render(pl, look, width, height), width, height), 0, 0);
-    drawDevice(g, pl, width, height);
-    // Crosshair: the other slices' traces through the crosshair point.
-    const x = toPane(pl, width, height, crosshair);
-    if (Math.abs(x.depth) <= Math.max(2, step)) {
-      g.strokeStyle = 'rgba(255, 255, 255, 0.55)';
-      g.lineWidth = 1;
-      g.beginPath();
-      g.moveTo(x.x, 0);
-      g.lineTo(x.x, height);
-      g.moveTo(0, x.y);
-      g.lineTo(width, x.y);
-      g.stroke();
-    }
-    // The caliper's points near this plane, and its line.
-    const near = caliper.points
-      .map((p) => toPane(pl, width, height, p))
-      .filter((q) => Math.abs(q.depth) <= 2);
-    g.strokeStyle = g.fillStyle = '#f5c542';
-    g.lineWidth = 2;
-    for (const q of near) {
-      g.beginPath();
-      g.arc(q.x, q.y, 4, 0, 2 * Math.PI);
-      g.stroke();
-    }
-    if (near.length === 2) {
-      g.beginPath();
-      g.moveTo(near[0]!.x, near[0]!.y);
-      g.lineTo(near[1]!.x, near[1]!.y);
-      g.stroke();
-      g.font = '12px system-ui';
-      g.fillText(`${caliper.diameterMm!.toFixed(1)} mm`, near[1]!.x + 6, near[1]!.y - 6);
-    }
-    // Orientation letters at the right and top edges, as every viewer marks them.
-    g.fillStyle = '#dde';
-    g.font = '12px system-ui';
-    g.fillText(letter(pl.right), width - 12, height / 2);
-    g.fillText(letter(pl.up), width / 2 - 4, 13);
+    pane.device(
+      g,
+      pj.shown.occluder.visible ? pj.params.uniforms.occluder : null,
+      pl,
+      width,
+      height,
+    );
+    drawCrosshair(g, pl, width, height, crosshair, Math.max(2, step));
+    drawCaliper(g, pl, width, height, caliper.points, caliper.diameterMm);
+    drawLetters(g, pl, width, height);
     const depth = dot(crosshair, pl.normal);
     pane.caption.textContent =
       pane.id === 'oblique'

@@ -18,6 +18,7 @@ import {
   type StandardViewId,
 } from '../../shared/render/anatomyAxes.ts';
 import type { V3 } from '../../shared/occluder/sdf.ts';
+import { quaternionToAxis } from '../../shared/occluder/pose.ts';
 import { setClipPlanes } from '../../shared/scene/sceneDoc.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
 import type { AppContext, Panel } from '../appContext.ts';
@@ -34,14 +35,6 @@ export interface ViewsPanel extends Panel {
   /** The septum as last measured (measured at the phase on screen if never yet). */
   septum(): Plane | null;
   onSeptum(fn: (s: Plane | null) => void): void;
-}
-
-/** Device axis: its local +z turned by its quaternion. */
-function deviceAxis(q: readonly number[]): V3 {
-  const v = new THREE.Vector3(0, 0, 1).applyQuaternion(
-    new THREE.Quaternion(q[0], q[1], q[2], q[3]),
-  );
-  return [v.x, v.y, v.z];
 }
 
 export function createViewsPanel(ctx: AppContext, extra: HTMLElement[] = []): ViewsPanel {
@@ -84,7 +77,7 @@ export function createViewsPanel(ctx: AppContext, extra: HTMLElement[] = []): Vi
       const o = pj.shown.occluder;
       const septum: SeptalFrame | null = o.visible
         ? {
-            normal: orient(deviceAxis(o.rotation), a.septum?.normal ?? null),
+            normal: orient(quaternionToAxis(o.rotation), a.septum?.normal ?? null),
             center: [...o.position],
             from: 'device',
           }

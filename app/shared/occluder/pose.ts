@@ -9,3 +9,9 @@ export function axisToQuaternion(a: V3): [number, number, number, number] {
   const l = Math.hypot(...q);
   return [q[0] / l, q[1] / l, q[2] / l, q[3] / l];
 }
+
+/** The unit axis a quaternion [x, y, z, w] turns local +z onto (the inverse of the above). */
+export function quaternionToAxis(q: readonly number[]): V3 {
+  const [x, y, z, w] = q as [number, number, number, number];
+  return [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)];
+}
