@@ -1,8 +1,8 @@
 /**
  * The demo study (the default phantom), generated once and cached under .cache/, its ultrasound
  * registered to the MR by the importer's own registration (registerPhantom.ts). The cache key
- * hashes the generator's, the package writer's and the registration's sources, so a change to
- * any of them regenerates it.
+ * hashes the generator's, the package writer's, the registration's and the rims' definitions'
+ * sources, so a change to any of them regenerates it.
  */
 import { createHash } from 'node:crypto';
 import { existsSync, readdirSync, readFileSync } from 'node:fs';
@@ -20,7 +20,13 @@ function sourceHash(): string {
       h.update(f).update(readFileSync(join(repo, dir, f)));
   }
   // The demo is registered by the importer's own registration.
-  for (const f of ['preprocess/registerPhantom.ts', 'preprocess/import/register.ts'])
+  // The truth's rims and the manifest's rim landmarks are defined by the planner's own modules.
+  for (const f of [
+    'preprocess/registerPhantom.ts',
+    'preprocess/import/register.ts',
+    'app/shared/plan/rims.ts',
+    'app/shared/plan/septalFrame.ts',
+  ])
     h.update(f).update(readFileSync(join(repo, f)));
   return h.digest('hex').slice(0, 12);
 }

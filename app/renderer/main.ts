@@ -153,7 +153,10 @@ async function boot(): Promise<() => void> {
       `Cannot load study data: ${e instanceof StudyError ? e.message : (e as Error).message}`,
     ),
   );
-  if (!status.error) status.allResident = true;
+  if (!status.error) {
+    status.allResident = true;
+    ui.plan.start(residency); // the closure plan measures every phase
+  }
   return () => {
     ui.dispose();
     ctx.projection.dispose();

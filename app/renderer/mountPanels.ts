@@ -1,7 +1,7 @@
 /**
  * Every panel and binding of an open study, in the side panel's order, with one disposer: the
- * collaboration's, the channels', rendering, views (with the slice views), clipping, the device
- * and its caliper, comments, import; the playback bar; the input on the 3D view.
+ * collaboration's, the channels', rendering, views (with the slice views), clipping, the device,
+ * the closure plan, the caliper, comments, import; the playback bar; the input on the 3D view.
  */
 import type { Study } from '../shared/study/reader.ts';
 import type { AppContext } from './appContext.ts';
@@ -14,6 +14,9 @@ import { createRenderingPanel } from './ui/renderingPanel.ts';
 import { createSliceViews } from './ui/sliceViews.ts';
 import { bindViewportInput } from './ui/viewportInput.ts';
 import { createViewsPanel } from './ui/viewsPanel.ts';
+import { createPlanPanel } from './ui/planPanel.ts';
+import { createPlanner } from './plan/planClient.ts';
+import { studyRimLandmarks } from '../shared/plan/rims.ts';
 
 const $ = (id: string) => document.getElementById(id)!;
 
@@ -36,7 +39,10 @@ export function mountPanels(
   views.onSeptum((s) => clipping.setSeptum(s?.normal ?? null));
   const playback = createPlaybackBar(ctx, $('playback'), study.manifest.ecg?.samplesMv);
   const input = bindViewportInput(ctx, { device, playback });
-  input.onPick((p) => slices.setCrosshair(p));
+  const plan = createPlanPanel(ctx, createPlanner(studyRimLandmarks(study.manifest.landmarks)));
+  input.onPick((p) => {
+    if (!plan.pick(p)) slices.setCrosshair(p);
+  });
   const collab = bindCollab(ctx, {
     signal: o.signal,
     viewport: $('viewport'),
@@ -53,16 +59,28 @@ export function mountPanels(
   const panel = $('panel');
   panel.prepend(collab.panel.root);
   panel.append(channels.root, rendering.root, views.root, clipping.root);
-  panel.append(device.root, device.caliperRoot, collab.panel.comments);
+  panel.append(device.root, plan.root, device.caliperRoot, collab.panel.comments);
   if (importer) panel.append(importer.root); // a rare action: last
   if (o.slices) slices.setOpen(true);
-  const parts = [input, collab, playback, slices, device, clipping, views, rendering, channels];
+  const parts = [
+    input,
+    collab,
+    playback,
+    plan,
+    slices,
+    device,
+    clipping,
+    views,
+    rendering,
+    channels,
+  ];
   return {
     channels,
     views,
     clipping,
     slices,
     device,
+    plan,
     playback,
     input,
     collab,

@@ -31,7 +31,8 @@ import type { PlaybackBar } from './ui/playbackBar.ts';
 import type { ViewportInput } from './ui/viewportInput.ts';
 import type { SliceViews } from './ui/sliceViews.ts';
 import type { ViewsPanel } from './ui/viewsPanel.ts';
-import { sliceHooks } from './probeSlices.ts';
+import { planHooks, sliceHooks } from './probeSlices.ts';
+import type { PlanPanel } from './ui/planPanel.ts';
 
 /** What boot knows before the app runs: readiness and the first error. */
 export interface BootStatus {
@@ -50,6 +51,7 @@ export interface RunningApp {
   device: DevicePanel;
   playback: PlaybackBar;
   input: ViewportInput;
+  plan: PlanPanel;
   /** The calibrated wall clock, ms. */
   wallNow(): number;
 }
@@ -104,6 +106,8 @@ export function installProbe(status: BootStatus): {
     persistence: () => [],
     studyTransfer: notYet,
     tamperServing: notYet,
+    plan: notYet,
+    device: notYet,
   } as AtriumProbe;
   (window as unknown as { __atrium: AtriumProbe }).__atrium = probe;
   return {
@@ -131,6 +135,7 @@ function appHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> {
     ...viewHooks(app),
     ...syncHooks(app),
     ...sliceHooks(app),
+    ...planHooks(app),
     configure: (patch) => configure(app, patch),
     persistence: () => app.collab.persistence(),
   };

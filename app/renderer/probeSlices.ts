@@ -1,7 +1,7 @@
 /**
  * The probe's slice-view and standard-view hooks (probe.ts installs them): each pane's plane and
  * rectangle, the GPU's slice against the CPU's float64 trilinear samples of the same data, the
- * crosshair, the standard views and the anatomy they are built from.
+ * crosshair, the standard views and the anatomy they are built from; the closure plan.
  */
 import type { V3 } from '../shared/occluder/sdf.ts';
 import { sampleTrilinear } from '../shared/render/cpuRaycast.ts';
@@ -79,5 +79,49 @@ export function sliceHooks(app: RunningApp): Partial<AtriumProbe> {
     setCrosshair: (p) => slices.setCrosshair(p),
     standardView: (id) => views.go(id),
     anatomy: () => views.anatomy(),
+  };
+}
+
+/** The closure plan and the device it places. */
+export function planHooks(app: RunningApp): Partial<AtriumProbe> {
+  const { projection: pj } = app.ctx;
+  return {
+    plan: () => {
+      const { plan, fit } = app.plan.current();
+      const p = app.plan.progress;
+      return {
+        done: p.done,
+        total: p.total,
+        error: p.error,
+        phases:
+          plan?.phases.map((ph) =>
+            ph.ok
+              ? {
+                  ok: true,
+                  center: ph.center,
+                  normal: ph.normal,
+                  maxDiameterMm: ph.maxDiameterMm,
+                  minDiameterMm: ph.minDiameterMm,
+                  rimsMm: ph.rimsMm,
+                  ms: ph.ms,
+                }
+              : { ok: false, reason: ph.reason, ms: ph.ms },
+          ) ?? null,
+        largest: plan?.largest ?? null,
+        rimSources: plan
+          ? Object.fromEntries(Object.entries(plan.rims).map(([k, v]) => [k, v.source]))
+          : null,
+        warnings: fit?.warnings ?? [],
+        suggestion: fit?.suggestion?.model ?? null,
+      };
+    },
+    device: () => {
+      const s = pj.shown.occluder,
+        d = pj.scene.occluder;
+      return {
+        shown: { position: [...s.position], rotation: [...s.rotation], visible: s.visible },
+        stored: { position: [...d.position], rotation: [...d.rotation], frame: d.frame },
+      };
+    },
   };
 }

@@ -180,10 +180,39 @@ export interface AtriumProbe {
     septum: { normal: V3; center: V3; rmsMm: number } | null;
     lv: { axis: V3; center: V3 } | null;
   } | null;
+  /** The closure plan as the panel shows it: progress, per-phase measures, fit warnings. */
+  plan(): ProbePlan;
+  /** The device as drawn now (world) and as the document stores it, with its frame. */
+  device(): {
+    shown: { position: V3; rotation: number[]; visible: boolean };
+    stored: { position: V3; rotation: number[]; frame: string };
+  };
   /** The study transfer: fetching from the peers, serving them. */
   studyTransfer(): TransferStatus & { serving: boolean; kept: boolean };
   /** Tests: serve damaged chunk bytes (a hostile peer). */
   tamperServing(on: boolean): void;
+}
+
+export interface ProbePlan {
+  done: number;
+  total: number;
+  error: string | null;
+  phases:
+    | {
+        ok: boolean;
+        reason?: string;
+        center?: V3;
+        normal?: V3;
+        maxDiameterMm?: number;
+        minDiameterMm?: number;
+        rimsMm?: Record<string, number | null>;
+        ms: number;
+      }[]
+    | null;
+  largest: { phase: number; maxDiameterMm: number } | null;
+  rimSources: Record<string, string> | null;
+  warnings: { id: string; severity: string; phases: number[]; text: string }[];
+  suggestion: string | null;
 }
 
 export type ProbePane = 'axial' | 'coronal' | 'sagittal' | 'oblique';

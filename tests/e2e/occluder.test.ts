@@ -185,7 +185,7 @@ describe('occluder in the volume', () => {
     // Two points on the septum, 4 mm outside the hole's rim on opposite sides (a voxel is 1.5 mm).
     const side = [normal[1], -normal[0], 0];
     const l = Math.hypot(...side);
-    const r = septum.asdRadius + 4;
+    const r = septum.asdMinorMm / 2 + 4; // across the minor axis (anterior)
     const rim = (k: number) => [
       asd[0] + (k * r * side[0]!) / l,
       asd[1] + (k * r * side[1]!) / l,
@@ -207,7 +207,7 @@ describe('occluder in the volume', () => {
             (p[2]! - asd[2]) * normal[2],
         ),
       ).toBeLessThan(3);
-    // …and the distance is the rim-to-rim distance the anatomy has (18 mm hole + 2 × 4 mm).
+    // …and the distance is the rim-to-rim distance the anatomy has (the minor axis + 2 × 4 mm).
     expect(result.diameterMm).toBeGreaterThan(2 * r - 1.5);
     expect(result.diameterMm).toBeLessThan(2 * r + 1.5);
     // The catalogue size for what was measured (2 mm over the diameter: 28 or 30 mm here).

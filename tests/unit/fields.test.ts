@@ -117,7 +117,13 @@ for (const id of CHANNEL_IDS)
 
 describe('scene field tables', () => {
   it('cover every document map the reader knows', () => {
-    expect(Object.keys(DOCUMENT_MAPS).sort()).toEqual(['clip', 'occluder', 'playback', 'render']);
+    expect(Object.keys(DOCUMENT_MAPS).sort()).toEqual([
+      'clip',
+      'occluder',
+      'plan',
+      'playback',
+      'render',
+    ]);
     expect(rows.length).toBeGreaterThan(30);
   });
 

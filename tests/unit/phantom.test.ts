@@ -6,7 +6,7 @@ import {
   MASK_LABELS,
   TRUE_US_TO_MR,
 } from '../../app/shared/phantom/phantom.ts';
-import { createHeart, Label } from '../../app/shared/phantom/anatomy.ts';
+import { ASD_MINOR_RATIO, createHeart, Label } from '../../app/shared/phantom/anatomy.ts';
 import { END_SYSTOLE } from '../../app/shared/phantom/cardiacCycle.ts';
 import { syntheticEcg } from '../../app/shared/phantom/ecg.ts';
 import { writeStudy } from '../../app/shared/study/writer.ts';
@@ -79,7 +79,7 @@ describe('phantom anatomy', () => {
   });
 
   it.each([18, 10, 26])(
-    'the septal hole has the stated diameter (%i mm) and connects the atria',
+    'the septal hole has the stated diameters (%i mm major at end-diastole) and connects the atria',
     (d) => {
       const heart = createHeart(0, { asdDiameterMm: d, edvMl: 130, esvMl: 52 });
       const { normal: n, center: c } = heart.septum;
@@ -93,7 +93,10 @@ describe('phantom anatomy', () => {
           const p = [0, 1, 2].map((i) => c[i]! + a * u[i]! + b * w[i]!) as [number, number, number];
           if (heart.label(p[0], p[1], p[2]) === Label.asdBlood) holeArea += h * h;
         }
-      expect(2 * Math.sqrt(holeArea / Math.PI)).toBeCloseTo(d, 0);
+      // An ellipse, minor/major ASD_MINOR_RATIO: its area is π·a·b.
+      const area = (Math.PI * d * d * ASD_MINOR_RATIO) / 4;
+      expect(Math.abs(holeArea / area - 1)).toBeLessThan(0.03);
+      expect(heart.septum.asdMajorMm).toBe(d);
       const at = (s: number) => heart.label(c[0] + s * n[0], c[1] + s * n[1], c[2] + s * n[2]);
       expect(at(0)).toBe(Label.asdBlood);
       expect(at(4)).toBe(Label.laBlood);

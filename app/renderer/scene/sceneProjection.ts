@@ -41,6 +41,14 @@ import { readPresence, type Presence } from '../../shared/scene/presence.ts';
 import { changedRoots } from '../../shared/scene/changes.ts';
 import { CHANNEL_IDS, type ChannelId } from '../../shared/study/channels.ts';
 import type { OccluderShape } from '../../shared/occluder/sdf.ts';
+import {
+  frameAt,
+  toFrame,
+  toWorld,
+  type Pose,
+  type SeptalFrame,
+  type TrackPoint,
+} from '../../shared/plan/track.ts';
 import type { Residency } from '../residency.ts';
 import type { Viewer } from '../viewer.ts';
 
@@ -120,6 +128,15 @@ export interface SceneProjection {
   rangesGrew(): void;
   /** Project now (synchronously). */
   project(): void;
+  /** The septum at the defect per MR phase (the plan's track), which a 'septum' pose is relative to. */
+  setTrack(track: TrackPoint[] | null): void;
+  /** The septal frame at the phases on screen; null until the plan has measured it. */
+  septalFrame(): SeptalFrame | null;
+  /**
+   * A world pose as the document stores it for a device in `frame`: unchanged for 'world', the
+   * offset from the septal frame on screen for 'septum' (null while that is not measured).
+   */
+  toStored(pose: Pose, frame: SceneState['occluder']['frame']): Pose | null;
   on<K extends keyof ProjectionEvents>(event: K, fn: ProjectionEvents[K]): () => void;
   dispose(): void;
 }
@@ -156,7 +173,12 @@ const pointsOf = (t: Tables, id: ChannelId): readonly LutPoint[] =>
  * What the viewer is given, each only when it changed: params, tables, occupancy, and the
  * playback clock (the animator while playing, else the paused phase).
  */
-function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number) {
+function createViewerSync(
+  viewer: Viewer,
+  timing: StudyTiming,
+  now: () => number,
+  beforeFrame: (f: Frame) => void,
+) {
   const frameListeners = new Set<(f: Frame) => void>();
   let residency: Residency | null = null;
   let frame: Frame = { mr: { k0: 0, k1: 0, frac: 0 }, us: null, t: 0 };
@@ -172,6 +194,7 @@ function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number
     const mr = mrPhases(pos, timing.mrTimes.length, shown.playback.mode, interp);
     const t = cycleTime(mr, timing.mrTimes);
     frame = { mr, us: timing.hasUs ? usPhases(t, timing.usTimes, interp) : null, t };
+    beforeFrame(frame);
     viewer.setFrame(frame.mr, frame.us);
     for (const f of frameListeners) f(frame);
   }
@@ -196,6 +219,16 @@ function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number
     // through the params or the tables, and a change that alters nothing draws nothing).
     if (!pb.playing && changed) showPosition(pb.phaseAtAnchor);
   }
+  /** The params to the viewer when they changed what is on screen. */
+  function setParams(params: VolumeParams) {
+    // A hidden device changes nothing on screen: its uniforms do not count, so a colleague
+    // moving it (or a bench writing it) costs no frame here.
+    const { occluder, ...volume } = params.uniforms;
+    const seen = 'USE_OCCLUDER' in params.defines ? occluder : null;
+    const pk = JSON.stringify([params.defines, volume, seen]);
+    if (pk !== keys.params) viewer.setParams(params);
+    keys.params = pk;
+  }
   return {
     get frame() {
       return frame;
@@ -206,16 +239,11 @@ function createViewerSync(viewer: Viewer, timing: StudyTiming, now: () => number
     frameListeners,
     position,
     showPosition,
+    setParams,
     apply(s: SceneState, c: VolumeConfig, params: VolumeParams, tables: Tables) {
       shown = s;
       config = c;
-      // A hidden device changes nothing on screen: its uniforms do not count, so a colleague
-      // moving it (or a bench writing it) costs no frame here.
-      const { occluder, ...volume } = params.uniforms;
-      const seen = 'USE_OCCLUDER' in params.defines ? occluder : null;
-      const pk = JSON.stringify([params.defines, volume, seen]);
-      if (pk !== keys.params) viewer.setParams(params);
-      keys.params = pk;
+      setParams(params);
       const lk = JSON.stringify([tables.luts, tables.customLuts]);
       if (lk !== keys.luts) {
         keys.luts = lk;
@@ -257,7 +285,38 @@ export function createSceneProjection(opts: {
   timing: StudyTiming;
 }): SceneProjection {
   const { doc, awareness, timing } = opts;
-  const sync = createViewerSync(opts.viewer, timing, opts.now);
+  let track: TrackPoint[] | null = null;
+  const septal = (f: Frame): SeptalFrame | null =>
+    track && Math.max(f.mr.k0, f.mr.k1) < track.length ? frameAt(track, f.mr) : null;
+  /** A device in the septum's frame, in world space at frame f (hidden until the track exists). */
+  function placeDevice(s: SceneState, f: Frame) {
+    if (s.occluder.frame !== 'septum') return;
+    const sf = septal(f);
+    if (!sf) {
+      s.occluder.visible = false;
+      return;
+    }
+    Object.assign(s.occluder, toWorld(sf, s.occluder));
+  }
+  /** While the heart beats, a device that follows the septum moves with every frame. */
+  function followFrame(f: Frame) {
+    if (!shown || scene.occluder.frame !== 'septum' || !track || previews.size) return;
+    if (remoteDrag(awareness, doc.clientID)) return;
+    const next = { ...shown, occluder: { ...scene.occluder } };
+    placeDevice(next, f);
+    const o = next.occluder;
+    const was = shown.occluder;
+    if (
+      o.visible === was.visible &&
+      `${o.position}|${o.rotation}` === `${was.position}|${was.rotation}`
+    )
+      return;
+    shown = next;
+    projected = configFor(shown, session, timing);
+    params = volumeMaterialParams(projected.config, { hasUltrasound: timing.hasUs });
+    sync.setParams(params);
+  }
+  const sync = createViewerSync(opts.viewer, timing, opts.now, (f) => followFrame(f));
   const changeListeners = new Set<() => void>();
   const previews = new Map<string, (s: SceneState) => void>();
   const session: SessionSettings = {
@@ -279,6 +338,7 @@ export function createSceneProjection(opts: {
     // Comments never change the image and are not previewed: shared, not copied.
     const { comments, ...rest } = scene;
     const next: SceneState = { ...structuredClone(rest), comments };
+    placeDevice(next, sync.frame);
     // A colleague's drag in progress shows live (the document gets it on release).
     const drag = remoteDrag(awareness, doc.clientID);
     if (drag) Object.assign(next.occluder, { position: drag.position, rotation: drag.rotation });
@@ -341,6 +401,16 @@ export function createSceneProjection(opts: {
     },
     rangesGrew: sync.rangesGrew,
     project,
+    setTrack(t) {
+      track = t;
+      project();
+    },
+    septalFrame: () => septal(sync.frame),
+    toStored(pose, frame) {
+      if (frame === 'world') return pose;
+      const sf = septal(sync.frame);
+      return sf ? toFrame(sf, pose) : null;
+    },
     on(event, fn) {
       const set = (event === 'change' ? changeListeners : sync.frameListeners) as Set<typeof fn>;
       set.add(fn);

@@ -27,6 +27,11 @@ export interface DevicePanel extends Panel {
 export function createDevicePanel(ctx: AppContext, overlay: HTMLElement): DevicePanel {
   const { projection: pj, doc, me, viewer, session, commits } = ctx;
   const device = () => pj.shown.occluder;
+  /** The document's pose for a world pose (an offset from the septum for a following device). */
+  const stored = (p: Pick<Device, 'position' | 'rotation'>, frame = pj.scene.occluder.frame) => {
+    const s = pj.toStored(p, frame) ?? p;
+    return { position: s.position, rotation: s.rotation };
+  };
 
   // The gizmo: three.js TransformControls on an anchor that mirrors the device shown.
   const anchor = new THREE.Object3D();
@@ -57,7 +62,7 @@ export function createDevicePanel(ctx: AppContext, overlay: HTMLElement): Device
     viewer.controls.enabled = !dragging;
     if (dragging) return;
     session.awareness.setLocalStateField('drag', null);
-    setOccluder(doc, dragPose(), me);
+    setOccluder(doc, stored(dragPose()), me);
     pj.endPreview('occluder.drag');
   });
   gizmo.addEventListener('change', () => viewer.requestRender());
@@ -68,7 +73,7 @@ export function createDevicePanel(ctx: AppContext, overlay: HTMLElement): Device
   });
 
   const write = (next: Device) => {
-    setOccluder(doc, next, me);
+    setOccluder(doc, { ...next, ...stored(next, next.frame) }, me);
     pj.endPreview('occluder.edit');
   };
   const occluder = createOccluderPanel(
@@ -93,6 +98,10 @@ export function createDevicePanel(ctx: AppContext, overlay: HTMLElement): Device
     setOccluder(doc, { waistMm: size.waistDiameterMm }, me),
   );
   const offFrame = viewer.on('frame', () => caliper.layout((p) => toViewport(viewer, p)));
+  // A device that follows the septum moves every frame while the heart beats: so does the gizmo.
+  const offFollow = pj.on('frame', () => {
+    if (pj.scene.occluder.frame === 'septum') placeGizmo();
+  });
   const offChange = pj.on('change', () => {
     if (!commits.pending('occluder')) occluder.sync();
     placeGizmo();
@@ -106,6 +115,7 @@ export function createDevicePanel(ctx: AppContext, overlay: HTMLElement): Device
     gizmoHasPointer: () => gizmo.dragging || (helper.visible && gizmo.axis !== null),
     dispose() {
       offFrame();
+      offFollow();
       offChange();
       gizmo.detach();
       gizmo.dispose();

@@ -4,7 +4,17 @@
  * (true US→MR transform, landmarks, volumes) kept out of the manifest so registration can be
  * scored by target registration error.
  */
-import { createHeart, DEFAULT_HEART, Label, type Heart, type HeartOptions } from './anatomy.ts';
+import {
+  createHeart,
+  DEFAULT_HEART,
+  Label,
+  RIM_LANDMARKS,
+  type AsdPosition,
+  type Heart,
+  type HeartOptions,
+} from './anatomy.ts';
+import { septumTruth, type SeptumTruthPhase } from './septumTruth.ts';
+import { RIM_IDS, rimLandmarkName } from '../plan/rims.ts';
 import { syntheticEcg } from './ecg.ts';
 import { createRng, fillNormal, hashSeed } from './rng.ts';
 import { gaussianBlur, toUint8, type Dims } from './volumeOps.ts';
@@ -171,6 +181,9 @@ export interface PhantomTruth {
   /** End-diastolic landmarks: MR world and the same point in US world (mm). */
   landmarks: { name: string; mrWorld: Vec3; usWorld: Vec3 }[];
   asdDiameterMm: number;
+  asdPosition: AsdPosition;
+  /** Per MR phase: the defect's centre, normal, diameters, area and rims (septumTruth.ts). */
+  septum: SeptumTruthPhase[];
   lvVolumeMl: number[];
   ejectionFraction: number;
 }
@@ -320,6 +333,8 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
       usWorld: transformPoint(mrToUs, lm[name]),
     })),
     asdDiameterMm: o.heart.asdDiameterMm,
+    asdPosition: o.heart.asdPosition ?? 'central',
+    septum: mrTimes.map((t) => septumTruth(t, o.heart)),
     lvVolumeMl,
     ejectionFraction: (Math.max(...lvVolumeMl) - Math.min(...lvVolumeMl)) / Math.max(...lvVolumeMl),
   };
@@ -339,6 +354,8 @@ export function createPhantom(options: Partial<PhantomOptions> = {}): Phantom {
       modality: c.grid,
       ...(c.structure && { structure: c.structure }),
     })),
+    // The points the rims are measured towards, placed at end-diastole (as a user places them).
+    landmarks: RIM_IDS.map((id) => ({ name: rimLandmarkName(id), world: [...RIM_LANDMARKS[id]] })),
     // As acquired: the scanner frames are not yet registered (the importer registers them).
     registration: { method: 'none', usToMr: [identity()] },
   };

@@ -12,6 +12,7 @@
 import { MAX_WAIST_MM, MIN_WAIST_MM } from '../occluder/catalogue.ts';
 import { DEFAULT_LUTS, lutPresetNames, type LutPoint } from '../render/lut.ts';
 import { CHANNELS, type ChannelId } from '../study/channels.ts';
+import { RIM_IDS, type PlacedLandmark, type RimLandmarks } from '../plan/rims.ts';
 
 /** Who owns a field (DESIGN.md "State: one owner per scope"). */
 export type Scope = 'document' | 'presence' | 'session';
@@ -188,6 +189,40 @@ export const OCCLUDER_FIELDS = {
   waistMm: number(MIN_WAIST_MM, MAX_WAIST_MM, 0.5, 20),
   cableAttached: bool(true),
   opacity: number(0, 1, 0.05, 1),
+  /**
+   * What the pose is relative to: 'world' (pinned in space) or 'septum' (an offset from the
+   * septum's frame at the defect, phase by phase: the device follows the beating septum).
+   */
+  frame: oneOf(['world', 'septum'] as const, 'world'),
+} as const;
+
+const isLandmarks = (v: unknown): v is RimLandmarks =>
+  !!v &&
+  typeof v === 'object' &&
+  !Array.isArray(v) &&
+  Object.entries(v as object).every(
+    ([k, l]) =>
+      (RIM_IDS as readonly string[]).includes(k) &&
+      !!l &&
+      typeof l === 'object' &&
+      Object.keys(l as object).length === 2 &&
+      Number.isInteger((l as PlacedLandmark).phase) &&
+      finiteIn((l as PlacedLandmark).phase, 0, 255) &&
+      Array.isArray((l as PlacedLandmark).world) &&
+      (l as PlacedLandmark).world.length === 3 &&
+      (l as PlacedLandmark).world.every((x) => finiteIn(x, -1e5, 1e5)),
+  );
+
+/** Map `plan`: what the closure plan is measured from beyond the study (the rims' landmarks). */
+export const PLAN_FIELDS = {
+  landmarks: {
+    kind: 'value',
+    check: isLandmarks,
+    default: {},
+    scope: 'document',
+    json: 1000,
+    what: 'landmarks {<rim>: {phase, world: [x, y, z]}} for the rims aorta, svc, ivc, avValves, posterior',
+  } as ValueField<RimLandmarks>,
 } as const;
 
 /** Map `channels`, keys `<id>.<field>`: the same fields for every channel, defaults by channel. */
@@ -254,6 +289,7 @@ export const DOCUMENT_MAPS = {
   occluder: OCCLUDER_FIELDS,
   render: RENDER_FIELDS,
   clip: CLIP_FIELDS,
+  plan: PLAN_FIELDS,
 } as const;
 
 /** Session-scope fields with a control: never synced, never persisted in the document. */

@@ -8,36 +8,45 @@
  * Layout (one top-level Y.Map per concern, flat fields so concurrent edits of different fields
  * merge field by field):
  *   playback  { playing, bpm, phaseAtAnchor, anchorTime, mode }
- *   occluder  { visible, pose: [px, py, pz, qx, qy, qz, qw], scale, waistMm, cableAttached, opacity }
+ *   occluder  { visible, pose: [px, py, pz, qx, qy, qz, qw], scale, waistMm, cableAttached, opacity,
+ *               frame: 'world' | 'septum' (what the pose is relative to) }
  *             (the pose is one value: a drag commits one item, not seven — the document grows
  *             by what is overwritten, and a pose is edited as a whole anyway)
  *   channels  { <id>.visible, <id>.blend, <id>.brightness, <id>.lut, <id>.points (JSON, edited table) }
  *   render    { shading, jitter, skipping, interpolation }   (the quality preset is session scope)
  *   clip      { planes: JSON of up to six [nx, ny, nz, d], crop: JSON {min, max} in [0, 1]³ }
+ *   plan      { landmarks: JSON {<rim>: {phase, world}} — the points the rims are measured towards }
  *   comments  { <id>: { author, text, time, phase, anchor, camera, parent } }   (a map: ids never collide)
  */
 import * as Y from 'yjs';
 import { CHANNEL_IDS, isChannelId, type ChannelId } from '../study/channels.ts';
 import type { PlaybackMode } from '../render/playback.ts';
 import type { LutPoint } from '../render/lut.ts';
+import type { RimLandmarks } from '../plan/rims.ts';
 import {
   channelFields,
   CLIP_FIELDS,
-  cleanName,
-  COMMENT_FIELDS,
   defaultsOf,
-  describeField,
-  ID_RE,
   isValid,
-  MAX_COMMENTS,
   OCCLUDER_FIELDS,
+  PLAN_FIELDS,
   PLAYBACK_FIELDS,
   RENDER_FIELDS,
-  type CameraPose,
   type Field,
   type ValueField,
 } from './fields.ts';
+import { assertScene as assert, checkPatch } from './patch.ts';
 
+import { readComments, type Comment } from './commentsDoc.ts';
+
+export {
+  addComment,
+  deleteComment,
+  readComment,
+  restoreComment,
+  type Comment,
+  type NewComment,
+} from './commentsDoc.ts';
 export {
   isCamera,
   isLutPoints,
@@ -64,6 +73,8 @@ export interface SceneState {
     waistMm: number;
     cableAttached: boolean;
     opacity: number;
+    /** 'world': the pose is in space; 'septum': an offset from the septum's frame at the defect. */
+    frame: 'world' | 'septum';
   };
   channels: Record<
     ChannelId,
@@ -84,33 +95,9 @@ export interface SceneState {
   };
   clipPlanes: [number, number, number, number][];
   crop: { min: [number, number, number]; max: [number, number, number] };
+  plan: { landmarks: RimLandmarks };
   comments: Record<string, Comment>;
 }
-
-export interface Comment {
-  author: string;
-  text: string;
-  /** ms since the epoch (author's clock). */
-  time: number;
-  /** MR phase position the comment refers to. */
-  phase: number;
-  /** 3D anchor on the anatomy, world mm, or null. */
-  anchor: [number, number, number] | null;
-  /** The view the author saw, restored when a reader opens the comment; or null. */
-  camera: CameraPose | null;
-  /** Thread parent comment id, or null. */
-  parent: string | null;
-  /** 'open'; 'resolved' (a reply resolving its thread); 'deleted' (its author's tombstone). */
-  status: 'open' | 'resolved' | 'deleted';
-  /** When its author last edited it (ms since the epoch), or null. */
-  edited: number | null;
-  /** The author's identity key and signature (see trust/authorship.ts), or null: unsigned. */
-  authorKey: string | null;
-  sig: string | null;
-}
-/** A comment as a writer gives it: unsigned when the key and signature are left out. */
-export type NewComment = Omit<Comment, 'authorKey' | 'sig' | 'status' | 'edited'> &
-  Partial<Pick<Comment, 'authorKey' | 'sig' | 'status' | 'edited'>>;
 
 /** The scene every field's default makes (the study's heart rate and the home pose come later). */
 export function defaultScene(): SceneState {
@@ -129,6 +116,7 @@ export function defaultScene(): SceneState {
     render: defaultsOf(RENDER_FIELDS),
     clipPlanes: clip.planes,
     crop: clip.crop,
+    plan: defaultsOf(PLAN_FIELDS),
     comments: {},
   };
 }
@@ -270,6 +258,15 @@ export function readScene(
     '',
     { planes: last.clipPlanes, crop: last.crop },
   ) as { planes: SceneState['clipPlanes']; crop: SceneState['crop'] };
+  const plan = readFields(
+    doc.getMap('plan'),
+    PLAN_FIELDS,
+    base.plan,
+    'plan.',
+    q,
+    '',
+    last.plan,
+  ) as SceneState['plan'];
   return {
     state: {
       playback,
@@ -278,59 +275,14 @@ export function readScene(
       render,
       clipPlanes: clip.planes,
       crop: clip.crop,
+      plan,
       comments: readComments(doc, q),
     },
     quarantined: q,
   };
 }
 
-function readComments(doc: Y.Doc, q: string[]): Record<string, Comment> {
-  const comments: Record<string, Comment> = {};
-  // Sorted ids: map iteration order is local, the state must not depend on it. Every valid
-  // comment is read: the cap is the writer's (new comments are refused past it), so comments
-  // written first are never pushed out by others whose ids sort before them.
-  for (const id of [...doc.getMap<unknown>('comments').keys()].sort()) {
-    const c = readComment(doc, id);
-    if (c) comments[id] = c;
-    else q.push(`comments.${id.slice(0, 40)}`);
-  }
-  return comments;
-}
-
-/** One comment, validated; null when it is absent or invalid (what the store materializes). */
-export function readComment(doc: Y.Doc, id: string): Comment | null {
-  const v = doc.getMap<unknown>('comments').get(id);
-  const c = v instanceof Y.Map ? (v.toJSON() as Record<string, unknown>) : undefined;
-  // Comments written before views, signatures, edits or status were stored lack them.
-  if (c)
-    for (const k of ['camera', 'authorKey', 'sig', 'edited']) if (c[k] === undefined) c[k] = null;
-  if (c && c.status === undefined) c.status = 'open';
-  const ok =
-    !!c &&
-    ID_RE.test(id) &&
-    Object.entries(COMMENT_FIELDS).every(([k, f]) => isValid(f as Field, c[k]));
-  if (!ok) return null;
-  return Object.fromEntries(
-    Object.keys(COMMENT_FIELDS).map((k) => [k, c[k]]),
-  ) as unknown as Comment;
-}
-
 // ---- writers: validated local input, one transaction each, tagged with the writer's origin ----
-function assert(ok: boolean, what: string): void {
-  if (!ok) throw new RangeError(`invalid scene value: ${what}`);
-}
-
-/** Check a patch against a table (unknown keys and invalid values throw, nothing is written). */
-function checkPatch(table: Record<string, Field>, patch: object, path: string): void {
-  for (const [k, v] of Object.entries(patch)) {
-    const f = Object.hasOwn(table, k) ? table[k] : undefined;
-    assert(
-      !!f && isValid(f, v),
-      `${path}${k}${f ? ` must be ${describeField(f)}` : ' is unknown'}`,
-    );
-  }
-}
-
 /** Write a checked patch into one map (keys `prefix + field`). */
 function writeFields(
   doc: Y.Doc,
@@ -412,51 +364,6 @@ export function setCrop(doc: Y.Doc, crop: SceneState['crop'], origin: unknown): 
   writeFields(doc, 'clip', CLIP_FIELDS, { crop }, origin);
 }
 
-/** Add a comment under a fresh random id (ids from different peers never collide). */
-export function addComment(
-  doc: Y.Doc,
-  given: NewComment,
-  origin: unknown,
-  id = randomId(),
-): string {
-  const author = typeof given.author === 'string' ? cleanName(given.author) : given.author;
-  const c: Comment = {
-    authorKey: null,
-    sig: null,
-    status: 'open',
-    edited: null,
-    ...given,
-    author,
-  };
-  checkPatch(COMMENT_FIELDS, c, 'comment.');
-  for (const k of Object.keys(COMMENT_FIELDS)) assert(k in c, `comment.${k} is missing`);
-  assert(
-    doc.getMap('comments').size < MAX_COMMENTS,
-    `this session holds ${MAX_COMMENTS} comments, the most it keeps: nothing was added (export and start a new session)`,
-  );
-  doc.transact(() => {
-    const m = new Y.Map<unknown>();
-    for (const [k, v] of Object.entries(c)) m.set(k, v);
-    doc.getMap('comments').set(id, m);
-  }, origin);
-  return id;
-}
-
-/** Put a comment back exactly as it was signed (its author's version, after a forged change). */
-export function restoreComment(doc: Y.Doc, id: string, c: Comment, origin: unknown): void {
-  doc.transact(() => {
-    const m = new Y.Map<unknown>();
-    for (const [k, v] of Object.entries(c)) m.set(k, v);
-    doc.getMap('comments').set(id, m);
-  }, origin);
-}
-
-export function deleteComment(doc: Y.Doc, id: string, origin: unknown): void {
-  doc.transact(() => doc.getMap('comments').delete(id), origin);
-}
-
-function randomId(): string {
-  const b = new Uint8Array(12);
-  globalThis.crypto.getRandomValues(b);
-  return Array.from(b, (x) => x.toString(16).padStart(2, '0')).join('');
+export function setPlan(doc: Y.Doc, patch: Partial<SceneState['plan']>, origin: unknown): void {
+  writeFields(doc, 'plan', PLAN_FIELDS, patch, origin);
 }
