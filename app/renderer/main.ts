@@ -140,12 +140,14 @@ async function boot(): Promise<() => void> {
     persist: params.get('persist') !== '0',
     studyUrl,
     slices: params.get('slices') === '1',
+    label: opened.label,
   });
   viewer.on('interaction', (active) => ctx.projection.setSession({ interacting: active }));
   const { residency, done } = loadPhases(ctx, study, (res) => {
     ui.channels.setHistograms(res);
     ui.input.setResidency(res);
     ui.views.setResidency(res);
+    ui.report.setResidency(res);
   });
   probe?.attach({ ctx, residency, wallNow, ...ui });
   await done.catch((e: unknown) =>

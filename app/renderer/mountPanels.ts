@@ -16,6 +16,7 @@ import { bindViewportInput } from './ui/viewportInput.ts';
 import { createViewsPanel } from './ui/viewsPanel.ts';
 import { createPlanPanel } from './ui/planPanel.ts';
 import { createPlanner } from './plan/planClient.ts';
+import { bindReport } from './plan/reportAction.ts';
 import { studyRimLandmarks } from '../shared/plan/rims.ts';
 
 const $ = (id: string) => document.getElementById(id)!;
@@ -24,7 +25,7 @@ export function mountPanels(
   ctx: AppContext,
   study: Study,
   importer: { root: HTMLElement } | null,
-  o: { signal: string; persist: boolean; studyUrl: string; slices: boolean },
+  o: { signal: string; persist: boolean; studyUrl: string; slices: boolean; label: string },
 ) {
   const mrGrid = study.manifest.grids[study.manifest.modalities.mr!.grid]!;
   const channels = createChannelsPanel(ctx);
@@ -40,6 +41,7 @@ export function mountPanels(
   const playback = createPlaybackBar(ctx, $('playback'), study.manifest.ecg?.samplesMv);
   const input = bindViewportInput(ctx, { device, playback });
   const plan = createPlanPanel(ctx, createPlanner(studyRimLandmarks(study.manifest.landmarks)));
+  const report = bindReport(ctx, plan, study, () => o.label);
   input.onPick((p) => {
     if (!plan.pick(p)) slices.setCrosshair(p);
   });
@@ -81,6 +83,7 @@ export function mountPanels(
     slices,
     device,
     plan,
+    report,
     playback,
     input,
     collab,

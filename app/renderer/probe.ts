@@ -33,6 +33,7 @@ import type { SliceViews } from './ui/sliceViews.ts';
 import type { ViewsPanel } from './ui/viewsPanel.ts';
 import { planHooks, sliceHooks } from './probeSlices.ts';
 import type { PlanPanel } from './ui/planPanel.ts';
+import type { ReportAction } from './plan/reportAction.ts';
 
 /** What boot knows before the app runs: readiness and the first error. */
 export interface BootStatus {
@@ -52,6 +53,7 @@ export interface RunningApp {
   playback: PlaybackBar;
   input: ViewportInput;
   plan: PlanPanel;
+  report: ReportAction;
   /** The calibrated wall clock, ms. */
   wallNow(): number;
 }
@@ -108,6 +110,7 @@ export function installProbe(status: BootStatus): {
     tamperServing: notYet,
     plan: notYet,
     device: notYet,
+    report: notYet,
   } as AtriumProbe;
   (window as unknown as { __atrium: AtriumProbe }).__atrium = probe;
   return {

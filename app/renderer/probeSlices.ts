@@ -115,6 +115,7 @@ export function planHooks(app: RunningApp): Partial<AtriumProbe> {
         suggestion: fit?.suggestion?.model ?? null,
       };
     },
+    report: () => app.report.build(),
     device: () => {
       const s = pj.shown.occluder,
         d = pj.scene.occluder;

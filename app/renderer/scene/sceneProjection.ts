@@ -188,16 +188,28 @@ function createViewerSync(
   let shown: SceneState | null = null;
   let config: VolumeConfig | null = null;
   const position = () => (shown ? phasePosition(shown.playback, now(), timing.mrTimes.length) : 0);
+  /** The frame a phase position shows (pure). */
+  function frameFor(pos: number, mode: Playback['mode'], interp: boolean): Frame {
+    const mr = mrPhases(pos, timing.mrTimes.length, mode, interp);
+    const t = cycleTime(mr, timing.mrTimes);
+    return { mr, us: timing.hasUs ? usPhases(t, timing.usTimes, interp) : null, t };
+  }
   function showPosition(pos: number) {
     if (!shown || !config) return;
-    const interp = config.temporalInterpolation;
-    const mr = mrPhases(pos, timing.mrTimes.length, shown.playback.mode, interp);
-    const t = cycleTime(mr, timing.mrTimes);
-    frame = { mr, us: timing.hasUs ? usPhases(t, timing.usTimes, interp) : null, t };
+    frame = frameFor(pos, shown.playback.mode, config.temporalInterpolation);
     beforeFrame(frame);
     viewer.setFrame(frame.mr, frame.us);
     for (const f of frameListeners) f(frame);
   }
+  /** The frame a scene will show: its paused phase, or the clock's position while it plays. */
+  const frameOf = (s: SceneState): Frame =>
+    frameFor(
+      s.playback.playing
+        ? phasePosition(s.playback, now(), timing.mrTimes.length)
+        : s.playback.phaseAtAnchor,
+      s.playback.mode,
+      s.render.interpolation,
+    );
   function occupancy(force: boolean) {
     if (!residency || !config) return;
     const c = config.channels;
@@ -239,6 +251,7 @@ function createViewerSync(
     frameListeners,
     position,
     showPosition,
+    frameOf,
     setParams,
     apply(s: SceneState, c: VolumeConfig, params: VolumeParams, tables: Tables) {
       shown = s;
@@ -300,12 +313,10 @@ export function createSceneProjection(opts: {
   }
   /** While the heart beats, a device that follows the septum moves with every frame. */
   function followFrame(f: Frame) {
-    if (!shown || scene.occluder.frame !== 'septum' || !track || previews.size) return;
-    if (remoteDrag(awareness, doc.clientID)) return;
-    const next = { ...shown, occluder: { ...scene.occluder } };
-    placeDevice(next, f);
-    const o = next.occluder;
-    const was = shown.occluder;
+    if (!shown || scene.occluder.frame !== 'septum' || !track) return;
+    const next = compose(f);
+    const o = next.occluder,
+      was = shown.occluder;
     if (
       o.visible === was.visible &&
       `${o.position}|${o.rotation}` === `${was.position}|${was.rotation}`
@@ -315,6 +326,24 @@ export function createSceneProjection(opts: {
     projected = configFor(shown, session, timing);
     params = volumeMaterialParams(projected.config, { hasUltrasound: timing.hasUs });
     sync.setParams(params);
+  }
+  /**
+   * What is shown: the scene, a colleague's drag, this window's previews; a device that follows
+   * the septum placed at the frame shown (`f`, or the one the scene will show) unless a drag or
+   * a preview gave it a pose of its own.
+   */
+  function compose(f: Frame | null): SceneState {
+    // Comments never change the image and are not previewed: shared, not copied.
+    const { comments, ...rest } = scene;
+    const next: SceneState = { ...structuredClone(rest), comments };
+    const stored = `${next.occluder.position}|${next.occluder.rotation}`;
+    // A colleague's drag in progress shows live (the document gets it on release).
+    const drag = remoteDrag(awareness, doc.clientID);
+    if (drag) Object.assign(next.occluder, { position: drag.position, rotation: drag.rotation });
+    for (const apply of previews.values()) apply(next);
+    if (!drag && `${next.occluder.position}|${next.occluder.rotation}` === stored)
+      placeDevice(next, f ?? sync.frameOf(next));
+    return next;
   }
   const sync = createViewerSync(opts.viewer, timing, opts.now, (f) => followFrame(f));
   const changeListeners = new Set<() => void>();
@@ -335,14 +364,7 @@ export function createSceneProjection(opts: {
     // Absent fields are the study's defaults (an undo can remove one); invalid ones keep what was shown.
     const r = readScene(doc, opts.base, scene);
     scene = r.state;
-    // Comments never change the image and are not previewed: shared, not copied.
-    const { comments, ...rest } = scene;
-    const next: SceneState = { ...structuredClone(rest), comments };
-    placeDevice(next, sync.frame);
-    // A colleague's drag in progress shows live (the document gets it on release).
-    const drag = remoteDrag(awareness, doc.clientID);
-    if (drag) Object.assign(next.occluder, { position: drag.position, rotation: drag.rotation });
-    for (const apply of previews.values()) apply(next);
+    const next = compose(null);
     shown = next;
     projected = configFor(shown, session, timing);
     quarantined = r.quarantined.length + projected.rejected.length;

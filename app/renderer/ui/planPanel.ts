@@ -26,6 +26,8 @@ export interface PlanPanel extends Panel {
   /** The plan and the fit for the device as the document has it. */
   current(): { plan: CyclePlan | null; fit: FitReport | null };
   onReport(fn: () => void): void;
+  /** A line in the section's status (the report's failure). */
+  say(text: string): void;
   /** Every MR phase is resident: measure the plan. */
   start(res: Residency): void;
 }
@@ -252,6 +254,7 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     progress: planner.progress,
     current: () => ({ plan: planner.progress.plan, fit }),
     start: (res) => planner.start(res),
+    say: (text) => void (line.value = text),
     onReport: (fn) => void reportListeners.add(fn),
     dispose() {
       offPlan();

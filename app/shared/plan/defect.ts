@@ -30,6 +30,8 @@ import {
 
 /** Rays the outline is traced along. */
 const RAYS = 360;
+/** Rays either side a defect's edge is averaged over. */
+const SMOOTH_RAYS = 3;
 /** How far from the septum's centre the defect is searched for, mm. */
 const SEARCH_MM = 45;
 
@@ -276,12 +278,27 @@ export function measureDefect(
   let outline: [number, number][] = [];
   // Trace, re-centre on the outline's centroid, trace again.
   for (let pass = 0; pass < 3; pass++) {
-    outline = [];
-    for (let r = 0; r < RAYS; r++) {
-      const th = (2 * Math.PI * r) / RAYS;
-      const e = marchOut(isBlood, center, directionAt(axes, th), 0, SEARCH_MM, 0.25) ?? 0;
-      outline.push([e * Math.cos(th), e * Math.sin(th)]);
-    }
+    const radii: number[] = [];
+    for (let r = 0; r < RAYS; r++)
+      radii.push(
+        marchOut(
+          isBlood,
+          center,
+          directionAt(axes, (2 * Math.PI * r) / RAYS),
+          0,
+          SEARCH_MM,
+          0.25,
+        ) ?? 0,
+      );
+    // The image's noise makes each edge a little rough, and a caliper takes the extremes: the
+    // radii are averaged over SMOOTH_RAYS neighbouring rays (±3°) first.
+    outline = radii.map((_, r) => {
+      let sum = 0;
+      for (let d = -SMOOTH_RAYS; d <= SMOOTH_RAYS; d++) sum += radii[(r + d + RAYS) % RAYS]!;
+      const e = sum / (2 * SMOOTH_RAYS + 1),
+        th = (2 * Math.PI * r) / RAYS;
+      return [e * Math.cos(th), e * Math.sin(th)];
+    });
     const g = polygon(outline);
     if (!Number.isFinite(g.cx)) break;
     cu = g.cx;

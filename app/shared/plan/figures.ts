@@ -103,7 +103,7 @@ export function septalDiagramSvg(
   plan: CyclePlan,
   phase: number,
   device: { offset: readonly number[]; waistMm: number; laDiscMm: number } | null,
-  { size = 220 } = {},
+  { size = 260 } = {},
 ): string {
   const p = plan.phases[phase];
   const head = `<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 ${size} ${size}" width="${size}" height="${size}" role="img" aria-label="En-face septal diagram, phase ${phase + 1}" font-family="sans-serif" font-size="10">`;
@@ -114,7 +114,7 @@ export function septalDiagramSvg(
     device ? device.laDiscMm / 2 + Math.hypot(device.offset[0]!, device.offset[1]!) : 0,
     10,
   );
-  const s = (size / 2 - 16) / reach;
+  const s = (size / 2 - 44) / reach; // room for the rims' labels
   // Seen from the right atrium: anterior to the right, superior up.
   const X = (u: number, v: number) => (size / 2 + v * s).toFixed(1);
   const Y = (u: number, _v: number) => (size / 2 - u * s).toFixed(1);

@@ -1,0 +1,63 @@
+/**
+ * The Plan report button: build the report from the open session (reportBuilder.ts) and hand
+ * it to the user as one HTML file (the Electron window's download asks where to keep it). Its
+ * PDF is the browser's print of that file, or `npm run report`'s.
+ */
+import { readPresence } from '../../shared/scene/presence.ts';
+import { fingerprint } from '../../shared/trust/keys.ts';
+import { fromB64url } from '../../shared/trust/bytes.ts';
+import type { Study } from '../../shared/study/reader.ts';
+import type { AppContext } from '../appContext.ts';
+import { deviceIdentity } from '../collab/identity.ts';
+import type { Residency } from '../residency.ts';
+import type { PlanPanel } from '../ui/planPanel.ts';
+import { buildReport } from './reportBuilder.ts';
+
+export interface ReportAction {
+  /** The report's HTML now (the probe's and the CLI's entry). */
+  build(): Promise<string>;
+  setResidency(r: Residency): void;
+}
+
+export function bindReport(
+  ctx: AppContext,
+  plan: PlanPanel,
+  study: Study,
+  label: () => string,
+): ReportAction {
+  let residency: Residency | null = null;
+  async function build(): Promise<string> {
+    const { plan: p, fit } = plan.current();
+    if (!p || !fit || !residency) throw new Error('the plan is still being measured');
+    const name = readPresence(ctx.session.awareness.getLocalState())?.user.name ?? 'this user';
+    const id = await deviceIdentity().catch(() => null);
+    const print = id ? await fingerprint(fromB64url(id.publicKey)) : null;
+    const role = ctx.session.status().role ?? (ctx.session.canWrite() ? 'editor' : 'viewer');
+    return buildReport(
+      ctx,
+      residency,
+      p,
+      fit,
+      { label: label(), checksum: study.identity.id, heartRateBpm: study.manifest.heartRateBpm },
+      { name, fingerprint: print, role: `${role} (this report's author)` },
+    );
+  }
+  plan.onReport(() => {
+    void build().then(
+      (html) => {
+        const a = document.createElement('a');
+        a.href = URL.createObjectURL(new Blob([html], { type: 'text/html' }));
+        a.download = `atrium-plan-${new Date().toISOString().slice(0, 10)}.html`;
+        a.click();
+        setTimeout(() => URL.revokeObjectURL(a.href), 60_000);
+      },
+      (e: Error) => plan.say(`The report could not be made: ${e.message}`),
+    );
+  });
+  return {
+    build,
+    setResidency(r) {
+      residency = r;
+    },
+  };
+}
