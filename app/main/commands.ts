@@ -41,6 +41,8 @@ export interface CommandDeps {
   showStudy(dir: string): void;
   /** The room the window works in (the one it loaded from the store), if any yet. */
   activeRoom(): string | null;
+  /** Print a saved HTML file to PDF (Electron's printToPDF in an offscreen window). */
+  printToPdf?(htmlPath: string): Promise<Uint8Array>;
   /** Told when an import starts and ends (the menu enables Cancel Import while one runs). */
   onImporting?(running: boolean): void;
 }
@@ -161,6 +163,23 @@ export function createCommands(deps: CommandDeps) {
         return path;
       } catch (e) {
         fail('Cannot export the comments', e);
+        return null;
+      }
+    },
+    /**
+     * The plan report the page built: where to keep it, then the HTML and its PDF beside it
+     * (printed by `printToPdf`, Electron's printToPDF in main.ts). Nothing is left half-written.
+     */
+    async saveReport(html: string): Promise<string | null> {
+      const path = await dialogs.savePath('Save plan report', 'plan-report.html', 'html');
+      if (!path) return null;
+      try {
+        writeFileAtomic(path, html);
+        if (deps.printToPdf)
+          writeFileAtomic(path.replace(/\.html?$/i, '') + '.pdf', await deps.printToPdf(path));
+        return path;
+      } catch (e) {
+        fail('Cannot save the plan report', e);
         return null;
       }
     },

@@ -48,6 +48,8 @@ export function createHandlers(deps: {
   recent: () => string[];
   /** The window loaded this room (main's menu exports it). */
   onLoad?: (room: string) => void;
+  /** Save the plan report (asks where; writes the HTML and its PDF). */
+  saveReport?: (html: string) => Promise<string | null>;
 }): Handlers {
   const wrap =
     <C extends Channel>(c: C, fn: (...a: IpcContract[C]['args']) => IpcContract[C]['result']) =>
@@ -90,6 +92,12 @@ export function createHandlers(deps: {
       deps.library.remove(id);
       return true as const;
     }),
+    'report:save': async (e, ...args) => {
+      checkSender(e);
+      const [html] = checkArgs('report:save', args);
+      if (!deps.saveReport) throw new IpcArgumentError('report: this window cannot save files');
+      return deps.saveReport(html);
+    },
   };
   for (const c of CHANNELS) if (!h[c]) throw new IpcArgumentError(`no handler for ${c}`);
   return h;

@@ -7,7 +7,7 @@
 import { app, BrowserWindow, dialog, ipcMain, Menu, net, protocol, session } from 'electron';
 import { dirname, join, resolve, sep } from 'node:path';
 import { openRegularInside } from '../../preprocess/studyFs.ts';
-import { CHANNELS } from '../shared/ipc.ts';
+import { CHANNELS, MENU_CHANNEL, type MenuEvent } from '../shared/ipc.ts';
 import { openLibrary } from './library.ts';
 import { createHandlers } from './ipc.ts';
 import { openStore } from './store.ts';
@@ -102,6 +102,7 @@ app.whenReady().then(() => {
     library: openLibrary(join(app.getPath('userData'), 'library')),
     recent: () => recent.list().map((r) => r.label),
     onLoad: (room) => (activeRoom = room),
+    saveReport: (html) => commands.saveReport(html),
   });
   for (const channel of CHANNELS) ipcMain.handle(channel, handlers[channel]);
   app.on('will-quit', () => store.close());
@@ -165,6 +166,19 @@ app.whenReady().then(() => {
       buildMenu();
     },
     onImporting: () => buildMenu(),
+    printToPdf: async (htmlPath) => {
+      // An offscreen window with no script and no preload: the report is static HTML.
+      const w = new BrowserWindow({
+        show: false,
+        webPreferences: { sandbox: true, contextIsolation: true, javascript: false },
+      });
+      try {
+        await w.loadFile(htmlPath);
+        return await w.webContents.printToPDF({ printBackground: true, pageSize: 'A4' });
+      } finally {
+        w.destroy();
+      }
+    },
   });
   if (roots.study) commands.setInitial(roots.study);
   const buildMenu = () =>
@@ -192,6 +206,7 @@ app.whenReady().then(() => {
             },
             exportComments: (format) => void commands.exportComments(format),
             exportSnapshot: () => void commands.exportSnapshot(),
+            planReport: () => win.webContents.send(MENU_CHANNEL, 'plan-report' satisfies MenuEvent),
           },
           process.platform,
           commands.isImporting(),

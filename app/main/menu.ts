@@ -15,6 +15,8 @@ export interface MenuActions {
   clearRecent(): void;
   exportComments(format: 'csv' | 'json'): void;
   exportSnapshot(): void;
+  /** Ask the page for the plan report (it measures and renders; main saves). */
+  planReport(): void;
 }
 
 export function menuTemplate(
@@ -55,6 +57,7 @@ export function menuTemplate(
         ],
       },
       { label: 'Export Session Snapshot…', click: () => act.exportSnapshot() },
+      { label: 'Plan Report…', accelerator: 'CmdOrCtrl+P', click: () => act.planReport() },
       { type: 'separator' },
       mac ? { role: 'close' } : { role: 'quit' },
     ],

@@ -1,13 +1,28 @@
 /**
  * Preload bridge (sandboxed, CommonJS). It exposes one named, frozen object with one function
  * per channel of the IPC contract (app/shared/ipc.ts) — never raw ipcRenderer, never a generic
- * "send anything" function. Main checks the sender and every argument again.
+ * "send anything" function — and `onMenu`, which passes main's menu commands (names from a fixed
+ * list, no arguments) to the page. Main checks the sender and every argument again.
  */
 import { contextBridge, ipcRenderer } from 'electron';
-import { bridgeName, CHANNELS, type HostBridge } from '../shared/ipc.ts';
+import {
+  bridgeName,
+  CHANNELS,
+  MENU_CHANNEL,
+  MENU_EVENTS,
+  type HostBridge,
+  type MenuEvent,
+} from '../shared/ipc.ts';
+
+/** Menu commands from main: only the names of MENU_EVENTS pass, nothing else travels. */
+const onMenu = (fn: (command: MenuEvent) => void) =>
+  void ipcRenderer.on(MENU_CHANNEL, (_e, command: unknown) => {
+    if ((MENU_EVENTS as readonly unknown[]).includes(command)) fn(command as MenuEvent);
+  });
 
 const api = Object.fromEntries([
   ['kind', 'electron'],
+  ['onMenu', onMenu],
   ...CHANNELS.map((channel) => [
     bridgeName(channel),
     (...args: unknown[]) => ipcRenderer.invoke(channel, ...args),

@@ -111,6 +111,7 @@ export function installProbe(status: BootStatus): {
     plan: notYet,
     device: notYet,
     report: notYet,
+    loadSession: notYet,
   } as AtriumProbe;
   (window as unknown as { __atrium: AtriumProbe }).__atrium = probe;
   return {

@@ -3,6 +3,7 @@
  * rectangle, the GPU's slice against the CPU's float64 trilinear samples of the same data, the
  * crosshair, the standard views and the anatomy they are built from; the closure plan.
  */
+import * as Y from 'yjs';
 import type { V3 } from '../shared/occluder/sdf.ts';
 import { sampleTrilinear } from '../shared/render/cpuRaycast.ts';
 import { worldToTex } from '../shared/render/volumeGeometry.ts';
@@ -116,6 +117,12 @@ export function planHooks(app: RunningApp): Partial<AtriumProbe> {
       };
     },
     report: () => app.report.build(),
+    loadSession: (b64) => {
+      const bin = atob(b64);
+      const update = Uint8Array.from(bin, (c) => c.charCodeAt(0));
+      // The session as it was kept: merged like any peer's update (the reader validates it).
+      Y.applyUpdate(app.ctx.doc, update, 'snapshot');
+    },
     device: () => {
       const s = pj.shown.occluder,
         d = pj.scene.occluder;

@@ -182,6 +182,8 @@ export interface AtriumProbe {
   } | null;
   /** The closure plan as the panel shows it: progress, per-phase measures, fit warnings. */
   plan(): ProbePlan;
+  /** The report CLI: merge a session snapshot's document (one Yjs update, base64). */
+  loadSession(updateBase64: string): void;
   /** The plan report's HTML, built as the Plan report button builds it. */
   report(): Promise<string>;
   /** The device as drawn now (world) and as the document stores it, with its frame. */

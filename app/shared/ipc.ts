@@ -46,7 +46,20 @@ export interface IpcContract {
   'library:mark': { args: [id: string, bytes: number, complete: boolean]; result: true };
   /** Remove a kept study and its files. */
   'library:remove': { args: [id: string]; result: true };
+  /**
+   * Save the plan report: main asks where, writes the HTML and its PDF (Electron's printToPDF)
+   * beside it; resolves with the HTML's path, or null if the user cancelled.
+   */
+  'report:save': { args: [html: string]; result: string | null };
 }
+/** The plan report's HTML, at most (the views are a few hundred KB each). */
+export const MAX_REPORT_CHARS = 64 * 1024 * 1024;
+
+/** Menu commands main hands to the page (the page does the work; no arguments travel). */
+export const MENU_EVENTS = ['plan-report'] as const;
+export type MenuEvent = (typeof MENU_EVENTS)[number];
+/** The one main → page channel: a menu command, its name checked by the preload. */
+export const MENU_CHANNEL = 'menu:event';
 export type Channel = keyof IpcContract;
 
 export const CHANNELS = [
@@ -62,6 +75,7 @@ export const CHANNELS = [
   'library:keep',
   'library:mark',
   'library:remove',
+  'report:save',
 ] as const satisfies readonly Channel[];
 
 /** The preload's function name for a channel: 'store:append' → 'storeAppend'. */
@@ -75,7 +89,11 @@ export const bridgeName = <C extends Channel>(c: C) =>
  * What the preload exposes as `window.atriumHost`, derived from the contract (one function per
  * channel, named by bridgeName): the preload builds it and the page calls it by this one type.
  */
-export type HostBridge = { readonly kind: 'electron' } & {
+export type HostBridge = {
+  readonly kind: 'electron';
+  /** A menu command for the page (File › Plan Report…). */
+  readonly onMenu: (fn: (command: MenuEvent) => void) => void;
+} & {
   readonly [C in Channel as BridgeName<C>]: (
     ...args: IpcContract[C]['args']
   ) => Promise<IpcContract[C]['result']>;
@@ -140,6 +158,7 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
     'library:keep': 3,
     'library:mark': 3,
     'library:remove': 1,
+    'report:save': 1,
   }[channel as Channel];
   if (n === undefined)
     throw new IpcArgumentError(`unknown channel ${String(channel).slice(0, 40)}`);
@@ -174,6 +193,12 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
     }
     case 'library:remove':
       return [studyId(args[0])] as IpcContract[C]['args'];
+    case 'report:save': {
+      const html = text(args[0], MAX_REPORT_CHARS, 'report');
+      if (!/^<!doctype html>/i.test(html))
+        throw new IpcArgumentError('report: an HTML document (<!doctype html>…)');
+      return [html] as IpcContract[C]['args'];
+    }
   }
   throw new IpcArgumentError('unreachable');
 }

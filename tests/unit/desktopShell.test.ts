@@ -72,6 +72,7 @@ describe('application menu', () => {
     clearRecent: () => calls.push('clear'),
     exportComments: (f) => calls.push(`comments ${f}`),
     exportSnapshot: () => calls.push('snapshot'),
+    planReport: () => calls.push('report'),
   };
   it('has File ▸ Open, Import, Open Recent, Export comments (CSV, JSON) and a snapshot', () => {
     const recent = [
@@ -80,7 +81,14 @@ describe('application menu', () => {
     ];
     const t = menuTemplate(recent, act, 'linux');
     expect(t.map((m) => m.label ?? m.role)).toEqual(['&File', '&Edit', '&View']);
-    for (const l of ['Open Study…', 'Import…', 'As CSV…', 'As JSON…', 'Export Session Snapshot…'])
+    for (const l of [
+      'Open Study…',
+      'Import…',
+      'As CSV…',
+      'As JSON…',
+      'Export Session Snapshot…',
+      'Plan Report…',
+    ])
       click(items(t, l));
     click(items(t, '1  study && a')); // '&' is escaped, not an accelerator
     click(items(t, '2  b'));
@@ -91,6 +99,7 @@ describe('application menu', () => {
       'comments csv',
       'comments json',
       'snapshot',
+      'report',
       'recent /data/a',
       'recent /data/b',
       'clear',
@@ -160,6 +169,7 @@ describe('menu commands', () => {
       dialogs,
       showStudy: (d) => shown.push(d),
       activeRoom: () => room,
+      printToPdf: async (path) => new TextEncoder().encode(`%PDF-1.7 of ${path}`),
     });
     return { commands, errors, shown, recent, noRoom: () => (room = null) };
   }
@@ -238,6 +248,7 @@ describe('menu commands', () => {
       clearRecent: none,
       exportComments: none,
       exportSnapshot: none,
+      planReport: none,
     };
     const t = menuTemplate([], act, 'linux', true);
     expect(items(t, 'Import…').enabled).toBe(false);
@@ -300,6 +311,15 @@ describe('menu commands', () => {
     Y.applyUpdate(back, new Uint8Array(Buffer.from(s.yjsUpdate, 'base64')));
     expect((back.getMap('playback').get('bpm') as number) ?? null).toBe(91);
     expect(readFileSync(snapPath, 'utf8')).not.toContain(dir); // no local paths inside
+  });
+
+  it('the plan report the page built is saved as HTML with its PDF beside it', async () => {
+    const path = join(dir, 'plan-report.html');
+    const html = '<!doctype html><title>plan</title><p>ASO 24 mm</p>';
+    expect(await setup({ save: path }).commands.saveReport(html)).toBe(path);
+    expect(readFileSync(path, 'utf8')).toBe(html);
+    expect(readFileSync(join(dir, 'plan-report.pdf'), 'utf8')).toBe(`%PDF-1.7 of ${path}`);
+    expect(await setup({ save: null }).commands.saveReport(html)).toBeNull();
   });
 
   it('a cancelled dialog writes nothing; no session yet says so; a failed write keeps the old file', async () => {

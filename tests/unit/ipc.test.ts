@@ -19,7 +19,13 @@ const dir = mkdtempSync(join(tmpdir(), 'atrium-ipc-'));
 afterAll(() => rmSync(dir, { recursive: true, force: true }));
 const store = openStore(join(dir, 'store.sqlite'));
 const library = openLibrary(join(dir, 'library'));
-const handlers = createHandlers({ store, library, recent: () => ['phantom'] });
+const savedReports: string[] = [];
+const handlers = createHandlers({
+  store,
+  library,
+  recent: () => ['phantom'],
+  saveReport: async (html) => (savedReports.push(html), '/chosen/plan-report.html'),
+});
 const ID = 'ab'.repeat(32);
 const libraryFiles = () => JSON.stringify(library.list());
 const app: IpcCaller = { senderFrame: { url: 'atrium://app/index.html', parent: null } };
@@ -44,6 +50,7 @@ const valid: Record<Channel, unknown[]> = {
   'library:keep': [ID, 'chunks/mr-000.gz', new Uint8Array([1, 2, 3])],
   'library:mark': [ID, 100, false],
   'library:remove': [ID],
+  'report:save': ['<!doctype html><title>plan</title>'],
 };
 
 describe('IPC handlers', () => {
@@ -51,6 +58,10 @@ describe('IPC handlers', () => {
     expect(await handlers['store:append'](app, 'room1', update)).toBeGreaterThan(0);
     expect(await handlers['comments:search'](app, 'room1', 'kept')).toHaveLength(1);
     expect(await handlers['study:recent'](app)).toEqual(['phantom']);
+    expect(await handlers['report:save'](app, '<!doctype html><p>plan</p>')).toBe(
+      '/chosen/plan-report.html',
+    );
+    expect(savedReports).toEqual(['<!doctype html><p>plan</p>']);
   });
 
   it('keep fetched studies in the library folder, atomically, and remove them', async () => {
@@ -123,6 +134,9 @@ describe('IPC handlers', () => {
       ['library:mark', [ID, 10, 'yes']],
       ['library:remove', ['..']],
       ['library:list', [1]],
+      ['report:save', ['not html']],
+      ['report:save', [{ html: '<!doctype html>' }]],
+      ['report:save', ['<!doctype html>' + 'x'.repeat(64 * 1024 * 1024)]],
     ];
     const kept = libraryFiles();
     for (const [c, args] of bad)
@@ -132,6 +146,7 @@ describe('IPC handlers', () => {
       ).rejects.toThrow();
     expect(store.rows('room1')).toBe(rows);
     expect(libraryFiles()).toBe(kept);
+    expect(savedReports).toHaveLength(1); // only the valid one, from the test above
     expect(({} as Record<string, unknown>).polluted).toBeUndefined();
   });
 
@@ -152,6 +167,7 @@ describe('IPC handlers', () => {
       'libraryKeep',
       'libraryMark',
       'libraryRemove',
+      'reportSave',
     ]);
     for (const c of CHANNELS) expect(c).toMatch(/^[a-z]+:[a-z]+$/);
   });

@@ -1,7 +1,8 @@
 /**
- * The Plan report button: build the report from the open session (reportBuilder.ts) and hand
- * it to the user as one HTML file (the Electron window's download asks where to keep it). Its
- * PDF is the browser's print of that file, or `npm run report`'s.
+ * The Plan report button (and File › Plan Report… in the desktop app): build the report from the
+ * open session (reportBuilder.ts); in the desktop app main asks where to keep it and writes the
+ * HTML and its PDF (printToPDF), in the browser build it downloads as one HTML file (its PDF is
+ * the browser's print of it, or `npm run report`'s).
  */
 import { readPresence } from '../../shared/scene/presence.ts';
 import { fingerprint } from '../../shared/trust/keys.ts';
@@ -9,6 +10,7 @@ import { fromB64url } from '../../shared/trust/bytes.ts';
 import type { Study } from '../../shared/study/reader.ts';
 import type { AppContext } from '../appContext.ts';
 import { deviceIdentity } from '../collab/identity.ts';
+import { desktopHost } from '../collab/persistence.ts';
 import type { Residency } from '../residency.ts';
 import type { PlanPanel } from '../ui/planPanel.ts';
 import { buildReport } from './reportBuilder.ts';
@@ -42,17 +44,28 @@ export function bindReport(
       { name, fingerprint: print, role: `${role} (this report's author)` },
     );
   }
-  plan.onReport(() => {
+  const host = desktopHost();
+  const run = () =>
     void build().then(
-      (html) => {
+      async (html) => {
+        if (host) {
+          // The desktop app: main asks where, and writes the HTML and its PDF.
+          const path = await host.reportSave(html);
+          plan.say(path ? `Plan report saved: ${path} (and its PDF)` : 'Plan report not saved.');
+          return;
+        }
         const a = document.createElement('a');
         a.href = URL.createObjectURL(new Blob([html], { type: 'text/html' }));
         a.download = `atrium-plan-${new Date().toISOString().slice(0, 10)}.html`;
         a.click();
         setTimeout(() => URL.revokeObjectURL(a.href), 60_000);
+        plan.say('Plan report downloaded (print it from the browser for a PDF).');
       },
       (e: Error) => plan.say(`The report could not be made: ${e.message}`),
     );
+  plan.onReport(run);
+  host?.onMenu((command) => {
+    if (command === 'plan-report') run();
   });
   return {
     build,
