@@ -1,7 +1,8 @@
 /**
  * npm run screenshot: docs/screenshot.png of the app on the demo study, docs/views/*.png of its
  * standard views, docs/screenshot-slices.png of the slice layout with the device in the defect,
- * and docs/screenshot-import.png of the Import section while an import of the phantom's scanner
+ * docs/screenshot-plan.png of the Closure plan with the device following the septum, and
+ * docs/screenshot-import.png of the Import section while an import of the phantom's scanner
  * files runs in its Web Worker — real Chromium.
  */
 import type { ProbeWindow } from '../app/renderer/probeTypes.ts';
@@ -89,6 +90,21 @@ try {
   await page.screenshot({ path: 'docs/screenshot-slices.png' });
   process.stdout.write('wrote docs/screenshot-slices.png\n');
   await page.getByRole('button', { name: 'Hide slice views' }).click();
+
+  // The Closure plan: the device placed in the defect, following the septum, at end-systole.
+  await page.waitForFunction(
+    () => (window as unknown as ProbeWindow).__atrium.plan().rimSources !== null,
+    null,
+    { timeout: 300_000 },
+  );
+  await page.setViewportSize({ width: 1280, height: 900 });
+  await page.getByRole('button', { name: 'Place the device in the defect' }).click();
+  await probe('configure', { position: 7 });
+  await probe('standardView', 'ra-en-face');
+  await page.locator('#plan').evaluate((e) => e.scrollIntoView({ block: 'start' }));
+  await probe('snapshot');
+  await page.screenshot({ path: 'docs/screenshot-plan.png' });
+  process.stdout.write('wrote docs/screenshot-plan.png\n');
   await page.setViewportSize({ width: 1100, height: 680 });
 
   const dir = mkdtempSync(join(tmpdir(), 'atrium-shot-'));

@@ -323,7 +323,7 @@ writeReadmeSummary(
   [
     '<!-- bench:plan (written by npm run bench:plan) -->',
     '',
-    `Measured by \`npm run bench:plan\` on ${result.environment.machine}: over four phantom defects (central 10, 18, 26 mm; 18 mm with a deficient aortic rim) and all 20 phases, the largest diameter within ${result.defectDiameterErrorMm.toFixed(2)} mm of the truth (target 1.0), every rim within ${result.rimErrorMm.toFixed(2)} mm (target 1.5), a device following the septum within ${result.deviceFollowResidualMm.toFixed(2)} mm of the true defect centre over the cycle (target 1.0; pinned: ${result.pinnedResidualMm.toFixed(2)} mm). Per phase: septal plane ${perPhaseMs.septalPlane.median.toFixed(0)} ms, defect ${perPhaseMs.defect.median.toFixed(0)} ms, rims ${perPhaseMs.rims.median.toFixed(0)} ms (medians). Details: [docs/bench/plan.md](docs/bench/plan.md).`,
+    `Measured by \`npm run bench:plan\` on ${result.environment.machine}: over four phantom defects (central 10, 18, 26 mm; 18 mm with a deficient aortic rim) and all 20 phases, the largest diameter within ${result.defectDiameterErrorMm.toFixed(2)} mm of the truth (target 1.0), every rim within ${result.rimErrorMm.toFixed(2)} mm (target 1.5), a device following the septum within ${result.deviceFollowResidualMm.toFixed(2)} mm of the true defect centre over the cycle (target 1.0; pinned: ${result.pinnedResidualMm.toFixed(2)} mm). Per phase: septal plane ${perPhaseMs.septalPlane.median.toFixed(0)} ms, defect ${perPhaseMs.defect.median.toFixed(0)} ms, rims ${perPhaseMs.rims.median.toFixed(1)} ms (medians). Details: [docs/bench/plan.md](docs/bench/plan.md).`,
     '',
     caseTable,
     '',

@@ -8,6 +8,7 @@ import { createPhantom, MR_GRID, type Phantom } from '../../app/shared/phantom/p
 import { packMrGrid } from '../../app/shared/render/cpuRaycast.ts';
 import { measureShapes, planCycle, type CyclePlan } from '../../app/shared/plan/cycle.ts';
 import { checkFit } from '../../app/shared/plan/fit.ts';
+import { measureDefect } from '../../app/shared/plan/defect.ts';
 import { RIM_IDS, studyRimLandmarks } from '../../app/shared/plan/rims.ts';
 import {
   frameAt,
@@ -134,6 +135,25 @@ describe('the closure plan against the phantom', () => {
     const off = checkFit(plan, 24, () => [5, 0, 0]);
     expect(off.warnings.map((w) => w.id)).toContain('off-centre');
   });
+});
+
+describe('what cannot be measured says why', () => {
+  it('an intact septum has no defect; a study without atrial masks has no septum', async () => {
+    const phantom = createPhantom({ heart: { asdDiameterMm: 0, edvMl: 130, esvMl: 52 } });
+    const chunks = Object.fromEntries(
+      await Promise.all(
+        (['mr', 'laa', 'myo', 'rav'] as const).map(async (id) => [
+          id,
+          await phantom.produce(id, 0),
+        ]),
+      ),
+    );
+    const intact = measureDefect(packMrGrid(chunks), MR_GRID);
+    expect(intact).toMatchObject({ ok: false, reason: 'no defect: the septum is intact' });
+    const none = new Uint8Array(chunks.mr!.length);
+    const bare = measureDefect(packMrGrid({ ...chunks, laa: none, rav: none }), MR_GRID);
+    expect(bare).toMatchObject({ ok: false, reason: 'the atrial masks never meet' });
+  }, 60_000);
 });
 
 describe('the septal frame', () => {

@@ -229,7 +229,16 @@ describe('npm run study -- verify', () => {
       const manifestText = await readFile(join(dir, 'manifest.json'), 'utf8');
       expect(manifestText).not.toContain('usWorld');
       const manifest = JSON.parse(manifestText);
-      expect(manifest.landmarks).toBeUndefined();
+      // The manifest carries only the points the rims are measured towards (as a user places
+      // them); the registration's truth landmarks stay in the truth file.
+      expect(manifest.landmarks.map((l: { name: string }) => l.name)).toEqual([
+        'rim-aorta',
+        'rim-svc',
+        'rim-ivc',
+        'rim-av-valves',
+        'rim-posterior',
+      ]);
+      for (const l of truth.landmarks) expect(manifestText).not.toContain(`"${l.name}"`);
       expect(manifest.registration).toEqual({
         method: 'none',
         usToMr: [[1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]],

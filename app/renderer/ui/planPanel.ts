@@ -144,9 +144,10 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     if (!plan) return;
     if (!placing) {
       const L = plan.largest;
+      const why = plan.phases.find((x) => !x.ok);
       line.value = L
         ? `Largest defect ${f1(L.maxDiameterMm)} × ${f1(L.minDiameterMm)} mm at phase ${L.phase + 1} (${timing.mrTimes[L.phase]!.toFixed(2)} R-R); smallest ${f1(plan.smallest?.maxDiameterMm)} mm at phase ${(plan.smallest?.phase ?? 0) + 1}.`
-        : `No defect measured: ${plan.phases.find((x) => !x.ok && 'reason' in x)?.ok === false ? (plan.phases.find((x) => !x.ok) as { reason: string }).reason : 'no phase'}.`;
+        : `No defect measured: ${why && !why.ok ? why.reason : 'no phase'}.`;
     }
     suggestion.textContent = fit?.suggestion
       ? `Use the suggested size: ${fit.suggestion.model} (largest ${f1(plan.largest?.maxDiameterMm)} + 2 mm)`

@@ -30,6 +30,8 @@ import {
 
 /** Rays the outline is traced along. */
 const RAYS = 360;
+/** A blood-bright region narrower than this is noise, not a defect (mm). */
+const MIN_DEFECT_MM = 1.5;
 /** Rays either side a defect's edge is averaged over. */
 const SMOOTH_RAYS = 3;
 /** How far from the septum's centre the defect is searched for, mm. */
@@ -307,6 +309,8 @@ export function measureDefect(
   }
   outline = outline.map(([u, v]) => [u - cu, v - cv]);
   const f = feret(outline);
+  if (!(f.max >= MIN_DEFECT_MM))
+    return { ok: false, reason: 'no defect: the septum is intact', plane };
   const t = probes(texels, grid, n, thresholdU8);
   const frame = { center, superior: axes.superior, anterior: axes.anterior };
   const septumOutline: [number, number][] = [];

@@ -12,7 +12,19 @@
 import { MAX_WAIST_MM, MIN_WAIST_MM } from '../occluder/catalogue.ts';
 import { DEFAULT_LUTS, lutPresetNames, type LutPoint } from '../render/lut.ts';
 import { CHANNELS, type ChannelId } from '../study/channels.ts';
-import { RIM_IDS, type PlacedLandmark, type RimLandmarks } from '../plan/rims.ts';
+import type { RimLandmarks } from '../plan/rims.ts';
+import {
+  isClipPlanes,
+  isLandmarks,
+  isLutPoints,
+  isPose,
+  isV3,
+  MAX_CLIP_PLANES,
+  MAX_LUT_POINTS,
+  type ClipPlane,
+  type CropBox,
+  type V3,
+} from './valueChecks.ts';
 
 /** Who owns a field (DESIGN.md "State: one owner per scope"). */
 export type Scope = 'document' | 'presence' | 'session';
@@ -94,41 +106,18 @@ export function describeField(f: Field): string {
   }
 }
 
-// ---- shared value checks ----
-export type V3 = [number, number, number];
-export type Quat = [number, number, number, number];
-export type ClipPlane = [number, number, number, number];
-export interface CropBox {
-  min: V3;
-  max: V3;
-}
-/** World coordinates of anything in the scene, mm. */
-const COORD_MM = 1e5;
-const finiteIn = (v: unknown, lo: number, hi: number): v is number =>
-  typeof v === 'number' && Number.isFinite(v) && v >= lo && v <= hi;
-export const isV3 = (v: unknown, lo = -COORD_MM, hi = COORD_MM): v is V3 =>
-  Array.isArray(v) && v.length === 3 && v.every((x) => finiteIn(x, lo, hi));
+// ---- shared value checks (./valueChecks.ts), and the crop box's, which is a field ----
+export {
+  isLutPoints,
+  isV3,
+  MAX_CLIP_PLANES,
+  MAX_LUT_POINTS,
+  type ClipPlane,
+  type CropBox,
+  type Quat,
+  type V3,
+} from './valueChecks.ts';
 
-export const MAX_CLIP_PLANES = 6;
-export const MAX_LUT_POINTS = 32;
-
-/** The device pose as one value [px, py, pz, qx, qy, qz, qw]: a drag commits one item. */
-const isPose = (v: unknown): v is number[] =>
-  Array.isArray(v) &&
-  v.length === 7 &&
-  v.slice(0, 3).every((x) => finiteIn(x, -COORD_MM, COORD_MM)) &&
-  v.slice(3).every((x) => finiteIn(x, -1, 1)) &&
-  Math.hypot(...(v.slice(3) as number[])) > 1e-6;
-const isClipPlanes = (v: unknown): v is ClipPlane[] =>
-  Array.isArray(v) &&
-  v.length <= MAX_CLIP_PLANES &&
-  v.every(
-    (p: unknown) =>
-      Array.isArray(p) &&
-      p.length === 4 &&
-      p.every((x) => finiteIn(x, -1e6, 1e6)) &&
-      Math.hypot(p[0] as number, p[1] as number, p[2] as number) > 1e-9,
-  );
 /** One component of the crop box, in MR texture coordinates (also the crop sliders' bounds). */
 export const CROP_COMPONENT = number(0, 1, 0.01, 0);
 export const isCrop = (v: unknown): v is CropBox => {
@@ -144,18 +133,6 @@ export const isCrop = (v: unknown): v is CropBox => {
     c.min.every((x, i) => x <= c.max[i]!)
   );
 };
-export const isLutPoints = (v: unknown): v is LutPoint[] =>
-  Array.isArray(v) &&
-  v.length >= 1 &&
-  v.length <= MAX_LUT_POINTS &&
-  v.every(
-    (p) =>
-      !!p &&
-      typeof p === 'object' &&
-      Object.keys(p as object).length === 5 &&
-      ['x', 'r', 'g', 'b', 'a'].every((k) => finiteIn((p as Record<string, unknown>)[k], 0, 1)),
-  );
-
 // ---- the tables, one per document map ----
 
 /** Heart rate, bpm: the playback rate, and the range a study's or an import's rate must be in. */
@@ -195,23 +172,6 @@ export const OCCLUDER_FIELDS = {
    */
   frame: oneOf(['world', 'septum'] as const, 'world'),
 } as const;
-
-const isLandmarks = (v: unknown): v is RimLandmarks =>
-  !!v &&
-  typeof v === 'object' &&
-  !Array.isArray(v) &&
-  Object.entries(v as object).every(
-    ([k, l]) =>
-      (RIM_IDS as readonly string[]).includes(k) &&
-      !!l &&
-      typeof l === 'object' &&
-      Object.keys(l as object).length === 2 &&
-      Number.isInteger((l as PlacedLandmark).phase) &&
-      finiteIn((l as PlacedLandmark).phase, 0, 255) &&
-      Array.isArray((l as PlacedLandmark).world) &&
-      (l as PlacedLandmark).world.length === 3 &&
-      (l as PlacedLandmark).world.every((x) => finiteIn(x, -1e5, 1e5)),
-  );
 
 /** Map `plan`: what the closure plan is measured from beyond the study (the rims' landmarks). */
 export const PLAN_FIELDS = {
