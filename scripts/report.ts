@@ -63,6 +63,7 @@ try {
       session,
     );
   log('measuring the plan…');
+  await page.locator('#plan').scrollIntoViewIfNeeded(); // the plan is measured once it is shown
   await page.waitForFunction(
     () => (window as unknown as ProbeWindow).__atrium.plan().rimSources !== null,
     null,

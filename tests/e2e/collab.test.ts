@@ -119,6 +119,45 @@ describe('collaboration across browser processes', () => {
     expect(await a.getByLabel('Show LV myocardium').isChecked()).toBe(false);
   });
 
+  it('a device placed in the defect follows the septum to the same place on every peer', async () => {
+    const planned = (p: Page) =>
+      p.waitForFunction(
+        () => (window as unknown as ProbeWindow).__atrium.plan().largest !== null,
+        null,
+        {
+          timeout: 120_000,
+        },
+      );
+    const shown = (p: Page) =>
+      p.evaluate(() => (window as unknown as ProbeWindow).__atrium.device().shown.position);
+    const dist = (x: number[], y: number[]) => Math.hypot(...x.map((v, i) => v - y[i]!));
+    await a.locator('#plan').scrollIntoViewIfNeeded(); // the plan is measured once it is shown
+    await planned(a);
+    await a.getByRole('button', { name: 'Place the device in the defect' }).click();
+    // The document holds the offset from the septum's frame, not a place in space…
+    await until(
+      b,
+      "c.scene.occluder.frame === 'septum' && c.scene.occluder.position.every((v) => v === 0)",
+    );
+    await planned(b); // …which B's own measurement of the same study turns into the same place.
+    const places: number[][] = [];
+    for (const k of [0, 7]) {
+      await a.evaluate(
+        (k) => (window as unknown as ProbeWindow).__atrium.configure({ position: k }),
+        k,
+      );
+      await until(b, `c.scene.playback.phaseAtAnchor === ${k} && !c.scene.playback.playing`);
+      await a.waitForFunction((k) => (window as unknown as ProbeWindow).__atrium.mr.k0 === k, k);
+      await b.waitForFunction((k) => (window as unknown as ProbeWindow).__atrium.mr.k0 === k, k);
+      const pa = await shown(a);
+      await expect
+        .poll(async () => dist(await shown(b), pa), { timeout: 30_000 })
+        .toBeLessThan(0.01);
+      places.push(pa);
+    }
+    expect(dist(places[0]!, places[1]!)).toBeGreaterThan(4); // it moved with the septum
+  });
+
   it('plays in phase: the session clock corrects a 250 ms clock error', async () => {
     // Measured once both have finished loading (a main thread busy uploading delays pings).
     await Promise.all([waitForResident(a), waitForResident(b)]);

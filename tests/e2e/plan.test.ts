@@ -44,6 +44,9 @@ beforeAll(async () => {
   await page.goto(`${server.url}?probe=1&dpr=1`);
   expect((await waitForApp(page)).ready).toBe(true);
   await waitForResident(page, 120_000);
+  // The plan is measured once its section is on screen (or a device is shown).
+  expect((await call<ProbePlan>('plan')).total).toBe(0);
+  await page.locator('#plan').scrollIntoViewIfNeeded();
   // The planner's explicit signal: the plan with its rims' directions.
   await page.waitForFunction(
     () => (window as unknown as ProbeWindow).__atrium.plan().rimSources !== null,

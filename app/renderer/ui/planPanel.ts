@@ -122,6 +122,7 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     if (fit?.suggestion) setOccluder(doc, { waistMm: fit.suggestion.waistDiameterMm }, me);
   });
   placeLandmark.addEventListener('click', () => {
+    demand();
     placing = RIMS.find((r) => r.name === rimPick.input.value)!.id;
     line.value = `Click the ${RIMS.find((r) => r.id === placing)!.landmark} on the image…`;
   });
@@ -135,7 +136,9 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     else if (!plan)
       line.value = p.total
         ? `Measuring the defect… ${p.done}/${p.total} phases`
-        : 'Waiting for every phase…';
+        : started
+          ? 'Waiting for every phase…'
+          : 'Measured when this section or the device is shown.';
     fit = plan ? checkFit(plan, pj.scene.occluder.waistMm, offset) : null;
     const ready = !!plan?.largest;
     for (const b of [suggestion, place, report]) b.disabled = !ready;
@@ -210,12 +213,33 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     );
   }
 
+  // Simulate only what the scene calls for: the plan is measured (a few seconds of a worker)
+  // once this section is on screen, the device is shown or follows the septum (its pose needs
+  // the septum's track), a landmark is being placed, or a report is asked for.
+  let resident: Residency | null = null,
+    started = false,
+    onScreen = false;
+  const wanted = () =>
+    onScreen || pj.scene.occluder.visible || pj.scene.occluder.frame === 'septum';
+  function demand() {
+    if (!resident || started) return;
+    started = true;
+    planner.start(resident);
+  }
+  const observer =
+    typeof IntersectionObserver === 'function'
+      ? new IntersectionObserver((entries) => {
+          onScreen = entries.some((e) => e.isIntersecting);
+          if (onScreen) demand();
+        })
+      : null;
   const offPlan = planner.on(() => {
     if (planner.progress.plan) pj.setTrack(planner.progress.plan.track);
     refresh();
   });
   let lastKey = '';
   const offChange = pj.on('change', () => {
+    if (wanted()) demand();
     planner.setLandmarks(pj.scene.plan.landmarks);
     const o = pj.scene.occluder;
     const key = JSON.stringify([o.waistMm, o.frame, o.position, o.rotation, o.visible]);
@@ -238,6 +262,7 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     report,
   );
   root.id = 'plan';
+  observer?.observe(root);
   return {
     root,
     pick(p) {
@@ -254,10 +279,14 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     },
     progress: planner.progress,
     current: () => ({ plan: planner.progress.plan, fit }),
-    start: (res) => planner.start(res),
+    start(res) {
+      resident = res;
+      if (wanted()) demand();
+    },
     say: (text) => void (line.value = text),
     onReport: (fn) => void reportListeners.add(fn),
     dispose() {
+      observer?.disconnect();
       offPlan();
       offChange();
       offFrame();
