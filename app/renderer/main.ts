@@ -23,7 +23,7 @@ import { createCommitter } from './scene/commits.ts';
 import { mountPanels } from './mountPanels.ts';
 import { createPlaybackControl } from './scene/playbackControl.ts';
 import { createSceneProjection } from './scene/sceneProjection.ts';
-import { DEMO_STUDY, openForSession, studyScene } from './studyOpen.ts';
+import { autoTable, DEMO_STUDY, openForSession, studyScene } from './studyOpen.ts';
 import { createImportPanel } from './ui/importPanel.ts';
 import { createShortcuts } from './ui/shortcuts.ts';
 import { createStudyPicker } from './ui/studyPicker.ts';
@@ -145,6 +145,7 @@ async function boot(): Promise<() => void> {
   viewer.on('interaction', (active) => ctx.projection.setSession({ interacting: active }));
   const { residency, done } = loadPhases(ctx, study, (res) => {
     ui.channels.setHistograms(res);
+    autoTable(study, scene.base, res, ctx.projection); // a mask-less cine: a table that shows it
     ui.input.setResidency(res);
     ui.views.setResidency(res);
     ui.report.setResidency(res);

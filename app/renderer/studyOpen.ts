@@ -16,15 +16,35 @@ import { fetchSource } from './fetchSource.ts';
 import { filesSource, loadPicked, LOCAL_STUDY } from './folderSource.ts';
 import type { Invite } from '../shared/scene/invite.ts';
 import type { StudyIdentity } from '../shared/study/identity.ts';
+import { autoMrTable } from '../shared/render/lut.ts';
+import { TEXEL } from '../shared/study/channels.ts';
+import type { Residency } from './residency.ts';
 import { KEPT_PREFIX, keptSource, keptStudy } from './studyLibrary.ts';
 
 export const DEMO_STUDY = './study/';
 
-/** What the Study section shows for a URL: the demo, or the study folder's name. */
-export const studyLabel = (url: string) =>
-  url === DEMO_STUDY
+/**
+ * What the Study section shows: the manifest's own label where it has one (the importer's
+ * `--label`, the phantom's), else the demo's name or the study folder's.
+ */
+export const studyLabel = (url: string, manifestLabel?: string) =>
+  manifestLabel?.trim() ||
+  (url === DEMO_STUDY
     ? 'Demo phantom'
-    : decodeURIComponent(url.replace(/\/+$/, '').split('/').pop() ?? url);
+    : decodeURIComponent(url.replace(/\/+$/, '').split('/').pop() ?? url));
+
+/**
+ * A study at another origin: the page's security policy lets it connect to its own origin only
+ * (and the sealed session's ws/wss), so a fetch there fails before any HTTP status — say that,
+ * and what works instead, rather than "Failed to fetch".
+ */
+function crossOrigin(url: string, e: unknown): Error {
+  const target = new URL(url, location.href);
+  if (target.origin === location.origin) return e as Error;
+  return new Error(
+    `${target.origin} is another origin than this app's (${location.origin}): the page's Content-Security-Policy (connect-src 'self') does not let it fetch studies from there, with or without CORS. Serve the study from the app's own origin (npm start -- --study <dir>, or beside dist/web), open its folder with Open folder…, or let a session's peer share it`,
+  );
+}
 
 export interface OpenedStudy {
   study: Study;
@@ -49,13 +69,17 @@ export async function openPageStudy(studyUrl: string): Promise<OpenedStudy> {
     return kept;
   }
   if (studyUrl !== LOCAL_STUDY) {
-    const study = await openStudy(fetchSource(studyUrl));
-    return { study, label: studyLabel(studyUrl), shown: studyLabel(studyUrl) };
+    const study = await openStudy(fetchSource(studyUrl)).catch((e: unknown) => {
+      throw crossOrigin(studyUrl, e);
+    });
+    const label = studyLabel(studyUrl, study.manifest.label);
+    return { study, label, shown: label };
   }
   const picked = await loadPicked();
   if (!picked) throw new Error('the picked folder is gone');
   const study = await openStudy(filesSource(picked));
-  return { study, label: picked.label, shown: `Folder: ${picked.label}` };
+  const label = study.manifest.label?.trim() || picked.label;
+  return { study, label, shown: `Folder: ${label}` };
 }
 
 /**
@@ -117,4 +141,27 @@ export function studyScene(study: Study): {
     home,
     base,
   };
+}
+
+/**
+ * A cine study without masks gets its MR table from its own histogram (lut.ts's autoMrTable:
+ * the bright blood pool opaque, the rest clear), so the heart shows on first open. It is the
+ * study's default (base), every peer computes the same one, and a preset chosen or a table
+ * edited in the document replaces it.
+ */
+export function autoTable(
+  study: Study,
+  base: SceneState,
+  res: Residency,
+  projection: { project(): void },
+): void {
+  if (study.manifest.channels.some((c) => c.kind === 'mask')) return;
+  const d = res.mrData[0];
+  if (!d) return;
+  const h = new Uint32Array(256);
+  for (let i = TEXEL.mr; i < d.length; i += 4) h[d[i]!]!++;
+  const points = autoMrTable(h);
+  if (!points) return;
+  base.channels.mr.points = points;
+  projection.project();
 }

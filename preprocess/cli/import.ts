@@ -1,13 +1,16 @@
 /**
  * npm run import -- --mr <DICOM folder | 3D/4D file[,file…]> [--us <4D file | folder | a,b,…>]
  *   [--us-times t0,t1,…] [--labels <ED label map>] --out <dir> [--bpm N] [--ed K]
- *   [--setting quick|default|balanced|fine|…] [--label TEXT]
+ *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N]
+ * npm run import -- --list <DICOM folder>   (the folder's series, numbered for --series)
  * Reads, validates, registers and segments, then writes a study package; a progress bar with
  * the step and an ETA goes to stderr. Exit 1 with the step and file that failed; nothing is left
  * at --out then.
  */
 import { readdirSync, statSync } from 'node:fs';
-import { join } from 'node:path';
+import { basename, join } from 'node:path';
+import { listDicomSeries } from '../import/dicom.ts';
+import { folderFiles, nodeBackend } from '../import/nodeIo.ts';
 import { runImport } from '../import/nodeImport.ts';
 import { RIGID_SETTINGS } from '../import/register.ts';
 import { ImportError } from '../import/volume.ts';
@@ -25,6 +28,25 @@ const list = (v: string | undefined) => {
   }
   return v.split(',');
 };
+if (flags.has('list')) {
+  const dir = flags.get('list')!;
+  try {
+    const { series, skipped } = await listDicomSeries(
+      basename(dir),
+      await folderFiles(dir),
+      nodeBackend,
+    );
+    for (const x of series)
+      process.stdout.write(
+        `${x.index}\tseries ${x.number ?? '–'}\t${x.files} files\t${x.description}\n`,
+      );
+    if (skipped.length) process.stdout.write(`(${skipped.length} file(s) skipped: not DICOM)\n`);
+    process.exit(0);
+  } catch (e) {
+    if (e instanceof ImportError) fail(`${e.file ?? dir}: ${e.problem}`);
+    throw e;
+  }
+}
 const out = flags.get('out');
 const mr = list(flags.get('mr'));
 if (!out || !mr.length)
@@ -55,9 +77,11 @@ try {
     edPhase: num('ed'),
     rigid,
     label: flags.get('label'),
+    series: num('series'),
     onProgress: (p) => bar(p.step, p.fraction),
   });
   process.stderr.write('\n');
+  for (const w of r.warnings) process.stderr.write(`warning: ${w}\n`);
   process.stdout.write(
     `wrote ${out}: ${r.mrPhases} MR phases, ${r.usPhases} ultrasound phases` +
       (r.usPhases ? `, rigid registration ${r.rigidSecondsPerPhase.toFixed(2)} s per phase` : '') +

@@ -20,6 +20,20 @@ const TAGS = {
   triggerTime: '0018|1060',
   heartRate: '0018|1088',
   modality: '0008|0060',
+  sliceThickness: '0018|0050',
+  series: '0020|000e',
+  seriesNumber: '0020|0011',
+  seriesDescription: '0008|103e',
+  sopClass: '0008|0016',
+  frames: '0028|0008',
+};
+
+/** SOP classes whose per-frame geometry lives in functional groups (not read yet). */
+const MULTI_FRAME: Record<string, string> = {
+  '1.2.840.10008.5.1.4.1.1.4.1': 'Enhanced MR Image Storage',
+  '1.2.840.10008.5.1.4.1.1.4.4': 'Legacy Converted Enhanced MR Image Storage',
+  '1.2.840.10008.5.1.4.1.1.3.1': 'Ultrasound Multi-frame Image Storage',
+  '1.2.840.10008.5.1.4.1.1.2.1': 'Enhanced CT Image Storage',
 };
 
 export interface Cine {
@@ -27,42 +41,125 @@ export interface Cine {
   phaseTimes: number[];
   heartRateBpm: number | null;
   slices: number;
+  /** What the import log says: files skipped, rates that disagree, a slice thickness used. */
+  warnings: string[];
 }
+
+/** One series of a folder (the series browser's row). */
+export interface SeriesInfo {
+  /** 1-based, in the order of the series numbers (then UIDs). */
+  index: number;
+  number: number | null;
+  description: string;
+  files: number;
+}
+
+/** Heart rates across slices further apart than this are warned about, bpm. */
+const HEART_RATE_SPREAD_BPM = 1;
 
 const nums = (v: string | undefined) => (v ?? '').split('\\').map((x) => Number(x.trim()));
 
-/** `files`: the series' files (a folder's, hidden ones left out); `dir` names it in messages. */
+/**
+ * A folder's DICOM files by series: each file's tags read once; files that are not DICOM are
+ * skipped and counted (a stray README or thumbnail does not sink the folder).
+ */
+export async function listDicomSeries(
+  dir: string,
+  all: readonly ImportFile[],
+  itk: ItkBackend,
+  onFile?: (done: number, total: number) => void,
+): Promise<{
+  series: (SeriesInfo & { tagged: { file: ImportFile; tags: Map<string, string> }[] })[];
+  skipped: string[];
+}> {
+  const files = [...all].sort((a, b) => (a.name < b.name ? -1 : a.name > b.name ? 1 : 0));
+  if (!files.length) throw new ImportError('read DICOM', dir, 'no files in the folder');
+  if (files.length > 20_000)
+    throw new ImportError('read DICOM', dir, `${files.length} files: too many`);
+  const byUid = new Map<string, { file: ImportFile; tags: Map<string, string> }[]>();
+  const skipped: string[] = [];
+  for (const [i, file] of files.entries()) {
+    try {
+      const tags = new Map(await itk.readDicomTags(file, Object.values(TAGS)));
+      const uid = tags.get(TAGS.series)?.trim() || '(no series UID)';
+      byUid.set(uid, [...(byUid.get(uid) ?? []), { file, tags }]);
+    } catch {
+      skipped.push(file.name);
+    }
+    onFile?.(i + 1, files.length * 2);
+  }
+  if (!byUid.size)
+    throw new ImportError(
+      'read DICOM',
+      dir,
+      `none of its ${files.length} files is a readable DICOM file (${skipped.slice(0, 3).join(', ')}${skipped.length > 3 ? ', …' : ''})`,
+    );
+  const series = [...byUid.entries()]
+    .map(([uid, tagged]) => {
+      const n = Number(tagged[0]!.tags.get(TAGS.seriesNumber));
+      return {
+        uid,
+        number: Number.isFinite(n) ? n : null,
+        description: (tagged[0]!.tags.get(TAGS.seriesDescription) ?? '').trim().slice(0, 64),
+        files: tagged.length,
+        tagged,
+      };
+    })
+    .sort((a, b) => (a.number ?? 1e9) - (b.number ?? 1e9) || (a.uid < b.uid ? -1 : 1))
+    .map(({ uid: _uid, ...s }, k) => ({ ...s, index: k + 1 }));
+  return { series, skipped };
+}
+
+const seriesLine = (s: SeriesInfo) =>
+  `${s.index}: series ${s.number ?? '–'}${s.description ? ` “${s.description}”` : ''}, ${s.files} files`;
+
+/**
+ * `files`: the folder's files (hidden ones left out); `dir` names it in messages. A folder of
+ * several series needs `series` (1-based, as listed by listDicomSeries / `--list`).
+ */
 export async function readDicomCine(
   dir: string,
   all: readonly ImportFile[],
   itk: ItkBackend,
   onFile?: (done: number, total: number) => void,
+  pick?: number,
 ): Promise<Cine> {
-  const files = [...all].sort((a, b) => (a.name < b.name ? -1 : a.name > b.name ? 1 : 0));
-  if (!files.length) throw new ImportError('read DICOM', dir, 'no files in the folder');
-  if (files.length > 20_000)
-    throw new ImportError('read DICOM', dir, `${files.length} files: too many`);
-  type Entry = { file: ImportFile; pos: number[]; s: number; t: number; inst: number };
+  const warnings: string[] = [];
+  const listed = await listDicomSeries(dir, all, itk, onFile);
+  if (listed.skipped.length)
+    warnings.push(
+      `${listed.skipped.length} file(s) skipped, not DICOM: ${listed.skipped.slice(0, 5).join(', ')}${listed.skipped.length > 5 ? ', …' : ''}`,
+    );
+  if (listed.series.length > 1 && pick === undefined)
+    throw new ImportError(
+      'read DICOM',
+      dir,
+      `${listed.series.length} series in this folder — choose one with --series N (or the app's series list): ${listed.series.map(seriesLine).join('; ')}`,
+    );
+  const chosen = listed.series.find((s) => s.index === (pick ?? 1));
+  if (!chosen)
+    throw new ImportError(
+      'read DICOM',
+      dir,
+      `there is no series ${pick}: ${listed.series.map(seriesLine).join('; ')}`,
+    );
+  type Entry = { file: ImportFile; pos: number[]; s: number; t: number; inst: number; hr: number };
   const entries: Entry[] = [];
   let iop: number[] | null = null;
   let spacing: number[] | null = null;
   let size: [number, number] | null = null;
-  let heartRate: number | null = null;
-  for (const [i, file] of files.entries()) {
+  let thickness = NaN;
+  for (const [i, { file, tags }] of chosen.tagged.entries()) {
     const f = file.name;
-    let tags: Map<string, string>;
-    try {
-      tags = new Map(await itk.readDicomTags(file, Object.values(TAGS)));
-    } catch (e) {
-      throw new ImportError(
-        'read DICOM',
-        f,
-        `not a readable DICOM file (${String((e as Error).message ?? e).slice(0, 120)})`,
-      );
-    }
     const fail = (p: string): never => {
       throw new ImportError('read DICOM', f, p);
     };
+    const sop = (tags.get(TAGS.sopClass) ?? '').trim().replace(/\0/g, '');
+    const frames = Number(tags.get(TAGS.frames) ?? 1);
+    if (MULTI_FRAME[sop] || frames > 1)
+      fail(
+        `a multi-frame file (${MULTI_FRAME[sop] ?? `${frames} frames`}): its per-frame geometry lives in the functional groups, which this importer does not read yet — convert it to classic single-frame DICOM (dcmtk's emf2sf, or 3D Slicer's export) or to NIfTI (dcm2niix) and import that`,
+      );
     const o = nums(tags.get(TAGS.orientation));
     const p = nums(tags.get(TAGS.position));
     const ps = nums(tags.get(TAGS.pixelSpacing));
@@ -96,15 +193,15 @@ export async function readDicomCine(
     }
     const normal = cross([o[0]!, o[1]!, o[2]!], [o[3]!, o[4]!, o[5]!]);
     const hr = Number(tags.get(TAGS.heartRate));
-    if (isValid(HEART_RATE_BPM, hr)) heartRate ??= hr;
+    if (!Number.isFinite(thickness)) thickness = Number(tags.get(TAGS.sliceThickness));
     entries.push({
       file,
       pos: p,
       s: dot(p as [number, number, number], normal),
       t: Number(tags.get(TAGS.triggerTime) ?? NaN),
       inst: Number(tags.get(TAGS.instance) ?? i),
+      hr: isValid(HEART_RATE_BPM, hr) ? hr : NaN,
     });
-    onFile?.(i + 1, files.length * 2);
   }
   // Slices: positions along the normal (0.01 mm bins); phases: trigger time within a slice.
   const bySlice = new Map<number, Entry[]>();
@@ -129,7 +226,15 @@ export async function readDicomCine(
       );
   const pos = slices.map((s) => s[0]!.s);
   const gaps = pos.slice(1).map((x, i) => x - pos[i]!);
-  const gap = gaps.length ? gaps.reduce((a, b) => a + b, 0) / gaps.length : 1;
+  // One slice: its thickness is the only spacing there is (SliceThickness), said in the log.
+  const one = Number.isFinite(thickness) && thickness > 0 ? thickness : 1;
+  if (!gaps.length)
+    warnings.push(
+      Number.isFinite(thickness) && thickness > 0
+        ? `one slice: its SliceThickness (${thickness} mm) is the grid's third spacing`
+        : 'one slice and no SliceThickness (0018,0050): 1 mm assumed for the third spacing',
+    );
+  const gap = gaps.length ? gaps.reduce((a, b) => a + b, 0) / gaps.length : one;
   if (gaps.some((g) => Math.abs(g - gap) > 0.01 * gap + 0.01))
     throw new ImportError(
       'read DICOM',
@@ -164,7 +269,7 @@ export async function readDicomCine(
   ];
   const per = cols * rows;
   const phases: Volume[] = [];
-  let done = files.length;
+  let done = all.length;
   for (let k = 0; k < nPhases; k++) {
     const data = new Float32Array(per * slices.length);
     for (const [z, s] of slices.entries()) {
@@ -186,10 +291,19 @@ export async function readDicomCine(
           `pixel data holds ${im.data?.length ?? 0} values, not ${per}`,
         );
       for (let i = 0; i < per; i++) data[z * per + i] = Number(im.data[i]);
-      onFile?.(++done, files.length * 2);
+      onFile?.(++done, all.length * 2);
     }
     phases.push({ dims: [cols, rows, slices.length], spacing: [dx, dy, gap], voxelToWorld, data });
   }
+  // Heart rate and phase times from one source: the first slice's own rate, with its own
+  // trigger times; rates that differ across slices are said, with their spread.
+  const rates = entries.map((e) => e.hr).filter(Number.isFinite);
+  const first = slices[0]!.map((e) => e.hr).find(Number.isFinite);
+  const heartRate = first ?? (rates.length ? rates[0]! : null);
+  if (rates.length && Math.max(...rates) - Math.min(...rates) > HEART_RATE_SPREAD_BPM)
+    warnings.push(
+      `HeartRate (0018,1088) differs across slices: ${Math.min(...rates)}–${Math.max(...rates)} bpm; the phase times and the rate are the first slice's (${heartRate} bpm)`,
+    );
   // Phase times as fractions of the R-R interval: trigger times where they make sense, else even.
   const rr = heartRate ? 60_000 / heartRate : NaN;
   const tt = slices[0]!.map((e) => e.t / rr);
@@ -202,5 +316,6 @@ export async function readDicomCine(
     phaseTimes: valid ? tt.map((t) => t - tt[0]!) : even,
     heartRateBpm: heartRate,
     slices: slices.length,
+    warnings,
   };
 }

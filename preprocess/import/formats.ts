@@ -25,7 +25,92 @@ export interface Header {
   availableBytes: number;
   /** A detached header's data file, and the header's lines (to attach it where needed). */
   detached?: { data: ImportFile; lines: string[] };
+  /** What the import log says about the file without refusing it (no orientation…). */
+  warnings: string[];
+  /** NIfTI float data: how many voxels are NaN, and the first one's index. */
+  nanVoxels?: number;
+  firstNan?: number;
 }
+
+/**
+ * Counts NaN among float voxels streamed past it in chunks (the file from byte 0: the voxels
+ * start at `from`), a voxel split across chunks included.
+ */
+function nanCounter(bytes: 4 | 8, le: boolean, from: number, length: number) {
+  let pos = 0, // the file offset of the next byte seen
+    voxel = 0,
+    count = 0,
+    first = -1,
+    pending = 0; // bytes of a voxel split across chunks
+  const part = new Uint8Array(bytes);
+  const partView = new DataView(part.buffer);
+  const value = (dv: DataView, o: number) =>
+    bytes === 4 ? dv.getFloat32(o, le) : dv.getFloat64(o, le);
+  const check = (v: number) => {
+    if (v !== v) {
+      if (first < 0) first = voxel;
+      count++;
+    }
+    voxel++;
+  };
+  const visit = (chunk: Uint8Array) => {
+    const at = pos;
+    pos += chunk.length;
+    let i = Math.max(0, from - at);
+    const end = Math.min(chunk.length, from + length - at);
+    while (pending > 0 && i < end) {
+      part[pending++] = chunk[i++]!;
+      if (pending === bytes) {
+        check(value(partView, 0));
+        pending = 0;
+      }
+    }
+    const dv = new DataView(chunk.buffer, chunk.byteOffset, chunk.byteLength);
+    for (; i + bytes <= end; i += bytes) check(value(dv, i));
+    while (i < end) part[pending++] = chunk[i++]!;
+  };
+  return {
+    visit,
+    get count() {
+      return count;
+    },
+    get first() {
+      return first;
+    },
+  };
+}
+
+/** Stream an uncompressed file's bytes (up to `cap`) past `visit`. */
+async function visitBlob(file: ImportFile, visit: (c: Uint8Array) => void, cap: number) {
+  const reader = file.blob.slice(0, cap).stream().getReader();
+  for (;;) {
+    const { done, value } = await reader.read();
+    if (done) break;
+    visit(value);
+  }
+}
+
+/** NIfTI intents whose 4th/5th dimension is not time (vectors, matrices, labels, meshes). */
+const NOT_PHASES: Record<number, string> = {
+  1002: 'LABEL',
+  1003: 'NEURONAME',
+  1004: 'GENMATRIX',
+  1005: 'SYMMATRIX',
+  1006: 'DISPVECT (a displacement field)',
+  1007: 'VECTOR',
+  1008: 'POINTSET',
+  1009: 'TRIANGLE',
+  1010: 'QUATERNION',
+  2002: 'NODE_INDEX',
+  2003: 'RGB_VECTOR',
+  2004: 'RGBA_VECTOR',
+  2005: 'SHAPE',
+};
+/** Intents a label map may carry. */
+const LABEL_INTENTS = new Set([1002, 1003]);
+
+/** How far from perpendicular two grid axes may be (rad): beyond it the grid is sheared. */
+const SHEAR_TOLERANCE = 1e-3;
 
 const NIFTI_TYPES: Record<number, number> = {
   2: 1,
@@ -38,7 +123,7 @@ const NIFTI_TYPES: Record<number, number> = {
   768: 4,
 };
 
-async function niftiHeader(file: ImportFile): Promise<Header> {
+async function niftiHeader(file: ImportFile, purpose: Purpose): Promise<Header> {
   const name = file.name;
   const gz = name.toLowerCase().endsWith('.gz');
   const h = gz ? (await decompress(file, { cap: 352, keep: 352 })).head : await head(file, 352);
@@ -53,8 +138,16 @@ async function niftiHeader(file: ImportFile): Promise<Header> {
   const f32 = (o: number) => dv.getFloat32(o, le);
   const magic = latin1(h.subarray(344, 348));
   if (magic !== 'n+1\0' && magic !== 'ni1\0') fail(`magic is ${JSON.stringify(magic)}`);
-  if (magic === 'ni1\0') fail('a two-file NIfTI (.hdr/.img) is not supported; use .nii');
+  if (magic === 'ni1\0') fail(TWO_FILE_NIFTI);
+  const warnings: string[] = [];
+  const intent = i16(68);
+  if (NOT_PHASES[intent] && !(purpose === 'labels' && LABEL_INTENTS.has(intent)))
+    fail(
+      `intent ${NOT_PHASES[intent]} (${intent}): its extra dimension holds components, not cardiac phases — ${purpose === 'labels' ? 'a label map is one 3D volume of integer labels' : 'pass a scalar 3D or 4D (time) image'}`,
+    );
   const ndim = i16(40);
+  if (ndim === 5 && i16(50) > 1)
+    fail(`dim[5] is ${i16(50)}: a 5th dimension holds vector components, not cardiac phases`);
   if (ndim < 2 || ndim > 4) fail(`dim[0] is ${ndim}: 2 to 4 dimensions supported`);
   const dims = [1, 2, 3, 4].map((i) => (i <= ndim ? i16(40 + 2 * i) : 1));
   if (dims.some((d) => d < 1)) fail(`dim is [${dims.join(', ')}]: sizes must be positive`);
@@ -65,8 +158,13 @@ async function niftiHeader(file: ImportFile): Promise<Header> {
   const pixdim = [1, 2, 3].map((i) => f32(76 + 4 * i));
   const voxOffset = f32(108);
   if (!Number.isFinite(voxOffset) || voxOffset < 348) fail(`vox_offset is ${voxOffset}`);
-  const sformCode = i16(254);
+  const qformCode = i16(252),
+    sformCode = i16(254);
   let direction = [1, 0, 0, 0, 1, 0, 0, 0, 1];
+  if (qformCode <= 0 && sformCode <= 0)
+    warnings.push(
+      `${name}: no orientation (qform_code and sform_code are 0): the voxel axes are taken as the patient's x, y, z at pixdim spacing — check left/right before planning`,
+    );
   if (sformCode > 0) {
     const srow = [280, 296, 312].map((o) => [0, 1, 2].map((c) => f32(o + 4 * c)));
     const norms = [0, 1, 2].map((c) => Math.hypot(srow[0]![c]!, srow[1]![c]!, srow[2]![c]!));
@@ -78,14 +176,36 @@ async function niftiHeader(file: ImportFile): Promise<Header> {
         );
     }
     direction = [0, 1, 2].flatMap((r) => [0, 1, 2].map((c) => srow[r]![c]! / (norms[c]! || 1)));
+    // A sheared sform (gantry tilt): ITK would fall back to the qform and place the volume
+    // wrong by the tilt, silently. Atrium's grids are orthogonal: refused, by name and angle.
+    const col = (c: number) => [0, 1, 2].map((r) => direction[3 * r + c]!);
+    for (const [a, b] of [
+      [0, 1],
+      [0, 2],
+      [1, 2],
+    ] as const) {
+      const cos = col(a).reduce((acc, v, r) => acc + v * col(b)[r]!, 0);
+      const off = Math.abs(Math.asin(Math.max(-1, Math.min(1, cos))));
+      if (off > SHEAR_TOLERANCE)
+        fail(
+          `the sform is sheared: its ${'ijk'[a]} and ${'ijk'[b]} axes are ${((off * 180) / Math.PI).toFixed(1)}° from perpendicular (a gantry tilt) — Atrium keeps grids orthogonal and will not drop the shear silently: resample the volume onto an orthogonal grid first (dcm2niix does so for tilted series; or ITK/3D Slicer's resample) and import that`,
+        );
+    }
   }
   checkGeometry(name, dims.slice(0, 3), pixdim.map(Math.abs), direction);
   const declared = dims.reduce((a, b) => a * b, 1) * bpv!;
   const cap = Math.ceil(voxOffset) + declared;
+  // Float voxels are scanned for NaN on the way (ITK's reader would turn them into 0).
+  const nan =
+    datatype === 16 || datatype === 64
+      ? nanCounter(datatype === 16 ? 4 : 8, le, Math.ceil(voxOffset), declared)
+      : null;
   const available = gz
-    ? (await decompress(file, { cap })).length - Math.ceil(voxOffset)
+    ? (await decompress(file, { cap, visit: nan?.visit })).length - Math.ceil(voxOffset)
     : file.blob.size - Math.ceil(voxOffset);
+  if (nan && !gz) await visitBlob(file, nan.visit, cap);
   return {
+    ...(nan?.count ? { nanVoxels: nan.count, firstNan: nan.first } : {}),
     format: 'nifti',
     size: dims as Header['size'],
     spacing: pixdim.map(Math.abs) as Header['spacing'],
@@ -93,8 +213,15 @@ async function niftiHeader(file: ImportFile): Promise<Header> {
     bytesPerVoxel: bpv!,
     declaredBytes: declared,
     availableBytes: available,
+    warnings,
   };
 }
+
+const TWO_FILE_NIFTI =
+  'a two-file NIfTI (.hdr + .img) is not read: make it one .nii or .nii.gz (nibabel: nib.save(nib.load(path), "x.nii.gz"); FSL: fslchfiletype NIFTI_GZ)';
+
+/** What a file is for: an image (MR, ultrasound) or a label map. */
+export type Purpose = 'image' | 'labels';
 
 /** Text header up to the first empty line (NRRD) or ElementDataFile (MetaImage). */
 const latin1 = (b: Uint8Array) => new TextDecoder('latin1').decode(b);
@@ -227,6 +354,7 @@ async function nrrdHeader(file: ImportFile): Promise<Header> {
     declaredBytes: declared,
     availableBytes: available,
     ...(rel ? { detached: { data: target, lines } } : {}),
+    warnings: [],
   };
 }
 
@@ -282,12 +410,14 @@ async function metaHeader(file: ImportFile): Promise<Header> {
     declaredBytes: declared,
     availableBytes: available,
     ...(local ? {} : { detached: { data: target, lines } }),
+    warnings: [],
   };
 }
 
 export function formatOf(file: string): Header['format'] {
   const f = file.toLowerCase();
   if (f.endsWith('.nii') || f.endsWith('.nii.gz')) return 'nifti';
+  if (f.endsWith('.hdr') || f.endsWith('.img')) throw new ImportError('read', file, TWO_FILE_NIFTI);
   if (f.endsWith('.nrrd') || f.endsWith('.nhdr')) return 'nrrd';
   if (f.endsWith('.mha') || f.endsWith('.mhd')) return 'meta';
   throw new ImportError(
@@ -298,11 +428,11 @@ export function formatOf(file: string): Header['format'] {
 }
 
 /** Parse and check a header; nothing of the voxel data is allocated. */
-export async function inspectImage(file: ImportFile): Promise<Header> {
+export async function inspectImage(file: ImportFile, purpose: Purpose = 'image'): Promise<Header> {
   const format = formatOf(file.name);
   const h =
     format === 'nifti'
-      ? await niftiHeader(file)
+      ? await niftiHeader(file, purpose)
       : format === 'nrrd'
         ? await nrrdHeader(file)
         : await metaHeader(file);
@@ -335,8 +465,19 @@ export function attached(file: ImportFile, h: Header): ImportFile {
 }
 
 /** Read a 3D or 4D image file into 3D volumes (one per frame), after inspectImage accepts it. */
-export async function readImageFile(file: ImportFile, itk: ItkBackend): Promise<Volume[]> {
-  const h = await inspectImage(file);
+export async function readImageFile(
+  file: ImportFile,
+  itk: ItkBackend,
+  o: { purpose?: Purpose; warnings?: string[] } = {},
+): Promise<Volume[]> {
+  const h = await inspectImage(file, o.purpose);
+  o.warnings?.push(...h.warnings);
+  if (h.format === 'nifti' && h.nanVoxels)
+    throw new ImportError(
+      'read',
+      file.name,
+      `${h.nanVoxels} of ${h.size.reduce((a, b) => a * b, 1)} voxels are NaN (the first is voxel ${h.firstNan}): a reader would make them 0 silently — fill or mask them first`,
+    );
   let image;
   try {
     image = await itk.readImage(itk.readsDetachedData ? file : attached(file, h), h.format);

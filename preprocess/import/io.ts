@@ -64,7 +64,14 @@ export async function bytesOf(file: ImportFile): Promise<Uint8Array> {
  */
 export async function decompress(
   file: ImportFile,
-  o: { skip?: number; zlib?: boolean; cap: number; keep?: number },
+  o: {
+    skip?: number;
+    zlib?: boolean;
+    cap: number;
+    keep?: number;
+    /** Sees every decompressed chunk in order (a scan that keeps nothing). */
+    visit?: (chunk: Uint8Array) => void;
+  },
 ): Promise<{ length: number; head: Uint8Array }> {
   const keep = new Uint8Array(o.keep ?? 0);
   let length = 0;
@@ -78,6 +85,7 @@ export async function decompress(
       const { done, value } = await reader.read();
       if (done) break;
       if (length < keep.length) keep.set(value.subarray(0, keep.length - length), length);
+      o.visit?.(length + value.length > o.cap ? value.subarray(0, o.cap - length) : value);
       length += value.length;
       if (length >= o.cap) break;
     }

@@ -42,6 +42,8 @@ export interface ImportInput {
   mr: ImportFile[];
   /** Set when `mr` is the files of a DICOM cine folder: the folder's name, for messages. */
   mrDicomFolder?: string;
+  /** Which series of a DICOM folder holding several (1-based, as listed). */
+  series?: number;
   /** Ultrasound volumes: one 4D file or several 3D files (in phase order). */
   us?: ImportFile[];
   /** Ultrasound phase times (fractions of R-R); evenly spaced if absent. */
@@ -67,6 +69,8 @@ export interface Progress {
 }
 
 export interface ImportReport {
+  /** What the import log says that did not stop it (files skipped, rates that disagree…). */
+  warnings: string[];
   mrPhases: number;
   usPhases: number;
   usToMr: number[][];
@@ -79,10 +83,11 @@ async function readPhases(
   itk: ItkBackend,
   what: string,
   onFile?: (f: number) => void,
+  warnings?: string[],
 ) {
   const out: Volume[] = [];
   for (const [i, f] of files.entries()) {
-    out.push(...(await readImageFile(f, itk)));
+    out.push(...(await readImageFile(f, itk, { warnings })));
     onFile?.((i + 1) / files.length);
   }
   if (!out.length) throw new ImportError('read', null, `no ${what} volumes`);
@@ -155,12 +160,20 @@ async function importInto(
   };
 
   // ---- read + validate ----
+  const warnings: string[] = [];
   const { mr, mrTimes, bpm } = await phase('read MR', W.read * 0.6, async (p) => {
     if (opt.mrDicomFolder !== undefined) {
-      const cine = await readDicomCine(opt.mrDicomFolder, opt.mr, itk, (d, n) => p(d / n));
+      const cine = await readDicomCine(
+        opt.mrDicomFolder,
+        opt.mr,
+        itk,
+        (d, n) => p(d / n),
+        opt.series,
+      );
+      warnings.push(...cine.warnings);
       return { mr: cine.phases, mrTimes: cine.phaseTimes, bpm: cine.heartRateBpm };
     }
-    const v = await readPhases(opt.mr, itk, 'MR', p);
+    const v = await readPhases(opt.mr, itk, 'MR', p, warnings);
     return { mr: v, mrTimes: evenTimes(v.length), bpm: null };
   });
   const heartRateBpm = opt.heartRateBpm ?? bpm ?? HEART_RATE_BPM.default;
@@ -178,7 +191,9 @@ async function importInto(
       `end-diastolic phase ${ed} does not exist (${mr.length} phases)`,
     );
   const us = opt.us?.length
-    ? await phase('read ultrasound', W.read * 0.3, (p) => readPhases(opt.us!, itk, 'ultrasound', p))
+    ? await phase('read ultrasound', W.read * 0.3, (p) =>
+        readPhases(opt.us!, itk, 'ultrasound', p, warnings),
+      )
     : [];
   const usTimes = opt.usTimes ?? evenTimes(us.length);
   if (us.length && usTimes.length !== us.length)
@@ -196,7 +211,7 @@ async function importInto(
   const labels = opt.labels
     ? await phase('read labels', W.read * 0.1, async () => {
         const name = opt.labels!.name;
-        const [l, ...rest] = await readImageFile(opt.labels!, itk);
+        const [l, ...rest] = await readImageFile(opt.labels!, itk, { purpose: 'labels', warnings });
         if (rest.length || !l)
           throw new ImportError('read labels', name, 'a 3D label map is expected');
         if (!sameGrid(l, mr[ed]!, 0.01))
@@ -218,8 +233,22 @@ async function importInto(
 
   // ---- intensities to 8 bits, one window per modality over all its phases ----
   const { mr8, us8 } = await phase('quantize', W.quantize, async () => {
-    const [lo, hi] = percentiles(mr, 0.5, 99.5);
-    if (!(hi > lo)) throw new ImportError('quantize', null, 'the MR volume is constant');
+    let [lo, hi] = percentiles(mr, 0.5, 99.5);
+    if (!(hi > lo)) {
+      // Not constant unless every voxel is the same: a sparse volume (a mask, a few bright
+      // voxels) is windowed on its whole range instead, and the log says so.
+      const [min, max] = percentiles(mr, 0, 100);
+      if (!(max > min))
+        throw new ImportError(
+          'quantize',
+          null,
+          `the MR volume is constant (every voxel is ${min})`,
+        );
+      warnings.push(
+        `the MR volume is sparse (over 99 % of its voxels are ${lo}): windowed on its full range ${min}–${max}, not its 0.5–99.5 % percentiles`,
+      );
+      [lo, hi] = [min, max];
+    }
     const [ulo, uhi] = us.length ? percentiles(us, 0.5, 99.8) : [0, 1];
     return { mr8: mr.map((v) => quantize(v, lo, hi)), us8: us.map((v) => quantize(v, ulo, uhi)) };
   });
@@ -296,6 +325,7 @@ async function importInto(
   });
   opt.onProgress?.({ step: 'done', fraction: 1 });
   return {
+    warnings,
     mrPhases: mr.length,
     usPhases: us.length,
     usToMr,

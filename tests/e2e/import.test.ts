@@ -94,6 +94,31 @@ describe.skipIf(!present)('Sunnybrook DICOM cine import', () => {
       return lit / (f.length / 4);
     });
     expect(drawn).toBeGreaterThan(0.01);
+    // The manifest's label is what the Study section shows.
+    expect(study!.label).toBe('Sunnybrook short axis');
+    // No masks: the MR table comes from the study's histogram, and the heart shows with it — a
+    // preset made for masked studies leaves most of the blood pool clear.
+    const scene = await page.evaluate(
+      () => (window as unknown as ProbeWindow).__atrium.collab().scene,
+    );
+    expect(scene.channels.mr.points).not.toBeNull();
+    const lit = () =>
+      page.evaluate(() => {
+        const f = (window as unknown as ProbeWindow).__atrium.renderFloat();
+        let n = 0;
+        for (let i = 3; i < f.length; i += 4) if (f[i]! > 0.2) n++;
+        return n / (f.length / 4);
+      });
+    const auto = await lit();
+    await page.getByLabel('MR lookup table').selectOption('blood pool');
+    await page.waitForFunction(
+      () => (window as unknown as ProbeWindow).__atrium.collab().scene.channels.mr.points === null,
+    );
+    const preset = await lit();
+    console.log(
+      `Sunnybrook: ${(100 * auto).toFixed(1)} % of pixels over 0.2 opacity with its own table, ${(100 * preset).toFixed(1)} % with the blood-pool preset`,
+    );
+    expect(auto).toBeGreaterThan(2 * preset);
     expect(log.errors).toEqual([]);
   });
 });

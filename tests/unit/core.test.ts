@@ -10,7 +10,7 @@ import {
   sampleTrilinear,
   type ReferenceScene,
 } from '../../app/shared/render/cpuRaycast.ts';
-import { buildLut } from '../../app/shared/render/lut.ts';
+import { autoMrTable, buildLut } from '../../app/shared/render/lut.ts';
 import {
   CHANNEL_IDS,
   LUT_ROW,
@@ -234,3 +234,22 @@ function invertAffineProjective(m: number[]): number[] {
   }
   return inv;
 }
+
+describe('the MR table of a study without masks', () => {
+  it('opens on the bright blood pool its histogram shows, and keeps the rest clear', () => {
+    // A cine field of view: 60 % background, 28 % tissue around 100, 12 % blood around 220.
+    const h = new Uint32Array(256);
+    for (let i = 0; i < 6000; i++) h[i % 8]!++;
+    for (let i = 0; i < 2800; i++) h[90 + (i % 20)]!++;
+    for (let i = 0; i < 1200; i++) h[210 + (i % 20)]!++;
+    const pts = autoMrTable(h)!;
+    const lut = buildLut(pts);
+    const alpha = (v: number) => lut[4 * v + 3]!;
+    expect(alpha(100)).toBe(0); // tissue clear
+    expect(alpha(5)).toBe(0); // background clear
+    expect(alpha(229)).toBeGreaterThan(20); // blood visible
+    expect(pts[1]!.x * 255).toBeGreaterThan(105);
+    expect(pts[1]!.x * 255).toBeLessThanOrEqual(220);
+    expect(autoMrTable(new Uint32Array(256))).toBeNull();
+  });
+});

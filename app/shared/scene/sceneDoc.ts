@@ -227,11 +227,15 @@ export function readScene(
   const channels = Object.fromEntries(
     CHANNEL_IDS.map((id) => [
       id,
-      // An edited table is not inherited from base: absent means the preset.
+      // The study's own table (base: an MR table from a mask-less study's histogram) holds
+      // until the document picks a preset or edits the table; absent means the preset then.
       readFields(
         cm,
         channelFields(id),
-        { ...base.channels[id], points: null },
+        {
+          ...base.channels[id],
+          points: cm.has(`${id}.lut`) || cm.has(`${id}.points`) ? null : base.channels[id].points,
+        },
         `channels.${id}.`,
         q,
         `${id}.`,
