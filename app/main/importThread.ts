@@ -12,6 +12,9 @@ import type { ImportOptions } from '../../preprocess/import/nodeImport.ts';
 import type { ImportReport, Progress } from '../../preprocess/import/pipeline.ts';
 import { ImportError } from '../../preprocess/import/volume.ts';
 
+/** The import thread's JS heap, MB (the voxels are outside it, in ArrayBuffers). */
+export const IMPORT_HEAP_MB = 1024;
+
 /** What goes to the thread: the options without callbacks or signal (not cloneable). */
 export type ThreadImportOptions = Omit<ImportOptions, 'onProgress' | 'signal'>;
 
@@ -42,7 +45,12 @@ export function runImportInThread(
 ): Promise<ImportReport> {
   return new Promise((ok, fail) => {
     if (signal?.aborted) return fail(new ImportError('import', null, 'cancelled'));
-    const worker = new Worker(workerEntry(), { workerData: opts });
+    // The thread's JS heap is capped (its voxels live in ArrayBuffers, which the importer's own
+    // budget counts from the headers before reading: DEFAULT_MEMORY_BUDGET).
+    const worker = new Worker(workerEntry(), {
+      workerData: opts,
+      resourceLimits: { maxOldGenerationSizeMb: IMPORT_HEAP_MB },
+    });
     let settled = false;
     const finish = (f: () => void) => {
       if (settled) return;

@@ -1,7 +1,7 @@
 /**
  * npm run import -- --mr <DICOM folder | 3D/4D file[,file…]> [--us <4D file | folder | a,b,…>]
  *   [--us-times t0,t1,…] [--labels <ED label map>] --out <dir> [--bpm N] [--ed K]
- *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N]
+ *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N] [--memory-gb G]
  * npm run import -- --list <DICOM folder>   (the folder's series, numbered for --series)
  * Reads, validates, registers and segments, then writes a study package; a progress bar with
  * the step and an ETA goes to stderr. Exit 1 with the step and file that failed; nothing is left
@@ -78,6 +78,7 @@ try {
     rigid,
     label: flags.get('label'),
     series: num('series'),
+    ...(flags.has('memory-gb') && { memoryBudgetBytes: num('memory-gb')! * 1024 ** 3 }),
     onProgress: (p) => bar(p.step, p.fraction),
   });
   process.stderr.write('\n');

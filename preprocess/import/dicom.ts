@@ -123,6 +123,8 @@ export async function readDicomCine(
   itk: ItkBackend,
   onFile?: (done: number, total: number) => void,
   pick?: number,
+  /** Told the series' size before any pixel is read (the importer's memory budget may refuse). */
+  beforePixels?: (voxelsPerPhase: number, phases: number) => void,
 ): Promise<Cine> {
   const warnings: string[] = [];
   const listed = await listDicomSeries(dir, all, itk, onFile);
@@ -268,6 +270,7 @@ export async function readDicomCine(
     1,
   ];
   const per = cols * rows;
+  beforePixels?.(per * slices.length, nPhases);
   const phases: Volume[] = [];
   let done = all.length;
   for (let k = 0; k < nPhases; k++) {

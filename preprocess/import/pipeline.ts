@@ -19,7 +19,7 @@ import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { gaussian, percentiles, quantize } from './filters.ts';
-import { readImageFile } from './formats.ts';
+import { inspectImage, readImageFile } from './formats.ts';
 import {
   DEFAULT_BSPLINE,
   propagateMasks,
@@ -44,6 +44,8 @@ export interface ImportInput {
   mrDicomFolder?: string;
   /** Which series of a DICOM folder holding several (1-based, as listed). */
   series?: number;
+  /** The whole import's memory budget, bytes (default DEFAULT_MEMORY_BUDGET). */
+  memoryBudgetBytes?: number;
   /** Ultrasound volumes: one 4D file or several 3D files (in phase order). */
   us?: ImportFile[];
   /** Ultrasound phase times (fractions of R-R); evenly spaced if absent. */
@@ -60,6 +62,34 @@ export interface ImportInput {
   label?: string;
   signal?: AbortSignal;
   onProgress?: (p: Progress) => void;
+}
+
+/**
+ * The whole import's memory, estimated from the headers: every input voxel is held as float32
+ * (4 bytes) and again as 8 bits (1), and while one file is read its reader holds its own copy
+ * (4); with labels, each MR phase carries three masks through the B-spline as floats, then as
+ * 8 bits (3 × 5). The default budget leaves room in a 4 GiB Node or Electron process.
+ */
+export const DEFAULT_MEMORY_BUDGET = 3 * 1024 ** 3;
+const BYTES_PER_MR_VOXEL = 4 + 1;
+export function estimateImportBytes(
+  headers: readonly { size: readonly number[] }[],
+  labelVoxels: number,
+  mrFiles: number,
+): number {
+  const voxels = headers.map((h) => h.size.reduce((a, b) => a * b, 1));
+  const all = voxels.reduce((a, b) => a + b, 0);
+  const mrPhaseVoxels = voxels.slice(0, mrFiles).reduce((a, b) => a + b, 0);
+  const biggest = Math.max(0, ...voxels);
+  return all * BYTES_PER_MR_VOXEL + biggest * 4 + (labelVoxels ? mrPhaseVoxels * 3 * 5 : 0);
+}
+function checkBudget(bytes: number, budget: number): void {
+  if (bytes > budget)
+    throw new ImportError(
+      'read',
+      null,
+      `the inputs need about ${(bytes / 1024 ** 3).toFixed(1)} GiB to import, over the ${(budget / 1024 ** 3).toFixed(1)} GiB budget: crop or subsample them first, or raise the budget (--memory-gb) on a machine that has the memory`,
+    );
 }
 
 export interface Progress {
@@ -159,6 +189,16 @@ async function importInto(
     return r;
   };
 
+  // ---- the memory budget, from the headers, before any voxel is read ----
+  const budget = opt.memoryBudgetBytes ?? DEFAULT_MEMORY_BUDGET;
+  if (opt.mrDicomFolder === undefined) {
+    const headers = await Promise.all([...opt.mr, ...(opt.us ?? [])].map((f) => inspectImage(f)));
+    const labelVoxels = opt.labels
+      ? (await inspectImage(opt.labels, 'labels')).size.slice(0, 3).reduce((a, b) => a * b, 1)
+      : 0;
+    checkBudget(estimateImportBytes(headers, labelVoxels, opt.mr.length), budget);
+  }
+
   // ---- read + validate ----
   const warnings: string[] = [];
   const { mr, mrTimes, bpm } = await phase('read MR', W.read * 0.6, async (p) => {
@@ -169,6 +209,7 @@ async function importInto(
         itk,
         (d, n) => p(d / n),
         opt.series,
+        (voxels, phases) => checkBudget(voxels * phases * BYTES_PER_MR_VOXEL, budget),
       );
       warnings.push(...cine.warnings);
       return { mr: cine.phases, mrTimes: cine.phaseTimes, bpm: cine.heartRateBpm };

@@ -342,6 +342,29 @@ describe('DICOM folders as scanners and PACS hand them over', () => {
     expect(existsSync(out('enh'))).toBe(false);
   });
 
+  it('a memory budget for the whole import is checked from the headers before any voxel is read', async () => {
+    const steps: string[] = [];
+    writeNifti(join(dir, 'budget.nii.gz'), [small(), small(), small()]);
+    const e = await runImport({
+      mr: [join(dir, 'budget.nii.gz')],
+      out: out('budget'),
+      memoryBudgetBytes: 1000,
+      onProgress: (p) => steps.push(p.step),
+    }).catch((x: unknown) => x);
+    expect((e as Error).message).toMatch(
+      /the inputs need about .* GiB to import, over the 0\.0 GiB budget/,
+    );
+    expect(steps).toEqual([]);
+    // A DICOM series: refused once its tags say its size, before its pixels are read.
+    const d = await runImport({
+      mr: [cine('budget-dcm')],
+      out: out('budget-dcm'),
+      memoryBudgetBytes: 1000,
+    }).catch((x: unknown) => x);
+    expect((d as Error).message).toMatch(/over the 0\.0 GiB budget/);
+    expect(existsSync(out('budget-dcm'))).toBe(false);
+  });
+
   it('3D ultrasound DICOM is refused before the MR is read, saying what to pass instead', async () => {
     const steps: string[] = [];
     const e = await runImport({
