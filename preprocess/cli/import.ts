@@ -2,6 +2,7 @@
  * npm run import -- --mr <DICOM folder | 3D/4D file[,file…]> [--us <4D file | folder | a,b,…>]
  *   [--us-times t0,t1,…] [--labels <ED label map>] --out <dir> [--bpm N] [--ed K]
  *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N] [--memory-gb G]
+ *   [--geometry sform|qform|pixdim]   (which of a contradictory NIfTI header's geometries to trust)
  * npm run import -- --list <DICOM folder>   (the folder's series, numbered for --series)
  * Reads, validates, registers and segments, then writes a study package; a progress bar with
  * the step and an ETA goes to stderr. Exit 1 with the step and file that failed; nothing is left
@@ -10,6 +11,7 @@
 import { readdirSync, statSync } from 'node:fs';
 import { basename, join } from 'node:path';
 import { listDicomSeries } from '../import/dicom.ts';
+import { GEOMETRY_SOURCES, type GeometrySource } from '../import/formats.ts';
 import { folderFiles, nodeBackend } from '../import/nodeIo.ts';
 import { runImport } from '../import/nodeImport.ts';
 import { RIGID_SETTINGS } from '../import/register.ts';
@@ -47,6 +49,11 @@ if (flags.has('list')) {
     throw e;
   }
 }
+function geometrySource(v: string): GeometrySource {
+  if (!(GEOMETRY_SOURCES as readonly string[]).includes(v))
+    fail(`--geometry: one of ${GEOMETRY_SOURCES.join(', ')}`);
+  return v as GeometrySource;
+}
 const out = flags.get('out');
 const mr = list(flags.get('mr'));
 if (!out || !mr.length)
@@ -78,6 +85,7 @@ try {
     rigid,
     label: flags.get('label'),
     series: num('series'),
+    ...(flags.has('geometry') && { geometry: geometrySource(flags.get('geometry')!) }),
     ...(flags.has('memory-gb') && { memoryBudgetBytes: num('memory-gb')! * 1024 ** 3 }),
     onProgress: (p) => bar(p.step, p.fraction),
   });

@@ -27,6 +27,8 @@ export interface Header {
   detached?: { data: ImportFile; lines: string[] };
   /** What the import log says about the file without refusing it (no orientation…). */
   warnings: string[];
+  /** The geometry a user chose over the reader's (--geometry), voxel → LPS world, row-major 4×4. */
+  voxelToWorld?: number[];
   /** NIfTI float data: how many voxels are NaN, and the first one's index. */
   nanVoxels?: number;
   firstNan?: number;
@@ -123,7 +125,11 @@ const NIFTI_TYPES: Record<number, number> = {
   768: 4,
 };
 
-async function niftiHeader(file: ImportFile, purpose: Purpose): Promise<Header> {
+async function niftiHeader(
+  file: ImportFile,
+  purpose: Purpose,
+  geometry?: GeometrySource,
+): Promise<Header> {
   const name = file.name;
   const gz = name.toLowerCase().endsWith('.gz');
   const h = gz ? (await decompress(file, { cap: 352, keep: 352 })).head : await head(file, 352);
@@ -165,17 +171,50 @@ async function niftiHeader(file: ImportFile, purpose: Purpose): Promise<Header> 
     warnings.push(
       `${name}: no orientation (qform_code and sform_code are 0): the voxel axes are taken as the patient's x, y, z at pixdim spacing — check left/right before planning`,
     );
-  if (sformCode > 0) {
-    const srow = [280, 296, 312].map((o) => [0, 1, 2].map((c) => f32(o + 4 * c)));
+  // The geometry a user chose (--geometry) where the header contradicts itself, as a voxel →
+  // LPS world matrix (NIfTI stores RAS: x and y negated).
+  let chosen: number[] | undefined;
+  const lps = (m: number[][]) => [
+    ...m.flatMap((r, i) => (i < 2 ? r.map((v) => -v) : r)),
+    0,
+    0,
+    0,
+    1,
+  ];
+  const srow = [280, 296, 312].map((o) => [0, 1, 2, 3].map((c) => f32(o + 4 * c)));
+  if (geometry === 'sform' && sformCode <= 0) fail('--geometry sform: this file has no sform');
+  if (geometry === 'qform' && qformCode <= 0) fail('--geometry qform: this file has no qform');
+  if (geometry === 'sform') chosen = lps(srow);
+  if (geometry === 'qform') chosen = lps(qformMatrix(dv, le, pixdim));
+  if (sformCode > 0 && geometry !== 'sform' && geometry !== 'qform') {
     const norms = [0, 1, 2].map((c) => Math.hypot(srow[0]![c]!, srow[1]![c]!, srow[2]![c]!));
-    for (let c = 0; c < ndim && c < 3; c++) {
+    for (let c = 0; c < ndim && c < 3 && !geometry; c++) {
       const p = Math.abs(pixdim[c]!);
       if (Number.isFinite(p) && p > 0 && Math.abs(norms[c]! - p) > 1e-3 * Math.max(1, p))
         fail(
-          `sform column ${c + 1} has scale ${norms[c]!.toFixed(4)} mm but pixdim[${c + 1}] is ${p} mm (contradictory header)`,
+          `sform column ${c + 1} has scale ${norms[c]!.toFixed(4)} mm but pixdim[${c + 1}] is ${p} mm (contradictory header): say which to trust — --geometry sform (its ${norms[c]!.toFixed(3)} mm)${qformCode > 0 ? ', --geometry qform (the qform with pixdim)' : ''} or --geometry pixdim (pixdim's ${p} mm along the sform's axes)`,
         );
     }
+    if (geometry === 'pixdim')
+      chosen = lps(
+        srow.map((r) =>
+          [0, 1, 2].map((c) => (r[c]! / (norms[c] || 1)) * Math.abs(pixdim[c]!)).concat(r[3]!),
+        ),
+      );
+  }
+  if (chosen) {
+    const norms = [0, 1, 2].map((c) => Math.hypot(chosen![c]!, chosen![4 + c]!, chosen![8 + c]!));
+    direction = [0, 1, 2].flatMap((r) =>
+      [0, 1, 2].map((c) => chosen![4 * r + c]! / (norms[c] || 1)),
+    );
+    warnings.push(
+      `${name}: geometry from the ${geometry} (--geometry), spacing ${norms.map((v) => v.toFixed(3)).join(' × ')} mm`,
+    );
+  } else if (sformCode > 0) {
+    const norms = [0, 1, 2].map((c) => Math.hypot(srow[0]![c]!, srow[1]![c]!, srow[2]![c]!));
     direction = [0, 1, 2].flatMap((r) => [0, 1, 2].map((c) => srow[r]![c]! / (norms[c]! || 1)));
+  }
+  if (chosen || sformCode > 0) {
     // A sheared sform (gantry tilt): ITK would fall back to the qform and place the volume
     // wrong by the tilt, silently. Atrium's grids are orthogonal: refused, by name and angle.
     const col = (c: number) => [0, 1, 2].map((r) => direction[3 * r + c]!);
@@ -192,7 +231,10 @@ async function niftiHeader(file: ImportFile, purpose: Purpose): Promise<Header> 
         );
     }
   }
-  checkGeometry(name, dims.slice(0, 3), pixdim.map(Math.abs), direction);
+  const spacing = chosen
+    ? [0, 1, 2].map((c) => Math.hypot(chosen![c]!, chosen![4 + c]!, chosen![8 + c]!))
+    : pixdim.map(Math.abs);
+  checkGeometry(name, dims.slice(0, 3), spacing, direction);
   const declared = dims.reduce((a, b) => a * b, 1) * bpv!;
   const cap = Math.ceil(voxOffset) + declared;
   // Float voxels are scanned for NaN on the way (ITK's reader would turn them into 0).
@@ -208,7 +250,8 @@ async function niftiHeader(file: ImportFile, purpose: Purpose): Promise<Header> 
     ...(nan?.count ? { nanVoxels: nan.count, firstNan: nan.first } : {}),
     format: 'nifti',
     size: dims as Header['size'],
-    spacing: pixdim.map(Math.abs) as Header['spacing'],
+    spacing: spacing as Header['spacing'],
+    ...(chosen && { voxelToWorld: chosen }),
     direction,
     bytesPerVoxel: bpv!,
     declaredBytes: declared,
@@ -219,6 +262,25 @@ async function niftiHeader(file: ImportFile, purpose: Purpose): Promise<Header> 
 
 const TWO_FILE_NIFTI =
   'a two-file NIfTI (.hdr + .img) is not read: make it one .nii or .nii.gz (nibabel: nib.save(nib.load(path), "x.nii.gz"); FSL: fslchfiletype NIFTI_GZ)';
+
+/** Which of a NIfTI header's geometries to trust where they contradict each other. */
+export const GEOMETRY_SOURCES = ['sform', 'qform', 'pixdim'] as const;
+export type GeometrySource = (typeof GEOMETRY_SOURCES)[number];
+
+/** The NIfTI qform (RAS, 3 rows of 4): quaternion b, c, d, the offsets, qfac in pixdim[0]. */
+function qformMatrix(dv: DataView, le: boolean, pixdim: number[]): number[][] {
+  const [b, c, d] = [256, 260, 264].map((o) => dv.getFloat32(o, le)) as [number, number, number];
+  const a = Math.sqrt(Math.max(0, 1 - b * b - c * c - d * d));
+  const qfac = dv.getFloat32(76, le) < 0 ? -1 : 1;
+  const R = [
+    [a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)],
+    [2 * (b * c + a * d), a * a + c * c - b * b - d * d, 2 * (c * d - a * b)],
+    [2 * (b * d - a * c), 2 * (c * d + a * b), a * a + d * d - c * c - b * b],
+  ];
+  const sc = [Math.abs(pixdim[0]!), Math.abs(pixdim[1]!), qfac * Math.abs(pixdim[2]!)];
+  const off = [268, 272, 276].map((o) => dv.getFloat32(o, le));
+  return R.map((r, i) => [r[0]! * sc[0]!, r[1]! * sc[1]!, r[2]! * sc[2]!, off[i]!]);
+}
 
 /** What a file is for: an image (MR, ultrasound) or a label map. */
 export type Purpose = 'image' | 'labels';
@@ -428,11 +490,15 @@ export function formatOf(file: string): Header['format'] {
 }
 
 /** Parse and check a header; nothing of the voxel data is allocated. */
-export async function inspectImage(file: ImportFile, purpose: Purpose = 'image'): Promise<Header> {
+export async function inspectImage(
+  file: ImportFile,
+  purpose: Purpose = 'image',
+  geometry?: GeometrySource,
+): Promise<Header> {
   const format = formatOf(file.name);
   const h =
     format === 'nifti'
-      ? await niftiHeader(file, purpose)
+      ? await niftiHeader(file, purpose, geometry)
       : format === 'nrrd'
         ? await nrrdHeader(file)
         : await metaHeader(file);
@@ -468,9 +534,9 @@ export function attached(file: ImportFile, h: Header): ImportFile {
 export async function readImageFile(
   file: ImportFile,
   itk: ItkBackend,
-  o: { purpose?: Purpose; warnings?: string[] } = {},
+  o: { purpose?: Purpose; warnings?: string[]; geometry?: GeometrySource } = {},
 ): Promise<Volume[]> {
-  const h = await inspectImage(file, o.purpose);
+  const h = await inspectImage(file, o.purpose, o.geometry);
   o.warnings?.push(...h.warnings);
   if (h.format === 'nifti' && h.nanVoxels)
     throw new ImportError(
@@ -489,6 +555,12 @@ export async function readImageFile(
     );
   }
   const vols = fromItk(image, file.name);
+  // The user's choice of geometry replaces the reader's (ITK picks by its own rules).
+  if (h.voxelToWorld)
+    for (const v of vols) {
+      v.voxelToWorld = [...h.voxelToWorld];
+      v.spacing = [...h.spacing];
+    }
   for (const v of vols)
     for (let i = 0; i < v.data.length; i++)
       if (!Number.isFinite(v.data[i]!))

@@ -19,7 +19,7 @@ import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { gaussian, percentiles, quantize } from './filters.ts';
-import { inspectImage, readImageFile } from './formats.ts';
+import { inspectImage, readImageFile, type GeometrySource } from './formats.ts';
 import {
   DEFAULT_BSPLINE,
   propagateMasks,
@@ -44,6 +44,8 @@ export interface ImportInput {
   mrDicomFolder?: string;
   /** Which series of a DICOM folder holding several (1-based, as listed). */
   series?: number;
+  /** Which of a contradictory NIfTI header's geometries to trust (refused without it). */
+  geometry?: GeometrySource;
   /** The whole import's memory budget, bytes (default DEFAULT_MEMORY_BUDGET). */
   memoryBudgetBytes?: number;
   /** Ultrasound volumes: one 4D file or several 3D files (in phase order). */
@@ -114,10 +116,11 @@ async function readPhases(
   what: string,
   onFile?: (f: number) => void,
   warnings?: string[],
+  geometry?: GeometrySource,
 ) {
   const out: Volume[] = [];
   for (const [i, f] of files.entries()) {
-    out.push(...(await readImageFile(f, itk, { warnings })));
+    out.push(...(await readImageFile(f, itk, { warnings, geometry })));
     onFile?.((i + 1) / files.length);
   }
   if (!out.length) throw new ImportError('read', null, `no ${what} volumes`);
@@ -214,7 +217,7 @@ async function importInto(
       warnings.push(...cine.warnings);
       return { mr: cine.phases, mrTimes: cine.phaseTimes, bpm: cine.heartRateBpm };
     }
-    const v = await readPhases(opt.mr, itk, 'MR', p, warnings);
+    const v = await readPhases(opt.mr, itk, 'MR', p, warnings, opt.geometry);
     return { mr: v, mrTimes: evenTimes(v.length), bpm: null };
   });
   const heartRateBpm = opt.heartRateBpm ?? bpm ?? HEART_RATE_BPM.default;

@@ -227,6 +227,31 @@ describe('readers refuse bad files with the file and the field', () => {
     );
   });
 
+  it('a contradictory header (sform scale against pixdim) offers a choice, and the choice holds', async () => {
+    const contra = niftiWith('contra2', (h) => h.writeFloatLE(3, 80)); // pixdim[1] 3 mm, sform 1.5
+    await reject(
+      contra,
+      /contradictory header\): say which to trust — --geometry sform \(its 1\.500 mm\) or --geometry pixdim \(pixdim's 3 mm along the sform's axes\)/,
+    );
+    const read = async (geometry: 'sform' | 'pixdim') =>
+      (await readImageFile(await nodeFile(contra), nodeBackend, { geometry }))[0]!;
+    const s = await read('sform');
+    expect(s.spacing[0]).toBeCloseTo(1.5, 5);
+    const p = await read('pixdim');
+    expect(p.spacing[0]).toBeCloseTo(3, 5);
+    // The same world origin and axes either way; only the scale along i differs.
+    expect(p.voxelToWorld[3]).toBeCloseTo(s.voxelToWorld[3]!, 4);
+    expect(p.voxelToWorld[0]! / s.voxelToWorld[0]!).toBeCloseTo(2, 5);
+    // As the reader places the file when nothing contradicts: the sform, in LPS.
+    const plain = (await readImagePath(niftiWith('plain', () => undefined)))[0]!;
+    expect(s.voxelToWorld.map((v) => +v.toFixed(4))).toEqual(
+      plain.voxelToWorld.map((v) => +v.toFixed(4)),
+    );
+    await expect(
+      readImageFile(await nodeFile(contra), nodeBackend, { geometry: 'qform' }),
+    ).rejects.toThrow(/--geometry qform: this file has no qform/);
+  });
+
   it('NaN voxels in a NIfTI are counted and refused (the reader would make them 0)', async () => {
     const v = small();
     for (const i of [7, 8, 100]) v.data[i] = NaN;
