@@ -28,7 +28,7 @@ export class ImportCancelled extends Error {
 }
 
 export interface RunningImport {
-  result: Promise<PickedStudy & { seconds: number }>;
+  result: Promise<PickedStudy & { seconds: number; warnings: string[] }>;
   cancel(): void;
 }
 
@@ -38,8 +38,9 @@ export function startImport(
 ): RunningImport {
   const worker = new Worker(new URL('./importWorker.ts', import.meta.url), { type: 'module' });
   const t0 = performance.now();
-  let settle: { ok: (v: PickedStudy & { seconds: number }) => void; fail: (e: Error) => void };
-  const result = new Promise<PickedStudy & { seconds: number }>((ok, fail) => {
+  type Done = PickedStudy & { seconds: number; warnings: string[] };
+  let settle: { ok: (v: Done) => void; fail: (e: Error) => void };
+  const result = new Promise<Done>((ok, fail) => {
     settle = { ok, fail };
   });
   const end = () => worker.terminate();
@@ -52,7 +53,12 @@ export function startImport(
       onProgress({ step: m.step, fraction: m.fraction, etaSeconds });
     } else if (m.type === 'done') {
       end();
-      settle.ok({ label: request.label, files: new Map(m.files), seconds: m.seconds });
+      settle.ok({
+        label: request.label,
+        files: new Map(m.files),
+        seconds: m.seconds,
+        warnings: m.warnings,
+      });
     } else if (m.type === 'failed') {
       end();
       settle.fail(new ImportFailure(m.step, m.file, m.problem));

@@ -51,7 +51,11 @@ scope.onmessage = (e) => {
       const report = await importStudy(
         {
           ...(r.mrDicomFolder !== undefined
-            ? { mr: files(r.mr), mrDicomFolder: r.mrDicomFolder }
+            ? {
+                mr: files(r.mr),
+                mrDicomFolder: r.mrDicomFolder,
+                ...(r.series !== undefined ? { series: r.series } : {}),
+              }
             : { mr: volumes(r.mr) }),
           ...(r.us.length ? { us: volumes(r.us) } : {}),
           ...(r.labels.length ? { labels: volumes(r.labels)[0]! } : {}),
@@ -70,6 +74,7 @@ scope.onmessage = (e) => {
         seconds: (performance.now() - t0) / 1000,
         usPhases: report.usPhases,
         mrPhases: report.mrPhases,
+        warnings: report.warnings,
       });
     } catch (err) {
       post({ type: 'failed', ...failureOf(err) });

@@ -15,6 +15,8 @@ export interface ImportRequest {
   mr: NamedFile[];
   /** Set when `mr` is the files of a DICOM folder (its name): every file is a slice. */
   mrDicomFolder?: string;
+  /** Which series of a folder of several (1-based, as the refusal lists them). */
+  series?: number;
   us: NamedFile[];
   labels: NamedFile[];
   heartRateBpm?: number;
@@ -34,5 +36,7 @@ export type WorkerMessage =
       seconds: number;
       mrPhases: number;
       usPhases: number;
+      /** The import log's warnings (files skipped, rates that disagree…). */
+      warnings: string[];
     }
   | { type: 'failed'; step: string; file: string | null; problem: string };

@@ -53,6 +53,13 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
   const usTimes = el('input', { type: 'text', placeholder: 'evenly spaced, e.g. 0, 0.07, 0.14' });
   const edPhase = el('input', { type: 'number', min: '0', max: '255', step: '1', value: '0' });
   const name = el('input', { type: 'text', value: 'Imported study', maxlength: '80' });
+  const series = el('input', {
+    type: 'number',
+    min: '1',
+    max: '999',
+    step: '1',
+    placeholder: 'if the folder holds several',
+  });
   const start = el('button', { type: 'button' }, 'Import');
   const cancel = el('button', { type: 'button' }, 'Cancel import');
   cancel.hidden = true;
@@ -64,6 +71,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
   const root = section(
     'Import',
     el('label', {}, 'MR: DICOM cine folder', mrFolder),
+    el('label', {}, 'DICOM series (number as listed)', series),
     el('label', {}, 'or MR: NIfTI / NRRD / MetaImage files', mrFiles),
     el('label', {}, 'Ultrasound volumes (optional)', usFiles),
     el('label', {}, 'End-diastolic labels (optional: 1 LA+Ao, 2 LV myo, 3 RA+RV)', labelFiles),
@@ -86,7 +94,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     start.disabled = busy;
     cancel.hidden = !busy;
     bar.hidden = !busy;
-    for (const i of [mrFolder, mrFiles, usFiles, labelFiles, usTimes, edPhase, bpm, name])
+    for (const i of [mrFolder, mrFiles, usFiles, labelFiles, usTimes, edPhase, bpm, name, series])
       i.disabled = busy;
   };
   const refuse = (message: string) => {
@@ -116,6 +124,9 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     // The count against the volumes (a 4D file holds several) is the importer's to check.
     if (times?.some((t) => !(t >= 0 && t < 1)))
       return refuse('Ultrasound phase times: numbers in [0, 1), comma-separated');
+    const pick = series.value ? Number(series.value) : undefined;
+    if (pick !== undefined && !(Number.isInteger(pick) && pick >= 1))
+      return refuse('DICOM series: a number from 1, as the folder lists them');
     const ed = Number(edPhase.value || 0);
     if (!Number.isInteger(ed) || ed < 0) return refuse('End-diastolic MR phase: an index from 0');
     const folder = dicom
@@ -128,6 +139,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
       {
         mr,
         ...(folder !== undefined ? { mrDicomFolder: folder } : {}),
+        ...(pick !== undefined ? { series: pick } : {}),
         us,
         labels,
         ...(hr ? { heartRateBpm: hr } : {}),
@@ -144,7 +156,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     running.result.then(
       async (pkg) => {
         running = null;
-        status.textContent = `Imported in ${pkg.seconds.toFixed(0)} s; opening…`;
+        status.textContent = `Imported in ${pkg.seconds.toFixed(0)} s; opening…${pkg.warnings.length ? ` Warnings: ${pkg.warnings.join(' · ')}` : ''}`;
         if (!(await opts.open(pkg)))
           status.textContent = 'Imported, but the package could not be opened (see Study above).';
         idle(false);
