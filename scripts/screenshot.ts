@@ -10,7 +10,8 @@ import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
 import { launchChromium, waitForApp, waitForResident } from '../tests/support/browser.ts';
 import { startStaticServer } from './staticServer.ts';
 import { execFileSync } from 'node:child_process';
-import { mkdtempSync, rmSync } from 'node:fs';
+import { existsSync, mkdtempSync, rmSync } from 'node:fs';
+import { runImport } from '../preprocess/import/nodeImport.ts';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { exportPhantomInputs, SMALL_PHANTOM } from '../preprocess/import/exportPhantom.ts';
@@ -106,6 +107,31 @@ try {
   await page.screenshot({ path: 'docs/screenshot-plan.png' });
   process.stdout.write('wrote docs/screenshot-plan.png\n');
   await page.setViewportSize({ width: 1100, height: 680 });
+
+  // A real cine study without masks (the shared Sunnybrook patient, where it is), opened with
+  // the MR table from its own histogram.
+  const sunnybrook = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
+  if (existsSync(sunnybrook)) {
+    const sb = mkdtempSync(join(tmpdir(), 'atrium-shot-sb-'));
+    try {
+      await runImport({ mr: [sunnybrook], out: join(sb, 'study'), label: 'Sunnybrook short axis' });
+      const sbServer = await startStaticServer({
+        webRoot: 'dist/web',
+        studyDir: join(sb, 'study'),
+      });
+      const p2 = await browser.newPage({ viewport: { width: 1000, height: 700 } });
+      await p2.goto(`${sbServer.url}?probe=1&dpr=1&persist=0`);
+      await waitForApp(p2);
+      await waitForResident(p2, 300_000);
+      await p2.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
+      await p2.screenshot({ path: 'docs/screenshot-sunnybrook.png' });
+      await p2.close();
+      await sbServer.close();
+      process.stdout.write('wrote docs/screenshot-sunnybrook.png\n');
+    } finally {
+      rmSync(sb, { recursive: true, force: true });
+    }
+  }
 
   const dir = mkdtempSync(join(tmpdir(), 'atrium-shot-'));
   try {

@@ -7,6 +7,7 @@ import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
+import { septalAxes } from '../../app/shared/plan/septalFrame.ts';
 import { axisToQuaternion } from '../../app/shared/occluder/pose.ts';
 import { suggestSize } from '../../app/shared/occluder/catalogue.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
@@ -182,15 +183,11 @@ describe('occluder in the volume', () => {
       near: 0.5,
       far: 3000,
     });
-    // Two points on the septum, 4 mm outside the hole's rim on opposite sides (a voxel is 1.5 mm).
-    const side = [normal[1], -normal[0], 0];
-    const l = Math.hypot(...side);
-    const r = septum.asdMinorMm / 2 + 4; // across the minor axis (anterior)
-    const rim = (k: number) => [
-      asd[0] + (k * r * side[0]!) / l,
-      asd[1] + (k * r * side[1]!) / l,
-      asd[2],
-    ];
+    // Two points on the septum, 3 mm outside the hole's rim on opposite ends of its major axis
+    // (supero-inferior, where the septum reaches furthest past the defect; a voxel is 1.5 mm).
+    const up = septalAxes(normal).superior;
+    const r = septum.asdMajorMm / 2 + 3;
+    const rim = (k: number) => [0, 1, 2].map((i) => asd[i]! + k * r * up[i]!);
     await page.getByRole('button', { name: 'Measure defect' }).click();
     for (const k of [1, -1]) {
       const [x, y] = await call<[number, number]>('project', rim(k));
@@ -207,15 +204,15 @@ describe('occluder in the volume', () => {
             (p[2]! - asd[2]) * normal[2],
         ),
       ).toBeLessThan(3);
-    // …and the distance is the rim-to-rim distance the anatomy has (the minor axis + 2 × 4 mm).
+    // …and the distance is the rim-to-rim distance the anatomy has (the major axis + 2 × 3 mm).
     expect(result.diameterMm).toBeGreaterThan(2 * r - 1.5);
     expect(result.diameterMm).toBeLessThan(2 * r + 1.5);
-    // The catalogue size for what was measured (2 mm over the diameter: 28 or 30 mm here).
+    // The catalogue size for what was measured (2 mm over the diameter: 26 or 28 mm here).
     const model = suggestSize(result.diameterMm)!.model;
     await expect
       .poll(() => page.getByLabel('Defect diameter').textContent())
       .toBe(`Defect diameter ${result.diameterMm.toFixed(1)} mm — suggested ${model}`);
-    expect(model).toMatch(/^ASO (28|30) mm$/);
+    expect(model).toMatch(/^ASO (26|28) mm$/);
     await page.getByRole('button', { name: 'Use suggested size' }).click();
     await expect.poll(() => page.getByLabel('Catalogue size').inputValue()).toBe(model);
     expect(log.errors).toEqual([]);

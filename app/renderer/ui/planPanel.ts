@@ -41,7 +41,10 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     { 'aria-live': 'polite', 'aria-label': 'Plan status' },
     'Waiting for every phase…',
   );
-  const plot = el('div', { class: 'plan-plot', 'aria-label': 'Defect diameter over the cycle' });
+  const plot = el('div', {
+    class: 'plan-plot',
+    'aria-label': 'The defect’s diameters over the cycle',
+  });
   const diagram = el('div', { class: 'plan-diagram', 'aria-label': 'En-face septal diagram' });
   const warnings = el('ul', { class: 'plan-warnings', 'aria-label': 'Fit warnings' });
   const suggestion = el('button', { type: 'button', disabled: '' }, 'Use the suggested size');

@@ -49,7 +49,7 @@ export function cyclePlotSvg(
     vals.map((d, i) => `${i ? 'L' : 'M'}${x(d.k).toFixed(1)},${y(d.v).toFixed(1)}`).join('');
   const parts: string[] = [];
   parts.push(
-    `<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 ${width} ${height}" width="${width}" height="${height}" role="img" aria-label="Defect diameter over the cardiac cycle" font-family="sans-serif" font-size="10">`,
+    `<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 ${width} ${height}" width="${width}" height="${height}" role="img" aria-label="The defect’s diameters over the cardiac cycle" font-family="sans-serif" font-size="10">`,
   );
   if (fit?.rangeMm)
     parts.push(
