@@ -208,7 +208,8 @@ describe.skipIf(!existsSync(DICOM))('in-app import of a DICOM cine folder', () =
     const viaNode = await openStudy(dirSource(nodeOut));
     expect(inApp.manifest.grids).toEqual(viaNode.manifest.grids);
     expect(inApp.manifest.modalities).toEqual(viaNode.manifest.modalities);
-    expect(inApp.manifest.heartRateBpm).toBe(80);
+    // The first slice's rate, whose trigger times give the phase times (the files say 75–82 bpm).
+    expect(inApp.manifest.heartRateBpm).toBe(75);
     for (const k of [0, 7, 19])
       expect(Buffer.compare(await inApp.loadChunk('mr', k), await viaNode.loadChunk('mr', k))).toBe(
         0,
