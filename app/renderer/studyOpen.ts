@@ -78,8 +78,14 @@ export async function openPageStudy(studyUrl: string): Promise<OpenedStudy> {
   const picked = await loadPicked();
   if (!picked) throw new Error('the picked folder is gone');
   const study = await openStudy(filesSource(picked));
-  const label = study.manifest.label?.trim() || picked.label;
-  return { study, label, shown: `Folder: ${label}` };
+  // The study's own label where its manifest has one; the folder's name is shown beside it.
+  const own = study.manifest.label?.trim();
+  return {
+    study,
+    label: own || picked.label,
+    shown:
+      own && own !== picked.label ? `Folder: ${picked.label} (${own})` : `Folder: ${picked.label}`,
+  };
 }
 
 /**

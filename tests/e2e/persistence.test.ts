@@ -137,7 +137,7 @@ describe('browser host', () => {
       expect((await waitForApp(page)).ready).toBe(true);
       const study = () => page.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
       expect(await study()).toMatchObject({
-        label: 'picked-study',
+        label: 'Synthetic phantom (ASD)', // the manifest's own label; the folder's name beside it
         mrPhases: 4,
         mrDims: [24, 20, 16],
       });
@@ -151,7 +151,7 @@ describe('browser host', () => {
       await page.getByText(/resident · \d+ bpm · ultrasound not registered$/).waitFor();
       await page.reload(); // still there: the folder's files are in IndexedDB
       expect((await waitForApp(page)).ready).toBe(true);
-      expect(await study()).toMatchObject({ label: 'picked-study', mrPhases: 4 });
+      expect(await study()).toMatchObject({ label: 'Synthetic phantom (ASD)', mrPhases: 4 });
       expect(log.errors).toEqual([]);
     } finally {
       rmSync(tmp, { recursive: true, force: true });
