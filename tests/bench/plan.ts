@@ -94,7 +94,7 @@ async function runCase(
     measureRims(texels[k]!, MR_GRID, s, angles);
     costs.rimsMs.push(performance.now() - t0);
   }
-  const plan = planCycle((k) => texels[k]!, MR_GRID, { planes: [], shapes }, landmarks, {});
+  const plan = planCycle((k) => texels[k]!, MR_GRID, { shapes }, landmarks, {});
   let dMax = 0,
     dMin = 0,
     rim = 0,
@@ -208,12 +208,9 @@ async function sunnybrook(): Promise<Record<string, unknown>> {
 }
 
 const runs: CaseResult[] = [];
-let demo: CyclePlan | null = null;
 for (const c of CASES) {
   log(`phantom: ${c.position} defect of ${c.diameterMm} mm, 20 phases…`);
-  const { result, plan } = await runCase(c);
-  runs.push(result);
-  if (!demo) demo = plan;
+  runs.push((await runCase(c)).result);
 }
 log('Sunnybrook: importing and measuring…');
 const sb = await sunnybrook();
@@ -331,4 +328,3 @@ writeReadmeSummary(
   ].join('\n'),
   ['docs/bench/plan.json', 'docs/bench/plan.md'],
 );
-void demo;

@@ -166,7 +166,8 @@ describe('a device that stays in the defect', () => {
     await expect.poll(async () => (await call<Device>('device')).stored.frame, T).toBe('world');
     expect(dist((await call<Device>('device')).stored.position, before)).toBeLessThan(1e-6);
     await call('configure', { position: 7 });
-    await expect.poll(async () => (await call<ProbePlan>('plan')).done, T).toBeGreaterThan(0);
+    // Phase 8 is on screen (the septum has moved on): the pinned device has not.
+    await page.waitForFunction(() => (window as unknown as ProbeWindow).__atrium.mr.k0 === 7);
     expect(dist((await call<Device>('device')).shown.position, before)).toBeLessThan(1e-6);
     await page.getByLabel('Device follows the septum').check();
     await expect.poll(async () => (await call<Device>('device')).stored.frame, T).toBe('septum');

@@ -5,10 +5,10 @@
  * instead of returning NaN or a wild transform; the phantom, exported as a scanner would hand it
  * over, comes back registered and segmented within the targets (TRE ≤ 2 mm, Dice ≥ 0.85).
  */
-import { existsSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { existsSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { gzipSync } from 'node:zlib';
+import { niftiWith as niftiAt, reject, small, tempDir } from '../support/importFixtures.ts';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { identity } from '../../app/shared/math/mat4.ts';
 import { openStudy, verifyStudy } from '../../app/shared/study/reader.ts';
@@ -34,29 +34,10 @@ import { multiply } from '../../app/shared/math/mat4.ts';
 import { toItk } from '../../preprocess/import/volume.ts';
 import { nodeFile } from '../../preprocess/import/nodeIo.ts';
 
-const dir = mkdtempSync(join(tmpdir(), 'atrium-import-'));
-afterAll(() => rmSync(dir, { recursive: true, force: true }));
-const small = (data?: Float32Array): Volume => ({
-  dims: [6, 5, 4],
-  spacing: [1.5, 2, 2.5],
-  voxelToWorld: [1.5, 0, 0, -4, 0, 2, 0, -5, 0, 0, 2.5, -5, 0, 0, 0, 1],
-  data: data ?? Float32Array.from({ length: 120 }, (_, i) => i % 17),
-});
-const reject = async (file: string, re: RegExp) => {
-  const e = await readImagePath(file).catch((x: unknown) => x);
-  expect(e, file).toBeInstanceOf(ImportError);
-  expect((e as Error).message).toMatch(re);
-};
-/** A valid NIfTI's bytes with a patch applied to its header. */
-function niftiWith(name: string, patch: (h: Buffer) => void, cut = 0): string {
-  const ok = join(dir, `ok-${name}.nii`);
-  writeNifti(ok, [small()]);
-  const b = readFileSync(ok);
-  patch(b);
-  const f = join(dir, `${name}.nii`);
-  writeFileSync(f, cut ? b.subarray(0, b.length - cut) : b);
-  return f;
-}
+const { dir, remove } = tempDir();
+afterAll(remove);
+const niftiWith = (name: string, patch: (h: Buffer) => void, cut = 0) =>
+  niftiAt(dir, name, patch, cut);
 
 describe('readers refuse bad files with the file and the field', () => {
   it('read valid NIfTI (3D, 4D, gzip) and MetaImage back with their geometry', async () => {

@@ -6,42 +6,22 @@
  * and the whole import's memory budget. Real files (NIfTI and DICOM written here) through the
  * real readers (@itk-wasm/image-io, @itk-wasm/dicom).
  */
-import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { existsSync, mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
+import { niftiWith as niftiAt, reject, small, tempDir } from '../support/importFixtures.ts';
 import { afterAll, describe, expect, it } from 'vitest';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';
 import { nodeBackend, nodeFile } from '../../preprocess/import/nodeIo.ts';
 import { writeNifti } from '../../preprocess/import/writeFormats.ts';
-import { ImportError, type Volume } from '../../preprocess/import/volume.ts';
 import { readImageFile } from '../../preprocess/import/formats.ts';
 import { writeDicomSlice } from '../support/dicomWriter.ts';
 
-const dir = mkdtempSync(join(tmpdir(), 'atrium-import-'));
-afterAll(() => rmSync(dir, { recursive: true, force: true }));
-const small = (data?: Float32Array): Volume => ({
-  dims: [6, 5, 4],
-  spacing: [1.5, 2, 2.5],
-  voxelToWorld: [1.5, 0, 0, -4, 0, 2, 0, -5, 0, 0, 2.5, -5, 0, 0, 0, 1],
-  data: data ?? Float32Array.from({ length: 120 }, (_, i) => i % 17),
-});
-const reject = async (file: string, re: RegExp) => {
-  const e = await readImagePath(file).catch((x: unknown) => x);
-  expect(e, file).toBeInstanceOf(ImportError);
-  expect((e as Error).message).toMatch(re);
-};
-/** A valid NIfTI's bytes with a patch applied to its header. */
-function niftiWith(name: string, patch: (h: Buffer) => void, cut = 0): string {
-  const ok = join(dir, `ok-${name}.nii`);
-  writeNifti(ok, [small()]);
-  const b = readFileSync(ok);
-  patch(b);
-  const f = join(dir, `${name}.nii`);
-  writeFileSync(f, cut ? b.subarray(0, b.length - cut) : b);
-  return f;
-}
+const { dir, remove } = tempDir();
+afterAll(remove);
+const niftiWith = (name: string, patch: (h: Buffer) => void, cut = 0) =>
+  niftiAt(dir, name, patch, cut);
 
 describe('geometry that is true or refused', () => {
   it('geometry that is true or refused: a sheared sform, vector intents, a two-file NIfTI, no orientation', async () => {

@@ -107,7 +107,7 @@ export function createPlanner(studyLandmarks: Partial<Record<RimId, readonly num
       progress.done = k + 1;
       emit();
     }
-    cache = { planes: shapes.map(() => null), shapes };
+    cache = { shapes };
     await rims(++rimRun);
   }
 

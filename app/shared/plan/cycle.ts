@@ -6,7 +6,6 @@
  * texels are asked for phase by phase, so a worker holds only what it was given.
  */
 import type { Grid } from '../study/schema.ts';
-import { septalPlane, type Plane } from '../render/anatomyAxes.ts';
 import {
   measureDefect,
   measureRims,
@@ -40,9 +39,8 @@ export interface CyclePlan {
   track: TrackPoint[] | null;
 }
 
-/** What a planner keeps between runs: the fitted planes and shapes (landmarks change, these do not). */
+/** What a planner keeps between runs: each phase's shape (landmarks change, shapes do not). */
 export interface PlanCache {
-  planes: (Plane | null)[];
   shapes: (DefectResult & { ms: number })[];
 }
 
@@ -51,16 +49,13 @@ export function measureShapes(
   grid: Grid,
   phases: number,
 ): PlanCache {
-  const planes: (Plane | null)[] = [],
-    shapes: PlanCache['shapes'] = [];
+  const shapes: PlanCache['shapes'] = [];
   for (let k = 0; k < phases; k++) {
     const t0 = performance.now();
     const tex = texels(k);
-    const plane = septalPlane(tex, grid);
-    planes.push(plane);
-    shapes.push({ ...measureDefect(tex, grid, plane), ms: performance.now() - t0 });
+    shapes.push({ ...measureDefect(tex, grid), ms: performance.now() - t0 });
   }
-  return { planes, shapes };
+  return { shapes };
 }
 
 /** Each rim's angle: a placed landmark (at its phase), the study's (at phase 0), the axes. */

@@ -107,7 +107,7 @@ export function reportHtml(r: ReportInput): string {
       k,
       device.visible
         ? {
-            offset: device.frame === 'septum' ? device.offsetMm : device.offsetMm,
+            offset: device.offsetMm,
             waistMm: device.waistMm,
             laDiscMm: device.laDiscMm,
           }
