@@ -1,5 +1,6 @@
 /**
- * npm run import -- --mr <DICOM folder | 3D/4D file[,file…]> [--us <4D file | folder | a,b,…>]
+ * npm run import -- --mr <DICOM folder | file | 3D/4D file[,file…]>
+ *   [--us <4D file | folder | a,b,… | 3D/4D ultrasound DICOM file or folder>]
  *   [--us-times t0,t1,…] [--labels <ED label map>] --out <dir> [--bpm N] [--ed K]
  *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N] [--memory-gb G]
  *   [--geometry sform|qform|pixdim]   (which of a contradictory NIfTI header's geometries to trust)
@@ -10,7 +11,7 @@
  */
 import { readdirSync, statSync } from 'node:fs';
 import { basename, join } from 'node:path';
-import { listDicomSeries } from '../import/dicom.ts';
+import { listDicomSeries } from '../import/dicomSeries.ts';
 import { GEOMETRY_SOURCES, type GeometrySource } from '../import/formats.ts';
 import { folderFiles, nodeBackend } from '../import/nodeIo.ts';
 import { runImport } from '../import/nodeImport.ts';

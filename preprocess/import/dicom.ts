@@ -1,6 +1,7 @@
 /**
- * DICOM cine MR (a folder of 2D images, one file per slice and phase): tags read with
- * @itk-wasm/dicom, grouped into slices by position along the slice normal and into phases by
+ * DICOM cine MR: a folder of 2D images (one file per slice and phase; tags read with
+ * @itk-wasm/dicom) or multi-frame Enhanced MR files (their frames placed by the functional
+ * groups, dicomFrames.ts), grouped into slices by position along the slice normal and into phases by
  * trigger time, checked (one orientation, the same number of phases per slice, uniform slice
  * spacing, sizes under the caps) before any pixel is read; pixels through @itk-wasm/image-io.
  * The true oblique, anisotropic geometry is kept (LPS, as DICOM). No patient tag is read.
@@ -9,32 +10,72 @@ import { HEART_RATE_BPM, isValid } from '../../app/shared/scene/fields.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { cross, dot, normalize } from '../../app/shared/math/mat4.ts';
 import { checkGeometry, ImportError, type Volume } from './volume.ts';
+import { num, readDicomHeader } from './dicomParse.ts';
+import { listDicomSeries, seriesLine, TAGS } from './dicomSeries.ts';
+import { frameInfos, frameReader, hasFunctionalGroups, T } from './dicomFrames.ts';
 
-const TAGS = {
-  position: '0020|0032',
-  orientation: '0020|0037',
-  pixelSpacing: '0028|0030',
-  rows: '0028|0010',
-  columns: '0028|0011',
-  instance: '0020|0013',
-  triggerTime: '0018|1060',
-  heartRate: '0018|1088',
-  modality: '0008|0060',
-  sliceThickness: '0018|0050',
-  series: '0020|000e',
-  seriesNumber: '0020|0011',
-  seriesDescription: '0008|103e',
-  sopClass: '0008|0016',
-  frames: '0028|0008',
-};
-
-/** SOP classes whose per-frame geometry lives in functional groups (not read yet). */
+/** Multi-frame SOP classes whose per-frame geometry lives in the functional groups (read). */
 const MULTI_FRAME: Record<string, string> = {
   '1.2.840.10008.5.1.4.1.1.4.1': 'Enhanced MR Image Storage',
   '1.2.840.10008.5.1.4.1.1.4.4': 'Legacy Converted Enhanced MR Image Storage',
-  '1.2.840.10008.5.1.4.1.1.3.1': 'Ultrasound Multi-frame Image Storage',
   '1.2.840.10008.5.1.4.1.1.2.1': 'Enhanced CT Image Storage',
+  '1.2.840.10008.5.1.4.1.1.2.2': 'Legacy Converted Enhanced CT Image Storage',
 };
+/** Ultrasound SOP classes (dicomUltrasound.ts reads them as the ultrasound). */
+export const US_SOP: Record<string, string> = {
+  '1.2.840.10008.5.1.4.1.1.6.1': 'Ultrasound Image Storage',
+  '1.2.840.10008.5.1.4.1.1.3.1': 'Ultrasound Multi-frame Image Storage',
+  '1.2.840.10008.5.1.4.1.1.6.2': 'Enhanced US Volume Storage',
+  '1.2.840.113543.6.6.1.3.10002': 'Philips QLAB Cartesian 3D/4D export',
+};
+
+/** One 2D image: a classic file, or one frame of a multi-frame file. */
+interface Image {
+  name: string;
+  o: number[];
+  p: number[];
+  /** PixelSpacing: row spacing, column spacing. */
+  ps: number[];
+  rows: number;
+  cols: number;
+  thickness: number;
+  /** Trigger time, ms (NaN when absent). */
+  t: number;
+  /** Order where trigger times are missing. */
+  inst: number;
+  hr: number;
+  read(): Promise<ArrayLike<number> | null>;
+}
+
+/**
+ * A multi-frame file's frames as images: geometry from the per-frame (else shared) Plane
+ * Position, Plane Orientation and Pixel Measures; time from the Cardiac Synchronization's
+ * nominal trigger delay (else the temporal position index); the rate from HeartRate.
+ */
+async function enhancedImages(file: ImportFile, itk: ItkBackend, what: string): Promise<Image[]> {
+  const h = await readDicomHeader(file);
+  if (!hasFunctionalGroups(h))
+    throw new ImportError(
+      'read DICOM',
+      file.name,
+      `a multi-frame file (${what}) without functional groups: no per-frame geometry to place its frames`,
+    );
+  const px = frameReader(file, h, itk);
+  const hr = num(h.dataset, T.heartRate);
+  return frameInfos(h, file.name).map((f) => ({
+    name: `${file.name} frame ${f.index + 1}`,
+    o: f.orientation,
+    p: f.position,
+    ps: f.pixelSpacing,
+    rows: px.rows,
+    cols: px.columns,
+    thickness: f.thickness,
+    t: f.triggerMs,
+    inst: Number.isFinite(f.temporalIndex) ? f.temporalIndex : f.index,
+    hr,
+    read: () => px.read(f.index),
+  }));
+}
 
 export interface Cine {
   phases: Volume[];
@@ -45,73 +86,10 @@ export interface Cine {
   warnings: string[];
 }
 
-/** One series of a folder (the series browser's row). */
-export interface SeriesInfo {
-  /** 1-based, in the order of the series numbers (then UIDs). */
-  index: number;
-  number: number | null;
-  description: string;
-  files: number;
-}
-
 /** Heart rates across slices further apart than this are warned about, bpm. */
 const HEART_RATE_SPREAD_BPM = 1;
 
 const nums = (v: string | undefined) => (v ?? '').split('\\').map((x) => Number(x.trim()));
-
-/**
- * A folder's DICOM files by series: each file's tags read once; files that are not DICOM are
- * skipped and counted (a stray README or thumbnail does not sink the folder).
- */
-export async function listDicomSeries(
-  dir: string,
-  all: readonly ImportFile[],
-  itk: ItkBackend,
-  onFile?: (done: number, total: number) => void,
-): Promise<{
-  series: (SeriesInfo & { tagged: { file: ImportFile; tags: Map<string, string> }[] })[];
-  skipped: string[];
-}> {
-  const files = [...all].sort((a, b) => (a.name < b.name ? -1 : a.name > b.name ? 1 : 0));
-  if (!files.length) throw new ImportError('read DICOM', dir, 'no files in the folder');
-  if (files.length > 20_000)
-    throw new ImportError('read DICOM', dir, `${files.length} files: too many`);
-  const byUid = new Map<string, { file: ImportFile; tags: Map<string, string> }[]>();
-  const skipped: string[] = [];
-  for (const [i, file] of files.entries()) {
-    try {
-      const tags = new Map(await itk.readDicomTags(file, Object.values(TAGS)));
-      const uid = tags.get(TAGS.series)?.trim() || '(no series UID)';
-      byUid.set(uid, [...(byUid.get(uid) ?? []), { file, tags }]);
-    } catch {
-      skipped.push(file.name);
-    }
-    onFile?.(i + 1, files.length * 2);
-  }
-  if (!byUid.size)
-    throw new ImportError(
-      'read DICOM',
-      dir,
-      `none of its ${files.length} files is a readable DICOM file (${skipped.slice(0, 3).join(', ')}${skipped.length > 3 ? ', …' : ''})`,
-    );
-  const series = [...byUid.entries()]
-    .map(([uid, tagged]) => {
-      const n = Number(tagged[0]!.tags.get(TAGS.seriesNumber));
-      return {
-        uid,
-        number: Number.isFinite(n) ? n : null,
-        description: (tagged[0]!.tags.get(TAGS.seriesDescription) ?? '').trim().slice(0, 64),
-        files: tagged.length,
-        tagged,
-      };
-    })
-    .sort((a, b) => (a.number ?? 1e9) - (b.number ?? 1e9) || (a.uid < b.uid ? -1 : 1))
-    .map(({ uid: _uid, ...s }, k) => ({ ...s, index: k + 1 }));
-  return { series, skipped };
-}
-
-const seriesLine = (s: SeriesInfo) =>
-  `${s.index}: series ${s.number ?? '–'}${s.description ? ` “${s.description}”` : ''}, ${s.files} files`;
 
 /**
  * `files`: the folder's files (hidden ones left out); `dir` names it in messages. A folder of
@@ -145,33 +123,65 @@ export async function readDicomCine(
       dir,
       `there is no series ${pick}: ${listed.series.map(seriesLine).join('; ')}`,
     );
-  type Entry = { file: ImportFile; pos: number[]; s: number; t: number; inst: number; hr: number };
+  // Every image: a classic file is one, a multi-frame file holds many (its functional groups).
+  const images: Image[] = [];
+  for (const [i, { file, tags }] of chosen.tagged.entries()) {
+    const sop = (tags.get(TAGS.sopClass) ?? '').trim().replace(/\0/g, '');
+    const frames = Number(tags.get(TAGS.frames) ?? 1);
+    if (US_SOP[sop])
+      throw new ImportError(
+        'read DICOM',
+        file.name,
+        `an ultrasound file (${US_SOP[sop]}): pass it as the ultrasound (--us), not as the MR`,
+      );
+    if (MULTI_FRAME[sop] || frames > 1) {
+      images.push(...(await enhancedImages(file, itk, MULTI_FRAME[sop] ?? `${frames} frames`)));
+      continue;
+    }
+    images.push({
+      name: file.name,
+      o: nums(tags.get(TAGS.orientation)),
+      p: nums(tags.get(TAGS.position)),
+      ps: nums(tags.get(TAGS.pixelSpacing)),
+      rows: Number(tags.get(TAGS.rows)),
+      cols: Number(tags.get(TAGS.columns)),
+      thickness: Number(tags.get(TAGS.sliceThickness)),
+      t: Number(tags.get(TAGS.triggerTime) ?? NaN),
+      inst: Number(tags.get(TAGS.instance) ?? i),
+      hr: Number(tags.get(TAGS.heartRate)),
+      read: async () => {
+        let im;
+        try {
+          im = await itk.readDicomImage(file);
+        } catch (err) {
+          throw new ImportError(
+            'read DICOM',
+            file.name,
+            `pixel data cannot be read (${String((err as Error).message ?? err).slice(0, 120)})`,
+          );
+        }
+        return im.data as ArrayLike<number> | null;
+      },
+    });
+  }
+  type Entry = Image & { pos: number[]; s: number };
   const entries: Entry[] = [];
   let iop: number[] | null = null;
   let spacing: number[] | null = null;
   let size: [number, number] | null = null;
   let thickness = NaN;
-  for (const [i, { file, tags }] of chosen.tagged.entries()) {
-    const f = file.name;
+  for (const im of images) {
+    const f = im.name;
     const fail = (p: string): never => {
       throw new ImportError('read DICOM', f, p);
     };
-    const sop = (tags.get(TAGS.sopClass) ?? '').trim().replace(/\0/g, '');
-    const frames = Number(tags.get(TAGS.frames) ?? 1);
-    if (MULTI_FRAME[sop] || frames > 1)
-      fail(
-        `a multi-frame file (${MULTI_FRAME[sop] ?? `${frames} frames`}): its per-frame geometry lives in the functional groups, which this importer does not read yet — convert it to classic single-frame DICOM (dcmtk's emf2sf, or 3D Slicer's export) or to NIfTI (dcm2niix) and import that`,
-      );
-    const o = nums(tags.get(TAGS.orientation));
-    const p = nums(tags.get(TAGS.position));
-    const ps = nums(tags.get(TAGS.pixelSpacing));
-    const rows = Number(tags.get(TAGS.rows)),
-      cols = Number(tags.get(TAGS.columns));
+    const { o, p, ps, rows, cols } = im;
     if (o.length !== 6 || o.some((x) => !Number.isFinite(x)))
       fail('ImageOrientationPatient (0020,0037) missing or malformed');
     if (p.length !== 3 || p.some((x) => !Number.isFinite(x)))
       fail('ImagePositionPatient (0020,0032) missing or malformed');
-    if (ps.length !== 2) fail('PixelSpacing (0028,0030) missing or malformed');
+    if (ps.length !== 2 || ps.some((x) => !Number.isFinite(x)))
+      fail('PixelSpacing (0028,0030) missing or malformed');
     if (!iop) {
       iop = o;
       spacing = ps;
@@ -194,15 +204,12 @@ export async function readDicomCine(
         fail(`its size ${cols}×${rows} differs from the series`);
     }
     const normal = cross([o[0]!, o[1]!, o[2]!], [o[3]!, o[4]!, o[5]!]);
-    const hr = Number(tags.get(TAGS.heartRate));
-    if (!Number.isFinite(thickness)) thickness = Number(tags.get(TAGS.sliceThickness));
+    if (!Number.isFinite(thickness)) thickness = im.thickness;
     entries.push({
-      file,
+      ...im,
       pos: p,
       s: dot(p as [number, number, number], normal),
-      t: Number(tags.get(TAGS.triggerTime) ?? NaN),
-      inst: Number(tags.get(TAGS.instance) ?? i),
-      hr: isValid(HEART_RATE_BPM, hr) ? hr : NaN,
+      hr: isValid(HEART_RATE_BPM, im.hr) ? im.hr : NaN,
     });
   }
   // Slices: positions along the normal (0.01 mm bins); phases: trigger time within a slice.
@@ -277,24 +284,15 @@ export async function readDicomCine(
     const data = new Float32Array(per * slices.length);
     for (const [z, s] of slices.entries()) {
       const e = s[k]!;
-      let im;
-      try {
-        im = await itk.readDicomImage(e.file);
-      } catch (err) {
+      const px = await e.read();
+      if (!px || px.length !== per)
         throw new ImportError(
           'read DICOM',
-          e.file.name,
-          `pixel data cannot be read (${String((err as Error).message ?? err).slice(0, 120)})`,
+          e.name,
+          `pixel data holds ${px?.length ?? 0} values, not ${per}`,
         );
-      }
-      if (!im.data || im.data.length !== per)
-        throw new ImportError(
-          'read DICOM',
-          e.file.name,
-          `pixel data holds ${im.data?.length ?? 0} values, not ${per}`,
-        );
-      for (let i = 0; i < per; i++) data[z * per + i] = Number(im.data[i]);
-      onFile?.(++done, all.length * 2);
+      for (let i = 0; i < per; i++) data[z * per + i] = Number(px[i]);
+      onFile?.(++done, all.length + entries.length);
     }
     phases.push({ dims: [cols, rows, slices.length], spacing: [dx, dy, gap], voxelToWorld, data });
   }

@@ -8,7 +8,7 @@ import { dirSink } from '../studyFs.ts';
 import { folderFiles, isDirectory, nodeBackend, nodeFile } from './nodeIo.ts';
 import { ImportError } from './volume.ts';
 import { readImageFile } from './formats.ts';
-import type { ItkBackend } from './io.ts';
+import type { ImportFile, ItkBackend } from './io.ts';
 import { importStudy, type ImportInput, type ImportReport } from './pipeline.ts';
 
 export interface ImportOptions extends Omit<ImportInput, 'mr' | 'mrDicomFolder' | 'us' | 'labels'> {
@@ -25,10 +25,6 @@ export async function runImport(
   itk: ItkBackend = nodeBackend,
 ): Promise<ImportReport> {
   const { mr, us, labels, out, ...rest } = opt;
-  // Ultrasound as DICOM is refused before the MR is read (which can take a minute).
-  for (const u of us ?? [])
-    if (isDirectory(u) || isDicomName(u))
-      throw new ImportError('read ultrasound', basename(u), US_DICOM);
   const folder = mr.length === 1 && isDirectory(mr[0]!);
   // One .dcm file is a DICOM series of one file (a multi-frame file says what it is).
   const single = mr.length === 1 && !folder && isDicomName(mr[0]!);
@@ -36,16 +32,23 @@ export async function runImport(
     ...rest,
     mr: folder ? await folderFiles(mr[0]!) : await Promise.all(mr.map(nodeFile)),
     ...(folder || single ? { mrDicomFolder: basename(mr[0]!) } : {}),
-    ...(us?.length ? { us: await Promise.all(us.map(nodeFile)) } : {}),
+    ...(us?.length ? { us: await ultrasoundFiles(us) } : {}),
     ...(labels ? { labels: await nodeFile(labels) } : {}),
   };
   return importStudy(input, dirSink(out), itk);
 }
 
 const isDicomName = (p: string) => /\.(dcm|dicom)$/i.test(p);
-/** What the importer says of 3D ultrasound DICOM, which it does not read yet. */
-export const US_DICOM =
-  '3D ultrasound DICOM (multi-frame Cartesian volumes, vendor-specific in part) is not read yet: export the volumes from the echo machine or 3D Slicer (SlicerHeart) as NIfTI, NRRD or MetaImage, one file per frame or one 4D file, and pass those to --us';
+/** Ultrasound paths: image files, DICOM files, or one folder of DICOM files. */
+async function ultrasoundFiles(paths: string[]): Promise<ImportFile[]> {
+  if (paths.length === 1 && isDirectory(paths[0]!)) {
+    const files = await folderFiles(paths[0]!);
+    if (!files.length)
+      throw new ImportError('read ultrasound', basename(paths[0]!), 'an empty folder');
+    return files;
+  }
+  return Promise.all(paths.map(nodeFile));
+}
 
 /** One image file by path, through the same checks as the importer. */
 export async function readImagePath(path: string) {

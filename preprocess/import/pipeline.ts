@@ -17,6 +17,12 @@ import { writeStudy, type StudyDescription } from '../../app/shared/study/writer
 import type { Channel } from '../../app/shared/study/schema.ts';
 import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
+import {
+  inspectUltrasoundDicom,
+  isDicomFile,
+  readUltrasoundDicom,
+  usPhaseTimes,
+} from './dicomUltrasound.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { gaussian, percentiles, quantize } from './filters.ts';
 import { inspectImage, readImageFile, type GeometrySource } from './formats.ts';
@@ -134,6 +140,24 @@ async function readPhases(
   return out;
 }
 
+/**
+ * The ultrasound files when they are DICOM (a folder's stray non-DICOM files skipped, said);
+ * null when they are image files.
+ */
+async function ultrasoundDicomFiles(
+  files: readonly ImportFile[],
+  warnings: string[],
+): Promise<ImportFile[] | null> {
+  const dicom = await Promise.all(files.map(isDicomFile));
+  if (!dicom.some(Boolean)) return null;
+  const skipped = files.filter((_, i) => !dicom[i]).map((f) => f.name);
+  if (skipped.length)
+    warnings.push(
+      `${skipped.length} ultrasound file(s) skipped, not DICOM: ${skipped.slice(0, 5).join(', ')}${skipped.length > 5 ? ', …' : ''}`,
+    );
+  return files.filter((_, i) => dicom[i]);
+}
+
 function evenTimes(n: number) {
   return Array.from({ length: n }, (_, k) => k / n);
 }
@@ -192,18 +216,27 @@ async function importInto(
     return r;
   };
 
-  // ---- the memory budget, from the headers, before any voxel is read ----
+  // ---- ultrasound DICOM's headers and the memory budget, before any voxel is read ----
+  const warnings: string[] = [];
   const budget = opt.memoryBudgetBytes ?? DEFAULT_MEMORY_BUDGET;
+  const usDicom = await ultrasoundDicomFiles(opt.us ?? [], warnings);
+  const usHeaders = usDicom
+    ? (await inspectUltrasoundDicom(usDicom)).map((u) => ({
+        size: [u.kind.size[0], u.kind.size[1], u.kind.size[2] * u.kind.size[3]],
+      }))
+    : await Promise.all((opt.us ?? []).map((f) => inspectImage(f)));
   if (opt.mrDicomFolder === undefined) {
-    const headers = await Promise.all([...opt.mr, ...(opt.us ?? [])].map((f) => inspectImage(f)));
+    const headers = await Promise.all(opt.mr.map((f) => inspectImage(f)));
     const labelVoxels = opt.labels
       ? (await inspectImage(opt.labels, 'labels')).size.slice(0, 3).reduce((a, b) => a * b, 1)
       : 0;
-    checkBudget(estimateImportBytes(headers, labelVoxels, opt.mr.length), budget);
+    checkBudget(
+      estimateImportBytes([...headers, ...usHeaders], labelVoxels, opt.mr.length),
+      budget,
+    );
   }
 
   // ---- read + validate ----
-  const warnings: string[] = [];
   const { mr, mrTimes, bpm } = await phase('read MR', W.read * 0.6, async (p) => {
     if (opt.mrDicomFolder !== undefined) {
       const cine = await readDicomCine(
@@ -234,12 +267,18 @@ async function importInto(
       null,
       `end-diastolic phase ${ed} does not exist (${mr.length} phases)`,
     );
-  const us = opt.us?.length
-    ? await phase('read ultrasound', W.read * 0.3, (p) =>
-        readPhases(opt.us!, itk, 'ultrasound', p, warnings),
-      )
-    : [];
-  const usTimes = opt.usTimes ?? evenTimes(us.length);
+  let usFromDicom: number[] | null = null;
+  let us: Volume[] = [];
+  if (opt.us?.length)
+    us = await phase('read ultrasound', W.read * 0.3, async (p) => {
+      if (!usDicom) return readPhases(opt.us!, itk, 'ultrasound', p, warnings);
+      const r = await readUltrasoundDicom(usDicom, itk, (d, n) => p(d / n));
+      if (!r.timesMs || opt.usTimes) return r.volumes;
+      const t = usPhaseTimes(r.timesMs, r.heartRateBpm ?? heartRateBpm, warnings);
+      usFromDicom = t.times;
+      return r.volumes.slice(0, t.keep);
+    });
+  const usTimes = opt.usTimes ?? usFromDicom ?? evenTimes(us.length);
   if (us.length && usTimes.length !== us.length)
     throw new ImportError(
       'read ultrasound',

@@ -6,7 +6,7 @@
  * folder gives the same voxels as the Node importer. Real Chromium, real IndexedDB.
  */
 import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { existsSync, mkdtempSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
+import { existsSync, mkdirSync, mkdtempSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
@@ -23,6 +23,7 @@ import {
 import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { writeDicomSlice, writeUltrasoundOther } from '../support/dicomWriter.ts';
 import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-inapp-import-'));
@@ -132,6 +133,20 @@ describe('in-app import (browser build, Web Worker)', () => {
       'Ultrasound phase times: numbers in [0, 1), comma-separated',
     );
     await page.getByLabel('Ultrasound phase times').fill('');
+    // Ultrasound DICOM in the vendor's private format: named at its step before the MR is read.
+    const ge = join(dir, 'ge.dcm');
+    writeUltrasoundOther(ge, {
+      sopClass: '1.2.840.10008.5.1.4.1.1.3.1',
+      manufacturer: 'GE Vingmed Ultrasound',
+      creator: [0x7fe1, 'GEMS_Ultrasound_MovieGroup_001'],
+    });
+    await pick({ mr: inputs.mr, us: [ge] });
+    await importButton().click();
+    await expect
+      .poll(() => problem().textContent(), { timeout: 60_000 })
+      .toMatch(
+        /^Import failed at “read ultrasound” \(ge\.dcm\): GE 3D\/4D ultrasound: its volumes are in GE's private MovieGroup/,
+      );
   });
 
   it('shows the step and progress, and Cancel stops it with nothing stored', async () => {
@@ -186,6 +201,49 @@ describe('in-app import (browser build, Web Worker)', () => {
     expect(Math.min(...d.flat())).toBeGreaterThanOrEqual(0.85);
     expect(log.errors).toEqual([]);
   }, 300_000);
+});
+
+describe('a DICOM folder of several series', () => {
+  it('lists them in a picker; the chosen series imports', async () => {
+    const folder = join(dir, 'two-series');
+    mkdirSync(folder);
+    for (const [series, slices, phases] of [
+      [1, 2, 4],
+      [2, 3, 5],
+    ] as const)
+      for (let z = 0; z < slices; z++)
+        for (let k = 0; k < phases; k++)
+          writeDicomSlice(join(folder, `IM-${series}-${z}-${k}.dcm`), {
+            rows: 8,
+            columns: 8,
+            position: [0, 0, 6 * z],
+            triggerTimeMs: k * 200,
+            heartRateBpm: 60,
+            instance: z * phases + k + 1,
+            seriesUid: `1.2.826.0.1.3680043.9.7777.1.${series}`,
+            seriesNumber: series,
+            seriesDescription: series === 1 ? 'cine SA' : 'cine 4CH',
+            pixels: Uint16Array.from({ length: 64 }, (_, i) => 100 + ((i + 7 * k + 13 * z) % 50)),
+          });
+    writeFileSync(join(folder, 'README.txt'), 'exported from PACS');
+    await page.goto(`${server.url}?probe=1&dpr=1`);
+    expect((await waitForApp(page)).ready).toBe(true);
+    await pick({ dicom: folder });
+    const picker = page.getByLabel('DICOM series');
+    await expect
+      .poll(() => picker.locator('option').allTextContents(), { timeout: 60_000 })
+      .toEqual(['1: series 1 “cine SA”, 8 files', '2: series 2 “cine 4CH”, 15 files']);
+    expect(await section().locator('.import-series').textContent()).toBe(
+      '2 series: choose one (1 file(s) skipped, not DICOM)',
+    );
+    await picker.selectOption('2');
+    await page.getByLabel('Study name').fill('Four-chamber');
+    await importButton().click();
+    await page.waitForURL(/study=local%3A/, { timeout: 120_000 });
+    expect((await waitForApp(page)).ready).toBe(true);
+    const probe = await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
+    expect(probe).toMatchObject({ label: 'Four-chamber', mrPhases: 5, mrDims: [8, 8, 3] });
+  }, 180_000);
 });
 
 const DICOM = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';

@@ -2,8 +2,7 @@
  * The importer on files as real scanners and PACS hand them over (issue: real scanners' data):
  * geometry that is true or refused (a sheared sform, non-time intents, a contradictory header
  * and the choice that resolves it, NaN voxels, no orientation), DICOM folders with stray files,
- * several series, rates that differ by slice, one slice, multi-frame files, ultrasound DICOM,
- * and the whole import's memory budget. Real files (NIfTI and DICOM written here) through the
+ * several series, rates that differ by slice, one slice, and the whole import's memory budget. Real files (NIfTI and DICOM written here) through the
  * real readers (@itk-wasm/image-io, @itk-wasm/dicom).
  */
 import { existsSync, mkdirSync, writeFileSync } from 'node:fs';
@@ -180,24 +179,6 @@ describe('DICOM folders as scanners and PACS hand them over', () => {
     expect(g.spacing[2]).toBeCloseTo(8, 6);
   });
 
-  it('a multi-frame (Enhanced) MR file is named as such, passed as one .dcm or in a folder', async () => {
-    const f = join(dir, 'enhanced.dcm');
-    writeDicomSlice(f, {
-      rows: 8,
-      columns: 8,
-      position: [0, 0, 0],
-      instance: 1,
-      sopClass: '1.2.840.10008.5.1.4.1.1.4.1',
-      frames: 40,
-      pixels: new Uint16Array(64),
-    });
-    const e = await runImport({ mr: [f], out: out('enh') }).catch((x: unknown) => x);
-    expect((e as Error).message).toMatch(
-      /enhanced\.dcm.*a multi-frame file \(Enhanced MR Image Storage\): its per-frame geometry lives in the functional groups/,
-    );
-    expect(existsSync(out('enh'))).toBe(false);
-  });
-
   it('a memory budget for the whole import is checked from the headers before any voxel is read', async () => {
     const steps: string[] = [];
     writeNifti(join(dir, 'budget.nii.gz'), [small(), small(), small()]);
@@ -219,19 +200,5 @@ describe('DICOM folders as scanners and PACS hand them over', () => {
     }).catch((x: unknown) => x);
     expect((d as Error).message).toMatch(/over the 0\.0 GiB budget/);
     expect(existsSync(out('budget-dcm'))).toBe(false);
-  });
-
-  it('3D ultrasound DICOM is refused before the MR is read, saying what to pass instead', async () => {
-    const steps: string[] = [];
-    const e = await runImport({
-      mr: [cine('mr-for-us')],
-      us: [cine('us-dicom')],
-      out: out('us'),
-      onProgress: (p) => steps.push(p.step),
-    }).catch((x: unknown) => x);
-    expect((e as Error).message).toMatch(
-      /read ultrasound.*us-dicom.*3D ultrasound DICOM .* is not read yet: export the volumes .* as NIfTI, NRRD or MetaImage/,
-    );
-    expect(steps).toEqual([]); // refused before any step began: the MR was not read
   });
 });

@@ -3,7 +3,13 @@
  * (terminate: the worker stops wherever it is, nothing is stored), and the package as files.
  */
 import type { PickedStudy } from '../folderSource.ts';
-import type { ImportRequest, WorkerMessage } from './protocol.ts';
+import type {
+  ImportRequest,
+  ListRequest,
+  NamedFile,
+  SeriesRow,
+  WorkerMessage,
+} from './protocol.ts';
 
 export interface ImportProgress {
   step: string;
@@ -77,6 +83,44 @@ export function startImport(
     cancel() {
       end();
       settle.fail(new ImportCancelled());
+    },
+  };
+}
+
+/**
+ * A picked DICOM folder's series, read in a worker of their own (tags only, no pixel): the
+ * picker's rows and how many files were skipped as not DICOM. `cancel` ends the worker.
+ */
+export function listSeries(
+  folder: string,
+  files: NamedFile[],
+): { result: Promise<{ series: SeriesRow[]; skipped: number }>; cancel(): void } {
+  const worker = new Worker(new URL('./importWorker.ts', import.meta.url), { type: 'module' });
+  let fail: (e: Error) => void = () => {};
+  const result = new Promise<{ series: SeriesRow[]; skipped: number }>((ok, no) => {
+    fail = no;
+    worker.onmessage = (e: MessageEvent<WorkerMessage>) => {
+      const m = e.data;
+      if (m.type === 'series') ok({ series: m.series, skipped: m.skipped });
+      else if (m.type === 'failed') no(new ImportFailure(m.step, m.file, m.problem));
+      if (m.type !== 'ready') worker.terminate();
+    };
+    worker.onerror = (e) => {
+      worker.terminate();
+      no(new ImportFailure('read DICOM', null, e.message || 'the worker failed'));
+    };
+  });
+  worker.postMessage({
+    kind: 'list',
+    folder,
+    files,
+    pipelinesBase: new URL('pipelines/', document.baseURI).href,
+  } satisfies ListRequest);
+  return {
+    result,
+    cancel() {
+      worker.terminate();
+      fail(new ImportCancelled());
     },
   };
 }

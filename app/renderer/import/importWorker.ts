@@ -9,10 +9,11 @@ import { importStudy } from '../../../preprocess/import/pipeline.ts';
 import { failureOf } from '../../../preprocess/import/volume.ts';
 import type { StudySink } from '../../shared/study/io.ts';
 import { browserBackend } from './browserBackend.ts';
-import type { ImportRequest, NamedFile, WorkerMessage } from './protocol.ts';
+import { listDicomSeries } from '../../../preprocess/import/dicomSeries.ts';
+import type { ImportRequest, ListRequest, NamedFile, WorkerMessage } from './protocol.ts';
 
 const scope = self as unknown as {
-  onmessage: ((e: MessageEvent<ImportRequest>) => void) | null;
+  onmessage: ((e: MessageEvent<ImportRequest | ListRequest>) => void) | null;
   postMessage(m: WorkerMessage): void;
 };
 const post = (m: WorkerMessage) => scope.postMessage(m);
@@ -42,8 +43,37 @@ const volumes = (fs: NamedFile[]): ImportFile[] =>
     .filter((f) => isImageName(f.name))
     .sort((a, b) => natural.compare(a.name, b.name));
 
+/** Ultrasound: the image headers when there are any, else every file (3D ultrasound DICOM). */
+const ultrasound = (fs: NamedFile[]): ImportFile[] =>
+  fs.some((f) => isImageName(f.name))
+    ? volumes(fs)
+    : files(fs).sort((a, b) => natural.compare(a.name, b.name));
+
+async function list(r: ListRequest): Promise<void> {
+  try {
+    const { series, skipped } = await listDicomSeries(
+      r.folder,
+      files(r.files),
+      browserBackend(r.pipelinesBase),
+    );
+    post({
+      type: 'series',
+      series: series.map(({ index, number, description, files }) => ({
+        index,
+        number,
+        description,
+        files,
+      })),
+      skipped: skipped.length,
+    });
+  } catch (err) {
+    post({ type: 'failed', ...failureOf(err) });
+  }
+}
+
 scope.onmessage = (e) => {
   const r = e.data;
+  if (r.kind === 'list') return void list(r);
   void (async () => {
     try {
       const sink = memorySink();
@@ -57,7 +87,7 @@ scope.onmessage = (e) => {
                 ...(r.series !== undefined ? { series: r.series } : {}),
               }
             : { mr: volumes(r.mr) }),
-          ...(r.us.length ? { us: volumes(r.us) } : {}),
+          ...(r.us.length ? { us: ultrasound(r.us) } : {}),
           ...(r.labels.length ? { labels: volumes(r.labels)[0]! } : {}),
           ...(r.heartRateBpm ? { heartRateBpm: r.heartRateBpm } : {}),
           ...(r.usTimes ? { usTimes: r.usTimes } : {}),

@@ -5,7 +5,24 @@ export interface NamedFile {
   file: File;
 }
 
+/** List a picked DICOM folder's series (the Import section's series picker). */
+export interface ListRequest {
+  kind: 'list';
+  pipelinesBase: string;
+  folder: string;
+  files: NamedFile[];
+}
+
+/** One series as the picker shows it (dicom.ts's SeriesInfo). */
+export interface SeriesRow {
+  index: number;
+  number: number | null;
+  description: string;
+  files: number;
+}
+
 export interface ImportRequest {
+  kind?: 'import';
   /** Absolute URL of the app's `pipelines/` folder. */
   pipelinesBase: string;
   /**
@@ -17,6 +34,7 @@ export interface ImportRequest {
   mrDicomFolder?: string;
   /** Which series of a folder of several (1-based, as the refusal lists them). */
   series?: number;
+  /** Image files (headers and their data files), or 3D ultrasound DICOM files. */
   us: NamedFile[];
   labels: NamedFile[];
   heartRateBpm?: number;
@@ -30,6 +48,7 @@ export interface ImportRequest {
 export type WorkerMessage =
   | { type: 'ready' }
   | { type: 'progress'; step: string; fraction: number }
+  | { type: 'series'; series: SeriesRow[]; skipped: number }
   | {
       type: 'done';
       files: [string, Blob][];

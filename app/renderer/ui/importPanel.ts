@@ -10,6 +10,7 @@ import type { PickedStudy } from '../folderSource.ts';
 import {
   ImportCancelled,
   ImportFailure,
+  listSeries,
   startImport,
   type RunningImport,
 } from '../import/importRunner.ts';
@@ -53,13 +54,11 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
   const usTimes = el('input', { type: 'text', placeholder: 'evenly spaced, e.g. 0, 0.07, 0.14' });
   const edPhase = el('input', { type: 'number', min: '0', max: '255', step: '1', value: '0' });
   const name = el('input', { type: 'text', value: 'Imported study', maxlength: '80' });
-  const series = el('input', {
-    type: 'number',
-    min: '1',
-    max: '999',
-    step: '1',
-    placeholder: 'if the folder holds several',
-  });
+  // The picked folder's series, listed in a worker (tags only): shown when there are several.
+  const series = el('select', { 'aria-label': 'DICOM series' });
+  const seriesRow = el('label', {}, 'DICOM series', series);
+  seriesRow.hidden = true;
+  const seriesNote = el('p', { class: 'import-series', role: 'status' });
   const start = el('button', { type: 'button' }, 'Import');
   const cancel = el('button', { type: 'button' }, 'Cancel import');
   cancel.hidden = true;
@@ -71,9 +70,10 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
   const root = section(
     'Import',
     el('label', {}, 'MR: DICOM cine folder', mrFolder),
-    el('label', {}, 'DICOM series (number as listed)', series),
-    el('label', {}, 'or MR: NIfTI / NRRD / MetaImage files', mrFiles),
-    el('label', {}, 'Ultrasound volumes (optional)', usFiles),
+    seriesRow,
+    seriesNote,
+    el('label', {}, 'or MR: NIfTI / NRRD / MetaImage (or DICOM) files', mrFiles),
+    el('label', {}, 'Ultrasound volumes (optional; or 3D ultrasound DICOM)', usFiles),
     el('label', {}, 'End-diastolic labels (optional: 1 LA+Ao, 2 LV myo, 3 RA+RV)', labelFiles),
     el('label', {}, 'Ultrasound phase times (fractions of R-R, comma-separated)', usTimes),
     el('label', {}, 'End-diastolic MR phase (index)', edPhase),
@@ -86,8 +86,52 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     problem,
   );
   // The two MR inputs exclude each other: the last one picked counts.
-  mrFolder.addEventListener('change', () => (mrFiles.value = ''));
-  mrFiles.addEventListener('change', () => (mrFolder.value = ''));
+  let listing: ReturnType<typeof listSeries> | null = null;
+  const clearSeries = () => {
+    listing?.cancel();
+    listing = null;
+    series.replaceChildren();
+    seriesRow.hidden = true;
+    seriesNote.textContent = '';
+  };
+  mrFolder.addEventListener('change', () => {
+    mrFiles.value = '';
+    clearSeries();
+    const files = named(mrFolder.files);
+    if (!files.length) return;
+    seriesNote.textContent = 'Reading the folder’s series…';
+    const l = (listing = listSeries(folderName(), files));
+    l.result.then(
+      ({ series: rows, skipped }) => {
+        if (listing !== l) return;
+        listing = null;
+        series.replaceChildren(
+          ...rows.map((r) =>
+            el(
+              'option',
+              { value: String(r.index) },
+              `${r.index}: series ${r.number ?? '–'}${r.description ? ` “${r.description}”` : ''}, ${r.files} files`,
+            ),
+          ),
+        );
+        seriesRow.hidden = rows.length < 2;
+        seriesNote.textContent =
+          `${rows.length} series${rows.length > 1 ? ': choose one' : ''}` +
+          (skipped ? ` (${skipped} file(s) skipped, not DICOM)` : '');
+      },
+      (e: Error) => {
+        if (listing !== l || e instanceof ImportCancelled) return;
+        listing = null;
+        seriesNote.textContent =
+          e instanceof ImportFailure ? `The folder cannot be listed: ${e.problem}` : e.message;
+      },
+    );
+  });
+  mrFiles.addEventListener('change', () => {
+    mrFolder.value = '';
+    clearSeries();
+  });
+  const folderName = () => mrFolder.files?.[0]?.webkitRelativePath.split('/')[0] || 'DICOM';
 
   let running: RunningImport | null = null;
   const idle = (busy: boolean) => {
@@ -109,10 +153,9 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     const us = named(usFiles.files);
     const labels = named(labelFiles.files);
     if (!mr.length) return refuse('Pick the MR: a DICOM cine folder or image files');
-    if (!dicom && !volumeCount(mr))
-      return refuse('None of the MR files is a NIfTI, NRRD or MetaImage header');
-    if (us.length && !volumeCount(us))
-      return refuse('None of the ultrasound files is a NIfTI, NRRD or MetaImage header');
+    // MR files without an image header are DICOM (an Enhanced MR file, or a series' files).
+    const dicomFiles = !dicom && !volumeCount(mr);
+    // Ultrasound without an image header is taken for DICOM: the importer names what it is.
     if (labels.length && volumeCount(labels) !== 1)
       return refuse('Pick one label map (and its data file, for .mhd/.nhdr)');
     const hr = bpm.value ? Number(bpm.value) : undefined;
@@ -124,14 +167,11 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     // The count against the volumes (a 4D file holds several) is the importer's to check.
     if (times?.some((t) => !(t >= 0 && t < 1)))
       return refuse('Ultrasound phase times: numbers in [0, 1), comma-separated');
-    const pick = series.value ? Number(series.value) : undefined;
-    if (pick !== undefined && !(Number.isInteger(pick) && pick >= 1))
-      return refuse('DICOM series: a number from 1, as the folder lists them');
+    // The picker's choice where the folder holds several series (as listed, 1-based).
+    const pick = dicom && !seriesRow.hidden && series.value ? Number(series.value) : undefined;
     const ed = Number(edPhase.value || 0);
     if (!Number.isInteger(ed) || ed < 0) return refuse('End-diastolic MR phase: an index from 0');
-    const folder = dicom
-      ? (mrFolder.files![0]!.webkitRelativePath.split('/')[0] ?? 'DICOM')
-      : undefined;
+    const folder = dicom ? folderName() : dicomFiles ? (mr[0]?.name ?? 'DICOM') : undefined;
     idle(true);
     bar.value = 0;
     status.textContent = 'Starting…';
