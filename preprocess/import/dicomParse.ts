@@ -64,6 +64,18 @@ const IMPLICIT_VR: Record<number, string> = {
   [tag(0x0020, 0x9301)]: 'FD',
   [tag(0x0020, 0x9302)]: 'FD',
   [tag(0x0020, 0x930d)]: 'FD',
+  // The functional-group sequences (defined-length ones are not recognisable by their length)
+  [tag(0x5200, 0x9229)]: 'SQ',
+  [tag(0x5200, 0x9230)]: 'SQ',
+  [tag(0x0020, 0x9111)]: 'SQ',
+  [tag(0x0020, 0x9113)]: 'SQ',
+  [tag(0x0020, 0x9116)]: 'SQ',
+  [tag(0x0020, 0x930e)]: 'SQ',
+  [tag(0x0020, 0x930f)]: 'SQ',
+  [tag(0x0020, 0x9310)]: 'SQ',
+  [tag(0x0028, 0x9110)]: 'SQ',
+  [tag(0x0028, 0x9145)]: 'SQ',
+  [tag(0x0018, 0x9118)]: 'SQ',
 };
 const BINARY: Record<string, [number, (d: DataView, o: number) => number]> = {
   US: [2, (d, o) => d.getUint16(o, true)],

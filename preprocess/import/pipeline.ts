@@ -335,25 +335,34 @@ async function importInto(
     const [ulo, uhi] = us.length ? percentiles(us, 0.5, 99.8) : [0, 1];
     return { mr8: mr.map((v) => quantize(v, lo, hi)), us8: us.map((v) => quantize(v, ulo, uhi)) };
   });
-  const as = (v: Volume, d: Uint8Array): Volume => ({ ...v, data: Float32Array.from(d) });
-  /** The windowed MR phases as float volumes, made once: registration works on these. */
-  const mrQ = mr8.map((d, k) => as(mr[k]!, d));
+  // The raw voxels are not needed past this point: only their grids are kept, so the read
+  // phases' memory (the readers' buffers) is released before registration and writing.
+  const mrGrids = mr.map(({ data: _d, ...g }) => g);
+  const usGrids = us.map(({ data: _d, ...g }) => g);
+  mr.length = 0;
+  us.length = 0;
+  const as = (g: Omit<Volume, 'data'>, d: Uint8Array): Volume => ({
+    ...g,
+    data: Float32Array.from(d),
+  });
+  /** A windowed MR phase as a float volume, made when registration asks for it. */
+  const mrQ = (k: number) => as(mrGrids[k]!, mr8[k]!);
 
   // ---- ultrasound → MR ----
   const usToMr: number[][] = [];
   let rigidSeconds = 0;
-  if (us.length)
+  if (us8.length)
     await phase('register ultrasound', W.us, async (p) => {
       const r = await registerUltrasound(
         itk,
-        us8.map((d, j) => as(us[j]!, d)),
+        us8.map((d, j) => as(usGrids[j]!, d)),
         mrQ,
         {
           usTimes,
           mrTimes,
           init: opt.usToMrInit,
           rigid: opt.rigid,
-          onPhase: (done) => p(done / us.length),
+          onPhase: (done) => p(done / us8.length),
         },
       );
       usToMr.push(...r.usToMr);
@@ -369,14 +378,15 @@ async function importInto(
         ...labels,
         data: labels.data.map((x) => (x === s.label ? 1 : 0)),
       }));
-      for (let k = 0; k < mr.length; k++) {
+      const fixed = mrQ(ed);
+      for (let k = 0; k < mr8.length; k++) {
         if (k === ed) soft[k] = binary.map(toSoft);
         else {
           const bs = opt.bspline ?? DEFAULT_BSPLINE;
-          const r = await propagateMasks(itk, mrQ[ed]!, mrQ[k]!, labels, STRUCTURES.length, bs);
+          const r = await propagateMasks(itk, fixed, mrQ(k), labels, STRUCTURES.length, bs);
           soft[k] = r.masks.map(toSoft);
         }
-        p((k + 1) / mr.length);
+        p((k + 1) / mr8.length);
       }
     });
 
@@ -385,17 +395,17 @@ async function importInto(
   if (labels)
     for (const s of STRUCTURES)
       channels.push({ id: s.id, kind: 'mask', modality: 'mr', structure: s.structure });
-  if (us.length) channels.push({ id: 'us', kind: 'intensity', modality: 'us' });
+  if (us8.length) channels.push({ id: 'us', kind: 'intensity', modality: 'us' });
   const desc: StudyDescription = {
     label: opt.label ?? 'Imported study',
     heartRateBpm,
-    grids: { mr: gridOf(mr[0]!), ...(us.length ? { us: gridOf(us[0]!) } : {}) },
+    grids: { mr: gridOf(mrGrids[0]!), ...(us8.length ? { us: gridOf(usGrids[0]!) } : {}) },
     modalities: {
       mr: { grid: 'mr', phaseTimes: mrTimes },
-      ...(us.length ? { us: { grid: 'us', phaseTimes: usTimes } } : {}),
+      ...(us8.length ? { us: { grid: 'us', phaseTimes: usTimes } } : {}),
     },
     channels,
-    ...(us.length ? { registration: { method: 'elastix-mattes-mi-rigid', usToMr } } : {}),
+    ...(us8.length ? { registration: { method: 'elastix-mattes-mi-rigid', usToMr } } : {}),
   };
   await phase('write package', W.write, async (p) => {
     const idx = Object.fromEntries(STRUCTURES.map((s, i) => [s.id, i])) as Record<string, number>;
@@ -409,10 +419,10 @@ async function importInto(
   opt.onProgress?.({ step: 'done', fraction: 1 });
   return {
     warnings,
-    mrPhases: mr.length,
-    usPhases: us.length,
+    mrPhases: mr8.length,
+    usPhases: us8.length,
     usToMr,
     seconds,
-    rigidSecondsPerPhase: us.length ? rigidSeconds / us.length : 0,
+    rigidSecondsPerPhase: us8.length ? rigidSeconds / us8.length : 0,
   };
 }

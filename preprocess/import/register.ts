@@ -295,7 +295,8 @@ export const US_THRESHOLD = 100;
 export async function registerUltrasound(
   itk: ItkBackend,
   us: readonly Volume[],
-  mr: readonly Volume[],
+  /** The MR phases, or a function making phase k when asked (the importer keeps them 8-bit). */
+  mr: readonly Volume[] | ((k: number) => Volume),
   o: {
     usTimes: readonly number[];
     mrTimes: readonly number[];
@@ -305,6 +306,7 @@ export async function registerUltrasound(
   },
 ): Promise<{ usToMr: number[][]; seconds: number }> {
   const setting = o.rigid ?? RIGID_SETTINGS.find((s) => s.name === DEFAULT_RIGID)!;
+  const mrAt = typeof mr === 'function' ? mr : (k: number) => mr[k]!;
   const prepared = us.map((v, j) => {
     const crop = thresholdAndCrop(median3(v), US_THRESHOLD);
     if (!crop)
@@ -326,7 +328,7 @@ export async function registerUltrasound(
   const first = await registerRigid(
     itk,
     prepared[0]!,
-    mr[nearestMr(o.usTimes[0]!)]!,
+    mrAt(nearestMr(o.usTimes[0]!)),
     o.init ?? identity(),
     setting,
     'ultrasound phase 0',
@@ -338,7 +340,7 @@ export async function registerUltrasound(
     const r = await registerRigid(
       itk,
       prepared[j]!,
-      mr[nearestMr(o.usTimes[j]!)]!,
+      mrAt(nearestMr(o.usTimes[j]!)),
       first.usToMr,
       PER_PHASE_RIGID,
       `ultrasound phase ${j}`,

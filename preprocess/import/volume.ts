@@ -1,6 +1,8 @@
 /**
- * The importer's in-memory volume (float32 voxels on a millimetre grid), its conversion to and
- * from itk-wasm images, and the geometry checks every reader applies before it allocates voxels.
+ * The importer's in-memory volume (voxels on a millimetre grid: float32 where the importer
+ * computes them, the reader's own type — a view, not a copy — where they were read), its
+ * conversion to and from itk-wasm images, and the geometry checks every reader applies before it
+ * allocates voxels.
  */
 import { Image, ImageType } from 'itk-wasm';
 import { columnNorms, det3 } from '../../app/shared/math/mat4.ts';
@@ -8,13 +10,24 @@ import { MAX_DIM, MAX_VOXELS_PER_GRID } from '../../app/shared/study/schema.ts';
 
 export type Dims = [number, number, number];
 
+/** Voxel storage: float32, or the integer or float type a reader gave (read-only use). */
+export type Voxels =
+  | Float32Array
+  | Float64Array
+  | Int8Array
+  | Uint8Array
+  | Int16Array
+  | Uint16Array
+  | Int32Array
+  | Uint32Array;
+
 export interface Volume {
   dims: Dims;
   /** mm per voxel along i, j, k (= column norms of voxelToWorld). */
   spacing: [number, number, number];
   /** Row-major 4×4, voxel index → world mm (the scanner's patient frame, LPS for DICOM). */
   voxelToWorld: number[];
-  data: Float32Array;
+  data: Voxels;
 }
 
 /** A failed import: which step, which file (if any), what. Nothing is written when it is thrown. */
@@ -105,7 +118,7 @@ export function toItk(v: Volume): Image {
   for (let r = 0; r < 3; r++)
     for (let c = 0; c < 3; c++) d[r * 3 + c] = M[r * 4 + c]! / v.spacing[c]!;
   im.direction = d;
-  im.data = v.data;
+  im.data = v.data instanceof Float32Array ? v.data : Float32Array.from(v.data);
   return im;
 }
 
@@ -133,10 +146,19 @@ export function fromItk(im: Image, file: string): Volume[] {
       file,
       `pixel data holds ${data?.length ?? 0} values, not ${per * size[3]!}`,
     );
+  // Frame by frame, each a view of the reader's buffer in its own type (a 16-bit cine stays two
+  // bytes a voxel; nothing is expanded to float32 before it is windowed). 64-bit integers and
+  // plain arrays are converted.
+  const typed =
+    ArrayBuffer.isView(data) && !(data instanceof BigInt64Array || data instanceof BigUint64Array);
   const out: Volume[] = [];
   for (let f = 0; f < size[3]!; f++) {
-    const frame = new Float32Array(per);
-    for (let i = 0; i < per; i++) frame[i] = Number(data[f * per + i]);
+    let frame: Voxels;
+    if (typed) frame = (data as Voxels).subarray(f * per, (f + 1) * per);
+    else {
+      frame = new Float32Array(per);
+      for (let i = 0; i < per; i++) frame[i] = Number(data[f * per + i]);
+    }
     out.push({
       dims,
       spacing: spacing as [number, number, number],
@@ -151,7 +173,7 @@ export const sameGrid = (a: Volume, b: Volume, tolMm = 1e-3) =>
   a.dims.every((d, i) => d === b.dims[i]) &&
   a.voxelToWorld.every((v, i) => Math.abs(v - b.voxelToWorld[i]!) <= tolMm);
 
-export function gridOf(v: Volume) {
+export function gridOf(v: Omit<Volume, 'data'>) {
   return {
     dims: [...v.dims] as Dims,
     spacing: columnNorms(v.voxelToWorld),

@@ -26,11 +26,22 @@ export interface DicomSlice {
 
 const MR_STORAGE = '1.2.840.10008.5.1.4.1.1.4';
 const EXPLICIT_LE = '1.2.840.10008.1.2.1';
+const IMPLICIT_LE = '1.2.840.10008.1.2';
 const LONG_VR = new Set(['OB', 'OW', 'OF', 'SQ', 'UT', 'UN']);
+
+/** Set while a data set is written implicit VR little endian (tag, 4-byte length, value). */
+let implicitVR = false;
 
 function element(group: number, el: number, vr: string, value: Buffer): Buffer {
   const pad =
     value.length % 2 ? Buffer.concat([value, Buffer.from(vr === 'UI' ? [0] : [0x20])]) : value;
+  if (implicitVR && group !== 0x0002) {
+    const head = Buffer.alloc(8);
+    head.writeUInt16LE(group, 0);
+    head.writeUInt16LE(el, 2);
+    head.writeUInt32LE(pad.length, 4);
+    return Buffer.concat([head, pad]);
+  }
   const long = LONG_VR.has(vr);
   const head = Buffer.alloc(long ? 12 : 8);
   head.writeUInt16LE(group, 0);
@@ -133,21 +144,25 @@ function seq(g: number, e: number, itemsOf: Buffer[][], undefinedLength = false)
     return Buffer.concat(undefinedLength ? [head, body, end] : [head, body]);
   });
   const value = Buffer.concat(items);
-  const head = Buffer.alloc(12);
+  const head = Buffer.alloc(implicitVR ? 8 : 12);
   head.writeUInt16LE(g, 0);
   head.writeUInt16LE(e, 2);
-  head.write('SQ', 4, 'latin1');
-  head.writeUInt32LE(undefinedLength ? 0xffffffff : value.length, 8);
+  if (implicitVR) head.writeUInt32LE(undefinedLength ? 0xffffffff : value.length, 4);
+  else {
+    head.write('SQ', 4, 'latin1');
+    head.writeUInt32LE(undefinedLength ? 0xffffffff : value.length, 8);
+  }
   const end = Buffer.from([0xfe, 0xff, 0xdd, 0xe0, 0, 0, 0, 0]);
   return Buffer.concat(undefinedLength ? [head, value, end] : [head, value]);
 }
 
 function writePart10(path: string, sop: string, uid: string, body: Buffer[]): void {
+  const syntax = implicitVR ? IMPLICIT_LE : EXPLICIT_LE;
   const meta = Buffer.concat([
     element(0x0002, 0x0001, 'OB', Buffer.from([0, 1])),
     str(0x0002, 0x0002, 'UI', sop),
     str(0x0002, 0x0003, 'UI', uid),
-    str(0x0002, 0x0010, 'UI', EXPLICIT_LE),
+    str(0x0002, 0x0010, 'UI', syntax),
     str(0x0002, 0x0012, 'UI', '1.2.826.0.1.3680043.9.7777.0'),
   ]);
   const length = Buffer.alloc(4);
@@ -206,9 +221,20 @@ export function writeEnhancedMr(
     seriesNumber?: number;
     /** Per-frame rescale (Pixel Value Transformation): slope and intercept. */
     rescale?: [number, number];
+    /** Written implicit VR little endian (sequences of defined and undefined length alike). */
+    implicit?: boolean;
     pixels: Uint16Array;
   },
 ): void {
+  implicitVR = !!o.implicit;
+  try {
+    enhancedMr(path, o);
+  } finally {
+    implicitVR = false;
+  }
+}
+
+function enhancedMr(path: string, o: Parameters<typeof writeEnhancedMr>[1]): void {
   const sop = '1.2.840.10008.5.1.4.1.1.4.1';
   const uid = `1.2.826.0.1.3680043.9.7777.${o.seriesNumber ?? 1}.9`;
   const shared = [

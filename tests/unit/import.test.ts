@@ -331,7 +331,7 @@ describe('the phantom through the importer', () => {
   it('extreme intensity ranges register as well as 8-bit ones (robust windowing)', async () => {
     const us = (await readImagePath(inputs.us[0]!))[0]!;
     const huge = join(dir, 'huge-us.mha');
-    writeMeta(huge, { ...us, data: us.data.map((x) => x * 1e30 - 5e31) }, 'float32');
+    writeMeta(huge, { ...us, data: Float32Array.from(us.data, (x) => x * 1e30 - 5e31) }, 'float32');
     const r = await runImport({ mr: inputs.mr, us: [huge], out: join(dir, 'huge-out') });
     expect(r.usToMr[0]!.every(Number.isFinite)).toBe(true);
     expect(tre(r.usToMr[0]!, inputs.truth).mean).toBeLessThan(2);

@@ -25,7 +25,8 @@ import { dirSource } from '../../preprocess/studyFs.ts';
 import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';
 import { nodeBackend, nodeFile } from '../../preprocess/import/nodeIo.ts';
 import { readDicomHeader } from '../../preprocess/import/dicomParse.ts';
-import { frameReader } from '../../preprocess/import/dicomFrames.ts';
+import { frameInfos, frameReader } from '../../preprocess/import/dicomFrames.ts';
+import { ImportError } from '../../preprocess/import/volume.ts';
 import { readUltrasoundDicom, usPhaseTimes } from '../../preprocess/import/dicomUltrasound.ts';
 import {
   exportPhantomInputs,
@@ -81,7 +82,10 @@ function classicSeries(name: string): string {
 }
 
 /** The same cine as one Enhanced MR file, its frames in a scrambled order. */
-function enhancedFile(path: string, o: { rescale?: [number, number] } = {}): void {
+function enhancedFile(
+  path: string,
+  o: { rescale?: [number, number]; implicit?: boolean } = {},
+): void {
   const order = Array.from({ length: SLICES * PHASES }, (_, n) => (n * 5) % (SLICES * PHASES));
   const frames: EnhancedFrame[] = order.map((n) => {
     const z = Math.floor(n / PHASES),
@@ -107,6 +111,7 @@ function enhancedFile(path: string, o: { rescale?: [number, number] } = {}): voi
     sliceThickness: 7,
     heartRateBpm: BPM,
     ...(o.rescale ? { rescale: o.rescale } : {}),
+    implicit: !!o.implicit,
     pixels,
   });
 }
@@ -170,6 +175,71 @@ describe('Enhanced (multi-frame) MR', () => {
       /nopos\.dcm frame 2.*ImagePositionPatient \(0020,0032\) missing or malformed/,
     );
     expect(existsSync(out('cut')) || existsSync(out('nopos'))).toBe(false);
+  });
+});
+
+describe('the data-set reader on damaged files', () => {
+  it('every truncation and 300 random byte changes give a header or a named refusal, never a crash', async () => {
+    const file = join(dir, 'fuzz-src.dcm');
+    enhancedFile(file);
+    const bytes = readFileSync(file);
+    const header = await readDicomHeader(await nodeFile(file));
+    const end = header.pixels!.offset; // the header's bytes: where every element is parsed
+    const tryParse = async (b: Uint8Array, name: string) => {
+      const f = join(dir, name);
+      writeFileSync(f, b);
+      try {
+        const file = await nodeFile(f);
+        const h = await readDicomHeader(file);
+        if (h.pixels) return 'ok';
+        // Cut between two elements: a well-formed data set without pixels, which the frame
+        // reader then refuses by name.
+        expect(() => frameReader(file, h, nodeBackend)).toThrow(ImportError);
+        return 'no pixels';
+      } catch (e) {
+        expect(e).toBeInstanceOf(ImportError);
+        expect((e as ImportError).file).toBe(name);
+        return 'refused';
+      }
+    };
+    const outcomes = new Set<string>();
+    for (let cut = 0; cut < end; cut += 37)
+      outcomes.add(await tryParse(bytes.subarray(0, cut), 'cut.dcm'));
+    expect(outcomes.has('ok')).toBe(false);
+    expect(outcomes.has('refused')).toBe(true);
+    let seed = 7;
+    for (let n = 0; n < 300; n++) {
+      const b = Uint8Array.from(bytes);
+      for (let j = 0; j < 4; j++) {
+        seed = (seed * 1103515245 + 12345) >>> 0;
+        b[132 + (seed % (end - 132))] = (seed >>> 8) & 0xff;
+      }
+      outcomes.add(await tryParse(b, 'flipped.dcm'));
+    }
+    expect(outcomes.has('ok')).toBe(true); // most changes hit values, not structure
+  });
+
+  it('reads an implicit-VR-little-endian data set, sequences of undefined length included', async () => {
+    // The same Enhanced file written implicit: the meta group stays explicit, VRs dropped, and
+    // the functional groups (defined-length shared, undefined-length per frame) still read.
+    const f = join(dir, 'implicit.dcm');
+    enhancedFile(f, { implicit: true });
+    const h = await readDicomHeader(await nodeFile(f));
+    expect(h.transferSyntax).toBe('1.2.840.10008.1.2');
+    const frames = frameInfos(h, 'implicit.dcm');
+    expect(frames).toHaveLength(SLICES * PHASES);
+    // Frame 1 is cine image 5 (the scrambled order): slice 1, phase 1.
+    frames[1]!.position.forEach((x, i) => expect(x).toBeCloseTo(pos(1)[i]!, 4));
+    expect(frames[1]!.orientation).toEqual(ORIENT);
+    expect(frames[1]!.triggerMs).toBeCloseTo(trigger(1), 6);
+    // And the whole import: the same voxels as the explicit file's.
+    await runImport({ mr: [f], out: out('implicit') });
+    const explicit = join(dir, 'explicit.dcm');
+    enhancedFile(explicit);
+    await runImport({ mr: [explicit], out: out('explicit') });
+    const a = await openStudy(dirSource(out('explicit')));
+    const b = await openStudy(dirSource(out('implicit')));
+    expect(Buffer.compare(await a.loadChunk('mr', 2), await b.loadChunk('mr', 2))).toBe(0);
   });
 });
 
