@@ -36,8 +36,8 @@ export const LAYERS = {
     folders: ['app/main', 'app/shared', 'preprocess'],
     packages: [...NODE, ...YJS, 'electron', 'better-sqlite3'],
   },
-  // The signaling server and relay: Node and the socket library, never the app's UI.
-  signaling: { folders: ['signaling', 'app/shared'], packages: [...NODE, ...YJS, 'ws'] },
+  // The signaling server and relay: Node, the socket library and the Redis client, never the app's UI.
+  signaling: { folders: ['signaling', 'app/shared'], packages: [...NODE, ...YJS, 'ws', 'ioredis'] },
   // Preprocessing in Node (CLIs, file I/O).
   preprocess: {
     folders: ['preprocess', 'app/shared'],

@@ -1,5 +1,6 @@
 /**
  * npm run signaling -- [--port N] [--host H] [--allow-origin https://a,https://b] [--behind-tls]
+ *   [--redis redis://host:port]   (relay rooms shared with every process on that Redis)
  * (loopback by default; PORT and HOST env too). Off loopback the server must sit behind a TLS
  * terminator (clients accept only wss:// there): say so with --behind-tls.
  */
@@ -23,7 +24,22 @@ const allowedOrigins = (flags.get('allow-origin') ?? '')
   .split(',')
   .map((s) => s.trim())
   .filter(Boolean);
-const server = await startSignalingServer({ port, host, allowedOrigins });
+const redis = flags.get('redis') ?? process.env.REDIS_URL;
+if (redis !== undefined && !/^rediss?:\/\//.test(redis))
+  fail('--redis must be a redis:// or rediss:// URL');
+// Tuning (and tests): how recent a stream entry a snapshot leaves, the keepalive's period.
+const num = (k: string) => (flags.has(k) ? Number(flags.get(k)) : undefined);
+const trimMarginMs = num('trim-margin-ms');
+const keepaliveMs = num('keepalive-ms');
+const server = await startSignalingServer({
+  port,
+  host,
+  allowedOrigins,
+  ...(redis
+    ? { redis, ...(trimMarginMs !== undefined ? { redisBus: { trimMarginMs } } : {}) }
+    : {}),
+  ...(keepaliveMs !== undefined ? { relay: { keepaliveMs, snapshotEveryMs: keepaliveMs } } : {}),
+}).catch((e: Error) => fail(e.message));
 process.stdout.write(`${JSON.stringify({ url: server.url, port: server.port })}\n`);
 const stop = () => void server.close().then(() => process.exit(0));
 process.on('SIGINT', stop);

@@ -22,7 +22,14 @@ import { WebSocketServer, type RawData, type WebSocket } from 'ws';
 import { MAX_UPDATE_BYTES, RELAY_BYTES_PER_SECOND, ROOM_ID_CHARS } from '../app/shared/limits.ts';
 import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
 import { FRAME_OVERHEAD, FRAME_VERSION } from '../app/shared/trust/frames.ts';
-import { membersFrame } from '../app/shared/trust/relayControl.ts';
+import { FRAME_KINDS } from '../app/shared/trust/keys.ts';
+import {
+  CONTROL_SNAPSHOT,
+  CONTROL_VERSION_BYTE,
+  logFrame,
+  membersFrame,
+} from '../app/shared/trust/relayControl.ts';
+import type { RoomBus } from './redisBus.ts';
 
 export interface RelayOptions {
   maxFrameBytes: number;
@@ -42,6 +49,10 @@ export interface RelayOptions {
   idleMs: number;
   keepaliveMs: number;
   reason: (why: string) => void;
+  /** Rooms shared with other relay processes through Redis (redisBus.ts); none: this process only. */
+  bus?: RoomBus | null;
+  /** One snapshot per room per this long is kept (a member compacting the stream). */
+  snapshotEveryMs?: number;
 }
 
 export const DEFAULT_RELAY: RelayOptions = {
@@ -73,7 +84,13 @@ interface Member {
 
 export interface Relay {
   handleUpgrade(req: IncomingMessage, socket: Duplex, head: Buffer): void;
-  stats(): { rooms: number; connections: number; queuedBytes: number; slowReaders: number };
+  stats(): {
+    rooms: number;
+    connections: number;
+    queuedBytes: number;
+    slowReaders: number;
+    redis?: ReturnType<RoomBus['stats']>;
+  };
   close(): void;
 }
 
@@ -113,16 +130,56 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     });
     return true;
   };
-  const announce = (room: Set<Member>) => {
-    const msg = membersFrame(room.size);
+  const bus = o.bus ?? null;
+  const lastSnapshot = new Map<string, number>();
+  /** The room's member count (over every process sharing it) to its members here. */
+  const tell = (name: string, room: Set<Member>) => {
+    const msg = membersFrame(room.size + (bus?.othersCount(name) ?? 0));
     for (const m of room) deliver(m, msg);
+  };
+  const announce = (name: string, room: Set<Member>) => {
+    bus?.announce(name, room.size);
+    tell(name, room);
+  };
+  /**
+   * A joiner's catch-up from the room's stream (snapshot, then the frames after it), paced by
+   * what its socket has taken, then the stream's length (editors compact a long one).
+   */
+  const catchUp = async (name: string, me: Member) => {
+    if (!bus) return;
+    try {
+      for (const f of await bus.backlog(name)) {
+        if (me.ws.readyState !== me.ws.OPEN) return;
+        if (me.ws.bufferedAmount > o.maxBufferedBytes / 4)
+          await new Promise<void>((ok) => me.ws.send(f, () => ok()));
+        else deliver(me, f);
+      }
+      deliver(me, logFrame(await bus.logLength(name)));
+    } catch {
+      o.reason('relay: catch-up from redis failed');
+    }
   };
 
   function onConnection(ws: WebSocket, name: string) {
+    if (bus && !bus.ready()) {
+      o.reason('relay: redis unreachable');
+      return ws.close(1013, 'this relay cannot reach its Redis: try another relay');
+    }
     let room = rooms.get(name);
     if (!room) {
       if (rooms.size >= o.maxRooms) return ws.close(1013, 'relay busy');
       rooms.set(name, (room = new Set()));
+      const r = room;
+      // Frames from the room's members on other processes, to every member here.
+      void bus
+        ?.subscribe(
+          name,
+          (frame) => {
+            for (const m of r) if (!deliver(m, frame)) break;
+          },
+          () => tell(name, r),
+        )
+        .catch(() => o.reason('relay: redis subscribe failed'));
     }
     if (room.size >= o.maxConnectionsPerRoom) return ws.close(1013, 'room full');
     const me: Member = {
@@ -141,8 +198,10 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     ws.on('close', () => {
       connections--;
       r.delete(me);
-      if (r.size === 0) rooms.delete(name);
-      else announce(r);
+      if (r.size === 0) {
+        rooms.delete(name);
+        bus?.unsubscribe(name);
+      } else announce(name, r);
     });
     ws.on('message', (data: RawData, isBinary: boolean) => {
       if (me.dropped) return;
@@ -150,6 +209,26 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       if (!isBinary) return drop(me, 1008, 'text frame');
       const bytes = data as Buffer;
       if (!me.bytes.take(bytes.length)) return drop(me, 1008, 'byte rate limit');
+      if (bytes[0] === CONTROL_VERSION_BYTE && bytes[1] === CONTROL_SNAPSHOT) {
+        // A member's snapshot: a sealed document frame, kept to compact the stream (one per
+        // room per snapshotEveryMs); the relay cannot read it, only check its shape.
+        const frame = bytes.subarray(2);
+        if (
+          frame.length < FRAME_OVERHEAD ||
+          frame[0] !== FRAME_VERSION ||
+          frame[1] !== FRAME_KINDS.syncUpdate
+        )
+          return drop(me, 1008, 'not a sealed snapshot');
+        me.lastFrame = Date.now();
+        if (!bus) return;
+        const at = lastSnapshot.get(name) ?? 0;
+        // Past the rate it is kept as an ordinary stream entry: no member's state is dropped.
+        if (Date.now() - at < (o.snapshotEveryMs ?? 60_000))
+          return bus.append(name, Buffer.from(frame));
+        lastSnapshot.set(name, Date.now());
+        void bus.snapshot(name, Buffer.from(frame)).catch(() => o.reason('relay: snapshot failed'));
+        return;
+      }
       if (bytes.length < FRAME_OVERHEAD || bytes[0] !== FRAME_VERSION)
         return drop(me, 1008, 'not a sealed frame');
       me.lastFrame = Date.now();
@@ -157,8 +236,10 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
         if (other === me) continue;
         if (!deliver(other, bytes)) return drop(me, 1013, 'relay over its memory budget');
       }
+      bus?.publish(name, bytes, bytes[1] === FRAME_KINDS.syncUpdate);
     });
-    announce(r);
+    announce(name, r);
+    void catchUp(name, me);
   }
 
   const heartbeat = setInterval(() => {
@@ -180,7 +261,17 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   heartbeat.unref();
   // Keepalive: the clients' watchdogs expect traffic; the member count is all it says.
   const keepalive = setInterval(() => {
-    for (const room of rooms.values()) announce(room);
+    for (const [name, room] of rooms) {
+      announce(name, room);
+      // The stream's length, so a long-connected editor compacts a long one.
+      void bus
+        ?.logLength(name)
+        .then((n) => {
+          const f = logFrame(n);
+          for (const m of room) deliver(m, f);
+        })
+        .catch(() => undefined);
+    }
   }, o.keepaliveMs);
   keepalive.unref();
 
@@ -190,7 +281,13 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       if (!m) return void socket.destroy();
       wss.handleUpgrade(req, socket, head, (ws) => onConnection(ws, m[1]!));
     },
-    stats: () => ({ rooms: rooms.size, connections, queuedBytes, slowReaders }),
+    stats: () => ({
+      rooms: rooms.size,
+      connections,
+      queuedBytes,
+      slowReaders,
+      ...(bus ? { redis: bus.stats() } : {}),
+    }),
     close() {
       clearInterval(heartbeat);
       clearInterval(keepalive);

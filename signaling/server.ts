@@ -13,7 +13,11 @@ import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.t
 import { createServer, type IncomingMessage, type ServerResponse } from 'node:http';
 import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
-import { createRelay, type RelayOptions } from './relay.ts';
+import { createRelay, type Relay, type RelayOptions } from './relay.ts';
+import { createRedisBus, type RedisBusOptions, type RoomBus } from './redisBus.ts';
+
+/** A Redis URL for a log line: its password never printed. */
+const redactUrl = (u: string) => u.replace(/\/\/[^@/]*@/, '//***@');
 
 export interface SignalingOptions {
   host: string;
@@ -37,6 +41,9 @@ export interface SignalingOptions {
   heartbeatMs: number;
   log: (line: string) => void;
   relay?: Partial<RelayOptions>;
+  /** Share relay rooms with other processes through this Redis (redisBus.ts); none: in-memory. */
+  redis?: string;
+  redisBus?: Partial<Omit<RedisBusOptions, 'url'>>;
 }
 
 export const DEFAULT_SIGNALING: SignalingOptions = {
@@ -64,7 +71,7 @@ export interface SignalingServer {
     topics: number;
     closedForAbuse: number;
     messages: number;
-    relay: { rooms: number; connections: number; queuedBytes: number; slowReaders: number };
+    relay: ReturnType<Relay['stats']>;
     refused: Record<string, number>;
   };
   close(): Promise<void>;
@@ -156,8 +163,17 @@ export async function startSignalingServer(
     maxPayload: o.maxMessageBytes,
     perMessageDeflate: false,
   });
+  let bus: RoomBus | null = null;
+  if (o.redis) {
+    try {
+      bus = await createRedisBus({ ...o.redisBus, url: o.redis });
+    } catch (e) {
+      throw new Error(`cannot reach Redis at ${redactUrl(o.redis)} (${(e as Error).message})`);
+    }
+  }
   const relay = createRelay({
     ...o.relay,
+    bus,
     reason: (why) => pendingReasons.set(why, (pendingReasons.get(why) ?? 0) + 1),
   });
   // One port: /relay/<room> is the blind relay, anything else is signaling.
@@ -315,6 +331,7 @@ export async function startSignalingServer(
         clearInterval(flushLog);
         for (const c of conns) c.ws.terminate();
         relay.close();
+        void bus?.close();
         wss.close(() => http.close(() => ok()));
       }),
   };

@@ -8,21 +8,33 @@
 import * as encoding from 'lib0/encoding';
 import * as syncProtocol from 'y-protocols/sync';
 import type { Awareness } from 'y-protocols/awareness';
-import type * as Y from 'yjs';
+import * as Y from 'yjs';
 import { WebsocketProvider } from 'y-websocket';
 import type { FrameCodec } from '../../shared/trust/frames.ts';
 import type { RoomKeys } from '../../shared/trust/keys.ts';
 import type { TransferLink } from '../../shared/study/peerTransfer.ts';
 import {
+  endpointRotation,
   sealedSocketClass,
   type SocketClass,
   type SocketLike,
 } from '../../shared/trust/sealedSocket.ts';
+import { MAX_UPDATE_BYTES } from '../../shared/limits.ts';
+import { FRAME_OVERHEAD } from '../../shared/trust/frames.ts';
 import { adaptWebsocket } from './providerAdapter.ts';
+
+/** An editor told the room's stream holds more document frames than this compacts it. */
+export const COMPACT_AFTER_FRAMES = 200;
+/** …once its connection has been open this long (what it applied covers the stream by then). */
+export const COMPACT_AFTER_CONNECTED_MS = 30_000;
 
 export function openSealedRelay(o: {
   /** The relay endpoint (`<signal>/relay`). */
   url: string;
+  /** Further relay endpoints serving the same rooms (processes on one Redis): failed over to. */
+  fallbacks?: string[];
+  /** Compaction's thresholds (tests shorten them). */
+  compact?: { afterFrames: number; connectedMs: number };
   keys: RoomKeys;
   codec: FrameCodec;
   doc: Y.Doc;
@@ -36,18 +48,46 @@ export function openSealedRelay(o: {
   WebSocket: SocketClass;
 }): WebsocketProvider {
   let fed = () => undefined as void;
-  const Sealed = sealedSocketClass(o.WebSocket, o.codec, {
-    refused: o.reject,
-    hello: (socket) => {
-      const e = encoding.createEncoder();
-      encoding.writeVarUint(e, 0); // sync
-      syncProtocol.writeSyncStep1(e, o.doc);
-      socket.send(encoding.toUint8Array(e));
+  const told = new WeakSet<object>();
+  const Sealed = sealedSocketClass(
+    o.WebSocket,
+    o.codec,
+    {
+      refused: o.reject,
+      hello: (socket) => {
+        const e = encoding.createEncoder();
+        encoding.writeVarUint(e, 0); // sync
+        syncProtocol.writeSyncStep1(e, o.doc);
+        socket.send(encoding.toUint8Array(e));
+      },
+      alive: () => fed(),
+      members: o.members,
+      study: o.study,
+      // A long stream, and this editor connected long enough to hold all of it: post the
+      // document as one signed update (the relay keeps it and trims the stream behind it).
+      // And on its first word after the catch-up, an editor with content posts its state too:
+      // what it wrote offline reaches the stream though nobody online asks for it.
+      log: (frames, socket) => {
+        const c = o.compact ?? {
+          afterFrames: COMPACT_AFTER_FRAMES,
+          connectedMs: COMPACT_AFTER_CONNECTED_MS,
+        };
+        if (!o.codec.canWrite) return;
+        const first = !told.has(socket);
+        told.add(socket);
+        const long =
+          frames > c.afterFrames &&
+          !!socket.openedAt &&
+          Date.now() - socket.openedAt >= c.connectedMs;
+        if (!long && !(first && Y.encodeStateVector(o.doc).length > 1)) return;
+        const e = encoding.createEncoder();
+        encoding.writeVarUint(e, 0); // sync
+        syncProtocol.writeUpdate(e, Y.encodeStateAsUpdate(o.doc));
+        void socket.sendSnapshot(encoding.toUint8Array(e), MAX_UPDATE_BYTES + FRAME_OVERHEAD);
+      },
     },
-    alive: () => fed(),
-    members: o.members,
-    study: o.study,
-  });
+    o.fallbacks?.length ? endpointRotation([o.url, ...o.fallbacks]) : undefined,
+  );
   const relay = new WebsocketProvider(o.url, o.keys.relayRoom, o.doc, {
     awareness: o.awareness,
     disableBc: true,

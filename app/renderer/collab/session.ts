@@ -200,6 +200,7 @@ export function createSession(opts: {
     if (relay || !invite || !codec || !keys) return;
     relay = openSealedRelay({
       url: relayUrl(invite.signal),
+      fallbacks: (invite.relays ?? []).map(relayUrl),
       keys,
       codec,
       doc,

@@ -29,7 +29,15 @@ export interface Invite {
   write: string | null;
   /** The study the session reviews (null: a link from before studies were named). */
   study: StudyIdentity | null;
+  /**
+   * Further signaling servers whose relays serve the same rooms (processes sharing one Redis):
+   * the relay fails over to them, in order, when one dies. Absent or empty: `signal` only.
+   */
+  relays?: string[];
 }
+
+/** At most this many further relays in an invite. */
+export const MAX_RELAYS = 8;
 
 export type Role = 'editor' | 'viewer';
 export const roleOf = (i: Invite): Role => (i.write ? 'editor' : 'viewer');
@@ -45,7 +53,9 @@ const KEY32_RE = /^[A-Za-z0-9_-]{43}$/;
 export async function newInvite(
   signal: string,
   study: StudyIdentity | null = null,
+  relays: string[] = [],
 ): Promise<Invite> {
+  if (relays.length > MAX_RELAYS) throw new Error(`at most ${MAX_RELAYS} further relays`);
   const seed = randomBytes(32);
   const { publicRaw } = await ed25519FromSeed(seed);
   return {
@@ -55,6 +65,7 @@ export async function newInvite(
     pub: toB64url(publicRaw),
     write: toB64url(seed),
     study,
+    ...(relays.length ? { relays: relays.map(checkSignalUrl) } : {}),
   };
 }
 
@@ -90,6 +101,7 @@ export function inviteFragment(i: Invite): string {
   if (i.write) p.set('write', i.write);
   if (i.study) p.set('study', studyRef(i.study));
   p.set('signal', i.signal);
+  for (const r of i.relays ?? []) p.append('relay', r);
   return p.toString();
 }
 
@@ -121,7 +133,18 @@ export function parseInvite(fragment: string): Invite | null {
       throw new Error(`invite: ${(e as Error).message}`);
     }
   }
-  return { room, secret, pub, write, study, signal: checkSignalUrl(p.get('signal') ?? '') };
+  const relays = p.getAll('relay');
+  if (relays.length > MAX_RELAYS)
+    throw new Error(`invite: ${relays.length} relays, at most ${MAX_RELAYS}`);
+  return {
+    room,
+    secret,
+    pub,
+    write,
+    study,
+    signal: checkSignalUrl(p.get('signal') ?? ''),
+    ...(relays.length ? { relays: relays.map((r) => checkSignalUrl(r)) } : {}),
+  };
 }
 
 /** Every key of the invite's room (async: WebCrypto). */

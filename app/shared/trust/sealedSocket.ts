@@ -9,7 +9,12 @@
  * joiner lacks, and each member also asks the joiner back (`onHello`), so what the joiner wrote
  * offline reaches them too. Frames are sealed and opened strictly in order on each socket.
  */
-import { CONTROL_MEMBERS, CONTROL_VERSION_BYTE } from './relayControl.ts';
+import {
+  CONTROL_LOG,
+  CONTROL_MEMBERS,
+  CONTROL_VERSION_BYTE,
+  snapshotFrame,
+} from './relayControl.ts';
 import { FRAME_KINDS } from './keys.ts';
 import { kindOf, type FrameCodec } from './frames.ts';
 
@@ -38,6 +43,39 @@ export interface SealedSocketHooks {
   members(n: number): void;
   /** A study-transfer message (peerTransfer.ts), opened; y-websocket never sees these. */
   study?(message: Uint8Array): void;
+  /** The number of document frames in the room's stream (a relay on Redis says it). */
+  log?(frames: number, socket: SealedSocketLike): void;
+}
+
+/** What the relay provider uses of a sealing socket beyond SocketLike. */
+export interface SealedSocketLike extends SocketLike {
+  sendSealed(message: Uint8Array): Promise<void>;
+  /** Seal `message` (one document update) and give it to the relay as the room's snapshot. */
+  sendSnapshot(message: Uint8Array, maxFrameBytes: number): Promise<boolean>;
+  /** When this socket opened (ms, Date.now), or null while connecting. */
+  readonly openedAt: number | null;
+}
+
+/**
+ * Relay endpoints to fail over between: the socket y-websocket opens goes to the current one;
+ * a socket that closes moves the next to be opened to the following endpoint (y-websocket's own
+ * backoff paces the retries), so a relay process that dies sends its members to another.
+ */
+export function endpointRotation(endpoints: readonly string[]) {
+  let current = 0;
+  return {
+    url(requested: string): string {
+      const base = endpoints.find((e) => requested.startsWith(e));
+      if (!base || endpoints.length < 2) return requested;
+      return endpoints[current]! + requested.slice(base.length);
+    },
+    failed(): void {
+      current = (current + 1) % endpoints.length;
+    },
+    get current() {
+      return endpoints[current]!;
+    },
+  };
 }
 
 const toBytes = (data: unknown): Uint8Array | null =>
@@ -51,8 +89,9 @@ export function sealedSocketClass(
   Base: SocketClass,
   codec: FrameCodec,
   hooks: SealedSocketHooks,
+  rotation?: ReturnType<typeof endpointRotation>,
 ): SocketClass {
-  return class SealedSocket implements SocketLike {
+  return class SealedSocket implements SealedSocketLike {
     static readonly CONNECTING = 0;
     static readonly OPEN = 1;
     static readonly CLOSING = 2;
@@ -71,12 +110,21 @@ export function sealedSocketClass(
     private inq: Promise<void> = Promise.resolve();
     private studyq: Promise<void> = Promise.resolve();
     private helloSent = false;
+    openedAt: number | null = null;
 
     constructor(url: string, protocols?: string | string[]) {
-      this.ws = new Base(url, protocols);
+      this.ws = new Base(rotation ? rotation.url(url) : url, protocols);
       this.ws.binaryType = 'arraybuffer';
-      this.ws.onopen = (ev) => this.onopen?.(ev);
-      this.ws.onclose = (ev) => this.onclose?.(ev);
+      this.ws.onopen = (ev) => {
+        this.openedAt = Date.now();
+        this.onopen?.(ev);
+      };
+      this.ws.onclose = (ev) => {
+        // Closed (a relay that died, or y-websocket's watchdog on a silent one): the next
+        // socket tries the next relay. Every endpoint serves the same rooms.
+        rotation?.failed();
+        this.onclose?.(ev);
+      };
       this.ws.onerror = (ev) => this.onerror?.(ev);
       this.ws.onmessage = (ev) => this.receive(ev.data);
     }
@@ -108,6 +156,18 @@ export function sealedSocketClass(
       this.out = done.catch(() => undefined);
       return done;
     }
+    async sendSnapshot(message: Uint8Array, maxFrameBytes: number): Promise<boolean> {
+      let sent = false;
+      const done = this.out.then(async () => {
+        const frame = await codec.seal(message);
+        if (!frame || this.ws.readyState !== 1 || frame.length + 2 > maxFrameBytes) return;
+        this.ws.send(snapshotFrame(frame));
+        sent = true;
+      });
+      this.out = done.catch(() => undefined);
+      await done;
+      return sent;
+    }
     close(code?: number, reason?: string): void {
       this.ws.close(code, reason);
     }
@@ -118,6 +178,11 @@ export function sealedSocketClass(
       if (bytes[0] === CONTROL_VERSION_BYTE) {
         if (bytes[1] === CONTROL_MEMBERS && bytes.length >= 4)
           hooks.members(bytes[2]! | (bytes[3]! << 8));
+        else if (bytes[1] === CONTROL_LOG && bytes.length >= 6) {
+          // In order with the frames before it: the catch-up it follows is applied first.
+          const n = new DataView(bytes.buffer, bytes.byteOffset).getUint32(2, true);
+          this.inq = this.inq.then(() => hooks.log?.(n, this));
+        }
         return;
       }
       const copy = bytes.slice();

@@ -1,0 +1,81 @@
+/**
+ * A session member on the relay path in Node: the app's own relay provider
+ * (app/renderer/collab/relayProvider.ts, sealing socket and all) with `ws` as the socket, for
+ * the relay tests and bench:scale. No browser, the same sealing.
+ */
+import WebSocket from 'ws';
+import * as Y from 'yjs';
+import { Awareness } from 'y-protocols/awareness';
+import type { WebsocketProvider } from 'y-websocket';
+import { openSealedRelay } from '../../app/renderer/collab/relayProvider.ts';
+import { inviteKeys, relayUrl, type Invite } from '../../app/shared/scene/invite.ts';
+import { createFrameCodec } from '../../app/shared/trust/frames.ts';
+import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
+
+export interface RelayMember {
+  doc: Y.Doc;
+  awareness: Awareness;
+  p: WebsocketProvider;
+  refused: string[];
+  members(): number;
+  leave(): void;
+}
+
+export async function joinRelay(
+  invite: Invite,
+  o: {
+    doc?: Y.Doc;
+    compact?: { afterFrames: number; connectedMs: number };
+  } = {},
+): Promise<RelayMember> {
+  const keys = await inviteKeys(invite);
+  const doc = o.doc ?? new Y.Doc();
+  const awareness = new Awareness(doc);
+  const refused: string[] = [];
+  let members = 0;
+  const p = openSealedRelay({
+    url: relayUrl(invite.signal),
+    fallbacks: (invite.relays ?? []).map(relayUrl),
+    keys,
+    codec: createFrameCodec(keys),
+    doc,
+    awareness,
+    reject: (why) => refused.push(why),
+    members: (n) => (members = n),
+    WebSocket: WebSocket as unknown as SocketClass,
+    ...(o.compact ? { compact: o.compact } : {}),
+  });
+  return {
+    doc,
+    awareness,
+    p,
+    refused,
+    members: () => members,
+    leave() {
+      p.destroy();
+      awareness.destroy();
+    },
+  };
+}
+
+/** Wait for a condition, polling (an explicit signal, never a fixed sleep). */
+export async function until(ok: () => boolean, ms = 15_000, what = 'condition'): Promise<void> {
+  const t0 = Date.now();
+  while (!ok()) {
+    if (Date.now() - t0 > ms) throw new Error(`timed out waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 10));
+  }
+}
+
+/** `until` for a condition that must be fetched (a server's health, a Redis key). */
+export async function eventually(
+  ok: () => Promise<boolean>,
+  ms = 15_000,
+  what = 'condition',
+): Promise<void> {
+  const t0 = Date.now();
+  while (!(await ok().catch(() => false))) {
+    if (Date.now() - t0 > ms) throw new Error(`timed out waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 20));
+  }
+}

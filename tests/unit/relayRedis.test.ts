@@ -1,0 +1,249 @@
+/**
+ * The blind relay past one process (issue: relay rooms on Redis): a real redis-server and three
+ * real relay processes (`npm run signaling -- --redis …`), members in Node through the app's own
+ * relay provider and sealing. Members on different processes sync; a late joiner with nobody
+ * online catches up from the room's stream; an editor compacts a long stream and a later joiner
+ * still gets everything; a relay process SIGKILLed mid-session sends its members to another,
+ * which catch up with nothing lost; Redis stopped: the relay refuses new joins by name and
+ * keeps its rooms working, and after Redis restarts (append-only file) the stream is whole.
+ * What Redis holds is ciphertext under derived room names.
+ */
+import { once } from 'node:events';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import WebSocket from 'ws';
+import { Redis } from 'ioredis';
+import * as Y from 'yjs';
+import { addComment } from '../../app/shared/scene/commentsDoc.ts';
+import { readScene, setOccluder, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
+import {
+  inviteFragment,
+  inviteKeys,
+  MAX_RELAYS,
+  newInvite,
+  parseInvite,
+  viewerInvite,
+  type Invite,
+} from '../../app/shared/scene/invite.ts';
+import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
+import { startRedis, type RedisProcess } from '../support/redis.ts';
+import { eventually, joinRelay, until, type RelayMember } from '../support/relayClient.ts';
+
+let redis: RedisProcess;
+let A: SignalingProcess, B: SignalingProcess, C: SignalingProcess;
+let db: Redis;
+const members: RelayMember[] = [];
+// A snapshot trims only entries older than 2 s (the default is 30 s), the keepalive (which tells
+// the stream's length) every 0.5 s: compaction within a test's time.
+const relayArgs = () => ['--redis', redis.url, '--trim-margin-ms', '2000', '--keepalive-ms', '500'];
+
+beforeAll(async () => {
+  redis = await startRedis();
+  const started = await Promise.all([0, 1, 2].map(() => startSignalingProcess(relayArgs())));
+  [A, B, C] = started as [SignalingProcess, SignalingProcess, SignalingProcess];
+  db = new Redis(redis.url, { lazyConnect: true, maxRetriesPerRequest: 1 });
+  db.on('error', () => undefined);
+  await db.connect();
+}, 60_000);
+afterAll(async () => {
+  for (const m of members) m.leave();
+  for (const s of [A, B, C]) s?.stop();
+  db?.disconnect();
+  await redis?.remove();
+});
+
+const join = async (invite: Invite, o: Parameters<typeof joinRelay>[1] = {}) => {
+  const m = await joinRelay(invite, o);
+  members.push(m);
+  return m;
+};
+/** An invite whose signal is `on`, with the other processes as fallbacks. */
+const at = (invite: Invite, on: SignalingProcess, ...fallbacks: SignalingProcess[]): Invite => ({
+  ...invite,
+  signal: on.url,
+  relays: fallbacks.map((f) => f.url),
+});
+const comment = (doc: Y.Doc, text: string) =>
+  addComment(
+    doc,
+    { author: 'Dr A', text, time: 1, phase: 0, anchor: null, camera: null, parent: null },
+    'a',
+  );
+const comments = (doc: Y.Doc) =>
+  Object.values(readScene(doc).state.comments)
+    .map((c) => c.text)
+    .sort();
+const health = async (s: SignalingProcess) =>
+  (await (await fetch(`http://127.0.0.1:${s.port}/health`)).json()) as {
+    relay: { rooms: number; connections: number; redis?: { connected: boolean } };
+  };
+
+describe('invites name the relays to fail over to', () => {
+  it('round-trip the list, check each URL, and cap it', async () => {
+    const i = await newInvite('ws://127.0.0.1:1', null, ['ws://127.0.0.1:2', 'ws://localhost:3']);
+    const back = parseInvite(inviteFragment(i))!;
+    expect(back.relays).toEqual(['ws://127.0.0.1:2', 'ws://localhost:3']);
+    expect(parseInvite(inviteFragment({ ...i, relays: [] }))!.relays).toBeUndefined();
+    expect(() => parseInvite(inviteFragment(i) + '&relay=ws://example.org:9')).toThrow(
+      /a remote server must be wss:\/\//,
+    );
+    const many = inviteFragment(i) + '&relay=wss://a.example'.repeat(MAX_RELAYS);
+    expect(() => parseInvite(many)).toThrow(/relays, at most 8/);
+  });
+});
+
+describe('relay rooms on Redis', () => {
+  it('members on different relay processes sync, and each sees the room’s member count', async () => {
+    const invite = await newInvite(A.url);
+    const a = await join(at(invite, A));
+    const b = await join(at(invite, B));
+    await until(() => a.members() === 2 && b.members() === 2, 15_000, 'counts of 2');
+    setOccluder(a.doc, { visible: true, position: [3, 4, 5] }, 'a');
+    await until(() => readScene(b.doc).state.occluder.visible, 15_000, 'occluder on B');
+    setPlayback(b.doc, { bpm: 97 }, 'b');
+    await until(() => readScene(a.doc).state.playback.bpm === 97, 15_000, 'bpm on A');
+    const c = await join(at(viewerInvite(invite), C));
+    await until(() => [a, b, c].every((m) => m.members() === 3), 15_000, 'counts of 3');
+    await until(() => readScene(c.doc).state.playback.bpm === 97);
+    // A snapshot that is not a sealed document frame closes its sender only.
+    const room = (await inviteKeys(invite)).relayRoom;
+    const bad = new WebSocket(`${B.url}/relay/${room}`);
+    bad.on('error', () => undefined);
+    await once(bad, 'open');
+    bad.send(Buffer.from([0, 3, 1, 2, 3, 4]));
+    const [code] = (await once(bad, 'close')) as [number];
+    expect(code).toBe(1008);
+    setPlayback(a.doc, { bpm: 98 }, 'a');
+    await until(() => readScene(c.doc).state.playback.bpm === 98, 15_000, 'still working');
+    expect([a, b, c].flatMap((m) => m.refused)).toEqual([]);
+  });
+
+  it('a late joiner catches up from the stream with nobody online; Redis holds only ciphertext', async () => {
+    const invite = await newInvite(A.url);
+    const room = (await inviteKeys(invite)).relayRoom;
+    // One comment written offline (reaches the stream as the editor's state when it joins), five
+    // while connected (each an update in the stream).
+    const offline = new Y.Doc();
+    comment(offline, 'written on the train');
+    const a = await join(at(invite, A), { doc: offline });
+    await until(() => a.p.wsconnected, 15_000, 'a connected');
+    for (let i = 0; i < 5; i++) comment(a.doc, `written before the others came ${i}`);
+    await eventually(async () => (await db.xlen(`atrium:log:${room}`)) >= 5, 15_000, 'the stream');
+    await eventually(
+      async () => (await db.exists(`atrium:snap:${room}`)) === 1,
+      15_000,
+      'a’s state',
+    );
+    a.leave();
+    const c = await join(at(viewerInvite(invite), C));
+    await until(() => comments(c.doc).length === 6, 15_000, 'six comments from the stream');
+    await until(() => c.members() === 1, 15_000, 'c alone: it was the stream, not a member');
+    expect(c.refused).toEqual([]);
+    // Redis: the derived relay room names, never the invite's room id; no plaintext anywhere.
+    const names = await db.keys('atrium:*');
+    expect(names.some((k) => k.includes(invite.room))).toBe(false);
+    expect(names).toContain(`atrium:log:${room}`);
+    const raw = await db.xrangeBuffer(`atrium:log:${room}`, '-', '+');
+    const bytes = Buffer.concat(raw.map(([, f]) => f[1]!));
+    expect(bytes.includes(Buffer.from('written before'))).toBe(false);
+    expect(bytes.includes(Buffer.from('Dr A'))).toBe(false);
+  });
+
+  it('an editor compacts a long stream into a sealed snapshot; a later joiner still gets everything', async () => {
+    const invite = await newInvite(A.url);
+    const room = (await inviteKeys(invite)).relayRoom;
+    const a = await join(at(invite, A)); // default thresholds: never compacts within the test
+    await until(() => a.p.wsconnected, 15_000, 'a connected');
+    for (let i = 0; i < 60; i++) comment(a.doc, `note ${i}`);
+    await eventually(async () => (await db.xlen(`atrium:log:${room}`)) >= 60, 15_000, 'the stream');
+    // An editor told the stream is long (on join and at the keepalive) posts the snapshot.
+    const b = await join(at(invite, B), { compact: { afterFrames: 20, connectedMs: 0 } });
+    await until(() => comments(b.doc).length === 60, 15_000, 'b caught up');
+    await eventually(
+      async () => (await db.exists(`atrium:snap:${room}`)) === 1,
+      15_000,
+      'a snapshot',
+    );
+    await eventually(
+      async () => (await db.xlen(`atrium:log:${room}`)) < 20,
+      15_000,
+      'the stream trimmed',
+    );
+    a.leave();
+    b.leave();
+    const d = await join(at(viewerInvite(invite), C));
+    await until(
+      () => comments(d.doc).length === 60,
+      15_000,
+      'the snapshot and the stream after it',
+    );
+    await until(() => d.members() === 1, 15_000, 'd alone: it was the stream, not a member');
+    expect([a, b, d].flatMap((m) => m.refused)).toEqual([]);
+  });
+
+  it('a relay process killed mid-session: its members reconnect to another and catch up, nothing lost', async () => {
+    const D = await startSignalingProcess(relayArgs());
+    const invite = await newInvite(D.url);
+    const a = await join(at(invite, D, B, C));
+    const b = await join(at(invite, B));
+    await until(() => a.members() === 2 && b.members() === 2, 15_000, 'both in');
+    comment(a.doc, 'before the crash');
+    await until(() => comments(b.doc).length === 1);
+    const killed = Date.now();
+    D.proc.kill('SIGKILL');
+    await once(D.proc, 'exit');
+    // While a is away, b writes; a must get all of it once it is back (on B or C).
+    for (let i = 0; i < 10; i++) comment(b.doc, `during the outage ${i}`);
+    await until(() => a.p.wsconnected, 10_000, 'a reconnected');
+    const reconnectMs = Date.now() - killed;
+    await until(() => comments(a.doc).length === 11, 15_000, 'a caught up');
+    comment(a.doc, 'after');
+    await until(() => comments(b.doc).length === 12, 15_000, 'b has a’s new comment');
+    expect(reconnectMs).toBeLessThan(10_000);
+    expect([a, b].flatMap((m) => m.refused)).toEqual([]);
+  });
+
+  it('Redis stopped: new joins are refused by name, the rooms held keep working; restarted: the stream is whole', async () => {
+    const invite = await newInvite(A.url);
+    const a = await join(at(invite, A));
+    const b = await join(at(invite, A));
+    await until(() => a.members() === 2 && b.members() === 2);
+    comment(a.doc, 'before Redis stopped');
+    await until(() => comments(b.doc).length === 1);
+    const room = (await inviteKeys(invite)).relayRoom;
+    await eventually(async () => (await db.xlen(`atrium:log:${room}`)) >= 1, 15_000, 'logged');
+    await redis.stop();
+    await eventually(
+      async () => (await health(A)).relay.redis?.connected === false,
+      15_000,
+      'A sees Redis gone',
+    );
+    // Members of one process still reach each other.
+    comment(b.doc, 'while Redis was away');
+    await until(() => comments(a.doc).length === 2, 15_000, 'local delivery');
+    // A newcomer is refused with the reason.
+    const ws = new WebSocket(`${A.url}/relay/${room}`);
+    ws.on('error', () => undefined);
+    const [code, reason] = (await once(ws, 'close')) as [number, Buffer];
+    expect(code).toBe(1013);
+    expect(reason.toString()).toMatch(/cannot reach its Redis/);
+    await redis.restart();
+    await eventually(
+      async () => (await health(A)).relay.redis?.connected === true,
+      20_000,
+      'A back on Redis',
+    );
+    await eventually(
+      async () => (await health(C)).relay.redis?.connected === true,
+      20_000,
+      'C back on Redis',
+    );
+    // What was acknowledged before the stop survives the restart (append-only file).
+    const c = await join(at(viewerInvite(invite), C));
+    await until(
+      () => comments(c.doc).includes('before Redis stopped'),
+      15_000,
+      'the stream after restart',
+    );
+    await until(() => comments(c.doc).length === 2, 15_000, 'and the rest from the members online');
+  });
+});
