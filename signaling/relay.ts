@@ -62,7 +62,9 @@ export const DEFAULT_RELAY: RelayOptions = {
   bytesPerSecond: RELAY_BYTES_PER_SECOND,
   byteBurst: 8 * 1024 * 1024,
   maxRooms: 2000,
-  maxConnectionsPerRoom: 64,
+  // A teaching session: one presenter, a few editors, 200 residents (per process; with Redis,
+  // a room spreads over several).
+  maxConnectionsPerRoom: 256,
   maxBufferedBytes: 8 * 1024 * 1024,
   memoryBudgetBytes: 96 * 1024 * 1024,
   heartbeatMs: 15_000,

@@ -197,6 +197,14 @@ export async function startSignalingServer(
     });
     const path = new URL(req.url ?? '/', 'http://x').pathname;
     if (path.startsWith('/relay/')) return relay.handleUpgrade(req, socket, head);
+    // /size/<topic>: how many signaling connections are subscribed to a room (a newcomer past
+    // the direct-peer cap joins through the relay only). One number, then the socket closes.
+    const size = /^\/size\/([A-Za-z0-9_-]{1,128})$/.exec(path);
+    if (size)
+      return wss.handleUpgrade(req, socket, head, (ws) => {
+        ws.send(JSON.stringify({ type: 'size', subscribers: topics.get(size[1]!)?.size ?? 0 }));
+        ws.close(1000);
+      });
     wss.handleUpgrade(req, socket, head, (ws) => wss.emit('connection', ws, req));
   });
 

@@ -18,6 +18,9 @@ export function newSession(params: URLSearchParams, wallNow: () => number): Sess
     // cannot connect and the auto transport falls back to the relay, as behind a firewall.
     iceTransportPolicy: params.get('iceTransportPolicy') === 'relay' ? 'relay' : undefined,
     relayAfterMs: Number(params.get('relayAfterMs')) || undefined,
+    // Past this many peers a viewer joins through the relay only (tests lower it).
+    maxDirectPeers: Number(params.get('maxDirectPeers')) || undefined,
+    largeCheckMs: Number(params.get('largeCheckMs')) || undefined,
     localNow: () => wallNow() + clockSkewMs,
   });
 }

@@ -45,6 +45,7 @@ export interface ProbeCollab {
     refusedLocalWrites: number;
     relayMembers: number;
     relayFallback: boolean;
+    largeSession: boolean;
   };
   clock: {
     status: string;

@@ -17,12 +17,15 @@ import { writeStudy, type StudyDescription } from '../../app/shared/study/writer
 import type { Channel } from '../../app/shared/study/schema.ts';
 import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
+import { inspectUltrasoundDicom, readUltrasoundDicom, usPhaseTimes } from './dicomUltrasound.ts';
 import {
-  inspectUltrasoundDicom,
-  isDicomFile,
-  readUltrasoundDicom,
-  usPhaseTimes,
-} from './dicomUltrasound.ts';
+  BYTES_PER_MR_VOXEL,
+  checkBudget,
+  DEFAULT_MEMORY_BUDGET,
+  estimateImportBytes,
+  ultrasoundDicomFiles,
+} from './budget.ts';
+export { DEFAULT_MEMORY_BUDGET, estimateImportBytes } from './budget.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { gaussian, percentiles, quantize } from './filters.ts';
 import { inspectImage, readImageFile, type GeometrySource } from './formats.ts';
@@ -72,34 +75,6 @@ export interface ImportInput {
   onProgress?: (p: Progress) => void;
 }
 
-/**
- * The whole import's memory, estimated from the headers: every input voxel is held as float32
- * (4 bytes) and again as 8 bits (1), and while one file is read its reader holds its own copy
- * (4); with labels, each MR phase carries three masks through the B-spline as floats, then as
- * 8 bits (3 × 5). The default budget leaves room in a 4 GiB Node or Electron process.
- */
-export const DEFAULT_MEMORY_BUDGET = 3 * 1024 ** 3;
-const BYTES_PER_MR_VOXEL = 4 + 1;
-export function estimateImportBytes(
-  headers: readonly { size: readonly number[] }[],
-  labelVoxels: number,
-  mrFiles: number,
-): number {
-  const voxels = headers.map((h) => h.size.reduce((a, b) => a * b, 1));
-  const all = voxels.reduce((a, b) => a + b, 0);
-  const mrPhaseVoxels = voxels.slice(0, mrFiles).reduce((a, b) => a + b, 0);
-  const biggest = Math.max(0, ...voxels);
-  return all * BYTES_PER_MR_VOXEL + biggest * 4 + (labelVoxels ? mrPhaseVoxels * 3 * 5 : 0);
-}
-function checkBudget(bytes: number, budget: number): void {
-  if (bytes > budget)
-    throw new ImportError(
-      'read',
-      null,
-      `the inputs need about ${(bytes / 1024 ** 3).toFixed(1)} GiB to import, over the ${(budget / 1024 ** 3).toFixed(1)} GiB budget: crop or subsample them first, or raise the budget (--memory-gb) on a machine that has the memory`,
-    );
-}
-
 export interface Progress {
   step: string;
   /** Overall fraction done, 0–1 (steps weighted by their usual cost). */
@@ -138,24 +113,6 @@ async function readPhases(
         `${what} phase ${k} is on another grid than phase 0`,
       );
   return out;
-}
-
-/**
- * The ultrasound files when they are DICOM (a folder's stray non-DICOM files skipped, said);
- * null when they are image files.
- */
-async function ultrasoundDicomFiles(
-  files: readonly ImportFile[],
-  warnings: string[],
-): Promise<ImportFile[] | null> {
-  const dicom = await Promise.all(files.map(isDicomFile));
-  if (!dicom.some(Boolean)) return null;
-  const skipped = files.filter((_, i) => !dicom[i]).map((f) => f.name);
-  if (skipped.length)
-    warnings.push(
-      `${skipped.length} ultrasound file(s) skipped, not DICOM: ${skipped.slice(0, 5).join(', ')}${skipped.length > 5 ? ', …' : ''}`,
-    );
-  return files.filter((_, i) => dicom[i]);
 }
 
 function evenTimes(n: number) {

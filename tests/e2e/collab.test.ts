@@ -399,7 +399,11 @@ describe('collaboration across browser processes', () => {
   });
 
   it('a viewer link sees everything, shares presence, and can change nothing', async () => {
-    const v = await peer('', 'Dr Viewer', viewerInvite(invite));
+    // The room is past this viewer's direct-peer cap (3 peers present, cap 2): a large session,
+    // so it joins through the relay only, with no WebRTC connection to anyone.
+    const v = await peer('&maxDirectPeers=2', 'Dr Viewer', viewerInvite(invite));
+    await until(v, 'c.status.largeSession && c.status.relayConnected');
+    expect((await collab(v)).status.directPeers).toBe(0);
     await until(v, "c.status.role === 'viewer' && Object.keys(c.scene.comments).length >= 3");
     await v.locator('#session-role').filter({ hasText: 'Viewer' }).waitFor();
     expect(await v.getByLabel('Show occluder').isDisabled()).toBe(true);
@@ -417,6 +421,7 @@ describe('collaboration across browser processes', () => {
     // Editors' changes still reach it.
     await a.getByLabel('Waist diameter (mm)').fill('18');
     await until(v, 'c.scene.occluder.waistMm === 18');
+    expect((await collab(v)).status.directPeers).toBe(0); // all of it through the relay
     expect((await collab(a)).scene.playback).toEqual(before);
     expect((await collab(a)).scene.render.shading).toBe(true);
     await v.context().browser()!.close();

@@ -23,7 +23,8 @@ import {
 import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { writeDicomSlice, writeUltrasoundOther } from '../support/dicomWriter.ts';
+import { writeDicomSlice } from '../support/dicomWriter.ts';
+import { writeUltrasoundOther } from '../support/dicomMultiFrame.ts';
 import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-inapp-import-'));

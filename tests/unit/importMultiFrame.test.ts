@@ -4,7 +4,7 @@
  * series; 3D ultrasound DICOM — Enhanced US Volume and Philips QLAB's Cartesian export — is read
  * with its geometry and frame times (the phantom's ultrasound as Enhanced US DICOM registers as
  * its MetaImage does), and the vendors' private formats and 2D loops are named and refused
- * before the MR is read. Files written here (tests/support/dicomWriter.ts), read by the real
+ * before the MR is read. Files written here (tests/support/dicomWriter.ts, dicomMultiFrame.ts), read by the real
  * readers (GDCM through @itk-wasm/dicom for the tags it gives, our data-set reader for the
  * functional groups).
  */
@@ -12,14 +12,14 @@ import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { tempDir } from '../support/importFixtures.ts';
+import { writeDicomSlice } from '../support/dicomWriter.ts';
 import {
-  writeDicomSlice,
   writeEnhancedMr,
   writeEnhancedUs,
   writePhilipsCartesian,
   writeUltrasoundOther,
   type EnhancedFrame,
-} from '../support/dicomWriter.ts';
+} from '../support/dicomMultiFrame.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';

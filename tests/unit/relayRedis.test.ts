@@ -117,6 +117,42 @@ describe('relay rooms on Redis', () => {
     expect([a, b, c].flatMap((m) => m.refused)).toEqual([]);
   });
 
+  it('in a large room a viewer’s presence reaches the editors only; viewers drop each other’s unopened', async () => {
+    const invite = await newInvite(A.url);
+    const editor = await join(at(invite, A));
+    const viewers: RelayMember[] = [];
+    for (let i = 0; i < 10; i++)
+      viewers.push(await join(at(viewerInvite(invite), [A, B, C][i % 3]!)));
+    await until(
+      () => [editor, ...viewers].every((m) => m.members() === 11),
+      20_000,
+      'counts of 11',
+    );
+    // A presence change after the room is large: sealed as audience presence.
+    viewers[0]!.awareness.setLocalStateField('user', { name: 'Resident 0' });
+    const named = (m: RelayMember) =>
+      [...m.awareness.getStates().values()].some(
+        (s) => (s as { user?: { name: string } }).user?.name === 'Resident 0',
+      );
+    await until(() => named(editor), 15_000, 'the editor sees the resident');
+    // The editor's own change reaches every viewer (its presence is not audience presence)…
+    editor.awareness.setLocalStateField('user', { name: 'Presenter' });
+    await until(
+      () =>
+        viewers.every((v) =>
+          [...v.awareness.getStates().values()].some(
+            (s) => (s as { user?: { name: string } }).user?.name === 'Presenter',
+          ),
+        ),
+      15_000,
+      'every viewer sees the presenter',
+    );
+    // …and by then no other viewer has opened the resident's (same relay, same order).
+    expect(viewers.slice(1).filter(named)).toEqual([]);
+    expect([editor, ...viewers].flatMap((m) => m.refused)).toEqual([]);
+    for (const v of viewers) v.leave();
+  });
+
   it('a late joiner catches up from the stream with nobody online; Redis holds only ciphertext', async () => {
     const invite = await newInvite(A.url);
     const room = (await inviteKeys(invite)).relayRoom;

@@ -248,7 +248,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
           ? 'Offline: edits are kept and merge when you are back online'
           : !st.signalingConnected && !st.relayConnected
             ? `Not connected: ${signalHost(st.invite.signal)} cannot be reached. Edits are kept here and merge once it can`
-            : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.signalingConnected || st.transport === 'relay' ? '' : ' · signaling unreachable'}`;
+            : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.largeSession ? ' · large session: viewers through the relay' : ''}${st.signalingConnected || st.transport === 'relay' || (st.largeSession && st.role === 'viewer') ? '' : ' · signaling unreachable'}`;
     const base = location.href.split('#')[0];
     const editor = st.role === 'editor';
     link.value = st.invite && editor ? `${base}#${inviteFragment(st.invite)}` : '';

@@ -23,6 +23,8 @@ import { MAX_UPDATE_BYTES } from '../../shared/limits.ts';
 import { FRAME_OVERHEAD } from '../../shared/trust/frames.ts';
 import { adaptWebsocket } from './providerAdapter.ts';
 
+/** Up to this many relay members a viewer asks a joiner back too (see `hello`). */
+export const SMALL_ROOM = 8;
 /** An editor told the room's stream holds more document frames than this compacts it. */
 export const COMPACT_AFTER_FRAMES = 200;
 /** …once its connection has been open this long (what it applied covers the stream by then). */
@@ -49,19 +51,29 @@ export function openSealedRelay(o: {
 }): WebsocketProvider {
   let fed = () => undefined as void;
   const told = new WeakSet<object>();
+  let memberCount = 0;
   const Sealed = sealedSocketClass(
     o.WebSocket,
     o.codec,
     {
       refused: o.reject,
+      // A joiner said hello: ask it back for what it wrote offline. In a large room only editors
+      // ask (a viewer's question would go to every member and be answered to every member:
+      // O(n²) frames per join); a viewer still asks in a small one, where it may be the only
+      // member online when an editor comes back.
       hello: (socket) => {
+        if (!o.codec.canWrite && memberCount > SMALL_ROOM) return;
         const e = encoding.createEncoder();
         encoding.writeVarUint(e, 0); // sync
         syncProtocol.writeSyncStep1(e, o.doc);
         socket.send(encoding.toUint8Array(e));
       },
       alive: () => fed(),
-      members: o.members,
+      audience: () => !o.codec.canWrite && memberCount > SMALL_ROOM,
+      members: (n) => {
+        memberCount = n;
+        o.members(n);
+      },
       study: o.study,
       // A long stream, and this editor connected long enough to hold all of it: post the
       // document as one signed update (the relay keeps it and trims the stream behind it).

@@ -47,6 +47,9 @@ import { openSealedRelay, relayLink } from './relayProvider.ts';
 
 export type Transport = 'auto' | 'direct' | 'relay';
 
+/** A room with this many peers on the signaling server is a large session (see connect). */
+export const MAX_DIRECT_PEERS = 8;
+
 export interface SessionStatus {
   online: boolean;
   invite: Invite | null;
@@ -70,6 +73,8 @@ export interface SessionStatus {
   relayMembers: number;
   /** The relay was opened as a fallback (auto). */
   relayFallback: boolean;
+  /** The room was past the direct-peer cap when this window joined or checked (auto). */
+  largeSession: boolean;
   /** The study this window has open (its updates binding the document to another are refused). */
   studyId: string | null;
 }
@@ -105,6 +110,10 @@ export function createSession(opts: {
   localNow: () => number;
   /** Auto transport: how long a direct connection may take before the relay joins. */
   relayAfterMs?: number;
+  /** Auto transport: past this many peers in the room a viewer joins through the relay only. */
+  maxDirectPeers?: number;
+  /** How often an editor checks whether its room has become large. */
+  largeCheckMs?: number;
 }): Session {
   const doc = new Y.Doc();
   const awareness = new Awareness(doc);
@@ -137,6 +146,7 @@ export function createSession(opts: {
   const rejectReasons: string[] = [];
   let relayMembers = 0;
   let relayFallback = false;
+  let largeSession = false;
   let studyId: string | null = null;
   let studyPort: StudyPort | null = null;
   let rtcLinks: ReturnType<typeof adaptWebrtc> | null = null;
@@ -168,8 +178,67 @@ export function createSession(opts: {
       queueMicrotask(() => !closed && awareness.setLocalState(mine));
   });
 
-  function connect() {
+  /** Subscribers of the room on the signaling server (null: it could not say). */
+  async function roomSize(inv: Invite): Promise<number | null> {
+    const WS = globalThis.WebSocket as unknown as SocketClass;
+    return new Promise((ok) => {
+      let done = false;
+      const finish = (n: number | null) => {
+        if (!done) ok(n);
+        done = true;
+      };
+      try {
+        const ws = new WS(`${inv.signal}/size/${inv.room}`);
+        ws.onmessage = (ev) => {
+          try {
+            const m = JSON.parse(String(ev.data)) as { subscribers?: unknown };
+            finish(typeof m.subscribers === 'number' ? m.subscribers : null);
+          } catch {
+            finish(null);
+          }
+        };
+        ws.onerror = () => finish(null);
+        ws.onclose = () => finish(null);
+        setTimeout(() => finish(null), 3000);
+      } catch {
+        finish(null);
+      }
+    });
+  }
+  const cap = opts.maxDirectPeers ?? MAX_DIRECT_PEERS;
+  /**
+   * A large session (past `cap` direct peers): a viewer joins through the relay only (no WebRTC
+   * connection to anyone); an editor joins directly and opens the relay too, bridging the two
+   * (both providers share one document and one awareness, so the presenter's clock, camera and
+   * device reach the relay's viewers). Editors already in check again every `largeCheckMs`.
+   */
+  let largeTimer: ReturnType<typeof setInterval> | undefined;
+  async function connect() {
     if (!invite || !codec || !keys) return;
+    if (opts.transport === 'auto' && !webrtc && !relay) {
+      const n = await roomSize(invite);
+      if (!online || closed) return;
+      if (n !== null && n >= cap) {
+        largeSession = true;
+        if (!codec.canWrite) {
+          openRelay();
+          return emit();
+        }
+        openRelay();
+      }
+      if (codec.canWrite) {
+        clearInterval(largeTimer);
+        largeTimer = setInterval(() => {
+          if (relay || !invite || !online) return;
+          void roomSize(invite).then((m) => {
+            if (m !== null && m >= cap && online && !relay) {
+              largeSession = true;
+              openRelay();
+            }
+          });
+        }, opts.largeCheckMs ?? 10_000);
+      }
+    }
     if (opts.transport !== 'relay' && !webrtc) {
       webrtc = new WebrtcProvider(invite.room, doc, {
         signaling: [invite.signal],
@@ -243,6 +312,8 @@ export function createSession(opts: {
   }
   function disconnect() {
     clearInterval(fallbackTimer);
+    clearInterval(largeTimer);
+    largeSession = false;
     unwatchSignaling();
     unwatchSignaling = () => undefined;
     webrtc?.destroy();
@@ -279,7 +350,7 @@ export function createSession(opts: {
       }
       if (closed) return;
       codec = createFrameCodec(keys);
-      if (online) connect();
+      if (online) void connect();
       emit();
     },
     canWrite,
@@ -296,7 +367,7 @@ export function createSession(opts: {
     setOnline(on) {
       if (on === online) return;
       online = on;
-      if (on) connect();
+      if (on) void connect();
       else disconnect();
       emit();
     },
@@ -314,6 +385,7 @@ export function createSession(opts: {
       refusedLocalWrites,
       relayMembers,
       relayFallback,
+      largeSession,
       studyId,
     }),
     on: (fn) => void listeners.add(fn),

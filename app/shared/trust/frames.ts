@@ -78,7 +78,10 @@ export interface FrameCodec {
    * Seal one y-protocols message, or null when this peer may not send it (a viewer's document
    * update). `hello` marks the first sync request on a relay connection (see sealedSocket.ts).
    */
-  seal(message: Uint8Array, opts?: { hello?: boolean }): Promise<Uint8Array | null>;
+  seal(
+    message: Uint8Array,
+    opts?: { hello?: boolean; audience?: boolean },
+  ): Promise<Uint8Array | null>;
   open(frame: Uint8Array): Promise<Opened>;
   readonly canWrite: boolean;
 }
@@ -92,8 +95,11 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
   return {
     canWrite: keys.canWrite,
     async seal(message, opts = {}) {
-      const kind = kindOf(message);
-      if (kind === null) throw new Error('seal: not a message this app sends');
+      const own = kindOf(message);
+      if (own === null) throw new Error('seal: not a message this app sends');
+      // A viewer's presence in a large session goes under the audience kind (see keys.ts).
+      const kind: FrameKind =
+        opts.audience && own === FRAME_KINDS.awareness && !keys.sign ? FRAME_KINDS.audience : own;
       if (kind === FRAME_KINDS.syncUpdate && !keys.sign) return null;
       // Editors sign updates, and their presence when it carries a device drag (the only part
       // of presence a viewer may not send): the rest of presence goes unsigned, which keeps
@@ -145,7 +151,12 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
       const signed = (flags & SIGNED) !== 0;
       if (plain.length < 2) return { ok: false, error: 'truncated frame' };
       let message = plain.subarray(1);
-      if (kindOf(message) !== kind) return { ok: false, error: 'frame kind and message differ' };
+      const own = kindOf(message);
+      const audience = kind === FRAME_KINDS.audience;
+      if (own !== kind && !(audience && own === FRAME_KINDS.awareness))
+        return { ok: false, error: 'frame kind and message differ' };
+      // Audience presence is never signed (viewers hold no write key).
+      if (audience && signed) return { ok: false, error: 'audience presence cannot be signed' };
       const valid = signed && (kind === FRAME_KINDS.awareness ? await check() : await verified);
       if (kind === FRAME_KINDS.syncUpdate && !valid)
         return {
@@ -155,7 +166,7 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
             : 'document update not signed by the session’s write key',
         };
       if (signed && !valid) return { ok: false, error: 'frame with a wrong signature' };
-      if (kind === FRAME_KINDS.awareness && !valid) {
+      if ((kind === FRAME_KINDS.awareness || audience) && !valid) {
         try {
           message = withoutDrag(message);
         } catch {

@@ -29,6 +29,12 @@ export const FRAME_KINDS = {
    * signed — every byte is checked against the manifest's sha256, which the invite names.
    */
   study: 5,
+  /**
+   * A viewer's presence in a large session (past the relay's small room): sealed under its own
+   * key, so that the other viewers drop it unopened by its kind byte — only editors open it (the
+   * presenter answers clock pings from it). O(n) frames opened per renewal wave, not O(n²).
+   */
+  audience: 6,
 } as const;
 export type FrameKind = (typeof FRAME_KINDS)[keyof typeof FRAME_KINDS];
 const KIND_VALUES = Object.values(FRAME_KINDS) as FrameKind[];

@@ -43,6 +43,11 @@ export interface SealedSocketHooks {
   members(n: number): void;
   /** A study-transfer message (peerTransfer.ts), opened; y-websocket never sees these. */
   study?(message: Uint8Array): void;
+  /**
+   * This member is a viewer in a large room: its presence goes sealed as audience presence, and
+   * other viewers' audience presence is dropped unopened (keys.ts FRAME_KINDS.audience).
+   */
+  audience?(): boolean;
   /** The number of document frames in the room's stream (a relay on Redis says it). */
   log?(frames: number, socket: SealedSocketLike): void;
 }
@@ -138,8 +143,9 @@ export function sealedSocketClass(
       const message = new Uint8Array(data instanceof ArrayBuffer ? data.slice(0) : data.slice());
       const hello = !this.helloSent && kindOf(message) === FRAME_KINDS.syncRequest;
       if (hello) this.helloSent = true;
+      const audience = hooks.audience?.() ?? false;
       this.out = this.out
-        .then(() => codec.seal(message, { hello }))
+        .then(() => codec.seal(message, { hello, audience }))
         .then((frame) => {
           if (frame && this.ws.readyState === 1) this.ws.send(frame);
         })
@@ -185,6 +191,8 @@ export function sealedSocketClass(
         }
         return;
       }
+      // Another viewer's presence, to a viewer of a large room: not opened (that is the point).
+      if (bytes[1] === FRAME_KINDS.audience && hooks.audience?.()) return;
       const copy = bytes.slice();
       // Study frames in their own order: the session's never wait behind chunk pieces.
       if (copy[1] === FRAME_KINDS.study) {
