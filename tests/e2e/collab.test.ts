@@ -19,6 +19,8 @@ import {
   waitForResident,
   watchConsole,
   type PageLog,
+  collabOf,
+  untilCollab,
 } from '../support/browser.ts';
 import {
   inviteFragment,
@@ -40,22 +42,8 @@ let invite: Invite;
 const browsers: Browser[] = [];
 const logs: PageLog[] = [];
 
-const collab = (p: Page) => p.evaluate(() => (window as unknown as ProbeWindow).__atrium.collab());
-/** Wait until a predicate over the page's collaboration state holds (explicit signal, no sleep). */
-const until = async (p: Page, body: string, timeout = 30_000) => {
-  try {
-    // A function, not a string: the page's CSP forbids eval, and a function is called by the
-    // DevTools protocol instead.
-    await p.waitForFunction(
-      new Function(`const c = window.__atrium.collab(); return ${body};`) as () => boolean,
-      null,
-      { timeout, polling: 20 },
-    );
-  } catch (e) {
-    const state = await collab(p).catch(() => null);
-    throw new Error(`never held: ${body}\n${JSON.stringify(state)?.slice(0, 3000)}`, { cause: e });
-  }
-};
+const collab = collabOf;
+const until = untilCollab;
 
 async function peer(query = '', name?: string, link: Invite = invite): Promise<Page> {
   const b = await launchChromium(); // a separate browser process per peer

@@ -4,12 +4,18 @@
  * one page's controls reach the other page's, and a third page that joins after both have left
  * gets the session from the room's stream alone.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { inviteFragment, newInvite, type Invite } from '../../app/shared/scene/invite.ts';
-import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+import {
+  launchChromium,
+  waitForApp,
+  watchConsole,
+  type PageLog,
+  collabOf,
+  untilCollab,
+} from '../support/browser.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 import { startRedis, type RedisProcess } from '../support/redis.ts';
 
@@ -31,19 +37,8 @@ afterAll(async () => {
   await redis?.remove();
 });
 
-const collab = (p: Page) => p.evaluate(() => (window as unknown as ProbeWindow).__atrium.collab());
-const until = async (p: Page, body: string, timeout = 30_000) => {
-  try {
-    await p.waitForFunction(
-      new Function(`const c = window.__atrium.collab(); return ${body};`) as () => boolean,
-      null,
-      { timeout, polling: 20 },
-    );
-  } catch (e) {
-    const state = await collab(p).catch(() => null);
-    throw new Error(`never held: ${body}\n${JSON.stringify(state)?.slice(0, 2000)}`, { cause: e });
-  }
-};
+const collab = collabOf;
+const until = untilCollab;
 async function peer(link: Invite): Promise<Page> {
   const b = await launchChromium();
   browsers.push(b);

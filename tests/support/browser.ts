@@ -76,3 +76,26 @@ export async function waitForResident(page: Page, timeout = 120_000): Promise<vo
     timeout,
   });
 }
+
+/** A page's collaboration state, as its probe reports it. */
+export const collabOf = (p: Page) =>
+  p.evaluate(() => (window as unknown as ProbeWindow).__atrium.collab());
+
+/**
+ * Wait until a predicate over a page's collaboration state (`c`) holds — an explicit signal,
+ * no sleep; the state is printed when it never does.
+ */
+export async function untilCollab(p: Page, body: string, timeout = 30_000): Promise<void> {
+  try {
+    // A function, not a string: the page's CSP forbids eval, and a function is called by the
+    // DevTools protocol instead.
+    await p.waitForFunction(
+      new Function(`const c = window.__atrium.collab(); return ${body};`) as () => boolean,
+      null,
+      { timeout, polling: 20 },
+    );
+  } catch (e) {
+    const state = await collabOf(p).catch(() => null);
+    throw new Error(`never held: ${body}\n${JSON.stringify(state)?.slice(0, 3000)}`, { cause: e });
+  }
+}

@@ -103,26 +103,7 @@ export function writeDicomSlice(path: string, s: DicomSlice): void {
       Buffer.from(s.pixels.buffer, s.pixels.byteOffset, s.pixels.byteLength),
     ),
   ];
-  const meta = [
-    element(0x0002, 0x0001, 'OB', Buffer.from([0, 1])),
-    str(0x0002, 0x0002, 'UI', sop),
-    str(0x0002, 0x0003, 'UI', instanceUid),
-    str(0x0002, 0x0010, 'UI', EXPLICIT_LE),
-    str(0x0002, 0x0012, 'UI', '1.2.826.0.1.3680043.9.7777.0'),
-  ];
-  const metaBytes = Buffer.concat(meta);
-  const length = Buffer.alloc(4);
-  length.writeUInt32LE(metaBytes.length);
-  writeFileSync(
-    path,
-    Buffer.concat([
-      Buffer.alloc(128),
-      Buffer.from('DICM', 'latin1'),
-      element(0x0002, 0x0000, 'UL', length),
-      metaBytes,
-      ...body,
-    ]),
-  );
+  writePart10(path, sop, instanceUid, body);
 }
 
 // ---- multi-frame files: functional groups as nested sequences ----

@@ -15,7 +15,6 @@ import WebSocket from 'ws';
 import * as Y from 'yjs';
 import { Awareness } from 'y-protocols/awareness';
 import { WebsocketProvider } from 'y-websocket';
-import { openSealedRelay } from '../../app/renderer/collab/relayProvider.ts';
 import { inviteKeys, newInvite, viewerInvite, type Invite } from '../../app/shared/scene/invite.ts';
 import {
   addComment,
@@ -24,8 +23,8 @@ import {
   setPlayback,
 } from '../../app/shared/scene/sceneDoc.ts';
 import { createFrameCodec } from '../../app/shared/trust/frames.ts';
-import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
+import { joinRelay } from '../support/relayClient.ts';
 
 let server: SignalingProcess;
 let url = '';
@@ -46,22 +45,9 @@ interface Member {
 }
 const providers: WebsocketProvider[] = [];
 async function join(invite: Invite, doc = new Y.Doc()): Promise<Member> {
-  const keys = await inviteKeys(invite);
-  const awareness = new Awareness(doc);
-  const refused: string[] = [];
-  let members = 0;
-  const p = openSealedRelay({
-    url: `${url}/relay`,
-    keys,
-    codec: createFrameCodec(keys),
-    doc,
-    awareness,
-    reject: (why) => refused.push(why),
-    members: (n) => (members = n),
-    WebSocket: WebSocket as unknown as SocketClass,
-  });
-  providers.push(p);
-  return { doc, awareness, p, refused, members: () => members };
+  const m = await joinRelay(invite, { doc });
+  providers.push(m.p);
+  return m;
 }
 const until = async (ok: () => boolean, ms = 10_000) => {
   const t0 = Date.now();
