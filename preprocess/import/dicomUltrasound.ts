@@ -134,12 +134,16 @@ export async function inspectUltrasoundDicom(
   return out;
 }
 
+/** The volumes of ultrasound DICOM files, or of the headers `inspectUltrasoundDicom` gave
+ * (the importer inspects them first, before the MR: they are not read again). */
 export async function readUltrasoundDicom(
-  files: readonly ImportFile[],
+  files: readonly ImportFile[] | Awaited<ReturnType<typeof inspectUltrasoundDicom>>,
   itk: ItkBackend,
   onVolume?: (done: number, total: number) => void,
 ): Promise<UltrasoundDicom> {
-  const inspected = await inspectUltrasoundDicom(files);
+  const inspected = files.every((f) => 'header' in f)
+    ? (files as Awaited<ReturnType<typeof inspectUltrasoundDicom>>)
+    : await inspectUltrasoundDicom(files as readonly ImportFile[]);
   const total = inspected.reduce((a, i) => a + i.kind.size[3], 0);
   const volumes: Volume[] = [];
   const times: number[] = [];

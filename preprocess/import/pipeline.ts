@@ -177,8 +177,9 @@ async function importInto(
   const warnings: string[] = [];
   const budget = opt.memoryBudgetBytes ?? DEFAULT_MEMORY_BUDGET;
   const usDicom = await ultrasoundDicomFiles(opt.us ?? [], warnings);
-  const usHeaders = usDicom
-    ? (await inspectUltrasoundDicom(usDicom)).map((u) => ({
+  const usInspected = usDicom ? await inspectUltrasoundDicom(usDicom) : null;
+  const usHeaders = usInspected
+    ? usInspected.map((u) => ({
         size: [u.kind.size[0], u.kind.size[1], u.kind.size[2] * u.kind.size[3]],
       }))
     : await Promise.all((opt.us ?? []).map((f) => inspectImage(f)));
@@ -228,8 +229,8 @@ async function importInto(
   let us: Volume[] = [];
   if (opt.us?.length)
     us = await phase('read ultrasound', W.read * 0.3, async (p) => {
-      if (!usDicom) return readPhases(opt.us!, itk, 'ultrasound', p, warnings);
-      const r = await readUltrasoundDicom(usDicom, itk, (d, n) => p(d / n));
+      if (!usInspected) return readPhases(opt.us!, itk, 'ultrasound', p, warnings);
+      const r = await readUltrasoundDicom(usInspected, itk, (d, n) => p(d / n));
       if (!r.timesMs || opt.usTimes) return r.volumes;
       const t = usPhaseTimes(r.timesMs, r.heartRateBpm ?? heartRateBpm, warnings);
       usFromDicom = t.times;

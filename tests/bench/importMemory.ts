@@ -159,11 +159,8 @@ for (const [label, k] of [
 }
 
 const env = environment('–', 'none (Node, CPU)');
-const md = [
-  '# Import memory (`npm run bench:memory`)',
-  '',
-  `Machine: ${env.machine}; Node ${env.node}; ${env.date.slice(0, 10)}. Each case in a fresh Node process; peak = its maxRSS (the whole process: V8, itk-wasm's WebAssembly memory, the voxels).`,
-  '',
+/** The cases' table: in full (docs), or with the outcome's first word only (the README). */
+const memoryTable = (full: boolean) =>
   table(
     ['case', 'input voxels (M)', 'budget estimate (MiB)', 'peak RSS (MiB)', 'seconds', 'outcome'],
     rows.map((r) => [
@@ -172,9 +169,15 @@ const md = [
       Math.round(r.estimateMiB),
       Math.round(r.peakRssMiB),
       r.seconds,
-      r.outcome,
+      full ? r.outcome : r.outcome.split(':')[0]!,
     ]),
-  ),
+  );
+const md = [
+  '# Import memory (`npm run bench:memory`)',
+  '',
+  `Machine: ${env.machine}; Node ${env.node}; ${env.date.slice(0, 10)}. Each case in a fresh Node process; peak = its maxRSS (the whole process: V8, itk-wasm's WebAssembly memory, the voxels).`,
+  '',
+  memoryTable(true),
   '',
 ].join('\n');
 mkdirSync('docs/bench', { recursive: true });
@@ -190,17 +193,7 @@ writeReadmeSummary(
     '<!-- bench:memory (written by npm run bench:memory) -->',
     `Import memory (\`npm run bench:memory\`, ${env.machine}; peak RSS of a fresh Node process per import; the budget is ${DEFAULT_MEMORY_BUDGET / 1024 ** 3} GiB, checked from the headers):`,
     '',
-    table(
-      ['case', 'input voxels (M)', 'estimate (MiB)', 'peak RSS (MiB)', 's', 'outcome'],
-      rows.map((r) => [
-        r.case,
-        r.voxels / 1e6,
-        Math.round(r.estimateMiB),
-        Math.round(r.peakRssMiB),
-        r.seconds,
-        r.outcome.split(':')[0]!,
-      ]),
-    ),
+    memoryTable(false),
     '<!-- /bench:memory -->',
   ].join('\n'),
   ['docs/bench/memory.md', 'docs/bench/memory.json'],

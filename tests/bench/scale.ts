@@ -237,6 +237,8 @@ for (const { n, presence } of RUNS) {
 // change k. What the relays and Redis add, without 200 clients' AES-GCM and Ed25519 on the
 // same two cores.
 let relayPath: { listeners: number; p50Ms: number; p99Ms: number; maxMs: number };
+/** The sizes of the presenter's sealed document frames as they arrive (the network's figure). */
+const frameBytes: number[] = [];
 {
   const n = SIZES.at(-1)!;
   const invite = await newInvite(relays[0]!.url);
@@ -250,7 +252,10 @@ let relayPath: { listeners: number; p50Ms: number; p99Ms: number; maxMs: number 
       const seen: number[] = [];
       arrivals.push(seen);
       ws.on('message', (d: Buffer) => {
-        if (d[0] === 1 && d[1] === 2) seen.push(now());
+        if (d[0] === 1 && d[1] === 2) {
+          seen.push(now());
+          frameBytes.push(d.length);
+        }
       });
       ws.on('error', () => undefined);
       await once(ws, 'open');
@@ -391,7 +396,9 @@ const viewersPerProcess = Math.floor((cpuBudget * 1000) / (rate * perDeliveryCpu
 const redisPublishesPerSecond = Math.floor(
   (cpuBudget * 1000) / Math.max(redisCpuPerPublishMs, 1e-3),
 );
-const bytesPerFrame = 400;
+const bytesPerFrame = Math.round(
+  frameBytes.reduce((a, b) => a + b, 0) / Math.max(1, frameBytes.length),
+);
 
 mkdirSync('docs/bench', { recursive: true });
 const result = {
@@ -496,7 +503,7 @@ const md = [
   '',
   '## Capacity model',
   '',
-  `From the costs measured at ${top.viewers} viewers: the relay processes spent **${perDeliveryCpuMs.toFixed(3)} ms of CPU per change delivered** to a member, Redis **${redisCpuPerPublishMs.toFixed(3)} ms per change** — each the process's whole CPU over the measured window divided by the changes, so it includes the viewers' presence renewals, keepalives and the stream's length queries (an upper bound on a change's own cost). At ${rate} changes a second (a drag streaming) and ${cpuBudget * 100} % of a core per relay process, one process serves about **${viewersPerProcess} viewers** in total (rooms × viewers per room); one Redis instance about **${redisPublishesPerSecond} changes a second** across all rooms (each reaching every process with members, so its cost grows with processes per room, not viewers). The next limits: a relay process's CPU on fan-out first (it grows with viewers × rate), then its network (a frame is ~${bytesPerFrame} bytes sealed: ${viewersPerProcess} viewers × ${rate}/s ≈ ${((viewersPerProcess * rate * bytesPerFrame) / 1e6).toFixed(1)} MB/s out), then Redis's single thread (used_memory now ${(Number(redisInfo.match(/used_memory:(\d+)/)?.[1] ?? 0) / 2 ** 20).toFixed(1)} MiB; a room's stream is capped at 20,000 entries and compacted by its editors).`,
+  `From the costs measured at ${top.viewers} viewers: the relay processes spent **${perDeliveryCpuMs.toFixed(3)} ms of CPU per change delivered** to a member, Redis **${redisCpuPerPublishMs.toFixed(3)} ms per change** — each the process's whole CPU over the measured window divided by the changes, so it includes the viewers' presence renewals, keepalives and the stream's length queries (an upper bound on a change's own cost). At ${rate} changes a second (a drag streaming) and ${cpuBudget * 100} % of a core per relay process, one process serves about **${viewersPerProcess} viewers** in total (rooms × viewers per room); one Redis instance about **${redisPublishesPerSecond} changes a second** across all rooms (each reaching every process with members, so its cost grows with processes per room, not viewers). The next limits: a relay process's CPU on fan-out first (it grows with viewers × rate), then its network (a device move is a ${bytesPerFrame}-byte sealed frame, measured: ${viewersPerProcess} viewers × ${rate}/s ≈ ${((viewersPerProcess * rate * bytesPerFrame) / 1e6).toFixed(1)} MB/s out), then Redis's single thread (used_memory now ${(Number(redisInfo.match(/used_memory:(\d+)/)?.[1] ?? 0) / 2 ** 20).toFixed(1)} MiB; a room's stream is capped at 20,000 entries and compacted by its editors).`,
   '',
 ].join('\n');
 writeFileSync('docs/bench/scale.md', md);

@@ -183,12 +183,17 @@ export function createSession(opts: {
     const WS = globalThis.WebSocket as unknown as SocketClass;
     return new Promise((ok) => {
       let done = false;
+      let ws: ReturnType<typeof open> | null = null;
+      const open = () => new WS(`${inv.signal}/size/${inv.room}`);
       const finish = (n: number | null) => {
         if (!done) ok(n);
         done = true;
+        clearTimeout(timer);
+        if (ws && ws.readyState < 2) ws.close();
       };
+      const timer = setTimeout(() => finish(null), 3000);
       try {
-        const ws = new WS(`${inv.signal}/size/${inv.room}`);
+        ws = open();
         ws.onmessage = (ev) => {
           try {
             const m = JSON.parse(String(ev.data)) as { subscribers?: unknown };
@@ -199,7 +204,6 @@ export function createSession(opts: {
         };
         ws.onerror = () => finish(null);
         ws.onclose = () => finish(null);
-        setTimeout(() => finish(null), 3000);
       } catch {
         finish(null);
       }
