@@ -5,6 +5,7 @@
 //                                channel table, app/shared/study/channels.ts)
 //   CH_US                        ultrasound, on its own grid through the registration
 //   USE_TEMPORAL_INTERP USE_SHADING USE_JITTER USE_SKIPPING NUM_CLIP_PLANES COUNT_FETCHES
+//   USE_FORWARD_GRADIENT         shading's gradient by forward differences (3 fetches, not 6)
 //   USE_OCCLUDER                 the virtual septal occluder, composited at its true depth
 precision highp float;
 precision highp int;
@@ -79,7 +80,6 @@ float usValue(vec3 q) {
 #define SHADE_WORLD_TO_TEX uWorldToUsTex
 #endif
 #endif
-#define SHADE_MIN_ALPHA (1.0 / 255.0)
 #include <shading_pars_fragment>
 #include <occluder_pars_fragment>
 
@@ -183,10 +183,28 @@ void main() {
       float sampleAlpha = min(wSum, 1.0);
       vec3 sampleRgb = wSum > 0.0 ? rgbSum / wSum : vec3(0.0);
 #ifdef USE_SHADING
-            // Shade only visible samples: below 1/255 opacity a sample cannot change an 8-bit pixel
-      // by more than its own tiny weight, and its gradient would cost six fetches.
-      if (sampleAlpha >= SHADE_MIN_ALPHA) {
-#ifdef USE_MR_GRID
+      // Shade only samples at or above uShadeMinAlpha (1/255 by default: below it a sample cannot
+      // change an 8-bit pixel by more than its own tiny weight); the gradient costs the fetches.
+      if (sampleAlpha >= uShadeMinAlpha) {
+#if defined(USE_MR_GRID) && defined(USE_FORWARD_GRADIENT)
+        vec3 h = uGradStep;
+#ifdef USE_TEMPORAL_INTERP
+        float c0 = fetch(uMrGrid0, p)[TEXEL_MR]; // the gradient is phase k's
+#else
+        float c0 = texel[TEXEL_MR];
+#endif
+        vec3 grad = vec3(
+          fetch(uMrGrid0, p + vec3(h.x, 0.0, 0.0))[TEXEL_MR] - c0,
+          fetch(uMrGrid0, p + vec3(0.0, h.y, 0.0))[TEXEL_MR] - c0,
+          fetch(uMrGrid0, p + vec3(0.0, 0.0, h.z))[TEXEL_MR] - c0) / h;
+#elif defined(USE_FORWARD_GRADIENT)
+        vec3 h = uGradStep;
+        float c0 = usValue(q);
+        vec3 grad = vec3(
+          usValue(q + vec3(h.x, 0.0, 0.0)) - c0,
+          usValue(q + vec3(0.0, h.y, 0.0)) - c0,
+          usValue(q + vec3(0.0, 0.0, h.z)) - c0) / h;
+#elif defined(USE_MR_GRID)
         vec3 h = uGradStep;
         vec3 grad = vec3(
           fetch(uMrGrid0, p + vec3(h.x, 0.0, 0.0))[TEXEL_MR] - fetch(uMrGrid0, p - vec3(h.x, 0.0, 0.0))[TEXEL_MR],
@@ -204,12 +222,12 @@ void main() {
 #endif
 #include <composite_fragment>
       i++;
-      if (accum.a >= 0.99) break; // early ray termination
+      if (accum.a >= uEarlyStop) break; // early ray termination
     }
   }
 #ifdef USE_OCCLUDER
   // The volume in front of the device blends over it (the seed's Algorithm 1).
-      if (!surfaceDone && accum.a < 0.99) {
+      if (!surfaceDone && accum.a < uEarlyStop) {
     accum.rgb += (1.0 - accum.a) * uOccOpacity * surfaceRgb;
     accum.a += (1.0 - accum.a) * uOccOpacity;
   }

@@ -18,7 +18,7 @@ import { createStudyShare } from './collab/studyShare.ts';
 import { storageBudget } from './studyLibrary.ts';
 import { calibratedWallClock } from './collab/wallClock.ts';
 import { installProbe, type BootStatus } from './probe.ts';
-import { startResidency, type Residency } from './residency.ts';
+import { onGpu, residencyOptions, startResidency, type Residency } from './residency.ts';
 import { createCommitter } from './scene/commits.ts';
 import { mountPanels } from './mountPanels.ts';
 import { createPlaybackControl } from './scene/playbackControl.ts';
@@ -32,7 +32,14 @@ import { createViewer, type Viewer } from './viewer.ts';
 const $ = (id: string) => document.getElementById(id)!;
 const params = new URLSearchParams(location.search);
 const studyUrl = params.get('study') ?? DEMO_STUDY;
-const status: BootStatus = { ready: false, allResident: false, error: null, study: null };
+const loadTimes = { firstFrameMs: null, allResidentMs: null };
+const status: BootStatus = {
+  ready: false,
+  allResident: false,
+  loadTimes,
+  error: null,
+  study: null,
+};
 const probe = params.get('probe') === '1' ? installProbe(status) : null;
 
 const setStatus = (text: string) => ($('status').textContent = text);
@@ -68,27 +75,45 @@ function loadPhases(ctx: AppContext, study: Study, onFirst: (res: Residency) => 
   const { timing, projection, viewer } = ctx;
   const us = timing.hasUs ? ` + ${timing.usTimes.length} ultrasound volumes` : '';
   // The header follows the heart rate as it changes, here or at a colleague's.
+  const coarse = () =>
+    residency.level > 0
+      ? ` · at 1/${2 ** residency.level} resolution (${residency.mrGrid.dims.join('×')}) to fit the GPU budget`
+      : '';
   const line = () =>
     residency.loaded < residency.total
-      ? `Loading phases… ${residency.loaded}/${residency.total} volumes resident`
-      : `${timing.mrTimes.length} MR phases${us} resident · ${projection.shown.playback.bpm} bpm${timing.hasUs && !timing.usRegistered ? ' · ultrasound not registered' : ''}`;
+      ? `Loading phases… ${residency.loaded}/${residency.total} volumes resident${coarse()}`
+      : `${timing.mrTimes.length} MR phases${us} resident (${onGpu(residency.residentBytes)})${coarse()} · ${projection.shown.playback.bpm} bpm${timing.hasUs && !timing.usRegistered ? ' · ultrasound not registered' : ''}`;
   projection.on('change', () => void (status.error || setStatus(line())));
-  const { residency, done } = startResidency(study, viewer.renderer, {
-    onPhase() {
-      setStatus(line());
-      if (!status.ready && residency.mr[0] && (!timing.hasUs || residency.us[0])) {
-        onFirst(residency);
-        projection.start(residency);
-        viewer.renderNow();
-        status.ready = true;
-      } else if (status.ready) projection.rangesGrew();
+  const bar = $('load') as HTMLProgressElement;
+  const { residency, done } = startResidency(
+    study,
+    viewer.renderer,
+    {
+      onPhase() {
+        setStatus(line());
+        bar.max = residency.total;
+        bar.value = residency.loaded;
+        bar.hidden = residency.loaded >= residency.total;
+        if (!status.ready && residency.mr[0] && (!timing.hasUs || residency.us[0])) {
+          onFirst(residency);
+          projection.start(residency);
+          viewer.renderNow();
+          status.loadTimes.firstFrameMs = performance.now();
+          status.ready = true;
+        } else if (status.ready) projection.rangesGrew();
+      },
     },
-  });
+    residencyOptions(params),
+  );
   return { residency, done };
 }
 
 async function boot(): Promise<() => void> {
-  const viewer = createViewer($('viewport'), Number(params.get('dpr') ?? devicePixelRatio) || 1);
+  const viewer = createViewer($('viewport'), Number(params.get('dpr') ?? devicePixelRatio) || 1, {
+    targetFrameMs: Number(params.get('targetFrameMs')) || undefined, // tests and the bench
+    adaptive: params.get('adaptive') !== '0',
+    draw: params.get('render') !== '0', // the sync bench: peers that do not render
+  });
   viewer.on('shaderError', showError);
   // The Study section (and the browser build's Import, run in a Web Worker) exist before the
   // study opens, so a study that fails can be replaced.
@@ -157,6 +182,7 @@ async function boot(): Promise<() => void> {
     ),
   );
   if (!status.error) {
+    status.loadTimes.allResidentMs = performance.now();
     status.allResident = true;
     ui.plan.start(residency); // the closure plan measures every phase
   }

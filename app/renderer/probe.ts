@@ -39,6 +39,8 @@ import type { ReportAction } from './plan/reportAction.ts';
 export interface BootStatus {
   ready: boolean;
   allResident: boolean;
+  /** ms since navigation: the first frame drawn, and every phase resident. */
+  loadTimes: { firstFrameMs: number | null; allResidentMs: number | null };
   error: string | null;
   study: AtriumProbe['study'];
 }
@@ -74,6 +76,9 @@ export function installProbe(status: BootStatus): {
     get allResident() {
       return status.allResident;
     },
+    get loadTimes() {
+      return status.loadTimes;
+    },
     get error() {
       return status.error;
     },
@@ -85,6 +90,8 @@ export function installProbe(status: BootStatus): {
     us: null,
     compiledDefines: '',
     uploads: () => ({ bytes: 0, calls: 0 }),
+    residency: notYet,
+    resolution: notYet,
     snapshot: notYet,
     configure: notYet,
     setCamera: notYet,
@@ -196,7 +203,17 @@ function renderHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> 
     }
     return { nan, inf, outOfRange, pixels: f.length / 4 };
   };
+  const { residency: res } = app;
+  const residency: AtriumProbe['residency'] = () => ({
+    components: res.mrLayout.components,
+    level: res.level,
+    mrDims: res.mrGrid.dims,
+    residentBytes: res.residentBytes,
+    ...res.timing,
+  });
   return {
+    residency,
+    resolution: () => viewer.resolution(),
     uploads,
     compileVariants: (sets) => viewer.compileVariants(sets),
     renderFloat: () => viewer.renderFloat(),
@@ -334,7 +351,15 @@ function configure(app: RunningApp, p: ProbeConfigure): string {
     if (position !== undefined) setPlayback(doc, { playing: false, phaseAtAnchor: position }, me);
   }, me);
   const tracing: TracingOverrides = { ...pj.session.tracing };
-  for (const k of ['maxSteps', 'jitterSeed', 'countFetches', 'phong'] as const)
+  for (const k of [
+    'maxSteps',
+    'jitterSeed',
+    'countFetches',
+    'phong',
+    'earlyStopAlpha',
+    'shadeMinAlpha',
+    'gradient',
+  ] as const)
     if (p[k] !== undefined) Object.assign(tracing, { [k]: p[k] });
   if (occluder) {
     const { maxSteps, epsilonMm, color, brightness, shape } = occluder;

@@ -22,6 +22,7 @@ export function sliceHooks(app: RunningApp): Partial<AtriumProbe> {
     if (!img || !pl) return null;
     const { width: w, height: h, rgba } = img;
     const g = residency.mrGrid;
+    const lay = residency.mrLayout;
     const m = worldToTex(g);
     const f = pj.frame.mr;
     const a = residency.mrData[f.k0]!,
@@ -55,8 +56,8 @@ export function sliceHooks(app: RunningApp): Partial<AtriumProbe> {
           continue;
         }
         const v =
-          sampleTrilinear(a, g.dims, t, 4, 0) * (1 - f.frac) +
-          sampleTrilinear(b, g.dims, t, 4, 0) * f.frac;
+          sampleTrilinear(a, g.dims, t, lay.components, lay.texel.mr ?? 0) * (1 - f.frac) +
+          sampleTrilinear(b, g.dims, t, lay.components, lay.texel.mr ?? 0) * f.frac;
         cpu.push(255 * Math.min(1, Math.max(0, (v - (L - W / 2)) / W)));
       }
     return { width: w, height: h, gpu, cpu, outline };

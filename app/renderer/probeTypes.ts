@@ -27,6 +27,8 @@ export interface ProbeSnapshot {
   us: PhasePair | null;
   renderer: string;
   pixelAngle: number;
+  /** The residency's resolution level (0 = the study's own grids). */
+  level: number;
 }
 
 export interface ProbeCollab {
@@ -95,6 +97,9 @@ export interface ProbeConfigure {
   jitterSeed?: number;
   countFetches?: boolean;
   phong?: { ambient: number; diffuse: number; specular: number; shininess: number };
+  earlyStopAlpha?: number;
+  shadeMinAlpha?: number;
+  gradient?: 'central' | 'forward';
   occluder?: {
     visible?: boolean;
     opacity?: number;
@@ -113,6 +118,8 @@ export interface ProbeConfigure {
 export interface AtriumProbe {
   ready: boolean;
   allResident: boolean;
+  /** ms since navigation: the first frame drawn, and every phase resident. */
+  loadTimes: { firstFrameMs: number | null; allResidentMs: number | null };
   frame: number;
   error: string | null;
   mr: PhasePair;
@@ -122,6 +129,21 @@ export interface AtriumProbe {
   /** The open study: its label, package id (sha256 of its manifest), MR phase count and grid. */
   study: { label: string; id: string; mrPhases: number; mrDims: readonly number[] } | null;
   uploads(): { bytes: number; calls: number };
+  /**
+   * The residency: bytes per MR voxel (texel components), resolution level, texture bytes on the
+   * GPU, and ms from the start of loading to phase 0 and to every phase resident.
+   */
+  residency(): {
+    components: number;
+    level: number;
+    mrDims: readonly number[];
+    residentBytes: number;
+    firstMs: number | null;
+    allMs: number | null;
+    workers: number;
+  };
+  /** The viewer's resolution scale now (below 1 while moving on a slow renderer). */
+  resolution(): { scale: number; fullFrameMs: number | null; targetMs: number };
   snapshot(): ProbeSnapshot;
   /** Returns the compiled defines after the change. */
   configure(patch: ProbeConfigure): string;

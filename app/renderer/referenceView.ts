@@ -96,6 +96,7 @@ export function snapshot(viewer: Viewer, res: Residency, s: ShownState) {
     mr: s.mr,
     us: s.us,
     renderer: rendererInfo(gl),
+    level: res.level,
   };
 }
 

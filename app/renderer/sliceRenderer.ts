@@ -8,7 +8,7 @@
 import * as THREE from 'three';
 import type { V3 } from '../shared/occluder/sdf.ts';
 import { DEFAULT_LUTS, presetPoints } from '../shared/render/lut.ts';
-import { MASK_CHANNELS, TEXEL, type ChannelId } from '../shared/study/channels.ts';
+import { MASK_CHANNELS, type ChannelId, type MrGridLayout } from '../shared/study/channels.ts';
 import { sliceShaders } from './shaderSources.ts';
 import type { Viewer } from './viewer.ts';
 
@@ -44,12 +44,13 @@ export const MASK_OUTLINE = MASK_CHANNELS.map((c) => {
   return { id: c.id as ChannelId, rgb: [top.r, top.g, top.b] as V3 };
 });
 
-export function createSliceRenderer(viewer: Viewer): SliceRenderer {
+export function createSliceRenderer(viewer: Viewer, layout: MrGridLayout): SliceRenderer {
   const vol = viewer.material.uniforms;
   const { vertex, fragment } = sliceShaders();
   const pick = (id: ChannelId) => {
     const v = new THREE.Vector4(0, 0, 0, 0);
-    v.setComponent(TEXEL[id], 1);
+    const c = layout.texel[id];
+    if (c !== undefined) v.setComponent(c, 1); // a mask the study lacks: no outline
     return v;
   };
   const material = new THREE.ShaderMaterial({

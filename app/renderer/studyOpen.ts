@@ -17,7 +17,7 @@ import { filesSource, loadPicked, LOCAL_STUDY } from './folderSource.ts';
 import type { Invite } from '../shared/scene/invite.ts';
 import type { StudyIdentity } from '../shared/study/identity.ts';
 import { autoMrTable } from '../shared/render/lut.ts';
-import { TEXEL } from '../shared/study/channels.ts';
+import { mrGridLayout } from '../shared/study/channels.ts';
 import type { Residency } from './residency.ts';
 import { KEPT_PREFIX, keptSource, keptStudy } from './studyLibrary.ts';
 
@@ -142,6 +142,7 @@ export function studyScene(study: Study): {
       hasUs,
       usRegistered: hasUs && !!m.registration && m.registration.method !== 'none',
       minSpacingMm: Math.min(...mrGrid.spacing),
+      mrLayout: mrGridLayout(m.channels.map((c) => c.id)),
     },
     mrDims: mrGrid.dims,
     home,
@@ -165,7 +166,8 @@ export function autoTable(
   const d = res.mrData[0];
   if (!d) return;
   const h = new Uint32Array(256);
-  for (let i = TEXEL.mr; i < d.length; i += 4) h[d[i]!]!++;
+  const { components, texel } = res.mrLayout;
+  for (let i = texel.mr!; i < d.length; i += components) h[d[i]!]!++;
   const points = autoMrTable(h);
   if (!points) return;
   base.channels.mr.points = points;

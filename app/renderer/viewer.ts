@@ -20,6 +20,8 @@ import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
 import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channels.ts';
 import type { PhasePair } from '../shared/render/playback.ts';
+import { createAdaptiveResolution } from './adaptiveResolution.ts';
+import { compileVariants } from './compileVariants.ts';
 
 export interface ViewerEvents {
   frame: (frameId: number) => void;
@@ -54,11 +56,29 @@ export interface Viewer {
   compileVariants(defineSets: Record<string, string>[]): { defines: string; log: string }[];
   on<K extends keyof ViewerEvents>(event: K, fn: ViewerEvents[K]): () => void;
   readonly frameId: number;
+  /**
+   * The resolution now (1 = full; less while the picture moves on a slow renderer), the measured
+   * cost of a full-size frame and the frame time interaction aims at.
+   */
+  resolution(): { scale: number; fullFrameMs: number | null; targetMs: number };
   /** Stop drawing and free the GL resources and the canvas. */
   dispose(): void;
 }
 
-export function createViewer(container: HTMLElement, pixelRatio: number): Viewer {
+export interface ViewerOptions {
+  /** Frame time to hold while the picture moves, ms (default 33). */
+  targetFrameMs?: number;
+  /** Reduce the resolution while moving (default true). */
+  adaptive?: boolean;
+  /** Draw frames (default true); false: a session without a picture (the sync bench's crowd). */
+  draw?: boolean;
+}
+
+export function createViewer(
+  container: HTMLElement,
+  pixelRatio: number,
+  opts: ViewerOptions = {},
+): Viewer {
   const renderer = new THREE.WebGLRenderer({
     antialias: false,
     preserveDrawingBuffer: true,
@@ -110,6 +130,24 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
   let dirty = false;
   let frameId = 0;
   let animator: (() => void) | null = null;
+  // Reduced resolution while moving (adaptiveResolution.ts): the scale is the pixel ratio's.
+  const adaptive = createAdaptiveResolution({
+    targetMs: opts.targetFrameMs,
+    enabled: opts.adaptive,
+  });
+  let dragging = false;
+  let lastMovingFrame: number | null = null;
+  const applyScale = (s: number) => {
+    if (renderer.getPixelRatio() !== pixelRatio * s) renderer.setPixelRatio(pixelRatio * s);
+  };
+  const moving = () => animator !== null || dragging;
+  const motionStopped = () => {
+    lastMovingFrame = null;
+    if (adaptive.scale !== 1) {
+      applyScale(adaptive.still());
+      requestRender(); // refine: one full-resolution frame
+    }
+  };
 
   const resize = () => {
     const w = Math.max(1, container.clientWidth),
@@ -136,17 +174,27 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     dirty = false;
     const gl = renderer.getContext();
     cameraUniforms(gl.drawingBufferWidth, gl.drawingBufferHeight);
-    renderer.render(scene, camera);
+    if (opts.draw !== false) renderer.render(scene, camera);
     frameId++;
     emit('frame', frameId);
     return frameId;
   }
+  /** A frame while moving: its interval since the last one sets the next scale. */
+  function measure() {
+    const now = performance.now();
+    if (lastMovingFrame !== null) applyScale(adaptive.moving(now - lastMovingFrame));
+    lastMovingFrame = now;
+  }
   function tick() {
     if (animator) {
       animator();
+      measure();
       renderNow();
       requestAnimationFrame(tick);
-    } else if (dirty) renderNow();
+    } else if (dirty) {
+      if (dragging) measure();
+      renderNow();
+    }
   }
   function requestRender() {
     if (dirty || animator) return;
@@ -157,8 +205,15 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     emit('cameraChange');
     requestRender();
   });
-  controls.addEventListener('start', () => emit('interaction', true));
-  controls.addEventListener('end', () => emit('interaction', false));
+  controls.addEventListener('start', () => {
+    dragging = true;
+    emit('interaction', true);
+  });
+  controls.addEventListener('end', () => {
+    dragging = false;
+    if (!moving()) motionStopped();
+    emit('interaction', false);
+  });
 
   function resetView() {
     const { center, radius } = bounds;
@@ -256,6 +311,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
       const was = animator;
       animator = fn;
       if (fn && !was) requestAnimationFrame(tick);
+      if (!fn && !moving()) motionStopped();
       if (!fn) requestRender();
     },
     renderNow,
@@ -278,48 +334,7 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
         target.dispose();
       }
     },
-    compileVariants(defineSets) {
-      const failures: { defines: string; log: string }[] = [];
-      const tmpScene = new THREE.Scene();
-      let lastLog = '';
-      const previous = renderer.debug.onShaderError;
-      renderer.debug.onShaderError = (gl, program, vs, fs) => {
-        lastLog = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)]
-          .filter(Boolean)
-          .join('\n');
-      };
-      try {
-        for (const defines of defineSets) {
-          const mat = material.clone();
-          mat.defines = { ...defines };
-          const probeMesh = new THREE.Mesh(mesh.geometry, mat);
-          probeMesh.matrixAutoUpdate = false;
-          probeMesh.matrix.copy(mesh.matrix);
-          tmpScene.add(probeMesh);
-          lastLog = '';
-          renderer.compile(tmpScene, camera);
-          const program = (
-            renderer.properties.get(mat) as {
-              currentProgram?: { diagnostics?: { runnable: boolean }; getUniforms(): unknown };
-            }
-          ).currentProgram;
-          program?.getUniforms(); // three checks compile and link status on first use
-          if (lastLog || !program || program.diagnostics?.runnable === false)
-            failures.push({
-              defines: Object.keys(defines).sort().join(' '),
-              log: annotateShaderLog(
-                lastLog || 'no program',
-                material.name.replace(/^volume\(|\)$/g, '').split(','),
-              ),
-            });
-          tmpScene.remove(probeMesh);
-          mat.dispose();
-        }
-      } finally {
-        renderer.debug.onShaderError = previous;
-      }
-      return failures;
-    },
+    compileVariants: (defineSets) => compileVariants(renderer, camera, mesh, defineSets),
     on(event, fn) {
       listeners[event].add(fn as never);
       return () => listeners[event].delete(fn as never);
@@ -327,6 +342,11 @@ export function createViewer(container: HTMLElement, pixelRatio: number): Viewer
     get frameId() {
       return frameId;
     },
+    resolution: () => ({
+      scale: adaptive.scale,
+      fullFrameMs: adaptive.fullFrameMs,
+      targetMs: adaptive.targetMs,
+    }),
     dispose() {
       animator = null;
       resizeObserver.disconnect();

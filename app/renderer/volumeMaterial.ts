@@ -31,11 +31,12 @@ export function createLutTexture(rows: number): THREE.DataArrayTexture {
 export function createVolumeTexture(
   data: Uint8Array,
   dims: readonly [number, number, number],
-  components: 1 | 4,
+  components: 1 | 2 | 4,
   filter: THREE.MagnificationTextureFilter = THREE.LinearFilter,
 ): THREE.Data3DTexture {
   const tex = new THREE.Data3DTexture(data, dims[0], dims[1], dims[2]);
-  tex.format = components === 4 ? THREE.RGBAFormat : THREE.RedFormat;
+  tex.format =
+    components === 4 ? THREE.RGBAFormat : components === 2 ? THREE.RGFormat : THREE.RedFormat;
   tex.type = THREE.UnsignedByteType;
   tex.minFilter = tex.magFilter = filter;
   tex.wrapS = tex.wrapT = tex.wrapR = THREE.ClampToEdgeWrapping;

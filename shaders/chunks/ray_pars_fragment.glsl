@@ -4,6 +4,7 @@ uniform mat4 uWorldToTex;   // world (mm) → MR texture coordinates, texel cent
 uniform float uStepMm;      // sample spacing along the ray, world millimetres
 uniform float uRefStepMm;   // step for which the lookup tables' opacities are defined
 uniform int uMaxSteps;
+uniform float uEarlyStop;   // a ray stops once its opacity reaches this (early ray termination)
 uniform vec3 uBackground;
 uniform vec3 uCropMin;      // box crop in MR texture space (default 0…1)
 uniform vec3 uCropMax;

@@ -4,6 +4,7 @@
 // anisotropic and oblique voxels shade with their true geometry.
 uniform vec4 uPhong; // ambient, diffuse, specular, shininess
 uniform vec3 uGradStep; // one voxel in texture units
+uniform float uShadeMinAlpha; // samples below this opacity are not shaded (no gradient fetched)
 
 vec3 shade(vec3 color, vec3 gradTex, vec3 viewDir) {
   vec3 g = transpose(mat3(SHADE_WORLD_TO_TEX)) * gradTex;

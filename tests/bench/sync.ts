@@ -63,7 +63,7 @@ async function peers(
   n: number,
   transport: string,
   skews: number[] = [],
-  extra = '',
+  extra: string | ((i: number) => string) = '',
 ): Promise<Page[]> {
   const invite = await newInvite(signalUrl);
   const pages = await Promise.all(
@@ -72,7 +72,7 @@ async function peers(
       browsers.push(b);
       const p = await b.newPage({ viewport: { width: 520, height: 320 } });
       await p.goto(
-        `${web.url}?probe=1&dpr=1&transport=${transport}&clockSkewMs=${skews[i] ?? 0}${extra}#${inviteFragment(invite)}`,
+        `${web.url}?probe=1&dpr=1&transport=${transport}&clockSkewMs=${skews[i] ?? 0}${typeof extra === 'string' ? extra : extra(i)}#${inviteFragment(invite)}`,
       );
       const r = await waitForApp(p);
       if (!r.ready) throw new Error(`peer ${i}: ${r.error}`);
@@ -261,6 +261,18 @@ for (const n of [2, 8]) {
   await closeAll();
 }
 result.convergenceWithoutPersistenceMs = bare;
+// The crowd without its pictures: the sender and one receiver render, the other six peers join
+// the same session with no canvas drawn (?render=0), so the 8-peer figure shows the sync layer
+// rather than eight software renderers on two cores. Persistence off, as the row above.
+{
+  const pages = await peers(8, 'direct', [], (i) => `&persist=0${i >= 2 ? '&render=0' : ''}`);
+  await run(pages, 30, 20, 100_000 - 60_000);
+  const r = await run(pages, 200, 25, 1);
+  result.convergenceCrowdNotRenderingMs = stats(r.allPeers);
+  await closeAll();
+}
+result.eightOverTwoCrowdNotRendering =
+  (result.convergenceCrowdNotRenderingMs as ReturnType<typeof stats>).p50 / bare[2]!.p50;
 result.eightOverTwoWithoutPersistence = bare[8]!.p50 / bare[2]!.p50;
 result.eightOverTwo = convergence[8]!.p50 / convergence[2]!.p50;
 result.eightOverTwoP95 = convergence[8]!.p95 / convergence[2]!.p95;
@@ -391,6 +403,11 @@ const rows: (string | number)[][] = [
     '≤ 1024',
   ],
   ['convergence 8 peers / 2 peers (p50)', (result.eightOverTwo as number).toFixed(2), '≤ 2'],
+  [
+    'the same, six of the eight not rendering, no persistence (p50)',
+    (result.eightOverTwoCrowdNotRendering as number).toFixed(2),
+    '≤ 2',
+  ],
 ];
 const md = [
   '# Sync benchmark',
@@ -415,6 +432,21 @@ const md = [
   ),
   '',
   `8 / 2 without persistence: ${(result.eightOverTwoWithoutPersistence as number).toFixed(2)}. Eight Chromium processes share two cores here: the seven receivers of a change are served in turn.`,
+  '',
+  'Eight peers of which six draw nothing (`?render=0`: the session, its document and its WebRTC links, no canvas drawn), without persistence — the sync layer rather than eight software renderers:',
+  '',
+  table(
+    ['peers', 'p50 (ms)', 'p95 (ms)', 'p99 (ms)', 'n'],
+    [
+      [
+        '8 (6 not rendering)',
+        ...(['p50', 'p95', 'p99', 'n'] as const).map(
+          (k) => (result.convergenceCrowdNotRenderingMs as ReturnType<typeof stats>)[k],
+        ),
+      ],
+    ],
+  ),
+  `8 (6 not rendering) / 2: ${(result.eightOverTwoCrowdNotRendering as number).toFixed(2)}.`,
   '',
   '## Document growth',
   '',

@@ -184,6 +184,55 @@ describe('first render', () => {
     await call('configure', { quality: 'standard', jitter: true });
   });
 
+  it('the shading economies (forward gradient, shading threshold, early stop) match the CPU twin', async () => {
+    // Each option the standard preset may take is the same ray integral on the CPU: a GPU that
+    // drops the wrong samples or fetches the wrong neighbours differs here.
+    for (const economy of [
+      { gradient: 'forward' },
+      { shadeMinAlpha: 0.05 },
+      { earlyStopAlpha: 0.9 },
+    ]) {
+      await call('configure', { jitter: false, ...economy });
+      await expectMatchesReference(`economy-${Object.keys(economy)[0]}`);
+    }
+    await call('configure', {
+      jitter: true,
+      gradient: 'central',
+      shadeMinAlpha: 1 / 255,
+      earlyStopAlpha: 0.99,
+    });
+  });
+
+  it('while the heart beats on a slow renderer the frame is drawn smaller, and whole when still', async () => {
+    // A 1 ms target: no software renderer meets it at full size, so the scale drops while
+    // playing; the first still frame is full size again.
+    const tiny = await browser.newPage({ viewport: { width: 480, height: 320 } });
+    await tiny.goto(`${server.url}?probe=1&dpr=1&targetFrameMs=1`);
+    expect((await waitForApp(tiny)).ready).toBe(true);
+    await waitForResident(tiny); // loading's uploads are done before playback counts them
+    const res = () => tiny.evaluate(() => (window as unknown as ProbeWindow).__atrium.resolution());
+    const canvas = () =>
+      tiny.evaluate(() => {
+        const c = document.querySelector<HTMLCanvasElement>('#viewport canvas')!;
+        return [c.width, c.height];
+      });
+    const full = await canvas();
+    expect((await res()).scale).toBe(1);
+    const played = tiny.evaluate(() => (window as unknown as ProbeWindow).__atrium.playFor(4000));
+    await tiny.waitForFunction(
+      () => (window as unknown as ProbeWindow).__atrium.resolution().scale < 1,
+      null,
+      { timeout: 30_000 },
+    );
+    const moving = await canvas();
+    expect(moving[0]).toBeLessThan(full[0]!);
+    expect((await played).uploadBytes).toBe(0); // a smaller frame uploads nothing either
+    expect((await res()).scale).toBe(1);
+    expect(await canvas()).toEqual(full);
+    expect((await res()).fullFrameMs).toBeGreaterThan(1);
+    await tiny.close();
+  });
+
   it('changes phase and lookup table through accessible controls and still matches', async () => {
     const before = await snapshot();
     await page.getByLabel('Phase', { exact: true }).fill('7');

@@ -1,6 +1,7 @@
 /** Build the CPU reference scene for a page snapshot from the study on disk (same bytes the GPU got). */
 import type { ProbeSnapshot } from '../../app/renderer/probeTypes.ts';
-import { MR_GRID_CHANNELS } from '../../app/shared/study/channels.ts';
+import type { MrGridLayout } from '../../app/shared/study/channels.ts';
+import { downsample, levelDims } from '../../app/shared/render/levels.ts';
 import type { Study } from '../../app/shared/study/reader.ts';
 import {
   packMrGrid,
@@ -17,10 +18,21 @@ function cached(key: string, f: () => Promise<Uint8Array>) {
   return cache.get(key)!;
 }
 
-export async function mrTexels(study: Study, phase: number): Promise<Uint8Array> {
-  return cached(`${study.location}/mr/${phase}`, async () => {
-    const data = await Promise.all(MR_GRID_CHANNELS.map((id) => study.loadChunk(id, phase)));
-    return packMrGrid(Object.fromEntries(MR_GRID_CHANNELS.map((id, i) => [id, data[i]!])));
+/** One MR phase as the page packs it: the layout's channels, at the resident level. */
+export async function mrTexels(
+  study: Study,
+  phase: number,
+  layout: MrGridLayout,
+  level = 0,
+): Promise<Uint8Array> {
+  const ids = Object.keys(layout.texel).filter((id) =>
+    study.manifest.chunks.some((c) => c.channel === id),
+  );
+  const dims = study.manifest.grids[study.manifest.modalities.mr!.grid]!.dims;
+  return cached(`${study.location}/mr/${phase}/${layout.components}/${level}`, async () => {
+    const data = await Promise.all(ids.map((id) => study.loadChunk(id, phase)));
+    const at = data.map((d) => downsample(d, dims, level));
+    return packMrGrid(Object.fromEntries(ids.map((id, i) => [id, at[i]!])), layout);
   });
 }
 
@@ -34,9 +46,9 @@ export async function referenceScene(study: Study, snap: Snapshot): Promise<Refe
     invViewProj: snap.invViewProj,
     cameraPosition: snap.cameraPosition,
     worldToTex: snap.worldToTex,
-    mrDims: mrGrid.dims,
-    mr0: await mrTexels(study, snap.mr.k0),
-    mr1: await mrTexels(study, snap.mr.k1),
+    mrDims: levelDims(mrGrid.dims, snap.level),
+    mr0: await mrTexels(study, snap.mr.k0, snap.params.mrLayout, snap.level),
+    mr1: await mrTexels(study, snap.mr.k1, snap.params.mrLayout, snap.level),
     phaseFrac: snap.mr.frac,
     lut: Uint8Array.from(snap.lut),
     params: snap.params,
@@ -47,12 +59,12 @@ export async function referenceScene(study: Study, snap: Snapshot): Promise<Refe
   if (snap.us && usGrid && snap.worldToUsTex) {
     Object.assign(scene, {
       worldToUsTex: snap.worldToUsTex,
-      usDims: usGrid.dims,
-      us0: await cached(`${study.location}/us/${snap.us.k0}`, () =>
-        study.loadChunk('us', snap.us!.k0),
+      usDims: levelDims(usGrid.dims, snap.level),
+      us0: await cached(`${study.location}/us/${snap.us.k0}/${snap.level}`, async () =>
+        downsample(await study.loadChunk('us', snap.us!.k0), usGrid.dims, snap.level),
       ),
-      us1: await cached(`${study.location}/us/${snap.us.k1}`, () =>
-        study.loadChunk('us', snap.us!.k1),
+      us1: await cached(`${study.location}/us/${snap.us.k1}/${snap.level}`, async () =>
+        downsample(await study.loadChunk('us', snap.us!.k1), usGrid.dims, snap.level),
       ),
       usFrac: snap.us.frac,
     });

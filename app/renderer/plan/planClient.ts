@@ -15,6 +15,7 @@ import {
 } from '../../shared/plan/cycle.ts';
 import type { RimId, RimLandmarks } from '../../shared/plan/rims.ts';
 import type { Grid } from '../../shared/study/schema.ts';
+import { asFullMrGrid } from '../../shared/study/channels.ts';
 import type { Residency } from '../residency.ts';
 import type { PlanReply, PlanRequest } from './protocol.ts';
 
@@ -62,7 +63,7 @@ export function createPlanner(studyLandmarks: Partial<Record<RimId, readonly num
     return p;
   }
   const grid = (): Grid => res!.mrGrid;
-  const texels = (k: number) => res!.mrData[k]!;
+  const texels = (k: number) => asFullMrGrid(res!.mrData[k]!, res!.mrLayout);
 
   async function rims(mine: number) {
     if (!cache) return;

@@ -16,7 +16,6 @@ import { standardView } from '../../shared/render/anatomyAxes.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
 import { readPresence } from '../../shared/scene/presence.ts';
 import type { Comment } from '../../shared/scene/sceneDoc.ts';
-import { TEXEL } from '../../shared/study/channels.ts';
 import { verifyComment } from '../../shared/trust/authorship.ts';
 import { fingerprint } from '../../shared/trust/keys.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
@@ -32,10 +31,12 @@ export const REPORT_VIEWS = ['Left atrium en face', 'Right atrium en face', 'Sid
 export function endSystolePhase(res: Residency): number {
   let best = 0,
     most = -1;
+  const { components, texel } = res.mrLayout;
+  if (texel.laa === undefined) return 0;
   res.mrData.forEach((t, k) => {
     if (!t) return;
     let n = 0;
-    for (let v = TEXEL.laa; v < t.length; v += 4) if (t[v]! >= 128) n++;
+    for (let v = texel.laa!; v < t.length; v += components) if (t[v]! >= 128) n++;
     if (n > most) [best, most] = [k, n];
   });
   return best;

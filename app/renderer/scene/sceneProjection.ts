@@ -44,6 +44,10 @@ import type { Viewer } from '../viewer.ts';
 /** Session-local tracing settings (tests and benches set them; never in the document). */
 export interface TracingOverrides {
   maxSteps?: number;
+  /** The preset's shading economies, overridden (the bench measures each). */
+  earlyStopAlpha?: number;
+  shadeMinAlpha?: number;
+  gradient?: VolumeConfig['gradient'];
   phong?: VolumeConfig['phong'];
   jitterSeed?: number;
   countFetches?: boolean;
@@ -122,14 +126,15 @@ function remoteDrag(awareness: Awareness, self: number): Presence['drag'] {
 /** The render config for what is shown: session settings, then the scene's fields. Pure. */
 function configFor(shown: SceneState, session: SessionSettings, timing: StudyTiming) {
   const config = defaultVolumeConfig();
+  const preset = session.interacting ? 'interactive' : session.quality;
+  const { stepVoxels, ...economies } = QUALITY_PRESETS[preset];
+  Object.assign(config, economies);
   const { occluder, shape, ...top } = session.tracing;
   Object.assign(config, top);
   Object.assign(config.occluder, occluder);
   Object.assign(config.occluder.shape, shape);
   const projected = projectScene(shown, config, DEFAULT_LUTS);
-  const preset = session.interacting ? 'interactive' : session.quality;
-  config.stepMm =
-    session.stepOverrideMm ?? QUALITY_PRESETS[preset].stepVoxels * timing.minSpacingMm;
+  config.stepMm = session.stepOverrideMm ?? stepVoxels * timing.minSpacingMm;
   return { config, ...projected };
 }
 
@@ -170,7 +175,10 @@ export function createSceneProjection(opts: {
       return;
     shown = next;
     projected = configFor(shown, session, timing);
-    params = volumeMaterialParams(projected.config, { hasUltrasound: timing.hasUs });
+    params = volumeMaterialParams(projected.config, {
+      hasUltrasound: timing.hasUs,
+      mrLayout: timing.mrLayout,
+    });
     sync.setParams(params);
   }
   /**
@@ -203,7 +211,10 @@ export function createSceneProjection(opts: {
   let scene = readScene(doc, opts.base).state;
   let shown = scene;
   let projected = configFor(shown, session, timing);
-  let params = volumeMaterialParams(projected.config, { hasUltrasound: timing.hasUs });
+  let params = volumeMaterialParams(projected.config, {
+    hasUltrasound: timing.hasUs,
+    mrLayout: timing.mrLayout,
+  });
   let quarantined = 0;
 
   function project() {
@@ -214,7 +225,10 @@ export function createSceneProjection(opts: {
     shown = next;
     projected = configFor(shown, session, timing);
     quarantined = r.quarantined.length + projected.rejected.length;
-    params = volumeMaterialParams(projected.config, { hasUltrasound: timing.hasUs });
+    params = volumeMaterialParams(projected.config, {
+      hasUltrasound: timing.hasUs,
+      mrLayout: timing.mrLayout,
+    });
     sync.apply(shown, projected.config, params, projected);
     for (const f of changeListeners) f();
   }

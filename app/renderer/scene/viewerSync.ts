@@ -4,6 +4,7 @@
  * paused phase), with a hook before each frame is bound (a device following the septum moves
  * there). sceneProjection.ts owns it.
  */
+import type { MrGridLayout } from '../../shared/study/channels.ts';
 import {
   buildLutRows,
   presetPoints,
@@ -44,6 +45,8 @@ export interface StudyTiming {
   usRegistered: boolean;
   /** The finest MR voxel spacing, mm (the quality presets are fractions of it). */
   minSpacingMm: number;
+  /** How the study packs its MR grid's channels (which the shader's defines name). */
+  mrLayout: MrGridLayout;
 }
 
 /** The tables a projection chose: presets by channel, and the edited ones. */

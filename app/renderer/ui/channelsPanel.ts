@@ -6,7 +6,7 @@
 import { lutPresetNames } from '../../shared/render/lut.ts';
 import { channelFields } from '../../shared/scene/fields.ts';
 import { setChannel } from '../../shared/scene/sceneDoc.ts';
-import { CHANNELS, TEXEL, type ChannelId } from '../../shared/study/channels.ts';
+import { CHANNELS, type ChannelId } from '../../shared/study/channels.ts';
 import type { AppContext, Panel } from '../appContext.ts';
 import type { Residency } from '../residency.ts';
 import { assign, checkbox, el, section, select } from './dom.ts';
@@ -115,8 +115,9 @@ function histogram(r: Residency, id: ChannelId): Uint32Array | null {
   const h = new Uint32Array(256);
   const us = CHANNELS.find((c) => c.id === id)!.grid === 'us';
   const d = us ? r.usData[0] : r.mrData[0];
-  if (!d) return null;
-  const stride = us ? 1 : 4;
-  for (let i = us ? 0 : TEXEL[id]; i < d.length; i += stride) h[d[i]!]!++;
+  const first = us ? 0 : r.mrLayout.texel[id];
+  if (!d || first === undefined) return null; // a mask the study lacks has no histogram
+  const stride = us ? 1 : r.mrLayout.components;
+  for (let i = first; i < d.length; i += stride) h[d[i]!]!++;
   return h;
 }

@@ -90,7 +90,7 @@ export function createSliceViews(
     source: 'mr',
     masks: [],
   };
-  const gl = createSliceRenderer(viewer);
+  const gl = createSliceRenderer(viewer, ctx.timing.mrLayout);
 
   const root = el('div', { id: 'slices', 'aria-label': 'Slice views' });
   root.hidden = true;

@@ -18,6 +18,7 @@ import {
   type StandardViewId,
 } from '../../shared/render/anatomyAxes.ts';
 import type { V3 } from '../../shared/occluder/sdf.ts';
+import { asFullMrGrid } from '../../shared/study/channels.ts';
 import { quaternionToAxis } from '../../shared/occluder/pose.ts';
 import { setClipPlanes } from '../../shared/scene/sceneDoc.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
@@ -56,7 +57,7 @@ export function createViewsPanel(ctx: AppContext, extra: HTMLElement[] = []): Vi
     if (!data) return null;
     let a = measured.get(k);
     if (!a) {
-      a = measureAnatomy(data, residency.mrGrid);
+      a = measureAnatomy(asFullMrGrid(data, residency.mrLayout), residency.mrGrid);
       measured.set(k, a);
       lastSeptum = a.septum;
       for (const fn of septumListeners) fn(a.septum);

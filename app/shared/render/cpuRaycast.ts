@@ -11,20 +11,15 @@ import type { VolumeParams } from './volumeParams.ts';
 import {
   GRID_ORDER,
   channelMacro,
+  FULL_MR_GRID,
   LUT_ROW,
   MR_GRID_CHANNELS,
-  TEXEL,
   type ChannelId,
+  type MrGridLayout,
 } from '../study/channels.ts';
 import { dimensionsFromArray, occluderSdfFromDims } from '../occluder/sdf.ts';
 
-/** The MR intensity's texel component (the shading gradient's channel). */
-const MR_TEXEL = TEXEL.mr;
-
 export type Dims = readonly [number, number, number];
-
-/** Samples below this opacity are not shaded (as SHADE_MIN_ALPHA in the shader). */
-export const SHADE_MIN_ALPHA = 1 / 255;
 
 export interface ReferenceScene {
   width: number;
@@ -35,7 +30,7 @@ export interface ReferenceScene {
   /** MR world → MR texture. */
   worldToTex: Mat4;
   mrDims: Dims;
-  /** RGBA8 texels (MR_GRID_CHANNELS, packMrGrid) of phase k and, with interpolation, k + 1. */
+  /** Texels (packMrGrid, in params.mrLayout) of phase k and, with interpolation, k + 1. */
   mr0: Uint8Array;
   mr1?: Uint8Array;
   phaseFrac?: number;
@@ -246,12 +241,15 @@ export function renderPixel(
   const offset = has('USE_JITTER') ? jitterOffset(x, y, U.uJitterSeed) : 0.5;
   const frac = s.phaseFrac ?? 0,
     ufrac = s.usFrac ?? 0;
+  const layout = s.params.mrLayout;
+  const stride = layout.components;
   const mr = (p: Vec3, comp: number, phase0Only = false) => {
-    const a = sampleTrilinear(s.mr0, s.mrDims, p, 4, comp);
+    const a = sampleTrilinear(s.mr0, s.mrDims, p, stride, comp);
     return interp && !phase0Only
-      ? a + (sampleTrilinear(s.mr1!, s.mrDims, p, 4, comp) - a) * frac
+      ? a + (sampleTrilinear(s.mr1!, s.mrDims, p, stride, comp) - a) * frac
       : a;
   };
+  const mrTexel = layout.texel.mr ?? 0; // the shading gradient's channel
   const us = (q: Vec3) => {
     if (q.some((v) => v < 0 || v > 1)) return 0;
     const a = sampleTrilinear(s.us0!, s.usDims!, q);
@@ -287,22 +285,25 @@ export function renderPixel(
       };
       // In the shader's order: the MR grid's channels by texel component, then the ultrasound.
       for (const c of GRID_ORDER)
-        if (has(channelMacro('CH', c.id))) fuse(c.grid === 'mr' ? mr(p, c.texel) : us(q), c.id);
+        if (has(channelMacro('CH', c.id)))
+          fuse(c.grid === 'mr' ? mr(p, layout.texel[c.id] ?? 0) : us(q), c.id);
       const alpha = Math.min(wSum, 1);
       let cr = wSum > 0 ? sr / wSum : 0,
         cg = wSum > 0 ? sg / wSum : 0,
         cb = wSum > 0 ? sb / wSum : 0;
-      if (has('USE_SHADING') && alpha >= SHADE_MIN_ALPHA) {
+      if (has('USE_SHADING') && alpha >= U.uShadeMinAlpha) {
         const dims = mrGrid ? s.mrDims : s.usDims!;
         const h = [1 / dims[0], 1 / dims[1], 1 / dims[2]];
-        const f = mrGrid ? (pp: Vec3) => mr(pp, MR_TEXEL, true) : us;
+        const f = mrGrid ? (pp: Vec3) => mr(pp, mrTexel, true) : us;
         const base = mrGrid ? p : q;
+        const forward = has('USE_FORWARD_GRADIENT');
+        const c0 = forward ? f(base) : 0;
         const gt = [0, 1, 2].map((ax) => {
           const plus = [...base] as [number, number, number],
             minus = [...base] as [number, number, number];
           plus[ax]! += h[ax]!;
           minus[ax]! -= h[ax]!;
-          return (f(plus) - f(minus)) / (2 * h[ax]!);
+          return forward ? (f(plus) - c0) / h[ax]! : (f(plus) - f(minus)) / (2 * h[ax]!);
         });
         const m = mrGrid ? s.worldToTex : s.worldToUsTex!;
         // transpose(J) · gradTex, J = the 3×3 block of world→texture.
@@ -333,11 +334,11 @@ export function renderPixel(
         surface.t = t;
         surface.dir = dw;
       }
-      if (a >= 0.99) break;
+      if (a >= U.uEarlyStop) break;
     }
   }
   if (surface) surface.final = a;
-  if (!surfaceDone && a < 0.99) compositeSurface();
+  if (!surfaceDone && a < U.uEarlyStop) compositeSurface();
   return [
     r + (1 - a) * s.background[0],
     g + (1 - a) * s.background[1],
@@ -359,19 +360,25 @@ export function renderReference(s: ReferenceScene): Uint8Array {
 }
 
 /**
- * Interleave the MR grid's channels of one phase into RGBA8 texels (one fetch per sample), each
- * at its texel component from the channel table; a missing channel packs as zero.
+ * Interleave the MR grid's channels of one phase into texels of `layout` (one fetch per sample),
+ * each at its component; a channel the layout has and the input lacks packs as zero. MR alone is
+ * its own bytes (no copy).
  */
-export function packMrGrid(channels: Partial<Record<ChannelId, Uint8Array>>): Uint8Array {
+export function packMrGrid(
+  channels: Partial<Record<ChannelId, Uint8Array>>,
+  layout: MrGridLayout = FULL_MR_GRID,
+): Uint8Array {
   const n = channels.mr?.length;
   if (n === undefined) throw new Error('the MR grid needs its MR intensity channel');
-  const out = new Uint8Array(n * 4);
+  if (layout.components === 1) return channels.mr!;
+  const k = layout.components;
+  const out = new Uint8Array(n * k);
   for (const id of MR_GRID_CHANNELS) {
     const d = channels[id];
-    if (!d) continue;
+    const c = layout.texel[id];
+    if (!d || c === undefined) continue;
     if (d.length !== n) throw new Error('MR-grid channels differ in size');
-    const c = TEXEL[id];
-    for (let i = 0, j = c; i < n; i++, j += 4) out[j] = d[i]!;
+    for (let i = 0, j = c; i < n; i++, j += k) out[j] = d[i]!;
   }
   return out;
 }

@@ -7,7 +7,14 @@
  */
 import type { Mat4 } from '../math/mat4.ts';
 import type { ChannelSettings } from './volumeParams.ts';
-import { LUT_ROW, MR_GRID_CHANNELS, TEXEL, type ChannelId } from '../study/channels.ts';
+import {
+  FULL_MR_GRID,
+  LUT_ROW,
+  MR_GRID_CHANNELS,
+  TEXEL,
+  type ChannelId,
+  type MrGridLayout,
+} from '../study/channels.ts';
 
 export const BLOCK_SIZE = 8;
 export type Dims = readonly [number, number, number];
@@ -24,15 +31,21 @@ export function emptyRanges(blocks: Dims, channels: number): Uint8Array {
 }
 
 /**
- * Fold one phase of interleaved MR-grid texels (4 channels) into per-block ranges. Each block
+ * Fold one phase of interleaved MR-grid texels (in `layout`) into per-block ranges, four per
+ * block at the channels' table components (a channel the layout lacks stays empty). Each block
  * covers its voxels plus a one-voxel border, the footprint of trilinear samples inside it.
  */
 export function foldMrGridRanges(
   ranges: Uint8Array,
   texels: Uint8Array,
   dims: Dims,
+  layout: MrGridLayout = FULL_MR_GRID,
   block = BLOCK_SIZE,
 ): void {
+  const stride = layout.components;
+  const comps = MR_GRID_CHANNELS.filter((id) => layout.texel[id] !== undefined).map(
+    (id) => [layout.texel[id]!, 2 * TEXEL[id]] as const,
+  );
   const [nx, ny, nz] = dims;
   const [bx, by] = blockDims(dims, block);
   for (let k = 0; k < nz; k++) {
@@ -44,15 +57,15 @@ export function foldMrGridRanges(
       for (let i = 0; i < nx; i++) {
         const ib0 = Math.max(0, Math.floor((i - 1) / block)),
           ib1 = Math.min(bx - 1, Math.floor((i + 1) / block));
-        const v = ((k * ny + j) * nx + i) * 4;
+        const v = ((k * ny + j) * nx + i) * stride;
         for (let kb = kb0; kb <= kb1; kb++)
           for (let jb = jb0; jb <= jb1; jb++)
             for (let ib = ib0; ib <= ib1; ib++) {
               const r = ((kb * by + jb) * bx + ib) * 8;
-              for (let c = 0; c < 4; c++) {
+              for (const [c, slot] of comps) {
                 const x = texels[v + c]!;
-                if (x < ranges[r + 2 * c]!) ranges[r + 2 * c] = x;
-                if (x > ranges[r + 2 * c + 1]!) ranges[r + 2 * c + 1] = x;
+                if (x < ranges[r + slot]!) ranges[r + slot] = x;
+                if (x > ranges[r + slot + 1]!) ranges[r + slot + 1] = x;
               }
             }
       }

@@ -17,7 +17,9 @@ import {
   CHANNELS_BY_ROW,
   channelLayoutDefines,
   channelMacro,
+  FULL_MR_GRID,
   type ChannelId,
+  type MrGridLayout,
 } from '../study/channels.ts';
 
 import {
@@ -45,6 +47,7 @@ export const SHADER_SWITCHES = [
   'USE_JITTER',
   'USE_SKIPPING',
   'USE_OCCLUDER',
+  'USE_FORWARD_GRADIENT',
   'COUNT_FETCHES',
 ] as const;
 export type ShaderSwitch = (typeof SHADER_SWITCHES)[number];
@@ -53,8 +56,9 @@ export type ShaderSwitch = (typeof SHADER_SWITCHES)[number];
 export function variantDefines(
   on: Iterable<ShaderSwitch>,
   clipPlanes: number,
+  layout: MrGridLayout = FULL_MR_GRID,
 ): Record<string, string> {
-  const d: Record<string, string> = channelLayoutDefines();
+  const d: Record<string, string> = channelLayoutDefines(layout);
   for (const k of on) d[k] = '';
   d.NUM_CLIP_PLANES = String(clipPlanes);
   return d;
@@ -80,6 +84,12 @@ export interface VolumeConfig {
   crop: { min: [number, number, number]; max: [number, number, number] };
   stepMm: number;
   maxSteps: number;
+  /** Early ray termination: a ray stops once its opacity reaches this (0.5–1). */
+  earlyStopAlpha: number;
+  /** Samples below this opacity are not shaded, so fetch no gradient (0–0.5). */
+  shadeMinAlpha: number;
+  /** Shading's gradient: central differences (6 fetches) or forward (3, half a voxel off). */
+  gradient: 'central' | 'forward';
   phong: { ambient: number; diffuse: number; specular: number; shininess: number };
   jitterSeed: number;
   /** Bench instrumentation: output counts of texture reads instead of colour. */
@@ -120,11 +130,15 @@ export function quaternionToMatrix(q: readonly number[]): number[] {
 
 export interface VolumeParams {
   defines: Record<string, string>;
+  /** How the study packs its MR grid (the texel components the defines name). */
+  mrLayout: MrGridLayout;
   uniforms: {
     uBlend: number[];
     uBrightness: number[];
     uStepMm: number;
     uMaxSteps: number;
+    uEarlyStop: number;
+    uShadeMinAlpha: number;
     uPhong: [number, number, number, number];
     uClipPlanes: [number, number, number, number][];
     uCropMin: [number, number, number];
@@ -168,6 +182,9 @@ export function defaultVolumeConfig(): VolumeConfig {
     crop: { min: [0, 0, 0], max: [1, 1, 1] },
     stepMm: 0.75,
     maxSteps: 2048,
+    earlyStopAlpha: 0.99,
+    shadeMinAlpha: 1 / 255,
+    gradient: 'central',
     phong: { ambient: 0.35, diffuse: 0.75, specular: 0.25, shininess: 24 },
     jitterSeed: 1,
     occluder: {
@@ -198,8 +215,9 @@ const finite = (v: number) => typeof v === 'number' && Number.isFinite(v);
 
 export function volumeMaterialParams(
   c: VolumeConfig,
-  opts: { hasUltrasound: boolean },
+  opts: { hasUltrasound: boolean; mrLayout?: MrGridLayout },
 ): VolumeParams {
+  const layout = opts.mrLayout ?? FULL_MR_GRID;
   const on: ShaderSwitch[] = [];
   for (const { id } of CHANNELS) {
     const s = c.channels[id];
@@ -209,13 +227,25 @@ export function volumeMaterialParams(
       isValid(f.brightness, s.brightness),
       `${id}.brightness must be ${describeField(f.brightness)}`,
     );
-    if (s.visible && s.blend > 0 && (id !== 'us' || opts.hasUltrasound))
-      on.push(channelMacro('CH', id) as ShaderSwitch);
+    const present = id === 'us' ? opts.hasUltrasound : layout.texel[id] !== undefined;
+    if (s.visible && s.blend > 0 && present) on.push(channelMacro('CH', id) as ShaderSwitch);
   }
   check(finite(c.stepMm) && c.stepMm >= 0.01 && c.stepMm <= 50, 'stepMm must be in [0.01, 50] mm');
   check(
     Number.isInteger(c.maxSteps) && c.maxSteps >= 1 && c.maxSteps <= 16384,
     'maxSteps must be an integer in [1, 16384]',
+  );
+  check(
+    finite(c.earlyStopAlpha) && c.earlyStopAlpha >= 0.5 && c.earlyStopAlpha <= 1,
+    'earlyStopAlpha must be in [0.5, 1]',
+  );
+  check(
+    finite(c.shadeMinAlpha) && c.shadeMinAlpha >= 0 && c.shadeMinAlpha <= 0.5,
+    'shadeMinAlpha must be in [0, 0.5]',
+  );
+  check(
+    c.gradient === 'central' || c.gradient === 'forward',
+    "gradient must be 'central' or 'forward'",
   );
   check(c.clipPlanes.length <= MAX_CLIP_PLANES, `at most ${MAX_CLIP_PLANES} clipping planes`);
   const planes = c.clipPlanes.map((p, i) => {
@@ -278,16 +308,20 @@ export function volumeMaterialParams(
   if (c.temporalInterpolation) on.push('USE_TEMPORAL_INTERP');
   if (c.jitter) on.push('USE_JITTER');
   if (c.skipping) on.push('USE_SKIPPING');
+  if (c.shading && c.gradient === 'forward') on.push('USE_FORWARD_GRADIENT');
   if (c.countFetches) on.push('COUNT_FETCHES');
-  const defines = variantDefines(on, planes.length);
+  const defines = variantDefines(on, planes.length, layout);
 
   return {
     defines,
+    mrLayout: layout,
     uniforms: {
       uBlend: CHANNELS_BY_ROW.map((id) => c.channels[id].blend),
       uBrightness: CHANNELS_BY_ROW.map((id) => c.channels[id].brightness),
       uStepMm: c.stepMm,
       uMaxSteps: c.maxSteps,
+      uEarlyStop: c.earlyStopAlpha,
+      uShadeMinAlpha: c.shadeMinAlpha,
       uPhong: [ambient, diffuse, specular, shininess],
       uClipPlanes: planes,
       uCropMin: lo,
@@ -318,12 +352,31 @@ export function definesKey(defines: Record<string, string>): string {
     .join(';');
 }
 
-/** Quality presets: the step as a fraction of the finest voxel spacing. */
+/**
+ * Quality presets: the step as a fraction of the finest voxel spacing, the early-termination
+ * opacity, the opacity below which a sample is not shaded, and the gradient.
+ */
+export interface QualityPresetDef {
+  stepVoxels: number;
+  earlyStopAlpha: number;
+  shadeMinAlpha: number;
+  gradient: 'central' | 'forward';
+}
 export const QUALITY_PRESETS = {
-  interactive: { stepVoxels: 1.5 },
+  interactive: {
+    stepVoxels: 1.5,
+    earlyStopAlpha: 0.99,
+    shadeMinAlpha: 1 / 255,
+    gradient: 'central',
+  },
   // Chosen from the render benchmark: within 1/255 mean error of the reference preset, and
   // the largest step that stays well inside it (docs/bench/render.md).
-  standard: { stepVoxels: 0.75 },
-  reference: { stepVoxels: 0.125 },
-} as const;
+  standard: { stepVoxels: 0.75, earlyStopAlpha: 0.99, shadeMinAlpha: 1 / 255, gradient: 'central' },
+  reference: {
+    stepVoxels: 0.125,
+    earlyStopAlpha: 0.99,
+    shadeMinAlpha: 1 / 255,
+    gradient: 'central',
+  },
+} as const satisfies Record<string, QualityPresetDef>;
 export type QualityPreset = keyof typeof QUALITY_PRESETS;

@@ -107,19 +107,62 @@ export const MASK_CHANNELS = CHANNELS.filter((c) => c.kind === 'mask').sort(
   (a, b) => a.texel - b.texel,
 ) as readonly Extract<(typeof CHANNELS)[number], { kind: 'mask' }>[];
 
+/**
+ * How one study packs its MR grid's channels into a texel: one byte per voxel for MR alone (R8),
+ * two for MR and one mask (RG8: MR, then that mask), else four at the table's components (RGBA8;
+ * a mask the study lacks packs as zero). So a study keeps the bytes it has, and wherever it has
+ * two or more masks every component is where the table puts it (the plan and the standard views
+ * read masks by `TEXEL`).
+ */
+export interface MrGridLayout {
+  readonly components: 1 | 2 | 4;
+  /** Component of each MR-grid channel the study has (a packed-as-zero mask is listed too). */
+  readonly texel: Readonly<Partial<Record<ChannelId, number>>>;
+}
+
+/** The layout for the MR-grid channels a study has (the MR intensity is always there). */
+export function mrGridLayout(present: Iterable<string>): MrGridLayout {
+  const has = new Set(present);
+  const masks = MR_GRID_CHANNELS.filter((id) => id !== 'mr' && has.has(id));
+  if (masks.length === 0) return { components: 1, texel: { mr: 0 } };
+  if (masks.length === 1) return { components: 2, texel: { mr: 0, [masks[0]!]: 1 } };
+  return FULL_MR_GRID;
+}
+
+/** Every MR-grid channel at its table component: RGBA8. */
+export const FULL_MR_GRID: MrGridLayout = {
+  components: 4,
+  texel: Object.fromEntries(
+    CHANNELS.filter((c) => c.grid === 'mr').map((c) => [c.id, c.texel]),
+  ) as Partial<Record<ChannelId, number>>,
+};
+
+/** A layout's texels in the table's RGBA8 layout (the same array when it already is). */
+export function asFullMrGrid(texels: Uint8Array, layout: MrGridLayout): Uint8Array {
+  if (layout.components === 4) return texels;
+  const n = texels.length / layout.components;
+  const out = new Uint8Array(n * 4);
+  for (const [id, c] of Object.entries(layout.texel) as [ChannelId, number][]) {
+    const to = TEXEL[id];
+    for (let i = 0; i < n; i++) out[4 * i + to] = texels[i * layout.components + c]!;
+  }
+  return out;
+}
+
 /** The shader's name for a channel: `CH_<ID>`, `ROW_<ID>`, `TEXEL_<ID>`. */
 export const channelMacro = (prefix: 'CH' | 'ROW' | 'TEXEL', id: ChannelId) =>
   `${prefix}_${id.toUpperCase()}`;
 
 /**
  * The channel layout as #defines: every `ROW_*` and `TEXEL_*` and `NUM_LUT_ROWS`, so no shader
- * hard-codes a row or a texel component.
+ * hard-codes a row or a texel component. TEXEL_* follow the study's MR-grid layout (a channel the
+ * layout lacks gets 0 and is never switched on).
  */
-export function channelLayoutDefines(): Record<string, string> {
+export function channelLayoutDefines(layout: MrGridLayout = FULL_MR_GRID): Record<string, string> {
   const d: Record<string, string> = { NUM_LUT_ROWS: String(LUT_ROWS) };
   for (const c of CHANNELS) {
     d[channelMacro('ROW', c.id)] = String(c.lutRow);
-    d[channelMacro('TEXEL', c.id)] = String(c.texel);
+    d[channelMacro('TEXEL', c.id)] = String(c.grid === 'mr' ? (layout.texel[c.id] ?? 0) : c.texel);
   }
   return d;
 }

@@ -23,6 +23,11 @@ export interface Study {
   readFile(path: string): Promise<Uint8Array>;
   /** The verified, decompressed uint8 voxels of one (channel, phase). */
   loadChunk(channel: string, phase: number): Promise<Uint8Array>;
+  /**
+   * One (channel, phase)'s manifest entry and its bytes as stored, size-checked but not yet
+   * verified: `decodeChunk` (which a worker may run) checks and inflates them.
+   */
+  readChunk(channel: string, phase: number): Promise<{ entry: ChunkEntry; packed: Uint8Array }>;
   /** Chunks in package order (phase 0 first), for progressive loading. */
   readonly order: readonly ChunkEntry[];
 }
@@ -58,32 +63,32 @@ export async function openStudy(source: StudySource): Promise<Study> {
     bytes: manifest.chunks.reduce((n, c) => n + c.bytes, bytes.length),
   };
 
-  async function packedChunk(entry: ChunkEntry): Promise<Uint8Array> {
+  async function storedChunk(entry: ChunkEntry): Promise<Uint8Array> {
     const packed = await readChecked(source, entry.file, entry.bytes);
     if (packed.length !== entry.bytes)
       throw new StudyError(
         entry.file,
         `is ${packed.length} bytes, the manifest declares ${entry.bytes}`,
       );
-    const digest = await sha256Hex(packed);
-    if (digest !== entry.sha256)
-      throw new StudyError(
-        entry.file,
-        `checksum mismatch (sha256 ${digest.slice(0, 12)}…, manifest ${entry.sha256.slice(0, 12)}…)`,
-      );
     return packed;
   }
-
-  async function loadChunk(channel: string, phase: number): Promise<Uint8Array> {
+  const packedChunk = async (entry: ChunkEntry) => {
+    const packed = await storedChunk(entry);
+    await verifyChunk(entry, packed);
+    return packed;
+  };
+  function entryOf(channel: string, phase: number): ChunkEntry {
     const entry = index.get(`${channel}/${phase}`);
     if (!entry) throw new StudyError(MANIFEST_FILE, `has no chunk ${channel}/${phase}`);
-    const packed = await packedChunk(entry);
-    try {
-      return await gunzipExact(packed, entry.rawBytes);
-    } catch (e) {
-      if (e instanceof DecodeError) throw new StudyError(entry.file, e.message);
-      throw e;
-    }
+    return entry;
+  }
+  async function readChunk(channel: string, phase: number) {
+    const entry = entryOf(channel, phase);
+    return { entry, packed: await storedChunk(entry) };
+  }
+  async function loadChunk(channel: string, phase: number): Promise<Uint8Array> {
+    const { entry, packed } = await readChunk(channel, phase);
+    return decodeChunk(entry, packed);
   }
   async function readFile(path: string): Promise<Uint8Array> {
     if (path === MANIFEST_FILE) return bytes;
@@ -97,8 +102,30 @@ export async function openStudy(source: StudySource): Promise<Study> {
     identity,
     readFile,
     loadChunk,
+    readChunk,
     order: manifest.chunks,
   };
+}
+
+/** Check a stored chunk against its manifest entry's sha256; a StudyError names the file. */
+export async function verifyChunk(entry: ChunkEntry, packed: Uint8Array): Promise<void> {
+  const digest = await sha256Hex(packed);
+  if (digest !== entry.sha256)
+    throw new StudyError(
+      entry.file,
+      `checksum mismatch (sha256 ${digest.slice(0, 12)}…, manifest ${entry.sha256.slice(0, 12)}…)`,
+    );
+}
+
+/** Verify and inflate one stored chunk to exactly its declared voxels (pure: runs in a worker). */
+export async function decodeChunk(entry: ChunkEntry, packed: Uint8Array): Promise<Uint8Array> {
+  await verifyChunk(entry, packed);
+  try {
+    return await gunzipExact(packed, entry.rawBytes);
+  } catch (e) {
+    if (e instanceof DecodeError) throw new StudyError(entry.file, e.message);
+    throw e;
+  }
 }
 
 /** Verify every chunk (and, where the source lists files, that no unlisted file is present). */

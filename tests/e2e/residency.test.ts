@@ -1,0 +1,136 @@
+/**
+ * The residency in real Chromium: texels packed to what the study has (one byte a voxel for an
+ * MR-only cine, two for MR and one mask) and decoded by the page's workers, and a study past the
+ * GPU budget made resident at a coarser level — each frame held to the CPU reference that reads
+ * the same layout and level.
+ */
+import { mkdtemp, rm } from 'node:fs/promises';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { Browser, Page } from 'playwright-core';
+import { createPhantom } from '../../app/shared/phantom/phantom.ts';
+import { writeStudy } from '../../app/shared/study/writer.ts';
+import { openStudy, type Study } from '../../app/shared/study/reader.ts';
+import { dirSink, dirSource } from '../../preprocess/studyFs.ts';
+import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
+import { referenceImage, type Snapshot } from '../support/reference.ts';
+import type { AtriumProbe } from '../../app/renderer/probeTypes.ts';
+import { compareImages, saveComparison } from '../support/imageCompare.ts';
+
+let server: StaticServer, browser: Browser, work: string;
+const studies: Record<string, Study> = {};
+const PHASES = 3;
+
+/** The phantom with `keep` channels only (no ultrasound), PHASES MR phases. */
+async function writeVariant(name: string, keep: string[]) {
+  const ph = createPhantom({ mrPhases: PHASES, usPhases: 1 });
+  const desc = {
+    ...ph.description,
+    channels: ph.description.channels.filter((c) => keep.includes(c.id)),
+    modalities: { mr: ph.description.modalities.mr! },
+  };
+  delete (desc as { registration?: unknown }).registration;
+  await writeStudy(dirSink(join(work, name)), desc, ph.produce);
+  studies[name] = await openStudy(dirSource(join(work, name)));
+}
+
+beforeAll(async () => {
+  work = await mkdtemp(join(tmpdir(), 'atrium-residency-'));
+  studies.demo = await openStudy(dirSource(inject('studyDir')));
+  await writeVariant('mrOnly', ['mr']);
+  await writeVariant('mrLaa', ['mr', 'laa']);
+  server = await startStaticServer({
+    webRoot: 'dist/web',
+    studyDir: inject('studyDir'),
+    studiesRoot: work,
+  });
+  browser = await launchChromium();
+}, 300_000);
+
+afterAll(async () => {
+  await browser?.close();
+  await server?.close();
+  await rm(work, { recursive: true, force: true });
+});
+
+async function open(study: string, query = ''): Promise<Page> {
+  const page = await browser.newPage({ viewport: { width: 420, height: 320 } });
+  await page.goto(
+    `${server.url}?probe=1&dpr=1${study === 'demo' ? '' : `&study=./studies/${study}/`}${query}`,
+  );
+  expect((await waitForApp(page)).error).toBeNull();
+  await waitForResident(page, 240_000);
+  return page;
+}
+const call = <T>(page: Page, fn: string, arg?: unknown): Promise<T> => callProbe<T>(page, fn, arg);
+type ResidencyInfo = ReturnType<AtriumProbe['residency']>;
+
+async function expectMatchesReference(page: Page, study: string, name: string) {
+  await call(page, 'configure', { jitter: false });
+  await call(page, 'setCamera', {
+    position: [60, -560, 120],
+    target: [5, 8, 10],
+    up: [0, 0, 1],
+    fov: 30,
+    near: 1,
+    far: 3000,
+  });
+  const snap = await call<Snapshot>(page, 'snapshot');
+  const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
+  const cpu = await referenceImage(studies[study]!, snap);
+  const stats = compareImages(gpu, cpu, snap.background);
+  if (stats.meanError >= 0.5 || stats.p99Error > 3)
+    saveComparison(`residency-${name}`, snap.width, snap.height, gpu, cpu);
+  expect(stats.nonBackgroundFraction, `${name}: the heart is drawn`).toBeGreaterThan(0.05);
+  expect(stats.meanError, `${name}: mean error vs CPU`).toBeLessThan(0.5);
+  expect(stats.p99Error, `${name}: p99 error vs CPU`).toBeLessThanOrEqual(3);
+  return snap;
+}
+
+describe('residency', () => {
+  it('an MR-only cine is one byte a voxel, decoded in workers, and renders as the reference', async () => {
+    const page = await open('mrOnly');
+    const r = await call<ResidencyInfo>(page, 'residency');
+    const [nx, ny, nz] = r.mrDims;
+    expect(r).toMatchObject({ components: 1, level: 0 });
+    expect(r.residentBytes).toBe(PHASES * nx! * ny! * nz!);
+    expect(r.workers).toBeGreaterThanOrEqual(1);
+    expect(r.firstMs).toBeLessThanOrEqual(r.allMs!);
+    const defines = await page.evaluate(
+      () => (window as unknown as { __atrium: AtriumProbe }).__atrium.compiledDefines,
+    );
+    expect(defines).toContain('CH_MR');
+    expect(defines).not.toMatch(/CH_(LAA|MYO|RAV)/);
+    await expectMatchesReference(page, 'mrOnly', 'mr-only');
+    await expect
+      .poll(() => page.locator('#status').textContent())
+      .toMatch(/resident \([\d.]+ MB on the GPU\)/);
+    await page.close();
+  }, 300_000);
+
+  it('MR and one mask share a two-byte texel; the mask renders where the table puts it', async () => {
+    const page = await open('mrLaa');
+    const r = await call<ResidencyInfo>(page, 'residency');
+    expect(r.components).toBe(2);
+    const snap = await expectMatchesReference(page, 'mrLaa', 'mr+laa');
+    expect(snap.params.defines.TEXEL_LAA).toBe('1');
+    await page.close();
+  }, 300_000);
+
+  it('past the GPU budget the demo is resident at half resolution, said, and still exact', async () => {
+    // The demo takes 223 MB at full resolution (MR + 3 masks RGBA8, ultrasound R8); 100 MB fits
+    // level 1 (every axis halved: 1/8 of the bytes).
+    const page = await open('demo', '&gpuBudgetMB=100');
+    const r = await call<ResidencyInfo>(page, 'residency');
+    expect(r.level).toBe(1);
+    expect(r.mrDims).toEqual([85, 58, 50]);
+    expect(r.residentBytes).toBeLessThan(100 * 2 ** 20);
+    await expect
+      .poll(() => page.locator('#status').textContent())
+      .toContain('at 1/2 resolution (85×58×50) to fit the GPU budget');
+    await expectMatchesReference(page, 'demo', 'demo-level1');
+    await page.close();
+  }, 300_000);
+});
