@@ -2,7 +2,9 @@
  * npm start: the app with the demo study. Electron where its binary is installed; otherwise
  * says so and serves the browser build on a loopback port, printing the URL.
  * Also starts the signaling server (with the relay) on loopback port 4444 for shared sessions.
- *   npm start -- [--study <dir>] [--port N] [--signal-port N] [--web]
+ *   npm start -- [--study <dir>] [--port N] [--signal-port N] [--relays wss://a,wss://b] [--web]
+ * `--relays`: further relays (other signaling servers' /relay) that invites made here name, so
+ * members fail over to them when one dies (issue 15).
  */
 import { execFileSync, spawn } from 'node:child_process';
 import { resolve } from 'node:path';
@@ -28,13 +30,19 @@ const signaling = await startSignalingServer({ port: signalPort, log }).catch((e
   log(`signaling server not started (${e.message}); shared sessions need one`);
   return null;
 });
-const signalQuery = signaling ? `?signal=${encodeURIComponent(signaling.url)}` : '';
+const relays = flags.get('relays') ?? '';
+const pageQuery = new URLSearchParams({
+  ...(signaling && { signal: signaling.url }),
+  ...(relays && { relays }),
+}).toString();
+const signalQuery = pageQuery ? `?${pageQuery}` : '';
 
 const electron = electronBinary();
 if ('path' in electron && !flags.has('web')) {
   execFileSync(process.execPath, ['--import', 'tsx', 'scripts/buildMain.ts'], { stdio: 'inherit' });
   const args = ['app/main/dist/main.js', `--study=${study}`];
   if (signaling) args.push(`--signal=${signaling.url}`);
+  if (relays) args.push(`--relays=${relays}`);
   const child = spawn(electron.path, args, {
     stdio: 'inherit',
   });

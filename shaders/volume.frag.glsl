@@ -6,6 +6,7 @@
 //   CH_US                        ultrasound, on its own grid through the registration
 //   USE_TEMPORAL_INTERP USE_SHADING USE_JITTER USE_SKIPPING NUM_CLIP_PLANES COUNT_FETCHES
 //   USE_FORWARD_GRADIENT         shading's gradient by forward differences (3 fetches, not 6)
+//   USE_GRADIENT_TEXTURE         the phase's precomputed central differences (1 fetch; MR grid)
 //   USE_OCCLUDER                 the virtual septal occluder, composited at its true depth
 precision highp float;
 precision highp int;
@@ -83,6 +84,9 @@ float usValue(vec3 q) {
 #include <shading_pars_fragment>
 #include <occluder_pars_fragment>
 
+#if defined(USE_SHADING) && defined(USE_GRADIENT_TEXTURE)
+uniform sampler3D uGradTex; // gradient.frag.glsl's output for phase k
+#endif
 #ifdef USE_SKIPPING
 uniform sampler3D uOccupancy;        // one R8 texel per block: non-zero = may contribute
 uniform vec3 uBlocks;                // blocks per texture unit along each axis (voxels / block size)
@@ -186,7 +190,10 @@ void main() {
       // Shade only samples at or above uShadeMinAlpha (1/255 by default: below it a sample cannot
       // change an 8-bit pixel by more than its own tiny weight); the gradient costs the fetches.
       if (sampleAlpha >= uShadeMinAlpha) {
-#if defined(USE_MR_GRID) && defined(USE_FORWARD_GRADIENT)
+#if defined(USE_MR_GRID) && defined(USE_GRADIENT_TEXTURE)
+        vec3 h = uGradStep;
+        vec3 grad = (fetch(uGradTex, p).xyz * 2.0 - 1.0) / (2.0 * h);
+#elif defined(USE_MR_GRID) && defined(USE_FORWARD_GRADIENT)
         vec3 h = uGradStep;
 #ifdef USE_TEMPORAL_INTERP
         float c0 = fetch(uMrGrid0, p)[TEXEL_MR]; // the gradient is phase k's

@@ -218,6 +218,10 @@ app.whenReady().then(() => {
   const signal = arg('signal');
   const params = new URLSearchParams();
   if (signal && /^wss?:\/\/[^\s?#]+$/.test(signal)) params.set('signal', signal);
+  // Further relays for the invites this window makes (comma-separated ws/wss URLs).
+  const relays = arg('relays');
+  if (relays && /^(wss?:\/\/[^\s?#,]+)(,wss?:\/\/[^\s?#,]+)*$/.test(relays))
+    params.set('relays', relays);
   // The smoke test's probe (window.__atrium), never in a packaged app.
   if (arg('probe') === '1' && !app.isPackaged) params.set('probe', '1');
   const query = params.toString() ? `?${params.toString()}` : '';

@@ -1,7 +1,7 @@
 /**
  * Reduced-resolution frames while the picture moves, full resolution when it is still. While the
- * user drags or the heart beats, the viewer reports each frame's time (the interval between
- * consecutive drawn frames: what the renderer sustains); the cost per full-size frame is kept as
+ * user drags or the heart beats, the viewer times some frames to completion (drawn, then one
+ * pixel read back) and reports their cost; the cost per full-size frame is kept as
  * an average of time ÷ scale² (the work is the pixels), and the next frame takes the largest
  * scale whose predicted time meets the target. Going down is at once; going up needs the
  * prediction to stay under 85 % of the target, so the scale does not flicker. When the motion
@@ -44,8 +44,6 @@ export function createAdaptiveResolution(opts: { targetMs?: number; enabled?: bo
     moving(ms) {
       if (!enabled || !(ms > 0) || !Number.isFinite(ms)) return scale;
       const sample = ms / (scale * scale);
-      // A gap (the user paused mid-drag) is not a cost: ignore samples far above the average.
-      if (full !== null && sample > 4 * full) return scale;
       full = full === null ? sample : 0.7 * full + 0.3 * sample;
       const fits =
         RESOLUTION_SCALES.find((s) => predicted(s) <= targetMs) ?? RESOLUTION_SCALES.at(-1)!;

@@ -162,6 +162,7 @@ async function boot(): Promise<() => void> {
   };
   const ui = mountPanels(ctx, study, importer, {
     signal: params.get('signal') ?? 'ws://127.0.0.1:4444', // an invite names its own
+    relays: (params.get('relays') ?? '').split(',').filter(Boolean),
     persist: params.get('persist') !== '0',
     studyUrl,
     slices: params.get('slices') === '1',

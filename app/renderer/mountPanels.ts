@@ -25,7 +25,15 @@ export function mountPanels(
   ctx: AppContext,
   study: Study,
   importer: { root: HTMLElement } | null,
-  o: { signal: string; persist: boolean; studyUrl: string; slices: boolean; label: string },
+  o: {
+    signal: string;
+    /** Further relays new invites name (`?relays=`). */
+    relays: string[];
+    persist: boolean;
+    studyUrl: string;
+    slices: boolean;
+    label: string;
+  },
 ) {
   const mrGrid = study.manifest.grids[study.manifest.modalities.mr!.grid]!;
   const channels = createChannelsPanel(ctx);
@@ -47,6 +55,7 @@ export function mountPanels(
   });
   const collab = bindCollab(ctx, {
     signal: o.signal,
+    relays: o.relays,
     viewport: $('viewport'),
     anchor: () => input.lastPick,
     persist: o.persist,

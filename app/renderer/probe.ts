@@ -161,6 +161,8 @@ function renderHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> 
     const px = new Uint8Array(4);
     const times: number[] = [];
     const start = pj.position();
+    // A new phase every frame is beating: the projection treats it as playback.
+    if (mode === 'dynamic') pj.setSession({ beating: true });
     const draw = () => {
       viewer.renderNow();
       gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
@@ -174,6 +176,7 @@ function renderHooks(app: RunningApp, probe: AtriumProbe): Partial<AtriumProbe> 
       draw();
       times.push(performance.now() - t0);
     }
+    if (mode === 'dynamic') pj.setSession({ beating: false });
     return times;
   };
   const playFor: AtriumProbe['playFor'] = (ms) =>

@@ -3,6 +3,8 @@ import volumeVert from '../../shaders/volume.vert.glsl?raw';
 import volumeFrag from '../../shaders/volume.frag.glsl?raw';
 import sliceVert from '../../shaders/slice.vert.glsl?raw';
 import sliceFrag from '../../shaders/slice.frag.glsl?raw';
+import gradientVert from '../../shaders/gradient.vert.glsl?raw';
+import gradientFrag from '../../shaders/gradient.frag.glsl?raw';
 import { resolveIncludes, type ResolvedShader } from '../shared/render/shaderInclude.ts';
 
 const chunkFiles = import.meta.glob('../../shaders/chunks/*.glsl', {
@@ -25,5 +27,12 @@ export function sliceShaders(): { vertex: ResolvedShader; fragment: ResolvedShad
   return {
     vertex: resolveIncludes('slice.vert.glsl', sliceVert, chunks),
     fragment: resolveIncludes('slice.frag.glsl', sliceFrag, chunks),
+  };
+}
+
+export function gradientShaders(): { vertex: ResolvedShader; fragment: ResolvedShader } {
+  return {
+    vertex: resolveIncludes('gradient.vert.glsl', gradientVert, chunks),
+    fragment: resolveIncludes('gradient.frag.glsl', gradientFrag, chunks),
   };
 }

@@ -22,6 +22,7 @@ import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channe
 import type { PhasePair } from '../shared/render/playback.ts';
 import { createAdaptiveResolution } from './adaptiveResolution.ts';
 import { compileVariants } from './compileVariants.ts';
+import { createGradientTexture } from './gradientTexture.ts';
 
 export interface ViewerEvents {
   frame: (frameId: number) => void;
@@ -136,13 +137,14 @@ export function createViewer(
     enabled: opts.adaptive,
   });
   let dragging = false;
-  let lastMovingFrame: number | null = null;
+  let movingFrames = 0;
+  const onePixel = new Uint8Array(4);
   const applyScale = (s: number) => {
     if (renderer.getPixelRatio() !== pixelRatio * s) renderer.setPixelRatio(pixelRatio * s);
   };
   const moving = () => animator !== null || dragging;
   const motionStopped = () => {
-    lastMovingFrame = null;
+    movingFrames = 0;
     if (adaptive.scale !== 1) {
       applyScale(adaptive.still());
       requestRender(); // refine: one full-resolution frame
@@ -170,8 +172,16 @@ export function createViewer(
     // The occluder's hit threshold follows the pixel footprint.
     u.uPixelAngle!.value = THREE.MathUtils.degToRad(camera.fov) / Math.max(1, height);
   };
+  const gradients = createGradientTexture(renderer);
+  /** The standard preset's still frames shade from the phase's precomputed gradient. */
+  const bindGradient = () => {
+    if (!('USE_GRADIENT_TEXTURE' in material.defines) || !residency) return;
+    const src = u.uMrGrid0!.value as THREE.Data3DTexture | null;
+    if (src) u.uGradTex!.value = gradients.of(src, residency.mrLayout.texel.mr ?? 0);
+  };
   function renderNow(): number {
     dirty = false;
+    bindGradient();
     const gl = renderer.getContext();
     cameraUniforms(gl.drawingBufferWidth, gl.drawingBufferHeight);
     if (opts.draw !== false) renderer.render(scene, camera);
@@ -179,21 +189,27 @@ export function createViewer(
     emit('frame', frameId);
     return frameId;
   }
-  /** A frame while moving: its interval since the last one sets the next scale. */
-  function measure() {
-    const now = performance.now();
-    if (lastMovingFrame !== null) applyScale(adaptive.moving(now - lastMovingFrame));
-    lastMovingFrame = now;
+  /**
+   * A frame while moving. Every fourth one (the first included) is timed to completion — drawn,
+   * then one pixel read back, which waits for it — and its cost sets the next frame's scale; the
+   * others are not held up.
+   */
+  function movingFrame() {
+    if (movingFrames++ % 4 !== 0) return void renderNow();
+    const t0 = performance.now();
+    renderNow();
+    const gl = renderer.getContext();
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, onePixel);
+    applyScale(adaptive.moving(performance.now() - t0));
   }
   function tick() {
     if (animator) {
       animator();
-      measure();
-      renderNow();
+      movingFrame();
       requestAnimationFrame(tick);
     } else if (dirty) {
-      if (dragging) measure();
-      renderNow();
+      if (dragging) movingFrame();
+      else renderNow();
     }
   }
   function requestRender() {
@@ -323,6 +339,7 @@ export function createViewer(
         depthBuffer: false,
       });
       try {
+        bindGradient();
         cameraUniforms(size.x, size.y);
         renderer.setRenderTarget(target);
         renderer.render(scene, camera);
@@ -350,6 +367,7 @@ export function createViewer(
     dispose() {
       animator = null;
       resizeObserver.disconnect();
+      gradients.dispose();
       controls.dispose();
       for (const set of Object.values(listeners)) set.clear();
       renderer.dispose();

@@ -104,6 +104,7 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
     uUs0: { value: null },
     uUs1: { value: null },
     uOccupancy: { value: null },
+    uGradTex: { value: null },
     uBlocks: { value: new THREE.Vector3(1, 1, 1) },
     uLut: { value: lut },
     uWorldToTex: { value: new THREE.Matrix4() },

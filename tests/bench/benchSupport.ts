@@ -133,3 +133,38 @@ export function writeReadmeSummary(name: string, summary: string, files: string[
     { stdio: 'inherit' },
   );
 }
+
+/** Median and range of one row's rounds. */
+export interface Spread {
+  median: number;
+  min: number;
+  max: number;
+  n: number;
+}
+export const spread = (xs: number[]): Spread => ({
+  median: median(xs),
+  min: Math.min(...xs),
+  max: Math.max(...xs),
+  n: xs.length,
+});
+/** "median (min–max)". */
+export const showSpread = (s: Spread, digits = 1) =>
+  `${s.median.toFixed(digits)} (${s.min.toFixed(digits)}–${s.max.toFixed(digits)})`;
+
+/**
+ * Measure every row once per round, the order reversed on every other round, so the drift of a
+ * shared machine falls on every row alike; each row's list of round values comes back.
+ */
+export async function interleaved<R>(
+  rows: readonly R[],
+  rounds: number,
+  measure: (row: R) => Promise<number>,
+): Promise<number[][]> {
+  const out = rows.map(() => [] as number[]);
+  for (let r = 0; r < rounds; r++) {
+    const order = rows.map((_, i) => i);
+    if (r % 2) order.reverse();
+    for (const i of order) out[i]!.push(await measure(rows[i]!));
+  }
+  return out;
+}

@@ -15,10 +15,23 @@ import { compareImages } from '../support/imageCompare.ts';
 import { QUALITY_PRESETS } from '../../app/shared/render/volumeParams.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
 import { axisToQuaternion } from '../../app/shared/occluder/pose.ts';
-import { environment, linePlot, median, table, writeReadmeSummary } from './benchSupport.ts';
+import {
+  environment,
+  interleaved,
+  linePlot,
+  median,
+  showSpread,
+  spread,
+  table,
+  writeReadmeSummary,
+  type Spread,
+} from './benchSupport.ts';
+import { fullSizeFigures, loadFigures } from './renderLoad.ts';
 
 const MIN_SPACING = 1.48; // mm, the demo MR grid's finest axis
-const FRAMES = Number(process.env.BENCH_FRAMES ?? 7);
+const FRAMES = Number(process.env.BENCH_FRAMES ?? 5);
+/** Interleaved rounds per table: each row's time is the median of these, with its range. */
+const ROUNDS = Number(process.env.BENCH_ROUNDS ?? 5);
 
 execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
   stdio: 'inherit',
@@ -69,8 +82,16 @@ async function counts(): Promise<{ fetches: number; lutReads: number; sampleRati
 async function setConfig(patch: Record<string, unknown>) {
   await call('configure', patch);
 }
+/**
+ * The shading economies every reset takes: the exact ones (central gradient, every visible
+ * sample shaded, early stop at 0.99) until the economies table is measured, then the standard
+ * preset's as shipped.
+ */
+const EXACT = { gradient: 'central', shadeMinAlpha: 1 / 255, earlyStopAlpha: 0.99 };
+let resetEconomy: Record<string, unknown> = EXACT;
 async function reset() {
   await setConfig({
+    ...resetEconomy,
     stepMm: null,
     quality: 'standard',
     jitter: false,
@@ -116,17 +137,37 @@ type Row = {
   interpolation: boolean;
   meanError: number;
   p99Error: number;
+  /** Median over the interleaved rounds (mean of the views per round). */
   msPerFrame: number;
+  ms: Spread;
 };
+/** Errors against `refs` (one per view) of the current settings, and the settings' ms/frame. */
+async function errorsAgainst(refs: Uint8Array[]) {
+  let mean = 0,
+    p99 = 0;
+  for (let i = 0; i < views.length; i++) {
+    await call('setCamera', views[i]!.pose);
+    const st = compareImages((await image()).px, refs[i]!);
+    mean += st.meanError / views.length;
+    p99 = Math.max(p99, st.p99Error);
+  }
+  return { mean, p99 };
+}
+async function msOverViews(frames: number) {
+  let ms = 0;
+  for (const v of views) {
+    await call('setCamera', v.pose);
+    ms += (await msPerFrame('static', frames)) / views.length;
+  }
+  return ms;
+}
 const accuracy: Row[] = [];
 let renderer = '';
+const refsFor: Record<string, Uint8Array[]> = {};
 for (const interpolation of [false, true]) {
   const refs: Uint8Array[] = [];
-  await setConfig({
-    temporalInterpolation: interpolation,
-    position: interpolation ? 3.5 : 3,
-    jitter: false,
-  });
+  const phase = { temporalInterpolation: interpolation, position: interpolation ? 3.5 : 3 };
+  await setConfig({ ...phase, jitter: false });
   for (const v of views) {
     await call('setCamera', v.pose);
     await setConfig({ stepMm: MIN_SPACING / 16 });
@@ -134,40 +175,120 @@ for (const interpolation of [false, true]) {
     renderer = img.renderer;
     refs.push(img.px);
   }
+  refsFor[String(interpolation)] = refs;
   const rows = interpolation
     ? [1, 0.5, 0.25].map((s) => [s, false] as const)
     : [...spacings.map((s) => [s, false] as const), [1, true] as const, [0.5, true] as const];
+  const errors: { mean: number; p99: number }[] = [];
   for (const [spacing, jitter] of rows) {
     await setConfig({ stepMm: spacing * MIN_SPACING, jitter });
-    let mean = 0,
-      p99 = 0,
-      ms = 0;
-    for (let i = 0; i < views.length; i++) {
-      await call('setCamera', views[i]!.pose);
-      const st = compareImages((await image()).px, refs[i]!);
-      mean += st.meanError / views.length;
-      p99 = Math.max(p99, st.p99Error);
-      ms += (await msPerFrame('static', spacing <= 0.25 ? 3 : FRAMES)) / views.length;
-    }
+    errors.push(await errorsAgainst(refs));
+  }
+  // The time column: every row once per round, interleaved, so it cannot be reordered by drift.
+  const times = await interleaved(rows, ROUNDS, async ([spacing, jitter]) => {
+    await setConfig({ ...phase, stepMm: spacing * MIN_SPACING, jitter });
+    return msOverViews(spacing <= 0.25 ? 2 : FRAMES);
+  });
+  rows.forEach(([spacing, jitter], i) => {
+    const ms = spread(times[i]!);
     accuracy.push({
       spacing,
       spacingMm: spacing * MIN_SPACING,
       jitter,
       interpolation,
-      meanError: mean,
-      p99Error: p99,
-      msPerFrame: ms,
+      meanError: errors[i]!.mean,
+      p99Error: errors[i]!.p99,
+      msPerFrame: ms.median,
+      ms,
     });
     log(
-      `accuracy: ${spacing} voxel${jitter ? ' jitter' : ''}${interpolation ? ' interp' : ''}: mean ${mean.toFixed(3)}, p99 ${p99}, ${ms.toFixed(1)} ms`,
+      `accuracy: ${spacing} voxel${jitter ? ' jitter' : ''}${interpolation ? ' interp' : ''}: mean ${errors[i]!.mean.toFixed(3)}, p99 ${errors[i]!.p99}, ${showSpread(ms)} ms`,
     );
-  }
+  });
   await setConfig({ jitter: false });
 }
 const plain = accuracy.filter((r) => !r.jitter && !r.interpolation);
 const standard = plain.find((r) => r.spacing === QUALITY_PRESETS.standard.stepVoxels)!;
 const referencePresetSteps = QUALITY_PRESETS.reference.stepVoxels;
 const referencePreset = plain.find((r) => r.spacing === referencePresetSteps)!;
+
+// ---- the shading economies at the standard step: what each saves, what it costs ----
+// Same views, same reference (1/16 voxel, central gradient, every sample shaded, early stop at
+// 0.99), jitter off. A row is admissible when it adds at most 0.05/255 mean error and 1/255 at
+// the 99th percentile to the standard step's own; the standard preset takes the fastest
+// admissible row.
+await reset();
+await setConfig({ jitter: false, position: 3 });
+type Economy = { name: string; patch: Record<string, unknown> };
+const economyRows: Economy[] = [
+  { name: 'as before (central, shade ≥ 1/255, stop at 0.99)', patch: {} },
+  { name: 'early stop at 0.95', patch: { earlyStopAlpha: 0.95 } },
+  { name: 'early stop at 0.9', patch: { earlyStopAlpha: 0.9 } },
+  { name: 'shade samples ≥ 0.01', patch: { shadeMinAlpha: 0.01 } },
+  { name: 'shade samples ≥ 0.02', patch: { shadeMinAlpha: 0.02 } },
+  { name: 'shade samples ≥ 0.05', patch: { shadeMinAlpha: 0.05 } },
+  { name: 'forward-difference gradient', patch: { gradient: 'forward' } },
+  { name: 'precomputed gradient (8-bit, the phase shown)', patch: { gradient: 'texture' } },
+  {
+    name: 'precomputed gradient, shade ≥ 0.02',
+    patch: { gradient: 'texture', shadeMinAlpha: 0.02 },
+  },
+  {
+    name: 'forward gradient, shade ≥ 0.02, stop at 0.95',
+    patch: { gradient: 'forward', shadeMinAlpha: 0.02, earlyStopAlpha: 0.95 },
+  },
+  {
+    name: 'shade ≥ 0.02, stop at 0.95',
+    patch: { shadeMinAlpha: 0.02, earlyStopAlpha: 0.95 },
+  },
+];
+const economyBase = EXACT;
+const standardStep = { stepMm: QUALITY_PRESETS.standard.stepVoxels * MIN_SPACING };
+const economyErrors: { mean: number; p99: number; fetches: number }[] = [];
+for (const e of economyRows) {
+  await setConfig({ ...economyBase, ...standardStep, ...e.patch });
+  await call('setCamera', views[0]!.pose);
+  const c = await counts();
+  economyErrors.push({ ...(await errorsAgainst(refsFor.false!)), fetches: c.fetches });
+}
+const economyTimes = await interleaved(economyRows, ROUNDS, async (e) => {
+  await setConfig({ ...economyBase, ...standardStep, ...e.patch });
+  return msOverViews(FRAMES);
+});
+const economies = economyRows.map((e, i) => ({
+  name: e.name,
+  settings: { ...economyBase, ...e.patch },
+  meanError: economyErrors[i]!.mean,
+  p99Error: economyErrors[i]!.p99,
+  fetchesPerSample: economyErrors[i]!.fetches,
+  msPerFrame: spread(economyTimes[i]!).median,
+  ms: spread(economyTimes[i]!),
+  admissible:
+    economyErrors[i]!.mean <= economyErrors[0]!.mean + 0.05 &&
+    economyErrors[i]!.p99 <= economyErrors[0]!.p99 + 1,
+}));
+// A saving must be clear of the noise: at least 3 % under the exact row's median, else the
+// exact row stays.
+const chosenEconomy = economies
+  .filter((e) => e.admissible && e.msPerFrame <= 0.97 * economies[0]!.msPerFrame)
+  .reduce((a, b) => (b.msPerFrame < a.msPerFrame ? b : a), economies[0]!);
+const presetNow = QUALITY_PRESETS.standard;
+const presetMatchesTable =
+  presetNow.gradient === chosenEconomy.settings.gradient &&
+  Math.abs(presetNow.shadeMinAlpha - Number(chosenEconomy.settings.shadeMinAlpha)) < 1e-9 &&
+  Math.abs(presetNow.earlyStopAlpha - Number(chosenEconomy.settings.earlyStopAlpha)) < 1e-9;
+for (const e of economies)
+  log(
+    `economy: ${e.name}: mean ${e.meanError.toFixed(3)}, p99 ${e.p99Error}, ${e.fetchesPerSample.toFixed(2)} fetches/sample, ${showSpread(e.ms)} ms${e.admissible ? '' : ' (costs accuracy)'}`,
+  );
+log(
+  `economy chosen: ${chosenEconomy.name}; the standard preset ${presetMatchesTable ? 'is' : 'is NOT'} that row`,
+);
+resetEconomy = {
+  gradient: presetNow.gradient,
+  shadeMinAlpha: presetNow.shadeMinAlpha,
+  earlyStopAlpha: presetNow.earlyStopAlpha,
+};
 
 // ---- dynamic versus static, uploads during playback ----
 await reset();
@@ -217,31 +338,48 @@ const variants: [string, Record<string, unknown>][] = [
   ['masks off (MR only)', {}],
   ['6 clipping planes (clipping nothing)', { clipPlanes: clip6 }],
 ];
-for (const [effect, patch] of variants) {
+const MASK_NAMES = ['Left atrium + aorta', 'LV myocardium', 'Right atrium + ventricle'];
+/** Put one effect on (run) and take it off again. */
+async function withEffect<T>(
+  effect: string,
+  patch: Record<string, unknown>,
+  run: () => Promise<T>,
+) {
   await reset();
   if (effect === 'ultrasound on') await page.getByLabel('Show Ultrasound').check();
   if (effect === 'masks off (MR only)')
-    for (const n of ['Left atrium + aorta', 'LV myocardium', 'Right atrium + ventricle'])
-      await page.getByLabel(`Show ${n}`, { exact: true }).uncheck();
+    for (const n of MASK_NAMES) await page.getByLabel(`Show ${n}`, { exact: true }).uncheck();
   await setConfig(patch);
-  const c = await counts();
-  const ms = await msPerFrame();
+  try {
+    return await run();
+  } finally {
+    if (effect === 'ultrasound on') await page.getByLabel('Show Ultrasound').uncheck();
+    if (effect === 'masks off (MR only)')
+      for (const n of MASK_NAMES) await page.getByLabel(`Show ${n}`, { exact: true }).check();
+  }
+}
+const effectCounts: Awaited<ReturnType<typeof counts>>[] = [];
+for (const [effect, patch] of variants) effectCounts.push(await withEffect(effect, patch, counts));
+const effectTimes = await interleaved(variants, Math.max(3, ROUNDS - 2), ([effect, patch]) =>
+  withEffect(effect, patch, () => msPerFrame()),
+);
+const effectSpreads: Spread[] = [];
+variants.forEach(([effect, patch], i) => {
+  const c = effectCounts[i]!;
+  const ms = spread(effectTimes[i]!);
+  effectSpreads.push(ms);
   effects.push({
     effect,
     patch,
-    msPerFrame: ms,
+    msPerFrame: ms.median,
     fetchesPerSample: c.fetches,
     lutReadsPerSample: c.lutReads,
     sampleRatio: c.sampleRatio,
   });
   log(
-    `effect: ${effect}: ${ms.toFixed(1)} ms, ${c.fetches.toFixed(2)} fetches/sample, ${c.lutReads.toFixed(2)} LUT reads/sample, sample ratio ${c.sampleRatio.toFixed(3)}`,
+    `effect: ${effect}: ${showSpread(ms)} ms, ${c.fetches.toFixed(2)} fetches/sample, ${c.lutReads.toFixed(2)} LUT reads/sample, sample ratio ${c.sampleRatio.toFixed(3)}`,
   );
-  if (effect === 'ultrasound on') await page.getByLabel('Show Ultrasound').uncheck();
-  if (effect === 'masks off (MR only)')
-    for (const n of ['Left atrium + aorta', 'LV myocardium', 'Right atrium + ventricle'])
-      await page.getByLabel(`Show ${n}`, { exact: true }).check();
-}
+});
 const unshaded = effects.find((e) => e.effect === 'shading off')!;
 
 // ---- step-size invariance ----
@@ -294,33 +432,36 @@ for (const id of ['MR', 'Left atrium + aorta', 'LV myocardium', 'Right atrium + 
   await page.getByLabel(`Show ${id}`, { exact: true }).uncheck();
 await setConfig({ occluder: { maxSteps: 1024, epsilonMm: 0.001 } });
 const deviceRef = (await image()).px;
-const occluderAccuracy: {
-  maxSteps: number;
-  epsilon: number;
-  meanError: number;
-  p99Error: number;
-  msPerFrame: number;
-}[] = [];
-for (const maxSteps of [16, 32, 64, 128, 256]) {
-  for (const epsilon of [0.5, 0.1, 0.02, 0.005]) {
-    await setConfig({ occluder: { maxSteps, epsilonMm: epsilon } });
-    const st = compareImages((await image()).px, deviceRef);
-    const ms = await msPerFrame('static', 5);
-    occluderAccuracy.push({
-      maxSteps,
-      epsilon,
-      meanError: st.meanError,
-      p99Error: st.p99Error,
-      msPerFrame: ms,
-    });
-    log(
-      `occluder accuracy: ${maxSteps} steps, ε ${epsilon} mm: mean ${st.meanError.toFixed(3)}, p99 ${st.p99Error}, ${ms.toFixed(1)} ms`,
-    );
-  }
+const occluderRows = [16, 32, 64, 128, 256].flatMap((maxSteps) =>
+  [0.5, 0.1, 0.02, 0.005].map((epsilon) => ({ maxSteps, epsilon })),
+);
+const occluderErrors: { meanError: number; p99Error: number }[] = [];
+for (const { maxSteps, epsilon } of occluderRows) {
+  await setConfig({ occluder: { maxSteps, epsilonMm: epsilon } });
+  const st = compareImages((await image()).px, deviceRef);
+  occluderErrors.push({ meanError: st.meanError, p99Error: st.p99Error });
 }
+const occluderTimes = await interleaved(occluderRows, 3, async ({ maxSteps, epsilon }) => {
+  await setConfig({ occluder: { maxSteps, epsilonMm: epsilon } });
+  return msPerFrame('static', 3);
+});
+const occluderAccuracy = occluderRows.map((r, i) => ({
+  ...r,
+  ...occluderErrors[i]!,
+  msPerFrame: spread(occluderTimes[i]!).median,
+  ms: spread(occluderTimes[i]!),
+}));
+for (const r of occluderAccuracy)
+  log(
+    `occluder accuracy: ${r.maxSteps} steps, ε ${r.epsilon} mm: mean ${r.meanError.toFixed(3)}, p99 ${r.p99Error}, ${showSpread(r.ms)} ms`,
+  );
 await setConfig({ occluder: { visible: false, maxSteps: 96, epsilonMm: 0.02 } });
 for (const id of ['MR', 'Left atrium + aorta', 'LV myocardium', 'Right atrium + ventricle'])
   await page.getByLabel(`Show ${id}`, { exact: true }).check();
+
+// ---- full-size canvas, and loading (fresh pages) ----
+const fullSize = await fullSizeFigures(browser, server.url);
+const loads = await loadFigures(browser, server.url);
 
 const env = environment(browser.version(), renderer);
 const result = {
@@ -354,7 +495,13 @@ const result = {
   toolOverVolume,
   occluderMsPerFrame: { volumeOnly, withTool },
   occluderAccuracy,
-  effects: effects.map(({ patch: _p, ...e }) => e),
+  effects: effects.map(({ patch: _p, ...e }, i) => ({ ...e, ms: effectSpreads[i] })),
+  economies,
+  chosenEconomy: chosenEconomy.name,
+  presetMatchesTable,
+  rounds: ROUNDS,
+  fullSize,
+  loads,
   classification:
     'post-classified only (interpolate, then look up); pre-classification is not offered, so it is not measured',
 };
@@ -414,13 +561,31 @@ const md = [
       r.interpolation ? 'yes' : 'no',
       r.meanError,
       r.p99Error,
-      r.msPerFrame,
+      showSpread(r.ms),
     ]),
   ),
+  '',
+  `ms / frame: median of ${ROUNDS} interleaved rounds (every row once per round, the order reversed every other round), with the range; each round the mean over the views.`,
   '',
   '![accuracy versus time](render.svg)',
   '',
   `Standard preset (${standard.spacing} voxel): mean error ${standard.meanError.toFixed(3)}/255, ${result.standardPreset.speedupOverReference.toFixed(2)}× faster than the reference preset (${referencePreset.spacing} voxel).`,
+  '',
+  '## Shading economies at the standard step',
+  '',
+  `Against the same reference (1/16 voxel, central gradient, every visible sample shaded, early stop at 0.99), jitter off, ${ROUNDS} interleaved rounds. Admissible: at most 0.05/255 more mean error and 1/255 more at the 99th percentile than the first row. The standard preset takes the fastest admissible row at least 3 % faster than the first (else the first): **${chosenEconomy.name}**${presetMatchesTable ? ' (as shipped)' : ' — the shipped preset differs, change QUALITY_PRESETS.standard'}.`,
+  '',
+  table(
+    ['settings', 'mean error', 'p99 error', '3D reads / sample', 'ms / frame', 'admissible'],
+    economies.map((e) => [
+      e.name,
+      e.meanError,
+      e.p99Error,
+      e.fetchesPerSample,
+      showSpread(e.ms),
+      e.admissible ? 'yes' : 'no',
+    ]),
+  ),
   '',
   '## Beating versus still',
   '',
@@ -447,9 +612,9 @@ const md = [
       'LUT reads / sample',
       'samples taken / samples in box',
     ],
-    effects.map((e) => [
+    effects.map((e, i) => [
       e.effect,
-      e.msPerFrame,
+      showSpread(effectSpreads[i]!),
       e.fetchesPerSample,
       e.lutReadsPerSample,
       e.sampleRatio,
@@ -474,8 +639,45 @@ const md = [
   '',
   table(
     ['max steps', 'ε (mm)', 'mean error', 'p99 error', 'ms / frame'],
-    occluderAccuracy.map((r) => [r.maxSteps, r.epsilon, r.meanError, r.p99Error, r.msPerFrame]),
+    occluderAccuracy.map((r) => [r.maxSteps, r.epsilon, r.meanError, r.p99Error, showSpread(r.ms)]),
   ),
+  '',
+  '## Full-size canvas (1920×1080)',
+  '',
+  table(
+    [
+      'still shaded',
+      'still unshaded',
+      'a new phase every frame',
+      'playing, reduced resolution',
+      'playing, full size',
+    ],
+    [
+      [
+        `${fullSize.stillShadedMs.toFixed(0)} ms`,
+        `${fullSize.stillUnshadedMs.toFixed(0)} ms`,
+        `${fullSize.beatingMs.toFixed(0)} ms`,
+        `${fullSize.playback.adaptiveMsPerFrame.toFixed(0)} ms/frame at scale ${fullSize.playback.adaptiveScale}`,
+        `${fullSize.playback.fullSizeMsPerFrame.toFixed(0)} ms/frame`,
+      ],
+    ],
+  ),
+  '',
+  `While the heart beats (or the user drags) the viewer draws at the largest scale of ${'{1, 0.75, 0.5, 0.35, 0.25}'} whose predicted frame time meets ${fullSize.playback.targetMs} ms, from the measured cost of a full-size frame (${fullSize.playback.fullFrameMs?.toFixed(0) ?? '–'} ms here); the first still frame is whole. Where even the smallest scale misses the target (a software renderer at this size), the frame time it holds is the one in the table.`,
+  '',
+  '## Loading (demo as shipped, cold cache)',
+  '',
+  table(
+    ['case', 'first frame (ms)', 'all phases resident (ms)', 'bytes on the wire'],
+    loads.map((l) => [
+      l.name,
+      showSpread(l.firstFrameMs, 0),
+      showSpread(l.allResidentMs, 0),
+      `${(l.wireBytes / 1e6).toFixed(1)} MB`,
+    ]),
+  ),
+  '',
+  'From navigation; 3 interleaved rounds, each a fresh browser context with the cache disabled; 100 Mbit/s is DevTools network throttling of the page (down and up, 1 ms latency).',
   '',
 ].join('\n');
 writeFileSync('docs/bench/render.md', md);
@@ -499,6 +701,17 @@ const summary = [
         '≥ 3×',
       ],
       ['beating fps / still fps', result.dynamicOverStatic.toFixed(2), '≥ 0.95'],
+      ['standard preset’s shading economies (from the table)', chosenEconomy.name, '—'],
+      [
+        'load at 100 Mbit/s: first frame / all resident',
+        `${(loads[2]!.firstFrameMs.median / 1000).toFixed(2)} s / ${(loads[2]!.allResidentMs.median / 1000).toFixed(2)} s (${(loads[2]!.wireBytes / 1e6).toFixed(0)} MB)`,
+        '—',
+      ],
+      [
+        '1920×1080 playback: ms per frame, reduced resolution / full size',
+        `${fullSize.playback.adaptiveMsPerFrame.toFixed(0)} (scale ${fullSize.playback.adaptiveScale}) / ${fullSize.playback.fullSizeMsPerFrame.toFixed(0)}`,
+        `${fullSize.playback.targetMs}`,
+      ],
       ['bytes uploaded in 10 s of playback', String(play.uploadBytes), '0'],
       [
         '3D-texture reads per sample, unshaded / shaded',

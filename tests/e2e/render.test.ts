@@ -43,21 +43,21 @@ async function snapshot(): Promise<Snapshot> {
   return page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
 }
 
-async function expectMatchesReference(name: string) {
+async function expectMatchesReference(name: string, p99 = 3) {
   const snap = await snapshot();
   const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
   const params = await referenceScene(study, snap);
   const cpu = renderReference(params);
   const stats = compareImages(gpu, cpu, snap.background);
   const where =
-    stats.meanError >= 0.5 || stats.p99Error > 3
+    stats.meanError >= 0.5 || stats.p99Error > p99
       ? saveComparison(name, snap.width, snap.height, gpu, cpu)
       : '';
   // Stated tolerance: SwiftShader samples in float32 with fixed-point filter weights; the
   // reference is float64. Mean under 0.5/255, 99 % of pixels within 3/255.
   expect(stats.nonBackgroundFraction, 'the heart covers part of the frame').toBeGreaterThan(0.05);
   expect(stats.meanError, `mean error (diff images in ${where})`).toBeLessThan(0.5);
-  expect(stats.p99Error, `p99 error (diff images in ${where})`).toBeLessThanOrEqual(3);
+  expect(stats.p99Error, `p99 error (diff images in ${where})`).toBeLessThanOrEqual(p99);
 
   // Probe pixels along the middle row: each within 6/255 of the reference's exact pixel.
   const y = Math.floor(snap.height / 2);
@@ -68,7 +68,9 @@ async function expectMatchesReference(name: string) {
       .map((v) => v * 255);
     const got = Array.from(gpu.subarray((y * snap.width + x) * 4, (y * snap.width + x) * 4 + 3));
     got.forEach((g, c) =>
-      expect(Math.abs(g - want[c]!), `probe (${x}, ${y}) channel ${c}`).toBeLessThanOrEqual(6),
+      expect(Math.abs(g - want[c]!), `probe (${x}, ${y}) channel ${c}`).toBeLessThanOrEqual(
+        p99 + 3,
+      ),
     );
   }
   return { snap, stats };
@@ -184,23 +186,34 @@ describe('first render', () => {
     await call('configure', { quality: 'standard', jitter: true });
   });
 
-  it('the shading economies (forward gradient, shading threshold, early stop) match the CPU twin', async () => {
+  it('the shading economies (forward or precomputed gradient, shading threshold, early stop) match the CPU twin', async () => {
     // Each option the standard preset may take is the same ray integral on the CPU: a GPU that
     // drops the wrong samples or fetches the wrong neighbours differs here.
-    for (const economy of [
-      { gradient: 'forward' },
-      { shadeMinAlpha: 0.05 },
-      { earlyStopAlpha: 0.9 },
-    ]) {
-      await call('configure', { jitter: false, ...economy });
-      await expectMatchesReference(`economy-${Object.keys(economy)[0]}`);
+    try {
+      for (const economy of [
+        { gradient: 'forward' },
+        { gradient: 'texture' },
+        { shadeMinAlpha: 0.05 },
+        { earlyStopAlpha: 0.9 },
+      ]) {
+        const exact = { gradient: 'central', shadeMinAlpha: 1 / 255, earlyStopAlpha: 0.99 };
+        await call('configure', { jitter: false, ...exact, ...economy });
+        // The precomputed gradient is 8-bit and filtered with SwiftShader's fixed-point weights
+        // (the twin in float64): unstructured noise of a few levels, so p99 ≤ 6 there.
+        const texture = 'gradient' in economy && economy.gradient === 'texture';
+        await expectMatchesReference(
+          `economy-${Object.values(economy).join('-')}`,
+          texture ? 6 : 3,
+        );
+      }
+    } finally {
+      await call('configure', {
+        jitter: true,
+        gradient: 'central',
+        shadeMinAlpha: 1 / 255,
+        earlyStopAlpha: 0.99,
+      });
     }
-    await call('configure', {
-      jitter: true,
-      gradient: 'central',
-      shadeMinAlpha: 1 / 255,
-      earlyStopAlpha: 0.99,
-    });
   });
 
   it('while the heart beats on a slow renderer the frame is drawn smaller, and whole when still', async () => {

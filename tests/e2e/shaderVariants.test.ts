@@ -9,6 +9,7 @@ import type { Browser, Page } from 'playwright-core';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp } from '../support/browser.ts';
 import {
+  EXCLUSIVE_SWITCHES,
   MAX_CLIP_PLANES,
   SHADER_SWITCHES,
   variantDefines,
@@ -30,20 +31,25 @@ afterAll(async () => {
 
 /**
  * Every switch volumeMaterialParams can emit (SHADER_SWITCHES, the one list it emits them from)
- * in every combination, the clip-plane count cycling 0…MAX; the bench-only fetch counter with
- * everything on. A new switch joins the list and so this enumeration.
+ * in every combination (save those EXCLUSIVE_SWITCHES rules out), the clip-plane count cycling
+ * 0…MAX; the bench-only fetch counter with everything on. A new switch joins the list and so this enumeration.
  */
 function allVariants(): Record<string, string>[] {
   const flags = SHADER_SWITCHES.filter((f) => f !== 'COUNT_FETCHES');
   const out: Record<string, string>[] = [];
-  for (let mask = 0; mask < 1 << flags.length; mask++)
-    out.push(
-      variantDefines(
-        flags.filter((_, i) => mask & (1 << i)),
-        mask % (MAX_CLIP_PLANES + 1),
-      ),
-    );
-  out.push(variantDefines(SHADER_SWITCHES, MAX_CLIP_PLANES));
+  for (let mask = 0; mask < 1 << flags.length; mask++) {
+    const on = flags.filter((_, i) => mask & (1 << i));
+    // Switches one config field chooses between are never on together.
+    if (EXCLUSIVE_SWITCHES.some((group) => group.filter((f) => on.includes(f)).length > 1))
+      continue;
+    out.push(variantDefines(on, mask % (MAX_CLIP_PLANES + 1)));
+  }
+  out.push(
+    variantDefines(
+      SHADER_SWITCHES.filter((f) => f !== 'USE_FORWARD_GRADIENT'),
+      MAX_CLIP_PLANES,
+    ),
+  );
   return out;
 }
 

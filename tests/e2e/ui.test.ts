@@ -7,6 +7,7 @@ import { startStaticServer, type StaticServer } from '../../scripts/staticServer
 import { truthPathFor } from '../../preprocess/writePhantom.ts';
 import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
 import { fieldAt } from '../../app/shared/scene/fields.ts';
+import { parseInvite } from '../../app/shared/scene/invite.ts';
 import {
   launchChromium,
   waitForApp,
@@ -347,14 +348,19 @@ describe('the device and the session panel', () => {
     expect(await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.ready)).toBe(true);
   });
 
-  it('a session whose signaling server cannot be reached says so, not "Online"', async () => {
+  it('a session whose signaling server cannot be reached says so, not "Online"; its invite names the further relays', async () => {
     const p = await browser.newPage({ viewport: { width: 900, height: 640 } });
-    await p.goto(`${server.url}?probe=1&dpr=1&signal=${encodeURIComponent('ws://127.0.0.1:9')}`);
+    await p.goto(
+      `${server.url}?probe=1&dpr=1&signal=${encodeURIComponent('ws://127.0.0.1:9')}&relays=${encodeURIComponent('ws://127.0.0.1:10,ws://127.0.0.1:11')}`,
+    );
     expect((await waitForApp(p)).ready).toBe(true);
     await p.getByRole('button', { name: 'Start shared session' }).click();
     await expect
       .poll(() => p.locator('#session-connection').innerText(), { timeout: 30_000 })
       .toMatch(/^Not connected: the signaling server 127\.0\.0\.1:9 cannot be reached/);
+    // `npm start -- --relays …` (or ?relays=): members fail over to these when one relay dies.
+    const invite = parseInvite((await p.evaluate(() => location.hash)).slice(1));
+    expect(invite?.relays).toEqual(['ws://127.0.0.1:10', 'ws://127.0.0.1:11']);
     await p.close();
   });
 });

@@ -32,11 +32,12 @@ describe('adaptive resolution', () => {
     // 50 ms full: 0.75² · 50 = 28 ms ≤ 33 but > 0.85 · 33; 0.5² · 50 = 12.5 ms keeps the margin.
     expect(a.scale).toBe(0.5);
   });
-  it('a pause mid-drag is not a cost; the slowest renderer gets the smallest scale', () => {
+  it('a cheap first frame does not hide the cost; the slowest renderer gets the smallest scale', () => {
     const a = createAdaptiveResolution({ targetMs: 33 });
-    for (let i = 0; i < 10; i++) a.moving(20);
-    a.moving(5000);
-    expect(a.scale).toBe(1);
+    a.moving(15);
+    for (let i = 0; i < 10; i++) a.moving(700 * a.scale ** 2);
+    expect(a.scale).toBe(0.25);
+    expect(a.moving(NaN)).toBe(0.25);
     expect(run(5000, 10).a.scale).toBe(RESOLUTION_SCALES.at(-1));
     const off = createAdaptiveResolution({ enabled: false });
     expect(off.moving(5000)).toBe(1);

@@ -24,7 +24,12 @@ import { defaultVolumeConfig, volumeMaterialParams } from '../../app/shared/rend
 import { buildLutRows, DEFAULT_LUTS, presetPoints } from '../../app/shared/render/lut.ts';
 import { centeredGrid, createPhantom } from '../../app/shared/phantom/phantom.ts';
 import { texToWorld, worldToTex } from '../../app/shared/render/volumeGeometry.ts';
-import { blockDims, emptyRanges, foldMrGridRanges } from '../../app/shared/render/occupancy.ts';
+import {
+  blockDims,
+  emptyRanges,
+  foldMrGridRanges,
+  foldUsRanges,
+} from '../../app/shared/render/occupancy.ts';
 import { chooseLevel, downsample, gridAtLevel, levelDims } from '../../app/shared/render/levels.ts';
 import { decodePhase, mergeRanges } from '../../app/shared/render/phaseDecode.ts';
 import { gzip } from '../../app/shared/study/codec.ts';
@@ -134,6 +139,117 @@ describe('MR-grid layout', () => {
           empty.subarray(i + 2 * TEXEL[id], i + 2 * TEXEL[id] + 2),
         );
     }
+  });
+});
+
+/** The fold as first written, voxel by voxel (every block whose footprint holds it). */
+function naiveMrFold(
+  texels: Uint8Array,
+  dims: readonly number[],
+  stride: number,
+  comps: [number, number][],
+) {
+  const [nx, ny, nz] = dims as [number, number, number];
+  const B = 8;
+  const [bx, by] = blockDims(dims as [number, number, number]);
+  const r = emptyRanges(blockDims(dims as [number, number, number]), 4);
+  for (let k = 0; k < nz; k++)
+    for (let j = 0; j < ny; j++)
+      for (let i = 0; i < nx; i++) {
+        const v = ((k * ny + j) * nx + i) * stride;
+        for (
+          let kb = Math.max(0, Math.floor((k - 1) / B));
+          kb <= Math.min(Math.ceil(nz / B) - 1, Math.floor((k + 1) / B));
+          kb++
+        )
+          for (
+            let jb = Math.max(0, Math.floor((j - 1) / B));
+            jb <= Math.min(by - 1, Math.floor((j + 1) / B));
+            jb++
+          )
+            for (
+              let ib = Math.max(0, Math.floor((i - 1) / B));
+              ib <= Math.min(bx - 1, Math.floor((i + 1) / B));
+              ib++
+            )
+              for (const [c, slot] of comps) {
+                const q = ((kb * by + jb) * bx + ib) * 8 + slot;
+                r[q] = Math.min(r[q]!, texels[v + c]!);
+                r[q + 1] = Math.max(r[q + 1]!, texels[v + c]!);
+              }
+      }
+  return r;
+}
+
+describe('occupancy folds', () => {
+  it('block by block equals voxel by voxel, for every layout', () => {
+    for (const present of [['mr'], ['mr', 'myo'], [...MR_GRID_CHANNELS]] as ChannelId[][]) {
+      const layout = mrGridLayout(present);
+      const texels = packMrGrid(
+        Object.fromEntries(present.map((id) => [id, channels[id]])),
+        layout,
+      );
+      const got = emptyRanges(blockDims(GRID.dims), 4);
+      foldMrGridRanges(got, texels, GRID.dims, layout);
+      const comps = Object.entries(layout.texel).map(
+        ([id, c]) => [c, 2 * TEXEL[id as ChannelId]] as [number, number],
+      );
+      expect(got, present.join('+')).toEqual(
+        naiveMrFold(texels, GRID.dims, layout.components, comps),
+      );
+    }
+  });
+  it('the ultrasound fold covers every block a voxel or its neighbours land in, as before', () => {
+    const usDims = [23, 19, 17] as const;
+    const us = Uint8Array.from(
+      { length: usDims[0] * usDims[1] * usDims[2] },
+      (_, i) => (i * 37) % 251,
+    );
+    // US voxel → MR texture: rotated, scaled into the middle of the MR box.
+    const c = Math.cos(0.4),
+      s = Math.sin(0.4);
+    const m = [
+      0.02 * c,
+      -0.02 * s,
+      0,
+      0.3,
+      0.02 * s,
+      0.02 * c,
+      0,
+      0.25,
+      0,
+      0,
+      0.025,
+      0.3,
+      0,
+      0,
+      0,
+      1,
+    ];
+    const got = emptyRanges(blockDims(GRID.dims), 1);
+    foldUsRanges(got, us, usDims, m, GRID.dims);
+    const [bx, by, bz] = blockDims(GRID.dims);
+    const want = emptyRanges(blockDims(GRID.dims), 1);
+    for (let k = 0; k < usDims[2]; k++)
+      for (let j = 0; j < usDims[1]; j++)
+        for (let i = 0; i < usDims[0]; i++) {
+          const x = us[(k * usDims[1] + j) * usDims[0] + i]!;
+          const t = [0, 1, 2].map(
+            (r) => m[4 * r]! * i + m[4 * r + 1]! * j + m[4 * r + 2]! * k + m[4 * r + 3]!,
+          );
+          const b = t.map((v, a) => Math.floor((v * GRID.dims[a]!) / 8));
+          for (let dk = -1; dk <= 1; dk++)
+            for (let dj = -1; dj <= 1; dj++)
+              for (let di = -1; di <= 1; di++) {
+                const [p, q, w] = [b[0]! + di, b[1]! + dj, b[2]! + dk];
+                if (p < 0 || q < 0 || w < 0 || p >= bx || q >= by || w >= bz) continue;
+                const r = ((w * by + q) * bx + p) * 2;
+                want[r] = Math.min(want[r]!, x);
+                want[r + 1] = Math.max(want[r + 1]!, x);
+              }
+        }
+    for (let r = 0; r < want.length; r += 2) want[r] = 0; // outside the US grid the shader reads 0
+    expect(got).toEqual(want);
   });
 });
 

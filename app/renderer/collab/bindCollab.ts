@@ -24,6 +24,7 @@ export function bindCollab(
   ctx: AppContext,
   opts: {
     signal: string;
+    relays: string[];
     viewport: HTMLElement;
     /** The anatomy point of the last click (a new comment's anchor). */
     anchor: () => V3 | null;
@@ -41,6 +42,7 @@ export function bindCollab(
   const panel = createCollabPanel({
     session,
     signal: opts.signal,
+    relays: opts.relays,
     viewport: opts.viewport,
     camera: cameraPose,
     setCamera: (c) => setCameraOf(viewer, c),

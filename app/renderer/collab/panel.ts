@@ -19,6 +19,8 @@ export interface CollabHost {
   session: Session;
   /** Default signaling server for a new session. */
   signal: string;
+  /** Further relays a new session's invite names (members fail over to them). */
+  relays: string[];
   viewport: HTMLElement;
   camera(): CameraPose;
   setCamera(pose: CameraPose): void;
@@ -87,7 +89,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   const start = el('button', { type: 'button' }, 'Start shared session');
   start.addEventListener('click', () => {
     start.disabled = true;
-    void newInvite(h.signal, h.study)
+    void newInvite(h.signal, h.study, h.relays)
       .then(async (invite) => {
         history.replaceState(null, '', `#${inviteFragment(invite)}`);
         await s.join(invite);

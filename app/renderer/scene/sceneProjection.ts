@@ -59,6 +59,8 @@ export interface SessionSettings {
   quality: QualityPreset;
   /** A cheaper preset while the camera moves, refined when idle. */
   interacting: boolean;
+  /** Frames of changing phase drawn outside playback (the bench's timed beating). */
+  beating?: boolean;
   /** Tests and benches: an explicit step instead of the preset's. */
   stepOverrideMm: number | null;
   tracing: TracingOverrides;
@@ -131,6 +133,13 @@ function configFor(shown: SceneState, session: SessionSettings, timing: StudyTim
   Object.assign(config, economies);
   const { occluder, shape, ...top } = session.tracing;
   Object.assign(config, top);
+  // The precomputed gradient is a GPU pass per phase: for still frames only. While the heart
+  // beats or the user drags, differences on the fly (simulate only what the moment calls for).
+  if (
+    config.gradient === 'texture' &&
+    (session.interacting || session.beating || shown.playback.playing)
+  )
+    config.gradient = 'central';
   Object.assign(config.occluder, occluder);
   Object.assign(config.occluder.shape, shape);
   const projected = projectScene(shown, config, DEFAULT_LUTS);

@@ -172,6 +172,45 @@ function unproject(inv: Mat4, x: number, y: number, z: number): [number, number,
   return [X / W, Y / W, Z / W];
 }
 
+/**
+ * The GPU's precomputed gradient (shaders/gradient.frag.glsl): per voxel, central differences of
+ * component `comp` with clamped neighbours, encoded round((d + 1) / 2 · 255) in RGB of an RGBA8
+ * volume. Kept per texel array (a phase's is computed once).
+ */
+const gradientCache = new WeakMap<Uint8Array, Map<string, Uint8Array>>();
+export function gradientVolume(
+  texels: Uint8Array,
+  dims: Dims,
+  stride: number,
+  comp: number,
+): Uint8Array {
+  const key = `${stride}/${comp}`;
+  const hit = gradientCache.get(texels)?.get(key);
+  if (hit) return hit;
+  const [nx, ny, nz] = dims;
+  const out = new Uint8Array(nx * ny * nz * 4);
+  const v = (i: number, j: number, k: number) =>
+    texels[
+      ((Math.min(Math.max(k, 0), nz - 1) * ny + Math.min(Math.max(j, 0), ny - 1)) * nx +
+        Math.min(Math.max(i, 0), nx - 1)) *
+        stride +
+        comp
+    ]!;
+  const enc = (a: number, b: number) => Math.round(((a - b) / 255 + 1) * 0.5 * 255);
+  for (let k = 0; k < nz; k++)
+    for (let j = 0; j < ny; j++)
+      for (let i = 0; i < nx; i++) {
+        const o = ((k * ny + j) * nx + i) * 4;
+        out[o] = enc(v(i + 1, j, k), v(i - 1, j, k));
+        out[o + 1] = enc(v(i, j + 1, k), v(i, j - 1, k));
+        out[o + 2] = enc(v(i, j, k + 1), v(i, j, k - 1));
+        out[o + 3] = 255;
+      }
+  if (!gradientCache.has(texels)) gradientCache.set(texels, new Map());
+  gradientCache.get(texels)!.set(key, out);
+  return out;
+}
+
 /** Colour of one pixel (x, y from the bottom-left, GL convention), RGBA in [0, 1]. */
 export function renderPixel(
   s: ReferenceScene,
@@ -250,6 +289,10 @@ export function renderPixel(
       : a;
   };
   const mrTexel = layout.texel.mr ?? 0; // the shading gradient's channel
+  const pre =
+    mrGrid && has('USE_SHADING') && has('USE_GRADIENT_TEXTURE')
+      ? gradientVolume(s.mr0, s.mrDims, stride, mrTexel)
+      : null;
   const us = (q: Vec3) => {
     if (q.some((v) => v < 0 || v > 1)) return 0;
     const a = sampleTrilinear(s.us0!, s.usDims!, q);
@@ -299,6 +342,7 @@ export function renderPixel(
         const forward = has('USE_FORWARD_GRADIENT');
         const c0 = forward ? f(base) : 0;
         const gt = [0, 1, 2].map((ax) => {
+          if (pre) return (sampleTrilinear(pre, s.mrDims, base, 4, ax) * 2 - 1) / (2 * h[ax]!);
           const plus = [...base] as [number, number, number],
             minus = [...base] as [number, number, number];
           plus[ax]! += h[ax]!;

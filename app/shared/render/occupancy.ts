@@ -47,30 +47,96 @@ export function foldMrGridRanges(
     (id) => [layout.texel[id]!, 2 * TEXEL[id]] as const,
   );
   const [nx, ny, nz] = dims;
-  const [bx, by] = blockDims(dims, block);
-  for (let k = 0; k < nz; k++) {
-    const kb0 = Math.max(0, Math.floor((k - 1) / block)),
-      kb1 = Math.min(Math.ceil(nz / block) - 1, Math.floor((k + 1) / block));
-    for (let j = 0; j < ny; j++) {
-      const jb0 = Math.max(0, Math.floor((j - 1) / block)),
-        jb1 = Math.min(by - 1, Math.floor((j + 1) / block));
-      for (let i = 0; i < nx; i++) {
-        const ib0 = Math.max(0, Math.floor((i - 1) / block)),
-          ib1 = Math.min(bx - 1, Math.floor((i + 1) / block));
-        const v = ((k * ny + j) * nx + i) * stride;
-        for (let kb = kb0; kb <= kb1; kb++)
-          for (let jb = jb0; jb <= jb1; jb++)
-            for (let ib = ib0; ib <= ib1; ib++) {
-              const r = ((kb * by + jb) * bx + ib) * 8;
-              for (const [c, slot] of comps) {
-                const x = texels[v + c]!;
-                if (x < ranges[r + slot]!) ranges[r + slot] = x;
-                if (x > ranges[r + slot + 1]!) ranges[r + slot + 1] = x;
-              }
+  const [bx, by, bz] = blockDims(dims, block);
+  const nc = comps.length;
+  const from = Int32Array.from(comps, (c) => c[0]);
+  const slots = Int32Array.from(comps, (c) => c[1]);
+  const lo = new Uint8Array(nc),
+    hi = new Uint8Array(nc);
+  // Block by block over its voxels and the one-voxel border: voxel v is in block b when
+  // b·B − 1 ≤ v ≤ (b + 1)·B (clamped), the same footprint as trilinear samples inside b.
+  for (let kb = 0; kb < bz; kb++) {
+    const k0 = Math.max(0, kb * block - 1),
+      k1 = Math.min(nz - 1, (kb + 1) * block);
+    for (let jb = 0; jb < by; jb++) {
+      const j0 = Math.max(0, jb * block - 1),
+        j1 = Math.min(ny - 1, (jb + 1) * block);
+      for (let ib = 0; ib < bx; ib++) {
+        const i0 = Math.max(0, ib * block - 1),
+          i1 = Math.min(nx - 1, (ib + 1) * block);
+        lo.fill(255);
+        hi.fill(0);
+        if (nc === 4 && stride === 4) foldRgba(texels, nx, ny, i0, i1, j0, j1, k0, k1, lo, hi);
+        else
+          for (let k = k0; k <= k1; k++)
+            for (let j = j0; j <= j1; j++) {
+              let v = ((k * ny + j) * nx + i0) * stride;
+              for (let i = i0; i <= i1; i++, v += stride)
+                for (let q = 0; q < nc; q++) {
+                  const x = texels[v + from[q]!]!;
+                  if (x < lo[q]!) lo[q] = x;
+                  if (x > hi[q]!) hi[q] = x;
+                }
             }
+        const r = ((kb * by + jb) * bx + ib) * 8;
+        for (let q = 0; q < nc; q++) {
+          const sl = r + slots[q]!;
+          if (lo[q]! < ranges[sl]!) ranges[sl] = lo[q]!;
+          if (hi[q]! > ranges[sl + 1]!) ranges[sl + 1] = hi[q]!;
+        }
       }
     }
   }
+}
+
+/** The RGBA8 case of the fold, unrolled: the four components' ranges over one block's box. */
+function foldRgba(
+  t: Uint8Array,
+  nx: number,
+  ny: number,
+  i0: number,
+  i1: number,
+  j0: number,
+  j1: number,
+  k0: number,
+  k1: number,
+  lo: Uint8Array,
+  hi: Uint8Array,
+): void {
+  let l0 = 255,
+    l1 = 255,
+    l2 = 255,
+    l3 = 255,
+    h0 = 0,
+    h1 = 0,
+    h2 = 0,
+    h3 = 0;
+  for (let k = k0; k <= k1; k++)
+    for (let j = j0; j <= j1; j++) {
+      const end = ((k * ny + j) * nx + i1) * 4;
+      for (let v = ((k * ny + j) * nx + i0) * 4; v <= end; v += 4) {
+        const a = t[v]!,
+          b = t[v + 1]!,
+          c = t[v + 2]!,
+          d = t[v + 3]!;
+        if (a < l0) l0 = a;
+        if (a > h0) h0 = a;
+        if (b < l1) l1 = b;
+        if (b > h1) h1 = b;
+        if (c < l2) l2 = c;
+        if (c > h2) h2 = c;
+        if (d < l3) l3 = d;
+        if (d > h3) h3 = d;
+      }
+    }
+  lo[0] = l0;
+  lo[1] = l1;
+  lo[2] = l2;
+  lo[3] = l3;
+  hi[0] = h0;
+  hi[1] = h1;
+  hi[2] = h2;
+  hi[3] = h3;
 }
 
 /**
@@ -89,20 +155,16 @@ export function foldUsRanges(
   const blocks = blockDims(mrDims, block);
   const [bx, by, bz] = blocks;
   const scale = [mrDims[0] / block, mrDims[1] / block, mrDims[2] / block];
-  // Widen a block and its 26 neighbours by [lo, hi] (runs of voxels in one block are merged first).
+  // Each voxel widens its own block's range first (runs of voxels in one block merged), over the
+  // blocks and a ring of one outside; then every block takes its 3×3×3 neighbourhood's.
+  const ex = bx + 2,
+    ey = by + 2;
+  const own = emptyRanges([ex, ey, bz + 2], 1);
   const flush = (ib: number, jb: number, kb: number, lo: number, hi: number) => {
     if (ib < -1 || jb < -1 || kb < -1 || ib > bx || jb > by || kb > bz) return;
-    for (let dk = -1; dk <= 1; dk++)
-      for (let dj = -1; dj <= 1; dj++)
-        for (let di = -1; di <= 1; di++) {
-          const a = ib + di,
-            b = jb + dj,
-            c = kb + dk;
-          if (a < 0 || b < 0 || c < 0 || a >= bx || b >= by || c >= bz) continue;
-          const r = ((c * by + b) * bx + a) * 2;
-          if (lo < ranges[r]!) ranges[r] = lo;
-          if (hi > ranges[r + 1]!) ranges[r + 1] = hi;
-        }
+    const r = (((kb + 1) * ey + (jb + 1)) * ex + (ib + 1)) * 2;
+    if (lo < own[r]!) own[r] = lo;
+    if (hi > own[r + 1]!) own[r + 1] = hi;
   };
   const [nx, ny, nz] = usDims;
   const m = usVoxelToMrTex;
@@ -139,6 +201,22 @@ export function foldUsRanges(
       }
       if (lastKey >= 0) flush(li, lj, lk, lastMin, lastMax);
     }
+  for (let c = 0; c < bz; c++)
+    for (let b = 0; b < by; b++)
+      for (let a = 0; a < bx; a++) {
+        let lo = 255,
+          hi = 0;
+        for (let dk = 0; dk < 3; dk++)
+          for (let dj = 0; dj < 3; dj++)
+            for (let di = 0; di < 3; di++) {
+              const q = (((c + dk) * ey + (b + dj)) * ex + (a + di)) * 2;
+              if (own[q]! < lo) lo = own[q]!;
+              if (own[q + 1]! > hi) hi = own[q + 1]!;
+            }
+        const r = ((c * by + b) * bx + a) * 2;
+        if (lo < ranges[r]!) ranges[r] = lo;
+        if (hi > ranges[r + 1]!) ranges[r + 1] = hi;
+      }
   // Everywhere the US grid may not cover, the shader reads 0.
   for (let r = 0; r < ranges.length; r += 2) ranges[r] = 0;
 }

@@ -48,9 +48,15 @@ export const SHADER_SWITCHES = [
   'USE_SKIPPING',
   'USE_OCCLUDER',
   'USE_FORWARD_GRADIENT',
+  'USE_GRADIENT_TEXTURE',
   'COUNT_FETCHES',
 ] as const;
 export type ShaderSwitch = (typeof SHADER_SWITCHES)[number];
+
+/** Switches of which volumeMaterialParams emits at most one (one config field chooses). */
+export const EXCLUSIVE_SWITCHES: readonly (readonly ShaderSwitch[])[] = [
+  ['USE_FORWARD_GRADIENT', 'USE_GRADIENT_TEXTURE'],
+];
 
 /** The full define set of one variant: its switches, the clip-plane count, the channel layout. */
 export function variantDefines(
@@ -88,8 +94,12 @@ export interface VolumeConfig {
   earlyStopAlpha: number;
   /** Samples below this opacity are not shaded, so fetch no gradient (0–0.5). */
   shadeMinAlpha: number;
-  /** Shading's gradient: central differences (6 fetches) or forward (3, half a voxel off). */
-  gradient: 'central' | 'forward';
+  /**
+   * Shading's gradient: central differences (6 fetches), forward (3, half a voxel off), or the
+   * phase's precomputed central differences at the voxel centres, 8 bits, interpolated (1 fetch;
+   * a GPU pass when the phase changes, so for still frames).
+   */
+  gradient: 'central' | 'forward' | 'texture';
   phong: { ambient: number; diffuse: number; specular: number; shininess: number };
   jitterSeed: number;
   /** Bench instrumentation: output counts of texture reads instead of colour. */
@@ -244,8 +254,8 @@ export function volumeMaterialParams(
     'shadeMinAlpha must be in [0, 0.5]',
   );
   check(
-    c.gradient === 'central' || c.gradient === 'forward',
-    "gradient must be 'central' or 'forward'",
+    c.gradient === 'central' || c.gradient === 'forward' || c.gradient === 'texture',
+    "gradient must be 'central', 'forward' or 'texture'",
   );
   check(c.clipPlanes.length <= MAX_CLIP_PLANES, `at most ${MAX_CLIP_PLANES} clipping planes`);
   const planes = c.clipPlanes.map((p, i) => {
@@ -309,6 +319,7 @@ export function volumeMaterialParams(
   if (c.jitter) on.push('USE_JITTER');
   if (c.skipping) on.push('USE_SKIPPING');
   if (c.shading && c.gradient === 'forward') on.push('USE_FORWARD_GRADIENT');
+  if (c.shading && c.gradient === 'texture') on.push('USE_GRADIENT_TEXTURE');
   if (c.countFetches) on.push('COUNT_FETCHES');
   const defines = variantDefines(on, planes.length, layout);
 
@@ -360,7 +371,7 @@ export interface QualityPresetDef {
   stepVoxels: number;
   earlyStopAlpha: number;
   shadeMinAlpha: number;
-  gradient: 'central' | 'forward';
+  gradient: VolumeConfig['gradient'];
 }
 export const QUALITY_PRESETS = {
   interactive: {

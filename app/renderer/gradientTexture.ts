@@ -1,0 +1,77 @@
+/**
+ * The precomputed gradient of the phase on screen (the standard preset's still frames): one GPU
+ * pass per slice writes central differences of the MR intensity into an RGBA8 3D render target
+ * (shaders/gradient.frag.glsl), so each shaded sample fetches one texel instead of six. Nothing
+ * is uploaded: the pass reads the resident phase. One phase is kept (the last one asked for);
+ * while the heart beats or the user drags, the projection asks for on-the-fly differences
+ * instead, so no pass runs per frame.
+ */
+import * as THREE from 'three';
+import { gradientShaders } from './shaderSources.ts';
+
+export interface GradientTexture {
+  /** The gradient of `source` (a resident MR phase), computed if it is not the one kept. */
+  of(source: THREE.Data3DTexture, mrComponent: number): THREE.Data3DTexture;
+  /** Passes run so far (the bench and tests). */
+  readonly passes: number;
+  dispose(): void;
+}
+
+export function createGradientTexture(renderer: THREE.WebGLRenderer): GradientTexture {
+  const { vertex, fragment } = gradientShaders();
+  const material = new THREE.ShaderMaterial({
+    glslVersion: THREE.GLSL3,
+    vertexShader: vertex.code,
+    fragmentShader: fragment.code,
+    uniforms: { uSrc: { value: null }, uLayer: { value: 0 }, uComponent: { value: 0 } },
+    depthTest: false,
+    depthWrite: false,
+  });
+  const quad = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), material);
+  quad.frustumCulled = false;
+  const scene = new THREE.Scene().add(quad);
+  const camera = new THREE.Camera();
+  let target: THREE.WebGL3DRenderTarget | null = null;
+  let kept: THREE.Data3DTexture | null = null;
+  let keptComponent = -1;
+  let passes = 0;
+  return {
+    of(source, mrComponent) {
+      if (kept === source && keptComponent === mrComponent && target) return target.texture;
+      const { width: w, height: h, depth: d } = source.image;
+      if (!target || target.width !== w || target.height !== h || target.depth !== d) {
+        target?.dispose();
+        target = new THREE.WebGL3DRenderTarget(w, h, d, { depthBuffer: false });
+        target.texture.format = THREE.RGBAFormat;
+        target.texture.type = THREE.UnsignedByteType;
+        target.texture.minFilter = target.texture.magFilter = THREE.LinearFilter;
+        target.texture.wrapS =
+          target.texture.wrapT =
+          target.texture.wrapR =
+            THREE.ClampToEdgeWrapping;
+        target.texture.generateMipmaps = false;
+      }
+      const previous = renderer.getRenderTarget();
+      material.uniforms.uSrc!.value = source;
+      material.uniforms.uComponent!.value = mrComponent;
+      for (let z = 0; z < d; z++) {
+        material.uniforms.uLayer!.value = z;
+        renderer.setRenderTarget(target, z);
+        renderer.render(scene, camera);
+      }
+      renderer.setRenderTarget(previous);
+      kept = source;
+      keptComponent = mrComponent;
+      passes++;
+      return target.texture;
+    },
+    get passes() {
+      return passes;
+    },
+    dispose() {
+      target?.dispose();
+      material.dispose();
+      quad.geometry.dispose();
+    },
+  };
+}
