@@ -1,7 +1,8 @@
 // One slice of the precomputed gradient (app/renderer/gradientTexture.ts): central differences
 // of the MR intensity at each voxel centre, by texel fetches clamped at the edges (as a linear
-// sample at p ± one voxel is there), encoded (d + 1) / 2 in RGB8; A unused. The CPU twin is
-// gradientVolume in app/shared/render/cpuRaycast.ts.
+// sample at p ± one voxel is there), in RGB of a half-float target (A unused): no 8-bit
+// quantization, so the filtered gradient is the CPU twin's (gradientVolume in
+// app/shared/render/cpuRaycast.ts) to float precision.
 precision highp float;
 precision highp int;
 precision highp sampler3D;
@@ -22,5 +23,5 @@ void main() {
     at(c + ivec3(1, 0, 0), n) - at(c - ivec3(1, 0, 0), n),
     at(c + ivec3(0, 1, 0), n) - at(c - ivec3(0, 1, 0), n),
     at(c + ivec3(0, 0, 1), n) - at(c - ivec3(0, 0, 1), n));
-  outColor = vec4((d + 1.0) * 0.5, 1.0);
+  outColor = vec4(d, 1.0);
 }

@@ -192,7 +192,7 @@ void main() {
       if (sampleAlpha >= uShadeMinAlpha) {
 #if defined(USE_MR_GRID) && defined(USE_GRADIENT_TEXTURE)
         vec3 h = uGradStep;
-        vec3 grad = (fetch(uGradTex, p).xyz * 2.0 - 1.0) / (2.0 * h);
+        vec3 grad = fetch(uGradTex, p).xyz / (2.0 * h);
 #elif defined(USE_MR_GRID) && defined(USE_FORWARD_GRADIENT)
         vec3 h = uGradStep;
 #ifdef USE_TEMPORAL_INTERP

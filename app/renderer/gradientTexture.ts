@@ -1,6 +1,7 @@
 /**
  * The precomputed gradient of the phase on screen (the standard preset's still frames): one GPU
- * pass per slice writes central differences of the MR intensity into an RGBA8 3D render target
+ * pass per slice writes central differences of the MR intensity into a half-float (RGBA16F) 3D
+ * render target
  * (shaders/gradient.frag.glsl), so each shaded sample fetches one texel instead of six. Nothing
  * is uploaded: the pass reads the resident phase. One phase is kept (the last one asked for);
  * while the heart beats or the user drags, the projection asks for on-the-fly differences
@@ -8,6 +9,10 @@
  */
 import * as THREE from 'three';
 import { gradientShaders } from './shaderSources.ts';
+
+/** Whether this context can render into a half-float target (EXT_color_buffer_float). */
+export const canPrecomputeGradient = (renderer: THREE.WebGLRenderer) =>
+  renderer.extensions.has('EXT_color_buffer_float');
 
 export interface GradientTexture {
   /** The gradient of `source` (a resident MR phase), computed if it is not the one kept. */
@@ -43,7 +48,7 @@ export function createGradientTexture(renderer: THREE.WebGLRenderer): GradientTe
         target?.dispose();
         target = new THREE.WebGL3DRenderTarget(w, h, d, { depthBuffer: false });
         target.texture.format = THREE.RGBAFormat;
-        target.texture.type = THREE.UnsignedByteType;
+        target.texture.type = THREE.HalfFloatType;
         target.texture.minFilter = target.texture.magFilter = THREE.LinearFilter;
         target.texture.wrapS =
           target.texture.wrapT =

@@ -228,7 +228,7 @@ const economyRows: Economy[] = [
   { name: 'shade samples ≥ 0.02', patch: { shadeMinAlpha: 0.02 } },
   { name: 'shade samples ≥ 0.05', patch: { shadeMinAlpha: 0.05 } },
   { name: 'forward-difference gradient', patch: { gradient: 'forward' } },
-  { name: 'precomputed gradient (8-bit, the phase shown)', patch: { gradient: 'texture' } },
+  { name: 'precomputed gradient (half float, the phase shown)', patch: { gradient: 'texture' } },
   {
     name: 'precomputed gradient, shade ≥ 0.02',
     patch: { gradient: 'texture', shadeMinAlpha: 0.02 },

@@ -198,13 +198,7 @@ describe('first render', () => {
       ]) {
         const exact = { gradient: 'central', shadeMinAlpha: 1 / 255, earlyStopAlpha: 0.99 };
         await call('configure', { jitter: false, ...exact, ...economy });
-        // The precomputed gradient is 8-bit and filtered with SwiftShader's fixed-point weights
-        // (the twin in float64): unstructured noise of a few levels, so p99 ≤ 6 there.
-        const texture = 'gradient' in economy && economy.gradient === 'texture';
-        await expectMatchesReference(
-          `economy-${Object.values(economy).join('-')}`,
-          texture ? 6 : 3,
-        );
+        await expectMatchesReference(`economy-${Object.values(economy).join('-')}`);
       }
     } finally {
       await call('configure', {

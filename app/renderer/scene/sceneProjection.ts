@@ -40,6 +40,7 @@ import { createViewerSync, pointsOf, type Frame, type StudyTiming } from './view
 
 export type { Frame, StudyTiming } from './viewerSync.ts';
 import type { Viewer } from '../viewer.ts';
+import { canPrecomputeGradient } from '../gradientTexture.ts';
 
 /** Session-local tracing settings (tests and benches set them; never in the document). */
 export interface TracingOverrides {
@@ -61,6 +62,8 @@ export interface SessionSettings {
   interacting: boolean;
   /** Frames of changing phase drawn outside playback (the bench's timed beating). */
   beating?: boolean;
+  /** The context can render the precomputed gradient (a half-float target). */
+  precomputedGradient?: boolean;
   /** Tests and benches: an explicit step instead of the preset's. */
   stepOverrideMm: number | null;
   tracing: TracingOverrides;
@@ -137,7 +140,10 @@ function configFor(shown: SceneState, session: SessionSettings, timing: StudyTim
   // beats or the user drags, differences on the fly (simulate only what the moment calls for).
   if (
     config.gradient === 'texture' &&
-    (session.interacting || session.beating || shown.playback.playing)
+    (session.interacting ||
+      session.beating ||
+      shown.playback.playing ||
+      session.precomputedGradient === false)
   )
     config.gradient = 'central';
   Object.assign(config.occluder, occluder);
@@ -212,6 +218,7 @@ export function createSceneProjection(opts: {
   const changeListeners = new Set<() => void>();
   const previews = new Map<string, (s: SceneState) => void>();
   const session: SessionSettings = {
+    precomputedGradient: canPrecomputeGradient(opts.viewer.renderer),
     quality: 'standard',
     interacting: false,
     stepOverrideMm: null,

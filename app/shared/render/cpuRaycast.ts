@@ -93,7 +93,7 @@ export function raymarchOccluderUniforms(
 
 /** Trilinear sample of component `c` of an interleaved uint8 volume, GL_LINEAR + CLAMP_TO_EDGE. */
 export function sampleTrilinear(
-  vol: Uint8Array,
+  vol: Uint8Array | Float64Array,
   dims: Dims,
   p: Vec3,
   components = 1,
@@ -174,21 +174,21 @@ function unproject(inv: Mat4, x: number, y: number, z: number): [number, number,
 
 /**
  * The GPU's precomputed gradient (shaders/gradient.frag.glsl): per voxel, central differences of
- * component `comp` with clamped neighbours, encoded round((d + 1) / 2 · 255) in RGB of an RGBA8
- * volume. Kept per texel array (a phase's is computed once).
+ * component `comp` (values in 0–1) with clamped neighbours, three floats a voxel. Kept per texel
+ * array (a phase's is computed once).
  */
-const gradientCache = new WeakMap<Uint8Array, Map<string, Uint8Array>>();
+const gradientCache = new WeakMap<Uint8Array, Map<string, Float64Array>>();
 export function gradientVolume(
   texels: Uint8Array,
   dims: Dims,
   stride: number,
   comp: number,
-): Uint8Array {
+): Float64Array {
   const key = `${stride}/${comp}`;
   const hit = gradientCache.get(texels)?.get(key);
   if (hit) return hit;
   const [nx, ny, nz] = dims;
-  const out = new Uint8Array(nx * ny * nz * 4);
+  const out = new Float64Array(nx * ny * nz * 3);
   const v = (i: number, j: number, k: number) =>
     texels[
       ((Math.min(Math.max(k, 0), nz - 1) * ny + Math.min(Math.max(j, 0), ny - 1)) * nx +
@@ -196,15 +196,13 @@ export function gradientVolume(
         stride +
         comp
     ]!;
-  const enc = (a: number, b: number) => Math.round(((a - b) / 255 + 1) * 0.5 * 255);
   for (let k = 0; k < nz; k++)
     for (let j = 0; j < ny; j++)
       for (let i = 0; i < nx; i++) {
-        const o = ((k * ny + j) * nx + i) * 4;
-        out[o] = enc(v(i + 1, j, k), v(i - 1, j, k));
-        out[o + 1] = enc(v(i, j + 1, k), v(i, j - 1, k));
-        out[o + 2] = enc(v(i, j, k + 1), v(i, j, k - 1));
-        out[o + 3] = 255;
+        const o = ((k * ny + j) * nx + i) * 3;
+        out[o] = (v(i + 1, j, k) - v(i - 1, j, k)) / 255;
+        out[o + 1] = (v(i, j + 1, k) - v(i, j - 1, k)) / 255;
+        out[o + 2] = (v(i, j, k + 1) - v(i, j, k - 1)) / 255;
       }
   if (!gradientCache.has(texels)) gradientCache.set(texels, new Map());
   gradientCache.get(texels)!.set(key, out);
@@ -342,7 +340,7 @@ export function renderPixel(
         const forward = has('USE_FORWARD_GRADIENT');
         const c0 = forward ? f(base) : 0;
         const gt = [0, 1, 2].map((ax) => {
-          if (pre) return (sampleTrilinear(pre, s.mrDims, base, 4, ax) * 2 - 1) / (2 * h[ax]!);
+          if (pre) return (sampleTrilinear(pre, s.mrDims, base, 3, ax) * 255) / (2 * h[ax]!);
           const plus = [...base] as [number, number, number],
             minus = [...base] as [number, number, number];
           plus[ax]! += h[ax]!;

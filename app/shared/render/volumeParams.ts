@@ -96,7 +96,7 @@ export interface VolumeConfig {
   shadeMinAlpha: number;
   /**
    * Shading's gradient: central differences (6 fetches), forward (3, half a voxel off), or the
-   * phase's precomputed central differences at the voxel centres, 8 bits, interpolated (1 fetch;
+   * phase's precomputed central differences at the voxel centres, half float, interpolated (1 fetch;
    * a GPU pass when the phase changes, so for still frames).
    */
   gradient: 'central' | 'forward' | 'texture';
@@ -380,9 +380,12 @@ export const QUALITY_PRESETS = {
     shadeMinAlpha: 1 / 255,
     gradient: 'central',
   },
-  // Chosen from the render benchmark: within 1/255 mean error of the reference preset, and
-  // the largest step that stays well inside it (docs/bench/render.md).
-  standard: { stepVoxels: 0.75, earlyStopAlpha: 0.99, shadeMinAlpha: 1 / 255, gradient: 'central' },
+  // Chosen from the render benchmark (docs/bench/render.md): the step within 1/255 mean error of
+  // the reference preset, the largest that stays well inside it; the economies from its table —
+  // the fastest row that costs at most 0.05/255 mean and 1/255 p99 (the precomputed gradient:
+  // +0.02/255 mean, 18 % faster; early stops and forward differences cost more, a shading
+  // threshold saves nothing here).
+  standard: { stepVoxels: 0.75, earlyStopAlpha: 0.99, shadeMinAlpha: 1 / 255, gradient: 'texture' },
   reference: {
     stepVoxels: 0.125,
     earlyStopAlpha: 0.99,
