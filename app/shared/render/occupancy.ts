@@ -67,6 +67,7 @@ export function foldMrGridRanges(
         lo.fill(255);
         hi.fill(0);
         if (nc === 4 && stride === 4) foldRgba(texels, nx, ny, i0, i1, j0, j1, k0, k1, lo, hi);
+        else if (nc === 1 && stride === 1) foldR8(texels, nx, ny, i0, i1, j0, j1, k0, k1, lo, hi);
         else
           for (let k = k0; k <= k1; k++)
             for (let j = j0; j <= j1; j++) {
@@ -87,6 +88,35 @@ export function foldMrGridRanges(
       }
     }
   }
+}
+
+/** The R8 case of the fold (MR alone): one component's range over one block's box. */
+function foldR8(
+  t: Uint8Array,
+  nx: number,
+  ny: number,
+  i0: number,
+  i1: number,
+  j0: number,
+  j1: number,
+  k0: number,
+  k1: number,
+  lo: Uint8Array,
+  hi: Uint8Array,
+): void {
+  let l = 255,
+    h = 0;
+  for (let k = k0; k <= k1; k++)
+    for (let j = j0; j <= j1; j++) {
+      const end = (k * ny + j) * nx + i1;
+      for (let v = (k * ny + j) * nx + i0; v <= end; v++) {
+        const a = t[v]!;
+        if (a < l) l = a;
+        if (a > h) h = a;
+      }
+    }
+  lo[0] = l;
+  hi[0] = h;
 }
 
 /** The RGBA8 case of the fold, unrolled: the four components' ranges over one block's box. */
