@@ -1,8 +1,8 @@
 // One slice of the precomputed gradient (app/renderer/gradientTexture.ts): central differences
 // of the MR intensity at each voxel centre, by texel fetches clamped at the edges (as a linear
 // sample at p ± one voxel is there), in RGB of a half-float target (A unused): no 8-bit
-// quantization, so the filtered gradient is the CPU twin's (gradientVolume in
-// app/shared/render/cpuRaycast.ts) to float precision.
+// quantization, so the filtered gradient is the CPU twin's (app/shared/render/gradientVolume.ts)
+// to float precision.
 precision highp float;
 precision highp int;
 precision highp sampler3D;

@@ -1,7 +1,7 @@
 /**
  * Reduced-resolution frames while the picture moves, full resolution when it is still. While the
- * user drags or the heart beats, the viewer times some frames to completion (drawn, then one
- * pixel read back) and reports their cost; the cost per full-size frame is kept as
+ * user drags or the heart beats, the viewer times one frame in eight to completion (drawn, then
+ * one pixel read back) and reports its cost; the cost per full-size frame is kept as
  * an average of time ÷ scale² (the work is the pixels), and the next frame takes the largest
  * scale whose predicted time meets the target. Going down is at once; going up needs the
  * prediction to stay under 85 % of the target, so the scale does not flicker. When the motion

@@ -105,6 +105,8 @@ export function startResidency(
       [
         { dims: fullMrGrid.dims, phases: mrPhases, bytesPerVoxel: mrLayout.components },
         ...(fullUsGrid ? [{ dims: fullUsGrid.dims, phases: usPhases, bytesPerVoxel: 1 }] : []),
+        // The still frames' precomputed gradient of the phase shown (RGBA16F, gradientTexture.ts).
+        { dims: fullMrGrid.dims, phases: 1, bytesPerVoxel: 8 },
       ],
       opts.budgetBytes ?? DEFAULT_GPU_BUDGET_BYTES,
       gl.getParameter(gl.MAX_3D_TEXTURE_SIZE) as number,

@@ -190,12 +190,12 @@ export function createViewer(
     return frameId;
   }
   /**
-   * A frame while moving. Every fourth one (the first included) is timed to completion — drawn,
-   * then one pixel read back, which waits for it — and its cost sets the next frame's scale; the
-   * others are not held up.
+   * A frame while moving. One in eight (from the second: the first may carry a compile) is timed
+   * to completion — drawn, then one pixel read back, which waits for it — and its cost sets the
+   * next frames' scale; the others are not held up, so the page's messages are not either.
    */
   function movingFrame() {
-    if (movingFrames++ % 4 !== 0) return void renderNow();
+    if (movingFrames++ % 8 !== 1) return void renderNow();
     const t0 = performance.now();
     renderNow();
     const gl = renderer.getContext();

@@ -148,7 +148,9 @@ describe('browser host', () => {
       expect(await page.locator('#us-unregistered').innerText()).toMatch(
         /^Not registered to the MR/,
       );
-      await page.getByText(/resident · \d+ bpm · ultrasound not registered$/).waitFor();
+      await page
+        .getByText(/resident \([\d.]+ MB on the GPU\) · \d+ bpm · ultrasound not registered$/)
+        .waitFor();
       await page.reload(); // still there: the folder's files are in IndexedDB
       expect((await waitForApp(page)).ready).toBe(true);
       expect(await study()).toMatchObject({ label: 'Synthetic phantom (ASD)', mrPhases: 4 });

@@ -17,6 +17,7 @@ const onPage: PhasePool = { size: 0, run: decodePhase, dispose() {} };
 
 /** `size` workers; 0 (or no module workers) decodes on the page. */
 export function createPhasePool(size: number): PhasePool {
+  size = Math.min(8, Math.floor(size) || 0); // NaN or less than one: on the page
   if (size <= 0) return onPage;
   const workers: Worker[] = [];
   try {
