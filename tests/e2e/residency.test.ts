@@ -9,10 +9,9 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import { createPhantom } from '../../app/shared/phantom/phantom.ts';
-import { writeStudy } from '../../app/shared/study/writer.ts';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
-import { dirSink, dirSource } from '../../preprocess/studyFs.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import { writeMrVariant } from '../support/mrVariant.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { referenceImage, type Snapshot } from '../support/reference.ts';
@@ -25,15 +24,7 @@ const PHASES = 3;
 
 /** The phantom with `keep` channels only (no ultrasound), PHASES MR phases. */
 async function writeVariant(name: string, keep: string[]) {
-  const ph = createPhantom({ mrPhases: PHASES, usPhases: 1 });
-  const desc = {
-    ...ph.description,
-    channels: ph.description.channels.filter((c) => keep.includes(c.id)),
-    modalities: { mr: ph.description.modalities.mr! },
-  };
-  delete (desc as { registration?: unknown }).registration;
-  await writeStudy(dirSink(join(work, name)), desc, ph.produce);
-  studies[name] = await openStudy(dirSource(join(work, name)));
+  studies[name] = await writeMrVariant(work, name, { mrPhases: PHASES, channels: keep });
 }
 
 beforeAll(async () => {

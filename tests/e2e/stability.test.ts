@@ -10,13 +10,14 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import { createPhantom, centeredGrid, MR_GRID } from '../../app/shared/phantom/phantom.ts';
-import { writeStudy } from '../../app/shared/study/writer.ts';
+import { centeredGrid, MR_GRID } from '../../app/shared/phantom/phantom.ts';
+import type { ChunkProducer } from '../../app/shared/study/writer.ts';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { multiply, rigid } from '../../app/shared/math/mat4.ts';
 import { gridBounds } from '../../app/shared/render/volumeGeometry.ts';
 import type { Grid } from '../../app/shared/study/schema.ts';
-import { dirSink, dirSource } from '../../preprocess/studyFs.ts';
+import { dirSource } from '../../preprocess/studyFs.ts';
+import { writeMrVariant } from '../support/mrVariant.ts';
 import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { referenceImage, type Snapshot } from '../support/reference.ts';
@@ -28,22 +29,8 @@ let server: StaticServer, browser: Browser, work: string;
 const studies: Record<string, Study> = {};
 
 /** A phantom variant with 2 MR phases (and no ultrasound) on the given MR grid. */
-async function writeVariant(
-  name: string,
-  mrGrid: Grid,
-  produce?: (ch: string, p: number) => Uint8Array | Promise<Uint8Array>,
-) {
-  const ph = createPhantom({ mrPhases: 2, usPhases: 1, mrGrid });
-  const desc = {
-    ...ph.description,
-    channels: ph.description.channels.filter((c) => c.id !== 'us'),
-    modalities: { mr: ph.description.modalities.mr! },
-    grids: { mr: mrGrid },
-    registration: undefined,
-  };
-  delete (desc as { registration?: unknown }).registration;
-  await writeStudy(dirSink(join(work, name)), desc, produce ?? ph.produce);
-  studies[name] = await openStudy(dirSource(join(work, name)));
+async function writeVariant(name: string, mrGrid: Grid, produce?: ChunkProducer) {
+  studies[name] = await writeMrVariant(work, name, { mrPhases: 2, mrGrid, produce });
 }
 
 const FAR = 1e5; // mm: a volume 100 m from the origin

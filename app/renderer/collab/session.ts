@@ -44,6 +44,7 @@ import {
   type StudyPort,
 } from './providerAdapter.ts';
 import { openSealedRelay, relayLink } from './relayProvider.ts';
+import { roomSize } from './roomSize.ts';
 
 export type Transport = 'auto' | 'direct' | 'relay';
 
@@ -178,37 +179,6 @@ export function createSession(opts: {
       queueMicrotask(() => !closed && awareness.setLocalState(mine));
   });
 
-  /** Subscribers of the room on the signaling server (null: it could not say). */
-  async function roomSize(inv: Invite): Promise<number | null> {
-    const WS = globalThis.WebSocket as unknown as SocketClass;
-    return new Promise((ok) => {
-      let done = false;
-      let ws: ReturnType<typeof open> | null = null;
-      const open = () => new WS(`${inv.signal}/size/${inv.room}`);
-      const finish = (n: number | null) => {
-        if (!done) ok(n);
-        done = true;
-        clearTimeout(timer);
-        if (ws && ws.readyState < 2) ws.close();
-      };
-      const timer = setTimeout(() => finish(null), 3000);
-      try {
-        ws = open();
-        ws.onmessage = (ev) => {
-          try {
-            const m = JSON.parse(String(ev.data)) as { subscribers?: unknown };
-            finish(typeof m.subscribers === 'number' ? m.subscribers : null);
-          } catch {
-            finish(null);
-          }
-        };
-        ws.onerror = () => finish(null);
-        ws.onclose = () => finish(null);
-      } catch {
-        finish(null);
-      }
-    });
-  }
   const cap = opts.maxDirectPeers ?? MAX_DIRECT_PEERS;
   /**
    * A large session (past `cap` direct peers): a viewer joins through the relay only (no WebRTC
@@ -224,11 +194,8 @@ export function createSession(opts: {
       if (!online || closed) return;
       if (n !== null && n >= cap) {
         largeSession = true;
-        if (!codec.canWrite) {
-          openRelay();
-          return emit();
-        }
         openRelay();
+        if (!codec.canWrite) return emit(); // a viewer: the relay only
       }
       if (codec.canWrite) {
         clearInterval(largeTimer);
