@@ -7,9 +7,10 @@
  *   - a capped Redis Stream per room (`atrium:log:<room>`, MAXLEN ~) keeps the document frames
  *     (kind syncUpdate: updates and sync replies) so that a late joiner, or a member whose relay
  *     process died, catches up without an online peer;
- *   - a member's sealed snapshot (`atrium:snap:<room>`: the stream id it covers and the frame)
- *     lets the stream be trimmed behind it (compaction is done by a member: the server cannot
- *     merge, it holds only ciphertext).
+ *   - a writer's sealed snapshot (`atrium:snap:<room>`: the frame, the writer's time and the
+ *     stream id it covers; the relay has checked its signature against the writer the room's name
+ *     carries) lets the stream be trimmed behind it — compaction is done by an editor: the server
+ *     cannot merge, it holds only ciphertext — and an older snapshot never replaces a newer one.
  * The server still never holds a key or parses Yjs. Keys expire a day after a room's last frame.
  * Redis restarted: ioredis reconnects (with backoff) and resubscribes; while Redis is away this
  * process refuses new joins (`ready()` is false) and keeps serving the members it has, among
@@ -35,12 +36,19 @@ export interface RoomBus {
   announce(room: string, count: number): void;
   /** The room's member count over all processes (this one's counted by the caller). */
   othersCount(room: string): number;
-  /** What a joiner catches up from: the latest snapshot, then the stream's frames after it. */
-  backlog(room: string): Promise<Buffer[]>;
+  /**
+   * What a joiner catches up from: the latest snapshot, then the stream's frames after it, read
+   * from Redis a page at a time (a long stream is never held whole for one joiner).
+   */
+  backlog(room: string): AsyncIterable<Buffer>;
   /** The number of frames in the room's stream (after compaction: since the trim point). */
   logLength(room: string): Promise<number>;
-  /** Keep `frame` as the room's snapshot and trim the stream behind it. */
-  snapshot(room: string, frame: Buffer): Promise<void>;
+  /**
+   * Keep `frame`, a writer's snapshot made at `t` (ms), as the room's and trim the stream behind
+   * it; false (nothing changed) when the room already holds a snapshot as new or newer (an old
+   * one replayed). Atomic in Redis: processes racing to compact leave the newest.
+   */
+  snapshot(room: string, frame: Buffer, t: number): Promise<boolean>;
   stats(): { connected: boolean; subscribedRooms: number; published: number; received: number };
   close(): Promise<void>;
 }
@@ -66,6 +74,20 @@ export const DEFAULT_REDIS_BUS: Omit<RedisBusOptions, 'url'> = {
 
 const FRAME = 1,
   COUNT = 2;
+/** Pages of this many stream entries per read in a joiner's catch-up. */
+const BACKLOG_PAGE = 256;
+/**
+ * KEYS: snapshot hash, stream. ARGV: frame, t (ms), trim id. Keeps the snapshot only if newer
+ * than the one held, then trims the stream behind the trim id (an older one is ignored: it
+ * would replace a newer snapshot whose trim point is already past it).
+ */
+const SNAPSHOT_SCRIPT = `
+local held = tonumber(redis.call('HGET', KEYS[1], 't') or '-1')
+if held >= tonumber(ARGV[2]) then return 0 end
+redis.call('HSET', KEYS[1], 'f', ARGV[1], 'id', ARGV[3], 't', ARGV[2])
+redis.call('XTRIM', KEYS[2], 'MINID', ARGV[3])
+redis.call('EXPIRE', KEYS[1], ARGV[4])
+return 1`;
 const channel = (room: string) => `atrium:relay:${room}`;
 const logKey = (room: string) => `atrium:log:${room}`;
 const snapKey = (room: string) => `atrium:snap:${room}`;
@@ -160,29 +182,40 @@ export async function createRedisBus(
       }
       return n;
     },
-    async backlog(room) {
+    async *backlog(room) {
       const snap = await cmd.hgetallBuffer(snapKey(room));
-      const from = snap.id ? snap.id.toString('latin1') : '-';
-      const entries = await cmd.xrangeBuffer(logKey(room), from, '+');
-      const frames = entries.map(([, fields]) => fields[1]!).filter(Boolean);
-      return snap.f ? [snap.f, ...frames] : frames;
+      if (snap.f) yield snap.f;
+      let from = snap.id ? snap.id.toString('latin1') : '-';
+      for (;;) {
+        const entries = await cmd.xrangeBuffer(logKey(room), from, '+', 'COUNT', BACKLOG_PAGE);
+        for (const [, fields] of entries) if (fields[1]) yield fields[1];
+        if (entries.length < BACKLOG_PAGE) return;
+        from = `(${entries.at(-1)![0].toString('latin1')}`;
+      }
     },
     async logLength(room) {
       // After compaction the stream starts at the snapshot's trim point: its length is the count.
       return cmd.xlen(logKey(room));
     },
-    async snapshot(room, frame) {
+    async snapshot(room, frame, t) {
       // A snapshot covers what its member had applied when it made it, which may lag the stream
-      // by a delivery: only entries older than the margin are trimmed (and the backlog replays
-      // from there, overlapping the snapshot — Yjs applies an update twice as once).
+      // by a delivery: only entries older than the margin before it are trimmed (and the backlog
+      // replays from there, overlapping the snapshot — Yjs applies an update twice as once).
+      // Its time is the writer's clock; a clock ahead of Redis's trims no further than now.
       const [sec] = await cmd.time();
-      const minId = `${Number(sec) * 1000 - o.trimMarginMs}-0`;
-      await cmd
-        .multi()
-        .hset(snapKey(room), 'f', frame, 'id', minId)
-        .xtrim(logKey(room), 'MINID', minId)
-        .expire(snapKey(room), o.ttlSeconds)
-        .exec();
+      const at = Math.min(Math.floor(t), Number(sec) * 1000);
+      const minId = `${Math.max(0, at - o.trimMarginMs)}-0`;
+      const kept = await cmd.eval(
+        SNAPSHOT_SCRIPT,
+        2,
+        snapKey(room),
+        logKey(room),
+        frame,
+        String(Math.floor(t)),
+        minId,
+        String(o.ttlSeconds),
+      );
+      return kept === 1;
     },
     stats: () => ({
       connected: cmd.status === 'ready' && sub.status === 'ready',

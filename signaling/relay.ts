@@ -16,6 +16,7 @@
  * The relay speaks to its members only in control frames (version byte 0): the member count,
  * on every join and leave and as a keepalive. They are not sealed and carry nothing but that.
  */
+import { createPublicKey, verify as verifySignature, type KeyObject } from 'node:crypto';
 import type { IncomingMessage } from 'node:http';
 import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
@@ -23,11 +24,18 @@ import { MAX_UPDATE_BYTES, RELAY_BYTES_PER_SECOND, ROOM_ID_CHARS } from '../app/
 import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
 import { FRAME_OVERHEAD, FRAME_VERSION } from '../app/shared/trust/frames.ts';
 import { FRAME_KINDS } from '../app/shared/trust/keys.ts';
+import { toB64url } from '../app/shared/trust/bytes.ts';
 import {
+  CONTROL_AUDIENCE,
+  CONTROL_SIGNED_SNAPSHOT,
   CONTROL_SNAPSHOT,
   CONTROL_VERSION_BYTE,
   logFrame,
   membersFrame,
+  parseSignedSnapshot,
+  SIGNED_SNAPSHOT_HEAD,
+  snapshotSignedBytes,
+  writerOf,
 } from '../app/shared/trust/relayControl.ts';
 import type { RoomBus } from './redisBus.ts';
 
@@ -82,7 +90,27 @@ interface Member {
   alive: boolean;
   lastFrame: number;
   dropped: boolean;
+  /** Whether it takes audience presence (a viewer of a large room says it does not). */
+  takesAudience: boolean;
 }
+
+/** A snapshot whose writer's clock is further ahead than this is not kept (a broken clock). */
+const SNAPSHOT_CLOCK_SKEW_MS = 5 * 60_000;
+/** The relay room's writer as a key to verify by (from the room's name), or null. */
+function writerKey(room: string): KeyObject | null {
+  const raw = writerOf(room);
+  if (!raw) return null;
+  try {
+    return createPublicKey({
+      key: { kty: 'OKP', crv: 'Ed25519', x: toB64url(raw) },
+      format: 'jwk',
+    });
+  } catch {
+    return null;
+  }
+}
+const isSealedUpdate = (f: Uint8Array) =>
+  f.length >= FRAME_OVERHEAD && f[0] === FRAME_VERSION && f[1] === FRAME_KINDS.syncUpdate;
 
 export interface Relay {
   handleUpgrade(req: IncomingMessage, socket: Duplex, head: Buffer): void;
@@ -91,6 +119,8 @@ export interface Relay {
     connections: number;
     queuedBytes: number;
     slowReaders: number;
+    /** Audience presence not sent to viewers that said they do not take it. */
+    audienceSkipped: number;
     redis?: ReturnType<RoomBus['stats']>;
   };
   close(): void;
@@ -102,9 +132,11 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   let connections = 0;
   let queuedBytes = 0;
   let slowReaders = 0;
+  let audienceSkipped = 0;
   const wss = new WebSocketServer({
     noServer: true,
-    maxPayload: o.maxFrameBytes,
+    // A signed snapshot carries its time and signature beside one frame.
+    maxPayload: o.maxFrameBytes + SIGNED_SNAPSHOT_HEAD,
     perMessageDeflate: false,
   });
 
@@ -129,11 +161,21 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     to.ws.send(bytes, (err) => {
       queuedBytes -= bytes.length;
       if (err) to.ws.terminate();
+      if (drains.length) for (const ok of drains.splice(0)) ok();
     });
     return true;
   };
+  const skips = (m: Member, frame: Uint8Array) => {
+    const skip = frame[1] === FRAME_KINDS.audience && !m.takesAudience;
+    if (skip) audienceSkipped++;
+    return skip;
+  };
+  /** Catch-ups waiting for the process's queue to drain (each send's callback wakes them). */
+  const drains: (() => void)[] = [];
+  const drained = () => new Promise<void>((ok) => drains.push(ok));
   const bus = o.bus ?? null;
   const lastSnapshot = new Map<string, number>();
+  const writers = new Map<string, KeyObject | null>();
   /** The room's member count (over every process sharing it) to its members here. */
   const tell = (name: string, room: Set<Member>) => {
     const msg = membersFrame(room.size + (bus?.othersCount(name) ?? 0));
@@ -144,17 +186,20 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     tell(name, room);
   };
   /**
-   * A joiner's catch-up from the room's stream (snapshot, then the frames after it), paced by
-   * what its socket has taken, then the stream's length (editors compact a long one).
+   * A joiner's catch-up from the room's stream (snapshot, then the frames after it, read a page
+   * at a time), paced by what its socket has taken and counted in the process's queued bytes
+   * like every delivery (it waits while they are over the budget), then the stream's length
+   * (editors compact a long one).
    */
   const catchUp = async (name: string, me: Member) => {
     if (!bus) return;
     try {
-      for (const f of await bus.backlog(name)) {
-        if (me.ws.readyState !== me.ws.OPEN) return;
-        if (me.ws.bufferedAmount > o.maxBufferedBytes / 4)
-          await new Promise<void>((ok) => me.ws.send(f, () => ok()));
-        else deliver(me, f);
+      for await (const f of bus.backlog(name)) {
+        for (;;) {
+          if (me.ws.readyState !== me.ws.OPEN) return;
+          if (me.ws.bufferedAmount <= o.maxBufferedBytes / 4 && deliver(me, f)) break;
+          await drained();
+        }
       }
       deliver(me, logFrame(await bus.logLength(name)));
     } catch {
@@ -163,6 +208,10 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   };
 
   function onConnection(ws: WebSocket, name: string) {
+    const writer = () => {
+      if (!writers.has(name)) writers.set(name, writerKey(name));
+      return writers.get(name)!;
+    };
     if (bus && !bus.ready()) {
       o.reason('relay: redis unreachable');
       return ws.close(1013, 'this relay cannot reach its Redis: try another relay');
@@ -177,7 +226,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
         ?.subscribe(
           name,
           (frame) => {
-            for (const m of r) if (!deliver(m, frame)) break;
+            for (const m of r) if (!skips(m, frame) && !deliver(m, frame)) break;
           },
           () => tell(name, r),
         )
@@ -191,6 +240,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       alive: true,
       lastFrame: Date.now(),
       dropped: false,
+      takesAudience: true,
     };
     room.add(me);
     connections++;
@@ -202,6 +252,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       r.delete(me);
       if (r.size === 0) {
         rooms.delete(name);
+        writers.delete(name);
         bus?.unsubscribe(name);
       } else announce(name, r);
     });
@@ -211,35 +262,62 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       if (!isBinary) return drop(me, 1008, 'text frame');
       const bytes = data as Buffer;
       if (!me.bytes.take(bytes.length)) return drop(me, 1008, 'byte rate limit');
-      if (bytes[0] === CONTROL_VERSION_BYTE && bytes[1] === CONTROL_SNAPSHOT) {
-        // A member's snapshot: a sealed document frame, kept to compact the stream (one per
-        // room per snapshotEveryMs); the relay cannot read it, only check its shape.
-        const frame = bytes.subarray(2);
-        if (
-          frame.length < FRAME_OVERHEAD ||
-          frame[0] !== FRAME_VERSION ||
-          frame[1] !== FRAME_KINDS.syncUpdate
-        )
-          return drop(me, 1008, 'not a sealed snapshot');
-        me.lastFrame = Date.now();
-        if (!bus) return;
-        const at = lastSnapshot.get(name) ?? 0;
-        // Past the rate it is kept as an ordinary stream entry: no member's state is dropped.
-        if (Date.now() - at < (o.snapshotEveryMs ?? 60_000))
-          return bus.append(name, Buffer.from(frame));
-        lastSnapshot.set(name, Date.now());
-        void bus.snapshot(name, Buffer.from(frame)).catch(() => o.reason('relay: snapshot failed'));
-        return;
-      }
+      if (bytes[0] === CONTROL_VERSION_BYTE) return control(bytes);
+      if (bytes.length > o.maxFrameBytes) return drop(me, 1009, 'frame too large');
       if (bytes.length < FRAME_OVERHEAD || bytes[0] !== FRAME_VERSION)
         return drop(me, 1008, 'not a sealed frame');
       me.lastFrame = Date.now();
       for (const other of r) {
-        if (other === me) continue;
+        if (other === me || skips(other, bytes)) continue;
         if (!deliver(other, bytes)) return drop(me, 1013, 'relay over its memory budget');
       }
       bus?.publish(name, bytes, bytes[1] === FRAME_KINDS.syncUpdate);
     });
+    /** A member's control frame: its audience filter, or a snapshot to compact the stream. */
+    function control(bytes: Buffer) {
+      if (bytes[1] === CONTROL_AUDIENCE && bytes.length === 3) {
+        me.takesAudience = bytes[2] !== 0;
+        me.lastFrame = Date.now();
+        return;
+      }
+      if (bytes[1] === CONTROL_SNAPSHOT) {
+        // An older build's snapshot: anyone with the read key could have made it, so it never
+        // trims; kept as an ordinary stream entry (nothing any member sent is lost).
+        const frame = bytes.subarray(2);
+        if (!isSealedUpdate(frame) || frame.length > o.maxFrameBytes)
+          return drop(me, 1008, 'not a sealed snapshot');
+        me.lastFrame = Date.now();
+        return bus?.append(name, Buffer.from(frame));
+      }
+      if (bytes[1] !== CONTROL_SIGNED_SNAPSHOT) return drop(me, 1008, 'unknown control frame');
+      // A writer's snapshot: the relay cannot read it, only check its shape and that the
+      // session's write key — the one the room's name carries — signed it, its time and room.
+      const snap = parseSignedSnapshot(bytes);
+      if (!snap || !isSealedUpdate(snap.sealed) || snap.sealed.length > o.maxFrameBytes)
+        return drop(me, 1008, 'not a sealed snapshot');
+      const key = writer();
+      if (!key) return drop(me, 1008, 'this relay room names no writer');
+      const signed = snapshotSignedBytes(name, snap.t, snap.sealed).bytes;
+      if (!verifySignature(null, signed, key, snap.signature))
+        return drop(me, 1008, 'snapshot not signed by the session’s writer');
+      me.lastFrame = Date.now();
+      if (!bus) return;
+      const frame = Buffer.from(snap.sealed);
+      const at = lastSnapshot.get(name) ?? 0;
+      // Past the rate, or from a clock far ahead, it is kept as an ordinary stream entry: no
+      // member's state is dropped, and the stream is not trimmed by it.
+      if (
+        Date.now() - at < (o.snapshotEveryMs ?? 60_000) ||
+        snap.t > Date.now() + SNAPSHOT_CLOCK_SKEW_MS
+      )
+        return bus.append(name, frame);
+      lastSnapshot.set(name, Date.now());
+      void bus
+        .snapshot(name, frame, snap.t)
+        .then((kept) => kept || o.reason('relay: an older snapshot ignored'))
+        .catch(() => o.reason('relay: snapshot failed'));
+    }
+
     announce(name, r);
     void catchUp(name, me);
   }
@@ -288,6 +366,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       connections,
       queuedBytes,
       slowReaders,
+      audienceSkipped,
       ...(bus ? { redis: bus.stats() } : {}),
     }),
     close() {

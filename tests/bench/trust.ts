@@ -369,6 +369,8 @@ const relayPeakRssMb = peakRss / 2 ** 20;
 /** Frames with the relay's framing and no cryptography: what the path costs without sealing. */
 const nullCodec = (): FrameCodec => ({
   canWrite: true,
+  relayRoom: '',
+  signForRelay: async () => null,
   seal: async (m) =>
     concat(Uint8Array.of(FRAME_VERSION, kindOf(m)!), new Uint8Array(13), m, new Uint8Array(80)),
   open: async (f) => ({

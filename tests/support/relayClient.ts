@@ -7,7 +7,8 @@ import WebSocket from 'ws';
 import * as Y from 'yjs';
 import { Awareness } from 'y-protocols/awareness';
 import type { WebsocketProvider } from 'y-websocket';
-import { openSealedRelay } from '../../app/renderer/collab/relayProvider.ts';
+import { openSealedRelay, PRESENCE_PROTOCOL } from '../../app/renderer/collab/relayProvider.ts';
+import { FRAME_KINDS } from '../../app/shared/trust/keys.ts';
 import { inviteKeys, relayUrl, type Invite } from '../../app/shared/scene/invite.ts';
 import { createFrameCodec } from '../../app/shared/trust/frames.ts';
 import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
@@ -26,6 +27,12 @@ export async function joinRelay(
   o: {
     doc?: Y.Doc;
     compact?: { afterFrames: number; connectedMs: number };
+    /**
+     * Behave as an editor of the build before audience presence, as the others see it: its
+     * presence has no protocol field, and it refuses audience presence unopened as a kind it
+     * does not know (that build's codec).
+     */
+    olderBuild?: boolean;
   } = {},
 ): Promise<RelayMember> {
   const keys = await inviteKeys(invite);
@@ -33,11 +40,17 @@ export async function joinRelay(
   const awareness = new Awareness(doc);
   const refused: string[] = [];
   let members = 0;
+  const codec = createFrameCodec(keys);
+  if (o.olderBuild) {
+    const open = codec.open.bind(codec);
+    codec.open = async (f) =>
+      f[1] === FRAME_KINDS.audience ? { ok: false, error: 'unknown frame kind' } : open(f);
+  }
   const p = openSealedRelay({
     url: relayUrl(invite.signal),
     fallbacks: (invite.relays ?? []).map(relayUrl),
     keys,
-    codec: createFrameCodec(keys),
+    codec,
     doc,
     awareness,
     reject: (why) => refused.push(why),
@@ -45,6 +58,7 @@ export async function joinRelay(
     WebSocket: WebSocket as unknown as SocketClass,
     ...(o.compact ? { compact: o.compact } : {}),
   });
+  if (o.olderBuild) awareness.setLocalStateField(PRESENCE_PROTOCOL.field, undefined);
   return {
     doc,
     awareness,

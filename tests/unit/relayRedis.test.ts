@@ -12,6 +12,8 @@ import { once } from 'node:events';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import WebSocket from 'ws';
 import { Redis } from 'ioredis';
+import * as encoding from 'lib0/encoding';
+import * as syncProtocol from 'y-protocols/sync';
 import * as Y from 'yjs';
 import { addComment } from '../../app/shared/scene/commentsDoc.ts';
 import { readScene, setOccluder, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
@@ -24,6 +26,12 @@ import {
   viewerInvite,
   type Invite,
 } from '../../app/shared/scene/invite.ts';
+import { createFrameCodec } from '../../app/shared/trust/frames.ts';
+import {
+  signedSnapshotFrame,
+  snapshotFrame,
+  snapshotSignedBytes,
+} from '../../app/shared/trust/relayControl.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 import { startRedis, type RedisProcess } from '../support/redis.ts';
 import { eventually, joinRelay, until, type RelayMember } from '../support/relayClient.ts';
@@ -68,13 +76,25 @@ const comment = (doc: Y.Doc, text: string) =>
     { author: 'Dr A', text, time: 1, phase: 0, anchor: null, camera: null, parent: null },
     'a',
   );
+/** The document as one sync message (what an editor's snapshot seals). */
+const syncUpdate = (doc: Y.Doc) => {
+  const e = encoding.createEncoder();
+  encoding.writeVarUint(e, 0);
+  syncProtocol.writeUpdate(e, Y.encodeStateAsUpdate(doc));
+  return encoding.toUint8Array(e);
+};
 const comments = (doc: Y.Doc) =>
   Object.values(readScene(doc).state.comments)
     .map((c) => c.text)
     .sort();
 const health = async (s: SignalingProcess) =>
   (await (await fetch(`http://127.0.0.1:${s.port}/health`)).json()) as {
-    relay: { rooms: number; connections: number; redis?: { connected: boolean } };
+    relay: {
+      rooms: number;
+      connections: number;
+      audienceSkipped: number;
+      redis?: { connected: boolean };
+    };
   };
 
 describe('invites name the relays to fail over to', () => {
@@ -149,8 +169,103 @@ describe('relay rooms on Redis', () => {
     );
     // …and by then no other viewer has opened the resident's (same relay, same order).
     expect(viewers.slice(1).filter(named)).toEqual([]);
+    // The viewers told their relays they take no audience presence: the relays kept the
+    // others' renewals from them (here and from the other processes, over Redis).
+    const skipped = await Promise.all(
+      [A, B, C].map(async (s) => (await health(s)).relay.audienceSkipped),
+    );
+    expect(skipped.every((n) => n > 0)).toBe(true);
     expect([editor, ...viewers].flatMap((m) => m.refused)).toEqual([]);
     for (const v of viewers) v.leave();
+  });
+
+  it('an editor of an older build in a large room: viewers fall back to the presence it opens', async () => {
+    const invite = await newInvite(A.url);
+    const editor = await join(at(invite, A));
+    const viewers: RelayMember[] = [];
+    for (let i = 0; i < 9; i++)
+      viewers.push(await join(at(viewerInvite(invite), [A, B, C][i % 3]!)));
+    await until(() => editor.members() === 10, 20_000, 'a large room');
+    // The older build, as the others see it: its presence lacks the protocol field, and it
+    // refuses audience presence unopened as a kind it does not know (what that build did).
+    const old = await join(at(invite, B), { olderBuild: true });
+    await until(() => viewers.every((v) => v.members() === 11), 20_000, 'counts of 11');
+    old.awareness.setLocalStateField('user', { name: 'Older presenter' });
+    const sees = (m: RelayMember, name: string) =>
+      [...m.awareness.getStates().values()].some(
+        (s) => (s as { user?: { name: string } }).user?.name === name,
+      );
+    await until(() => viewers.every((v) => sees(v, 'Older presenter')), 15_000, 'viewers see it');
+    // A viewer's presence now reaches the older editor, opened, and the new one too.
+    viewers[4]!.awareness.setLocalStateField('user', { name: 'Resident 4' });
+    await until(
+      () => sees(old, 'Resident 4') && sees(editor, 'Resident 4'),
+      15_000,
+      'both editors',
+    );
+    expect(old.refused.filter((r) => /unknown frame kind/.test(r)).length).toBeLessThan(10);
+    for (const v of viewers) v.leave();
+  });
+
+  it('only the session’s writer compacts: a viewer’s snapshot is refused, an older one replayed is ignored', async () => {
+    const invite = await newInvite(A.url);
+    const keys = await inviteKeys(invite);
+    const room = keys.relayRoom;
+    const a = await join(at(invite, A));
+    await until(() => a.p.wsconnected, 15_000, 'a connected');
+    for (let i = 0; i < 40; i++) comment(a.doc, `note ${i}`);
+    const xlen = () => db.xlen(`atrium:log:${room}`);
+    await eventually(async () => (await xlen()) >= 40, 15_000, 'the stream');
+    const before = await xlen();
+    /** A raw member socket; `logged()` resolves at the next stream-length frame the relay sends. */
+    const socket = async (on: SignalingProcess) => {
+      const ws = new WebSocket(`${on.url}/relay/${room}`);
+      ws.on('error', () => undefined);
+      const waiting: (() => void)[] = [];
+      ws.on('message', (d: Buffer) => {
+        if (d[0] === 0 && d[1] === 2) for (const ok of waiting.splice(0)) ok();
+      });
+      const logged = () => new Promise<void>((ok) => waiting.push(ok));
+      const caughtUp = logged();
+      await once(ws, 'open');
+      await caughtUp; // the catch-up's end: what this socket sends next is taken after it
+      return Object.assign(ws, { logged });
+    };
+    const editorCodec = createFrameCodec(keys);
+    const sealed = (await editorCodec.seal(syncUpdate(a.doc)))!;
+    // 1. A viewer (the read key, no write key) signs a snapshot with a key of its own: closed.
+    const stranger = createFrameCodec(await inviteKeys(await newInvite(A.url)));
+    const forged = snapshotSignedBytes(room, Date.now(), sealed);
+    const v1 = await socket(B);
+    v1.send(signedSnapshotFrame(forged.time, (await stranger.signForRelay(forged.bytes))!, sealed));
+    const [code, reason] = (await once(v1, 'close')) as [number, Buffer];
+    expect(code).toBe(1008);
+    expect(reason.toString()).toBe('snapshot not signed by the session’s writer');
+    // 2. An older build's unsigned snapshot: kept in the stream, never a trim.
+    const v2 = await socket(C);
+    v2.send(snapshotFrame(sealed));
+    await eventually(async () => (await xlen()) === before + 1, 15_000, 'kept as an entry');
+    expect(await db.exists(`atrium:snap:${room}`)).toBe(0);
+    v2.close();
+    // 3. The editor's own snapshot compacts.
+    const b = await join(at(invite, B), { compact: { afterFrames: 20, connectedMs: 0 } });
+    await until(() => comments(b.doc).length === 40, 15_000, 'b caught up');
+    await eventually(async () => (await xlen()) < 20, 15_000, 'the stream trimmed');
+    const held = await db.hget(`atrium:snap:${room}`, 't');
+    // 4. An older snapshot of the writer's, replayed on a process that kept none: ignored.
+    const old = snapshotSignedBytes(room, Number(held) - 60_000, sealed);
+    const v3 = await socket(C);
+    v3.send(signedSnapshotFrame(old.time, (await editorCodec.signForRelay(old.bytes))!, sealed));
+    // The next keepalive's length query follows the replay's script on C's Redis connection.
+    await v3.logged();
+    expect(v3.readyState).toBe(WebSocket.OPEN);
+    expect(await db.hget(`atrium:snap:${room}`, 't')).toBe(held);
+    v3.close();
+    a.leave();
+    b.leave();
+    const d = await join(at(viewerInvite(invite), A));
+    await until(() => comments(d.doc).length === 40, 15_000, 'everything from the snapshot');
+    expect([a, b, d].flatMap((m) => m.refused)).toEqual([]);
   });
 
   it('a late joiner catches up from the stream with nobody online; Redis holds only ciphertext', async () => {

@@ -25,6 +25,28 @@ import { adaptWebsocket } from './providerAdapter.ts';
 
 /** Up to this many relay members a viewer asks a joiner back too (see `hello`). */
 export const SMALL_ROOM = 8;
+/**
+ * The presence field that says a member's build opens audience presence (keys.ts
+ * FRAME_KINDS.audience). A member of an older build lacks it and refuses that kind unopened, so a
+ * viewer sends audience presence only while every other member it sees has the field.
+ */
+export const PRESENCE_PROTOCOL = { field: 'protocol', audience: 2 } as const;
+export const markPresenceProtocol = (awareness: Awareness) => {
+  const mine = awareness.getLocalState();
+  if (mine && mine[PRESENCE_PROTOCOL.field] !== PRESENCE_PROTOCOL.audience)
+    awareness.setLocalStateField(PRESENCE_PROTOCOL.field, PRESENCE_PROTOCOL.audience);
+};
+/** Every other member this window sees opens audience presence (none of an older build). */
+const othersOpenAudience = (awareness: Awareness) => {
+  for (const [id, st] of awareness.getStates())
+    if (
+      id !== awareness.clientID &&
+      (st as Record<string, unknown>)[PRESENCE_PROTOCOL.field] !== PRESENCE_PROTOCOL.audience
+    )
+      return false;
+  return true;
+};
+
 /** An editor told the room's stream holds more document frames than this compacts it. */
 export const COMPACT_AFTER_FRAMES = 200;
 /** …once its connection has been open this long (what it applied covers the stream by then). */
@@ -52,6 +74,10 @@ export function openSealedRelay(o: {
   let fed = () => undefined as void;
   const told = new WeakSet<object>();
   let memberCount = 0;
+  const large = () => !o.codec.canWrite && memberCount > SMALL_ROOM;
+  /** What the last frame sent said: this viewer's presence went as audience presence. */
+  let audienceNow = false;
+  markPresenceProtocol(o.awareness);
   const Sealed = sealedSocketClass(
     o.WebSocket,
     o.codec,
@@ -69,7 +95,9 @@ export function openSealedRelay(o: {
         socket.send(encoding.toUint8Array(e));
       },
       alive: () => fed(),
-      audience: () => !o.codec.canWrite && memberCount > SMALL_ROOM,
+      // A viewer of a large room whose editors all open audience presence (an editor of an
+      // older build would refuse it: then plain presence, O(n²) but seen).
+      audience: () => (audienceNow = large() && othersOpenAudience(o.awareness)),
       members: (n) => {
         memberCount = n;
         o.members(n);
@@ -107,6 +135,14 @@ export function openSealedRelay(o: {
     WebSocketPolyfill: Sealed as unknown as typeof WebSocket,
   });
   fed = adaptWebsocket(relay, o.awareness, o.reject, o.guard).alive;
+  // A member of an older build has appeared: renew this viewer's presence at once as plain
+  // presence (what it sent as audience presence, that member refused).
+  o.awareness.on('change', () => {
+    if (!audienceNow || othersOpenAudience(o.awareness)) return;
+    audienceNow = false;
+    const mine = o.awareness.getLocalState();
+    if (mine) o.awareness.setLocalState({ ...mine });
+  });
   return relay;
 }
 

@@ -43,7 +43,7 @@ import {
   watchSignaling,
   type StudyPort,
 } from './providerAdapter.ts';
-import { openSealedRelay, relayLink } from './relayProvider.ts';
+import { markPresenceProtocol, openSealedRelay, relayLink } from './relayProvider.ts';
 import { roomSize } from './roomSize.ts';
 
 export type Transport = 'auto' | 'direct' | 'relay';
@@ -118,6 +118,7 @@ export function createSession(opts: {
 }): Session {
   const doc = new Y.Doc();
   const awareness = new Awareness(doc);
+  markPresenceProtocol(awareness);
   const origin = { user: doc.clientID };
   let keys: RoomKeys | null = null;
   let codec: FrameCodec | null = null;

@@ -25,7 +25,7 @@
  */
 import * as decoding from 'lib0/decoding';
 import * as encoding from 'lib0/encoding';
-import { concat, randomBytes, utf8 } from './bytes.ts';
+import { concat, randomBytes, utf8, type Bytes } from './bytes.ts';
 import {
   FRAME_KINDS,
   isFrameKind,
@@ -84,6 +84,10 @@ export interface FrameCodec {
   ): Promise<Uint8Array | null>;
   open(frame: Uint8Array): Promise<Opened>;
   readonly canWrite: boolean;
+  /** The relay room this codec's frames go to (a signed snapshot names it). */
+  readonly relayRoom: string;
+  /** The write key's signature over `bytes` (a snapshot for the relay), or null for a viewer. */
+  signForRelay(bytes: Bytes): Promise<Uint8Array | null>;
 }
 
 export function createFrameCodec(keys: RoomKeys): FrameCodec {
@@ -94,6 +98,8 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
 
   return {
     canWrite: keys.canWrite,
+    relayRoom: keys.relayRoom,
+    signForRelay: async (bytes) => (keys.sign ? signBytes(keys.sign, bytes) : null),
     async seal(message, opts = {}) {
       const own = kindOf(message);
       if (own === null) throw new Error('seal: not a message this app sends');

@@ -10,6 +10,7 @@
  * - a user's **identity key** (see identity.ts) signs their comments; it never leaves the device.
  */
 import { concat, fromB64url, toB64url, utf8, type Bytes } from './bytes.ts';
+import { relayRoomName } from './relayControl.ts';
 
 type Key = Awaited<ReturnType<typeof globalThis.crypto.subtle.importKey>>;
 const subtle = () => globalThis.crypto.subtle;
@@ -42,7 +43,10 @@ export const isFrameKind = (k: number): k is FrameKind => (KIND_VALUES as number
 
 export interface RoomKeys {
   room: string;
-  /** The relay room's name: derived from the read key, so the room id alone does not reach it. */
+  /**
+   * The relay room's name: derived from the read key (so the room id alone does not reach the
+   * relay), then the write public key (relayControl.ts `relayRoomName`).
+   */
   relayRoom: string;
   /** One AES-GCM key per frame kind. */
   seal: Map<FrameKind, Key>;
@@ -125,8 +129,12 @@ export async function deriveRoomKeys(opts: {
     const raw = await hkdfBits(master, opts.room, `atrium/v1 seal ${kind}`, 256);
     seal.set(kind, await subtle().importKey('raw', raw, 'AES-GCM', false, ['encrypt', 'decrypt']));
   }
-  const relayRoom = toB64url(await hkdfBits(master, opts.room, 'atrium/v1 relay room', 128));
   const publicRaw = fromB64url(opts.writePublic);
+  // The relay room carries the write public key, so the relay can check who compacts it.
+  const relayRoom = relayRoomName(
+    toB64url(await hkdfBits(master, opts.room, 'atrium/v1 relay room', 128)),
+    publicRaw,
+  );
   const verify = await importVerifyKey(publicRaw);
   let sign: Key | null = null;
   if (opts.writeSeed) {

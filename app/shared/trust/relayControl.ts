@@ -1,17 +1,72 @@
 /**
- * The relay's only words to its members: control frames, told from sealed frames by their first
- * byte (0; sealed frames start with FRAME_VERSION). `[0, CONTROL_MEMBERS, n & 0xff, n >> 8]` is
- * the room's member count, sent on every join and leave and as a keepalive;
- * `[0, CONTROL_LOG, n (u32 LE)]` the number of document frames in the room's stream (a relay on
- * Redis, after a joiner's catch-up): an editor told a long one compacts it. Not sealed: they
- * carry nothing else, and a client only counts them. The one control frame a member sends is
- * `[0, CONTROL_SNAPSHOT, sealed frame]`: its document as one sealed, signed update, which the
- * relay keeps in place of the stream behind it.
+ * The relay's control frames, told from sealed frames by their first byte (0; sealed frames
+ * start with FRAME_VERSION). Not sealed: each carries nothing but what is written here.
+ *
+ * The relay to its members:
+ *   `[0, CONTROL_MEMBERS, n & 0xff, n >> 8, level]`  the room's member count (join, leave,
+ *                                              keepalive) and what this relay understands (an
+ *                                              older relay's frame ends before the level: it is
+ *                                              sent nothing it would refuse);
+ *   `[0, CONTROL_LOG, n (u32 LE)]`            the document frames in the room's stream (a relay on
+ *                                              Redis, after a joiner's catch-up): an editor told of
+ *                                              a long one compacts it.
+ * A member to the relay:
+ *   `[0, CONTROL_SNAPSHOT, sealed frame]`     an older build's snapshot: kept as a stream entry,
+ *                                              never trusted to trim (anyone with the read key
+ *                                              can make one);
+ *   `[0, CONTROL_SIGNED_SNAPSHOT, t (u64 LE ms), signature (64), sealed frame]`  the member's
+ *                                              document as one sealed, signed update, and the
+ *                                              write key's signature over the relay room, t and
+ *                                              the frame (`snapshotSignedBytes`): the relay checks
+ *                                              it against the writer its room name carries, so
+ *                                              only an editor compacts, and never behind an older
+ *                                              snapshot (level 2);
+ *   `[0, CONTROL_AUDIENCE, 0|1]`              whether this member takes audience presence (a
+ *                                              viewer in a large room does not: the relay keeps
+ *                                              the other viewers' renewals from it, so a renewal
+ *                                              wave is O(n) deliveries, not O(n²)) (level 2).
+ *
+ * The relay room's name is the read key's derived name followed by the session's write public
+ * key (`relayRoomName`): the relay learns the one key it may check snapshots by from the name
+ * its members meet under, which only holders of the read key can compute.
  */
+import { concat, fromB64url, toB64url, utf8 } from './bytes.ts';
+
 export const CONTROL_VERSION_BYTE = 0;
 export const CONTROL_MEMBERS = 1;
 export const CONTROL_LOG = 2;
 export const CONTROL_SNAPSHOT = 3;
+export const CONTROL_SIGNED_SNAPSHOT = 4;
+export const CONTROL_AUDIENCE = 5;
+/** This build's relay protocol: signed snapshots and the audience filter. */
+export const RELAY_LEVEL = 2;
+/** Bytes before the sealed frame in a signed snapshot: control (2), time (8), signature (64). */
+export const SIGNED_SNAPSHOT_HEAD = 2 + 8 + 64;
+
+/** Characters of the read key's part of a relay room name (128 bits), and of the writer's. */
+const BASE_CHARS = 22;
+const WRITER_CHARS = 43;
+
+export const relayRoomName = (base: string, writePublicRaw: Uint8Array): string =>
+  `${base}${toB64url(writePublicRaw)}`;
+
+/** The write public key a relay room's name carries, or null (a name of an older build). */
+export function writerOf(relayRoom: string): Uint8Array | null {
+  if (relayRoom.length !== BASE_CHARS + WRITER_CHARS) return null;
+  try {
+    const raw = fromB64url(relayRoom.slice(BASE_CHARS));
+    return raw.length === 32 ? raw : null;
+  } catch {
+    return null;
+  }
+}
+
+/** What the write key signs for the relay: the room, the snapshot's time and its sealed frame. */
+export const snapshotSignedBytes = (relayRoom: string, t: number, sealed: Uint8Array) => {
+  const time = new Uint8Array(8);
+  new DataView(time.buffer).setBigUint64(0, BigInt(Math.max(0, Math.floor(t))), true);
+  return { time, bytes: concat(utf8(`atrium/v1 relay snapshot|${relayRoom}|`), time, sealed) };
+};
 
 export const logFrame = (n: number): Uint8Array => {
   const b = new Uint8Array(6);
@@ -20,13 +75,30 @@ export const logFrame = (n: number): Uint8Array => {
   new DataView(b.buffer).setUint32(2, Math.min(n, 0xffffffff), true);
   return b;
 };
-export const snapshotFrame = (sealed: Uint8Array): Uint8Array => {
-  const b = new Uint8Array(sealed.length + 2);
-  b[0] = CONTROL_VERSION_BYTE;
-  b[1] = CONTROL_SNAPSHOT;
-  b.set(sealed, 2);
-  return b;
-};
+
+/** An older build's snapshot frame (sent to a relay that did not say its level). */
+export const snapshotFrame = (sealed: Uint8Array): Uint8Array =>
+  concat(Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_SNAPSHOT), sealed);
+
+export const signedSnapshotFrame = (time: Uint8Array, signature: Uint8Array, sealed: Uint8Array) =>
+  concat(Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_SIGNED_SNAPSHOT), time, signature, sealed);
+
+/** A signed snapshot's parts, or null when it is too short to be one. */
+export function parseSignedSnapshot(
+  b: Uint8Array,
+): { t: number; time: Uint8Array; signature: Uint8Array; sealed: Uint8Array } | null {
+  if (b.length <= SIGNED_SNAPSHOT_HEAD || b[1] !== CONTROL_SIGNED_SNAPSHOT) return null;
+  const time = b.subarray(2, 10);
+  const t = Number(new DataView(b.buffer, b.byteOffset + 2, 8).getBigUint64(0, true));
+  return {
+    t,
+    time,
+    signature: b.subarray(10, SIGNED_SNAPSHOT_HEAD),
+    sealed: b.subarray(SIGNED_SNAPSHOT_HEAD),
+  };
+}
 
 export const membersFrame = (n: number): Uint8Array =>
-  Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_MEMBERS, n & 0xff, (n >> 8) & 0xff);
+  Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_MEMBERS, n & 0xff, (n >> 8) & 0xff, RELAY_LEVEL);
+export const audienceFrame = (takes: boolean): Uint8Array =>
+  Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_AUDIENCE, takes ? 1 : 0);

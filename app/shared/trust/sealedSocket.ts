@@ -10,10 +10,14 @@
  * offline reaches them too. Frames are sealed and opened strictly in order on each socket.
  */
 import {
+  audienceFrame,
   CONTROL_LOG,
   CONTROL_MEMBERS,
   CONTROL_VERSION_BYTE,
+  RELAY_LEVEL,
+  signedSnapshotFrame,
   snapshotFrame,
+  snapshotSignedBytes,
 } from './relayControl.ts';
 import { FRAME_KINDS } from './keys.ts';
 import { kindOf, type FrameCodec } from './frames.ts';
@@ -115,6 +119,10 @@ export function sealedSocketClass(
     private inq: Promise<void> = Promise.resolve();
     private studyq: Promise<void> = Promise.resolve();
     private helloSent = false;
+    /** What the relay said it understands (0: an older relay, which said nothing). */
+    private relayLevel = 0;
+    /** Whether the relay sends this member audience presence (it does until told otherwise). */
+    private takesAudience = true;
     openedAt: number | null = null;
 
     constructor(url: string, protocols?: string | string[]) {
@@ -143,7 +151,7 @@ export function sealedSocketClass(
       const message = new Uint8Array(data instanceof ArrayBuffer ? data.slice(0) : data.slice());
       const hello = !this.helloSent && kindOf(message) === FRAME_KINDS.syncRequest;
       if (hello) this.helloSent = true;
-      const audience = hooks.audience?.() ?? false;
+      const audience = this.syncAudience();
       this.out = this.out
         .then(() => codec.seal(message, { hello, audience }))
         .then((frame) => {
@@ -166,8 +174,18 @@ export function sealedSocketClass(
       let sent = false;
       const done = this.out.then(async () => {
         const frame = await codec.seal(message);
-        if (!frame || this.ws.readyState !== 1 || frame.length + 2 > maxFrameBytes) return;
-        this.ws.send(snapshotFrame(frame));
+        if (!frame || this.ws.readyState !== 1 || frame.length > maxFrameBytes) return;
+        if (this.relayLevel < RELAY_LEVEL) {
+          // A relay of an older build: it knows only the unsigned snapshot.
+          this.ws.send(snapshotFrame(frame));
+          sent = true;
+          return;
+        }
+        // Signed for the relay with the write key: the relay trims behind it only so.
+        const { time, bytes } = snapshotSignedBytes(codec.relayRoom, Date.now(), frame);
+        const signature = await codec.signForRelay(bytes);
+        if (!signature || this.ws.readyState !== 1) return;
+        this.ws.send(signedSnapshotFrame(time, signature, frame));
         sent = true;
       });
       this.out = done.catch(() => undefined);
@@ -177,14 +195,34 @@ export function sealedSocketClass(
     close(code?: number, reason?: string): void {
       this.ws.close(code, reason);
     }
+    /**
+     * Whether this member is a viewer of a large room now (its presence goes as audience
+     * presence); tells a relay that understands it whether to send it the others' (it does not
+     * open them).
+     */
+    private syncAudience(): boolean {
+      const audience = hooks.audience?.() ?? false;
+      if (
+        this.relayLevel >= RELAY_LEVEL &&
+        this.ws.readyState === 1 &&
+        audience === this.takesAudience
+      ) {
+        this.takesAudience = !audience;
+        this.ws.send(audienceFrame(this.takesAudience));
+      }
+      return audience;
+    }
     private receive(data: unknown): void {
       const bytes = toBytes(data);
       hooks.alive();
       if (!bytes || bytes.length === 0) return hooks.refused('not a binary frame');
       if (bytes[0] === CONTROL_VERSION_BYTE) {
-        if (bytes[1] === CONTROL_MEMBERS && bytes.length >= 4)
+        if (bytes[1] === CONTROL_MEMBERS && bytes.length >= 4) {
+          // A relay of this build says what it understands after the count (older ones do not).
+          if (bytes.length >= 5) this.relayLevel = bytes[4]!;
           hooks.members(bytes[2]! | (bytes[3]! << 8));
-        else if (bytes[1] === CONTROL_LOG && bytes.length >= 6) {
+          this.syncAudience();
+        } else if (bytes[1] === CONTROL_LOG && bytes.length >= 6) {
           // In order with the frames before it: the catch-up it follows is applied first.
           const n = new DataView(bytes.buffer, bytes.byteOffset).getUint32(2, true);
           this.inq = this.inq.then(() => hooks.log?.(n, this));
