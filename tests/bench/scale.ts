@@ -90,8 +90,8 @@ const workers: Worker[] = await Promise.all(
           proc.on('message', on);
         }),
     };
-    proc.on('message', (m: { type: string; viewer: number; seq: number; t: number }) => {
-      if (m.type === 'arrival') w.arrivals.push({ viewer: m.viewer, seq: m.seq, t: m.t });
+    proc.on('message', (m: { type: string; arrivals?: Worker['arrivals'] }) => {
+      if (m.type === 'arrivals') for (const a of m.arrivals!) w.arrivals.push(a);
     });
     await w.next('ready');
     return w;
@@ -145,6 +145,8 @@ const fanout: {
   delivered: number;
   relayCpuPct: number[];
   clientCpuPct: number;
+  /** The viewers' processes' CPU per arrival (decrypt, verify, apply, read the scene). */
+  clientCpuMsPerArrival: number;
   settleMs: number;
   relayRssMiB: number[];
   redisRoomBytes: number;
@@ -198,6 +200,14 @@ for (const { n, presence } of RUNS) {
     await wait(100);
   }
   const wall = (now() - t0) / 1000;
+  // The arrivals, kept in the viewers' processes while the changes were measured.
+  await Promise.all(
+    workers.map(async (w) => {
+      const got = w.next('arrivals');
+      w.proc.send({ type: 'collect' });
+      await got;
+    }),
+  );
   const cpu = relays.map((r, i) => (cpuOf(r.proc.pid!) - cpu0[i]!) / wall);
   const clientCpu = workers.reduce((a, w, i) => a + (cpuOf(w.proc.pid!) - ccpu0[i]!) / wall, 0);
   const rcpu = (await redisCpu()) - rcpu0;
@@ -217,6 +227,7 @@ for (const { n, presence } of RUNS) {
     delivered,
     relayCpuPct: cpu.map((c) => c * 100),
     clientCpuPct: clientCpu * 100,
+    clientCpuMsPerArrival: ((clientCpu * wall) / Math.max(1, delivered)) * 1000,
     settleMs,
     relayRssMiB: relays.map((r) => rssOf(r.proc.pid!)),
     redisRoomBytes: roomBytes,
@@ -443,6 +454,7 @@ const fanTable = table(
     'arrivals',
     'relay CPU % (3 processes)',
     'clients CPU % (4 processes)',
+    'clients CPU per arrival (ms)',
     'relay RSS MiB',
     'Redis bytes (room stream)',
     'settled after (ms)',
@@ -455,6 +467,7 @@ const fanTable = table(
     f.delivered,
     f.relayCpuPct.map((c) => c.toFixed(0)).join(' / '),
     Math.round(f.clientCpuPct),
+    f.clientCpuMsPerArrival,
     f.relayRssMiB.map((r) => r.toFixed(0)).join(' / '),
     f.redisRoomBytes,
     f.settleMs,
@@ -469,7 +482,7 @@ const md = [
   '',
   fanTable,
   '',
-  `Target: p99 at 200 ≤ 3 × p99 at 2 = ${(3 * fanout[0]!.p99Ms).toFixed(1)} ms; measured ${top.p99Ms.toFixed(1)} ms (${top.p99Ms <= 3 * fanout[0]!.p99Ms ? 'met' : 'not met'}). Latency is measured after the joins have settled (a change reaching every viewer within 300 ms; the column says how long that took): the first seconds after 200 members join are their presence and sync exchanges, not the session. The last row is the same N with viewers that share no presence: p99 ${quiet.p99Ms.toFixed(1)} ms. In a room this large a viewer's presence is sealed as audience presence, which only editors open (before that, every viewer opened every other's renewal every 15 s — O(n²) frames — and the p99 at 200 was 1,234 ms); what is left between the two rows is the editors' opening of 200 viewers' renewals. The relay path alone (below) stays flat. The relays' CPU stays low at every N; what grows is the clients' (each viewer opens and verifies every frame: AES-GCM and an Ed25519 signature per document update), here all on the same two cores as the relays and Redis.`,
+  `Target: p99 at 200 ≤ 3 × p99 at 2 = ${(3 * fanout[0]!.p99Ms).toFixed(1)} ms; measured ${top.p99Ms.toFixed(1)} ms (${top.p99Ms <= 3 * fanout[0]!.p99Ms ? 'met' : 'not met'}). Latency is measured after the joins have settled (a change reaching every viewer within 300 ms; the column says how long that took): the first seconds after 200 members join are their presence and sync exchanges, not the session. The last row is the same N with viewers that share no presence: p99 ${quiet.p99Ms.toFixed(1)} ms. In a room this large a viewer's presence is sealed as audience presence, which only editors open, and each viewer tells its relay it takes none, so the relays keep the other viewers' renewals from it (before audience presence every viewer opened every other's renewal every 15 s — O(n²) frames — and the p99 at 200 was 1,234 ms); what is left between the two rows is the editors' opening of 200 viewers' renewals. The relay path alone (below) stays flat. The relays' CPU stays low at every N; what grows is the clients' (each viewer opens and verifies every frame: AES-GCM and an Ed25519 signature per document update), here all on the same two cores as the relays and Redis. Each arrival cost the viewers' processes ${top.clientCpuMsPerArrival.toFixed(3)} ms of CPU at ${top.viewers}, so one change costs them ${(top.viewers * top.clientCpuMsPerArrival).toFixed(0)} ms of CPU: on two cores the last viewers of every change wait at least ${((top.viewers * top.clientCpuMsPerArrival) / 2).toFixed(0)} ms behind the others' checks — a queue this machine makes, which viewers on machines of their own do not share (each pays its ${top.clientCpuMsPerArrival.toFixed(2)} ms once).`,
   '',
   '## The relay path alone',
   '',
