@@ -24,6 +24,7 @@ import { mountPanels } from './mountPanels.ts';
 import { createPlaybackControl } from './scene/playbackControl.ts';
 import { createSceneProjection } from './scene/sceneProjection.ts';
 import { autoTable, DEMO_STUDY, openForSession, studyScene } from './studyOpen.ts';
+import { assign } from './ui/dom.ts';
 import { createImportPanel } from './ui/importPanel.ts';
 import { createShortcuts } from './ui/shortcuts.ts';
 import { createStudyPicker } from './ui/studyPicker.ts';
@@ -42,7 +43,8 @@ const status: BootStatus = {
 };
 const probe = params.get('probe') === '1' ? installProbe(status) : null;
 
-const setStatus = (text: string) => ($('status').textContent = text);
+/** The header line; written only when it says something else (every scene change asks). */
+const setStatus = (text: string) => assign($('status'), 'textContent', text);
 function showError(message: string) {
   $('error').hidden = false;
   $('error').textContent = message;

@@ -149,6 +149,40 @@ describe('occluder in the volume', () => {
     expect(log.errors).toEqual([]);
   });
 
+  it('moving the device rewrites nothing in the header; a new heart rate does', async () => {
+    // Every scene change asks the header for its line; a line that says the same is not written
+    // again (each write was a relayout and repaint on every peer, per remote change: bench:sync's
+    // eight peers converged 8× slower for it).
+    await page.evaluate(() => {
+      const w = window as unknown as { headerWrites: number };
+      w.headerWrites = 0;
+      new MutationObserver((m) => (w.headerWrites += m.length)).observe(
+        document.getElementById('status')!,
+        { childList: true, characterData: true, subtree: true },
+      );
+    });
+    const writes = () =>
+      page.evaluate(() => (window as unknown as { headerWrites: number }).headerWrites);
+    for (let i = 0; i < 20; i++) {
+      await call('benchWrite', asd[0] + i);
+      await page.evaluate(() => new Promise((r) => requestAnimationFrame(r)));
+    }
+    expect((await call<{ devicePosition: number[] }>('collab')).devicePosition[0]).toBe(
+      asd[0] + 19,
+    );
+    expect(await writes()).toBe(0);
+    const bpm = page.getByLabel('Heart rate (bpm)');
+    const was = await bpm.inputValue();
+    await bpm.fill('91');
+    await bpm.press('Enter');
+    await expect.poll(() => page.locator('#status').textContent()).toMatch(/· 91 bpm$/);
+    expect(await writes()).toBeGreaterThan(0);
+    await bpm.fill(was);
+    await bpm.press('Enter');
+    await page.getByRole('button', { name: 'Reset occluder' }).click();
+    expect(log.errors).toEqual([]);
+  });
+
   it('the caliper measures the defect on the anatomy and suggests the catalogue size', async () => {
     // Septum tissue opaque, blood and fat transparent, masks and device hidden; a clipping plane
     // 6 mm on the right-atrial side of the septum opens the view onto it.
