@@ -75,7 +75,7 @@ export function openSealedRelay(o: {
   const told = new WeakSet<object>();
   let memberCount = 0;
   const large = () => !o.codec.canWrite && memberCount > SMALL_ROOM;
-  /** What the last frame sent said: this viewer's presence went as audience presence. */
+  /** The last answer: this viewer's presence goes as audience presence (sent, or about to be). */
   let audienceNow = false;
   markPresenceProtocol(o.awareness);
   const Sealed = sealedSocketClass(
