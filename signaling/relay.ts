@@ -26,6 +26,7 @@ import { FRAME_OVERHEAD, FRAME_VERSION } from '../app/shared/trust/frames.ts';
 import { FRAME_KINDS } from '../app/shared/trust/keys.ts';
 import { toB64url } from '../app/shared/trust/bytes.ts';
 import {
+  chooseRelayProtocol,
   CONTROL_AUDIENCE,
   CONTROL_SIGNED_SNAPSHOT,
   CONTROL_SNAPSHOT,
@@ -137,6 +138,8 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     noServer: true,
     // A signed snapshot carries its time and signature beside one frame.
     maxPayload: o.maxFrameBytes + SIGNED_SNAPSHOT_HEAD,
+    // What this relay understands, agreed in the handshake (relayControl.ts).
+    handleProtocols: (asked) => chooseRelayProtocol(asked),
     perMessageDeflate: false,
   });
 

@@ -139,6 +139,17 @@ describe('blind relay', () => {
       WebSocketPolyfill: WebSocket as unknown as typeof globalThis.WebSocket,
       disableBc: true,
     });
+    // It cannot parse the sealed frames the room's members send it (its own failing, which
+    // would throw in this process): swallowed, since the test is what the relay does to it.
+    const ws = plain.ws!;
+    const handle = ws.onmessage!;
+    ws.onmessage = (e) => {
+      try {
+        handle.call(ws, e);
+      } catch {
+        /* a sealed frame, unreadable to a plain client */
+      }
+    };
     const closed = new Promise<{ code: number }>((ok) =>
       plain.once('connection-close', (e) => ok(e as unknown as { code: number })),
     );

@@ -3,10 +3,7 @@
  * start with FRAME_VERSION). Not sealed: each carries nothing but what is written here.
  *
  * The relay to its members:
- *   `[0, CONTROL_MEMBERS, n & 0xff, n >> 8, level]`  the room's member count (join, leave,
- *                                              keepalive) and what this relay understands (an
- *                                              older relay's frame ends before the level: it is
- *                                              sent nothing it would refuse);
+ *   `[0, CONTROL_MEMBERS, n & 0xff, n >> 8]`  the room's member count (join, leave, keepalive);
  *   `[0, CONTROL_LOG, n (u32 LE)]`            the document frames in the room's stream (a relay on
  *                                              Redis, after a joiner's catch-up): an editor told of
  *                                              a long one compacts it.
@@ -40,6 +37,16 @@ export const CONTROL_SIGNED_SNAPSHOT = 4;
 export const CONTROL_AUDIENCE = 5;
 /** This build's relay protocol: signed snapshots and the audience filter. */
 export const RELAY_LEVEL = 2;
+/** The subprotocols a member asks for, the older relays' first (see the top of this file). */
+export const RELAY_PROTOCOLS = ['atrium-relay', `atrium-relay.${RELAY_LEVEL}`] as const;
+/** The relay level a handshake agreed on (0: a relay of an older build). */
+export const relayLevelOf = (protocol: string): number =>
+  protocol === RELAY_PROTOCOLS[1] ? RELAY_LEVEL : 0;
+/** The relay's choice among the subprotocols a client asked for (false: none asked). */
+export function chooseRelayProtocol(asked: Set<string>): string | false {
+  for (const p of [RELAY_PROTOCOLS[1], RELAY_PROTOCOLS[0]]) if (asked.has(p)) return p;
+  return false;
+}
 /** Bytes before the sealed frame in a signed snapshot: control (2), time (8), signature (64). */
 export const SIGNED_SNAPSHOT_HEAD = 2 + 8 + 64;
 
@@ -99,6 +106,6 @@ export function parseSignedSnapshot(
 }
 
 export const membersFrame = (n: number): Uint8Array =>
-  Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_MEMBERS, n & 0xff, (n >> 8) & 0xff, RELAY_LEVEL);
+  Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_MEMBERS, n & 0xff, (n >> 8) & 0xff);
 export const audienceFrame = (takes: boolean): Uint8Array =>
   Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_AUDIENCE, takes ? 1 : 0);

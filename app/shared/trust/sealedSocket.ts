@@ -15,6 +15,8 @@ import {
   CONTROL_MEMBERS,
   CONTROL_VERSION_BYTE,
   RELAY_LEVEL,
+  RELAY_PROTOCOLS,
+  relayLevelOf,
   signedSnapshotFrame,
   snapshotFrame,
   snapshotSignedBytes,
@@ -27,6 +29,8 @@ export interface SocketLike {
   binaryType: string;
   readonly readyState: number;
   readonly bufferedAmount: number;
+  /** The subprotocol the handshake agreed on ('' for none). */
+  readonly protocol: string;
   send(data: Uint8Array): void;
   close(code?: number, reason?: string): void;
   onopen: ((ev: unknown) => void) | null;
@@ -119,17 +123,19 @@ export function sealedSocketClass(
     private inq: Promise<void> = Promise.resolve();
     private studyq: Promise<void> = Promise.resolve();
     private helloSent = false;
-    /** What the relay said it understands (0: an older relay, which said nothing). */
+    /** What the relay understands, from the handshake (0: a relay of an older build). */
     private relayLevel = 0;
     /** Whether the relay sends this member audience presence (it does until told otherwise). */
     private takesAudience = true;
     openedAt: number | null = null;
 
     constructor(url: string, protocols?: string | string[]) {
-      this.ws = new Base(rotation ? rotation.url(url) : url, protocols);
+      const asked = [...(typeof protocols === 'string' ? [protocols] : (protocols ?? []))];
+      this.ws = new Base(rotation ? rotation.url(url) : url, [...asked, ...RELAY_PROTOCOLS]);
       this.ws.binaryType = 'arraybuffer';
       this.ws.onopen = (ev) => {
         this.openedAt = Date.now();
+        this.relayLevel = relayLevelOf(this.ws.protocol);
         this.onopen?.(ev);
       };
       this.ws.onclose = (ev) => {
@@ -146,6 +152,9 @@ export function sealedSocketClass(
     }
     get bufferedAmount() {
       return this.ws.bufferedAmount;
+    }
+    get protocol() {
+      return this.ws.protocol;
     }
     send(data: Uint8Array | ArrayBuffer): void {
       const message = new Uint8Array(data instanceof ArrayBuffer ? data.slice(0) : data.slice());
@@ -218,8 +227,6 @@ export function sealedSocketClass(
       if (!bytes || bytes.length === 0) return hooks.refused('not a binary frame');
       if (bytes[0] === CONTROL_VERSION_BYTE) {
         if (bytes[1] === CONTROL_MEMBERS && bytes.length >= 4) {
-          // A relay of this build says what it understands after the count (older ones do not).
-          if (bytes.length >= 5) this.relayLevel = bytes[4]!;
           hooks.members(bytes[2]! | (bytes[3]! << 8));
           this.syncAudience();
         } else if (bytes[1] === CONTROL_LOG && bytes.length >= 6) {
