@@ -4,6 +4,34 @@
  */
 import * as THREE from 'three';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
+import type { VolumeParams } from '../shared/render/volumeParams.ts';
+import { applyVolumeParams } from './volumeMaterial.ts';
+import type { GradientTexture } from './gradientTexture.ts';
+
+/**
+ * Start compiling the programs a frame with `p` will use — the volume's and, for still frames
+ * from the precomputed gradient, the gradient pass's — without waiting for them: where the
+ * context links in parallel (KHR_parallel_shader_compile) they are ready, or nearly, by the
+ * first frame, instead of that frame waiting on the page's thread. A clone with the same
+ * defines has the same program (three caches programs by them); it is kept until the returned
+ * disposer runs (after the volume's own material has drawn), so the program is not released.
+ */
+export function precompile(
+  renderer: THREE.WebGLRenderer,
+  camera: THREE.Camera,
+  mesh: THREE.Mesh<THREE.BufferGeometry, THREE.ShaderMaterial>,
+  p: VolumeParams,
+  gradients: GradientTexture,
+): () => void {
+  const mat = mesh.material.clone();
+  applyVolumeParams(mat, p);
+  const probeMesh = new THREE.Mesh(mesh.geometry, mat);
+  probeMesh.matrixAutoUpdate = false;
+  probeMesh.matrix.copy(mesh.matrix);
+  void renderer.compileAsync(new THREE.Scene().add(probeMesh), camera).catch(() => undefined);
+  if ('USE_GRADIENT_TEXTURE' in mat.defines) gradients.precompile();
+  return () => mat.dispose();
+}
 
 export function compileVariants(
   renderer: THREE.WebGLRenderer,

@@ -17,6 +17,8 @@ export const canPrecomputeGradient = (renderer: THREE.WebGLRenderer) =>
 export interface GradientTexture {
   /** The gradient of `source` (a resident MR phase), computed if it is not the one kept. */
   of(source: THREE.Data3DTexture, mrComponent: number): THREE.Data3DTexture;
+  /** Start compiling the pass's program (it is linked in parallel where the context can). */
+  precompile(): void;
   /** Passes run so far (the bench and tests). */
   readonly passes: number;
   dispose(): void;
@@ -69,6 +71,16 @@ export function createGradientTexture(renderer: THREE.WebGLRenderer): GradientTe
       keptComponent = mrComponent;
       passes++;
       return target.texture;
+    },
+    precompile() {
+      // Compiled as it will draw, into a render target (three keys programs by the target's
+      // colour space too: compiled for the canvas it would be compiled again).
+      const into = new THREE.WebGLRenderTarget(1, 1);
+      const previous = renderer.getRenderTarget();
+      renderer.setRenderTarget(into);
+      void renderer.compileAsync(scene, camera).catch(() => undefined);
+      renderer.setRenderTarget(previous);
+      into.dispose();
     },
     get passes() {
       return passes;

@@ -107,6 +107,8 @@ function loadPhases(ctx: AppContext, study: Study, onFirst: (res: Residency) => 
     },
     residencyOptions(params),
   );
+  // The first frame's programs compile while phase 0 loads.
+  viewer.precompile(projection.params);
   return { residency, done };
 }
 

@@ -10,6 +10,7 @@ import {
   createVolumeMaterial,
   createVolumeTexture,
   applyVolumeParams,
+  setCameraUniforms,
   toMatrix4,
 } from './volumeMaterial.ts';
 import { instrumentUploads, type UploadCounter } from './uploadCounter.ts';
@@ -21,9 +22,11 @@ import type { VolumeParams } from '../shared/render/volumeParams.ts';
 import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channels.ts';
 import type { PhasePair } from '../shared/render/playback.ts';
 import { createAdaptiveResolution } from './adaptiveResolution.ts';
-import { compileVariants } from './compileVariants.ts';
+import { compileVariants, precompile } from './compileVariants.ts';
 import { createGradientTexture } from './gradientTexture.ts';
 
+/** What a frame binds (the phases' textures and the fractions between them). */
+const FRAME_UNIFORMS = ['uMrGrid0', 'uMrGrid1', 'uPhaseFrac', 'uUs0', 'uUs1', 'uUsFrac'];
 export interface ViewerEvents {
   frame: (frameId: number) => void;
   shaderError: (message: string) => void;
@@ -53,6 +56,8 @@ export interface Viewer {
   renderNow(): number;
   /** Render into a float target and return RGBA floats (bottom row first): NaN and Inf survive. */
   renderFloat(): Float32Array;
+  /** Start compiling the first frame's programs for `p` while the phases load (compileVariants.ts). */
+  precompile(p: VolumeParams): void;
   /** Compile the volume program for each define set; returns the failures (test of every variant). */
   compileVariants(defineSets: Record<string, string>[]): { defines: string; log: string }[];
   on<K extends keyof ViewerEvents>(event: K, fn: ViewerEvents[K]): () => void;
@@ -139,6 +144,7 @@ export function createViewer(
   let dragging = false;
   let movingFrames = 0;
   const onePixel = new Uint8Array(4);
+  let releasePrecompiled: (() => void) | undefined;
   const applyScale = (s: number) => {
     if (renderer.getPixelRatio() !== pixelRatio * s) renderer.setPixelRatio(pixelRatio * s);
   };
@@ -162,16 +168,6 @@ export function createViewer(
   const resizeObserver = new ResizeObserver(resize);
   resizeObserver.observe(container);
 
-  /** Per-frame camera uniforms: each pixel's ray, and the angle one pixel subtends. */
-  const cameraUniforms = (width: number, height: number) => {
-    camera.updateMatrixWorld();
-    (u.uInvViewProj!.value as THREE.Matrix4)
-      .multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse)
-      .invert();
-    (u.uViewport!.value as THREE.Vector2).set(width, height);
-    // The occluder's hit threshold follows the pixel footprint.
-    u.uPixelAngle!.value = THREE.MathUtils.degToRad(camera.fov) / Math.max(1, height);
-  };
   const gradients = createGradientTexture(renderer);
   /** The standard preset's still frames shade from the phase's precomputed gradient. */
   const bindGradient = () => {
@@ -183,8 +179,12 @@ export function createViewer(
     dirty = false;
     bindGradient();
     const gl = renderer.getContext();
-    cameraUniforms(gl.drawingBufferWidth, gl.drawingBufferHeight);
-    if (opts.draw !== false) renderer.render(scene, camera);
+    setCameraUniforms(u, camera, gl.drawingBufferWidth, gl.drawingBufferHeight);
+    // Nothing before a study is resident (it would compile the default program for nothing).
+    if (opts.draw !== false && residency) {
+      renderer.render(scene, camera);
+      releasePrecompiled = void releasePrecompiled?.(); // drawn with its own program now
+    }
     frameId++;
     emit('frame', frameId);
     return frameId;
@@ -306,10 +306,13 @@ export function createViewer(
         (occupancy.image.data as Uint8Array).set(grid);
         occupancy.needsUpdate = true;
       }
-      requestRender();
+      // Uploaded now (never by a beating frame), and no frame: skipping is exact, so the grid
+      // changes a frame's cost, never its picture.
+      renderer.initTexture(occupancy);
     },
     setFrame(mr, us) {
       if (!residency) return;
+      const bound = FRAME_UNIFORMS.map((k) => u[k]!.value as unknown);
       u.uMrGrid0!.value = resident(residency.mr, mr.k0);
       u.uMrGrid1!.value = resident(residency.mr, mr.k1);
       u.uPhaseFrac!.value = mr.frac;
@@ -319,7 +322,8 @@ export function createViewer(
         u.uUsFrac!.value = us.frac;
         u.uWorldToUsTex!.value = toMatrix4(residency.worldToUsTex(us.k0));
       }
-      requestRender();
+      // The same bound again (a phase arriving while another is shown): the same picture.
+      if (FRAME_UNIFORMS.some((k, i) => u[k]!.value !== bound[i])) requestRender();
     },
     resetView,
     requestRender,
@@ -340,7 +344,7 @@ export function createViewer(
       });
       try {
         bindGradient();
-        cameraUniforms(size.x, size.y);
+        setCameraUniforms(u, camera, size.x, size.y);
         renderer.setRenderTarget(target);
         renderer.render(scene, camera);
         const out = new Float32Array(size.x * size.y * 4);
@@ -352,6 +356,10 @@ export function createViewer(
       }
     },
     compileVariants: (defineSets) => compileVariants(renderer, camera, mesh, defineSets),
+    precompile(p) {
+      if (opts.draw !== false)
+        releasePrecompiled = precompile(renderer, camera, mesh, p, gradients);
+    },
     on(event, fn) {
       listeners[event].add(fn as never);
       return () => listeners[event].delete(fn as never);

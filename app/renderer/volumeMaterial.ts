@@ -145,3 +145,19 @@ export function applyVolumeParams(material: VolumeMaterial, p: VolumeParams): vo
   }
   for (const [name, v] of paramUniforms(p)) setUniform(material.uniforms[name]!, v);
 }
+
+/** Per-frame camera uniforms: each pixel's ray, and the angle one pixel subtends. */
+export function setCameraUniforms(
+  u: Record<string, THREE.IUniform>,
+  camera: THREE.PerspectiveCamera,
+  width: number,
+  height: number,
+): void {
+  camera.updateMatrixWorld();
+  (u.uInvViewProj!.value as THREE.Matrix4)
+    .multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse)
+    .invert();
+  (u.uViewport!.value as THREE.Vector2).set(width, height);
+  // The occluder's hit threshold follows the pixel footprint.
+  u.uPixelAngle!.value = THREE.MathUtils.degToRad(camera.fov) / Math.max(1, height);
+}
