@@ -35,7 +35,7 @@ import {
   membersFrame,
   parseSignedSnapshot,
   SIGNED_SNAPSHOT_HEAD,
-  snapshotSignedBytes,
+  snapshotPayload,
   writerOf,
 } from '../app/shared/trust/relayControl.ts';
 import type { RoomBus } from './redisBus.ts';
@@ -178,7 +178,6 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   const drained = () => new Promise<void>((ok) => drains.push(ok));
   const bus = o.bus ?? null;
   const lastSnapshot = new Map<string, number>();
-  const writers = new Map<string, KeyObject | null>();
   /** The room's member count (over every process sharing it) to its members here. */
   const tell = (name: string, room: Set<Member>) => {
     const msg = membersFrame(room.size + (bus?.othersCount(name) ?? 0));
@@ -211,10 +210,6 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   };
 
   function onConnection(ws: WebSocket, name: string) {
-    const writer = () => {
-      if (!writers.has(name)) writers.set(name, writerKey(name));
-      return writers.get(name)!;
-    };
     if (bus && !bus.ready()) {
       o.reason('relay: redis unreachable');
       return ws.close(1013, 'this relay cannot reach its Redis: try another relay');
@@ -255,7 +250,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       r.delete(me);
       if (r.size === 0) {
         rooms.delete(name);
-        writers.delete(name);
+        lastSnapshot.delete(name);
         bus?.unsubscribe(name);
       } else announce(name, r);
     });
@@ -298,10 +293,11 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       const snap = parseSignedSnapshot(bytes);
       if (!snap || !isSealedUpdate(snap.sealed) || snap.sealed.length > o.maxFrameBytes)
         return drop(me, 1008, 'not a sealed snapshot');
-      const key = writer();
+      const key = writerKey(name);
       if (!key) return drop(me, 1008, 'this relay room names no writer');
-      const signed = snapshotSignedBytes(name, snap.t, snap.sealed).bytes;
-      if (!verifySignature(null, signed, key, snap.signature))
+      if (
+        !verifySignature(null, snapshotPayload(name, snap.time, snap.sealed), key, snap.signature)
+      )
         return drop(me, 1008, 'snapshot not signed by the session’s writer');
       me.lastFrame = Date.now();
       if (!bus) return;

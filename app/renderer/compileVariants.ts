@@ -10,11 +10,12 @@ import type { GradientTexture } from './gradientTexture.ts';
 
 /**
  * Start compiling the programs a frame with `p` will use — the volume's and, for still frames
- * from the precomputed gradient, the gradient pass's — without waiting for them: where the
- * context links in parallel (KHR_parallel_shader_compile) they are ready, or nearly, by the
- * first frame, instead of that frame waiting on the page's thread. A clone with the same
- * defines has the same program (three caches programs by them); it is kept until the returned
- * disposer runs (after the volume's own material has drawn), so the program is not released.
+ * from the precomputed gradient, the gradient pass's — without waiting for them: the compile
+ * and link are issued now and nothing asks for their status until the first frame, so the GPU
+ * process works on them while the phases load (with or without KHR_parallel_shader_compile,
+ * which SwiftShader lacks). A clone with the same defines gets the same program (three caches
+ * programs by defines and shader source); it is kept until the returned disposer runs (after the
+ * volume's own material has drawn), so the program is not released in between.
  */
 export function precompile(
   renderer: THREE.WebGLRenderer,

@@ -17,7 +17,7 @@ export const canPrecomputeGradient = (renderer: THREE.WebGLRenderer) =>
 export interface GradientTexture {
   /** The gradient of `source` (a resident MR phase), computed if it is not the one kept. */
   of(source: THREE.Data3DTexture, mrComponent: number): THREE.Data3DTexture;
-  /** Start compiling the pass's program (it is linked in parallel where the context can). */
+  /** Start compiling the pass's program now, without waiting for it (compileVariants.ts). */
   precompile(): void;
   /** Passes run so far (the bench and tests). */
   readonly passes: number;

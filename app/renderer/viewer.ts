@@ -25,8 +25,6 @@ import { createAdaptiveResolution } from './adaptiveResolution.ts';
 import { compileVariants, precompile } from './compileVariants.ts';
 import { createGradientTexture } from './gradientTexture.ts';
 
-/** What a frame binds (the phases' textures and the fractions between them). */
-const FRAME_UNIFORMS = ['uMrGrid0', 'uMrGrid1', 'uPhaseFrac', 'uUs0', 'uUs1', 'uUsFrac'];
 export interface ViewerEvents {
   frame: (frameId: number) => void;
   shaderError: (message: string) => void;
@@ -145,6 +143,8 @@ export function createViewer(
   let movingFrames = 0;
   const onePixel = new Uint8Array(4);
   let releasePrecompiled: (() => void) | undefined;
+  /** Set a uniform; whether that changed it. */
+  const bind = (k: string, v: unknown) => u[k]!.value !== v && ((u[k]!.value = v), true);
   const applyScale = (s: number) => {
     if (renderer.getPixelRatio() !== pixelRatio * s) renderer.setPixelRatio(pixelRatio * s);
   };
@@ -183,7 +183,8 @@ export function createViewer(
     // Nothing before a study is resident (it would compile the default program for nothing).
     if (opts.draw !== false && residency) {
       renderer.render(scene, camera);
-      releasePrecompiled = void releasePrecompiled?.(); // drawn with its own program now
+      releasePrecompiled?.(); // drawn with its own program now: the clone may go
+      releasePrecompiled = undefined;
     }
     frameId++;
     emit('frame', frameId);
@@ -312,18 +313,17 @@ export function createViewer(
     },
     setFrame(mr, us) {
       if (!residency) return;
-      const bound = FRAME_UNIFORMS.map((k) => u[k]!.value as unknown);
-      u.uMrGrid0!.value = resident(residency.mr, mr.k0);
-      u.uMrGrid1!.value = resident(residency.mr, mr.k1);
-      u.uPhaseFrac!.value = mr.frac;
+      // The same bound again (a phase arriving while another is shown) draws nothing.
+      let changed = bind('uMrGrid0', resident(residency.mr, mr.k0));
+      changed = bind('uMrGrid1', resident(residency.mr, mr.k1)) || changed;
+      changed = bind('uPhaseFrac', mr.frac) || changed;
       if (us && residency.usGrid) {
-        u.uUs0!.value = resident(residency.us, us.k0);
-        u.uUs1!.value = resident(residency.us, us.k1);
-        u.uUsFrac!.value = us.frac;
+        changed = bind('uUs0', resident(residency.us, us.k0)) || changed;
+        changed = bind('uUs1', resident(residency.us, us.k1)) || changed;
+        changed = bind('uUsFrac', us.frac) || changed;
         u.uWorldToUsTex!.value = toMatrix4(residency.worldToUsTex(us.k0));
       }
-      // The same bound again (a phase arriving while another is shown): the same picture.
-      if (FRAME_UNIFORMS.some((k, i) => u[k]!.value !== bound[i])) requestRender();
+      if (changed) requestRender();
     },
     resetView,
     requestRender,

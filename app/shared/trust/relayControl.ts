@@ -68,11 +68,15 @@ export function writerOf(relayRoom: string): Uint8Array | null {
   }
 }
 
-/** What the write key signs for the relay: the room, the snapshot's time and its sealed frame. */
+/** What the write key signs for the relay: the room, the snapshot's time (8 bytes) and frame. */
+export const snapshotPayload = (relayRoom: string, time: Uint8Array, sealed: Uint8Array) =>
+  concat(utf8(`atrium/v1 relay snapshot|${relayRoom}|`), time, sealed);
+
+/** A snapshot made at `t` (ms): its time bytes and what the write key signs. */
 export const snapshotSignedBytes = (relayRoom: string, t: number, sealed: Uint8Array) => {
   const time = new Uint8Array(8);
   new DataView(time.buffer).setBigUint64(0, BigInt(Math.max(0, Math.floor(t))), true);
-  return { time, bytes: concat(utf8(`atrium/v1 relay snapshot|${relayRoom}|`), time, sealed) };
+  return { time, bytes: snapshotPayload(relayRoom, time, sealed) };
 };
 
 export const logFrame = (n: number): Uint8Array => {

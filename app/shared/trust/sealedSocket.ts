@@ -130,7 +130,7 @@ export function sealedSocketClass(
     openedAt: number | null = null;
 
     constructor(url: string, protocols?: string | string[]) {
-      const asked = [...(typeof protocols === 'string' ? [protocols] : (protocols ?? []))];
+      const asked = typeof protocols === 'string' ? [protocols] : (protocols ?? []);
       this.ws = new Base(rotation ? rotation.url(url) : url, [...asked, ...RELAY_PROTOCOLS]);
       this.ws.binaryType = 'arraybuffer';
       this.ws.onopen = (ev) => {
