@@ -16,7 +16,7 @@ import {
 import { instrumentUploads, type UploadCounter } from './uploadCounter.ts';
 import type { Residency } from './residency.ts';
 import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
-import { BLOCK_SIZE } from '../shared/render/occupancy.ts';
+import { BLOCK_SIZE, occupiedBox, skipDistances } from '../shared/render/occupancy.ts';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
 import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channels.ts';
@@ -300,13 +300,20 @@ export function createViewer(
     },
     setOccupancy(grid) {
       if (!residency) return;
+      // What the shader reads: each block's distance to the nearest occupied one (it leaps
+      // over the cube of empty blocks around an empty one).
+      const leaps = skipDistances(grid, residency.blocks);
       if (!occupancy) {
-        occupancy = createVolumeTexture(grid, residency.blocks, 1, THREE.NearestFilter);
+        occupancy = createVolumeTexture(leaps, residency.blocks, 1, THREE.NearestFilter);
         u.uOccupancy!.value = occupancy;
       } else {
-        (occupancy.image.data as Uint8Array).set(grid);
+        (occupancy.image.data as Uint8Array).set(leaps);
         occupancy.needsUpdate = true;
       }
+      // The rays march only inside the occupied blocks' box (exact, as skipping is).
+      const box = occupiedBox(grid, residency.blocks, residency.mrGrid.dims);
+      (u.uOccupiedMin!.value as THREE.Vector3).set(...box.min);
+      (u.uOccupiedMax!.value as THREE.Vector3).set(...box.max);
       // Uploaded now (never by a beating frame), and no frame: skipping is exact, so the grid
       // changes a frame's cost, never its picture.
       renderer.initTexture(occupancy);

@@ -106,6 +106,8 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
     uOccupancy: { value: null },
     uGradTex: { value: null },
     uBlocks: { value: new THREE.Vector3(1, 1, 1) },
+    uOccupiedMin: { value: new THREE.Vector3(0, 0, 0) },
+    uOccupiedMax: { value: new THREE.Vector3(1, 1, 1) },
     uLut: { value: lut },
     uWorldToTex: { value: new THREE.Matrix4() },
     uWorldToUsTex: { value: new THREE.Matrix4() },

@@ -3,7 +3,9 @@
  * range of every channel that can reach it (over all phases, so playback never re-uploads it).
  * When a lookup table changes, a block is occupied if any visible channel's LUT has non-zero
  * opacity anywhere in that block's range. Conservative by construction: skipping never changes
- * the image.
+ * the image. What the shader gets from the grid: the box around the occupied blocks (rays march
+ * only inside it, `occupiedBox`) and each block's distance to the nearest occupied one (a ray
+ * leaps out of the cube of empty blocks around it, `skipDistances`).
  */
 import type { Mat4 } from '../math/mat4.ts';
 import type { ChannelSettings } from './volumeParams.ts';
@@ -288,4 +290,87 @@ export function occupancyGrid(
     out[b] = occ ? 255 : 0;
   }
   return out;
+}
+
+/**
+ * The box, in MR texture coordinates, around every occupied block of `grid` (its blocks
+ * `blocks`, each BLOCK_SIZE voxels of `dims`, the last of an axis partial) — where a ray can meet
+ * anything. A ray's samples outside it would all be skipped, so the shader marches only inside
+ * it; an empty grid gives an empty box (min > max).
+ */
+export function occupiedBox(
+  grid: Uint8Array,
+  blocks: Dims,
+  dims: Dims,
+  block = BLOCK_SIZE,
+): { min: [number, number, number]; max: [number, number, number] } {
+  const [bx, by, bz] = blocks;
+  const lo = [bx, by, bz],
+    hi = [-1, -1, -1];
+  for (let k = 0, b = 0; k < bz; k++)
+    for (let j = 0; j < by; j++)
+      for (let i = 0; i < bx; i++, b++) {
+        if (!grid[b]) continue;
+        if (i < lo[0]!) lo[0] = i;
+        if (i > hi[0]!) hi[0] = i;
+        if (j < lo[1]!) lo[1] = j;
+        if (j > hi[1]!) hi[1] = j;
+        if (k < lo[2]!) lo[2] = k;
+        if (k > hi[2]!) hi[2] = k;
+      }
+  if (hi[0]! < 0) return { min: [1, 1, 1], max: [0, 0, 0] };
+  const at = (b: number, a: number) => Math.min(1, (b * block) / dims[a]!);
+  return {
+    min: [at(lo[0]!, 0), at(lo[1]!, 1), at(lo[2]!, 2)],
+    max: [at(hi[0]! + 1, 0), at(hi[1]! + 1, 1), at(hi[2]! + 1, 2)],
+  };
+}
+
+/**
+ * Empty-space leaps: for each block of an occupancy grid (non-zero = occupied), the Chebyshev
+ * distance in blocks to the nearest occupied one (0 for an occupied block; 255 at most, and for
+ * every block when none is occupied). A block at distance d ≥ 1 is the centre of a cube of
+ * (2d − 1)³ empty blocks, so a ray in it can leap to that cube's exit with one lookup instead of
+ * one a block. Separable: the 1D distance along x, then the max-norm along y and z.
+ */
+export function skipDistances(grid: Uint8Array, blocks: Dims): Uint8Array {
+  const [bx, by, bz] = blocks;
+  const FAR = 255;
+  const d = new Uint8Array(grid.length);
+  const at = (i: number, j: number, k: number) => (k * by + j) * bx + i;
+  for (let k = 0; k < bz; k++)
+    for (let j = 0; j < by; j++) {
+      // Two sweeps along the row: distance to the nearest occupied block on either side.
+      let last = -1;
+      for (let i = 0; i < bx; i++) {
+        if (grid[at(i, j, k)]) last = i;
+        d[at(i, j, k)] = last < 0 ? FAR : Math.min(FAR, i - last);
+      }
+      last = -1;
+      for (let i = bx - 1; i >= 0; i--) {
+        if (grid[at(i, j, k)]) last = i;
+        if (last >= 0) d[at(i, j, k)] = Math.min(d[at(i, j, k)]!, last - i);
+      }
+    }
+  // Along y, then z: d(p) = min over q on the line of max(|p − q|, d(q)).
+  const line = new Uint8Array(Math.max(by, bz));
+  const pass = (
+    n: number,
+    index: (a: number, b: number, c: number) => number,
+    o1: number,
+    o2: number,
+  ) => {
+    for (let a = 0; a < o1; a++)
+      for (let b = 0; b < o2; b++) {
+        for (let c = 0; c < n; c++) line[c] = d[index(a, b, c)]!;
+        for (let c = 0; c < n; c++) {
+          let m = line[c]!;
+          for (let q = 0; q < n; q++) m = Math.min(m, Math.max(Math.abs(c - q), line[q]!));
+          d[index(a, b, c)] = m;
+        }
+      }
+  };
+  pass(by, (i, k, j) => at(i, j, k), bx, bz);
+  pass(bz, (i, j, k) => at(i, j, k), bx, by);
+  return d;
 }
