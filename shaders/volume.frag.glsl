@@ -86,6 +86,7 @@ float usValue(vec3 q) {
 
 #if defined(USE_SHADING) && defined(USE_GRADIENT_TEXTURE)
 uniform sampler3D uGradTex; // gradient.frag.glsl's output for phase k
+uniform float uGradOffset;  // what its texels hold at no difference: 128/255 in RGBA8, 0 in half float
 #endif
 #ifdef USE_SHADING
 // What the gradient's differences span, in units of uGradStep: central differences (and the
@@ -240,7 +241,7 @@ void main() {
         // change an 8-bit pixel by more than its own tiny weight); the gradient costs the fetches.
         if (sampleAlpha >= uShadeMinAlpha) {
 #if defined(USE_MR_GRID) && defined(USE_GRADIENT_TEXTURE)
-          vec3 diff = fetch(uGradTex, p).xyz;
+          vec3 diff = fetch(uGradTex, p).xyz - uGradOffset;
 #elif defined(USE_MR_GRID) && defined(USE_FORWARD_GRADIENT)
           vec3 h = uGradStep;
 #ifdef USE_TEMPORAL_INTERP

@@ -173,7 +173,10 @@ export function createViewer(
   const bindGradient = () => {
     if (!('USE_GRADIENT_TEXTURE' in material.defines) || !residency) return;
     const src = u.uMrGrid0!.value as THREE.Data3DTexture | null;
-    if (src) u.uGradTex!.value = gradients.of(src, residency.mrLayout.texel.mr ?? 0);
+    if (!src) return;
+    const g = gradients.of(src, residency.mrLayout.texel.mr ?? 0, residency.mrLayout.components);
+    u.uGradTex!.value = g.texture;
+    u.uGradOffset!.value = g.offset;
   };
   function renderNow(): number {
     dirty = false;

@@ -105,6 +105,7 @@ export function createVolumeMaterial(lut: THREE.DataArrayTexture): VolumeMateria
     uUs1: { value: null },
     uOccupancy: { value: null },
     uGradTex: { value: null },
+    uGradOffset: { value: 0 },
     uBlocks: { value: new THREE.Vector3(1, 1, 1) },
     uOccupiedMin: { value: new THREE.Vector3(0, 0, 0) },
     uOccupiedMax: { value: new THREE.Vector3(1, 1, 1) },

@@ -5,9 +5,81 @@
 type Dims = readonly [number, number, number];
 
 /**
+ * Central differences of 8-bit values are whole numbers in [−255, 255]; an RGBA8 texel holds one
+ * in [−127, 127] exactly, as the code m + 128, and filters linearly as the number does. A phase
+ * whose differences fit (but for a share of voxels of at most GRADIENT_UNORM8_CLAMP_SHARE, whose
+ * components beyond ±127 are clamped) keeps its gradient in RGBA8, four bytes a voxel that fetch
+ * at a fraction of a half-float texel's cost; any other stays in RGBA16F.
+ */
+export const GRADIENT_UNORM8_MAX = 127;
+export const GRADIENT_UNORM8_CLAMP_SHARE = 1e-4;
+export type GradientEncoding = 'unorm8' | 'half';
+
+const voxelAt = (texels: Uint8Array, dims: Dims, stride: number, comp: number) => {
+  const [nx, ny, nz] = dims;
+  return (i: number, j: number, k: number) =>
+    texels[
+      ((Math.min(Math.max(k, 0), nz - 1) * ny + Math.min(Math.max(j, 0), ny - 1)) * nx +
+        Math.min(Math.max(i, 0), nx - 1)) *
+        stride +
+        comp
+    ]!;
+};
+
+const encodingCache = new WeakMap<Uint8Array, Map<string, GradientEncoding>>();
+/** How the GPU keeps the gradient of component `comp` of `texels` (see above). */
+export function gradientEncoding(
+  texels: Uint8Array,
+  dims: Dims,
+  stride: number,
+  comp: number,
+): GradientEncoding {
+  const key = `${stride}/${comp}`;
+  const hit = encodingCache.get(texels)?.get(key);
+  if (hit) return hit;
+  const [nx, ny, nz] = dims;
+  const limit = Math.floor(nx * ny * nz * GRADIENT_UNORM8_CLAMP_SHARE);
+  const M = GRADIENT_UNORM8_MAX;
+  let over = 0;
+  // Interior voxels by direct index (the hot loop); the faces' clamped neighbours below.
+  const sx = stride,
+    sy = nx * stride,
+    sz = nx * ny * stride;
+  for (let k = 1; k < nz - 1 && over <= limit; k++)
+    for (let j = 1; j < ny - 1; j++) {
+      let o = ((k * ny + j) * nx + 1) * stride + comp;
+      for (let i = 1; i < nx - 1; i++, o += stride) {
+        const dx = texels[o + sx]! - texels[o - sx]!,
+          dy = texels[o + sy]! - texels[o - sy]!,
+          dz = texels[o + sz]! - texels[o - sz]!;
+        if (dx > M || dx < -M || dy > M || dy < -M || dz > M || dz < -M) over++;
+      }
+    }
+  const v = voxelAt(texels, dims, stride, comp);
+  const face = (i: number, j: number, k: number) => {
+    const d = [
+      v(i + 1, j, k) - v(i - 1, j, k),
+      v(i, j + 1, k) - v(i, j - 1, k),
+      v(i, j, k + 1) - v(i, j, k - 1),
+    ];
+    if (d.some((x) => x > M || x < -M)) over++;
+  };
+  for (let k = 0; k < nz && over <= limit; k++)
+    for (let j = 0; j < ny; j++) {
+      const wholeRow = k === 0 || j === 0 || k === nz - 1 || j === ny - 1;
+      if (wholeRow) for (let i = 0; i < nx; i++) face(i, j, k);
+      else for (const i of nx > 1 ? [0, nx - 1] : [0]) face(i, j, k);
+    }
+  const encoding: GradientEncoding = over <= limit ? 'unorm8' : 'half';
+  if (!encodingCache.has(texels)) encodingCache.set(texels, new Map());
+  encodingCache.get(texels)!.set(key, encoding);
+  return encoding;
+}
+
+/**
  * The GPU's precomputed gradient (shaders/gradient.frag.glsl): per voxel, central differences of
- * component `comp` (values in 0–1) with clamped neighbours, three floats a voxel. Kept per texel
- * array (a phase's is computed once).
+ * component `comp` (values in 0–1) with clamped neighbours, three floats a voxel, clamped as the
+ * phase's encoding clamps them. Kept per texel array (a phase's is computed once).
  */
 const gradientCache = new WeakMap<Uint8Array, Map<string, Float64Array>>();
 export function gradientVolume(
@@ -21,20 +93,17 @@ export function gradientVolume(
   if (hit) return hit;
   const [nx, ny, nz] = dims;
   const out = new Float64Array(nx * ny * nz * 3);
-  const v = (i: number, j: number, k: number) =>
-    texels[
-      ((Math.min(Math.max(k, 0), nz - 1) * ny + Math.min(Math.max(j, 0), ny - 1)) * nx +
-        Math.min(Math.max(i, 0), nx - 1)) *
-        stride +
-        comp
-    ]!;
+  const v = voxelAt(texels, dims, stride, comp);
+  // As the GPU keeps it: in RGBA8 a component beyond ±127 is clamped.
+  const M = gradientEncoding(texels, dims, stride, comp) === 'unorm8' ? GRADIENT_UNORM8_MAX : 255;
+  const c = (m: number) => Math.min(M, Math.max(-M, m)) / 255;
   for (let k = 0; k < nz; k++)
     for (let j = 0; j < ny; j++)
       for (let i = 0; i < nx; i++) {
         const o = ((k * ny + j) * nx + i) * 3;
-        out[o] = (v(i + 1, j, k) - v(i - 1, j, k)) / 255;
-        out[o + 1] = (v(i, j + 1, k) - v(i, j - 1, k)) / 255;
-        out[o + 2] = (v(i, j, k + 1) - v(i, j, k - 1)) / 255;
+        out[o] = c(v(i + 1, j, k) - v(i - 1, j, k));
+        out[o + 1] = c(v(i, j + 1, k) - v(i, j - 1, k));
+        out[o + 2] = c(v(i, j, k + 1) - v(i, j, k - 1));
       }
   if (!gradientCache.has(texels)) gradientCache.set(texels, new Map());
   gradientCache.get(texels)!.set(key, out);
