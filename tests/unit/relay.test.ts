@@ -236,9 +236,16 @@ describe('blind relay', () => {
         await closed;
       }),
     );
-    // The paused reader is dropped, not waited for.
-    let slowReaders = 0;
-    while (slowReaders === 0) slowReaders = (await health()).relay.slowReaders;
+    // The paused reader is dropped, not waited for (polled, bounded: a relay that never drops it
+    // fails here with what it counted, instead of hanging the run).
+    const deadline = Date.now() + 20_000;
+    let counted = (await health()).relay;
+    while (counted.slowReaders === 0) {
+      if (Date.now() > deadline)
+        throw new Error(`the paused reader was never dropped: ${JSON.stringify(counted)}`);
+      await new Promise((r) => setTimeout(r, 20));
+      counted = (await health()).relay;
+    }
     // Squatting: many sockets in many rooms from one address are refused past its share.
     const squat: WebSocket[] = [];
     let refused = 0;
