@@ -228,7 +228,7 @@ const economyRows: Economy[] = [
   { name: 'shade samples ≥ 0.02', patch: { shadeMinAlpha: 0.02 } },
   { name: 'shade samples ≥ 0.05', patch: { shadeMinAlpha: 0.05 } },
   { name: 'forward-difference gradient', patch: { gradient: 'forward' } },
-  { name: 'precomputed gradient (half float, the phase shown)', patch: { gradient: 'texture' } },
+  { name: 'precomputed gradient (the phase shown)', patch: { gradient: 'texture' } },
   {
     name: 'precomputed gradient, shade ≥ 0.02',
     patch: { gradient: 'texture', shadeMinAlpha: 0.02 },
@@ -268,10 +268,22 @@ const economies = economyRows.map((e, i) => ({
     economyErrors[i]!.p99 <= economyErrors[0]!.p99 + 1,
 }));
 // A saving must be clear of the noise: at least 3 % under the exact row's median, else the
-// exact row stays.
-const chosenEconomy = economies
-  .filter((e) => e.admissible && e.msPerFrame <= 0.97 * economies[0]!.msPerFrame)
-  .reduce((a, b) => (b.msPerFrame < a.msPerFrame ? b : a), economies[0]!);
+// exact row stays. Between rows that both are, the one that reads clearly less (3 %) wins; two
+// that read about as much do the same work, so their times differ by noise: the one that changes
+// fewer settings wins (then the faster). (A threshold that skips no read cannot win by a lucky
+// round.)
+const changed = (e: (typeof economies)[number]) =>
+  Object.keys(economyRows[economies.indexOf(e)]!.patch).length;
+const chosenEconomy =
+  economies
+    .filter((e) => e.admissible && e.msPerFrame <= 0.97 * economies[0]!.msPerFrame)
+    .reduce<(typeof economies)[number] | null>((a, b) => {
+      if (!a) return b;
+      if (b.fetchesPerSample < 0.97 * a.fetchesPerSample) return b;
+      if (a.fetchesPerSample < 0.97 * b.fetchesPerSample) return a;
+      if (changed(a) !== changed(b)) return changed(a) < changed(b) ? a : b;
+      return b.msPerFrame < a.msPerFrame ? b : a;
+    }, null) ?? economies[0]!;
 const presetNow = QUALITY_PRESETS.standard;
 const presetMatchesTable =
   presetNow.gradient === chosenEconomy.settings.gradient &&
@@ -573,7 +585,7 @@ const md = [
   '',
   '## Shading economies at the standard step',
   '',
-  `Against the same reference (1/16 voxel, central gradient, every visible sample shaded, early stop at 0.99), jitter off, ${ROUNDS} interleaved rounds. Admissible: at most 0.05/255 more mean error and 1/255 more at the 99th percentile than the first row. The standard preset takes the fastest admissible row at least 3 % faster than the first (else the first): **${chosenEconomy.name}**${presetMatchesTable ? ' (as shipped)' : ' — the shipped preset differs, change QUALITY_PRESETS.standard'}.`,
+  `Against the same reference (1/16 voxel, central gradient, every visible sample shaded, early stop at 0.99), jitter off, ${ROUNDS} interleaved rounds. Admissible: at most 0.05/255 more mean error and 1/255 more at the 99th percentile than the first row. The standard preset takes, of the admissible rows at least 3 % faster than the first, the one that reads clearly less (3 %), and between rows that read about as much the one that changes fewer settings (else the first): **${chosenEconomy.name}**${presetMatchesTable ? ' (as shipped)' : ' — the shipped preset differs, change QUALITY_PRESETS.standard'}.`,
   '',
   table(
     ['settings', 'mean error', 'p99 error', '3D reads / sample', 'ms / frame', 'admissible'],

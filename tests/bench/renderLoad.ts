@@ -60,9 +60,13 @@ export async function fullSizeFigures(browser: Browser, url: string): Promise<Fu
   await call('configure', { shading: false });
   const stillUnshadedMs = await ms('static');
   await call('configure', { shading: true, position: 3 });
+  // Each measured after a first play of its own: the beating variant's compile and the first
+  // whole frame (seconds at this size on a software renderer) are not a frame time it holds.
+  await playWatch(page, 4000);
   const adaptive = await playWatch(page, 6000);
   await page.close();
   const fixed = await openApp(browser, `${url}?probe=1&dpr=1&adaptive=0`, W, H);
+  await playWatch(fixed, 4000);
   const full = await playWatch(fixed, 6000);
   await fixed.close();
   const r: FullSize = {
