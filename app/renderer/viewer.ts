@@ -8,7 +8,6 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import {
   createLutTexture,
   createVolumeMaterial,
-  createVolumeTexture,
   applyVolumeParams,
   setCameraUniforms,
   toMatrix4,
@@ -16,7 +15,6 @@ import {
 import { instrumentUploads, type UploadCounter } from './uploadCounter.ts';
 import type { Residency } from './residency.ts';
 import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
-import { BLOCK_SIZE, occupiedBox, skipDistances } from '../shared/render/occupancy.ts';
 import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
 import type { VolumeParams } from '../shared/render/volumeParams.ts';
 import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channels.ts';
@@ -24,6 +22,7 @@ import type { PhasePair } from '../shared/render/playback.ts';
 import { createAdaptiveResolution } from './adaptiveResolution.ts';
 import { compileVariants, precompile } from './compileVariants.ts';
 import { createGradientTexture } from './gradientTexture.ts';
+import { createSkipTexture } from './skipTexture.ts';
 
 export interface ViewerEvents {
   frame: (frameId: number) => void;
@@ -129,7 +128,6 @@ export function createViewer(
   scene.add(mesh);
 
   let residency: Residency | undefined;
-  let occupancy: THREE.Data3DTexture | undefined;
   let bounds = { center: [0, 0, 0] as [number, number, number], radius: 100 };
   let dirty = false;
   let frameId = 0;
@@ -169,6 +167,7 @@ export function createViewer(
   resizeObserver.observe(container);
 
   const gradients = createGradientTexture(renderer);
+  const skip = createSkipTexture(renderer, u);
   /** The standard preset's still frames shade from the phase's precomputed gradient. */
   const bindGradient = () => {
     if (!('USE_GRADIENT_TEXTURE' in material.defines) || !residency) return;
@@ -275,11 +274,7 @@ export function createViewer(
       mesh.matrixWorldNeedsUpdate = true;
       u.uWorldToTex!.value = toMatrix4(worldToTex(g));
       u.uRefStepMm!.value = Math.min(...g.spacing); // opacities are defined per voxel of the finest axis
-      // Blocks per texture unit: a block is BLOCK_SIZE voxels, as the CPU folds the ranges (the
-      // last block of an axis whose size is no multiple of it is partial). Taking the block count
-      // instead shifted the shader's blocks off the CPU's by up to most of a block at the far
-      // side of the volume, and a narrow table then skipped blocks that were visible.
-      u.uBlocks!.value = new THREE.Vector3(...g.dims.map((d) => d / BLOCK_SIZE));
+      skip.setGrid(g.dims);
       resetView();
     },
     setParams(p) {
@@ -302,24 +297,8 @@ export function createViewer(
       requestRender();
     },
     setOccupancy(grid) {
-      if (!residency) return;
-      // What the shader reads: each block's distance to the nearest occupied one (it leaps
-      // over the cube of empty blocks around an empty one).
-      const leaps = skipDistances(grid, residency.blocks);
-      if (!occupancy) {
-        occupancy = createVolumeTexture(leaps, residency.blocks, 1, THREE.NearestFilter);
-        u.uOccupancy!.value = occupancy;
-      } else {
-        (occupancy.image.data as Uint8Array).set(leaps);
-        occupancy.needsUpdate = true;
-      }
-      // The rays march only inside the occupied blocks' box (exact, as skipping is).
-      const box = occupiedBox(grid, residency.blocks, residency.mrGrid.dims);
-      (u.uOccupiedMin!.value as THREE.Vector3).set(...box.min);
-      (u.uOccupiedMax!.value as THREE.Vector3).set(...box.max);
-      // Uploaded now (never by a beating frame), and no frame: skipping is exact, so the grid
-      // changes a frame's cost, never its picture.
-      renderer.initTexture(occupancy);
+      // No frame: skipping is exact, so the grid changes a frame's cost, never its picture.
+      if (residency) skip.set(grid, residency.blocks, residency.mrGrid.dims);
     },
     setFrame(mr, us) {
       if (!residency) return;
@@ -386,6 +365,7 @@ export function createViewer(
       animator = null;
       resizeObserver.disconnect();
       gradients.dispose();
+      skip.dispose();
       controls.dispose();
       for (const set of Object.values(listeners)) set.clear();
       renderer.dispose();
