@@ -55,16 +55,18 @@ export function createGradientTexture(renderer: THREE.WebGLRenderer): GradientTe
   let target: THREE.WebGL3DRenderTarget | null = null;
   let kept: THREE.Data3DTexture | null = null;
   let keptComponent = -1;
+  let keptOffset = 0;
   let passes = 0;
   return {
     of(source, mrComponent, stride) {
+      // Every still frame asks: the kept phase answers without looking at its voxels again.
+      if (kept === source && keptComponent === mrComponent && target)
+        return { texture: target.texture, offset: keptOffset };
       const { width: w, height: h, depth: d } = source.image;
       const unorm8 =
         gradientEncoding(source.image.data as Uint8Array, [w, h, d], stride, mrComponent) ===
         'unorm8';
       const offset = unorm8 ? 128 / 255 : 0;
-      if (kept === source && keptComponent === mrComponent && target)
-        return { texture: target.texture, offset };
       const type = unorm8 ? THREE.UnsignedByteType : THREE.HalfFloatType;
       if (
         !target ||
@@ -96,6 +98,7 @@ export function createGradientTexture(renderer: THREE.WebGLRenderer): GradientTe
       renderer.setRenderTarget(previous);
       kept = source;
       keptComponent = mrComponent;
+      keptOffset = offset;
       passes++;
       return { texture: target.texture, offset };
     },
