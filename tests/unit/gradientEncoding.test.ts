@@ -53,10 +53,11 @@ describe('the precomputed gradient’s encoding', () => {
     expect(lo).toBeLessThan(-190);
   });
   it('counts a steep difference on the volume’s faces too', () => {
+    // Slices alternate 0 and 200 along z: every interior voxel's z difference is 0 (its two
+    // neighbours are alike), only the two end slices' (a clamped neighbour: itself) are ±200.
     const t = new Uint8Array(voxels);
-    // Steps at x = 0 faces (clamped neighbours): a column of 200s beside 0s on the face x = 0.
-    for (let k = 0; k < dims[2]; k++)
-      for (let j = 0; j < dims[1]; j++) t[(k * dims[1] + j) * dims[0]] = 200;
+    for (let k = 1; k < dims[2]; k += 2)
+      t.fill(200, k * dims[0] * dims[1], (k + 1) * dims[0] * dims[1]);
     expect(gradientEncoding(t, dims, 1, 0)).toBe('half');
   });
 });
