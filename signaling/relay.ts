@@ -15,8 +15,14 @@
  *
  * The relay speaks to its members only in control frames (version byte 0): the member count,
  * on every join and leave and as a keepalive. They are not sealed and carry nothing but that.
+ *
+ * Document frames: a member of this build (relay level 3) sends each one signed for the relay
+ * by the session's write key, whose public half the room's name carries, and the relay passes on
+ * only those that verify — a read-key holder's forged or junk update closes its connection and
+ * reaches neither the members nor the room's stream. An older build's bare document frame (which
+ * the relay cannot check) is passed on to the members online, who check it, but never kept in
+ * the stream, so what a late joiner catches up from is all the writer's.
  */
-import { createPublicKey, verify as verifySignature, type KeyObject } from 'node:crypto';
 import type { IncomingMessage } from 'node:http';
 import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
@@ -24,21 +30,21 @@ import { MAX_UPDATE_BYTES, RELAY_BYTES_PER_SECOND, ROOM_ID_CHARS } from '../app/
 import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
 import { FRAME_OVERHEAD, FRAME_VERSION } from '../app/shared/trust/frames.ts';
 import { FRAME_KINDS } from '../app/shared/trust/keys.ts';
-import { toB64url } from '../app/shared/trust/bytes.ts';
 import {
   chooseRelayProtocol,
   CONTROL_AUDIENCE,
   CONTROL_SIGNED_SNAPSHOT,
+  CONTROL_SIGNED_UPDATE,
   CONTROL_SNAPSHOT,
   CONTROL_VERSION_BYTE,
   logFrame,
   membersFrame,
-  parseSignedSnapshot,
+  RELAY_LEVEL_SIGNED_UPDATES,
+  relayLevelOf,
   SIGNED_SNAPSHOT_HEAD,
-  snapshotPayload,
-  writerOf,
 } from '../app/shared/trust/relayControl.ts';
 import type { RoomBus } from './redisBus.ts';
+import { createWriterChecks, isSealedUpdate } from './writerChecks.ts';
 
 export interface RelayOptions {
   maxFrameBytes: number;
@@ -93,26 +99,12 @@ interface Member {
   dropped: boolean;
   /** Whether it takes audience presence (a viewer of a large room says it does not). */
   takesAudience: boolean;
+  /** The relay level its handshake agreed on (relayControl.ts). */
+  level: number;
 }
 
 /** A snapshot whose writer's clock is further ahead than this is not kept (a broken clock). */
 const SNAPSHOT_CLOCK_SKEW_MS = 5 * 60_000;
-/** The relay room's writer as a key to verify by (from the room's name), or null. */
-function writerKey(room: string): KeyObject | null {
-  const raw = writerOf(room);
-  if (!raw) return null;
-  try {
-    return createPublicKey({
-      key: { kty: 'OKP', crv: 'Ed25519', x: toB64url(raw) },
-      format: 'jwk',
-    });
-  } catch {
-    return null;
-  }
-}
-const isSealedUpdate = (f: Uint8Array) =>
-  f.length >= FRAME_OVERHEAD && f[0] === FRAME_VERSION && f[1] === FRAME_KINDS.syncUpdate;
-
 export interface Relay {
   handleUpgrade(req: IncomingMessage, socket: Duplex, head: Buffer): void;
   stats(): {
@@ -122,6 +114,8 @@ export interface Relay {
     slowReaders: number;
     /** Audience presence not sent to viewers that said they do not take it. */
     audienceSkipped: number;
+    /** Document frames passed on unchecked (an older build's), never kept in the stream. */
+    uncheckedUpdates: number;
     redis?: ReturnType<RoomBus['stats']>;
   };
   close(): void;
@@ -134,9 +128,11 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   let queuedBytes = 0;
   let slowReaders = 0;
   let audienceSkipped = 0;
+  let uncheckedUpdates = 0;
   const wss = new WebSocketServer({
     noServer: true,
-    // A signed snapshot carries its time and signature beside one frame.
+    // A signed snapshot carries its time and signature beside one frame (a signed document
+    // frame only its signature).
     maxPayload: o.maxFrameBytes + SIGNED_SNAPSHOT_HEAD,
     // What this relay understands, agreed in the handshake (relayControl.ts).
     handleProtocols: (asked) => chooseRelayProtocol(asked),
@@ -178,6 +174,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
   const drained = () => new Promise<void>((ok) => drains.push(ok));
   const bus = o.bus ?? null;
   const lastSnapshot = new Map<string, number>();
+  const checks = createWriterChecks(o.maxFrameBytes);
   /** The room's member count (over every process sharing it) to its members here. */
   const tell = (name: string, room: Set<Member>) => {
     const msg = membersFrame(room.size + (bus?.othersCount(name) ?? 0));
@@ -239,6 +236,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       lastFrame: Date.now(),
       dropped: false,
       takesAudience: true,
+      level: relayLevelOf(ws.protocol),
     };
     room.add(me);
     connections++;
@@ -251,6 +249,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       if (r.size === 0) {
         rooms.delete(name);
         lastSnapshot.delete(name);
+        checks.forget(name);
         bus?.unsubscribe(name);
       } else announce(name, r);
     });
@@ -264,15 +263,37 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       if (bytes.length > o.maxFrameBytes) return drop(me, 1009, 'frame too large');
       if (bytes.length < FRAME_OVERHEAD || bytes[0] !== FRAME_VERSION)
         return drop(me, 1008, 'not a sealed frame');
+      let keep = false;
+      if (bytes[1] === FRAME_KINDS.syncUpdate) {
+        // A writer's room: its document frames come signed for the relay (control, below).
+        const checkable = checks.namesWriter(name);
+        if (checkable && me.level >= RELAY_LEVEL_SIGNED_UPDATES)
+          return drop(me, 1008, 'document frame not signed for the relay');
+        // An older build's (or an older room's): the members check it; the stream keeps only
+        // what the relay could check.
+        keep = !checkable;
+        if (checkable) uncheckedUpdates++;
+      }
+      forward(bytes, keep);
+    });
+    /** A sealed frame to the room's other members (here and on other processes). */
+    function forward(bytes: Buffer, keep: boolean) {
       me.lastFrame = Date.now();
       for (const other of r) {
         if (other === me || skips(other, bytes)) continue;
         if (!deliver(other, bytes)) return drop(me, 1013, 'relay over its memory budget');
       }
-      bus?.publish(name, bytes, bytes[1] === FRAME_KINDS.syncUpdate);
-    });
-    /** A member's control frame: its audience filter, or a snapshot to compact the stream. */
+      bus?.publish(name, bytes, keep);
+    }
+    /**
+     * A member's control frame: a document frame signed for the relay, its audience filter, or a
+     * snapshot to compact the stream.
+     */
     function control(bytes: Buffer) {
+      if (bytes[1] === CONTROL_SIGNED_UPDATE) {
+        const u = checks.update(name, bytes);
+        return u.ok ? forward(u.frame, true) : drop(me, 1008, u.why);
+      }
       if (bytes[1] === CONTROL_AUDIENCE && bytes.length === 3) {
         me.takesAudience = bytes[2] !== 0;
         me.lastFrame = Date.now();
@@ -280,28 +301,23 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       }
       if (bytes[1] === CONTROL_SNAPSHOT) {
         // An older build's snapshot: anyone with the read key could have made it, so it never
-        // trims; kept as an ordinary stream entry (nothing any member sent is lost).
+        // trims; kept as an ordinary stream entry in an older build's room (whose name carries
+        // no writer). A writer's room was made by a build that signs its snapshots: there it is
+        // nobody's honest frame, and the stream keeps only what the writer signed.
         const frame = bytes.subarray(2);
         if (!isSealedUpdate(frame) || frame.length > o.maxFrameBytes)
           return drop(me, 1008, 'not a sealed snapshot');
+        if (checks.namesWriter(name)) return drop(me, 1008, 'snapshot not signed by the writer');
         me.lastFrame = Date.now();
         return bus?.append(name, Buffer.from(frame));
       }
       if (bytes[1] !== CONTROL_SIGNED_SNAPSHOT) return drop(me, 1008, 'unknown control frame');
-      // A writer's snapshot: the relay cannot read it, only check its shape and that the
-      // session's write key — the one the room's name carries — signed it, its time and room.
-      const snap = parseSignedSnapshot(bytes);
-      if (!snap || !isSealedUpdate(snap.sealed) || snap.sealed.length > o.maxFrameBytes)
-        return drop(me, 1008, 'not a sealed snapshot');
-      const key = writerKey(name);
-      if (!key) return drop(me, 1008, 'this relay room names no writer');
-      if (
-        !verifySignature(null, snapshotPayload(name, snap.time, snap.sealed), key, snap.signature)
-      )
-        return drop(me, 1008, 'snapshot not signed by the session’s writer');
+      // A writer's snapshot (writerChecks.ts): kept, and trimming the stream behind it.
+      const snap = checks.snapshot(name, bytes);
+      if (!snap.ok) return drop(me, 1008, snap.why);
       me.lastFrame = Date.now();
       if (!bus) return;
-      const frame = Buffer.from(snap.sealed);
+      const frame = snap.frame;
       const at = lastSnapshot.get(name) ?? 0;
       // Past the rate, or from a clock far ahead, it is kept as an ordinary stream entry: no
       // member's state is dropped, and the stream is not trimmed by it.
@@ -366,6 +382,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
       queuedBytes,
       slowReaders,
       audienceSkipped,
+      uncheckedUpdates,
       ...(bus ? { redis: bus.stats() } : {}),
     }),
     close() {

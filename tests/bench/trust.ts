@@ -9,7 +9,9 @@
  *   no crypto), interleaved in one run (`sealedOverPlainP50`, target ≤ 1.15), and bytes added;
  * - one comment's append to the SQLite store at 10,000 comments (`appendMsAt10k`, target ≤ 10).
  *
- * Writes docs/bench/trust.json and .md and the README block.
+ * The harness (trustHarness.ts), the cost of sealing (sealingCost.ts) and the store figure
+ * (commentAppend.ts) are modules of their own. Writes docs/bench/trust.json and .md and the
+ * README block.
  */
 import { once } from 'node:events';
 import { mkdir, mkdtemp, rm, symlink, writeFile } from 'node:fs/promises';
@@ -19,127 +21,26 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import WebSocket from 'ws';
 import * as Y from 'yjs';
-import { Awareness } from 'y-protocols/awareness';
 import { WebsocketProvider } from 'y-websocket';
-import { openSealedRelay } from '../../app/renderer/collab/relayProvider.ts';
-import { inviteKeys, newInvite, viewerInvite, type Invite } from '../../app/shared/scene/invite.ts';
-import { addComment, setOccluder } from '../../app/shared/scene/sceneDoc.ts';
+import { inviteKeys, newInvite, viewerInvite } from '../../app/shared/scene/invite.ts';
+import { addComment } from '../../app/shared/scene/sceneDoc.ts';
 import { MAX_COMMENTS } from '../../app/shared/scene/fields.ts';
-import { concat } from '../../app/shared/trust/bytes.ts';
 import {
   commentIdFor,
   newIdentity,
   signComment,
   verifyComment,
 } from '../../app/shared/trust/authorship.ts';
-import {
-  createFrameCodec,
-  FRAME_VERSION,
-  kindOf,
-  type FrameCodec,
-} from '../../app/shared/trust/frames.ts';
-import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
-import { openStore } from '../../app/main/store.ts';
+import { createFrameCodec, FRAME_VERSION } from '../../app/shared/trust/frames.ts';
+import { RELAY_PROTOCOLS } from '../../app/shared/trust/relayControl.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { startSignalingProcess } from '../support/signaling.ts';
-import { environment, median, table, writeReadmeSummary } from './benchSupport.ts';
+import { commentAppendCost } from './commentAppend.ts';
+import { sealingCost } from './sealingCost.ts';
+import { startTrustHarness, update } from './trustHarness.ts';
+import { environment, table, writeReadmeSummary } from './benchSupport.ts';
 
-const server = await startSignalingProcess();
-const health = async () =>
-  (await (await fetch(`http://127.0.0.1:${server.port}/health`)).json()) as {
-    rssBytes: number;
-    relay: { connections: number; slowReaders: number };
-  };
-let peakRss = 0;
-const sampler = setInterval(() => {
-  void health()
-    .then((h) => (peakRss = Math.max(peakRss, h.rssBytes)))
-    .catch(() => undefined);
-}, 50);
-const until = async (ok: () => boolean, ms = 15_000) => {
-  const t0 = Date.now();
-  while (!ok()) {
-    if (Date.now() - t0 > ms) throw new Error('timed out');
-    await new Promise((r) => setTimeout(r, 2));
-  }
-};
-
-interface Member {
-  doc: Y.Doc;
-  p: WebsocketProvider;
-  refused: string[];
-  members: () => number;
-}
-const all: WebsocketProvider[] = [];
-async function member(invite: Invite, codec?: FrameCodec): Promise<Member> {
-  const keys = await inviteKeys(invite);
-  const doc = new Y.Doc();
-  const refused: string[] = [];
-  let n = 0;
-  const p = openSealedRelay({
-    url: `${server.url}/relay`,
-    keys,
-    codec: codec ?? createFrameCodec(keys),
-    doc,
-    awareness: new Awareness(doc),
-    reject: (w) => refused.push(w),
-    members: (m) => (n = m),
-    WebSocket: WebSocket as unknown as SocketClass,
-  });
-  all.push(p);
-  return { doc, p, refused, members: () => n };
-}
-async function pair(invite: Invite, codec?: () => Promise<FrameCodec>) {
-  const a = await member(invite, await codec?.());
-  const b = await member(invite, await codec?.());
-  await until(() => a.members() === 2 && b.members() === 2);
-  return [a, b] as const;
-}
-async function raw(room: string, localAddress?: string) {
-  const ws = new WebSocket(`${server.url}/relay/${room}`, { localAddress });
-  const seen: Buffer[] = [];
-  ws.on('message', (d: Buffer) => seen.push(d));
-  ws.on('error', () => undefined);
-  await once(ws, 'open');
-  return { ws, seen };
-}
-const closed = (ws: WebSocket) =>
-  ws.readyState === WebSocket.CLOSED
-    ? Promise.resolve()
-    : new Promise<void>((ok) => ws.once('close', () => ok()));
-const honestStillWorks = async (a: Member, b: Member, bpm: number) => {
-  a.doc.getMap('playback').set('bpm', bpm);
-  await until(() => b.doc.getMap('playback').get('bpm') === bpm);
-};
-const update = (waist: number) => {
-  const d = new Y.Doc();
-  d.getMap('occluder').set('waistMm', waist);
-  const u = Y.encodeStateAsUpdate(d);
-  return Uint8Array.from([0, 2, ...varLen(u.length), ...u]);
-};
-function varLen(n: number): number[] {
-  const out: number[] = [];
-  while (n > 127) {
-    out.push((n & 127) | 128);
-    n >>>= 7;
-  }
-  return [...out, n];
-}
-
-type Attack = { name: string; held: boolean; detail: string };
-const attacks: Attack[] = [];
-async function attack(name: string, run: () => Promise<string>) {
-  try {
-    attacks.push({ name, held: true, detail: await run() });
-  } catch (e) {
-    attacks.push({ name, held: false, detail: (e as Error).message });
-  }
-  const last = attacks.at(-1)!;
-  process.stdout.write(`${last.held ? 'held' : 'FAILED'}: ${name} — ${last.detail}\n`);
-}
-const hold = (ok: boolean, why: string) => {
-  if (!ok) throw new Error(why);
-};
+const h = await startTrustHarness();
+const { server, health, until, pair, raw, closed, honestStillWorks, attacks, attack, hold } = h;
 
 // ---- attacks ----
 const invite = await newInvite(server.url);
@@ -216,6 +117,37 @@ await attack('viewer writes (sealed right, signed by its own key)', async () => 
   hold(a.doc.getMap('occluder').get('waistMm') !== 38, 'applied');
   return `refused: ${a.refused.at(-1)}; a viewer's own codec will not seal an update`;
 });
+await attack(
+  'viewer writes on this build’s relay protocol (bare, or signed for the relay by its own key)',
+  async () => {
+    const before = [a.refused.length, b.refused.length];
+    const unchecked = (await health()).relay.uncheckedUpdates;
+    const vk = await inviteKeys(viewerInvite(invite));
+    const other = await inviteKeys(await newInvite(server.url));
+    const forger = createFrameCodec({ ...vk, sign: other.sign, canWrite: true });
+    const f = (await forger.seal(update(38)))!;
+    const signed = (await forger.sealForRelay(update(38)))!;
+    const why: string[] = [];
+    for (const bytes of [f, signed]) {
+      const r = await raw(keys.relayRoom, { protocol: RELAY_PROTOCOLS[2] });
+      const gone = once(r.ws, 'close') as Promise<[number, Buffer]>;
+      r.ws.send(bytes);
+      const [code, reason] = await gone;
+      why.push(`${code} ${reason.toString()}`);
+    }
+    await honestStillWorks(a, b, 60);
+    hold(
+      why.every((w) => w.startsWith('1008 ')),
+      why.join('; '),
+    );
+    hold(
+      a.refused.length === before[0] && b.refused.length === before[1],
+      'a forged frame reached a member',
+    );
+    hold((await health()).relay.uncheckedUpdates === unchecked, 'passed on unchecked');
+    return `closed by the relay before any member saw it: ${why.join('; ')}`;
+  },
+);
 await attack('forged authorship (edit, re-sign, move a colleague’s comment)', async () => {
   const me = await newIdentity();
   const evil = await newIdentity();
@@ -362,120 +294,20 @@ await attack('symbolic link and FIFO in a study package', async () => {
     await rm(root, { recursive: true, force: true });
   }
 });
-clearInterval(sampler);
-const relayPeakRssMb = peakRss / 2 ** 20;
+h.stopSampling();
+const relayPeakRssMb = h.peakRss() / 2 ** 20;
 
 // ---- cost of sealing and signing: change → arrival, sealed vs a null codec, interleaved ----
-/** Frames with the relay's framing and no cryptography: what the path costs without sealing. */
-const nullCodec = (): FrameCodec => ({
-  canWrite: true,
-  relayRoom: '',
-  signForRelay: async () => null,
-  seal: async (m) =>
-    concat(Uint8Array.of(FRAME_VERSION, kindOf(m)!), new Uint8Array(13), m, new Uint8Array(80)),
-  open: async (f) => ({
-    ok: true,
-    kind: f[1] as 1,
-    message: f.slice(15, f.length - 80),
-    signed: true,
-    hello: false,
-  }),
-});
-const sealedPair = await pair(await newInvite(server.url));
-const plainPair = await pair(await newInvite(server.url), async () => nullCodec());
-const lat = { sealed: [] as number[], plain: [] as number[] };
-let sealedBytes = 0,
-  plainBytes = 0;
-for (let round = 0; round < 20; round++)
-  for (const [name, [w, r]] of [
-    ['sealed', sealedPair],
-    ['plain', plainPair],
-  ] as const)
-    for (let i = 0; i < 10; i++) {
-      const x = round * 10 + i + 1;
-      // The receiver's document event, not a poll: no timer granularity in the figure.
-      const arrived = new Promise<number>((ok) => {
-        const seen = () => {
-          const pose = r.doc.getMap('occluder').get('pose') as number[] | undefined;
-          if (pose?.[0] !== x) return;
-          r.doc.off('update', seen);
-          ok(performance.now());
-        };
-        r.doc.on('update', seen);
-      });
-      const t0 = performance.now();
-      setOccluder(w.doc, { position: [x, 0, 0] }, 'w');
-      lat[name].push((await arrived) - t0);
-    }
-{
-  // Bytes on the wire per change: one sealed frame against the message it carries.
-  const d = new Y.Doc();
-  let msg = new Uint8Array(0);
-  d.on('update', (u: Uint8Array) => (msg = Uint8Array.from([0, 2, ...varLen(u.length), ...u])));
-  setOccluder(d, { position: [1, 2, 3] }, 'w');
-  plainBytes = msg.length;
-  sealedBytes = (await createFrameCodec(keys).seal(msg))!.length;
-}
-const sealedP50 = median(lat.sealed);
-const plainP50 = median(lat.plain);
+const { lat, sealedP50, plainP50, sealedBytes, plainBytes } = await sealingCost(
+  pair,
+  server.url,
+  keys,
+);
 
 // ---- comment append at 10,000 comments ----
-const storeDir = await mkdtemp(join(tmpdir(), 'atrium-store-'));
-const store = openStore(join(storeDir, 'bench.sqlite'));
-const room = 'bench-room';
-const writer = new Y.Doc();
-let pending: Uint8Array[] = [];
-writer.on('update', (u: Uint8Array) => pending.push(u));
-const comment = (i: number) =>
-  addComment(
-    writer,
-    {
-      author: `Dr ${i % 7}`,
-      text: `Finding ${i}: rim measured at phase ${i % 20}`,
-      time: 1_700_000_000_000 + i,
-      phase: i % 20,
-      anchor: [i % 50, 1, 2],
-      camera: null,
-      parent: null,
-    },
-    'me',
-  );
-const appendCost = (n: number) => {
-  const t: number[] = [];
-  for (let k = 0; k < n; k++) {
-    pending = [];
-    comment(1_000_000 + k + store.rows(room));
-    const u = pending[0]!;
-    const t0 = performance.now();
-    store.append(room, u);
-    t.push(performance.now() - t0);
-  }
-  return median(t);
-};
-const appendMsAt0 = appendCost(20);
-// Fill to 9,950 in batches (each one update under the size cap), then time the last 50 appends.
-for (let n = writer.getMap('comments').size; n < MAX_COMMENTS - 50;) {
-  pending = [];
-  const k = Math.min(500, MAX_COMMENTS - 50 - n);
-  writer.transact(() => {
-    for (let i = 0; i < k; i++) comment(n + i);
-  });
-  n += k;
-  store.append(room, Y.mergeUpdates(pending));
-}
-const appendMsAt10k = appendCost(50);
-const storedComments = store.comments(room).length;
-let capRefusesNew = false;
-try {
-  comment(-1);
-} catch {
-  capRefusesNew = writer.getMap('comments').size === MAX_COMMENTS;
-}
-store.close();
-await rm(storeDir, { recursive: true, force: true });
+const { appendMsAt0, appendMsAt10k, storedComments, capRefusesNew } = await commentAppendCost();
 
-for (const p of all) p.destroy();
-server.stop();
+h.stop();
 
 // ---- report ----
 const env = environment('(none: Node members)', 'none');
@@ -529,9 +361,10 @@ const md = [
   'WebCrypto); the browser-side attacks (eavesdropping and injecting through the signaling',
   'topic, a viewer link, forged comment edits and removals, a second room in one window) run in',
   'real Chromium processes in tests/e2e/collab.test.ts. The null codec frames messages as the',
-  'relay requires but seals and signs nothing: the ratio is what sealing, signing, verifying and',
-  'opening add to one change on one path; a ratio below 1 means the difference is inside this',
-  'machine’s run-to-run noise (the crypto of one small frame is tens of microseconds). A comment',
+  'relay requires but seals and signs nothing, in a room whose name carries no writer (where the',
+  'relay checks nothing): the ratio is what sealing, the two signatures (the members’ and the',
+  'relay’s, made at once), the relay’s check (≈ 0.2 ms), verifying and opening add to one change on',
+  'one path on loopback, where the whole path is about a millisecond. A comment',
   'append includes SQLite’s fsync',
   '(synchronous=FULL).',
   '',

@@ -19,6 +19,8 @@ export interface RelayMember {
   p: WebsocketProvider;
   refused: string[];
   members(): number;
+  /** Stream-length frames the relay has sent it (the first follows its catch-up). */
+  logs(): number;
   leave(): void;
 }
 
@@ -40,6 +42,7 @@ export async function joinRelay(
   const awareness = new Awareness(doc);
   const refused: string[] = [];
   let members = 0;
+  let logs = 0;
   const codec = createFrameCodec(keys);
   if (o.olderBuild) {
     const open = codec.open.bind(codec);
@@ -55,6 +58,7 @@ export async function joinRelay(
     awareness,
     reject: (why) => refused.push(why),
     members: (n) => (members = n),
+    logged: () => logs++,
     WebSocket: WebSocket as unknown as SocketClass,
     ...(o.compact ? { compact: o.compact } : {}),
   });
@@ -65,6 +69,7 @@ export async function joinRelay(
     p,
     refused,
     members: () => members,
+    logs: () => logs,
     leave() {
       p.destroy();
       awareness.destroy();

@@ -23,6 +23,7 @@ import {
   setPlayback,
 } from '../../app/shared/scene/sceneDoc.ts';
 import { createFrameCodec } from '../../app/shared/trust/frames.ts';
+import { RELAY_PROTOCOLS } from '../../app/shared/trust/relayControl.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 import { joinRelay } from '../support/relayClient.ts';
 
@@ -59,7 +60,13 @@ const until = async (ok: () => boolean, ms = 10_000) => {
 const health = async () =>
   (await (await fetch(`http://127.0.0.1:${port}/health`)).json()) as {
     rssBytes: number;
-    relay: { rooms: number; connections: number; queuedBytes: number; slowReaders: number };
+    relay: {
+      rooms: number;
+      connections: number;
+      queuedBytes: number;
+      slowReaders: number;
+      uncheckedUpdates: number;
+    };
   };
 const comment = (doc: Y.Doc, author: string, text: string) =>
   addComment(
@@ -178,6 +185,73 @@ describe('blind relay', () => {
     setPlayback(b.doc, { bpm: 67 }, 'b');
     await until(() => readScene(a.doc).state.playback.bpm === 67);
     raw.ws.close();
+  });
+
+  it('passes on only the document frames the session’s writer signed for it', async () => {
+    const unchecked = async () => (await health()).relay.uncheckedUpdates;
+    const before = await unchecked();
+    const invite = await newInvite(url);
+    const keys = await inviteKeys(invite);
+    const a = await join(invite);
+    const b = await join(invite);
+    setPlayback(a.doc, { bpm: 71 }, 'a');
+    await until(() => readScene(b.doc).state.playback.bpm === 71);
+    // The editors' frames went signed for the relay: none passed on unchecked.
+    expect(await unchecked()).toBe(before);
+    // A viewer (the read key) with a write key of its own, on this build's relay protocol.
+    const viewerKeys = await inviteKeys(viewerInvite(invite));
+    const other = await inviteKeys(await newInvite(url));
+    const forger = createFrameCodec({ ...viewerKeys, sign: other.sign, canWrite: true });
+    const forgedDoc = new Y.Doc();
+    forgedDoc.getMap('occluder').set('waistMm', 38);
+    const upd = Uint8Array.from([0, 2, ...lenPrefixed(Y.encodeStateAsUpdate(forgedDoc))]);
+    const frame = (await forger.seal(upd))!;
+    const attempt = async (protocol: string, bytes: Uint8Array) => {
+      const ws = new WebSocket(`${url}/relay/${keys.relayRoom}`, protocol);
+      ws.on('error', () => undefined);
+      await once(ws, 'open');
+      ws.send(bytes);
+      const [code, why] = (await once(ws, 'close')) as [number, Buffer];
+      return `${code} ${why.toString()}`;
+    };
+    // 1. A bare document frame, from a member that speaks signed ones: closed.
+    expect(await attempt(RELAY_PROTOCOLS[2], frame)).toBe(
+      '1008 document frame not signed for the relay',
+    );
+    // 2. Signed for the relay, by a key that is not the session's writer: closed.
+    expect(await attempt(RELAY_PROTOCOLS[2], (await forger.sealForRelay(upd))!)).toBe(
+      '1008 document frame not signed by the session’s writer',
+    );
+    // 3. The writer's signature beside a frame changed after it signed, and a signed frame too
+    //    short to hold one.
+    const editor = createFrameCodec(keys);
+    const moved = (await editor.sealForRelay(upd))!;
+    moved.set(frame.subarray(2, 20), 2 + 64 + 2); // over its nonce and ciphertext
+    expect(await attempt(RELAY_PROTOCOLS[2], moved)).toBe(
+      '1008 document frame not signed by the session’s writer',
+    );
+    expect(await attempt(RELAY_PROTOCOLS[2], Uint8Array.of(0, 6, 1, 2, 3))).toBe(
+      '1008 not a sealed document frame',
+    );
+    // None of it reached a member: nobody had anything to refuse, nothing changed.
+    expect([a, b].flatMap((m) => m.refused)).toEqual([]);
+    expect(readScene(b.doc).state.occluder.waistMm).not.toBe(38);
+    // An older build's bare frame: passed on unchecked (the members check it), and counted.
+    const old = new WebSocket(`${url}/relay/${keys.relayRoom}`, RELAY_PROTOCOLS[1]);
+    old.on('error', () => undefined);
+    await once(old, 'open');
+    old.send(frame);
+    await until(() => a.refused.length === 1 && b.refused.length === 1);
+    expect(a.refused).toEqual(['document update with a wrong signature']);
+    expect(await unchecked()).toBe(before + 1);
+    old.close();
+    // The writer's own frame signed for the relay, from any socket: passed on.
+    const raw = new WebSocket(`${url}/relay/${keys.relayRoom}`, RELAY_PROTOCOLS[2]);
+    raw.on('error', () => undefined);
+    await once(raw, 'open');
+    raw.send((await editor.sealForRelay(upd))!);
+    await until(() => readScene(b.doc).state.occluder.waistMm === 38);
+    raw.close();
   });
 
   it('closes only the connection that sends garbage', async () => {

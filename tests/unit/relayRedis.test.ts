@@ -28,6 +28,7 @@ import {
 } from '../../app/shared/scene/invite.ts';
 import { createFrameCodec } from '../../app/shared/trust/frames.ts';
 import {
+  RELAY_PROTOCOLS,
   signedSnapshotFrame,
   snapshotFrame,
   snapshotSignedBytes,
@@ -212,7 +213,8 @@ describe('relay rooms on Redis', () => {
     const keys = await inviteKeys(invite);
     const room = keys.relayRoom;
     const a = await join(at(invite, A));
-    await until(() => a.p.wsconnected, 15_000, 'a connected');
+    // Past its catch-up (an editor with content then would post its state as a snapshot).
+    await until(() => a.logs() > 0, 15_000, 'a caught up');
     for (let i = 0; i < 40; i++) comment(a.doc, `note ${i}`);
     const xlen = () => db.xlen(`atrium:log:${room}`);
     await eventually(async () => (await xlen()) >= 40, 15_000, 'the stream');
@@ -241,12 +243,20 @@ describe('relay rooms on Redis', () => {
     const [code, reason] = (await once(v1, 'close')) as [number, Buffer];
     expect(code).toBe(1008);
     expect(reason.toString()).toBe('snapshot not signed by the session’s writer');
-    // 2. An older build's unsigned snapshot: kept in the stream, never a trim.
+    // 2. An unsigned snapshot (an older build's kind) in a writer's room: closed, not kept. In an
+    //    older build's room (its name carries no writer) it is a stream entry, never a trim.
     const v2 = await socket(C);
     v2.send(snapshotFrame(sealed));
-    await eventually(async () => (await xlen()) === before + 1, 15_000, 'kept as an entry');
-    expect(await db.exists(`atrium:snap:${room}`)).toBe(0);
-    v2.close();
+    const [code2, reason2] = (await once(v2, 'close')) as [number, Buffer];
+    expect(`${code2} ${reason2.toString()}`).toBe('1008 snapshot not signed by the writer');
+    expect(await xlen()).toBe(before);
+    const olderRoom = room.slice(0, 22);
+    const v2old = new WebSocket(`${C.url}/relay/${olderRoom}`);
+    await once(v2old, 'open');
+    v2old.send(snapshotFrame(sealed));
+    await eventually(async () => (await db.xlen(`atrium:log:${olderRoom}`)) === 1, 15_000, 'kept');
+    expect(await db.exists(`atrium:snap:${olderRoom}`)).toBe(0);
+    v2old.close();
     // 3. The editor's own snapshot compacts.
     const b = await join(at(invite, B), { compact: { afterFrames: 20, connectedMs: 0 } });
     await until(() => comments(b.doc).length === 40, 15_000, 'b caught up');
@@ -279,6 +289,18 @@ describe('relay rooms on Redis', () => {
     await until(() => a.p.wsconnected, 15_000, 'a connected');
     for (let i = 0; i < 5; i++) comment(a.doc, `written before the others came ${i}`);
     await eventually(async () => (await db.xlen(`atrium:log:${room}`)) >= 5, 15_000, 'the stream');
+    // Junk document frames from a read-key holder, as an older build sends them (bare: the relay
+    // cannot check them): passed on to a, which refuses them, and never kept in the stream.
+    const junk = new WebSocket(`${A.url}/relay/${room}`, RELAY_PROTOCOLS[1]);
+    await once(junk, 'open');
+    const reader = await inviteKeys(viewerInvite(invite));
+    const own = (await inviteKeys(await newInvite(A.url))).sign;
+    const forger = createFrameCodec({ ...reader, sign: own, canWrite: true });
+    const forged = (await forger.seal(syncUpdate(offline)))!;
+    for (let i = 0; i < 20; i++) junk.send(forged);
+    await until(() => a.refused.length === 20, 15_000, 'a refused the junk');
+    expect(new Set(a.refused)).toEqual(new Set(['document update with a wrong signature']));
+    junk.close();
     await eventually(
       async () => (await db.exists(`atrium:snap:${room}`)) === 1,
       15_000,
@@ -288,6 +310,8 @@ describe('relay rooms on Redis', () => {
     const c = await join(at(viewerInvite(invite), C));
     await until(() => comments(c.doc).length === 6, 15_000, 'six comments from the stream');
     await until(() => c.members() === 1, 15_000, 'c alone: it was the stream, not a member');
+    // Its whole catch-up opened (the stream's length follows it, in order): nothing refused.
+    await until(() => c.logs() > 0, 15_000, 'c’s catch-up');
     expect(c.refused).toEqual([]);
     // Redis: the derived relay room names, never the invite's room id; no plaintext anywhere.
     const names = await db.keys('atrium:*');

@@ -69,6 +69,8 @@ export function openSealedRelay(o: {
   study?(message: Uint8Array): void;
   /** Why a remote update must be refused besides the usual checks (another study's), or null. */
   guard?(update: Uint8Array): string | null;
+  /** The relay told the room stream's length (after this member's catch-up, and at keepalives). */
+  logged?(frames: number): void;
   WebSocket: SocketClass;
 }): WebsocketProvider {
   let fed = () => undefined as void;
@@ -108,6 +110,7 @@ export function openSealedRelay(o: {
       // And on its first word after the catch-up, an editor with content posts its state too:
       // what it wrote offline reaches the stream though nobody online asks for it.
       log: (frames, socket) => {
+        o.logged?.(frames);
         const c = o.compact ?? {
           afterFrames: COMPACT_AFTER_FRAMES,
           connectedMs: COMPACT_AFTER_CONNECTED_MS,

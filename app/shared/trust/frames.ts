@@ -22,10 +22,16 @@
  *
  * Replaying a frame inside its room is harmless: Yjs updates are idempotent and awareness
  * ignores older clocks.
+ *
+ * The trailer is signed over the room id, which the relay never learns. For a relay that checks
+ * document frames (relayControl.ts, level 3) `sealForRelay` adds a second signature by the write
+ * key, over the relay room and the frame but its trailer, made alongside the first; the relay
+ * checks it and passes on the frame alone, so members never see (nor can replay) it.
  */
 import * as decoding from 'lib0/decoding';
 import * as encoding from 'lib0/encoding';
 import { concat, randomBytes, utf8, type Bytes } from './bytes.ts';
+import { signedUpdateFrame, updatePayload } from './relayControl.ts';
 import {
   FRAME_KINDS,
   isFrameKind,
@@ -82,6 +88,16 @@ export interface FrameCodec {
     message: Uint8Array,
     opts?: { hello?: boolean; audience?: boolean },
   ): Promise<Uint8Array | null>;
+  /**
+   * `seal`, for a relay that checks document frames (relayControl.ts, level 3): a document
+   * update goes as `[0, CONTROL_SIGNED_UPDATE, signature, frame]`, the write key's signature
+   * over the relay room and the frame's sealed part (all but its trailer), made alongside the
+   * trailer's; anything else as `seal` gives it.
+   */
+  sealForRelay(
+    message: Uint8Array,
+    opts?: { hello?: boolean; audience?: boolean },
+  ): Promise<Uint8Array | null>;
   open(frame: Uint8Array): Promise<Opened>;
   readonly canWrite: boolean;
   /** The relay room this codec's frames go to (a signed snapshot names it). */
@@ -95,40 +111,50 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
   const toSign = (kind: FrameKind, sealed: Uint8Array) =>
     concat(utf8(`atrium/v1 sign|${keys.room}|${kind}|`), sealed);
   const subtle = globalThis.crypto.subtle;
+  async function sealed(
+    message: Uint8Array,
+    opts: { hello?: boolean; audience?: boolean } = {},
+    forRelay: boolean,
+  ): Promise<Uint8Array | null> {
+    const own = kindOf(message);
+    if (own === null) throw new Error('seal: not a message this app sends');
+    // A viewer's presence in a large session goes under the audience kind (see keys.ts).
+    const kind: FrameKind =
+      opts.audience && own === FRAME_KINDS.awareness && !keys.sign ? FRAME_KINDS.audience : own;
+    if (kind === FRAME_KINDS.syncUpdate && !keys.sign) return null;
+    // Editors sign updates, and their presence when it carries a device drag (the only part
+    // of presence a viewer may not send): the rest of presence goes unsigned, which keeps
+    // clock pings and pointers from queueing behind signatures.
+    const sign =
+      keys.sign &&
+      (kind === FRAME_KINDS.syncUpdate || (kind === FRAME_KINDS.awareness && carriesDrag(message)));
+    const flags = (sign ? SIGNED : 0) | (opts.hello ? HELLO : 0);
+    const nonce = randomBytes(12);
+    const ct = new Uint8Array(
+      await subtle.encrypt(
+        { name: 'AES-GCM', iv: nonce, additionalData: ad(kind) },
+        keys.seal.get(kind)!,
+        concat(Uint8Array.of(flags), message),
+      ),
+    );
+    const body = concat(Uint8Array.of(FRAME_VERSION, kind), nonce, ct);
+    // The relay's signature beside the frame's own, both at once (see sealForRelay).
+    const [trailer, relaySignature] = await Promise.all([
+      sign ? signBytes(keys.sign!, toSign(kind, body.subarray(2))) : randomBytes(SIGNATURE_BYTES),
+      forRelay && kind === FRAME_KINDS.syncUpdate
+        ? signBytes(keys.sign!, updatePayload(keys.relayRoom, body))
+        : null,
+    ]);
+    const frame = concat(body, trailer);
+    return relaySignature ? signedUpdateFrame(relaySignature, frame) : frame;
+  }
 
   return {
     canWrite: keys.canWrite,
     relayRoom: keys.relayRoom,
     signForRelay: async (bytes) => (keys.sign ? signBytes(keys.sign, bytes) : null),
-    async seal(message, opts = {}) {
-      const own = kindOf(message);
-      if (own === null) throw new Error('seal: not a message this app sends');
-      // A viewer's presence in a large session goes under the audience kind (see keys.ts).
-      const kind: FrameKind =
-        opts.audience && own === FRAME_KINDS.awareness && !keys.sign ? FRAME_KINDS.audience : own;
-      if (kind === FRAME_KINDS.syncUpdate && !keys.sign) return null;
-      // Editors sign updates, and their presence when it carries a device drag (the only part
-      // of presence a viewer may not send): the rest of presence goes unsigned, which keeps
-      // clock pings and pointers from queueing behind signatures.
-      const sign =
-        keys.sign &&
-        (kind === FRAME_KINDS.syncUpdate ||
-          (kind === FRAME_KINDS.awareness && carriesDrag(message)));
-      const flags = (sign ? SIGNED : 0) | (opts.hello ? HELLO : 0);
-      const nonce = randomBytes(12);
-      const ct = new Uint8Array(
-        await subtle.encrypt(
-          { name: 'AES-GCM', iv: nonce, additionalData: ad(kind) },
-          keys.seal.get(kind)!,
-          concat(Uint8Array.of(flags), message),
-        ),
-      );
-      const sealed = concat(nonce, ct);
-      const trailer = sign
-        ? await signBytes(keys.sign!, toSign(kind, sealed))
-        : randomBytes(SIGNATURE_BYTES);
-      return concat(Uint8Array.of(FRAME_VERSION, kind), sealed, trailer);
-    },
+    seal: (message, opts) => sealed(message, opts, false),
+    sealForRelay: (message, opts) => sealed(message, opts, true),
     async open(frame) {
       if (!(frame instanceof Uint8Array) || frame.length < FRAME_OVERHEAD)
         return { ok: false, error: 'not a sealed frame' };

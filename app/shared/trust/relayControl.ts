@@ -21,7 +21,20 @@
  *   `[0, CONTROL_AUDIENCE, 0|1]`              whether this member takes audience presence (a
  *                                              viewer in a large room does not: the relay keeps
  *                                              the other viewers' renewals from it, so a renewal
- *                                              wave is O(n) deliveries, not O(n²)) (level 2).
+ *                                              wave is O(n) deliveries, not O(n²)) (level 2);
+ *   `[0, CONTROL_SIGNED_UPDATE, signature (64), sealed frame]`  one document frame (kind
+ *                                              syncUpdate) and the write key's signature over the
+ *                                              relay room and the frame but its trailer
+ *                                              (`updatePayload`; the trailer, the members'
+ *                                              signature, is made at the same time): the
+ *                                              relay checks it as it checks a snapshot and passes
+ *                                              on the frame alone (level 3). The frame's own
+ *                                              signature is over the room id, which the relay
+ *                                              never learns; this one lets it refuse a document
+ *                                              frame that no editor made before it reaches anyone
+ *                                              or the room's stream. At level 3 an editor sends
+ *                                              every document frame so, and a bare one closes its
+ *                                              sender.
  *
  * The relay room's name is the read key's derived name followed by the session's write public
  * key (`relayRoomName`): the relay learns the one key it may check snapshots by from the name
@@ -35,20 +48,34 @@ export const CONTROL_LOG = 2;
 export const CONTROL_SNAPSHOT = 3;
 export const CONTROL_SIGNED_SNAPSHOT = 4;
 export const CONTROL_AUDIENCE = 5;
-/** This build's relay protocol: signed snapshots and the audience filter. */
-export const RELAY_LEVEL = 2;
+export const CONTROL_SIGNED_UPDATE = 6;
+/** The relay levels: signed snapshots and the audience filter (2); signed document frames (3). */
+export const RELAY_LEVEL_SNAPSHOTS = 2;
+export const RELAY_LEVEL_SIGNED_UPDATES = 3;
+/** This build's relay protocol. */
+export const RELAY_LEVEL = RELAY_LEVEL_SIGNED_UPDATES;
 /** The subprotocols a member asks for, the older relays' first (see the top of this file). */
-export const RELAY_PROTOCOLS = ['atrium-relay', `atrium-relay.${RELAY_LEVEL}`] as const;
-/** The relay level a handshake agreed on (0: a relay of an older build). */
+export const RELAY_PROTOCOLS = [
+  'atrium-relay',
+  `atrium-relay.${RELAY_LEVEL_SNAPSHOTS}`,
+  `atrium-relay.${RELAY_LEVEL_SIGNED_UPDATES}`,
+] as const;
+/** The relay level a handshake agreed on (0: a relay of the first build, or none). */
 export const relayLevelOf = (protocol: string): number =>
-  protocol === RELAY_PROTOCOLS[1] ? RELAY_LEVEL : 0;
-/** The relay's choice among the subprotocols a client asked for (false: none asked). */
+  protocol === RELAY_PROTOCOLS[2]
+    ? RELAY_LEVEL_SIGNED_UPDATES
+    : protocol === RELAY_PROTOCOLS[1]
+      ? RELAY_LEVEL_SNAPSHOTS
+      : 0;
+/** The relay's choice among the subprotocols a client asked for: the highest (false: none). */
 export function chooseRelayProtocol(asked: Set<string>): string | false {
-  for (const p of [RELAY_PROTOCOLS[1], RELAY_PROTOCOLS[0]]) if (asked.has(p)) return p;
+  for (const p of [...RELAY_PROTOCOLS].reverse()) if (asked.has(p)) return p;
   return false;
 }
 /** Bytes before the sealed frame in a signed snapshot: control (2), time (8), signature (64). */
 export const SIGNED_SNAPSHOT_HEAD = 2 + 8 + 64;
+/** Bytes before the sealed frame in a signed document frame: control (2), signature (64). */
+export const SIGNED_UPDATE_HEAD = 2 + 64;
 
 /** Characters of the read key's part of a relay room name (128 bits), and of the writer's. */
 const BASE_CHARS = 22;
@@ -78,6 +105,24 @@ export const snapshotSignedBytes = (relayRoom: string, t: number, sealed: Uint8A
   new DataView(time.buffer).setBigUint64(0, BigInt(Math.max(0, Math.floor(t))), true);
   return { time, bytes: snapshotPayload(relayRoom, time, sealed) };
 };
+
+/**
+ * What the write key signs for the relay beside a document frame: the relay room and the frame's
+ * version, kind, nonce and ciphertext (all but its trailer).
+ */
+export const updatePayload = (relayRoom: string, body: Uint8Array) =>
+  concat(utf8(`atrium/v1 relay update|${relayRoom}|`), body);
+
+export const signedUpdateFrame = (signature: Uint8Array, sealed: Uint8Array) =>
+  concat(Uint8Array.of(CONTROL_VERSION_BYTE, CONTROL_SIGNED_UPDATE), signature, sealed);
+
+/** A signed document frame's parts, or null when it is too short to be one. */
+export function parseSignedUpdate(
+  b: Uint8Array,
+): { signature: Uint8Array; sealed: Uint8Array } | null {
+  if (b.length <= SIGNED_UPDATE_HEAD || b[1] !== CONTROL_SIGNED_UPDATE) return null;
+  return { signature: b.subarray(2, SIGNED_UPDATE_HEAD), sealed: b.subarray(SIGNED_UPDATE_HEAD) };
+}
 
 export const logFrame = (n: number): Uint8Array => {
   const b = new Uint8Array(6);

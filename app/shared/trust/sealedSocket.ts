@@ -8,18 +8,22 @@
  * HELLO, the first on its connection) reaches every member, the editors answer it with what the
  * joiner lacks, and each member also asks the joiner back (`onHello`), so what the joiner wrote
  * offline reaches them too. Frames are sealed and opened strictly in order on each socket.
+ * To a relay that checks them (level 3, relayControl.ts), an editor's document frames go signed
+ * for the relay as well, so that nobody without the write key puts one in the room.
  */
 import {
   audienceFrame,
   CONTROL_LOG,
   CONTROL_MEMBERS,
   CONTROL_VERSION_BYTE,
-  RELAY_LEVEL,
+  RELAY_LEVEL_SIGNED_UPDATES,
+  RELAY_LEVEL_SNAPSHOTS,
   RELAY_PROTOCOLS,
   relayLevelOf,
   signedSnapshotFrame,
   snapshotFrame,
   snapshotSignedBytes,
+  writerOf,
 } from './relayControl.ts';
 import { FRAME_KINDS } from './keys.ts';
 import { kindOf, type FrameCodec } from './frames.ts';
@@ -162,7 +166,7 @@ export function sealedSocketClass(
       if (hello) this.helloSent = true;
       const audience = this.syncAudience();
       this.out = this.out
-        .then(() => codec.seal(message, { hello, audience }))
+        .then(() => this.seal(message, { hello, audience }))
         .then((frame) => {
           if (frame && this.ws.readyState === 1) this.ws.send(frame);
         })
@@ -172,7 +176,7 @@ export function sealedSocketClass(
      * paces itself by this and `bufferedAmount`). */
     sendSealed(message: Uint8Array): Promise<void> {
       const done = this.out.then(async () => {
-        const frame = await codec.seal(message);
+        const frame = await this.seal(message);
         if (!frame || this.ws.readyState !== 1) throw new Error('the relay is not connected');
         this.ws.send(frame);
       });
@@ -184,7 +188,7 @@ export function sealedSocketClass(
       const done = this.out.then(async () => {
         const frame = await codec.seal(message);
         if (!frame || this.ws.readyState !== 1 || frame.length > maxFrameBytes) return;
-        if (this.relayLevel < RELAY_LEVEL) {
+        if (this.relayLevel < RELAY_LEVEL_SNAPSHOTS) {
           // A relay of an older build: it knows only the unsigned snapshot.
           this.ws.send(snapshotFrame(frame));
           sent = true;
@@ -205,6 +209,17 @@ export function sealedSocketClass(
       this.ws.close(code, reason);
     }
     /**
+     * Seal one message for the wire: to a relay that checks document frames, in a room whose
+     * name carries the writer, a document update goes signed for the relay too (relayControl.ts).
+     */
+    private seal(message: Uint8Array, opts: { hello?: boolean; audience?: boolean } = {}) {
+      const checked =
+        this.relayLevel >= RELAY_LEVEL_SIGNED_UPDATES &&
+        kindOf(message) === FRAME_KINDS.syncUpdate &&
+        !!writerOf(codec.relayRoom);
+      return checked ? codec.sealForRelay(message, opts) : codec.seal(message, opts);
+    }
+    /**
      * Whether this member is a viewer of a large room now (its presence goes as audience
      * presence); tells a relay that understands it whether to send it the others' (it does not
      * open them).
@@ -212,7 +227,7 @@ export function sealedSocketClass(
     private syncAudience(): boolean {
       const audience = hooks.audience?.() ?? false;
       if (
-        this.relayLevel >= RELAY_LEVEL &&
+        this.relayLevel >= RELAY_LEVEL_SNAPSHOTS &&
         this.ws.readyState === 1 &&
         audience === this.takesAudience
       ) {
