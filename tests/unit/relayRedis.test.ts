@@ -1,21 +1,17 @@
 /**
  * The blind relay past one process (issue: relay rooms on Redis): a real redis-server and three
- * real relay processes (`npm run signaling -- --redis …`), members in Node through the app's own
- * relay provider and sealing. Members on different processes sync; a late joiner with nobody
- * online catches up from the room's stream; an editor compacts a long stream and a later joiner
- * still gets everything; a relay process SIGKILLed mid-session sends its members to another,
- * which catch up with nothing lost; Redis stopped: the relay refuses new joins by name and
- * keeps its rooms working, and after Redis restarts (append-only file) the stream is whole.
- * What Redis holds is ciphertext under derived room names.
+ * real relay processes (`npm run signaling -- --redis …`, tests/support/relayCluster.ts), members
+ * in Node through the app's own relay provider and sealing. Members on different processes sync;
+ * a late joiner with nobody online catches up from the room's stream, where a read-key holder's
+ * junk never lands; an editor compacts a long stream and a later joiner still gets everything.
+ * What Redis holds is ciphertext under derived room names. The failures (a relay process killed,
+ * Redis stopped) are relayRedisFailover.test.ts.
  */
 import { once } from 'node:events';
-import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { beforeAll, describe, expect, it } from 'vitest';
 import WebSocket from 'ws';
-import { Redis } from 'ioredis';
-import * as encoding from 'lib0/encoding';
-import * as syncProtocol from 'y-protocols/sync';
+import type { Redis } from 'ioredis';
 import * as Y from 'yjs';
-import { addComment } from '../../app/shared/scene/commentsDoc.ts';
 import { readScene, setOccluder, setPlayback } from '../../app/shared/scene/sceneDoc.ts';
 import {
   inviteFragment,
@@ -24,7 +20,6 @@ import {
   newInvite,
   parseInvite,
   viewerInvite,
-  type Invite,
 } from '../../app/shared/scene/invite.ts';
 import { createFrameCodec } from '../../app/shared/trust/frames.ts';
 import {
@@ -33,70 +28,22 @@ import {
   snapshotFrame,
   snapshotSignedBytes,
 } from '../../app/shared/trust/relayControl.ts';
-import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
-import { startRedis, type RedisProcess } from '../support/redis.ts';
-import { eventually, joinRelay, until, type RelayMember } from '../support/relayClient.ts';
+import type { SignalingProcess } from '../support/signaling.ts';
+import { eventually, until, type RelayMember } from '../support/relayClient.ts';
+import {
+  at,
+  comment,
+  comments,
+  health,
+  syncUpdate,
+  useRelayCluster,
+} from '../support/relayCluster.ts';
 
-let redis: RedisProcess;
+const cluster = useRelayCluster();
+const { join } = cluster;
 let A: SignalingProcess, B: SignalingProcess, C: SignalingProcess;
 let db: Redis;
-const members: RelayMember[] = [];
-// A snapshot trims only entries older than 2 s (the default is 30 s), the keepalive (which tells
-// the stream's length) every 0.5 s: compaction within a test's time.
-const relayArgs = () => ['--redis', redis.url, '--trim-margin-ms', '2000', '--keepalive-ms', '500'];
-
-beforeAll(async () => {
-  redis = await startRedis();
-  const started = await Promise.all([0, 1, 2].map(() => startSignalingProcess(relayArgs())));
-  [A, B, C] = started as [SignalingProcess, SignalingProcess, SignalingProcess];
-  db = new Redis(redis.url, { lazyConnect: true, maxRetriesPerRequest: 1 });
-  db.on('error', () => undefined);
-  await db.connect();
-}, 60_000);
-afterAll(async () => {
-  for (const m of members) m.leave();
-  for (const s of [A, B, C]) s?.stop();
-  db?.disconnect();
-  await redis?.remove();
-});
-
-const join = async (invite: Invite, o: Parameters<typeof joinRelay>[1] = {}) => {
-  const m = await joinRelay(invite, o);
-  members.push(m);
-  return m;
-};
-/** An invite whose signal is `on`, with the other processes as fallbacks. */
-const at = (invite: Invite, on: SignalingProcess, ...fallbacks: SignalingProcess[]): Invite => ({
-  ...invite,
-  signal: on.url,
-  relays: fallbacks.map((f) => f.url),
-});
-const comment = (doc: Y.Doc, text: string) =>
-  addComment(
-    doc,
-    { author: 'Dr A', text, time: 1, phase: 0, anchor: null, camera: null, parent: null },
-    'a',
-  );
-/** The document as one sync message (what an editor's snapshot seals). */
-const syncUpdate = (doc: Y.Doc) => {
-  const e = encoding.createEncoder();
-  encoding.writeVarUint(e, 0);
-  syncProtocol.writeUpdate(e, Y.encodeStateAsUpdate(doc));
-  return encoding.toUint8Array(e);
-};
-const comments = (doc: Y.Doc) =>
-  Object.values(readScene(doc).state.comments)
-    .map((c) => c.text)
-    .sort();
-const health = async (s: SignalingProcess) =>
-  (await (await fetch(`http://127.0.0.1:${s.port}/health`)).json()) as {
-    relay: {
-      rooms: number;
-      connections: number;
-      audienceSkipped: number;
-      redis?: { connected: boolean };
-    };
-  };
+beforeAll(() => void ({ A, B, C, db } = cluster));
 
 describe('invites name the relays to fail over to', () => {
   it('round-trip the list, check each URL, and cap it', async () => {
@@ -353,72 +300,5 @@ describe('relay rooms on Redis', () => {
     );
     await until(() => d.members() === 1, 15_000, 'd alone: it was the stream, not a member');
     expect([a, b, d].flatMap((m) => m.refused)).toEqual([]);
-  });
-
-  it('a relay process killed mid-session: its members reconnect to another and catch up, nothing lost', async () => {
-    const D = await startSignalingProcess(relayArgs());
-    const invite = await newInvite(D.url);
-    const a = await join(at(invite, D, B, C));
-    const b = await join(at(invite, B));
-    await until(() => a.members() === 2 && b.members() === 2, 15_000, 'both in');
-    comment(a.doc, 'before the crash');
-    await until(() => comments(b.doc).length === 1);
-    const killed = Date.now();
-    D.proc.kill('SIGKILL');
-    await once(D.proc, 'exit');
-    // While a is away, b writes; a must get all of it once it is back (on B or C).
-    for (let i = 0; i < 10; i++) comment(b.doc, `during the outage ${i}`);
-    await until(() => a.p.wsconnected, 10_000, 'a reconnected');
-    const reconnectMs = Date.now() - killed;
-    await until(() => comments(a.doc).length === 11, 15_000, 'a caught up');
-    comment(a.doc, 'after');
-    await until(() => comments(b.doc).length === 12, 15_000, 'b has a’s new comment');
-    expect(reconnectMs).toBeLessThan(10_000);
-    expect([a, b].flatMap((m) => m.refused)).toEqual([]);
-  });
-
-  it('Redis stopped: new joins are refused by name, the rooms held keep working; restarted: the stream is whole', async () => {
-    const invite = await newInvite(A.url);
-    const a = await join(at(invite, A));
-    const b = await join(at(invite, A));
-    await until(() => a.members() === 2 && b.members() === 2);
-    comment(a.doc, 'before Redis stopped');
-    await until(() => comments(b.doc).length === 1);
-    const room = (await inviteKeys(invite)).relayRoom;
-    await eventually(async () => (await db.xlen(`atrium:log:${room}`)) >= 1, 15_000, 'logged');
-    await redis.stop();
-    await eventually(
-      async () => (await health(A)).relay.redis?.connected === false,
-      15_000,
-      'A sees Redis gone',
-    );
-    // Members of one process still reach each other.
-    comment(b.doc, 'while Redis was away');
-    await until(() => comments(a.doc).length === 2, 15_000, 'local delivery');
-    // A newcomer is refused with the reason.
-    const ws = new WebSocket(`${A.url}/relay/${room}`);
-    ws.on('error', () => undefined);
-    const [code, reason] = (await once(ws, 'close')) as [number, Buffer];
-    expect(code).toBe(1013);
-    expect(reason.toString()).toMatch(/cannot reach its Redis/);
-    await redis.restart();
-    await eventually(
-      async () => (await health(A)).relay.redis?.connected === true,
-      20_000,
-      'A back on Redis',
-    );
-    await eventually(
-      async () => (await health(C)).relay.redis?.connected === true,
-      20_000,
-      'C back on Redis',
-    );
-    // What was acknowledged before the stop survives the restart (append-only file).
-    const c = await join(at(viewerInvite(invite), C));
-    await until(
-      () => comments(c.doc).includes('before Redis stopped'),
-      15_000,
-      'the stream after restart',
-    );
-    await until(() => comments(c.doc).length === 2, 15_000, 'and the rest from the members online');
   });
 });
