@@ -2,36 +2,30 @@
  * npm run bench:scale — the blind relay past one host, measured on this machine in one run: a
  * real redis-server, three relay processes sharing rooms through it (`npm run signaling --
  * --redis`), a presenter (editor) and N viewers spread over the three, every member the app's
- * own relay provider and sealing in Node (viewers in four child processes: scaleViewers.ts).
+ * own relay provider and sealing in Node (viewers in four child processes: scaleWorkers.ts).
  *   - fan-out: for N = 2, 10, 50, 100, 200 viewers, the presenter moves the device 100 times
  *     (5 a second, as a drag streams); change → arrival at each viewer, p50/p99; the relay
  *     processes' CPU (from /proc) and RSS, Redis's memory for the room;
  *   - relay kill: 20 viewers, the process serving a third of them SIGKILLed while the presenter
  *     keeps moving: the time until every viewer is connected again and the changes any viewer
  *     lacks afterwards;
- *   - late join: the stream of a one-hour heavy session (7,200 document updates, 2 a second),
- *     raw and after an editor's compaction: a new member's time to the presenter's state;
+ *   - late join (scaleLateJoin.ts): the stream of a one-hour heavy session (7,200 document
+ *     updates, 2 a second), raw and compacted: a new member's time to the presenter's state;
  *   - a capacity model from the per-message costs measured.
  * Writes docs/bench/scale.{json,md,svg} and the README block.
  */
-import { fork, type ChildProcess } from 'node:child_process';
 import { once } from 'node:events';
-import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
+import { mkdirSync, writeFileSync } from 'node:fs';
 import { Redis } from 'ioredis';
 import WebSocket from 'ws';
-import {
-  inviteFragment,
-  inviteKeys,
-  newInvite,
-  viewerInvite,
-  type Invite,
-} from '../../app/shared/scene/invite.ts';
-import { readScene, setOccluder } from '../../app/shared/scene/sceneDoc.ts';
-import { addComment } from '../../app/shared/scene/commentsDoc.ts';
+import { inviteKeys, newInvite } from '../../app/shared/scene/invite.ts';
+import { setOccluder } from '../../app/shared/scene/sceneDoc.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 import { startRedis } from '../support/redis.ts';
 import { joinRelay, until } from '../support/relayClient.ts';
 import { environment, linePlot, table, writeReadmeSummary } from './benchSupport.ts';
+import { lateJoinOnHourStream } from './scaleLateJoin.ts';
+import { cpuOf, redisCpuOf, rssOf, startViewerWorkers } from './scaleWorkers.ts';
 
 const log = (s: string) => process.stderr.write(`${s}\n`);
 const now = () => performance.timeOrigin + performance.now();
@@ -50,88 +44,9 @@ const relays: SignalingProcess[] = await Promise.all(
 );
 const db = new Redis(redis.url);
 
-/** CPU seconds of a process so far (utime + stime from /proc). */
-const cpuOf = (pid: number) => {
-  const f = readFileSync(`/proc/${pid}/stat`, 'utf8').split(') ')[1]!.split(' ');
-  return (Number(f[11]) + Number(f[12])) / 100;
-};
-const rssOf = (pid: number) =>
-  Number(readFileSync(`/proc/${pid}/status`, 'utf8').match(/VmRSS:\s+(\d+)/)![1]) / 1024;
-const redisCpu = async () => {
-  const info = await db.info('cpu');
-  const g = (k: string) => Number(info.match(new RegExp(`${k}:([\\d.]+)`))![1]);
-  return g('used_cpu_sys') + g('used_cpu_user');
-};
-
-// ---- viewer processes ----
-const WORKERS = 4;
-interface Worker {
-  proc: ChildProcess;
-  arrivals: { viewer: number; seq: number; t: number }[];
-  next(type: string): Promise<Record<string, unknown>>;
-}
-const workers: Worker[] = await Promise.all(
-  Array.from({ length: WORKERS }, async () => {
-    const proc = fork('tests/bench/scaleViewers.ts', [], {
-      execArgv: ['--import', 'tsx'],
-      stdio: ['ignore', 'ignore', 'inherit', 'ipc'],
-    });
-    const w: Worker = {
-      proc,
-      arrivals: [],
-      next: (type) =>
-        new Promise((ok) => {
-          const on = (m: Record<string, unknown>) => {
-            if (m.type === type) {
-              proc.off('message', on);
-              ok(m);
-            }
-          };
-          proc.on('message', on);
-        }),
-    };
-    proc.on('message', (m: { type: string; arrivals?: Worker['arrivals'] }) => {
-      if (m.type === 'arrivals') for (const a of m.arrivals!) w.arrivals.push(a);
-    });
-    await w.next('ready');
-    return w;
-  }),
-);
-
-/** n viewers of `invite`, spread over the relays (round robin) and the worker processes. */
-async function joinViewers(invite: Invite, n: number, presence = true, on = relays) {
-  const v = viewerInvite(invite);
-  const per: string[][] = workers.map(() => []);
-  for (let i = 0; i < n; i++) {
-    const r = on[i % on.length]!;
-    const others = relays.filter((x) => x !== r).map((x) => x.url);
-    per[i % WORKERS]!.push(inviteFragment({ ...v, signal: r.url, relays: others }));
-  }
-  await Promise.all(
-    workers.map(async (w, k) => {
-      w.arrivals = [];
-      const joined = w.next('joined');
-      w.proc.send({ type: 'join', fragments: per[k], presence });
-      await joined;
-    }),
-  );
-}
-const leaveViewers = () =>
-  Promise.all(
-    workers.map(async (w) => {
-      const left = w.next('left');
-      w.proc.send({ type: 'leave' });
-      await left;
-    }),
-  );
-const states = () =>
-  Promise.all(
-    workers.map(async (w) => {
-      const s = w.next('state');
-      w.proc.send({ type: 'state' });
-      return (await s) as { seqs: number[]; connected: number; refused: number };
-    }),
-  );
+const redisCpu = () => redisCpuOf(db);
+// ---- viewer processes (scaleWorkers.ts) ----
+const { workers, joinViewers, leaveViewers, states } = await startViewerWorkers(relays);
 
 // ---- fan-out ----
 const CHANGES = 100;
@@ -335,65 +250,8 @@ let relayKill: { viewers: number; onKilled: number; reconnectMs: number; lostUpd
   relays[2] = await startSignalingProcess(relayArgs);
 }
 
-// ---- late join on a one-hour session's stream ----
-const lateJoin: { case: string; streamEntries: number; lateJoinMs: number }[] = [];
-for (const compacted of [false, true]) {
-  const invite = await newInvite(relays[0]!.url);
-  const room = (await inviteKeys(invite)).relayRoom;
-  const editor = await joinRelay(invite, {
-    compact: { afterFrames: compacted ? 200 : 1e9, connectedMs: 0 },
-  });
-  await until(() => editor.p.wsconnected, 15_000, 'editor');
-  // One hour of heavy work, fast-forwarded: 7,200 updates (device moves and a comment a minute).
-  for (let i = 0; i < HOUR_UPDATES; i++) {
-    if (i % 120 === 0)
-      addComment(
-        editor.doc,
-        {
-          author: 'Dr P',
-          text: `note ${i / 120}`,
-          time: i,
-          phase: 0,
-          anchor: null,
-          camera: null,
-          parent: null,
-        },
-        'p',
-      );
-    else setOccluder(editor.doc, { visible: true, position: [(i % 40) - 20, 1, 2] }, 'p');
-    if (i % 100 === 99) await wait(300); // ~330 a second: within the relay's 400 frames/s
-  }
-  // Every update in the stream (each is one frame) before anything else.
-  {
-    const t = Date.now();
-    while ((await db.xlen(`atrium:log:${room}`)) < HOUR_UPDATES && Date.now() - t < 60_000)
-      await wait(200);
-  }
-  const summary = (d: typeof editor.doc) => {
-    const st = readScene(d).state;
-    return `${Object.keys(st.comments).length}|${st.occluder.position.join(',')}`;
-  };
-  const want = summary(editor.doc);
-  // The stream as a joiner finds it: compacted by the editor at a keepalive (it tells the
-  // stream's length), trimmed behind the snapshot once the entries are past the margin.
-  if (compacted) {
-    const t = Date.now();
-    while ((await db.xlen(`atrium:log:${room}`)) > 1000 && Date.now() - t < 60_000) await wait(250);
-  }
-  editor.leave();
-  const entries = await db.xlen(`atrium:log:${room}`);
-  const t0 = now();
-  const late = await joinRelay(viewerInvite(invite));
-  await until(() => summary(late.doc) === want, 120_000, 'late joiner');
-  const ms = now() - t0;
-  lateJoin.push({
-    case: compacted ? 'compacted (snapshot + stream after it)' : 'raw stream',
-    streamEntries: entries,
-    lateJoinMs: ms,
-  });
-  log(`late join (${compacted ? 'compacted' : 'raw'}): ${entries} entries, ${ms.toFixed(0)} ms`);
-  late.leave();
-}
+// ---- late join on a one-hour session's stream (scaleLateJoin.ts) ----
+const lateJoin = await lateJoinOnHourStream(relays[0]!, db, HOUR_UPDATES);
 
 // ---- capacity model ----
 const redisInfo = await db.info('memory');
@@ -476,7 +334,7 @@ const fanTable = table(
 const md = [
   '# Scale: the blind relay on Redis (`npm run bench:scale`)',
   '',
-  `Machine: ${env.machine}; Node ${env.node}; redis-server 7 (Debian), append-only; ${env.date.slice(0, 10)}. One presenter (editor) and N viewers, all the app's relay provider and sealing in Node, viewers in ${WORKERS} processes, spread round-robin over 3 relay processes; every process — Redis, the relays, the clients — on the same 2 cores.`,
+  `Machine: ${env.machine}; Node ${env.node}; redis-server 7 (Debian), append-only; ${env.date.slice(0, 10)}. One presenter (editor) and N viewers, all the app's relay provider and sealing in Node, viewers in ${workers.length} processes, spread round-robin over 3 relay processes; every process — Redis, the relays, the clients — on the same 2 cores.`,
   '',
   '## Fan-out',
   '',
