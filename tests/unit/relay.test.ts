@@ -4,8 +4,9 @@
  * as the socket): members sync through it, a late joiner gets the full state from the members
  * online, what a joiner wrote offline reaches them, presence flows. Then as an attacker: a client
  * that eavesdrops in the relay room reads no plaintext; one that knows only the room id reaches
- * nobody; unsealed and forged frames are refused and change nothing; garbage closes only its own
- * connection; floods, room squatting and half-open requests (slowloris) leave the relay within
+ * nobody; unsealed and forged frames are refused and change nothing; a document frame the
+ * session's writer did not sign for the relay closes its sender before any member sees it (an
+ * older build's is passed on for the members to check); garbage closes only its own connection; floods, room squatting and half-open requests (slowloris) leave the relay within
  * its memory and honest members working. Rooms are dropped from memory when empty.
  */
 import { once } from 'node:events';

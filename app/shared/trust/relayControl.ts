@@ -52,9 +52,7 @@ export const CONTROL_SIGNED_UPDATE = 6;
 /** The relay levels: signed snapshots and the audience filter (2); signed document frames (3). */
 export const RELAY_LEVEL_SNAPSHOTS = 2;
 export const RELAY_LEVEL_SIGNED_UPDATES = 3;
-/** This build's relay protocol. */
-export const RELAY_LEVEL = RELAY_LEVEL_SIGNED_UPDATES;
-/** The subprotocols a member asks for, the older relays' first (see the top of this file). */
+/** The subprotocols a member of this build asks for, the older relays' first (see above). */
 export const RELAY_PROTOCOLS = [
   'atrium-relay',
   `atrium-relay.${RELAY_LEVEL_SNAPSHOTS}`,
