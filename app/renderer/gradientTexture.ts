@@ -3,10 +3,9 @@
  * pass per slice writes central differences of the MR intensity into a 3D render target
  * (shaders/gradient.frag.glsl), so each shaded sample fetches one texel instead of six: RGBA8
  * where the phase's differences fit it (the exact whole-number codes, gradientVolume.ts
- * gradientEncoding), else half float (RGBA16F). Nothing
- * is uploaded: the pass reads the resident phase. One phase is kept (the last one asked for);
- * while the heart beats or the user drags, the projection asks for on-the-fly differences
- * instead, so no pass runs per frame.
+ * gradientEncoding), else half float (RGBA16F). Nothing is uploaded: the pass reads the resident
+ * phase. One phase is kept (the last one asked for); while the heart beats or the user drags,
+ * the projection asks for on-the-fly differences instead, so no pass runs per frame.
  */
 import * as THREE from 'three';
 import { gradientShaders } from './shaderSources.ts';

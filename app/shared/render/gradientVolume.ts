@@ -26,17 +26,36 @@ const voxelAt = (texels: Uint8Array, dims: Dims, stride: number, comp: number) =
     ]!;
 };
 
+/**
+ * What `make` gives for component `comp` of `texels`, made once per texel array (a phase's) and
+ * component, kept while the array lives.
+ */
+function perComponent<T>(
+  cache: WeakMap<Uint8Array, Map<string, T>>,
+  texels: Uint8Array,
+  stride: number,
+  comp: number,
+  make: () => T,
+): T {
+  let byKey = cache.get(texels);
+  if (!byKey) cache.set(texels, (byKey = new Map()));
+  const key = `${stride}/${comp}`;
+  let v = byKey.get(key);
+  if (v === undefined) byKey.set(key, (v = make()));
+  return v;
+}
+
 const encodingCache = new WeakMap<Uint8Array, Map<string, GradientEncoding>>();
 /** How the GPU keeps the gradient of component `comp` of `texels` (see above). */
-export function gradientEncoding(
+export const gradientEncoding = (
   texels: Uint8Array,
   dims: Dims,
   stride: number,
   comp: number,
-): GradientEncoding {
-  const key = `${stride}/${comp}`;
-  const hit = encodingCache.get(texels)?.get(key);
-  if (hit) return hit;
+): GradientEncoding =>
+  perComponent(encodingCache, texels, stride, comp, () => encodingOf(texels, dims, stride, comp));
+
+function encodingOf(texels: Uint8Array, dims: Dims, stride: number, comp: number) {
   const [nx, ny, nz] = dims;
   const limit = Math.floor(nx * ny * nz * GRADIENT_UNORM8_CLAMP_SHARE);
   const M = GRADIENT_UNORM8_MAX;
@@ -70,10 +89,7 @@ export function gradientEncoding(
       if (wholeRow) for (let i = 0; i < nx; i++) face(i, j, k);
       else for (const i of nx > 1 ? [0, nx - 1] : [0]) face(i, j, k);
     }
-  const encoding: GradientEncoding = over <= limit ? 'unorm8' : 'half';
-  if (!encodingCache.has(texels)) encodingCache.set(texels, new Map());
-  encodingCache.get(texels)!.set(key, encoding);
-  return encoding;
+  return over <= limit ? 'unorm8' : 'half';
 }
 
 /**
@@ -82,15 +98,15 @@ export function gradientEncoding(
  * phase's encoding clamps them. Kept per texel array (a phase's is computed once).
  */
 const gradientCache = new WeakMap<Uint8Array, Map<string, Float64Array>>();
-export function gradientVolume(
+export const gradientVolume = (
   texels: Uint8Array,
   dims: Dims,
   stride: number,
   comp: number,
-): Float64Array {
-  const key = `${stride}/${comp}`;
-  const hit = gradientCache.get(texels)?.get(key);
-  if (hit) return hit;
+): Float64Array =>
+  perComponent(gradientCache, texels, stride, comp, () => gradientOf(texels, dims, stride, comp));
+
+function gradientOf(texels: Uint8Array, dims: Dims, stride: number, comp: number) {
   const [nx, ny, nz] = dims;
   const out = new Float64Array(nx * ny * nz * 3);
   const v = voxelAt(texels, dims, stride, comp);
@@ -105,7 +121,5 @@ export function gradientVolume(
         out[o + 1] = c(v(i, j + 1, k) - v(i, j - 1, k));
         out[o + 2] = c(v(i, j, k + 1) - v(i, j, k - 1));
       }
-  if (!gradientCache.has(texels)) gradientCache.set(texels, new Map());
-  gradientCache.get(texels)!.set(key, out);
   return out;
 }

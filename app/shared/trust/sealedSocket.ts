@@ -108,6 +108,8 @@ export function sealedSocketClass(
   hooks: SealedSocketHooks,
   rotation?: ReturnType<typeof endpointRotation>,
 ): SocketClass {
+  /** Whether the room's name carries the writer (so a relay of level 3 checks its updates). */
+  const namesWriter = writerOf(codec.relayRoom) !== null;
   return class SealedSocket implements SealedSocketLike {
     static readonly CONNECTING = 0;
     static readonly OPEN = 1;
@@ -215,8 +217,8 @@ export function sealedSocketClass(
     private seal(message: Uint8Array, opts: { hello?: boolean; audience?: boolean } = {}) {
       const checked =
         this.relayLevel >= RELAY_LEVEL_SIGNED_UPDATES &&
-        kindOf(message) === FRAME_KINDS.syncUpdate &&
-        !!writerOf(codec.relayRoom);
+        namesWriter &&
+        kindOf(message) === FRAME_KINDS.syncUpdate;
       return checked ? codec.sealForRelay(message, opts) : codec.seal(message, opts);
     }
     /**
