@@ -116,13 +116,7 @@ for (const { n, presence } of RUNS) {
   }
   const wall = (now() - t0) / 1000;
   // The arrivals, kept in the viewers' processes while the changes were measured.
-  await Promise.all(
-    workers.map(async (w) => {
-      const got = w.next('arrivals');
-      w.proc.send({ type: 'collect' });
-      await got;
-    }),
-  );
+  await Promise.all(workers.map((w) => w.ask({ type: 'collect' }, 'arrivals')));
   const cpu = relays.map((r, i) => (cpuOf(r.proc.pid!) - cpu0[i]!) / wall);
   const clientCpu = workers.reduce((a, w, i) => a + (cpuOf(w.proc.pid!) - ccpu0[i]!) / wall, 0);
   const rcpu = (await redisCpu()) - rcpu0;

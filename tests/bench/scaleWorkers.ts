@@ -29,6 +29,8 @@ export interface Worker {
   proc: ChildProcess;
   arrivals: { viewer: number; seq: number; t: number }[];
   next(type: string): Promise<Record<string, unknown>>;
+  /** Send `message` and wait for the worker's `reply`. */
+  ask(message: Record<string, unknown>, reply: string): Promise<Record<string, unknown>>;
 }
 
 /** The viewer processes; `relays` is read at each join (a relay replaced after a kill counts). */
@@ -53,6 +55,11 @@ export async function startViewerWorkers(relays: SignalingProcess[]) {
             };
             proc.on('message', on);
           }),
+        ask: (message, reply) => {
+          const answered = w.next(reply);
+          proc.send(message);
+          return answered;
+        },
       };
       proc.on('message', (m: { type: string; arrivals?: Worker['arrivals'] }) => {
         if (m.type === 'arrivals') for (const a of m.arrivals!) w.arrivals.push(a);
@@ -72,29 +79,23 @@ export async function startViewerWorkers(relays: SignalingProcess[]) {
       per[i % WORKERS]!.push(inviteFragment({ ...v, signal: r.url, relays: others }));
     }
     await Promise.all(
-      workers.map(async (w, k) => {
+      workers.map((w, k) => {
         w.arrivals = [];
-        const joined = w.next('joined');
-        w.proc.send({ type: 'join', fragments: per[k], presence });
-        await joined;
+        return w.ask({ type: 'join', fragments: per[k], presence }, 'joined');
       }),
     );
   }
-  const leaveViewers = () =>
-    Promise.all(
-      workers.map(async (w) => {
-        const left = w.next('left');
-        w.proc.send({ type: 'leave' });
-        await left;
-      }),
-    );
+  const leaveViewers = () => Promise.all(workers.map((w) => w.ask({ type: 'leave' }, 'left')));
   const states = () =>
     Promise.all(
-      workers.map(async (w) => {
-        const s = w.next('state');
-        w.proc.send({ type: 'state' });
-        return (await s) as { seqs: number[]; connected: number; refused: number };
-      }),
+      workers.map(
+        async (w) =>
+          (await w.ask({ type: 'state' }, 'state')) as {
+            seqs: number[];
+            connected: number;
+            refused: number;
+          },
+      ),
     );
   return { workers, joinViewers, leaveViewers, states };
 }

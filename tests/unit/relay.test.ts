@@ -75,9 +75,9 @@ const comment = (doc: Y.Doc, author: string, text: string) =>
     { author, text, time: 1, phase: 0, anchor: null, camera: null, parent: null },
     'me',
   );
-/** A raw socket in a relay room, recording every byte it is sent. */
-async function listener(room: string, localAddress?: string) {
-  const ws = new WebSocket(`${url}/relay/${room}`, { localAddress });
+/** A raw socket in a relay room (asking for a relay subprotocol, if given), recording what it hears. */
+async function listener(room: string, protocol?: string) {
+  const ws = new WebSocket(`${url}/relay/${room}`, protocol ?? []);
   const seen: Buffer[] = [];
   ws.on('message', (d: Buffer) => seen.push(d));
   ws.on('error', () => undefined);
@@ -208,9 +208,7 @@ describe('blind relay', () => {
     const upd = Uint8Array.from([0, 2, ...lenPrefixed(Y.encodeStateAsUpdate(forgedDoc))]);
     const frame = (await forger.seal(upd))!;
     const attempt = async (protocol: string, bytes: Uint8Array) => {
-      const ws = new WebSocket(`${url}/relay/${keys.relayRoom}`, protocol);
-      ws.on('error', () => undefined);
-      await once(ws, 'open');
+      const { ws } = await listener(keys.relayRoom, protocol);
       ws.send(bytes);
       const [code, why] = (await once(ws, 'close')) as [number, Buffer];
       return `${code} ${why.toString()}`;
@@ -238,18 +236,14 @@ describe('blind relay', () => {
     expect([a, b].flatMap((m) => m.refused)).toEqual([]);
     expect(readScene(b.doc).state.occluder.waistMm).not.toBe(38);
     // An older build's bare frame: passed on unchecked (the members check it), and counted.
-    const old = new WebSocket(`${url}/relay/${keys.relayRoom}`, RELAY_PROTOCOLS[1]);
-    old.on('error', () => undefined);
-    await once(old, 'open');
+    const old = (await listener(keys.relayRoom, RELAY_PROTOCOLS[1])).ws;
     old.send(frame);
     await until(() => a.refused.length === 1 && b.refused.length === 1);
     expect(a.refused).toEqual(['document update with a wrong signature']);
     expect(await unchecked()).toBe(before + 1);
     old.close();
     // The writer's own frame signed for the relay, from any socket: passed on.
-    const raw = new WebSocket(`${url}/relay/${keys.relayRoom}`, RELAY_PROTOCOLS[2]);
-    raw.on('error', () => undefined);
-    await once(raw, 'open');
+    const raw = (await listener(keys.relayRoom, RELAY_PROTOCOLS[2])).ws;
     raw.send((await editor.sealForRelay(upd))!);
     await until(() => readScene(b.doc).state.occluder.waistMm === 38);
     raw.close();
