@@ -97,6 +97,11 @@ describe('session clock', () => {
         y = peer(-round * 70);
       start(x, { aloneMs: 2000 });
       start(y, { aloneMs: 2000 });
+      const min = Math.min(x.aw.clientID, y.aw.clientID);
+      // Every reference either peer ever holds: the smallest id only, no handover after start.
+      const held = new Set<number>();
+      for (const p of [x, y])
+        p.clock.on(() => void (p.clock.reference !== null && held.add(p.clock.reference)));
       link(x, y, 1);
       await until(
         () =>
@@ -104,9 +109,49 @@ describe('session clock', () => {
           (y.clock.status === 'reference' && x.clock.status === 'synced'),
       );
       expect(x.clock.reference).toBe(y.clock.reference);
-      expect(x.clock.reference).toBe(Math.min(x.aw.clientID, y.aw.clientID));
+      expect(x.clock.reference).toBe(min);
+      // One sample is only good to half its round trip (the link's first exchange is one-sided):
+      // agreement is the burst's best-of, as for a newcomer.
+      const follower = x.aw.clientID === min ? y : x;
+      await until(() => follower.clock.samples >= 4);
       expect(Math.abs(disagreement(x, y))).toBeLessThan(3);
+      expect([x.clock.reference, y.clock.reference]).toEqual([min, min]);
+      expect([...held]).toEqual([min]);
     }
+  });
+
+  it('a follower is never established before its reference, whatever its estimate', async () => {
+    // The race of peers that start together, in set times: the smaller id (a bare Awareness
+    // here, its clock field written by hand) answers the first ping while still alone and only
+    // then stamps its establishment; the ping reached it at once, the answer took 10 ms, so the
+    // follower's estimate is 5 ms early and would put it before its reference.
+    const [s, l] = [peer(0), peer(0)].sort((p, q) => p.aw.clientID - q.aw.clientID) as [Peer, Peer];
+    const field = (status: string, established: number | null, pongs = {}) =>
+      s.aw.setLocalStateField('clock', { status, established, ping: null, pongs });
+    const seen = (p: Peer, id: number) =>
+      p.aw.getStates().get(id)?.clock as
+        | { status: string; established: number | null; ping: { seq: number; t0: number } | null }
+        | undefined;
+    field('alone', null);
+    let lt = 0;
+    l.clock = createClockSync(l.aw, () => lt, { aloneMs: 2000, burstGapMs: 5, periodMs: 200 });
+    link(s, l, 1);
+    const ping = seen(s, l.aw.clientID)?.ping;
+    expect(ping).toMatchObject({ t0: 0 });
+    lt = 10;
+    const pongs = { [l.aw.clientID]: { seq: ping!.seq, t0: 0, t1: 1000, t2: 1000 } };
+    field('alone', null, pongs);
+    await until(() => l.clock.samples === 1);
+    expect(l.clock.offsetMs).toBe(995);
+    // Its reference is not established yet: the follower is not either, and keeps it.
+    expect(l.clock.status).toBe('syncing');
+    expect(l.clock.reference).toBe(s.aw.clientID);
+    lt = 12;
+    field('reference', 1008, pongs);
+    await until(() => seen(l, s.aw.clientID)?.status === 'reference');
+    await until(() => seen(s, l.aw.clientID)?.status === 'synced');
+    expect(l.clock.reference).toBe(s.aw.clientID);
+    expect(seen(s, l.aw.clientID)!.established).toBeGreaterThan(1008);
   });
 
   it('a lone peer becomes the reference after its grace period', async () => {
@@ -156,6 +201,9 @@ describe('session clock', () => {
     const was = ref === b ? before.b : before.c;
     expect(Math.abs(ref.clock.now() - performance.now() - was)).toBeLessThan(0.5);
     await until(() => other.clock.reference === ref.aw.clientID && other.clock.status === 'synced');
+    // Agreement after the new burst's best-of, not its first sample's (good to half its trip).
+    await until(() => other.clock.samples >= 4);
+    expect(other.clock.reference).toBe(ref.aw.clientID);
     expect(Math.abs(disagreement(b, c))).toBeLessThan(3);
   });
 

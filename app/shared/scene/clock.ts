@@ -9,7 +9,10 @@
  *   from the same published numbers, so all agree. When nobody is established yet (peers that
  *   start together), the smallest client id becomes the reference. A newcomer spends a grace
  *   period 'alone' before it may claim the reference for itself, so it never takes the clock
- *   from a running session.
+ *   from a running session. A follower is 'synced' (and so established) only once its
+ *   reference is, and never before it: its own stamp is its offset's estimate, off by up to
+ *   half a round trip, and the reference may have stamped its own after answering the first
+ *   ping, so an unclamped stamp could precede the reference's and hand it the clock.
  * - A peer pings the reference ({to, seq, t0}); the reference answers in its own state
  *   ({seq, t0, t1 = its session time on receipt, t2 = when it answered}); on the answer at t3
  *   the sample gives NTP's offset ((t1 − t0) + (t2 − t3)) / 2 and delay (t3 − t0) − (t2 − t1).
@@ -139,10 +142,20 @@ export function createClockSync(
   let destroyed = false;
 
   const sessionNow = () => localNow() + offset;
+  /** The current reference's published `established` (null when it has none yet). */
+  const referenceEstablished = () =>
+    reference === null || reference === me
+      ? null
+      : (peerClock(awareness.getStates().get(reference))?.established ?? null);
   const publish = () => {
     if (destroyed) return;
-    if ((status === 'reference' || status === 'synced') && established === null)
+    if ((status === 'reference' || status === 'synced') && established === null) {
       established = sessionNow();
+      // A follower became established after its reference, whatever its estimate says.
+      const ref = status === 'synced' ? referenceEstablished() : null;
+      if (ref !== null && established <= ref)
+        established = ref + Math.max(1e-3, Math.abs(ref) * Number.EPSILON);
+    }
     const field: ClockField = { status, established, ping, pongs: { ...pongs } };
     lastPublished = `${status}|${ping?.seq ?? ''}|${Math.round(offset * 1000)}`;
     awareness.setLocalStateField('clock', field);
@@ -200,6 +213,9 @@ export function createClockSync(
       publishIfChanged();
       return schedule(o.periodMs);
     }
+    // Synced once there is an estimate and the reference is established.
+    if (status === 'syncing' && bestSample(samples) && referenceEstablished() !== null)
+      status = 'synced';
     if (pending && t - pending.t0 >= o.timeoutMs) {
       pending = null; // lost: try again
       nextPingAt = t;
@@ -248,7 +264,6 @@ export function createClockSync(
         if (best) {
           offset = best.offsetMs;
           rtt = best.rttMs;
-          status = 'synced';
         }
         pending = null;
         ping = null;
