@@ -15,18 +15,54 @@ const PORTABLE_IMPORTER = {
   except: [/^preprocess\/import\/node/, /^preprocess\/import\/(exportPhantom|writeFormats)\.ts$/],
 };
 
+/** What the page may import of npm: DOM, WebGL and the sync providers. */
+const PAGE = [...YJS, 'three', 'three/*', 'y-webrtc', 'y-websocket', 'y-indexeddb'];
+
+/**
+ * The renderer's rooms (app/renderer/CONTEXT.md), lowest first: a room may import itself and the
+ * rooms before it, never one after it, so no two rooms import each other, directly or round a
+ * loop. The page's entry, main.ts at app/renderer's root, may import every room.
+ */
+export const RENDERER_ROOMS = [
+  'dom',
+  'load',
+  'gpu',
+  'scene',
+  'study',
+  'collab',
+  'context',
+  'import',
+  'plan',
+  'ui',
+  'boot',
+  'probe',
+];
+const upTo = (room) =>
+  RENDERER_ROOMS.slice(0, RENDERER_ROOMS.indexOf(room) + 1).map((r) => `app/renderer/${r}`);
+const ROOM_LAYERS = Object.fromEntries(
+  RENDERER_ROOMS.filter((r) => r !== 'import').map((r) => [
+    `app/renderer/${r}`,
+    { folders: [...upTo(r), 'app/shared', 'shaders'], packages: PAGE },
+  ]),
+);
+
 /** Folder → what it may import. Order does not matter: the longest matching folder wins. */
 export const LAYERS = {
   // Pure: every runtime. Only pure npm packages.
   'app/shared': { folders: ['app/shared'], packages: YJS },
-  // The page (Electron window or browser build): DOM, WebGL, the sync providers.
-  'app/renderer': {
-    folders: ['app/renderer', 'app/shared', 'shaders'],
-    packages: [...YJS, 'three', 'three/*', 'y-webrtc', 'y-websocket', 'y-indexeddb'],
-  },
+  // The schema's floor (field tables, value checks, channels, limits): every layer that may
+  // import app/shared may import it; it imports only math/, so nothing in app/shared loops
+  // through it, and no package.
+  'app/shared/schema': { folders: ['app/shared/schema', 'app/shared/math'], packages: [] },
+  // Vector and matrix math, below the schema: imports nothing else.
+  'app/shared/math': { folders: ['app/shared/math'], packages: [] },
+  // The page (Electron window or browser build): DOM, WebGL, the sync providers. Its root holds
+  // only the entry; each room below it is a layer of its own.
+  'app/renderer': { folders: ['app/renderer', 'app/shared', 'shaders'], packages: PAGE },
+  ...ROOM_LAYERS,
   // The in-app import: the importer's portable core in a Web Worker.
   'app/renderer/import': {
-    folders: ['app/renderer', 'app/shared', PORTABLE_IMPORTER],
+    folders: [...upTo('import'), 'app/shared', PORTABLE_IMPORTER],
     packages: [...YJS, 'itk-wasm', '@itk-wasm/*'],
   },
   // The preload only bridges.
@@ -91,9 +127,9 @@ export function forbidden(file, spec, root) {
       .join(', ')})`;
   }
   if (rule.packages.some((p) => packageMatches(spec, p))) return null;
-  return `${layer} may not import the package "${spec}" (allowed: ${rule.packages
-    .filter((p) => !builtinModules.includes(p))
-    .join(', ')})`;
+  return `${layer} may not import the package "${spec}" (allowed: ${
+    rule.packages.filter((p) => !builtinModules.includes(p)).join(', ') || 'none'
+  })`;
 }
 
 /** The ESLint plugin: `atrium/layers` checks every import, export-from and import(). */

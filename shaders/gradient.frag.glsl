@@ -1,4 +1,4 @@
-// One slice of the precomputed gradient (app/renderer/gradientTexture.ts): central differences
+// One slice of the precomputed gradient (app/renderer/gpu/gradientTexture.ts): central differences
 // of the MR intensity at each voxel centre, by texel fetches clamped at the edges (as a linear
 // sample at p ± one voxel is there), in RGB (A unused). A difference of 8-bit values is a whole
 // number m/255: in an RGBA8 target (uUnorm8) it is the code m + 128, exact for |m| ≤ 127 and

@@ -26,7 +26,11 @@
 import type { IncomingMessage } from 'node:http';
 import type { Duplex } from 'node:stream';
 import { WebSocketServer, type RawData, type WebSocket } from 'ws';
-import { MAX_UPDATE_BYTES, RELAY_BYTES_PER_SECOND, ROOM_ID_CHARS } from '../app/shared/limits.ts';
+import {
+  MAX_UPDATE_BYTES,
+  RELAY_BYTES_PER_SECOND,
+  ROOM_ID_CHARS,
+} from '../app/shared/schema/limits.ts';
 import { createTokenBucket, type TokenBucket } from '../app/shared/tokenBucket.ts';
 import { FRAME_OVERHEAD, FRAME_VERSION } from '../app/shared/trust/frames.ts';
 import { FRAME_KINDS } from '../app/shared/trust/keys.ts';

@@ -17,7 +17,7 @@
 import Database from 'better-sqlite3';
 import * as Y from 'yjs';
 import { readComment, type Comment } from '../shared/scene/sceneDoc.ts';
-import { ROOM_ID, ROOM_ID_RULE } from '../shared/limits.ts';
+import { ROOM_ID, ROOM_ID_RULE } from '../shared/schema/limits.ts';
 import { checkUpdate } from '../shared/scene/remote.ts';
 import {
   commentsToCsv,

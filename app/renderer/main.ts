@@ -10,25 +10,25 @@
  */
 import type { Study } from '../shared/study/reader.ts';
 import { StudyError } from '../shared/study/schema.ts';
-import type { AppContext } from './appContext.ts';
-import { isDesktopHost } from './collab/persistence.ts';
+import type { AppContext } from './context/appContext.ts';
+import { isDesktopHost } from './dom/desktopHost.ts';
 import type { Session } from './collab/session.ts';
-import { newSession, pageInvite } from './pageSession.ts';
+import { newSession, pageInvite } from './boot/pageSession.ts';
 import { createStudyShare } from './collab/studyShare.ts';
-import { storageBudget } from './studyLibrary.ts';
+import { storageBudget } from './study/studyLibrary.ts';
 import { calibratedWallClock } from './collab/wallClock.ts';
-import { installProbe, type BootStatus } from './probe.ts';
-import { onGpu, residencyOptions, startResidency, type Residency } from './residency.ts';
+import { installProbe, type BootStatus } from './probe/probe.ts';
+import { onGpu, residencyOptions, startResidency, type Residency } from './gpu/residency.ts';
 import { createCommitter } from './scene/commits.ts';
-import { mountPanels } from './mountPanels.ts';
+import { mountPanels } from './boot/mountPanels.ts';
 import { createPlaybackControl } from './scene/playbackControl.ts';
 import { createSceneProjection } from './scene/sceneProjection.ts';
-import { autoTable, DEMO_STUDY, openForSession, studyScene } from './studyOpen.ts';
-import { assign } from './ui/dom.ts';
+import { autoTable, DEMO_STUDY, openForSession, studyScene } from './study/studyOpen.ts';
+import { assign } from './dom/dom.ts';
 import { createImportPanel } from './ui/importPanel.ts';
 import { createShortcuts } from './ui/shortcuts.ts';
 import { createStudyPicker } from './ui/studyPicker.ts';
-import { createViewer, type Viewer } from './viewer.ts';
+import { createViewer, type Viewer } from './gpu/viewer.ts';
 
 const $ = (id: string) => document.getElementById(id)!;
 const params = new URLSearchParams(location.search);

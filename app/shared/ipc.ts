@@ -4,7 +4,7 @@
  * and the names the preload exposes (one function per channel, never raw ipcRenderer).
  * Pure: used by app/main (handlers), app/preload (the bridge) and tests.
  */
-import { MAX_UPDATE_BYTES, ROOM_ID, ROOM_ID_RULE } from './limits.ts';
+import { MAX_UPDATE_BYTES, ROOM_ID, ROOM_ID_RULE } from './schema/limits.ts';
 import { MAX_STUDY_BYTES, STUDY_ID } from './study/identity.ts';
 import { isPackageFile } from './study/schema.ts';
 

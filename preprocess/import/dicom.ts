@@ -6,9 +6,9 @@
  * spacing, sizes under the caps) before any pixel is read; pixels through @itk-wasm/image-io.
  * The true oblique, anisotropic geometry is kept (LPS, as DICOM). No patient tag is read.
  */
-import { HEART_RATE_BPM, isValid } from '../../app/shared/scene/fields.ts';
+import { HEART_RATE_BPM, isValid } from '../../app/shared/schema/fields.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
-import { cross, dot, normalize } from '../../app/shared/math/mat4.ts';
+import { cross, dot, normalize } from '../../app/shared/math/vec3.ts';
 import { checkGeometry, ImportError, type Volume } from './volume.ts';
 import { num, readDicomHeader } from './dicomParse.ts';
 import { listDicomSeries, seriesLine, TAGS } from './dicomSeries.ts';

@@ -18,7 +18,7 @@ import type { ImportFile, ItkBackend } from './io.ts';
 import { isImageName } from './io.ts';
 import { isPart10, num, readDicomHeader, str, tag, type DicomHeader } from './dicomParse.ts';
 import { frameInfos, frameReader, hasFunctionalGroups, T } from './dicomFrames.ts';
-import { cross, dot, normalize } from '../../app/shared/math/mat4.ts';
+import { cross, dot, normalize } from '../../app/shared/math/vec3.ts';
 import { checkGeometry, ImportError, type Volume } from './volume.ts';
 
 const ENHANCED_US = '1.2.840.10008.5.1.4.1.1.6.2';

@@ -14,7 +14,7 @@ import {
   type PhantomTruth,
 } from '../../app/shared/phantom/phantom.ts';
 import type { Grid } from '../../app/shared/study/schema.ts';
-import { MASK_CHANNELS } from '../../app/shared/study/channels.ts';
+import { MASK_CHANNELS } from '../../app/shared/schema/channels.ts';
 import { writeMeta, writeNifti } from './writeFormats.ts';
 import type { Volume } from './volume.ts';
 

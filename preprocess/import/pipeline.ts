@@ -12,7 +12,7 @@
  * (nodeImport.ts: paths and a folder) and in the browser's import worker (picked files, and a
  * package kept in IndexedDB).
  */
-import { HEART_RATE_BPM, isValid } from '../../app/shared/scene/fields.ts';
+import { HEART_RATE_BPM, isValid } from '../../app/shared/schema/fields.ts';
 import { writeStudy, type StudyDescription } from '../../app/shared/study/writer.ts';
 import type { Channel } from '../../app/shared/study/schema.ts';
 import type { StudySink } from '../../app/shared/study/io.ts';
@@ -36,7 +36,7 @@ import {
   type BsplineSetting,
   type RigidSetting,
 } from './register.ts';
-import { MASK_CHANNELS } from '../../app/shared/study/channels.ts';
+import { MASK_CHANNELS } from '../../app/shared/schema/channels.ts';
 import { gridOf, ImportError, sameGrid, type Volume } from './volume.ts';
 
 /** The segmented structures, label values 1..n in texel order (the channel table's masks). */

@@ -8,7 +8,7 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import * as Y from 'yjs';
 import { addComment } from '../../app/shared/scene/sceneDoc.ts';
-import { MAX_COMMENTS } from '../../app/shared/scene/fields.ts';
+import { MAX_COMMENTS } from '../../app/shared/schema/fields.ts';
 import { openStore } from '../../app/main/store.ts';
 import { median } from './benchSupport.ts';
 

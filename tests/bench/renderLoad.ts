@@ -7,7 +7,7 @@
  *   the page (`?loadWorkers=0`) beside the worker pool.
  */
 import type { Browser, Page } from 'playwright-core';
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { callProbe, waitForApp, waitForResident } from '../support/browser.ts';
 import { interleaved, median, spread, type Spread } from './benchSupport.ts';
 

@@ -3,7 +3,7 @@ import { describe, expect, it } from 'vitest';
 import {
   createAdaptiveResolution,
   RESOLUTION_SCALES,
-} from '../../app/renderer/adaptiveResolution.ts';
+} from '../../app/renderer/gpu/adaptiveResolution.ts';
 
 /** A renderer whose frame costs `fullMs` × scale² (+ a fixed overhead). */
 const run = (fullMs: number, frames: number, targetMs = 33, overhead = 0) => {

@@ -13,7 +13,7 @@ import {
   symmetricEigen,
   type StandardView,
 } from '../../app/shared/render/anatomyAxes.ts';
-import type { V3 } from '../../app/shared/occluder/sdf.ts';
+import type { V3 } from '../../app/shared/math/vec3.ts';
 
 const dot = (a: readonly number[], b: readonly number[]) =>
   a[0]! * b[0]! + a[1]! * b[1]! + a[2]! * b[2]!;

@@ -12,7 +12,7 @@ import {
   CHANNELS_BY_ROW,
   GRID_ORDER,
   MR_GRID_CHANNELS,
-} from '../../app/shared/study/channels.ts';
+} from '../../app/shared/schema/channels.ts';
 import { resolveIncludes } from '../../app/shared/render/shaderInclude.ts';
 import {
   defaultVolumeConfig,

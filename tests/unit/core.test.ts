@@ -17,7 +17,7 @@ import {
   LUT_ROWS,
   MR_GRID_CHANNELS,
   TEXEL,
-} from '../../app/shared/study/channels.ts';
+} from '../../app/shared/schema/channels.ts';
 import { defaultVolumeConfig, volumeMaterialParams } from '../../app/shared/render/volumeParams.ts';
 
 describe('sha256', () => {

@@ -17,7 +17,7 @@ import {
   MAX_COMMENT_CHARS,
   MAX_NAME_CHARS,
   type Field,
-} from '../../app/shared/scene/fields.ts';
+} from '../../app/shared/schema/fields.ts';
 import {
   addComment,
   defaultScene,
@@ -30,7 +30,7 @@ import {
   setRender,
   type Comment,
 } from '../../app/shared/scene/sceneDoc.ts';
-import { CHANNEL_IDS, type ChannelId } from '../../app/shared/study/channels.ts';
+import { CHANNEL_IDS, type ChannelId } from '../../app/shared/schema/channels.ts';
 import { parseManifest, type Grid } from '../../app/shared/study/schema.ts';
 import { writeStudy } from '../../app/shared/study/writer.ts';
 import { createPhantom } from '../../app/shared/phantom/phantom.ts';

@@ -73,6 +73,21 @@ describe('layering lint (allow-list)', () => {
     expect(await broken('allowedSignaling', 'signaling/fixture.ts')).toEqual([]);
     expect(await broken('allowedShared', 'app/shared/fixture.ts')).toEqual([]);
   });
+  it("a renderer room imports only the rooms before it (app/renderer/CONTEXT.md), so they can't loop", async () => {
+    const at = async (code: string, filePath: string) =>
+      (await eslint.lintText(code, { filePath }))[0]!.messages.map((m) => m.message);
+    const uses = (spec: string) => `import * as m from '${spec}';\nexport const x = m;\n`;
+    expect(await at(uses('../dom/dom.ts'), 'app/renderer/collab/x.ts')).toEqual([]);
+    expect(await at(uses('../boot/mountPanels.ts'), 'app/renderer/probe/x.ts')).toEqual([]);
+    expect(await at(uses('../ui/planPanel.ts'), 'app/renderer/plan/x.ts')).toEqual([
+      expect.stringMatching(/^app\/renderer\/plan may not import app\/renderer\/ui\/planPanel\.ts/),
+    ]);
+    expect(await at(uses('../collab/panel.ts'), 'app/renderer/dom/x.ts')).toEqual([
+      expect.stringMatching(/^app\/renderer\/dom may not import app\/renderer\/collab\/panel\.ts/),
+    ]);
+    // Nothing imports the entry.
+    expect(await at(uses('../main.ts'), 'app/renderer/ui/x.ts')).toHaveLength(1);
+  });
   it('the renderer may not import Node, and the importer core stays portable', async () => {
     const at = async (code: string, filePath: string) =>
       (await eslint.lintText(code, { filePath }))[0]!.errorCount;

@@ -20,8 +20,8 @@ import {
   smoothUnion,
   type OccluderPose,
   type OccluderShape,
-  type V3,
 } from '../../app/shared/occluder/sdf.ts';
+import { type V3 } from '../../app/shared/math/vec3.ts';
 
 const N = 100_000;
 const rand = createRng(20261212);

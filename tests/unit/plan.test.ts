@@ -9,7 +9,8 @@ import { packMrGrid } from '../../app/shared/render/cpuRaycast.ts';
 import { measureShapes, planCycle, type CyclePlan } from '../../app/shared/plan/cycle.ts';
 import { checkFit } from '../../app/shared/plan/fit.ts';
 import { measureDefect } from '../../app/shared/plan/defect.ts';
-import { RIM_IDS, studyRimLandmarks } from '../../app/shared/plan/rims.ts';
+import { RIM_IDS } from '../../app/shared/schema/rims.ts';
+import { studyRimLandmarks } from '../../app/shared/plan/rims.ts';
 import {
   frameAt,
   qrotate,
@@ -19,7 +20,7 @@ import {
 } from '../../app/shared/plan/track.ts';
 import { septalAxes } from '../../app/shared/plan/septalFrame.ts';
 import type { AsdPosition } from '../../app/shared/phantom/anatomy.ts';
-import type { V3 } from '../../app/shared/occluder/sdf.ts';
+import type { V3 } from '../../app/shared/math/vec3.ts';
 
 const dist = (a: readonly number[], b: readonly number[]) =>
   Math.hypot(a[0]! - b[0]!, a[1]! - b[1]!, a[2]! - b[2]!);

@@ -18,8 +18,9 @@ import {
   foldUsRanges,
   occupancyGrid,
 } from '../../app/shared/render/occupancy.ts';
-import { channelLayoutDefines } from '../../app/shared/study/channels.ts';
-import { buildLutRows, DEFAULT_LUTS, presetPoints } from '../../app/shared/render/lut.ts';
+import { channelLayoutDefines } from '../../app/shared/schema/channels.ts';
+import { buildLutRows } from '../../app/shared/render/lut.ts';
+import { DEFAULT_LUTS, presetPoints } from '../../app/shared/schema/lutPresets.ts';
 
 const pb = (over: Partial<Playback> = {}): Playback => ({
   playing: true,

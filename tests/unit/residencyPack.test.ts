@@ -14,14 +14,15 @@ import {
   TEXEL,
   mrGridLayout,
   type ChannelId,
-} from '../../app/shared/study/channels.ts';
+} from '../../app/shared/schema/channels.ts';
 import {
   packMrGrid,
   renderReference,
   type ReferenceScene,
 } from '../../app/shared/render/cpuRaycast.ts';
 import { defaultVolumeConfig, volumeMaterialParams } from '../../app/shared/render/volumeParams.ts';
-import { buildLutRows, DEFAULT_LUTS, presetPoints } from '../../app/shared/render/lut.ts';
+import { buildLutRows } from '../../app/shared/render/lut.ts';
+import { DEFAULT_LUTS, presetPoints } from '../../app/shared/schema/lutPresets.ts';
 import { centeredGrid, createPhantom } from '../../app/shared/phantom/phantom.ts';
 import { texToWorld, worldToTex } from '../../app/shared/render/volumeGeometry.ts';
 import {

@@ -26,7 +26,7 @@ import {
   signComment,
   verifyComment,
 } from '../../app/shared/trust/authorship.ts';
-import { cleanName } from '../../app/shared/scene/fields.ts';
+import { cleanName } from '../../app/shared/schema/fields.ts';
 import { readPresence } from '../../app/shared/scene/presence.ts';
 
 const syncMsg = (step: number, payload: Uint8Array) => {

@@ -12,7 +12,7 @@ import * as encoding from 'lib0/encoding';
 import * as syncProtocol from 'y-protocols/sync';
 import { inviteKeys, newInvite, viewerInvite } from '../../app/shared/scene/invite.ts';
 import { createFrameCodec, FRAME_VERSION, SIGNATURE_BYTES } from '../../app/shared/trust/frames.ts';
-import { MAX_UPDATE_BYTES } from '../../app/shared/limits.ts';
+import { MAX_UPDATE_BYTES } from '../../app/shared/schema/limits.ts';
 import { createWriterChecks } from '../../signaling/writerChecks.ts';
 
 const update = (waist: number) => {

@@ -4,7 +4,7 @@
  * resolving reply says the thread was resolved. The Comments section decides what is new.
  */
 import type { Comment } from '../../shared/scene/sceneDoc.ts';
-import { el } from '../ui/dom.ts';
+import { el } from '../dom/dom.ts';
 
 export function createCommentNotice(onOpen: (c: Comment) => void): {
   notice: HTMLElement;

@@ -15,7 +15,7 @@
 import type * as Y from 'yjs';
 import { changedRoots } from '../../shared/scene/changes.ts';
 import { commentsToCsv, commentsToJson } from '../../shared/scene/commentsExport.ts';
-import { COMMENT_FIELDS, MAX_COMMENT_CHARS } from '../../shared/scene/fields.ts';
+import { COMMENT_FIELDS, MAX_COMMENT_CHARS } from '../../shared/schema/fields.ts';
 import {
   addComment,
   readScene,
@@ -33,10 +33,9 @@ import { fingerprint } from '../../shared/trust/keys.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
 import { deviceIdentity } from './identity.ts';
 import { createCommentNotice } from './commentNotice.ts';
-import { el, section } from '../ui/dom.ts';
+import { el, section } from '../dom/dom.ts';
 import type { Session } from './session.ts';
-
-type V3 = [number, number, number];
+import type { V3 } from '../../shared/math/vec3.ts';
 
 export interface CommentsSection {
   root: HTMLElement;

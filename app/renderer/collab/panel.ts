@@ -4,7 +4,7 @@
  * estimated skew, participants with their colours, "present" and "follow", other users' 3D
  * pointers, comment threads anchored on the anatomy (click one to restore its phase and view).
  */
-import { el, safeStorage, section } from '../ui/dom.ts';
+import { el, safeStorage, section } from '../dom/dom.ts';
 import type { Session } from './session.ts';
 import { createCommentsSection } from './commentsSection.ts';
 import { inviteFragment, newInvite, viewerInvite } from '../../shared/scene/invite.ts';
@@ -12,8 +12,7 @@ import { bindStudy } from '../../shared/scene/studyBinding.ts';
 import type { StudyIdentity } from '../../shared/study/identity.ts';
 import { PALETTE, readPresence, type Presence } from '../../shared/scene/presence.ts';
 import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
-
-type V3 = [number, number, number];
+import type { V3 } from '../../shared/math/vec3.ts';
 
 export interface CollabHost {
   session: Session;

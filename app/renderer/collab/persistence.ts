@@ -6,13 +6,8 @@
  */
 import * as Y from 'yjs';
 import { IndexeddbPersistence } from 'y-indexeddb';
-import type { HostBridge } from '../../shared/ipc.ts';
+import { desktopHost } from '../dom/desktopHost.ts';
 
-/** The Electron preload's bridge (its type derived from the IPC contract), or null. */
-const HOST: HostBridge | null = (() => {
-  const h = (window as unknown as { atriumHost?: HostBridge }).atriumHost;
-  return h?.kind === 'electron' && typeof h.storeAppend === 'function' ? h : null;
-})();
 const LOADED = Symbol('persisted');
 
 export interface Persistence {
@@ -24,17 +19,12 @@ export interface Persistence {
   destroy(): void;
 }
 
-/** The Electron window's preload bridge is there (the host is chosen once, when this loads). */
-export const isDesktopHost = () => HOST !== null;
-/** The preload's bridge, or null in the browser build. */
-export const desktopHost = () => HOST;
-
 /**
  * Persist `doc` under `key`. `seed`: the document already holds content the key's log lacks (a
  * solo review becoming a session's): the whole state is stored once first.
  */
 export function attachPersistence(doc: Y.Doc, key: string, seed = false): Persistence {
-  const host = HOST;
+  const host = desktopHost();
   const errors: string[] = [];
   if (host) {
     const onUpdate = (u: Uint8Array, origin: unknown) => {

@@ -19,7 +19,7 @@ import {
   type SocketClass,
   type SocketLike,
 } from '../../shared/trust/sealedSocket.ts';
-import { MAX_UPDATE_BYTES } from '../../shared/limits.ts';
+import { MAX_UPDATE_BYTES } from '../../shared/schema/limits.ts';
 import { FRAME_OVERHEAD } from '../../shared/trust/frames.ts';
 import { adaptWebsocket } from './providerAdapter.ts';
 

@@ -33,7 +33,7 @@ import { inviteKeys, relayUrl, roleOf, type Invite, type Role } from '../../shar
 import { createFrameCodec, type FrameCodec } from '../../shared/trust/frames.ts';
 import type { SocketClass } from '../../shared/trust/sealedSocket.ts';
 import type { RoomKeys } from '../../shared/trust/keys.ts';
-import { RELAY_STUDY_BYTES_PER_SECOND } from '../../shared/limits.ts';
+import { RELAY_STUDY_BYTES_PER_SECOND } from '../../shared/schema/limits.ts';
 import { refuseOtherStudy } from '../../shared/scene/studyBinding.ts';
 import type { TransferLink } from '../../shared/study/peerTransfer.ts';
 import {

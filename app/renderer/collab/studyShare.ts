@@ -13,8 +13,8 @@ import type { StudyIdentity } from '../../shared/study/identity.ts';
 import { TooLargeError, type StudySource } from '../../shared/study/io.ts';
 import { openStudy, type Study } from '../../shared/study/reader.ts';
 import { MANIFEST_FILE } from '../../shared/study/schema.ts';
-import { keepFile, keptFile, markKept } from '../studyLibrary.ts';
-import { safeStorage } from '../ui/dom.ts';
+import { keepFile, keptFile, markKept } from '../study/studyLibrary.ts';
+import { safeStorage } from '../dom/dom.ts';
 import type { Session } from './session.ts';
 
 const SERVE_KEY = 'atrium.serveStudy';

@@ -2,7 +2,7 @@
  * The page's side of the in-app import: one worker per import, its progress and an ETA, cancel
  * (terminate: the worker stops wherever it is, nothing is stored), and the package as files.
  */
-import type { PickedStudy } from '../folderSource.ts';
+import type { PickedStudy } from '../study/folderSource.ts';
 import type {
   ImportRequest,
   ListRequest,

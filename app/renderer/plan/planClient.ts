@@ -13,10 +13,10 @@ import {
   type PhaseRims,
   type PlanCache,
 } from '../../shared/plan/cycle.ts';
-import type { RimId, RimLandmarks } from '../../shared/plan/rims.ts';
+import type { RimId, RimLandmarks } from '../../shared/schema/rims.ts';
 import type { Grid } from '../../shared/study/schema.ts';
-import { asFullMrGrid } from '../../shared/study/channels.ts';
-import type { Residency } from '../residency.ts';
+import { asFullMrGrid } from '../../shared/schema/channels.ts';
+import type { Residency } from '../gpu/residency.ts';
 import type { PlanReply, PlanRequest } from './protocol.ts';
 
 export interface PlanProgress {

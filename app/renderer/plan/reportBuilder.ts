@@ -8,7 +8,7 @@
  * (this window only: the document, the camera and the phase are put back after).
  */
 import { quaternionToAxis } from '../../shared/occluder/pose.ts';
-import type { V3 } from '../../shared/occluder/sdf.ts';
+import { addScaled, dot, type V3 } from '../../shared/math/vec3.ts';
 import { sizeForWaist } from '../../shared/occluder/catalogue.ts';
 import { frameAt, qrotate, toFrame } from '../../shared/plan/track.ts';
 import { reportHtml, type ReportInput } from '../../shared/plan/report.ts';
@@ -19,9 +19,9 @@ import type { Comment } from '../../shared/scene/sceneDoc.ts';
 import { verifyComment } from '../../shared/trust/authorship.ts';
 import { fingerprint } from '../../shared/trust/keys.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
-import type { AppContext } from '../appContext.ts';
-import { cameraOf, setCameraOf } from '../cameraView.ts';
-import type { Residency } from '../residency.ts';
+import type { AppContext } from '../context/appContext.ts';
+import { cameraOf, setCameraOf } from '../gpu/cameraView.ts';
+import type { Residency } from '../gpu/residency.ts';
 import type { CyclePlan } from '../../shared/plan/cycle.ts';
 import type { FitReport } from '../../shared/plan/fit.ts';
 
@@ -41,14 +41,6 @@ export function endSystolePhase(res: Residency): number {
   });
   return best;
 }
-
-const add = (a: V3, b: readonly number[], s: number): V3 => [
-  a[0] + b[0]! * s,
-  a[1] + b[1]! * s,
-  a[2] + b[2]! * s,
-];
-const dot = (a: readonly number[], b: readonly number[]) =>
-  a[0]! * b[0]! + a[1]! * b[1]! + a[2]! * b[2]!;
 
 /** Draw the three device views at phase k; PNG data URLs. */
 function drawViews(ctx: AppContext, res: Residency, plan: CyclePlan, k: number) {
@@ -76,8 +68,8 @@ function drawViews(ctx: AppContext, res: Residency, plan: CyclePlan, k: number) 
     let camera, clip: [number, number, number, number][];
     if (label === 'Side') {
       // Along the septal plane from anterior, head up: the discs either side of the septum.
-      camera = { position: add(center, anterior, distance), target: center, up: superior };
-      const cut = add(center, anterior, reach);
+      camera = { position: addScaled(center, anterior, distance), target: center, up: superior };
+      const cut = addScaled(center, anterior, reach);
       clip = [[-anterior[0], -anterior[1], -anterior[2], dot(anterior, cut)]];
     } else {
       const v = standardView(

@@ -11,7 +11,7 @@
  */
 import type * as Y from 'yjs';
 import type { Awareness } from 'y-protocols/awareness';
-import { DEFAULT_LUTS, type LutPoint } from '../../shared/render/lut.ts';
+import { DEFAULT_LUTS, type LutPoint } from '../../shared/schema/lutPresets.ts';
 import {
   defaultVolumeConfig,
   QUALITY_PRESETS,
@@ -25,7 +25,7 @@ import { readScene, type SceneState } from '../../shared/scene/sceneDoc.ts';
 import { projectScene } from '../../shared/scene/project.ts';
 import { readPresence, type Presence } from '../../shared/scene/presence.ts';
 import { changedRoots } from '../../shared/scene/changes.ts';
-import type { ChannelId } from '../../shared/study/channels.ts';
+import type { ChannelId } from '../../shared/schema/channels.ts';
 import type { OccluderShape } from '../../shared/occluder/sdf.ts';
 import {
   frameAt,
@@ -35,12 +35,12 @@ import {
   type SeptalFrame,
   type TrackPoint,
 } from '../../shared/plan/track.ts';
-import type { Residency } from '../residency.ts';
+import type { Residency } from '../gpu/residency.ts';
 import { createViewerSync, pointsOf, type Frame, type StudyTiming } from './viewerSync.ts';
 
 export type { Frame, StudyTiming } from './viewerSync.ts';
-import type { Viewer } from '../viewer.ts';
-import { canPrecomputeGradient } from '../gradientTexture.ts';
+import type { Viewer } from '../gpu/viewer.ts';
+import { canPrecomputeGradient } from '../gpu/gradientTexture.ts';
 
 /** Session-local tracing settings (tests and benches set them; never in the document). */
 export interface TracingOverrides {

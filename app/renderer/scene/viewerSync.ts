@@ -4,13 +4,9 @@
  * paused phase), with a hook before each frame is bound (a device following the septum moves
  * there). sceneProjection.ts owns it.
  */
-import type { MrGridLayout } from '../../shared/study/channels.ts';
-import {
-  buildLutRows,
-  presetPoints,
-  type LutChoice,
-  type LutPoint,
-} from '../../shared/render/lut.ts';
+import type { MrGridLayout } from '../../shared/schema/channels.ts';
+import { buildLutRows } from '../../shared/render/lut.ts';
+import { presetPoints, type LutChoice, type LutPoint } from '../../shared/schema/lutPresets.ts';
 import type { VolumeConfig, VolumeParams } from '../../shared/render/volumeParams.ts';
 import { occupancyGrid } from '../../shared/render/occupancy.ts';
 import {
@@ -22,9 +18,9 @@ import {
   type Playback,
 } from '../../shared/render/playback.ts';
 import type { SceneState } from '../../shared/scene/sceneDoc.ts';
-import { CHANNEL_IDS, type ChannelId } from '../../shared/study/channels.ts';
-import type { Residency } from '../residency.ts';
-import type { Viewer } from '../viewer.ts';
+import { CHANNEL_IDS, type ChannelId } from '../../shared/schema/channels.ts';
+import type { Residency } from '../gpu/residency.ts';
+import type { Viewer } from '../gpu/viewer.ts';
 
 /** The phases on screen and where in the R-R interval they are. */
 export interface Frame {

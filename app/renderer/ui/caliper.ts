@@ -6,8 +6,8 @@
  * button "Measuring…") and Esc stops.
  */
 import { suggestSize, type OccluderSize } from '../../shared/occluder/catalogue.ts';
-import type { V3 } from '../../shared/occluder/sdf.ts';
-import { el, section } from './dom.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import { el, section } from '../dom/dom.ts';
 
 export interface Caliper {
   root: HTMLElement;

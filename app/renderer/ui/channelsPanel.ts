@@ -3,13 +3,13 @@
  * or an edited curve over the channel's histogram), blend and brightness. Every control writes
  * the document; what it shows comes from the projection.
  */
-import { lutPresetNames } from '../../shared/render/lut.ts';
-import { channelFields } from '../../shared/scene/fields.ts';
+import { lutPresetNames } from '../../shared/schema/lutPresets.ts';
+import { channelFields } from '../../shared/schema/fields.ts';
 import { setChannel } from '../../shared/scene/sceneDoc.ts';
-import { CHANNELS, type ChannelId } from '../../shared/study/channels.ts';
-import type { AppContext, Panel } from '../appContext.ts';
-import type { Residency } from '../residency.ts';
-import { assign, checkbox, el, section, select } from './dom.ts';
+import { CHANNELS, type ChannelId } from '../../shared/schema/channels.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
+import type { Residency } from '../gpu/residency.ts';
+import { assign, checkbox, el, section, select } from '../dom/dom.ts';
 import { fieldSlider } from './fieldControls.ts';
 import { createLutEditor, type LutEditor } from './lutEditor.ts';
 

@@ -7,14 +7,14 @@
  * The crop box is in MR texture coordinates.
  */
 import * as THREE from 'three';
-import type { V3 } from '../../shared/occluder/sdf.ts';
-import { CROP_COMPONENT, MAX_CLIP_PLANES, SESSION_FIELDS } from '../../shared/scene/fields.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import { CROP_COMPONENT, MAX_CLIP_PLANES, SESSION_FIELDS } from '../../shared/schema/fields.ts';
 import { setClipPlanes, setCrop, type SceneState } from '../../shared/scene/sceneDoc.ts';
 import { planeBoxPolygon } from '../../shared/render/volumeGeometry.ts';
 import type { Grid } from '../../shared/study/schema.ts';
-import type { AppContext, Panel } from '../appContext.ts';
-import { toViewport } from '../cameraView.ts';
-import { assign, el, section } from './dom.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
+import { toViewport } from '../gpu/cameraView.ts';
+import { assign, el, section } from '../dom/dom.ts';
 import { fieldInput, fieldSlider } from './fieldControls.ts';
 
 type Plane = SceneState['clipPlanes'][number];

@@ -7,12 +7,12 @@
  */
 import * as THREE from 'three';
 import { TransformControls } from 'three/addons/controls/TransformControls.js';
-import type { V3 } from '../../shared/occluder/sdf.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
 import { setOccluder } from '../../shared/scene/sceneDoc.ts';
-import type { AppContext, Panel } from '../appContext.ts';
-import { toViewport } from '../cameraView.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
+import { toViewport } from '../gpu/cameraView.ts';
 import { createCaliper, type Caliper } from './caliper.ts';
-import { select } from './dom.ts';
+import { select } from '../dom/dom.ts';
 import { createOccluderPanel, type Device, type OccluderPanel } from './occluderPanel.ts';
 
 export interface DevicePanel extends Panel {

@@ -1,13 +1,13 @@
 /**
  * Controls bound to a scene field: their bounds come from the field table
- * (app/shared/scene/fields.ts) and carry its path in `data-field`, so a test can hold every
+ * (app/shared/schema/fields.ts) and carry its path in `data-field`, so a test can hold every
  * control to the table. A slider previews through the projection while it moves and commits to
  * the document at a low rate and on release.
  */
-import { controlBounds, type NumberField } from '../../shared/scene/fields.ts';
+import { controlBounds, type NumberField } from '../../shared/schema/fields.ts';
 import type { SceneState } from '../../shared/scene/sceneDoc.ts';
-import type { AppContext } from '../appContext.ts';
-import { assign, el } from './dom.ts';
+import type { AppContext } from '../context/appContext.ts';
+import { assign, el } from '../dom/dom.ts';
 
 export interface FieldSlider {
   root: HTMLLabelElement;

@@ -5,8 +5,8 @@
  * The package it makes is opened like a picked folder; a failure names the step and the file,
  * and the open study stays.
  */
-import { controlBounds, HEART_RATE_BPM, isValid } from '../../shared/scene/fields.ts';
-import type { PickedStudy } from '../folderSource.ts';
+import { controlBounds, HEART_RATE_BPM, isValid, PHASE_INDEX } from '../../shared/schema/fields.ts';
+import type { PickedStudy } from '../study/folderSource.ts';
 import {
   ImportCancelled,
   ImportFailure,
@@ -16,7 +16,7 @@ import {
 } from '../import/importRunner.ts';
 import { volumeCount } from '../import/picked.ts';
 import type { NamedFile } from '../import/protocol.ts';
-import { el, section } from './dom.ts';
+import { el, section } from '../dom/dom.ts';
 
 const fileInput = (label: string, o: { folder?: boolean; multiple?: boolean } = {}) => {
   const input = el('input', { type: 'file', 'aria-label': label });
@@ -52,7 +52,12 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     placeholder: 'optional',
   });
   const usTimes = el('input', { type: 'text', placeholder: 'evenly spaced, e.g. 0, 0.07, 0.14' });
-  const edPhase = el('input', { type: 'number', min: '0', max: '255', step: '1', value: '0' });
+  const edPhase = el('input', {
+    type: 'number',
+    ...controlBounds(PHASE_INDEX),
+    'data-field': 'import.edPhase',
+    value: String(PHASE_INDEX.default),
+  });
   const name = el('input', { type: 'text', value: 'Imported study', maxlength: '80' });
   // The picked folder's series, listed in a worker (tags only): shown when there are several.
   const series = el('select', { 'aria-label': 'DICOM series' });

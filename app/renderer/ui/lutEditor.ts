@@ -5,7 +5,7 @@
  * existing ones. Handles persist while points move, so a drag keeps its pointer capture and the
  * keyboard its focus; the document's echo of a drag in progress is not applied back onto it.
  */
-import type { LutPoint } from '../../shared/render/lut.ts';
+import type { LutPoint } from '../../shared/schema/lutPresets.ts';
 
 export interface LutEditor {
   root: HTMLElement;

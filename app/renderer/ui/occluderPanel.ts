@@ -4,12 +4,14 @@
  * while selected, arrow keys nudge it in the view plane (Shift: along the view), [ ] tilt it.
  */
 import { CATALOGUE, sizeForWaist } from '../../shared/occluder/catalogue.ts';
-import { raymarchOccluder, type V3 } from '../../shared/occluder/sdf.ts';
+import { raymarchOccluder } from '../../shared/occluder/sdf.ts';
+import { addScaled, cross, dot, normalize, type V3 } from '../../shared/math/vec3.ts';
 import type { OccluderConfig } from '../../shared/render/volumeParams.ts';
-import { OCCLUDER_FIELDS, type NumberField } from '../../shared/scene/fields.ts';
+import { OCCLUDER_FIELDS, type NumberField } from '../../shared/schema/fields.ts';
 import type { SceneState } from '../../shared/scene/sceneDoc.ts';
+import { poseProblem, POSE_ROTATION_BOUND, type Quat } from '../../shared/schema/valueChecks.ts';
 import { axisToQuaternion, quaternionToAxis } from '../../shared/occluder/pose.ts';
-import { assign, checkbox, el, section, select } from './dom.ts';
+import { assign, checkbox, el, section, select } from '../dom/dom.ts';
 import { fieldInput } from './fieldControls.ts';
 
 /** The device as the document holds it. */
@@ -43,9 +45,15 @@ export function createOccluderPanel(
   /** The device axis: local +z rotated into the world. */
   const axisOf = (): V3 => quaternionToAxis(o.rotation);
   const status = el('output', { 'aria-live': 'polite' }, 'Not selected');
+  /**
+   * Every pose edit goes through the document's pose check (with the writer's rotation bound: it
+   * normalises), so the panel never hands on a pose the writer would refuse.
+   */
+  const poseOk = (position: V3, rotation: Quat) =>
+    poseProblem(position, rotation, POSE_ROTATION_BOUND.written) === null;
   const setAxis = (a: V3) => {
-    const l = Math.hypot(...a);
-    o.rotation = axisToQuaternion([a[0] / l, a[1] / l, a[2] / l]);
+    const q = axisToQuaternion(normalize(a));
+    if (poseOk(o.position, q)) o.rotation = q;
   };
   /** Edit a copy of the device shown, then hand it on. */
   const edit = (f: (d: Device) => void) => {
@@ -78,7 +86,11 @@ export function createOccluderPanel(
     const input = el('input', { type: 'number', step: '0.5' });
     input.addEventListener('change', () => {
       const v = Number(input.value);
-      edit((d) => Number.isFinite(v) && Math.abs(v) < 1e5 && (d.position[i] = v));
+      edit((d) => {
+        const p: V3 = [...d.position];
+        p[i] = v;
+        if (poseOk(p, d.rotation)) d.position = p;
+      });
     });
     return { root: el('label', {}, label, input), input };
   };
@@ -111,7 +123,7 @@ export function createOccluderPanel(
   reset.addEventListener('click', () =>
     edit((d) => {
       const h = home();
-      d.position = [...h.position];
+      if (poseOk(h.position, d.rotation)) d.position = [...h.position];
       d.scale = OCCLUDER_FIELDS.scale.default;
       setAxis(h.axis);
       d.cableAttached = OCCLUDER_FIELDS.cableAttached.default;
@@ -174,7 +186,8 @@ export function createOccluderPanel(
       o = structuredClone(state());
       const step = 0.5;
       const move = (v: V3, k: number) => {
-        o.position = [o.position[0] + v[0] * k, o.position[1] + v[1] * k, o.position[2] + v[2] * k];
+        const p = addScaled(o.position, v, k);
+        if (poseOk(p, o.rotation)) o.position = p;
       };
       if (e.key === 'Escape') {
         // Releasing the device changes nothing shared: no write, so no undo step.
@@ -193,12 +206,8 @@ export function createOccluderPanel(
           s = Math.sin(a);
         const k = right,
           v = axisOf();
-        const kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
-        const cr: V3 = [
-          k[1] * v[2] - k[2] * v[1],
-          k[2] * v[0] - k[0] * v[2],
-          k[0] * v[1] - k[1] * v[0],
-        ];
+        const kv = dot(k, v);
+        const cr = cross(k, v);
         setAxis([
           v[0] * c + cr[0] * s + k[0] * kv * (1 - c),
           v[1] * c + cr[1] * s + k[1] * kv * (1 - c),

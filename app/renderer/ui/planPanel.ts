@@ -10,14 +10,15 @@ import { checkFit, type FitReport } from '../../shared/plan/fit.ts';
 import { cyclePlotSvg, septalDiagramSvg } from '../../shared/plan/figures.ts';
 import type { CyclePlan } from '../../shared/plan/cycle.ts';
 import { frameAt, toFrame } from '../../shared/plan/track.ts';
-import { DEFICIENT_RIM_MM, RIMS, type RimId } from '../../shared/plan/rims.ts';
+import { DEFICIENT_RIM_MM } from '../../shared/plan/rims.ts';
+import { RIMS, type RimId } from '../../shared/schema/rims.ts';
 import { sizeForWaist } from '../../shared/occluder/catalogue.ts';
-import type { V3 } from '../../shared/occluder/sdf.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
 import { setOccluder, setPlan } from '../../shared/scene/sceneDoc.ts';
-import type { AppContext, Panel } from '../appContext.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
 import type { Planner } from '../plan/planClient.ts';
-import type { Residency } from '../residency.ts';
-import { checkbox, el, section, select } from './dom.ts';
+import type { Residency } from '../gpu/residency.ts';
+import { checkbox, el, section, select } from '../dom/dom.ts';
 
 export interface PlanPanel extends Panel {
   /** A click on the anatomy: a landmark being placed takes it (true: consumed). */

@@ -3,10 +3,10 @@
  * ping-pong, temporal interpolation, the ECG strip. Playback is a clock in the document
  * ({playing, bpm, phaseAtAnchor, anchorTime, mode}): every peer computes the phase from it.
  */
-import { HEART_RATE_BPM, isValid } from '../../shared/scene/fields.ts';
+import { HEART_RATE_BPM, isValid } from '../../shared/schema/fields.ts';
 import { setRender, type SceneState } from '../../shared/scene/sceneDoc.ts';
-import type { AppContext, Panel } from '../appContext.ts';
-import { assign, checkbox, el, select } from './dom.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
+import { assign, checkbox, el, select } from '../dom/dom.ts';
 import { createEcgStrip } from './ecgStrip.ts';
 import { fieldInput } from './fieldControls.ts';
 

@@ -3,11 +3,11 @@
  * shading, jitter and empty-space-skipping switches (document scope: everyone sees alike), and
  * Reset view.
  */
-import { RENDER_FIELDS } from '../../shared/scene/fields.ts';
+import { RENDER_FIELDS } from '../../shared/schema/fields.ts';
 import { setRender } from '../../shared/scene/sceneDoc.ts';
 import { QUALITY_PRESETS, type QualityPreset } from '../../shared/render/volumeParams.ts';
-import type { AppContext, Panel } from '../appContext.ts';
-import { assign, checkbox, el, section, select } from './dom.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
+import { assign, checkbox, el, section, select } from '../dom/dom.ts';
 
 const LABELS: Partial<Record<keyof typeof RENDER_FIELDS, string>> = {
   shading: 'Shading',

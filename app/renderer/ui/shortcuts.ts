@@ -3,7 +3,7 @@
  * shortcut the page has; Esc or `?` closes it. Written here once, next to nothing else: when a
  * binding changes, this list is the one place that names it.
  */
-import { el } from './dom.ts';
+import { el } from '../dom/dom.ts';
 
 const SHORTCUTS: readonly (readonly [string, string])[] = [
   ['Space', 'Play or pause the heart'],

@@ -4,16 +4,13 @@
  * changes — not redone every frame the heart beats), the crosshair's traces, the caliper's points
  * near the plane with their line, and the orientation letters.
  */
-import type { V3 } from '../../shared/occluder/sdf.ts';
+import { dot, sub, type V3 } from '../../shared/math/vec3.ts';
 import { occluderFromUniforms } from '../../shared/render/cpuRaycast.ts';
 import type { VolumeParams } from '../../shared/render/volumeParams.ts';
-import type { SlicePlane } from '../sliceRenderer.ts';
+import type { SlicePlane } from '../gpu/sliceRenderer.ts';
 
 export type PanePlane = SlicePlane & { normal: V3 };
 type Occluder = VolumeParams['uniforms']['occluder'];
-
-const sub = (a: V3, b: V3): V3 => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-const dot = (a: V3, b: V3) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 
 /** The patient letter at the end of a screen axis (LPS: +x left, +y posterior, +z superior). */
 export function letter(v: V3): string {

@@ -12,16 +12,16 @@
  * points there — in a slice the defect's edge is unambiguous. Layout, crosshair and window are
  * this window's (session scope), like the camera.
  */
-import type { V3 } from '../../shared/occluder/sdf.ts';
+import { addScaled, cross, dot, norm, scale, sub, type V3 } from '../../shared/math/vec3.ts';
 import { quaternionToAxis } from '../../shared/occluder/pose.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
 import type { Grid } from '../../shared/study/schema.ts';
-import { MASK_CHANNELS, type ChannelId } from '../../shared/study/channels.ts';
-import type { AppContext, Panel } from '../appContext.ts';
-import { createSliceRenderer, type SlicePlane, type SliceLook } from '../sliceRenderer.ts';
+import { MASK_CHANNELS, type ChannelId } from '../../shared/schema/channels.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
+import { createSliceRenderer, type SlicePlane, type SliceLook } from '../gpu/sliceRenderer.ts';
 import type { Caliper } from './caliper.ts';
 import { createDeviceSection, drawCaliper, drawCrosshair, drawLetters } from './sliceOverlays.ts';
-import { el, range, select } from './dom.ts';
+import { el, range, select } from '../dom/dom.ts';
 
 export type PaneId = 'axial' | 'coronal' | 'sagittal' | 'oblique';
 export type ObliqueMode = 'along' | 'across';
@@ -48,16 +48,8 @@ export interface SliceViews extends Panel {
   ): { rgba: Uint8ClampedArray; width: number; height: number } | null;
 }
 
-const sub = (a: V3, b: V3): V3 => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-const add = (a: V3, b: V3, s = 1): V3 => [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]];
-const dot = (a: V3, b: V3) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-const scale = (a: V3, s: number): V3 => [a[0] * s, a[1] * s, a[2] * s];
-const cross = (a: V3, b: V3): V3 => [
-  a[1] * b[2] - a[2] * b[1],
-  a[2] * b[0] - a[0] * b[2],
-  a[0] * b[1] - a[1] * b[0],
-];
-const unit = (a: V3): V3 => scale(a, 1 / (Math.hypot(...a) || 1));
+/** a · (1/|a|): not vec3's a / |a|, which can differ in the last bit; the slices keep theirs. */
+const unit = (a: V3): V3 => scale(a, 1 / (norm(a) || 1));
 
 /** Slicer's colours: red axial, green coronal, yellow sagittal; the oblique is blue. */
 const PANES: { id: PaneId; name: string; colour: string }[] = [
@@ -108,67 +100,16 @@ export function createSliceViews(
     return { ...p, canvas, caption, box, device: createDeviceSection() };
   });
 
-  /** The oblique slice's frame: the device's pose where it is shown, else the septum's. */
-  const obliqueFrame = (): { center: V3; axis: V3; from: string } | null => {
-    const o = pj.shown.occluder;
-    const septum = septumOf();
-    if (o.visible) {
-      const axis = quaternionToAxis(o.rotation);
-      const flip = septum && dot(axis, septum.normal) < 0 ? -1 : 1;
-      return { center: [...o.position], axis: scale(axis, flip), from: 'Device axis' };
-    }
-    if (septum) return { center: septum.center, axis: septum.normal, from: 'Septal normal' };
-    return null;
-  };
+  const obliqueFrame = () => obliqueFrameOf(pj.shown.occluder, septumOf());
 
-  const planeOf = (id: PaneId, width: number, height: number) => {
-    const aspect = width / Math.max(1, height);
-    let right: V3, up: V3, origin: V3;
-    if (id === 'oblique') {
-      const f = obliqueFrame();
-      if (!f) return null;
-      const sup: V3 = [0, 0, 1];
-      const perp = (v: V3, a: V3) => unit(sub(v, scale(a, dot(v, a))));
-      if (oblique === 'along') {
-        right = f.axis;
-        up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
-      } else {
-        up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
-        right = cross(scale(f.axis, -1), up); // seen from the left atrium, as the en face view
-      }
-      const normal = unit(cross(right, up));
-      origin = add(f.center, normal, obliqueOffset);
-      return {
-        origin,
-        right: scale(right, halfExtent * aspect),
-        up: scale(up, halfExtent),
-        normal,
-      };
-    }
-    const axes: Record<Exclude<PaneId, 'oblique'>, [V3, V3, V3]> = {
-      // right, up, and the normal a scroll moves along (superior, posterior, left)
-      axial: [
-        [1, 0, 0],
-        [0, -1, 0],
-        [0, 0, 1],
-      ],
-      coronal: [
-        [1, 0, 0],
-        [0, 0, 1],
-        [0, 1, 0],
-      ],
-      sagittal: [
-        [0, 1, 0],
-        [0, 0, 1],
-        [1, 0, 0],
-      ],
-    };
-    const [r0, u0, normal] = axes[id];
-    [right, up] = [r0, u0];
-    // The pane stays centred on the volume; only the slice's depth follows the crosshair.
-    origin = add(bounds.center, normal, dot(sub(crosshair, bounds.center), normal));
-    return { origin, right: scale(right, halfExtent * aspect), up: scale(up, halfExtent), normal };
-  };
+  const planeOf = (id: PaneId, width: number, height: number) =>
+    paneSlice(
+      id,
+      width,
+      height,
+      { bounds, halfExtent, crosshair, oblique, obliqueOffset },
+      obliqueFrame,
+    );
 
   const sizeOf = (c: HTMLCanvasElement) => ({
     width: Math.max(8, Math.round(c.clientWidth)),
@@ -182,7 +123,7 @@ export function createSliceViews(
     if (!pl) return null;
     const sx = (x / width) * 2 - 1,
       sy = 1 - (y / height) * 2;
-    return add(add(pl.origin, pl.right, sx), pl.up, sy);
+    return addScaled(addScaled(pl.origin, pl.right, sx), pl.up, sy);
   };
   const drawPane = (pane: (typeof panes)[number]) => {
     const { width, height } = sizeOf(pane.canvas);
@@ -232,97 +173,29 @@ export function createSliceViews(
     });
   };
 
-  // Input on the panes.
-  for (const pane of panes) {
-    let wl: { x: number; y: number; window: number; level: number } | null = null;
-    let down: { x: number; y: number } | null = null;
-    const local = (e: MouseEvent) => {
-      const r = pane.canvas.getBoundingClientRect();
-      return [e.clientX - r.left, e.clientY - r.top] as const;
-    };
-    pane.canvas.addEventListener('contextmenu', (e) => e.preventDefault());
-    pane.canvas.addEventListener('pointerdown', (e) => {
-      pane.canvas.setPointerCapture(e.pointerId);
-      if (e.button === 2)
-        wl = { x: e.clientX, y: e.clientY, window: look.window, level: look.level };
-      else if (e.button === 0) down = { x: e.clientX, y: e.clientY };
+  // Input on the panes: a step of the wheel or a key moves a slice by the finest spacing.
+  const scroll = (id: PaneId, steps: number) => {
+    const pl = planeOf(id, 100, 100);
+    if (!pl) return;
+    if (id === 'oblique') obliqueOffset += steps * step;
+    else api.setCrosshair(addScaled(crosshair, pl.normal, steps * step));
+    schedule();
+  };
+  for (const pane of panes)
+    bindPaneInput(pane.canvas, pane.id, {
+      look,
+      caliper,
+      worldAt,
+      setWindow: (w, l) => ui.setWindow(w, l),
+      setCrosshair: (p) => api.setCrosshair(p),
+      scroll,
     });
-    pane.canvas.addEventListener('pointermove', (e) => {
-      if (wl) {
-        setWindow(wl.window + (e.clientX - wl.x) / 300, wl.level - (e.clientY - wl.y) / 300);
-        return;
-      }
-      if (down && !caliper.active && Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) {
-        const p = worldAt(pane.id, ...local(e));
-        if (p) api.setCrosshair(p);
-      }
-    });
-    pane.canvas.addEventListener('pointerup', (e) => {
-      const was = down;
-      down = null;
-      wl = null;
-      if (!was || e.button !== 0) return;
-      const p = worldAt(pane.id, ...local(e));
-      if (!p) return;
-      if (caliper.active) caliper.add(p);
-      else api.setCrosshair(p);
-    });
-    const scroll = (steps: number) => {
-      const pl = planeOf(pane.id, 100, 100);
-      if (!pl) return;
-      if (pane.id === 'oblique') obliqueOffset += steps * step;
-      else api.setCrosshair(add(crosshair, pl.normal, steps * step));
-      schedule();
-    };
-    pane.canvas.addEventListener(
-      'wheel',
-      (e) => {
-        e.preventDefault();
-        scroll(e.deltaY > 0 ? -1 : 1);
-      },
-      { passive: false },
-    );
-    pane.canvas.addEventListener('keydown', (e) => {
-      if (e.key === 'PageUp' || e.key === 'ArrowUp') scroll(1);
-      else if (e.key === 'PageDown' || e.key === 'ArrowDown') scroll(-1);
-      else return;
-      e.preventDefault();
-      e.stopPropagation();
-    });
-  }
 
-  // Controls: open, window and level, source, the oblique's orientation.
-  const toggle = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Show slice views');
-  toggle.addEventListener('click', () => api.setOpen(!open));
-  const win = range('Slice window', 0.02, 1, 0.01, look.window, (v) => setWindow(v, look.level));
-  const lev = range('Slice level', 0, 1, 0.01, look.level, (v) => setWindow(look.window, v));
-  const source = select('Slice source', ['MR', 'Ultrasound'], 'MR', (v) => {
-    look.source = v === 'Ultrasound' ? 'us' : 'mr';
-    schedule();
+  const ui = createSliceControls(look, {
+    toggle: () => api.setOpen(!open),
+    oblique: (mode) => api.setOblique(mode),
+    changed: schedule,
   });
-  const obl = select(
-    'Oblique slice',
-    ['along the axis', 'across the axis (en face)'],
-    'along the axis',
-    (v) => api.setOblique(v.startsWith('along') ? 'along' : 'across'),
-  );
-  const settings = el(
-    'div',
-    { class: 'slice-settings' },
-    win.root,
-    lev.root,
-    source.root,
-    obl.root,
-  );
-  settings.hidden = true;
-  const controls = el('div', {}, toggle, settings);
-  function setWindow(w: number, l: number) {
-    look.window = Math.min(1, Math.max(0.02, w));
-    look.level = Math.min(1, Math.max(0, l));
-    win.input.value = String(look.window);
-    lev.input.value = String(look.level);
-    schedule();
-  }
 
   const offs = [pj.on('frame', schedule), pj.on('change', schedule), caliper.onChange(schedule)];
   const resize = new ResizeObserver(schedule);
@@ -330,16 +203,14 @@ export function createSliceViews(
 
   const api: SliceViews = {
     root,
-    controls,
+    controls: ui.controls,
     get open() {
       return open;
     },
     setOpen(v) {
       open = v;
       root.hidden = !v;
-      settings.hidden = !v;
-      toggle.setAttribute('aria-pressed', String(v));
-      toggle.textContent = v ? 'Hide slice views' : 'Show slice views';
+      ui.showOpen(v);
       schedule();
     },
     get crosshair() {
@@ -362,7 +233,7 @@ export function createSliceViews(
     setOblique(mode) {
       oblique = mode;
       obliqueOffset = 0;
-      obl.input.value = mode === 'along' ? 'along the axis' : 'across the axis (en face)';
+      ui.showOblique(mode);
       schedule();
     },
     get drawn() {
@@ -384,4 +255,209 @@ export function createSliceViews(
     },
   };
   return api;
+}
+
+type ObliqueFrame = { center: V3; axis: V3; from: string };
+
+/** The oblique slice's frame: the device's pose where it is shown, else the septum's. */
+function obliqueFrameOf(
+  o: AppContext['projection']['shown']['occluder'],
+  septum: { center: V3; normal: V3 } | null,
+): ObliqueFrame | null {
+  if (o.visible) {
+    const axis = quaternionToAxis(o.rotation);
+    const flip = septum && dot(axis, septum.normal) < 0 ? -1 : 1;
+    return { center: [...o.position], axis: scale(axis, flip), from: 'Device axis' };
+  }
+  if (septum) return { center: septum.center, axis: septum.normal, from: 'Septal normal' };
+  return null;
+}
+
+/** Where the slices are: the volume's bounds, the crosshair and the oblique's mode and offset. */
+interface SliceState {
+  bounds: { center: V3 };
+  halfExtent: number;
+  crosshair: V3;
+  oblique: ObliqueMode;
+  obliqueOffset: number;
+}
+
+/**
+ * A pane's plane at `width × height` CSS pixels: the axial, coronal and sagittal panes stay
+ * centred on the volume at the crosshair's depth; the oblique one (`frame`, asked for only by
+ * it: the septum is measured when first asked for) lies along or across its frame's axis.
+ */
+function paneSlice(
+  id: PaneId,
+  width: number,
+  height: number,
+  s: SliceState,
+  frame: () => ObliqueFrame | null,
+) {
+  const { bounds, halfExtent, crosshair } = s;
+  const aspect = width / Math.max(1, height);
+  let right: V3, up: V3, origin: V3;
+  if (id === 'oblique') {
+    const f = frame();
+    if (!f) return null;
+    const sup: V3 = [0, 0, 1];
+    const perp = (v: V3, a: V3) => unit(sub(v, scale(a, dot(v, a))));
+    if (s.oblique === 'along') {
+      right = f.axis;
+      up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
+    } else {
+      up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
+      right = cross(scale(f.axis, -1), up); // seen from the left atrium, as the en face view
+    }
+    const normal = unit(cross(right, up));
+    origin = addScaled(f.center, normal, s.obliqueOffset);
+    return {
+      origin,
+      right: scale(right, halfExtent * aspect),
+      up: scale(up, halfExtent),
+      normal,
+    };
+  }
+  const axes: Record<Exclude<PaneId, 'oblique'>, [V3, V3, V3]> = {
+    // right, up, and the normal a scroll moves along (superior, posterior, left)
+    axial: [
+      [1, 0, 0],
+      [0, -1, 0],
+      [0, 0, 1],
+    ],
+    coronal: [
+      [1, 0, 0],
+      [0, 0, 1],
+      [0, 1, 0],
+    ],
+    sagittal: [
+      [0, 1, 0],
+      [0, 0, 1],
+      [1, 0, 0],
+    ],
+  };
+  const [r0, u0, normal] = axes[id];
+  [right, up] = [r0, u0];
+  // The pane stays centred on the volume; only the slice's depth follows the crosshair.
+  origin = addScaled(bounds.center, normal, dot(sub(crosshair, bounds.center), normal));
+  return { origin, right: scale(right, halfExtent * aspect), up: scale(up, halfExtent), normal };
+}
+
+/** What a pane's pointer, wheel and keys act on. */
+interface PaneInputHost {
+  look: { window: number; level: number };
+  caliper: Caliper;
+  worldAt(id: PaneId, x: number, y: number): V3 | null;
+  setWindow(window: number, level: number): void;
+  setCrosshair(p: V3): void;
+  /** Step the pane's slice through the volume. */
+  scroll(id: PaneId, steps: number): void;
+}
+
+/**
+ * A pane's input: a click or a drag moves the crosshair (while the caliper measures, a click
+ * places its point), a right-drag windows, the wheel and PageUp/Down (or the arrows) step.
+ */
+function bindPaneInput(canvas: HTMLCanvasElement, id: PaneId, h: PaneInputHost): void {
+  const { look, caliper } = h;
+  let wl: { x: number; y: number; window: number; level: number } | null = null;
+  let down: { x: number; y: number } | null = null;
+  const local = (e: MouseEvent) => {
+    const r = canvas.getBoundingClientRect();
+    return [e.clientX - r.left, e.clientY - r.top] as const;
+  };
+  canvas.addEventListener('contextmenu', (e) => e.preventDefault());
+  canvas.addEventListener('pointerdown', (e) => {
+    canvas.setPointerCapture(e.pointerId);
+    if (e.button === 2) wl = { x: e.clientX, y: e.clientY, window: look.window, level: look.level };
+    else if (e.button === 0) down = { x: e.clientX, y: e.clientY };
+  });
+  canvas.addEventListener('pointermove', (e) => {
+    if (wl) {
+      h.setWindow(wl.window + (e.clientX - wl.x) / 300, wl.level - (e.clientY - wl.y) / 300);
+      return;
+    }
+    if (down && !caliper.active && Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) {
+      const p = h.worldAt(id, ...local(e));
+      if (p) h.setCrosshair(p);
+    }
+  });
+  canvas.addEventListener('pointerup', (e) => {
+    const was = down;
+    down = null;
+    wl = null;
+    if (!was || e.button !== 0) return;
+    const p = h.worldAt(id, ...local(e));
+    if (!p) return;
+    if (caliper.active) caliper.add(p);
+    else h.setCrosshair(p);
+  });
+  canvas.addEventListener(
+    'wheel',
+    (e) => {
+      e.preventDefault();
+      h.scroll(id, e.deltaY > 0 ? -1 : 1);
+    },
+    { passive: false },
+  );
+  canvas.addEventListener('keydown', (e) => {
+    if (e.key === 'PageUp' || e.key === 'ArrowUp') h.scroll(id, 1);
+    else if (e.key === 'PageDown' || e.key === 'ArrowDown') h.scroll(id, -1);
+    else return;
+    e.preventDefault();
+    e.stopPropagation();
+  });
+}
+
+/**
+ * The slice views' controls in the Views section: open, window and level, source, the oblique's
+ * orientation. `setWindow` clamps and shows the window; `showOpen`, `showOblique` show state.
+ */
+function createSliceControls(
+  look: { window: number; level: number; source: 'mr' | 'us' },
+  on: { toggle(): void; oblique(mode: ObliqueMode): void; changed(): void },
+) {
+  const toggle = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Show slice views');
+  toggle.addEventListener('click', () => on.toggle());
+  const win = range('Slice window', 0.02, 1, 0.01, look.window, (v) => setWindow(v, look.level));
+  const lev = range('Slice level', 0, 1, 0.01, look.level, (v) => setWindow(look.window, v));
+  const source = select('Slice source', ['MR', 'Ultrasound'], 'MR', (v) => {
+    look.source = v === 'Ultrasound' ? 'us' : 'mr';
+    on.changed();
+  });
+  const obl = select(
+    'Oblique slice',
+    ['along the axis', 'across the axis (en face)'],
+    'along the axis',
+    (v) => on.oblique(v.startsWith('along') ? 'along' : 'across'),
+  );
+  const settings = el(
+    'div',
+    { class: 'slice-settings' },
+    win.root,
+    lev.root,
+    source.root,
+    obl.root,
+  );
+  settings.hidden = true;
+  const controls = el('div', {}, toggle, settings);
+  function setWindow(w: number, l: number) {
+    look.window = Math.min(1, Math.max(0.02, w));
+    look.level = Math.min(1, Math.max(0, l));
+    win.input.value = String(look.window);
+    lev.input.value = String(look.level);
+    on.changed();
+  }
+  return {
+    controls,
+    setWindow,
+    showOpen(v: boolean) {
+      settings.hidden = !v;
+      toggle.setAttribute('aria-pressed', String(v));
+      toggle.textContent = v ? 'Hide slice views' : 'Show slice views';
+    },
+    showOblique(mode: ObliqueMode) {
+      obl.input.value = mode === 'along' ? 'along the axis' : 'across the axis (en face)';
+    },
+  };
 }

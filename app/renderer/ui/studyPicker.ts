@@ -4,7 +4,7 @@
  * study reader before anything changes; a bad one says why and the open study stays.
  */
 import { openStudy } from '../../shared/study/reader.ts';
-import { fetchSource } from '../fetchSource.ts';
+import { fetchSource } from '../study/fetchSource.ts';
 import {
   filesSource,
   fromDrop,
@@ -12,8 +12,8 @@ import {
   LOCAL_STUDY,
   savePicked,
   type PickedStudy,
-} from '../folderSource.ts';
-import { el, section } from './dom.ts';
+} from '../study/folderSource.ts';
+import { el, section } from '../dom/dom.ts';
 import { createStudySharing } from './studySharing.ts';
 
 export function createStudyPicker(opts: { desktop: boolean }) {

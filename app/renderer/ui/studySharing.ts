@@ -6,8 +6,8 @@
  */
 import { describeStudy, type StudyIdentity } from '../../shared/study/identity.ts';
 import type { StudyShare } from '../collab/studyShare.ts';
-import { KEPT_PREFIX, listKept, removeKept } from '../studyLibrary.ts';
-import { checkbox, el } from './dom.ts';
+import { KEPT_PREFIX, listKept, removeKept } from '../study/studyLibrary.ts';
+import { checkbox, el } from '../dom/dom.ts';
 
 const mb = (b: number) => `${(b / 1e6).toFixed(1)} MB`;
 

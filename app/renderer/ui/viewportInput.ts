@@ -5,10 +5,10 @@
  * selected device.
  */
 import * as THREE from 'three';
-import type { V3 } from '../../shared/occluder/sdf.ts';
-import type { AppContext } from '../appContext.ts';
-import type { Residency } from '../residency.ts';
-import { pickAt, shownBy } from '../referenceView.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import type { AppContext } from '../context/appContext.ts';
+import type { Residency } from '../gpu/residency.ts';
+import { pickAt, shownBy } from '../gpu/referenceView.ts';
 import type { DevicePanel } from './devicePanel.ts';
 import type { PlaybackBar } from './playbackBar.ts';
 

@@ -17,15 +17,15 @@ import {
   type SeptalFrame,
   type StandardViewId,
 } from '../../shared/render/anatomyAxes.ts';
-import type { V3 } from '../../shared/occluder/sdf.ts';
-import { asFullMrGrid } from '../../shared/study/channels.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import { asFullMrGrid } from '../../shared/schema/channels.ts';
 import { quaternionToAxis } from '../../shared/occluder/pose.ts';
 import { setClipPlanes } from '../../shared/scene/sceneDoc.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
-import type { AppContext, Panel } from '../appContext.ts';
-import { setCameraOf } from '../cameraView.ts';
-import type { Residency } from '../residency.ts';
-import { el, section } from './dom.ts';
+import type { AppContext, Panel } from '../context/appContext.ts';
+import { setCameraOf } from '../gpu/cameraView.ts';
+import type { Residency } from '../gpu/residency.ts';
+import { el, section } from '../dom/dom.ts';
 
 export interface ViewsPanel extends Panel {
   setResidency(r: Residency): void;

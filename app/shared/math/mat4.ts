@@ -1,9 +1,11 @@
 /**
  * Float64 4×4 affine matrices, row-major (m[r * 4 + c]), as written in study manifests.
  * Pure functions; no allocation in the hot helpers except where a result is returned.
+ * 3-vectors and their helpers are ./vec3.ts's.
  */
+import type { Vec3 } from './vec3.ts';
+
 export type Mat4 = readonly number[];
-export type Vec3 = readonly [number, number, number];
 
 export function identity(): number[] {
   return [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1];
@@ -144,19 +146,4 @@ export function rigid(rx: number, ry: number, rz: number, t: Vec3): number[] {
     0,
     1,
   ];
-}
-
-export const sub = (a: Vec3, b: Vec3): [number, number, number] => [
-  a[0] - b[0],
-  a[1] - b[1],
-  a[2] - b[2],
-];
-export const dot = (a: Vec3, b: Vec3): number => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-export const length = (a: Vec3): number => Math.hypot(a[0], a[1], a[2]);
-export function normalize(a: Vec3): [number, number, number] {
-  const l = length(a);
-  return [a[0] / l, a[1] / l, a[2] / l];
-}
-export function cross(a: Vec3, b: Vec3): [number, number, number] {
-  return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
 }

@@ -4,6 +4,8 @@
  * 12 mm wider than the waist, with a 3 mm waist; for 11–32 mm, 10 and 14 mm wider with a 4 mm
  * waist; for 34–38 mm, 10 and 16 mm wider with a 4 mm waist.
  */
+import { OCCLUDER_FIELDS } from '../schema/fields.ts';
+
 export interface OccluderSize {
   /** Catalogue label, e.g. "ASO 18 mm"; absent for a continuous size between catalogue steps. */
   model?: string;
@@ -16,8 +18,9 @@ export interface OccluderSize {
 export const CATALOGUE_WAISTS = [
   4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 22, 24, 26, 28, 30, 32, 34, 36, 38,
 ] as const;
-export const MIN_WAIST_MM = 4;
-export const MAX_WAIST_MM = 38;
+/** The catalogue's waist range: the scene's `occluder.waistMm` field's bounds (schema/fields.ts). */
+export const MIN_WAIST_MM = OCCLUDER_FIELDS.waistMm.min;
+export const MAX_WAIST_MM = OCCLUDER_FIELDS.waistMm.max;
 
 function discs(w: number): { ra: number; la: number; waistLength: number } {
   if (w <= 10) return { ra: w + 8, la: w + 12, waistLength: 3 };

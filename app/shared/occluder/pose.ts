@@ -1,5 +1,5 @@
 /** The device's orientation: a unit quaternion from the axis its discs stand on. Pure. */
-import type { V3 } from './sdf.ts';
+import type { V3 } from '../math/vec3.ts';
 
 /** Quaternion [x, y, z, w] turning local +z onto the unit axis a. */
 export function axisToQuaternion(a: V3): [number, number, number, number] {

@@ -6,9 +6,8 @@
  * "distance functions"); smooth union uses the quadratic polynomial smin, a convex blend of the
  * two distances, so the result stays 1-Lipschitz and sphere tracing never oversteps.
  */
+import type { V3 } from '../math/vec3.ts';
 import type { OccluderSize } from './catalogue.ts';
-
-export type V3 = [number, number, number];
 
 export function sdCappedCylinder(
   x: number,

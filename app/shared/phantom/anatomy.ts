@@ -19,8 +19,8 @@
  * major diameter at end-diastole, the smallest of the cycle.
  */
 import { contraction } from './cardiacCycle.ts';
-import { cross, normalize, type Vec3 } from '../math/mat4.ts';
-import type { RimId } from '../plan/rims.ts';
+import { cross, normalize, type Vec3 } from '../math/vec3.ts';
+import type { RimId } from '../schema/rims.ts';
 import { septalAxes } from '../plan/septalFrame.ts';
 
 export const Label = {

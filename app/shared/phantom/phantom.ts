@@ -14,20 +14,14 @@ import {
   type HeartOptions,
 } from './anatomy.ts';
 import { septumTruth, type SeptumTruthPhase } from './septumTruth.ts';
-import { RIM_IDS, rimLandmarkName } from '../plan/rims.ts';
+import { RIM_IDS, rimLandmarkName } from '../schema/rims.ts';
 import { syntheticEcg } from './ecg.ts';
 import { createRng, fillNormal, hashSeed } from './rng.ts';
 import { gaussianBlur, toUint8, type Dims } from './volumeOps.ts';
-import {
-  identity,
-  invertAffine,
-  multiply,
-  rigid,
-  transformPoint,
-  type Vec3,
-} from '../math/mat4.ts';
+import { identity, invertAffine, multiply, rigid, transformPoint } from '../math/mat4.ts';
+import { type Vec3 } from '../math/vec3.ts';
 import type { Grid } from '../study/schema.ts';
-import { GRID_ORDER } from '../study/channels.ts';
+import { GRID_ORDER } from '../schema/channels.ts';
 import type { ChunkProducer, StudyDescription } from '../study/writer.ts';
 
 export interface PhantomOptions {

@@ -20,9 +20,9 @@ import {
   type HeartOptions,
   type Septum,
 } from './anatomy.ts';
-import { RIM_IDS, type RimId } from '../plan/rims.ts';
+import { RIM_IDS, type RimId } from '../schema/rims.ts';
 import { directionAt, marchOut } from '../plan/septalFrame.ts';
-import type { Vec3 } from '../math/mat4.ts';
+import { addScaled, dot, type Vec3 } from '../math/vec3.ts';
 import { SIDE_PROBE_MM } from '../plan/septalFrame.ts';
 
 export interface SeptumTruthPhase {
@@ -36,13 +36,6 @@ export interface SeptumTruthPhase {
   /** The septum's length through the defect's centre, supero-inferior, mm. */
   septalLengthMm: number;
 }
-
-const dot = (a: Vec3, b: Vec3) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-const along = (p: Vec3, d: Vec3, s: number): Vec3 => [
-  p[0] + d[0] * s,
-  p[1] + d[1] * s,
-  p[2] + d[2] * s,
-];
 
 /** Each rim's direction as an angle in the septal axes, from the landmarks at end-diastole. */
 export function rimAngles(
@@ -68,8 +61,8 @@ export function septumTruth(t: number, opts: HeartOptions = DEFAULT_HEART): Sept
     b = sep.asdMinorMm / 2;
   const isSeptum = (p: Vec3) =>
     heart.label(...p) === Label.wall &&
-    heart.label(...along(p, n, SIDE_PROBE_MM)) === Label.laBlood &&
-    heart.label(...along(p, n, -SIDE_PROBE_MM)) === Label.raBlood;
+    heart.label(...addScaled(p, n, SIDE_PROBE_MM)) === Label.laBlood &&
+    heart.label(...addScaled(p, n, -SIDE_PROBE_MM)) === Label.raBlood;
   const edgeAt = (theta: number) =>
     1 / Math.hypot(Math.cos(theta) / Math.max(a, 1e-9), Math.sin(theta) / Math.max(b, 1e-9));
   const end = (theta: number) => {

@@ -14,7 +14,8 @@ import {
   type DefectResult,
   type RimAngles,
 } from './defect.ts';
-import { DEFAULT_RIM_DIRECTIONS, RIM_IDS, type RimId, type RimLandmarks } from './rims.ts';
+import { DEFAULT_RIM_DIRECTIONS } from './rims.ts';
+import { RIM_IDS, type RimId, type RimLandmarks } from '../schema/rims.ts';
 import { completeTrack, type TrackPoint } from './track.ts';
 
 export type RimSource = 'placed' | 'study' | 'patient axes';

@@ -14,12 +14,12 @@
  * Pure: the MR grid's packed RGBA8 texels and its grid in, millimetres out. Deterministic, so
  * every peer that holds the study measures the same numbers.
  */
-import type { V3 } from '../occluder/sdf.ts';
+import { addScaled, dot, sub, type V3 } from '../math/vec3.ts';
 import type { Grid } from '../study/schema.ts';
-import { TEXEL } from '../study/channels.ts';
+import { TEXEL } from '../schema/channels.ts';
 import { invertAffine } from '../math/mat4.ts';
 import { septalPlane, type Plane } from '../render/anatomyAxes.ts';
-import { RIM_IDS, type RimId } from './rims.ts';
+import { RIM_IDS, type RimId } from '../schema/rims.ts';
 import {
   directionAt,
   marchOut,
@@ -59,10 +59,6 @@ export interface DefectMeasure extends SeptalAxes {
 
 export type DefectResult =
   ({ ok: true } & DefectMeasure) | { ok: false; reason: string; plane: Plane | null };
-
-const sub = (a: V3, b: V3): V3 => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-const dot = (a: V3, b: V3) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-const at = (p: V3, d: V3, s: number): V3 => [p[0] + d[0] * s, p[1] + d[1] * s, p[2] + d[2] * s];
 
 /** A trilinear sampler of one texel component, in world mm (0 outside the grid). */
 export function texelSampler(texels: Uint8Array, grid: Grid, component: number) {
@@ -146,8 +142,8 @@ function midWall(plane: Plane, axes: SeptalAxes, la: (p: V3) => number, ra: (p: 
   const offsets: number[] = [];
   for (let i = -30; i <= 30; i += 2)
     for (let j = -30; j <= 30; j += 2) {
-      const p = at(at(plane.center, axes.superior, i), axes.anterior, j);
-      if (la(at(p, n, 6)) < 128 || ra(at(p, n, -6)) < 128) continue;
+      const p = addScaled(addScaled(plane.center, axes.superior, i), axes.anterior, j);
+      if (la(addScaled(p, n, 6)) < 128 || ra(addScaled(p, n, -6)) < 128) continue;
       const sLa = marchOut((q) => la(q) >= 128, p, n.map((x) => -x) as V3, -6, 6, 0.25);
       const sRa = marchOut((q) => ra(q) >= 128, p, n, -6, 6, 0.25);
       if (sLa === null || sRa === null) continue;
@@ -155,7 +151,7 @@ function midWall(plane: Plane, axes: SeptalAxes, la: (p: V3) => number, ra: (p: 
     }
   if (offsets.length < 10) return plane.center;
   offsets.sort((a, b) => a - b);
-  return at(plane.center, n, offsets[offsets.length >> 1]!);
+  return addScaled(plane.center, n, offsets[offsets.length >> 1]!);
 }
 
 /** Rim directions as angles in the septal axes of the phase they were given at. */
@@ -167,7 +163,7 @@ function probes(texels: Uint8Array, grid: Grid, n: V3, thresholdU8: number) {
   const la = texelSampler(texels, grid, TEXEL.laa);
   const ra = texelSampler(texels, grid, TEXEL.rav);
   const sides = (p: V3) =>
-    la(at(p, n, SIDE_PROBE_MM)) >= 128 && ra(at(p, n, -SIDE_PROBE_MM)) >= 128;
+    la(addScaled(p, n, SIDE_PROBE_MM)) >= 128 && ra(addScaled(p, n, -SIDE_PROBE_MM)) >= 128;
   const isBlood = (p: V3) => mr(p) >= thresholdU8;
   return { mr, la, ra, sides, isBlood, isSeptum: (p: V3) => sides(p) && !isBlood(p) };
 }
@@ -218,7 +214,7 @@ export function measureDefect(
   const R = SEARCH_MM,
     W = 2 * R + 1;
   const lattice = (i: number, j: number) =>
-    at(at(origin, axes.superior, i - R), axes.anterior, j - R);
+    addScaled(addScaled(origin, axes.superior, i - R), axes.anterior, j - R);
   const inSeptum = new Uint8Array(W * W);
   const mid: number[] = [],
     blood: number[] = [];
@@ -228,7 +224,7 @@ export function measureDefect(
       if (!sides(p)) continue;
       inSeptum[i + W * j] = 1;
       mid.push(mr(p));
-      blood.push(mr(at(p, n, SIDE_PROBE_MM + 1)), mr(at(p, n, -SIDE_PROBE_MM - 1)));
+      blood.push(mr(addScaled(p, n, SIDE_PROBE_MM + 1)), mr(addScaled(p, n, -SIDE_PROBE_MM - 1)));
     }
   if (mid.length < 50) return { ok: false, reason: 'the atria face each other too little', plane };
   const median = (v: number[]) => [...v].sort((a, b) => a - b)[v.length >> 1]!;
@@ -276,7 +272,7 @@ export function measureDefect(
   const big = holes.reduce((a, b) => (b.size > a.size ? b : a));
   let cu = sums[big.id]![0] / big.size,
     cv = sums[big.id]![1] / big.size;
-  let center = at(at(origin, axes.superior, cu), axes.anterior, cv);
+  let center = addScaled(addScaled(origin, axes.superior, cu), axes.anterior, cv);
   let outline: [number, number][] = [];
   // Trace, re-centre on the outline's centroid, trace again.
   for (let pass = 0; pass < 3; pass++) {
@@ -305,7 +301,7 @@ export function measureDefect(
     if (!Number.isFinite(g.cx)) break;
     cu = g.cx;
     cv = g.cy;
-    center = at(at(center, axes.superior, cu), axes.anterior, cv);
+    center = addScaled(addScaled(center, axes.superior, cu), axes.anterior, cv);
   }
   outline = outline.map(([u, v]) => [u - cu, v - cv]);
   const f = feret(outline);

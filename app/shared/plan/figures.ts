@@ -8,7 +8,8 @@
  */
 import type { CyclePlan, PhasePlan } from './cycle.ts';
 import type { FitReport } from './fit.ts';
-import { DEFICIENT_RIM_MM, RIMS } from './rims.ts';
+import { DEFICIENT_RIM_MM } from './rims.ts';
+import { RIMS } from '../schema/rims.ts';
 
 const f1 = (v: number) => v.toFixed(1);
 const esc = (s: string) =>

@@ -16,7 +16,8 @@
  */
 import { sizeForWaist, suggestSize, type OccluderSize } from '../occluder/catalogue.ts';
 import type { CyclePlan } from './cycle.ts';
-import { DEFICIENT_RIM_MM, RIM_IDS, RIMS, type RimId } from './rims.ts';
+import { DEFICIENT_RIM_MM } from './rims.ts';
+import { RIM_IDS, RIMS, type RimId } from '../schema/rims.ts';
 
 /** Waist minus the cycle's largest diameter, mm: the usual range without balloon sizing. */
 export const SIZING_MARGIN_MM: readonly [number, number] = [0, 4];

@@ -7,7 +7,8 @@
 import type { CyclePlan } from './cycle.ts';
 import type { FitReport } from './fit.ts';
 import { cyclePlotSvg, septalDiagramSvg } from './figures.ts';
-import { DEFICIENT_RIM_MM, RIMS } from './rims.ts';
+import { DEFICIENT_RIM_MM } from './rims.ts';
+import { RIMS } from '../schema/rims.ts';
 
 export interface ReportInput {
   generatedAt: string;

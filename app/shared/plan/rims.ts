@@ -1,35 +1,13 @@
 /**
- * The rims an ASD closure is planned by, and the landmarks that give their directions. The
- * echocardiographers' names; a rim runs in the en-face septal plane from the defect's edge
- * towards its structure, to where the septum ends. Pure.
+ * The rims' defaults and thresholds: the deficient-rim threshold, each rim's default direction,
+ * the rims' landmarks a study package carries. Their names and ids, and a placed landmark's
+ * shape (what the document stores), are schema/rims.ts's. Pure.
  */
-import type { V3 } from '../occluder/sdf.ts';
+import type { V3 } from '../math/vec3.ts';
+import { rimOfLandmark, type RimId } from '../schema/rims.ts';
 
-export const RIMS = [
-  { id: 'aorta', name: 'Aortic', landmark: 'the aortic root' },
-  { id: 'svc', name: 'SVC', landmark: 'the superior vena cava’s orifice' },
-  { id: 'ivc', name: 'IVC', landmark: 'the inferior vena cava’s orifice' },
-  { id: 'avValves', name: 'AV valves', landmark: 'the atrioventricular valves (mitral annulus)' },
-  { id: 'posterior', name: 'Posterior', landmark: 'the posterior atrial wall' },
-] as const;
-export type RimId = (typeof RIMS)[number]['id'];
-export const RIM_IDS: readonly RimId[] = RIMS.map((r) => r.id);
 /** A rim under this is deficient (the usual threshold for device closure). */
 export const DEFICIENT_RIM_MM = 5;
-
-/** The manifest's landmark name for a rim's direction (schema: lower case, digits, space, - _). */
-export const rimLandmarkName = (id: RimId) =>
-  `rim-${id.replace(/[A-Z]/g, (c) => '-' + c.toLowerCase())}`;
-export function rimOfLandmark(name: string): RimId | null {
-  return RIM_IDS.find((id) => rimLandmarkName(id) === name) ?? null;
-}
-
-/** A landmark placed at one MR phase (world mm). */
-export interface PlacedLandmark {
-  phase: number;
-  world: V3;
-}
-export type RimLandmarks = Partial<Record<RimId, PlacedLandmark>>;
 
 /**
  * The default direction of each rim where no landmark is placed: the patient's axes an

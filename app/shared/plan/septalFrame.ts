@@ -3,20 +3,12 @@
  * (defect.ts, on the study's voxels) and the phantom's truth (on its closed form), so the two
  * measure by one definition. Pure.
  */
-import type { V3 } from '../occluder/sdf.ts';
-
-type R3 = readonly [number, number, number];
+import { addScaled, normalizeOrZero, type V3, type Vec3 } from '../math/vec3.ts';
 
 /** How far either side of the mid-plane the septum's sides are probed, mm (the phantom's
  * septum is 4 mm thick: 2 mm into the blood either side, where a mask blurred by a voxel is
  * still whole beside a corner). */
 export const SIDE_PROBE_MM = 4;
-
-const at = (p: R3, d: R3, s: number): V3 => [p[0] + d[0] * s, p[1] + d[1] * s, p[2] + d[2] * s];
-const norm = (a: R3): V3 => {
-  const l = Math.hypot(...a) || 1;
-  return [a[0] / l, a[1] / l, a[2] / l];
-};
 
 export interface SeptalAxes {
   /** Unit normal, right atrium → left atrium. */
@@ -27,9 +19,9 @@ export interface SeptalAxes {
 }
 
 /** In-plane axes for a septal normal: superior (the projection of +z), anterior (n × superior). */
-export function septalAxes(normal: R3): SeptalAxes {
+export function septalAxes(normal: Vec3): SeptalAxes {
   const n = normal;
-  const superior = norm([-n[2] * n[0], -n[2] * n[1], 1 - n[2] * n[2]]);
+  const superior = normalizeOrZero([-n[2] * n[0], -n[2] * n[1], 1 - n[2] * n[2]]);
   const anterior: V3 = [
     n[1] * superior[2] - n[2] * superior[1],
     n[2] * superior[0] - n[0] * superior[2],
@@ -38,7 +30,7 @@ export function septalAxes(normal: R3): SeptalAxes {
   return { normal: [n[0], n[1], n[2]], superior, anterior };
 }
 
-export const directionAt = (f: { superior: R3; anterior: R3 }, theta: number): V3 => {
+export const directionAt = (f: { superior: Vec3; anterior: Vec3 }, theta: number): V3 => {
   const c = Math.cos(theta),
     s = Math.sin(theta);
   return [
@@ -54,19 +46,19 @@ export const directionAt = (f: { superior: R3; anterior: R3 }, theta: number): V
  */
 export function marchOut(
   inside: (p: V3) => boolean,
-  from: R3,
-  d: R3,
+  from: Vec3,
+  d: Vec3,
   startMm: number,
   maxMm: number,
   stepMm = 0.25,
 ): number | null {
   for (let s = startMm; s <= maxMm; s += stepMm) {
-    if (inside(at(from, d, s + stepMm))) continue;
+    if (inside(addScaled(from, d, s + stepMm))) continue;
     let lo = s,
       hi = s + stepMm;
     while (hi - lo > 0.01) {
       const m = (lo + hi) / 2;
-      if (inside(at(from, d, m))) lo = m;
+      if (inside(addScaled(from, d, m))) lo = m;
       else hi = m;
     }
     return (lo + hi) / 2;

@@ -6,7 +6,7 @@
  * the same frames from the same study) sees the device at the same place in the beating septum;
  * 'world' — pinned in space. Pure.
  */
-import type { V3 } from '../occluder/sdf.ts';
+import type { V3 } from '../math/vec3.ts';
 import type { PhasePair } from '../render/playback.ts';
 import { septalAxes } from './septalFrame.ts';
 

@@ -9,9 +9,9 @@
  * Pure: the MR grid's packed RGBA8 texels (the residency's CPU copy) in, world-space (LPS, mm)
  * geometry out. No DOM, no three.js.
  */
-import type { V3 } from '../occluder/sdf.ts';
+import { addScaled, cross, dot, normalizeOrZero, sub, type V3 } from '../math/vec3.ts';
 import type { Grid } from '../study/schema.ts';
-import { TEXEL } from '../study/channels.ts';
+import { TEXEL } from '../schema/channels.ts';
 
 export interface Plane {
   /** Unit normal; for the septum it points from the right atrium to the left. */
@@ -35,19 +35,6 @@ export interface Anatomy {
   septum: Plane | null;
   lv: LongAxis | null;
 }
-
-const sub = (a: V3, b: V3): V3 => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-const add = (a: V3, b: V3, s = 1): V3 => [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]];
-const dot = (a: V3, b: V3) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-const cross = (a: V3, b: V3): V3 => [
-  a[1] * b[2] - a[2] * b[1],
-  a[2] * b[0] - a[0] * b[2],
-  a[0] * b[1] - a[1] * b[0],
-];
-const norm = (a: V3): V3 => {
-  const l = Math.hypot(...a) || 1;
-  return [a[0] / l, a[1] / l, a[2] / l];
-};
 
 /** Eigenvectors of a symmetric 3×3 matrix by Jacobi rotations, sorted by eigenvalue, ascending. */
 export function symmetricEigen(m: number[][]): { values: number[]; vectors: V3[] } {
@@ -190,8 +177,8 @@ export function septalPlane(
           if (!ra[a + nx * (b + ny * c)]) continue;
           const p = worldOf(m, i, j, k),
             q = worldOf(m, a, b, c);
-          mids.push(add(q, sub(p, q), 0.5));
-          dirs.push(norm(sub(p, q)));
+          mids.push(addScaled(q, sub(p, q), 0.5));
+          dirs.push(normalizeOrZero(sub(p, q)));
           break;
         }
       }
@@ -219,7 +206,7 @@ export function septalPlane(
     const w = mids[Math.floor(rand() * mids.length)]!;
     const c = cross(sub(q, p), sub(w, p));
     if (Math.hypot(...c) < 1e-6) continue;
-    const kept = inliers(norm(c), p);
+    const kept = inliers(normalizeOrZero(c), p);
     if (kept.length > best.length) best = kept;
   }
   if (best.length < 20) return null;
@@ -240,7 +227,11 @@ export function septalPlane(
 function fitPlane(pts: V3[]): { normal: V3; center: V3; rms: number } {
   const { mean, cov } = moments(pts);
   const e = symmetricEigen(cov);
-  return { normal: norm(e.vectors[0]!), center: mean, rms: Math.sqrt(Math.max(0, e.values[0]!)) };
+  return {
+    normal: normalizeOrZero(e.vectors[0]!),
+    center: mean,
+    rms: Math.sqrt(Math.max(0, e.values[0]!)),
+  };
 }
 
 /**
@@ -256,7 +247,7 @@ export function lvLongAxis(texels: Uint8Array, grid: Grid, atria: V3 | null): Lo
         if (texels[4 * v + TEXEL.myo]! >= 128) pts.push(worldOf(grid.voxelToWorld, i, j, k));
   if (pts.length < 50) return null;
   const { mean, cov } = moments(pts);
-  let axis = norm(symmetricEigen(cov).vectors[2]!);
+  let axis = normalizeOrZero(symmetricEigen(cov).vectors[2]!);
   if (atria && dot(sub(mean, atria), axis) < 0) axis = axis.map((x) => -x) as V3;
   return { axis, center: mean };
 }
@@ -292,9 +283,9 @@ export interface SeptalFrame {
 
 /** `up` made perpendicular to the view direction (or any perpendicular if they are parallel). */
 function upAcross(view: V3, up: V3): V3 {
-  let u = sub(up, add([0, 0, 0], view, dot(up, view)));
+  let u = sub(up, addScaled([0, 0, 0], view, dot(up, view)));
   if (Math.hypot(...u) < 1e-3) u = cross(view, Math.abs(view[0]) < 0.9 ? [1, 0, 0] : [0, 1, 0]);
-  return norm(u);
+  return normalizeOrZero(u);
 }
 
 /** A plane through `p` keeping the half-space `n` points into (n·x + d ≥ 0). */
@@ -326,11 +317,11 @@ export function standardView(
     const view = n.map((x) => -x) as V3;
     return {
       camera: {
-        position: add(septum.center, n, distance),
+        position: addScaled(septum.center, n, distance),
         target: septum.center,
         up: upAcross(view, SUPERIOR),
       },
-      clipPlanes: [planeKeeping(view, add(septum.center, n, cutMm))],
+      clipPlanes: [planeKeeping(view, addScaled(septum.center, n, cutMm))],
       from: septum.from === 'device' ? 'the device axis' : 'the atrial masks’ interface',
     };
   }
@@ -340,7 +331,7 @@ export function standardView(
     const view = lv.axis.map((x) => -x) as V3;
     return {
       camera: {
-        position: add(lv.center, lv.axis, distance),
+        position: addScaled(lv.center, lv.axis, distance),
         target: lv.center,
         up: upAcross(view, ANTERIOR),
       },
@@ -351,13 +342,13 @@ export function standardView(
   if (!septum) return 'This study has no atrial masks that meet, and no device is placed.';
   // Four-chamber: the plane holding the long axis and the septum's centre, seen from anterior,
   // apex up (the echocardiographer's apical view), the anterior half cut away.
-  let n = norm(cross(lv.axis, sub(septum.center, lv.center)));
+  let n = normalizeOrZero(cross(lv.axis, sub(septum.center, lv.center)));
   if (dot(n, ANTERIOR) < 0) n = n.map((x) => -x) as V3; // n: towards anterior, the camera's side
   const view = n.map((x) => -x) as V3;
-  const mid = add(lv.center, sub(septum.center, lv.center), 0.5);
+  const mid = addScaled(lv.center, sub(septum.center, lv.center), 0.5);
   return {
     camera: {
-      position: add(mid, n, distance),
+      position: addScaled(mid, n, distance),
       target: mid,
       up: upAcross(view, lv.axis),
     },

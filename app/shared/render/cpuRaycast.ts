@@ -6,7 +6,8 @@
  * modelled: by construction it must not change the image, and the tests hold the GPU to that.
  * It is the oracle for the GPU image tests and the accuracy-versus-time tables.
  */
-import { transformDirection, transformPoint, type Mat4, type Vec3 } from '../math/mat4.ts';
+import { transformDirection, transformPoint, type Mat4 } from '../math/mat4.ts';
+import { type Vec3 } from '../math/vec3.ts';
 import type { VolumeParams } from './volumeParams.ts';
 import {
   GRID_ORDER,
@@ -16,7 +17,7 @@ import {
   MR_GRID_CHANNELS,
   type ChannelId,
   type MrGridLayout,
-} from '../study/channels.ts';
+} from '../schema/channels.ts';
 import { dimensionsFromArray, occluderSdfFromDims } from '../occluder/sdf.ts';
 import { gradientVolume } from './gradientVolume.ts';
 

@@ -16,7 +16,7 @@ import {
   TEXEL,
   type ChannelId,
   type MrGridLayout,
-} from '../study/channels.ts';
+} from '../schema/channels.ts';
 
 export const BLOCK_SIZE = 8;
 export type Dims = readonly [number, number, number];

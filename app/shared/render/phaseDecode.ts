@@ -7,7 +7,7 @@
  */
 import { decodeChunk } from '../study/reader.ts';
 import type { ChunkEntry } from '../study/schema.ts';
-import type { ChannelId, MrGridLayout } from '../study/channels.ts';
+import type { ChannelId, MrGridLayout } from '../schema/channels.ts';
 import { packMrGrid } from './cpuRaycast.ts';
 import { downsample, levelDims, type Dims3 } from './levels.ts';
 import { blockDims, emptyRanges, foldMrGridRanges, foldUsRanges } from './occupancy.ts';

@@ -2,7 +2,7 @@
  * Picking on the anatomy with the CPU twin of the ray integral: the point a user means when they
  * click the volume (the caliper, comment anchors, the pointer shared with colleagues). Pure.
  */
-import type { Vec3 } from '../math/mat4.ts';
+import type { Vec3 } from '../math/vec3.ts';
 import { renderPixel, type ReferenceScene } from './cpuRaycast.ts';
 
 /** Below this accumulated opacity a ray shows (almost) nothing: no surface to pick. */

@@ -20,20 +20,22 @@ import {
   FULL_MR_GRID,
   type ChannelId,
   type MrGridLayout,
-} from '../study/channels.ts';
+} from '../schema/channels.ts';
 
 import {
   channelFields,
+  CLIP_FIELDS,
   defaultsOf,
   describeField,
   isValid,
   MAX_CLIP_PLANES,
   OCCLUDER_FIELDS,
   RENDER_FIELDS,
-} from '../scene/fields.ts';
+  type FieldValues,
+} from '../schema/fields.ts';
 
-export { CHANNEL_IDS, LUT_ROW, type ChannelId } from '../study/channels.ts';
-export { MAX_CLIP_PLANES } from '../scene/fields.ts';
+export { CHANNEL_IDS, LUT_ROW, type ChannelId } from '../schema/channels.ts';
+export { MAX_CLIP_PLANES } from '../schema/fields.ts';
 
 /**
  * Every on/off switch of the volume shader, by its #define. volumeMaterialParams emits switches
@@ -70,24 +72,28 @@ export function variantDefines(
   return d;
 }
 
-export interface ChannelSettings {
-  visible: boolean;
-  /** Opacity weight in the fusion, 0–1. */
-  blend: number;
-  /** Colour gain, 0–4. */
-  brightness: number;
-}
+/** A channel's part of the render config: its document fields' values (schema/fields.ts). */
+export type ChannelSettings = Pick<
+  FieldValues<ReturnType<typeof channelFields>>,
+  'visible' | 'blend' | 'brightness'
+>;
+type RenderValues = FieldValues<typeof RENDER_FIELDS>;
+type ClipValues = FieldValues<typeof CLIP_FIELDS>;
 
-export interface VolumeConfig {
+/**
+ * The render config. What the document holds (the channels', the render map's switches, the
+ * clip planes and the crop box) takes its types from the field tables; the rest — step, steps,
+ * early stop, shading's gradient and Phong terms, the jitter seed, the device's tracing
+ * settings — is session scope, in no table, so it is written here.
+ */
+export interface VolumeConfig extends Pick<RenderValues, 'shading' | 'jitter' | 'skipping'> {
   channels: Record<ChannelId, ChannelSettings>;
-  shading: boolean;
-  temporalInterpolation: boolean;
-  jitter: boolean;
-  skipping: boolean;
+  /** The render map's `interpolation`. */
+  temporalInterpolation: RenderValues['interpolation'];
   /** World-space planes [nx, ny, nz, d]; a point p is kept where n·p + d ≥ 0. */
-  clipPlanes: [number, number, number, number][];
+  clipPlanes: ClipValues['planes'];
   /** Box crop in MR texture coordinates. */
-  crop: { min: [number, number, number]; max: [number, number, number] };
+  crop: ClipValues['crop'];
   stepMm: number;
   maxSteps: number;
   /** Early ray termination: a ray stops once its opacity reaches this (0.5–1). */
@@ -107,8 +113,15 @@ export interface VolumeConfig {
   occluder: OccluderConfig;
 }
 
-export interface OccluderConfig {
-  visible: boolean;
+/**
+ * The device as it is traced: `visible` and `opacity` are the document's (the occluder table's
+ * values); the pose is the SDF's (the document's position and rotation with the size factor),
+ * the shape the catalogue's size for the waist, the rest tracing settings in no table.
+ */
+export interface OccluderConfig extends Pick<
+  FieldValues<typeof OCCLUDER_FIELDS>,
+  'visible' | 'opacity'
+> {
   pose: OccluderPose;
   shape: OccluderShape;
   /** Sphere-tracing cap per ray. */
@@ -118,8 +131,6 @@ export interface OccluderConfig {
   color: [number, number, number];
   /** Surface brightness factor (the seed's brSur). */
   brightness: number;
-  /** Surface opacity, 1 − the seed's TransSurf: below 1 the volume behind shows through. */
-  opacity: number;
 }
 
 /** Rotation matrix (row-major, local → world) of a unit quaternion [x, y, z, w]. */
@@ -172,7 +183,7 @@ export interface VolumeParams {
 
 /**
  * The config every default makes: the document-scope fields from the scene's field tables
- * (../scene/fields.ts), the session-scope tracing settings from here.
+ * (../schema/fields.ts), the session-scope tracing settings from here.
  */
 export function defaultVolumeConfig(): VolumeConfig {
   const render = defaultsOf(RENDER_FIELDS);

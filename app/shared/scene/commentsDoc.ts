@@ -1,7 +1,8 @@
 /**
  * The scene document's comments: one Y.Map per comment under a random id in the `comments` map,
- * its fields in ./fields.ts (COMMENT_FIELDS); a validating reader and the writers. Signing and
- * its checks are trust/authorship.ts's; the panels are app/renderer/collab's.
+ * its fields (and the `Comment` type derived from them) in schema/fields.ts (COMMENT_FIELDS); a
+ * validating reader and the writers. Signing and its checks are trust/authorship.ts's; the
+ * panels are app/renderer/collab's.
  */
 import * as Y from 'yjs';
 import {
@@ -10,32 +11,13 @@ import {
   ID_RE,
   isValid,
   MAX_COMMENTS,
-  type CameraPose,
+  type Comment,
   type Field,
-} from './fields.ts';
+} from '../schema/fields.ts';
 import { assertScene as assert, checkPatch } from './patch.ts';
 
-export interface Comment {
-  author: string;
-  text: string;
-  /** ms since the epoch (author's clock). */
-  time: number;
-  /** MR phase position the comment refers to. */
-  phase: number;
-  /** 3D anchor on the anatomy, world mm, or null. */
-  anchor: [number, number, number] | null;
-  /** The view the author saw, restored when a reader opens the comment; or null. */
-  camera: CameraPose | null;
-  /** Thread parent comment id, or null. */
-  parent: string | null;
-  /** 'open'; 'resolved' (a reply resolving its thread); 'deleted' (its author's tombstone). */
-  status: 'open' | 'resolved' | 'deleted';
-  /** When its author last edited it (ms since the epoch), or null. */
-  edited: number | null;
-  /** The author's identity key and signature (see trust/authorship.ts), or null: unsigned. */
-  authorKey: string | null;
-  sig: string | null;
-}
+export type { Comment } from '../schema/fields.ts';
+
 /** A comment as a writer gives it: unsigned when the key and signature are left out. */
 export type NewComment = Omit<Comment, 'authorKey' | 'sig' | 'status' | 'edited'> &
   Partial<Pick<Comment, 'authorKey' | 'sig' | 'status' | 'edited'>>;

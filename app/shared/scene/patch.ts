@@ -1,5 +1,5 @@
 /** The writers' checks: a patch against its table, before anything is written. Pure. */
-import { describeField, isValid, type Field } from './fields.ts';
+import { describeField, isValid, type Field } from '../schema/fields.ts';
 
 /** A writer's refusal: nothing is written. */
 export function assertScene(ok: boolean, what: string): void {

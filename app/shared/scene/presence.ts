@@ -4,7 +4,8 @@
  * untrusted, so every field is read through a check; what fails is ignored.
  */
 import { isCamera, MAX_NAME_CHARS, type CameraPose } from './sceneDoc.ts';
-import { cleanName } from './fields.ts';
+import { cleanName } from '../schema/fields.ts';
+import { isV3, poseProblem, POSE_ROTATION_BOUND } from '../schema/valueChecks.ts';
 
 export interface Presence {
   user: { name: string; color: string };
@@ -19,10 +20,8 @@ export interface Presence {
   } | null;
 }
 
-const finite = (v: unknown, lim = 1e5): v is number =>
+const finite = (v: unknown, lim: number): v is number =>
   typeof v === 'number' && Number.isFinite(v) && Math.abs(v) <= lim;
-const vec = (v: unknown, n: number, lim = 1e5): boolean =>
-  Array.isArray(v) && v.length === n && v.every((x) => finite(x, lim));
 
 export const PALETTE = [
   '#e6194b',
@@ -56,16 +55,13 @@ export function readPresence(state: unknown): Presence | null {
   return {
     user: { name, color: u.color },
     pointer:
-      ptr && vec(ptr.p, 3) && finite(ptr.phase, 256)
+      ptr && isV3(ptr.p) && finite(ptr.phase, 256)
         ? { p: ptr.p as [number, number, number], phase: ptr.phase as number }
         : null,
     camera: isCamera(s.camera) ? (s.camera as CameraPose) : null,
     presenting: s.presenting === true,
     drag:
-      drag &&
-      vec(drag.position, 3) &&
-      vec(drag.rotation, 4, 2) &&
-      Math.hypot(...(drag.rotation as number[])) > 1e-6
+      drag && poseProblem(drag.position, drag.rotation, POSE_ROTATION_BOUND.presence) === null
         ? {
             position: drag.position as [number, number, number],
             rotation: drag.rotation as [number, number, number, number],

@@ -4,7 +4,7 @@
  * instrumentation stay session-local) and back into writer patches. Pure.
  */
 import { sizeForWaist } from '../occluder/catalogue.ts';
-import { lutPresetNames, type LutChoice, type LutPoint } from '../render/lut.ts';
+import { lutPresetNames, type LutChoice, type LutPoint } from '../schema/lutPresets.ts';
 import { CHANNEL_IDS, type ChannelId, type VolumeConfig } from '../render/volumeParams.ts';
 import type { SceneState } from './sceneDoc.ts';
 

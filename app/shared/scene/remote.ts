@@ -7,7 +7,7 @@
  * then applied; whatever fails is rejected whole and the document is unchanged.
  */
 import * as Y from 'yjs';
-import { MAX_UPDATE_BYTES } from '../limits.ts';
+import { MAX_UPDATE_BYTES } from '../schema/limits.ts';
 
 export type ApplyResult = { ok: true } | { ok: false; error: string };
 

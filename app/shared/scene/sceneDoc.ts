@@ -3,7 +3,7 @@
  * origin) and a validating reader. Remote values are untrusted: the reader checks every field
  * (type, finiteness, physical range, known keys, size caps), falls back to the default for what
  * fails, and reports what it quarantined — the renderer never sees an invalid value. Every
- * field's type, range and default is in ./fields.ts; reader and writers are loops over it.
+ * field's type, range and default is in schema/fields.ts; reader and writers are loops over it.
  *
  * Layout (one top-level Y.Map per concern, flat fields so concurrent edits of different fields
  * merge field by field):
@@ -19,10 +19,8 @@
  *   comments  { <id>: { author, text, time, phase, anchor, camera, parent } }   (a map: ids never collide)
  */
 import * as Y from 'yjs';
-import { CHANNEL_IDS, isChannelId, type ChannelId } from '../study/channels.ts';
-import type { PlaybackMode } from '../render/playback.ts';
-import type { LutPoint } from '../render/lut.ts';
-import type { RimLandmarks } from '../plan/rims.ts';
+import { CHANNEL_IDS, isChannelId, type ChannelId } from '../schema/channels.ts';
+import type { V3 } from '../math/vec3.ts';
 import {
   channelFields,
   CLIP_FIELDS,
@@ -33,8 +31,10 @@ import {
   PLAYBACK_FIELDS,
   RENDER_FIELDS,
   type Field,
+  type FieldValues,
   type ValueField,
-} from './fields.ts';
+} from '../schema/fields.ts';
+import { poseProblem, POSE_ROTATION_BOUND, type Quat } from '../schema/valueChecks.ts';
 import { assertScene as assert, checkPatch } from './patch.ts';
 
 import { readComments, type Comment } from './commentsDoc.ts';
@@ -55,47 +55,23 @@ export {
   MAX_LUT_POINTS,
   MAX_NAME_CHARS,
   type CameraPose,
-} from './fields.ts';
+} from '../schema/fields.ts';
 
+/**
+ * The scene as the reader gives it. Each map's part is its field table's values (FieldValues),
+ * so a field's type is written once, in schema/fields.ts; the clip map's two values sit at the
+ * top level as `clipPlanes` and `crop`, typed from its table. Not derived: the occluder's
+ * `position` and `rotation`, the two halves of its stored 7-number `pose` (a mapped type over
+ * the table cannot split one key into two named tuples without restating them).
+ */
 export interface SceneState {
-  playback: {
-    playing: boolean;
-    bpm: number;
-    phaseAtAnchor: number;
-    anchorTime: number;
-    mode: PlaybackMode;
-  };
-  occluder: {
-    visible: boolean;
-    position: [number, number, number];
-    rotation: [number, number, number, number];
-    scale: number;
-    waistMm: number;
-    cableAttached: boolean;
-    opacity: number;
-    /** 'world': the pose is in space; 'septum': an offset from the septum's frame at the defect. */
-    frame: 'world' | 'septum';
-  };
-  channels: Record<
-    ChannelId,
-    {
-      visible: boolean;
-      blend: number;
-      brightness: number;
-      lut: string;
-      /** An edited table's control points; null: the preset named by lut. */
-      points: LutPoint[] | null;
-    }
-  >;
-  render: {
-    shading: boolean;
-    jitter: boolean;
-    skipping: boolean;
-    interpolation: boolean;
-  };
-  clipPlanes: [number, number, number, number][];
-  crop: { min: [number, number, number]; max: [number, number, number] };
-  plan: { landmarks: RimLandmarks };
+  playback: FieldValues<typeof PLAYBACK_FIELDS>;
+  occluder: Omit<FieldValues<typeof OCCLUDER_FIELDS>, 'pose'> & { position: V3; rotation: Quat };
+  channels: Record<ChannelId, FieldValues<ReturnType<typeof channelFields>>>;
+  render: FieldValues<typeof RENDER_FIELDS>;
+  clipPlanes: FieldValues<typeof CLIP_FIELDS>['planes'];
+  crop: FieldValues<typeof CLIP_FIELDS>['crop'];
+  plan: FieldValues<typeof PLAN_FIELDS>;
   comments: Record<string, Comment>;
 }
 
@@ -319,23 +295,19 @@ export function setOccluder(
   const { position, rotation, ...rest } = patch;
   const { pose: _pose, ...fields } = OCCLUDER_FIELDS;
   checkPatch(fields, rest, 'occluder.');
-  if (position)
-    assert(
-      position.length === 3 && position.every((x) => Number.isFinite(x) && Math.abs(x) <= 1e5),
-      'occluder.position',
+  // A partial pose keeps the other half as the document has it (read, so already valid).
+  const now = !position === !rotation ? null : readScene(doc).state.occluder;
+  if (position || rotation) {
+    const bad = poseProblem(
+      position ?? now!.position,
+      rotation ?? now!.rotation,
+      POSE_ROTATION_BOUND.written,
     );
-  if (rotation)
-    assert(
-      rotation.length === 4 &&
-        rotation.every((x) => Number.isFinite(x) && Math.abs(x) <= 1e3) &&
-        Math.hypot(...rotation) > 1e-6,
-      'occluder.rotation',
-    );
+    assert(bad === null, `occluder.${bad}`);
+  }
   doc.transact(() => {
     const m = doc.getMap('occluder');
     if (position || rotation) {
-      // A partial pose keeps the other half as the document has it.
-      const now = position && rotation ? null : readScene(doc).state.occluder;
       const r = rotation ?? now!.rotation;
       const l = Math.hypot(...r);
       // Already unit length (as read back): kept bit for bit, so an unchanged pose stays unwritten.

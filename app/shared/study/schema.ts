@@ -2,7 +2,8 @@
  * The study package manifest: one schema, one validator. See docs/study-format.md.
  * Everything here is pure so preprocess (Node), the renderer (browser, worker) and tests share it.
  */
-import { HEART_RATE_BPM } from '../scene/fields.ts';
+import { HEART_RATE_BPM } from '../schema/fields.ts';
+import { MAX_PHASES } from '../schema/limits.ts';
 import { columnNorms, det3, invertAffine } from '../math/mat4.ts';
 
 export const STUDY_FORMAT = 'atrium-study';
@@ -12,7 +13,6 @@ export const MANIFEST_FILE = 'manifest.json';
 /** Caps: WebGL2 3D textures on SwiftShader and most GPUs top out at 2048 per side. */
 export const MAX_DIM = 2048;
 export const MAX_VOXELS_PER_GRID = 256 * 1024 * 1024;
-export const MAX_PHASES = 256;
 export const MAX_CHANNELS = 16;
 export const MAX_MANIFEST_BYTES = 16 * 1024 * 1024;
 export const MAX_ECG_SAMPLES = 100_000;

@@ -16,7 +16,7 @@
  * `verifyComment` says what a reader may trust: 'verified' (the key's signature, the id's tag),
  * 'unsigned' (no key: a comment from before signatures, shown as unverified) or 'forged'.
  */
-import type { Comment } from '../scene/sceneDoc.ts';
+import type { Comment } from '../schema/fields.ts';
 import { fromB64url, randomBytes, toB64url, utf8, type Bytes } from './bytes.ts';
 import { importVerifyKey, signBytes, verifyBytes } from './keys.ts';
 

@@ -4,12 +4,12 @@
  * crosshair, the standard views and the anatomy they are built from; the closure plan.
  */
 import * as Y from 'yjs';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import { sampleTrilinear } from '../shared/render/cpuRaycast.ts';
-import { worldToTex } from '../shared/render/volumeGeometry.ts';
-import type { RunningApp } from './probe.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import { sampleTrilinear } from '../../shared/render/cpuRaycast.ts';
+import { worldToTex } from '../../shared/render/volumeGeometry.ts';
+import type { RunningApp } from './runningApp.ts';
 import type { AtriumProbe, ProbePane } from './probeTypes.ts';
-import { MASK_OUTLINE } from './sliceRenderer.ts';
+import { MASK_OUTLINE } from '../gpu/sliceRenderer.ts';
 
 /** The slice views and the standard views. */
 export function sliceHooks(app: RunningApp): Partial<AtriumProbe> {

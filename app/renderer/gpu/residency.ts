@@ -14,15 +14,15 @@
  */
 import * as THREE from 'three';
 import { createVolumeTexture } from './volumeMaterial.ts';
-import type { Study } from '../shared/study/reader.ts';
-import { blockDims, emptyRanges } from '../shared/render/occupancy.ts';
-import { texToVoxel, worldToTex as gridWorldToTex } from '../shared/render/volumeGeometry.ts';
-import { invertAffine, multiply } from '../shared/math/mat4.ts';
-import type { Grid } from '../shared/study/schema.ts';
-import { MR_GRID_CHANNELS, mrGridLayout, type MrGridLayout } from '../shared/study/channels.ts';
-import { chooseLevel, gridAtLevel, type Dims3 } from '../shared/render/levels.ts';
-import { mergeRanges, type PhaseJob, type PhaseResult } from '../shared/render/phaseDecode.ts';
-import { createPhasePool, type PhasePool } from './load/phasePool.ts';
+import type { Study } from '../../shared/study/reader.ts';
+import { blockDims, emptyRanges } from '../../shared/render/occupancy.ts';
+import { texToVoxel, worldToTex as gridWorldToTex } from '../../shared/render/volumeGeometry.ts';
+import { invertAffine, multiply } from '../../shared/math/mat4.ts';
+import type { Grid } from '../../shared/study/schema.ts';
+import { MR_GRID_CHANNELS, mrGridLayout, type MrGridLayout } from '../../shared/schema/channels.ts';
+import { chooseLevel, gridAtLevel, type Dims3 } from '../../shared/render/levels.ts';
+import { mergeRanges, type PhaseJob, type PhaseResult } from '../../shared/render/phaseDecode.ts';
+import { createPhasePool, type PhasePool } from '../load/phasePool.ts';
 
 export interface Residency {
   /** The MR grid as resident (the manifest's, or a coarser level of it: same world box). */

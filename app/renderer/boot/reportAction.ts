@@ -8,12 +8,12 @@ import { readPresence } from '../../shared/scene/presence.ts';
 import { fingerprint } from '../../shared/trust/keys.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
 import type { Study } from '../../shared/study/reader.ts';
-import type { AppContext } from '../appContext.ts';
+import type { AppContext } from '../context/appContext.ts';
 import { deviceIdentity } from '../collab/identity.ts';
-import { desktopHost } from '../collab/persistence.ts';
-import type { Residency } from '../residency.ts';
+import { desktopHost } from '../dom/desktopHost.ts';
+import type { Residency } from '../gpu/residency.ts';
 import type { PlanPanel } from '../ui/planPanel.ts';
-import { buildReport } from './reportBuilder.ts';
+import { buildReport } from '../plan/reportBuilder.ts';
 
 export interface ReportAction {
   /** The report's HTML now (the probe's and the CLI's entry). */

@@ -1,5 +1,5 @@
 /** StudySource over fetch: the browser build and the Electron window both read studies by URL. */
-import { TooLargeError, type StudySource } from '../shared/study/io.ts';
+import { TooLargeError, type StudySource } from '../../shared/study/io.ts';
 
 export function fetchSource(baseUrl: string): StudySource {
   const base = new URL(baseUrl.endsWith('/') ? baseUrl : `${baseUrl}/`, location.href);

@@ -1,7 +1,7 @@
 /**
  * The limits every path that takes untrusted input applies, written once: the room id pattern
- * (store, IPC, relay path) and the size cap of one Yjs update (providers, relay, store, IPC).
- * Pure.
+ * (store, IPC, relay path), the size cap of one Yjs update (providers, relay, store, IPC), the
+ * relay's rates and a study's phase count (the manifest's check, a phase index's field). Pure.
  */
 
 /** A stored or relayed room: an invite's opaque id, or a local review's key (`solo-…`). */
@@ -19,3 +19,6 @@ export const RELAY_BYTES_PER_SECOND = 2 * 1024 * 1024;
 /** What the study transfer sends through the relay per member: under the relay's rate, so the
  * session's own messages keep their share and the relay never drops the sender. */
 export const RELAY_STUDY_BYTES_PER_SECOND = Math.floor(RELAY_BYTES_PER_SECOND * 0.7);
+
+/** A study's phases at most (the manifest's check; a phase index's range, schema/fields.ts). */
+export const MAX_PHASES = 256;

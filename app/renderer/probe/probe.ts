@@ -4,9 +4,9 @@
  * to it (`status`) and hands it the running app once the study is open (`attach`).
  */
 import * as THREE from 'three';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import type { LutPoint } from '../shared/render/lut.ts';
-import { readPresence } from '../shared/scene/presence.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import type { LutPoint } from '../../shared/schema/lutPresets.ts';
+import { readPresence } from '../../shared/scene/presence.ts';
 import {
   readScene,
   setChannel,
@@ -16,24 +16,15 @@ import {
   setPlayback,
   setRender,
   type SceneState,
-} from '../shared/scene/sceneDoc.ts';
-import { isChannelId } from '../shared/study/channels.ts';
-import type { AppContext } from './appContext.ts';
-import type { CollabBinding } from './collab/bindCollab.ts';
+} from '../../shared/scene/sceneDoc.ts';
+import { isChannelId } from '../../shared/schema/channels.ts';
 import type { AtriumProbe, ProbeConfigure } from './probeTypes.ts';
-import { shownBy, snapshot } from './referenceView.ts';
-import { orbitAbout } from './viewer.ts';
-import type { Residency } from './residency.ts';
-import type { StudyShare } from './collab/studyShare.ts';
-import type { TracingOverrides } from './scene/sceneProjection.ts';
-import type { DevicePanel } from './ui/devicePanel.ts';
-import type { PlaybackBar } from './ui/playbackBar.ts';
-import type { ViewportInput } from './ui/viewportInput.ts';
-import type { SliceViews } from './ui/sliceViews.ts';
-import type { ViewsPanel } from './ui/viewsPanel.ts';
+import { shownBy, snapshot } from '../gpu/referenceView.ts';
+import { orbitAbout } from '../gpu/viewer.ts';
+import type { StudyShare } from '../collab/studyShare.ts';
+import type { TracingOverrides } from '../scene/sceneProjection.ts';
 import { planHooks, sliceHooks } from './probeSlices.ts';
-import type { PlanPanel } from './ui/planPanel.ts';
-import type { ReportAction } from './plan/reportAction.ts';
+import type { RunningApp } from './runningApp.ts';
 
 /** What boot knows before the app runs: readiness and the first error. */
 export interface BootStatus {
@@ -43,21 +34,6 @@ export interface BootStatus {
   loadTimes: { firstFrameMs: number | null; allResidentMs: number | null };
   error: string | null;
   study: AtriumProbe['study'];
-}
-
-export interface RunningApp {
-  ctx: AppContext;
-  slices: SliceViews;
-  views: ViewsPanel;
-  residency: Residency;
-  collab: CollabBinding;
-  device: DevicePanel;
-  playback: PlaybackBar;
-  input: ViewportInput;
-  plan: PlanPanel;
-  report: ReportAction;
-  /** The calibrated wall clock, ms. */
-  wallNow(): number;
 }
 
 const notYet = (): never => {

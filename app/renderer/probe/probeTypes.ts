@@ -3,12 +3,12 @@
  * `?probe=1`): the tests import it instead of re-declaring it. Types only, importing only pure
  * modules, so the Node-side test code can read it.
  */
-import type { TransferStatus } from '../shared/study/peerTransfer.ts';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import type { PhasePair } from '../shared/render/playback.ts';
-import type { VolumeParams } from '../shared/render/volumeParams.ts';
-import type { CameraPose, SceneState } from '../shared/scene/sceneDoc.ts';
-import type { Presence } from '../shared/scene/presence.ts';
+import type { TransferStatus } from '../../shared/study/peerTransfer.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import type { PhasePair } from '../../shared/render/playback.ts';
+import type { VolumeParams } from '../../shared/render/volumeParams.ts';
+import type { CameraPose, SceneState } from '../../shared/scene/sceneDoc.ts';
+import type { Presence } from '../../shared/scene/presence.ts';
 
 /** The GPU's pixels and every number the CPU reference needs to redraw them. */
 export interface ProbeSnapshot {

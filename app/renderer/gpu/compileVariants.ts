@@ -3,8 +3,8 @@
  * variant): each set on a clone of the mesh's material, three.js's own compile and link checks.
  */
 import * as THREE from 'three';
-import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
-import type { VolumeParams } from '../shared/render/volumeParams.ts';
+import { annotateShaderLog } from '../../shared/render/shaderInclude.ts';
+import type { VolumeParams } from '../../shared/render/volumeParams.ts';
 import { applyVolumeParams } from './volumeMaterial.ts';
 import type { GradientTexture } from './gradientTexture.ts';
 

@@ -1,13 +1,13 @@
 /** The .glsl files of shaders/, bundled as strings, with chunks resolved by the shared resolver. */
-import volumeVert from '../../shaders/volume.vert.glsl?raw';
-import volumeFrag from '../../shaders/volume.frag.glsl?raw';
-import sliceVert from '../../shaders/slice.vert.glsl?raw';
-import sliceFrag from '../../shaders/slice.frag.glsl?raw';
-import gradientVert from '../../shaders/gradient.vert.glsl?raw';
-import gradientFrag from '../../shaders/gradient.frag.glsl?raw';
-import { resolveIncludes, type ResolvedShader } from '../shared/render/shaderInclude.ts';
+import volumeVert from '../../../shaders/volume.vert.glsl?raw';
+import volumeFrag from '../../../shaders/volume.frag.glsl?raw';
+import sliceVert from '../../../shaders/slice.vert.glsl?raw';
+import sliceFrag from '../../../shaders/slice.frag.glsl?raw';
+import gradientVert from '../../../shaders/gradient.vert.glsl?raw';
+import gradientFrag from '../../../shaders/gradient.frag.glsl?raw';
+import { resolveIncludes, type ResolvedShader } from '../../shared/render/shaderInclude.ts';
 
-const chunkFiles = import.meta.glob('../../shaders/chunks/*.glsl', {
+const chunkFiles = import.meta.glob('../../../shaders/chunks/*.glsl', {
   query: '?raw',
   import: 'default',
   eager: true,

@@ -3,7 +3,7 @@
  * (the same reader checks them), and a folder that opens is kept in IndexedDB so the page can
  * reload onto it (`?study=local:`) and find it again after a restart. Nothing leaves the machine.
  */
-import { TooLargeError, type StudySource } from '../shared/study/io.ts';
+import { TooLargeError, type StudySource } from '../../shared/study/io.ts';
 
 export const LOCAL_STUDY = 'local:';
 const DB = 'atrium-studies';

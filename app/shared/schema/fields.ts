@@ -6,13 +6,14 @@
  * tests/unit/fields.test.ts walks every table: the reader rejects just outside each range, the
  * writer refuses it, and (tests/e2e/ui.test.ts) each control's bounds equal it.
  *
- * Pure, and imports only leaf modules (the channel table, the lookup-table presets, the device
- * catalogue), so render/ and scene/ both derive from it without a cycle.
+ * Pure, and part of the schema layer (app/shared/schema/): it imports only the schema's other
+ * tables (channels, lookup-table presets, rims, value checks) and math/, so every other folder
+ * of app/shared derives from it without a cycle.
  */
-import { MAX_WAIST_MM, MIN_WAIST_MM } from '../occluder/catalogue.ts';
-import { DEFAULT_LUTS, lutPresetNames, type LutPoint } from '../render/lut.ts';
-import { CHANNELS, type ChannelId } from '../study/channels.ts';
-import type { RimLandmarks } from '../plan/rims.ts';
+import type { V3 } from '../math/vec3.ts';
+import { CHANNELS, type ChannelId } from './channels.ts';
+import { DEFAULT_LUTS, lutPresetNames, type LutPoint } from './lutPresets.ts';
+import type { RimLandmarks } from './rims.ts';
 import {
   isClipPlanes,
   isLandmarks,
@@ -20,10 +21,11 @@ import {
   isPose,
   isV3,
   MAX_CLIP_PLANES,
+  MAX_COORD_TEXT,
   MAX_LUT_POINTS,
+  MAX_PHASE_INDEX,
   type ClipPlane,
   type CropBox,
-  type V3,
 } from './valueChecks.ts';
 
 /** Who owns a field (DESIGN.md "State: one owner per scope"). */
@@ -58,6 +60,8 @@ export interface ValueField<T> extends Base<T> {
 }
 export type Field = BoolField | NumberField | EnumField | ValueField<unknown>;
 export type FieldValue<F> = F extends Base<infer T> ? T : never;
+/** A table's values as a record: what `defaultsOf` returns, and the state types derive from it. */
+export type FieldValues<T> = { -readonly [K in keyof T]: FieldValue<T[K]> };
 
 const bool = (d: boolean, scope: Scope = 'document'): BoolField => ({
   kind: 'bool',
@@ -115,7 +119,6 @@ export {
   type ClipPlane,
   type CropBox,
   type Quat,
-  type V3,
 } from './valueChecks.ts';
 
 /** One component of the crop box, in MR texture coordinates (also the crop sliders' bounds). */
@@ -139,6 +142,8 @@ export const isCrop = (v: unknown): v is CropBox => {
 export const HEART_RATE_BPM = number(20, 250, 1, 70);
 /** MR phase position (a phase index plus a fraction; far above any study's phase count). */
 export const PHASE_POSITION = number(0, 256, 1, 0);
+/** One MR phase by its index: a placed landmark's phase, the importer's end-diastolic phase. */
+export const PHASE_INDEX = number(0, MAX_PHASE_INDEX, 1, 0);
 /** Epoch milliseconds, either clock. */
 const EPOCH_MS = number(-1e15, 1e15, 1, 0);
 
@@ -159,12 +164,14 @@ export const OCCLUDER_FIELDS = {
     check: isPose,
     default: [0, 0, 0, 0, 0, 0, 1],
     scope: 'document',
-    what: '[px, py, pz] in ±1e5 mm and a non-zero unit quaternion',
+    what: `[px, py, pz] in ±${MAX_COORD_TEXT} mm and a non-zero unit quaternion`,
   } as ValueField<number[]>,
   /** The seed's size factor φ. */
   scale: number(0, 1.5, 0.01, 1),
-  waistMm: number(MIN_WAIST_MM, MAX_WAIST_MM, 0.5, 20),
+  /** The device catalogue's waist range (occluder/catalogue.ts's MIN_WAIST_MM, MAX_WAIST_MM). */
+  waistMm: number(4, 38, 0.5, 20),
   cableAttached: bool(true),
+  /** Surface opacity, 1 − the seed's TransSurf: below 1 the volume behind shows through. */
   opacity: number(0, 1, 0.05, 1),
   /**
    * What the pose is relative to: 'world' (pinned in space) or 'septum' (an offset from the
@@ -313,7 +320,7 @@ export const COMMENT_FIELDS = {
   /** MR phase position the comment refers to. */
   phase: PHASE_POSITION,
   /** 3D anchor on the anatomy, world mm. */
-  anchor: nullable((v): v is V3 => isV3(v), 'null or a world point in ±1e5 mm'),
+  anchor: nullable((v): v is V3 => isV3(v), `null or a world point in ±${MAX_COORD_TEXT} mm`),
   /** The view the author saw, restored when a reader opens the comment. */
   camera: nullable(isCamera, 'null or a camera pose'),
   /** Thread parent comment id. */
@@ -344,6 +351,9 @@ export const COMMENT_FIELDS = {
   ),
 } as const;
 
+/** A comment as the document holds it: one value per field of COMMENT_FIELDS. */
+export type Comment = FieldValues<typeof COMMENT_FIELDS>;
+
 /**
  * A display name with the characters that reorder text removed (bidi embeddings, overrides and
  * isolates, the marks), and other control characters: "Dr \u202Eelbl" must not read as another.
@@ -353,12 +363,10 @@ export const cleanName = (s: string): string =>
   s.replace(/[\u0000-\u001f\u007f-\u009f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]/g, '').trim();
 
 /** A table's defaults as a record. */
-export function defaultsOf<T extends Record<string, Field>>(
-  table: T,
-): { -readonly [K in keyof T]: FieldValue<T[K]> } {
+export function defaultsOf<T extends Record<string, Field>>(table: T): FieldValues<T> {
   return Object.fromEntries(
     Object.entries(table).map(([k, f]) => [k, structuredClone(f.default)]),
-  ) as { -readonly [K in keyof T]: FieldValue<T[K]> };
+  ) as FieldValues<T>;
 }
 
 /** A number's control bounds, as HTML input attributes. */
@@ -371,7 +379,7 @@ export const controlBounds = (f: NumberField) => ({
 /**
  * The field a control or a message names by path: `playback.bpm`, `channels.mr.blend`,
  * `occluder.waistMm`, `clip.crop` (one component), `session.clipOffsetMm`,
- * `import.heartRateBpm`. Null for an unknown path.
+ * `import.heartRateBpm`, `import.edPhase`. Null for an unknown path.
  */
 export function fieldAt(path: string): Field | null {
   const [map, a, b] = path.split('.');
@@ -384,6 +392,7 @@ export function fieldAt(path: string): Field | null {
   if (b !== undefined) return null;
   if (path === 'clip.crop') return CROP_COMPONENT;
   if (path === 'import.heartRateBpm') return HEART_RATE_BPM;
+  if (path === 'import.edPhase') return PHASE_INDEX;
   if (map === 'session') return own(SESSION_FIELDS, a);
   if (map === 'comment') return own(COMMENT_FIELDS, a);
   return map && Object.hasOwn(DOCUMENT_MAPS, map)

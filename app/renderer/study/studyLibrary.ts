@@ -6,9 +6,9 @@
  * invite names it. The user can remove one. The reader checks every file again when it is
  * opened (`kept:<id>`).
  */
-import { STUDY_ID, type StudyIdentity } from '../shared/study/identity.ts';
-import { TooLargeError, type StudySource } from '../shared/study/io.ts';
-import { desktopHost } from './collab/persistence.ts';
+import { STUDY_ID, type StudyIdentity } from '../../shared/study/identity.ts';
+import { TooLargeError, type StudySource } from '../../shared/study/io.ts';
+import { desktopHost } from '../dom/desktopHost.ts';
 
 export const KEPT_PREFIX = 'kept:';
 const DB = 'atrium-library';

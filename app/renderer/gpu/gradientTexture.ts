@@ -9,7 +9,7 @@
  */
 import * as THREE from 'three';
 import { gradientShaders } from './shaderSources.ts';
-import { gradientEncoding } from '../shared/render/gradientVolume.ts';
+import { gradientEncoding } from '../../shared/render/gradientVolume.ts';
 
 /** Whether this context can render into a half-float target (EXT_color_buffer_float). */
 export const canPrecomputeGradient = (renderer: THREE.WebGLRenderer) =>

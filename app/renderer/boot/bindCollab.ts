@@ -3,14 +3,14 @@
  * phase, anchor), the camera and pointer published to presence, an invite in the fragment
  * joined (never sent to a server), and local persistence of the document per room.
  */
-import type { V3 } from '../../shared/occluder/sdf.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
 import { parseInvite } from '../../shared/scene/invite.ts';
 import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
-import type { AppContext } from '../appContext.ts';
-import { cameraOf, setCameraOf, toViewport } from '../cameraView.ts';
+import type { AppContext } from '../context/appContext.ts';
+import { cameraOf, setCameraOf, toViewport } from '../gpu/cameraView.ts';
 import type { StudyIdentity } from '../../shared/study/identity.ts';
-import { createCollabPanel, type CollabPanel } from './panel.ts';
-import { attachPersistence, soloKey, type Persistence } from './persistence.ts';
+import { createCollabPanel, type CollabPanel } from '../collab/panel.ts';
+import { attachPersistence, soloKey, type Persistence } from '../collab/persistence.ts';
 
 export interface CollabBinding {
   panel: CollabPanel;

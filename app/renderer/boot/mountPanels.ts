@@ -3,21 +3,21 @@
  * collaboration's, the channels', rendering, views (with the slice views), clipping, the device,
  * the closure plan, the caliper, comments, import; the playback bar; the input on the 3D view.
  */
-import type { Study } from '../shared/study/reader.ts';
-import type { AppContext } from './appContext.ts';
-import { bindCollab } from './collab/bindCollab.ts';
-import { createChannelsPanel } from './ui/channelsPanel.ts';
-import { createClippingPanel } from './ui/clippingPanel.ts';
-import { createDevicePanel } from './ui/devicePanel.ts';
-import { createPlaybackBar } from './ui/playbackBar.ts';
-import { createRenderingPanel } from './ui/renderingPanel.ts';
-import { createSliceViews } from './ui/sliceViews.ts';
-import { bindViewportInput } from './ui/viewportInput.ts';
-import { createViewsPanel } from './ui/viewsPanel.ts';
-import { createPlanPanel } from './ui/planPanel.ts';
-import { createPlanner } from './plan/planClient.ts';
-import { bindReport } from './plan/reportAction.ts';
-import { studyRimLandmarks } from '../shared/plan/rims.ts';
+import type { Study } from '../../shared/study/reader.ts';
+import type { AppContext } from '../context/appContext.ts';
+import { bindCollab } from './bindCollab.ts';
+import { createChannelsPanel } from '../ui/channelsPanel.ts';
+import { createClippingPanel } from '../ui/clippingPanel.ts';
+import { createDevicePanel } from '../ui/devicePanel.ts';
+import { createPlaybackBar } from '../ui/playbackBar.ts';
+import { createRenderingPanel } from '../ui/renderingPanel.ts';
+import { createSliceViews } from '../ui/sliceViews.ts';
+import { bindViewportInput } from '../ui/viewportInput.ts';
+import { createViewsPanel } from '../ui/viewsPanel.ts';
+import { createPlanPanel } from '../ui/planPanel.ts';
+import { createPlanner } from '../plan/planClient.ts';
+import { bindReport } from './reportAction.ts';
+import { studyRimLandmarks } from '../../shared/plan/rims.ts';
 
 const $ = (id: string) => document.getElementById(id)!;
 

@@ -1,14 +1,14 @@
 /** The fused raycasting ShaderMaterial (GLSL 3): defines and uniforms from volumeMaterialParams. */
 import * as THREE from 'three';
 import { volumeShaders } from './shaderSources.ts';
-import { LUT_SIZE } from '../shared/render/lut.ts';
+import { LUT_SIZE } from '../../shared/render/lut.ts';
 import {
   defaultVolumeConfig,
   definesKey,
   volumeMaterialParams,
   type VolumeParams,
-} from '../shared/render/volumeParams.ts';
-import type { Mat4 } from '../shared/math/mat4.ts';
+} from '../../shared/render/volumeParams.ts';
+import type { Mat4 } from '../../shared/math/mat4.ts';
 
 /** A row-major manifest matrix as a three.js Matrix4 (three's set() takes rows). */
 export function toMatrix4(m: Mat4): THREE.Matrix4 {

@@ -14,11 +14,11 @@ import {
 } from './volumeMaterial.ts';
 import { instrumentUploads, type UploadCounter } from './uploadCounter.ts';
 import type { Residency } from './residency.ts';
-import { gridBounds, texToWorld, worldToTex } from '../shared/render/volumeGeometry.ts';
-import { annotateShaderLog } from '../shared/render/shaderInclude.ts';
-import type { VolumeParams } from '../shared/render/volumeParams.ts';
-import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../shared/study/channels.ts';
-import type { PhasePair } from '../shared/render/playback.ts';
+import { gridBounds, texToWorld, worldToTex } from '../../shared/render/volumeGeometry.ts';
+import { annotateShaderLog } from '../../shared/render/shaderInclude.ts';
+import type { VolumeParams } from '../../shared/render/volumeParams.ts';
+import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../../shared/schema/channels.ts';
+import type { PhasePair } from '../../shared/render/playback.ts';
 import { createAdaptiveResolution } from './adaptiveResolution.ts';
 import { compileVariants, precompile } from './compileVariants.ts';
 import { createGradientTexture } from './gradientTexture.ts';

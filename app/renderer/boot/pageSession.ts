@@ -2,8 +2,8 @@
  * The page's collaboration session, made before the study opens (a study fetched from the peers
  * travels over it), with the transport options of the page's query, and the page's invite.
  */
-import { parseInvite, type Invite } from '../shared/scene/invite.ts';
-import { createSession, type Session, type Transport } from './collab/session.ts';
+import { parseInvite, type Invite } from '../../shared/scene/invite.ts';
+import { createSession, type Session, type Transport } from '../collab/session.ts';
 
 /** The window's session (joined once an invite is, before or after the study opens). */
 export function newSession(params: URLSearchParams, wallNow: () => number): Session {

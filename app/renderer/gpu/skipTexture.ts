@@ -6,7 +6,7 @@
  * drawing nothing: skipping is exact, so the grid changes a frame's cost, never its picture.
  */
 import * as THREE from 'three';
-import { BLOCK_SIZE, occupiedBox, skipDistances } from '../shared/render/occupancy.ts';
+import { BLOCK_SIZE, occupiedBox, skipDistances } from '../../shared/render/occupancy.ts';
 import { createVolumeTexture } from './volumeMaterial.ts';
 
 type Dims = readonly [number, number, number];

@@ -5,11 +5,11 @@
  * compare the image against the CPU reference.
  */
 import * as THREE from 'three';
-import type { PhasePair } from '../shared/render/playback.ts';
-import type { ReferenceScene } from '../shared/render/cpuRaycast.ts';
-import { pickSurface } from '../shared/render/pick.ts';
-import { worldToTex } from '../shared/render/volumeGeometry.ts';
-import type { VolumeParams } from '../shared/render/volumeParams.ts';
+import type { PhasePair } from '../../shared/render/playback.ts';
+import type { ReferenceScene } from '../../shared/render/cpuRaycast.ts';
+import { pickSurface } from '../../shared/render/pick.ts';
+import { worldToTex } from '../../shared/render/volumeGeometry.ts';
+import type { VolumeParams } from '../../shared/render/volumeParams.ts';
 import type { Residency } from './residency.ts';
 import type { Viewer } from './viewer.ts';
 

@@ -4,12 +4,12 @@
  * the commit throttle. Panels write the document (or Awareness) and read `projection.shown`.
  */
 import type * as Y from 'yjs';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import type { Session } from './collab/session.ts';
-import type { Committer } from './scene/commits.ts';
-import type { PlaybackControl } from './scene/playbackControl.ts';
-import type { SceneProjection, StudyTiming } from './scene/sceneProjection.ts';
-import type { Viewer } from './viewer.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import type { Session } from '../collab/session.ts';
+import type { Committer } from '../scene/commits.ts';
+import type { PlaybackControl } from '../scene/playbackControl.ts';
+import type { SceneProjection, StudyTiming } from '../scene/sceneProjection.ts';
+import type { Viewer } from '../gpu/viewer.ts';
 
 export interface AppContext {
   doc: Y.Doc;

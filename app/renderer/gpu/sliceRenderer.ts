@@ -6,9 +6,9 @@
  * pane's 2D canvas, where its overlays go.
  */
 import * as THREE from 'three';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import { DEFAULT_LUTS, presetPoints } from '../shared/render/lut.ts';
-import { MASK_CHANNELS, type ChannelId, type MrGridLayout } from '../shared/study/channels.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import { DEFAULT_LUTS, presetPoints } from '../../shared/schema/lutPresets.ts';
+import { MASK_CHANNELS, type ChannelId, type MrGridLayout } from '../../shared/schema/channels.ts';
 import { sliceShaders } from './shaderSources.ts';
 import type { Viewer } from './viewer.ts';
 

@@ -1,7 +1,7 @@
 /** The camera as the rest of the page speaks of it: a pose (presence, comments) and projection. */
 import * as THREE from 'three';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import type { CameraPose } from '../shared/scene/sceneDoc.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
 import { orbitAbout, type Viewer } from './viewer.ts';
 
 /** The camera as presence and comments hold it. */

@@ -5,20 +5,20 @@
  * opens that study — the one asked for if it is it, else the kept copy, else (once the user
  * accepts) the one fetched from the session's peers — and never joins a session with another.
  */
-import { axisToQuaternion } from '../shared/occluder/pose.ts';
-import type { V3 } from '../shared/occluder/sdf.ts';
-import { gridBounds } from '../shared/render/volumeGeometry.ts';
-import { HEART_RATE_BPM } from '../shared/scene/fields.ts';
-import { defaultScene, type SceneState } from '../shared/scene/sceneDoc.ts';
-import { openStudy, type Study } from '../shared/study/reader.ts';
-import type { StudyTiming } from './scene/sceneProjection.ts';
+import { axisToQuaternion } from '../../shared/occluder/pose.ts';
+import type { V3 } from '../../shared/math/vec3.ts';
+import { gridBounds } from '../../shared/render/volumeGeometry.ts';
+import { HEART_RATE_BPM } from '../../shared/schema/fields.ts';
+import { defaultScene, type SceneState } from '../../shared/scene/sceneDoc.ts';
+import { openStudy, type Study } from '../../shared/study/reader.ts';
+import type { StudyTiming } from '../scene/sceneProjection.ts';
 import { fetchSource } from './fetchSource.ts';
 import { filesSource, loadPicked, LOCAL_STUDY } from './folderSource.ts';
-import type { Invite } from '../shared/scene/invite.ts';
-import type { StudyIdentity } from '../shared/study/identity.ts';
-import { autoMrTable } from '../shared/render/lut.ts';
-import { mrGridLayout } from '../shared/study/channels.ts';
-import type { Residency } from './residency.ts';
+import type { Invite } from '../../shared/scene/invite.ts';
+import type { StudyIdentity } from '../../shared/study/identity.ts';
+import { autoMrTable } from '../../shared/render/lut.ts';
+import { mrGridLayout } from '../../shared/schema/channels.ts';
+import type { Residency } from '../gpu/residency.ts';
 import { KEPT_PREFIX, keptSource, keptStudy } from './studyLibrary.ts';
 
 export const DEMO_STUDY = './study/';
