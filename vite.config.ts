@@ -1,6 +1,6 @@
 import { defineConfig, type Plugin } from 'vite';
 import { copyFileSync, mkdirSync } from 'node:fs';
-import { join } from 'node:path';
+import { join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 
 const root = fileURLToPath(new URL('./app/renderer', import.meta.url));
@@ -23,15 +23,20 @@ export const IMPORT_PIPELINES: Record<string, { from: string; names: string[] }>
 };
 
 function importPipelines(): Plugin {
+  // Where this build writes (`--outDir` may name another folder than dist/web).
+  let out = outDir;
   return {
     name: 'atrium-import-pipelines',
     apply: 'build',
+    configResolved(config) {
+      out = resolve(config.root, config.build.outDir);
+    },
     writeBundle() {
       for (const [dir, { from, names }] of Object.entries(IMPORT_PIPELINES)) {
-        mkdirSync(join(outDir, 'pipelines', dir), { recursive: true });
+        mkdirSync(join(out, 'pipelines', dir), { recursive: true });
         for (const n of names)
           for (const ext of ['.js', '.wasm.zst'])
-            copyFileSync(join(from, n + ext), join(outDir, 'pipelines', dir, n + ext));
+            copyFileSync(join(from, n + ext), join(out, 'pipelines', dir, n + ext));
       }
     },
   };

@@ -8,7 +8,7 @@
  */
 import { execFileSync } from 'node:child_process';
 import { cpSync, rmSync } from 'node:fs';
-import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
+import { ensureDemoStudy } from './demoStudy.ts';
 
 const run = (args: string[]) => execFileSync(process.execPath, args, { stdio: 'inherit' });
 run(['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn']);

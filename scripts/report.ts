@@ -7,11 +7,10 @@
  * PDF printed by Chromium. Without --study, the demo phantom; without --session, the study's
  * own plan with the device placed in the defect at the suggested size.
  */
-import { execFileSync } from 'node:child_process';
 import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { dirname, resolve } from 'node:path';
-import type { ProbeWindow } from '../app/renderer/probeTypes.ts';
-import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
+import type { ProbeWindow } from '../app/renderer/probe/probeTypes.ts';
+import { ensureDemoStudy } from './demoStudy.ts';
 import { fail, parseFlags } from '../preprocess/cli/args.ts';
 import {
   launchChromium,
@@ -22,6 +21,7 @@ import {
 import { startStaticServer } from './staticServer.ts';
 
 import { SNAPSHOT_FORMAT } from '../app/main/commands.ts';
+import { ensureWebBuild } from './webBuild.ts';
 const { flags } = parseFlags(process.argv.slice(2));
 const log = (s: string) => process.stderr.write(`${s}\n`);
 const out = resolve(flags.get('out') ?? 'plan-report.html');
@@ -43,10 +43,7 @@ if (flags.has('session')) {
 }
 const study = flags.has('study') ? resolve(flags.get('study')!) : await ensureDemoStudy(log);
 
-log('building the renderer…');
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
-  stdio: 'inherit',
-});
+await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
 const server = await startStaticServer({ webRoot: 'dist/web', studyDir: study });
 const browser = await launchChromium();
 try {

@@ -5,11 +5,10 @@
  * docs/screenshot-import.png of the Import section while an import of the phantom's scanner
  * files runs in its Web Worker — real Chromium.
  */
-import type { ProbeWindow } from '../app/renderer/probeTypes.ts';
-import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
+import type { ProbeWindow } from '../app/renderer/probe/probeTypes.ts';
+import { ensureDemoStudy } from './demoStudy.ts';
 import { launchChromium, waitForApp, waitForResident } from '../tests/support/browser.ts';
 import { startStaticServer } from './staticServer.ts';
-import { execFileSync } from 'node:child_process';
 import { existsSync, mkdtempSync, rmSync } from 'node:fs';
 import { runImport } from '../preprocess/import/nodeImport.ts';
 import { tmpdir } from 'node:os';
@@ -18,10 +17,9 @@ import { exportPhantomInputs, SMALL_PHANTOM } from '../preprocess/import/exportP
 import { createHeart } from '../app/shared/phantom/anatomy.ts';
 import { axisToQuaternion } from '../app/shared/occluder/pose.ts';
 import { mkdirSync } from 'node:fs';
+import { ensureWebBuild } from './webBuild.ts';
 
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
-  stdio: 'inherit',
-});
+await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
 const server = await startStaticServer({ webRoot: 'dist/web', studyDir: await ensureDemoStudy() });
 const browser = await launchChromium();
 try {

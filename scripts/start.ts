@@ -8,20 +8,18 @@
  */
 import { execFileSync, spawn } from 'node:child_process';
 import { resolve } from 'node:path';
-import { ensureDemoStudy } from '../preprocess/demoStudy.ts';
+import { ensureDemoStudy } from './demoStudy.ts';
 import { parseFlags } from '../preprocess/cli/args.ts';
 import { electronBinary } from './electronBinary.ts';
 import { startStaticServer } from './staticServer.ts';
 import { startSignalingServer } from '../signaling/server.ts';
+import { ensureWebBuild } from './webBuild.ts';
 
 const { flags } = parseFlags(process.argv.slice(2));
 const log = (s: string) => process.stderr.write(`${s}\n`);
 const study = flags.has('study') ? resolve(flags.get('study')!) : await ensureDemoStudy(log);
 
-log('building the renderer…');
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
-  stdio: 'inherit',
-});
+await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
 
 // The signaling server (and relay) for shared sessions, on loopback; colleagues at other sites
 // need one they can all reach (`npm run signaling -- --host 0.0.0.0` behind TLS).

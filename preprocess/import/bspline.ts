@@ -2,7 +2,7 @@
  * elastix's cubic B-spline transform, evaluated here (as ITK's BSplineTransform does), so the
  * end-diastolic labels are carried to a phase in one pass — every structure's mask linearly
  * interpolated at once from the label map, which is the linear interpolation of each binary
- * mask — instead of one transformix call per structure. tests/unit/import.test.ts checks it
+ * mask — instead of one transformix call per structure. tests/node/import.test.ts checks it
  * against transformix on an oblique grid.
  */
 import { invertAffine } from '../../app/shared/math/mat4.ts';

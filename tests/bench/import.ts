@@ -40,7 +40,7 @@ import { execFileSync } from 'node:child_process';
 import { cpus } from 'node:os';
 import { nativeBackend, nativeElastixVersion } from './nativeElastix.ts';
 import { SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
-import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
+import { ensureDemoStudy } from '../../scripts/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp } from '../support/browser.ts';
 

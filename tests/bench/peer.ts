@@ -10,12 +10,12 @@ import { execFileSync } from 'node:child_process';
 import { join } from 'node:path';
 import { gzipSync } from 'node:zlib';
 import type { Browser, Page } from 'playwright-core';
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
+import { ensureDemoStudy } from '../../scripts/demoStudy.ts';
 import { dirSink, dirSource } from '../../preprocess/studyFs.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { writeStudy } from '../../app/shared/study/writer.ts';
-import { presetPoints } from '../../app/shared/render/lut.ts';
+import { presetPoints } from '../../app/shared/schema/lutPresets.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { callProbe, launchChromium, waitForApp, waitForResident } from '../support/browser.ts';
 import {
@@ -31,6 +31,7 @@ import {
 import { nifti4d } from './peer/nifti.ts';
 import { encodePng } from '../support/png.ts';
 import { TEXTURE_COUNTER } from './peer/textureCounter.ts';
+import { ensureWebBuild } from '../../scripts/webBuild.ts';
 
 const ROUNDS = Number(process.env.BENCH_ROUNDS ?? 5);
 const FRAMES = Number(process.env.BENCH_FRAMES ?? 5);
@@ -41,9 +42,7 @@ const SIZES: [number, number][] = [
 const log = (s: string) => process.stderr.write(`${s}\n`);
 
 // ---- the same voxels for both ----
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
-  stdio: 'inherit',
-});
+await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
 const demoDir = await ensureDemoStudy(log);
 const demo = await openStudy(dirSource(demoDir));
 const root = '.cache/bench-peer';

@@ -24,7 +24,8 @@ import { packMrGrid } from '../../app/shared/render/cpuRaycast.ts';
 import { septalPlane } from '../../app/shared/render/anatomyAxes.ts';
 import { measureDefect, measureRims } from '../../app/shared/plan/defect.ts';
 import { anglesOf, planCycle, rimDirections, type CyclePlan } from '../../app/shared/plan/cycle.ts';
-import { RIM_IDS, RIMS, studyRimLandmarks } from '../../app/shared/plan/rims.ts';
+import { RIM_IDS, RIMS } from '../../app/shared/schema/rims.ts';
+import { studyRimLandmarks } from '../../app/shared/plan/rims.ts';
 import { frameAt } from '../../app/shared/plan/track.ts';
 import { checkFit } from '../../app/shared/plan/fit.ts';
 import { mrPhases, cycleTime } from '../../app/shared/render/playback.ts';
@@ -285,7 +286,7 @@ const md = [
   '',
   caseTable,
   '',
-  `Targets: max diameter error ≤ 1.0 mm (worst ${result.defectDiameterErrorMm.toFixed(2)}), rim error ≤ 1.5 mm (worst ${result.rimErrorMm.toFixed(2)}), following device ≤ 1.0 mm (worst ${result.deviceFollowResidualMm.toFixed(2)}; pinned ${result.pinnedResidualMm.toFixed(2)}). The following device is checked against the continuous truth at 400 times over the cycle with the frame interpolated between phases.`,
+  `Targets: max diameter error ≤ ${result.targets.defectDiameterErrorMm.toFixed(1)} mm (worst ${result.defectDiameterErrorMm.toFixed(2)}), rim error ≤ ${result.targets.rimErrorMm.toFixed(1)} mm (worst ${result.rimErrorMm.toFixed(2)}), following device ≤ ${result.targets.deviceFollowResidualMm.toFixed(1)} mm (worst ${result.deviceFollowResidualMm.toFixed(2)}; pinned ${result.pinnedResidualMm.toFixed(2)}). The following device is checked against the continuous truth at 400 times over the cycle with the frame interpolated between phases.`,
   '',
   costTable,
   '',
@@ -320,7 +321,7 @@ writeReadmeSummary(
   [
     '<!-- bench:plan (written by npm run bench:plan) -->',
     '',
-    `Measured by \`npm run bench:plan\` on ${result.environment.machine}: over four phantom defects (central 10, 18, 26 mm; 18 mm with a deficient aortic rim) and all 20 phases, the largest diameter within ${result.defectDiameterErrorMm.toFixed(2)} mm of the truth (target 1.0), every rim within ${result.rimErrorMm.toFixed(2)} mm (target 1.5), a device following the septum within ${result.deviceFollowResidualMm.toFixed(2)} mm of the true defect centre over the cycle (target 1.0; pinned: ${result.pinnedResidualMm.toFixed(2)} mm). Per phase: septal plane ${perPhaseMs.septalPlane.median.toFixed(0)} ms, defect ${perPhaseMs.defect.median.toFixed(0)} ms, rims ${perPhaseMs.rims.median.toFixed(1)} ms (medians). Details: [docs/bench/plan.md](docs/bench/plan.md).`,
+    `Measured by \`npm run bench:plan\` on ${result.environment.machine}: over four phantom defects (central 10, 18, 26 mm; 18 mm with a deficient aortic rim) and all 20 phases, the largest diameter within ${result.defectDiameterErrorMm.toFixed(2)} mm of the truth (target ${result.targets.defectDiameterErrorMm.toFixed(1)}), every rim within ${result.rimErrorMm.toFixed(2)} mm (target ${result.targets.rimErrorMm.toFixed(1)}), a device following the septum within ${result.deviceFollowResidualMm.toFixed(2)} mm of the true defect centre over the cycle (target ${result.targets.deviceFollowResidualMm.toFixed(1)}; pinned: ${result.pinnedResidualMm.toFixed(2)} mm). Per phase: septal plane ${perPhaseMs.septalPlane.median.toFixed(0)} ms, defect ${perPhaseMs.defect.median.toFixed(0)} ms, rims ${perPhaseMs.rims.median.toFixed(2)} ms (medians). Details: [docs/bench/plan.md](docs/bench/plan.md).`,
     '',
     caseTable,
     '',

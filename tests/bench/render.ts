@@ -5,10 +5,9 @@
  * the float64 CPU reference by the end-to-end tests), in 8-bit units: per pixel the largest
  * channel difference.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { mkdirSync, writeFileSync } from 'node:fs';
-import { execFileSync } from 'node:child_process';
-import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
+import { ensureDemoStudy } from '../../scripts/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { compareImages } from '../support/imageCompare.ts';
@@ -27,15 +26,14 @@ import {
   type Spread,
 } from './benchSupport.ts';
 import { fullSizeFigures, loadFigures } from './renderLoad.ts';
+import { ensureWebBuild } from '../../scripts/webBuild.ts';
 
 const MIN_SPACING = 1.48; // mm, the demo MR grid's finest axis
 const FRAMES = Number(process.env.BENCH_FRAMES ?? 5);
 /** Interleaved rounds per table: each row's time is the median of these, with its range. */
 const ROUNDS = Number(process.env.BENCH_ROUNDS ?? 5);
 
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
-  stdio: 'inherit',
-});
+await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
 const server = await startStaticServer({
   webRoot: 'dist/web',
   studyDir: await ensureDemoStudy((s) => process.stderr.write(`${s}\n`)),

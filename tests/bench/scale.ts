@@ -16,6 +16,7 @@
  */
 import { once } from 'node:events';
 import { mkdirSync, writeFileSync } from 'node:fs';
+import { cpus } from 'node:os';
 import { Redis } from 'ioredis';
 import WebSocket from 'ws';
 import { inviteKeys, newInvite } from '../../app/shared/scene/invite.ts';
@@ -328,13 +329,13 @@ const fanTable = table(
 const md = [
   '# Scale: the blind relay on Redis (`npm run bench:scale`)',
   '',
-  `Machine: ${env.machine}; Node ${env.node}; redis-server 7 (Debian), append-only; ${env.date.slice(0, 10)}. One presenter (editor) and N viewers, all the app's relay provider and sealing in Node, viewers in ${workers.length} processes, spread round-robin over 3 relay processes; every process — Redis, the relays, the clients — on the same 2 cores.`,
+  `Machine: ${env.machine}; Node ${env.node}; redis-server 7 (Debian), append-only; ${env.date.slice(0, 10)}. One presenter (editor) and N viewers, all the app's relay provider and sealing in Node, viewers in ${workers.length} processes, spread round-robin over 3 relay processes; every process — Redis, the relays, the clients — on the same ${cpus().length} cores.`,
   '',
   '## Fan-out',
   '',
   fanTable,
   '',
-  `Target: p99 at 200 ≤ 3 × p99 at 2 = ${(3 * fanout[0]!.p99Ms).toFixed(1)} ms; measured ${top.p99Ms.toFixed(1)} ms (${top.p99Ms <= 3 * fanout[0]!.p99Ms ? 'met' : 'not met'}). Latency is measured after the joins have settled (a change reaching every viewer within 300 ms; the column says how long that took): the first seconds after 200 members join are their presence and sync exchanges, not the session. The last row is the same N with viewers that share no presence: p99 ${quiet.p99Ms.toFixed(1)} ms. In a room this large a viewer's presence is sealed as audience presence, which only editors open, and each viewer tells its relay it takes none, so the relays keep the other viewers' renewals from it (before audience presence every viewer opened every other's renewal every 15 s — O(n²) frames — and the p99 at 200 was 1,234 ms); what is left between the two rows is the editors' opening of 200 viewers' renewals. The relay path alone (below) stays flat. The relays' CPU stays low at every N; what grows is the clients' (each viewer opens and verifies every frame: AES-GCM and an Ed25519 signature per document update), here all on the same two cores as the relays and Redis. Each arrival cost the viewers' processes ${top.clientCpuMsPerArrival.toFixed(3)} ms of CPU at ${top.viewers}, so one change costs them ${(top.viewers * top.clientCpuMsPerArrival).toFixed(0)} ms of CPU: on two cores the last viewers of every change wait at least ${((top.viewers * top.clientCpuMsPerArrival) / 2).toFixed(0)} ms behind the others' checks — a queue this machine makes, which viewers on machines of their own do not share (each pays its ${top.clientCpuMsPerArrival.toFixed(2)} ms once).`,
+  `Target: p99 at 200 ≤ 3 × p99 at 2 = ${(3 * fanout[0]!.p99Ms).toFixed(1)} ms; measured ${top.p99Ms.toFixed(1)} ms (${top.p99Ms <= 3 * fanout[0]!.p99Ms ? 'met' : 'not met'}). Latency is measured after the joins have settled (a change reaching every viewer within 300 ms; the column says how long that took): the first seconds after ${top.viewers} members join are their presence and sync exchanges, not the session. The last row is the same N with viewers that share no presence: p99 ${quiet.p99Ms.toFixed(1)} ms. In a room this large a viewer's presence is sealed as audience presence, which only editors open, and each viewer tells its relay it takes none, so the relays keep the other viewers' renewals from it (before audience presence every viewer opened every other's renewal every 15 s — O(n²) frames); what is left between the two rows is the editors' opening of ${top.viewers} viewers' renewals. The relay path alone (below) stays flat. The relays' CPU stays low at every N; what grows is the clients' (each viewer opens and verifies every frame: AES-GCM and an Ed25519 signature per document update), here all on the same ${cpus().length} cores as the relays and Redis. Each arrival cost the viewers' processes ${top.clientCpuMsPerArrival.toFixed(3)} ms of CPU at ${top.viewers}, so one change costs them ${(top.viewers * top.clientCpuMsPerArrival).toFixed(0)} ms of CPU: on ${cpus().length} cores the last viewers of every change wait at least ${((top.viewers * top.clientCpuMsPerArrival) / cpus().length).toFixed(0)} ms behind the others' checks — a queue this machine makes, which viewers on machines of their own do not share (each pays its ${top.clientCpuMsPerArrival.toFixed(2)} ms once).`,
   '',
   '## The relay path alone',
   '',

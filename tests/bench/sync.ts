@@ -12,9 +12,9 @@
  * two cores) do not stand between a message and its handler.
  * Writes docs/bench/sync.json and .md and the README summary.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { execFileSync } from 'node:child_process';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { cpus } from 'node:os';
 import type { Browser, Page } from 'playwright-core';
 import * as Y from 'yjs';
 import { startStaticServer } from '../../scripts/staticServer.ts';
@@ -29,8 +29,10 @@ import {
   setOccluder,
   setPlayback,
 } from '../../app/shared/scene/sceneDoc.ts';
+import { FRAME_OVERHEAD } from '../../app/shared/trust/frames.ts';
 import { environment, table, writeReadmeSummary } from './benchSupport.ts';
 import { startSignalingProcess } from '../support/signaling.ts';
+import { ensureWebBuild } from '../../scripts/webBuild.ts';
 
 const CHANGES = Number(process.env.SYNC_CHANGES ?? 1000);
 const pct = (xs: number[], p: number) => {
@@ -45,9 +47,7 @@ const stats = (xs: number[]) => ({
 });
 
 // ---- setup: the built app, a coarse phantom, the signaling server process ----
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
-  stdio: 'inherit',
-});
+await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
 const studyDir = '.cache/bench-sync-phantom';
 rmSync(studyDir, { recursive: true, force: true });
 await writePhantom(studyDir, {
@@ -384,29 +384,55 @@ writeFileSync('docs/bench/sync.json', JSON.stringify(result, null, 2) + '\n');
 
 const L = result.latencyMs as ReturnType<typeof stats>;
 const R = result.relayLatencyMs as ReturnType<typeof stats>;
+// Each target once: its row's target column and the count of those not met are read from here.
+const targets = [
+  { what: 'the p99 of change → arrival', value: L.p99, max: 5 },
+  { what: 'phase skew', value: result.phaseSkewMs as number, max: 2 },
+  { what: 'document growth', value: result.docGrowthBytesPerMinute as number, max: 1024 },
+  { what: '8-over-2 convergence', value: result.eightOverTwo as number, max: 2 },
+  {
+    what: '8-over-2 convergence with six not rendering',
+    value: result.eightOverTwoCrowdNotRendering as number,
+    max: 2,
+  },
+];
+const [p99T, skewT, growthT, ratioT, crowdT] = targets.map((t) => `≤ ${t.max}`);
+const unmet = targets.filter((t) => !(t.value <= t.max)).map((t) => t.what);
+const unmetLine = unmet.length
+  ? `${unmet.length} of ${targets.length} targets not met on this machine: ${unmet.join('; ')}.`
+  : `All ${targets.length} targets met on this machine.`;
+const bytes = result.bytesPerChange as number;
 const rows: (string | number)[][] = [
   [
     'change → arrival, WebRTC, p50 / p95 / p99 (ms)',
     `${L.p50.toFixed(2)} / ${L.p95.toFixed(2)} / ${L.p99.toFixed(2)} (n = ${L.n})`,
-    'p99 ≤ 5',
+    `p99 ${p99T}`,
   ],
   [
     'change → arrival, relay, p50 / p95 / p99 (ms)',
     `${R.p50.toFixed(2)} / ${R.p95.toFixed(2)} / ${R.p99.toFixed(2)} (n = ${R.n})`,
     '—',
   ],
-  ['phase skew while playing (ms, median of 40)', (result.phaseSkewMs as number).toFixed(2), '≤ 2'],
-  ['bytes per change (update + framing)', (result.bytesPerChange as number).toFixed(1), '—'],
+  [
+    'phase skew while playing (ms, median of 40)',
+    (result.phaseSkewMs as number).toFixed(2),
+    skewT!,
+  ],
+  [
+    `bytes per change: update + framing / sealed frame (+ ${FRAME_OVERHEAD}: header, nonce, tag, flags, signature)`,
+    `${bytes.toFixed(1)} / ${(bytes + FRAME_OVERHEAD).toFixed(1)}`,
+    '—',
+  ],
   [
     'document growth, 3 users, heavy hour (bytes/min)',
     (result.docGrowthBytesPerMinute as number).toFixed(0),
-    '≤ 1024',
+    growthT!,
   ],
-  ['convergence 8 peers / 2 peers (p50)', (result.eightOverTwo as number).toFixed(2), '≤ 2'],
+  ['convergence 8 peers / 2 peers (p50)', (result.eightOverTwo as number).toFixed(2), ratioT!],
   [
     'the same, six of the eight not rendering, no persistence (p50)',
     (result.eightOverTwoCrowdNotRendering as number).toFixed(2),
-    '≤ 2',
+    crowdT!,
   ],
 ];
 const md = [
@@ -416,6 +442,8 @@ const md = [
   `Transport: ${(result.environment as { transport: string }).transport}.`,
   '',
   table(['measure', 'result', 'target'], rows),
+  '',
+  unmetLine,
   '',
   '## Convergence (a change on one peer until every other peer has it)',
   '',
@@ -431,7 +459,7 @@ const md = [
     Object.entries(bare).map(([n, s]) => [n, s.p50, s.p95, s.p99, s.n]),
   ),
   '',
-  `8 / 2 without persistence: ${(result.eightOverTwoWithoutPersistence as number).toFixed(2)}. Eight Chromium processes share two cores here: the seven receivers of a change are served in turn.`,
+  `8 / 2 without persistence: ${(result.eightOverTwoWithoutPersistence as number).toFixed(2)}. Eight Chromium processes share ${cpus().length} cores here.`,
   '',
   'Eight peers of which six draw nothing (`?render=0`: the session, its document and its WebRTC links, no canvas drawn), without persistence — the sync layer rather than eight software renderers:',
   '',
@@ -456,7 +484,7 @@ const md = [
   '',
   'Latency is measured from the moment the writer calls the document writer to the moment the',
   "other page's document emits the update, both read from one calibrated wall clock (one machine).",
-  "Bytes per change count the Yjs update and y-webrtc's framing; DTLS/SCTP headers are not included.",
+  `Bytes per change count the Yjs update and y-webrtc's framing, then the sealed frame as sent (FRAME_OVERHEAD, ${FRAME_OVERHEAD} bytes more: app/shared/trust/frames.ts); DTLS/SCTP headers are not included.`,
   '',
 ].join('\n');
 writeFileSync('docs/bench/sync.md', md);
@@ -465,6 +493,8 @@ const summary = [
   `Measured by \`npm run bench:sync\` on ${env.machine}, ${env.browser}, separate browser processes on loopback.`,
   '',
   table(['measure', 'result', 'target'], rows),
+  '',
+  unmetLine,
   '',
   'Full tables: [docs/bench/sync.md](docs/bench/sync.md).',
   '<!-- /bench:sync -->',

@@ -13,21 +13,23 @@
  * same after it: what backpressure keeps for the session.
  * Writes docs/bench/transfer.{json,md} and the README summary.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { execFileSync } from 'node:child_process';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { mkdirSync, writeFileSync } from 'node:fs';
 import type { Browser, Page } from 'playwright-core';
+import {
+  RELAY_BYTES_PER_SECOND,
+  RELAY_STUDY_BYTES_PER_SECOND,
+} from '../../app/shared/schema/limits.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
-import { ensureDemoStudy } from '../../preprocess/demoStudy.ts';
+import { ensureDemoStudy } from '../../scripts/demoStudy.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { callProbe, launchChromium, waitForApp, waitForResident } from '../support/browser.ts';
 import { startSignalingProcess } from '../support/signaling.ts';
 import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { ensureWebBuild } from '../../scripts/webBuild.ts';
 
-execFileSync(process.execPath, ['node_modules/vite/bin/vite.js', 'build', '--logLevel', 'warn'], {
-  stdio: 'inherit',
-});
+await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
 const studyDir = await ensureDemoStudy((s) => process.stderr.write(`${s}\n`));
 const identity = (await openStudy(dirSource(studyDir))).identity;
 const signaling = await startSignalingProcess();
@@ -239,6 +241,7 @@ await web.close();
 const env = environment(version, 'SwiftShader (WebGL2, CPU)');
 const open1 = rows[1]!;
 const throttled = rows[3]!;
+const relayed = rows[4]!;
 const result = {
   environment: env,
   study: { id: identity.id, bytes: identity.bytes },
@@ -252,10 +255,10 @@ const result = {
   rows,
   notes: [
     open1.megabytesPerSecond < 12.5
-      ? `Unthrottled, the transfer runs at ${open1.megabytesPerSecond.toFixed(1)} MB/s (${(open1.megabytesPerSecond * 8).toFixed(0)} Mbit/s): this machine's two cores (two SwiftShader renderers, sealing, hashing, inflating and uploading) are the limit, below 100 Mbit/s, so the throttled row (${throttled.megabytesPerSecond.toFixed(1)} MB/s) cannot show whether the throttle reaches WebRTC; at 100 Mbit/s the study's bytes alone take ${(identity.bytes / 12.5e6).toFixed(1)} s.`
+      ? `Unthrottled, the transfer runs at ${open1.megabytesPerSecond.toFixed(1)} MB/s (${(open1.megabytesPerSecond * 8).toFixed(0)} Mbit/s), below 100 Mbit/s on this machine, so the throttled row (${throttled.megabytesPerSecond.toFixed(1)} MB/s) cannot show whether the throttle reaches WebRTC; at 100 Mbit/s the study's bytes alone take ${(identity.bytes / 12.5e6).toFixed(1)} s.`
       : `Unthrottled ${open1.megabytesPerSecond.toFixed(1)} MB/s; throttled to 100 Mbit/s ${throttled.megabytesPerSecond.toFixed(1)} MB/s.`,
-    `The baseline row loads the same study from the web server (no transfer): what the session’s messages wait while a study loads at all (p50 ${rows[0]!.sessionLatencyDuringMs.p50.toFixed(0)} ms) — decoding, packing and uploading run on the page’s main thread (pipelined loading in workers is issue 17). From a peer it is p50 ${open1.sessionLatencyDuringMs.p50.toFixed(0)} ms with a 256 KiB sender queue and ${rows[2]!.sessionLatencyDuringMs.p50.toFixed(0)} ms with 64 KiB: the queue is not what delays them; both pages' main threads are (sealing and opening ~950 pieces, hashing, storing), and the session's frames are opened on their own order, never behind pieces. Once the study is in, the session is back at p50 ${open1.sessionLatencyAfterMs.p50.toFixed(1)} ms.`,
-    'The relay row is paced by the transfer itself at 70 % of the relay’s per-member rate (2 MiB/s), so a study crosses the relay at about 1.4 MB/s whatever the link.',
+    `The baseline row loads the same study from the web server (no transfer): what the session’s messages wait while a study loads at all (p50 ${rows[0]!.sessionLatencyDuringMs.p50.toFixed(0)} ms). From a peer it is p50 ${open1.sessionLatencyDuringMs.p50.toFixed(0)} ms with a 256 KiB sender queue and ${rows[2]!.sessionLatencyDuringMs.p50.toFixed(0)} ms with 64 KiB; the session's frames are opened in their own order, never behind pieces. Once the study is in, the session is back at p50 ${open1.sessionLatencyAfterMs.p50.toFixed(1)} ms.`,
+    `The relay row is paced by the transfer itself at ${(RELAY_STUDY_BYTES_PER_SECOND / 2 ** 20).toFixed(2)} MiB/s, ${((100 * RELAY_STUDY_BYTES_PER_SECOND) / RELAY_BYTES_PER_SECOND).toFixed(0)} % of the relay’s per-member rate (${(RELAY_BYTES_PER_SECOND / 2 ** 20).toFixed(0)} MiB/s; app/shared/schema/limits.ts), whatever the link; this run crossed it at ${relayed.megabytesPerSecond.toFixed(1)} MB/s.`,
   ],
 };
 mkdirSync('docs/bench', { recursive: true });

@@ -24,7 +24,7 @@ import * as Y from 'yjs';
 import { WebsocketProvider } from 'y-websocket';
 import { inviteKeys, newInvite, viewerInvite } from '../../app/shared/scene/invite.ts';
 import { addComment } from '../../app/shared/scene/sceneDoc.ts';
-import { MAX_COMMENTS } from '../../app/shared/scene/fields.ts';
+import { MAX_COMMENTS } from '../../app/shared/schema/fields.ts';
 import {
   commentIdFor,
   newIdentity,
@@ -333,13 +333,38 @@ const result = {
 await mkdir('docs/bench', { recursive: true });
 await writeFile('docs/bench/trust.json', JSON.stringify(result, null, 2) + '\n');
 const held = attacks.filter((x) => x.held).length;
+// Each numeric target once: the rows' target column and the count of those not met read it.
+const T = { rssMb: 300, sealedOverPlain: 1.15, appendMs: 10 };
+const targets = [
+  { what: 'attacks held', met: held === attacks.length },
+  { what: 'relay peak RSS under the floods', met: relayPeakRssMb <= T.rssMb },
+  { what: 'sealed + signed / null codec p50', met: result.sealedOverPlainP50 <= T.sealedOverPlain },
+  { what: `comment append at ${storedComments} comments`, met: appendMsAt10k <= T.appendMs },
+  { what: `comment ${MAX_COMMENTS + 1} refused`, met: capRefusesNew },
+];
+const unmet = targets.filter((t) => !t.met).map((t) => t.what);
+const unmetLine = unmet.length
+  ? `${unmet.length} of ${targets.length} targets not met on this machine: ${unmet.join('; ')}.`
+  : `All ${targets.length} targets met on this machine.`;
 const rows: (string | number)[][] = [
   ['attacks held', `${held} / ${attacks.length}`, 'all'],
-  ['relay peak RSS under the floods (MB)', relayPeakRssMb, '≤ 300'],
-  ['change → arrival p50, sealed + signed / null codec', result.sealedOverPlainP50, '≤ 1.15'],
-  ['p50 sealed / null codec (ms)', `${sealedP50.toFixed(2)} / ${plainP50.toFixed(2)}`, '–'],
+  ['relay peak RSS under the floods (MB)', relayPeakRssMb, `≤ ${T.rssMb}`],
+  [
+    'change → arrival p50, sealed + signed / null codec',
+    result.sealedOverPlainP50,
+    `≤ ${T.sealedOverPlain}`,
+  ],
+  [
+    'p50 sealed / null codec, added by sealing and signing (ms)',
+    `${sealedP50.toFixed(2)} / ${plainP50.toFixed(2)}, ${(sealedP50 - plainP50).toFixed(2)}`,
+    '–',
+  ],
   ['bytes added per change (header, nonce, tag, signature)', result.bytesAddedPerChange, '–'],
-  [`comment append at ${storedComments} comments (ms, median of 50)`, appendMsAt10k, '≤ 10'],
+  [
+    `comment append at ${storedComments} comments (ms, median of 50)`,
+    appendMsAt10k,
+    `≤ ${T.appendMs}`,
+  ],
   ['comment append in an empty room (ms)', appendMsAt0, '–'],
   [`comment ${MAX_COMMENTS + 1} refused, none evicted`, capRefusesNew ? 'yes' : '**no**', 'yes'],
 ];
@@ -349,6 +374,8 @@ const md = [
   `Machine: ${env.machine}; Node ${env.node}; ${result.environment.transport}; ${env.date}.`,
   '',
   table(['measure', 'result', 'target'], rows),
+  '',
+  unmetLine,
   '',
   '## Attacks',
   '',
@@ -363,8 +390,8 @@ const md = [
   'real Chromium processes in tests/e2e/collab.test.ts. The null codec frames messages as the',
   'relay requires but seals and signs nothing, in a room whose name carries no writer (where the',
   'relay checks nothing): the ratio is what sealing, the two signatures (the members’ and the',
-  'relay’s, made at once), the relay’s check (≈ 0.2 ms), verifying and opening add to one change on',
-  'one path on loopback, where the whole path is about a millisecond. A comment',
+  'relay’s, made at once), the relay’s check, verifying and opening add to one change on',
+  `one path on loopback, where the whole path takes ${plainP50.toFixed(2)} ms with the null codec. A comment`,
   'append includes SQLite’s fsync',
   '(synchronous=FULL).',
   '',
@@ -375,6 +402,8 @@ const summary = [
   `Measured by \`npm run bench:trust\` on ${env.machine}, Node ${env.node}, the real signaling process on loopback.`,
   '',
   table(['measure', 'result', 'target'], rows),
+  '',
+  unmetLine,
   '',
   'Every attack with its result: [docs/bench/trust.md](docs/bench/trust.md).',
   '<!-- /bench:trust -->',

@@ -1,32 +1,35 @@
 /** A damaged study shows a clear error in the page, never a blank canvas. */
-import { cp, mkdtemp, readFile, rm, writeFile } from 'node:fs/promises';
-import { tmpdir } from 'node:os';
+import { cp, readFile, rm, writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser } from 'playwright-core';
-import { startStaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp } from '../support/browser.ts';
+import { waitForApp } from '../support/browser.ts';
+import { appUrl, sharedBrowser } from '../support/e2e.ts';
 
-let browser: Browser, work: string;
+let browser: Browser;
+const damaged: string[] = [];
 
 beforeAll(async () => {
-  browser = await launchChromium();
-  work = await mkdtemp(join(tmpdir(), 'atrium-bad-'));
+  browser = await sharedBrowser();
 });
 afterAll(async () => {
   await browser?.close();
-  await rm(work, { recursive: true, force: true });
+  await Promise.all(damaged.map((d) => rm(d, { recursive: true, force: true })));
 });
 
-/** Copy the demo study, damage it, serve it, open the app on it and return the alert text. */
+/**
+ * Copy the small study into the shared server's studies, damage it, open the app on it and
+ * return the alert text (what is damaged is phase 0 or the manifest: any study shows it).
+ */
 async function openDamaged(name: string, damage: (dir: string) => Promise<void>): Promise<string> {
-  const dir = join(work, name);
-  await cp(inject('studyDir'), dir, { recursive: true });
+  const folder = `damaged-${name}`;
+  const dir = join(inject('studiesRoot'), folder);
+  damaged.push(dir);
+  await cp(inject('smallStudyDir'), dir, { recursive: true });
   await damage(dir);
-  const server = await startStaticServer({ webRoot: 'dist/web', studyDir: dir });
   const page = await browser.newPage({ viewport: { width: 480, height: 320 } });
   try {
-    await page.goto(`${server.url}?probe=1&dpr=1`);
+    await page.goto(appUrl({ folder }));
     const state = await waitForApp(page);
     expect(state.ready).toBe(false);
     const alert = page.getByRole('alert');
@@ -34,7 +37,6 @@ async function openDamaged(name: string, damage: (dir: string) => Promise<void>)
     return (await alert.textContent()) ?? '';
   } finally {
     await page.close();
-    await server.close();
   }
 }
 

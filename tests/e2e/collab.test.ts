@@ -6,13 +6,13 @@
  * follow-the-presenter and comments work, a relay-only peer takes part, and a hostile peer's
  * invalid values are rejected without harming anyone.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import WebSocket from 'ws';
 import * as Y from 'yjs';
 import { WebsocketProvider } from 'y-websocket';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { appUrl } from '../support/e2e.ts';
 import {
   launchChromium,
   waitForApp,
@@ -37,7 +37,6 @@ import { startSignalingProcess, type SignalingProcess } from '../support/signali
 
 let signaling: SignalingProcess;
 let signalUrl = '';
-let web: StaticServer;
 let invite: Invite;
 const browsers: Browser[] = [];
 const logs: PageLog[] = [];
@@ -51,7 +50,7 @@ async function peer(query = '', name?: string, link: Invite = invite): Promise<P
   // A small view: three SwiftShader renderers share two cores.
   const page = await b.newPage({ viewport: { width: 760, height: 520 } });
   logs.push(watchConsole(page));
-  await page.goto(`${web.url}?probe=1&dpr=1${query}#${inviteFragment(link)}`);
+  await page.goto(`${appUrl('demo', query)}#${inviteFragment(link)}`);
   expect((await waitForApp(page)).ready).toBe(true);
   if (name) {
     await page.getByLabel('Your name').fill(name);
@@ -65,14 +64,12 @@ let a: Page, b: Page;
 beforeAll(async () => {
   signaling = await startSignalingProcess();
   signalUrl = signaling.url;
-  web = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
   invite = await newInvite(signalUrl);
   [a, b] = await Promise.all([peer('', 'Dr Able'), peer('&clockSkewMs=250', 'Dr Baker')]);
   await until(b, 'c.status.directPeers >= 1 && c.participants.length === 2');
 });
 afterAll(async () => {
   await Promise.all(browsers.map((x) => x.close()));
-  await web?.close();
   signaling?.stop();
 });
 

@@ -4,40 +4,37 @@
  * the package's geometry matches the DICOM tags, no patient tag reaches it, and it renders in
  * the app (real Chromium, WebGL2).
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
+import { existsSync, readFileSync, rmSync } from 'node:fs';
 import { join } from 'node:path';
-import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { afterAll, beforeAll, beforeEach, describe, expect, inject, it } from 'vitest';
 import { readDicomTagsNode } from '@itk-wasm/dicom';
-import { cross } from '../../app/shared/math/mat4.ts';
+import { cross } from '../../app/shared/math/vec3.ts';
 import { verifyStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, watchConsole } from '../support/browser.ts';
+import { waitForApp, watchConsole } from '../support/browser.ts';
+import { appUrl, sharedBrowser } from '../support/e2e.ts';
 import type { Browser } from 'playwright-core';
 
 /** The shared data folder sits beside the repository; SUNNYBROOK_DICOM names another place. */
 const DICOM = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
 const present = existsSync(DICOM);
-if (!present)
-  console.log(
-    `SKIPPED Sunnybrook import tests: ${DICOM} is not there (set SUNNYBROOK_DICOM to its dicom/ folder)`,
-  );
-const dir = mkdtempSync(join(tmpdir(), 'atrium-sunnybrook-'));
-const out = join(dir, 'study');
-let server: StaticServer | undefined, browser: Browser | undefined;
+const missing = `${DICOM} is not there (set SUNNYBROOK_DICOM to its dicom/ folder)`;
+// Imported into the shared server's studies (served at /studies/<folder>/).
+const folder = `sunnybrook-${process.pid}`;
+const out = join(inject('studiesRoot'), folder);
+let browser: Browser | undefined;
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
-  rmSync(dir, { recursive: true, force: true });
+  rmSync(out, { recursive: true, force: true });
 });
 
-describe.skipIf(!present)('Sunnybrook DICOM cine import', () => {
+describe('Sunnybrook DICOM cine import', () => {
   beforeAll(async () => {
-    await runImport({ mr: [DICOM], out, label: 'Sunnybrook short axis' });
+    if (present) await runImport({ mr: [DICOM], out, label: 'Sunnybrook short axis' });
   }, 180_000);
+  beforeEach((ctx) => ctx.skip(!present, missing));
 
   it('keeps the DICOM geometry: 12 slices × 20 phases, spacing, oblique orientation', async () => {
     const m = await verifyStudy(dirSource(out));
@@ -74,11 +71,10 @@ describe.skipIf(!present)('Sunnybrook DICOM cine import', () => {
   });
 
   it('renders in the app', async () => {
-    server = await startStaticServer({ webRoot: 'dist/web', studyDir: out });
-    browser = await launchChromium();
+    browser = await sharedBrowser();
     const page = await browser.newPage({ viewport: { width: 640, height: 480 } });
     const log = watchConsole(page);
-    await page.goto(`${server.url}?probe=1&dpr=1&persist=0`);
+    await page.goto(appUrl({ folder }, '&persist=0'));
     const state = await waitForApp(page);
     expect(state.error).toBeNull();
     expect(state.ready).toBe(true);

@@ -5,11 +5,11 @@
  * made. The phantom's package meets the importer's accuracy targets; the real Sunnybrook DICOM
  * folder gives the same voxels as the Node importer. Real Chromium, real IndexedDB.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { existsSync, mkdirSync, mkdtempSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import type { StudySource } from '../../app/shared/study/io.ts';
@@ -22,26 +22,24 @@ import {
 } from '../../preprocess/import/exportPhantom.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
 import { writeDicomSlice } from '../support/dicomWriter.ts';
 import { writeUltrasoundOther } from '../support/dicomMultiFrame.ts';
-import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+import { waitForApp, type PageLog } from '../support/browser.ts';
+import { appUrl, openApp } from '../support/e2e.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-inapp-import-'));
-let server: StaticServer, browser: Browser, page: Page, log: PageLog, inputs: PhantomInputs;
+let browser: Browser, page: Page, log: PageLog, inputs: PhantomInputs;
 
+// The study open before an import is the small one: what is imported is the point here.
 beforeAll(async () => {
   inputs = await exportPhantomInputs(join(dir, 'in'), SMALL_PHANTOM);
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
-  browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 900, height: 700 } });
-  log = watchConsole(page);
-  await page.goto(`${server.url}?probe=1&dpr=1`);
-  expect((await waitForApp(page)).ready).toBe(true);
+  ({ browser, page, log } = await openApp({
+    viewport: { width: 900, height: 700 },
+    study: 'small',
+  }));
 }, 120_000);
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
   rmSync(dir, { recursive: true, force: true });
 });
 
@@ -227,7 +225,7 @@ describe('a DICOM folder of several series', () => {
             pixels: Uint16Array.from({ length: 64 }, (_, i) => 100 + ((i + 7 * k + 13 * z) % 50)),
           });
     writeFileSync(join(folder, 'README.txt'), 'exported from PACS');
-    await page.goto(`${server.url}?probe=1&dpr=1`);
+    await page.goto(appUrl('small'));
     expect((await waitForApp(page)).ready).toBe(true);
     await pick({ dicom: folder });
     const picker = page.getByLabel('DICOM series');
@@ -248,14 +246,13 @@ describe('a DICOM folder of several series', () => {
 });
 
 const DICOM = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
-if (!existsSync(DICOM))
-  console.log(`SKIPPED in-app Sunnybrook import: ${DICOM} is not there (set SUNNYBROOK_DICOM)`);
 
-describe.skipIf(!existsSync(DICOM))('in-app import of a DICOM cine folder', () => {
-  it('gives the same voxels and geometry as the Node importer (Sunnybrook, 240 files)', async () => {
+describe('in-app import of a DICOM cine folder', () => {
+  it('gives the same voxels and geometry as the Node importer (Sunnybrook, 240 files)', async (ctx) => {
+    ctx.skip(!existsSync(DICOM), `${DICOM} is not there (set SUNNYBROOK_DICOM)`);
     const nodeOut = join(dir, 'sunnybrook-node');
     await runImport({ mr: [DICOM], out: nodeOut, label: 'Sunnybrook' });
-    await page.goto(`${server.url}?probe=1&dpr=1`); // back on the demo study
+    await page.goto(appUrl('small')); // back on the small study
     expect((await waitForApp(page)).ready).toBe(true);
     await pick({ dicom: DICOM });
     await page.getByLabel('Study name').fill('Sunnybrook');

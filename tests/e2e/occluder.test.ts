@@ -11,21 +11,14 @@ import { septalAxes } from '../../app/shared/plan/septalFrame.ts';
 import { axisToQuaternion } from '../../app/shared/occluder/pose.ts';
 import { suggestSize } from '../../app/shared/occluder/catalogue.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import {
-  launchChromium,
-  waitForApp,
-  watchConsole,
-  type PageLog,
-  waitForResident,
-  callProbe,
-} from '../support/browser.ts';
+import { openApp } from '../support/e2e.ts';
+import { type PageLog, callProbe } from '../support/browser.ts';
 import { referenceImage, referenceScene, type Snapshot } from '../support/reference.ts';
 import { renderPixel } from '../../app/shared/render/cpuRaycast.ts';
 import { MIN_PICK_ALPHA } from '../../app/shared/render/pick.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
-let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Study;
+let browser: Browser, page: Page, log: PageLog, study: Study;
 const septum = createHeart(0).septum;
 const asd = septum.center as [number, number, number];
 const normal = septum.normal as [number, number, number];
@@ -47,13 +40,10 @@ const call = <T>(fn: string, arg?: unknown): Promise<T> => callProbe<T>(page, fn
 
 beforeAll(async () => {
   study = await openStudy(dirSource(inject('studyDir')));
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
-  browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 640, height: 420 } });
-  log = watchConsole(page);
-  await page.goto(`${server.url}?probe=1&dpr=1`);
-  expect((await waitForApp(page)).ready).toBe(true);
-  await waitForResident(page, 120_000);
+  ({ browser, page, log } = await openApp({
+    viewport: { width: 640, height: 420 },
+    resident: true,
+  }));
   // The device in the defect, its axis along the septal normal; looking at it from the RA side,
   // obliquely, with the right heart hidden so the device is in view.
   await call('configure', {
@@ -67,7 +57,6 @@ beforeAll(async () => {
 });
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
 });
 
 async function compare(name: string, tol = { mean: 1, p99: 6 }) {

@@ -3,30 +3,27 @@
  * edit made offline survive a reload — and the page has no Node (`require`, `process`) and
  * carries its CSP. Real Chromium, real IndexedDB.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { join } from 'node:path';
+import { dirname, join } from 'node:path';
 import { writePhantom } from '../../preprocess/writePhantom.ts';
 import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
-import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, watchConsole, type PageLog } from '../support/browser.ts';
+import { waitForApp, type PageLog } from '../support/browser.ts';
+import { openApp } from '../support/e2e.ts';
 
-let server: StaticServer, browser: Browser, page: Page, log: PageLog;
+let browser: Browser, page: Page, log: PageLog;
 
 beforeAll(async () => {
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
-  browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 760, height: 520 } });
-  log = watchConsole(page);
-  await page.goto(`${server.url}?probe=1&dpr=1`);
-  expect((await waitForApp(page)).ready).toBe(true);
+  ({ browser, page, log } = await openApp({
+    viewport: { width: 760, height: 520 },
+    study: 'small',
+  }));
 });
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
 });
 
 const state = () =>
@@ -108,7 +105,11 @@ describe('browser host', () => {
       page.waitForEvent('download'),
       page.getByRole('button', { name: 'Export comments (CSV)' }).click(),
     ]);
-    const csv = readFileSync((await download.path())!, 'utf8');
+    // Saved by the browser and copied here (the shared Chromium is a connection: no local path).
+    const saved = join(mkdtempSync(join(tmpdir(), 'atrium-csv-')), 'comments.csv');
+    await download.saveAs(saved);
+    const csv = readFileSync(saved, 'utf8');
+    rmSync(dirname(saved), { recursive: true, force: true });
     expect(csv.split('\r\n')[0]).toBe('id,author,time,phase,parent,anchor,text');
     expect(csv).toContain('"Kept across a reload"');
     expect(log.errors).toEqual([]);

@@ -9,21 +9,14 @@
 import { readFileSync } from 'node:fs';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import type { ProbePlan, ProbeSnapshot, ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import type { ProbePlan, ProbeSnapshot, ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import type { PhantomTruth } from '../../app/shared/phantom/phantom.ts';
 import { truthPathFor } from '../../preprocess/writePhantom.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import {
-  callProbe,
-  launchChromium,
-  waitForApp,
-  waitForResident,
-  watchConsole,
-  type PageLog,
-} from '../support/browser.ts';
+import { openApp } from '../support/e2e.ts';
+import { callProbe, type PageLog } from '../support/browser.ts';
 
 type V3 = [number, number, number];
-let server: StaticServer, browser: Browser, page: Page, log: PageLog;
+let browser: Browser, page: Page, log: PageLog;
 let truth: PhantomTruth;
 const call = <T>(fn: string, ...args: unknown[]): Promise<T> => callProbe<T>(page, fn, ...args);
 const dist = (a: readonly number[], b: readonly number[]) =>
@@ -37,13 +30,10 @@ type Device = {
 beforeAll(async () => {
   const dir = inject('studyDir');
   truth = JSON.parse(readFileSync(truthPathFor(dir), 'utf8')) as PhantomTruth;
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir: dir });
-  browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 1100, height: 700 } });
-  log = watchConsole(page);
-  await page.goto(`${server.url}?probe=1&dpr=1`);
-  expect((await waitForApp(page)).ready).toBe(true);
-  await waitForResident(page, 120_000);
+  ({ browser, page, log } = await openApp({
+    viewport: { width: 1100, height: 700 },
+    resident: true,
+  }));
   // The plan is measured once its section is on screen (or a device is shown).
   expect((await call<ProbePlan>('plan')).total).toBe(0);
   await page.locator('#plan').scrollIntoViewIfNeeded();
@@ -56,7 +46,6 @@ beforeAll(async () => {
 }, 240_000);
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
 });
 
 /** The centre of what differs from the background (the device alone is drawn), canvas CSS px. */

@@ -4,9 +4,9 @@
  * one page's controls reach the other page's, and a third page that joins after both have left
  * gets the session from the room's stream alone.
  */
-import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { appUrl } from '../support/e2e.ts';
 import { inviteFragment, newInvite, type Invite } from '../../app/shared/scene/invite.ts';
 import {
   launchChromium,
@@ -21,18 +21,15 @@ import { startRedis, type RedisProcess } from '../support/redis.ts';
 
 let redis: RedisProcess;
 let relays: SignalingProcess[] = [];
-let web: StaticServer;
 const browsers: Browser[] = [];
 const logs: PageLog[] = [];
 
 beforeAll(async () => {
   redis = await startRedis();
   relays = await Promise.all([0, 1].map(() => startSignalingProcess(['--redis', redis.url])));
-  web = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
 }, 60_000);
 afterAll(async () => {
   await Promise.all(browsers.map((b) => b.close()));
-  await web?.close();
   for (const r of relays) r.stop();
   await redis?.remove();
 });
@@ -44,7 +41,8 @@ async function peer(link: Invite): Promise<Page> {
   browsers.push(b);
   const page = await b.newPage({ viewport: { width: 640, height: 480 } });
   logs.push(watchConsole(page));
-  await page.goto(`${web.url}?probe=1&dpr=1&transport=relay#${inviteFragment(link)}`);
+  // The small study: what is tested is the relay, not the anatomy.
+  await page.goto(`${appUrl('small', '&transport=relay')}#${inviteFragment(link)}`);
   expect((await waitForApp(page)).ready).toBe(true);
   return page;
 }

@@ -2,16 +2,15 @@
  * The served app loads the phantom and renders a frame in real Chromium (SwiftShader WebGL2)
  * that matches the float64 CPU reference of the same ray integral.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
-import { renderPixel, renderReference } from '../../app/shared/render/cpuRaycast.ts';
-import { referenceScene, type Snapshot } from '../support/reference.ts';
+import { renderPixel } from '../../app/shared/render/cpuRaycast.ts';
+import { referenceScene, renderReferenceParallel, type Snapshot } from '../support/reference.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { appUrl, sharedBrowser } from '../support/e2e.ts';
 import {
-  launchChromium,
   waitForApp,
   watchConsole,
   type PageLog,
@@ -20,21 +19,19 @@ import {
 } from '../support/browser.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
-let server: StaticServer, browser: Browser, page: Page, log: PageLog, study: Study;
+let browser: Browser, page: Page, log: PageLog, study: Study;
 
+// The first test waits for the app's first load itself.
 beforeAll(async () => {
-  const studyDir = inject('studyDir');
-  study = await openStudy(dirSource(studyDir));
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir });
-  browser = await launchChromium();
+  study = await openStudy(dirSource(inject('studyDir')));
+  browser = await sharedBrowser();
   page = await browser.newPage({ viewport: { width: 640, height: 420 } });
   log = watchConsole(page);
-  await page.goto(`${server.url}?probe=1&dpr=1`);
+  await page.goto(appUrl());
 });
 
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
 });
 
 const call = <T>(fn: string, ...args: unknown[]): Promise<T> => callProbe<T>(page, fn, ...args);
@@ -47,7 +44,7 @@ async function expectMatchesReference(name: string, p99 = 3) {
   const snap = await snapshot();
   const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
   const params = await referenceScene(study, snap);
-  const cpu = renderReference(params);
+  const cpu = await renderReferenceParallel(params);
   const stats = compareImages(gpu, cpu, snap.background);
   const where =
     stats.meanError >= 0.5 || stats.p99Error > p99
@@ -214,7 +211,7 @@ describe('first render', () => {
     // A 1 ms target: no software renderer meets it at full size, so the scale drops while
     // playing; the first still frame is full size again.
     const tiny = await browser.newPage({ viewport: { width: 480, height: 320 } });
-    await tiny.goto(`${server.url}?probe=1&dpr=1&targetFrameMs=1`);
+    await tiny.goto(appUrl('demo', '&targetFrameMs=1'));
     expect((await waitForApp(tiny)).ready).toBe(true);
     await waitForResident(tiny); // loading's uploads are done before playback counts them
     const res = () => tiny.evaluate(() => (window as unknown as ProbeWindow).__atrium.resolution());

@@ -4,53 +4,42 @@
  * GPU budget made resident at a coarser level — each frame held to the CPU reference that reads
  * the same layout and level.
  */
-import { mkdtemp, rm } from 'node:fs/promises';
-import { tmpdir } from 'node:os';
-import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { writeMrVariant } from '../support/mrVariant.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
+import { appUrl, ownStudies, sharedBrowser } from '../support/e2e.ts';
+import { waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { referenceImage, type Snapshot } from '../support/reference.ts';
-import type { AtriumProbe } from '../../app/renderer/probeTypes.ts';
+import type { AtriumProbe } from '../../app/renderer/probe/probeTypes.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
-let server: StaticServer, browser: Browser, work: string;
+let browser: Browser, own: Awaited<ReturnType<typeof ownStudies>>;
 const studies: Record<string, Study> = {};
 const PHASES = 3;
 
 /** The phantom with `keep` channels only (no ultrasound), PHASES MR phases. */
 async function writeVariant(name: string, keep: string[]) {
-  studies[name] = await writeMrVariant(work, name, { mrPhases: PHASES, channels: keep });
+  studies[name] = await writeMrVariant(own.dir, name, { mrPhases: PHASES, channels: keep });
 }
 
 beforeAll(async () => {
-  work = await mkdtemp(join(tmpdir(), 'atrium-residency-'));
+  own = await ownStudies('residency');
   studies.demo = await openStudy(dirSource(inject('studyDir')));
   await writeVariant('mrOnly', ['mr']);
   await writeVariant('mrLaa', ['mr', 'laa']);
-  server = await startStaticServer({
-    webRoot: 'dist/web',
-    studyDir: inject('studyDir'),
-    studiesRoot: work,
-  });
-  browser = await launchChromium();
+  browser = await sharedBrowser();
 }, 300_000);
 
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
-  await rm(work, { recursive: true, force: true });
+  await own?.remove();
 });
 
 async function open(study: string, query = ''): Promise<Page> {
   const page = await browser.newPage({ viewport: { width: 420, height: 320 } });
-  await page.goto(
-    `${server.url}?probe=1&dpr=1${study === 'demo' ? '' : `&study=./studies/${study}/`}${query}`,
-  );
+  await page.goto(appUrl(study === 'demo' ? 'demo' : own.ref(study), query));
   expect((await waitForApp(page)).error).toBeNull();
   await waitForResident(page, 240_000);
   return page;

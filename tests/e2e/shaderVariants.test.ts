@@ -1,32 +1,36 @@
 /**
- * Every define combination of the volume shader compiles and links in real Chromium
- * (SwiftShader WebGL2): every subset of the switches volumeMaterialParams emits, with the
- * clipping-plane count cycling through 0…6, and the fetch-counting variant.
+ * The volume shader's define combinations compile and link in real Chromium (SwiftShader
+ * WebGL2): every variant the shipped quality presets reach, on every MR-grid layout, always;
+ * of the rest (every subset of the switches volumeMaterialParams emits, the clipping-plane
+ * count cycling through 0…6, and the fetch-counting variant) a sample drawn with the run's seed
+ * (tests/support/budget.ts: 320 at budget 1, every one of them at budget 10 — npm run
+ * test:extensive). The seed is in the test's name, so a failure says how to rerun it.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp } from '../support/browser.ts';
 import {
   EXCLUSIVE_SWITCHES,
   MAX_CLIP_PLANES,
+  QUALITY_PRESETS,
   SHADER_SWITCHES,
+  defaultVolumeConfig,
+  definesKey,
   variantDefines,
+  volumeMaterialParams,
+  type QualityPreset,
 } from '../../app/shared/render/volumeParams.ts';
+import { MR_GRID_CHANNELS, mrGridLayout } from '../../app/shared/schema/channels.ts';
+import { budgeted, sample, TEST_BUDGET, TEST_SEED } from '../support/budget.ts';
+import { openApp } from '../support/e2e.ts';
 
-let server: StaticServer, browser: Browser, page: Page;
+let browser: Browser, page: Page;
 
 beforeAll(async () => {
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
-  browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 200, height: 150 } });
-  await page.goto(`${server.url}?probe=1&dpr=1`);
-  expect((await waitForApp(page)).ready).toBe(true);
+  ({ browser, page } = await openApp({ viewport: { width: 200, height: 150 }, study: 'small' }));
 });
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
 });
 
 /**
@@ -53,20 +57,62 @@ function allVariants(): Record<string, string>[] {
   return out;
 }
 
+/**
+ * What the shipped quality presets reach through volumeMaterialParams itself: each preset still
+ * and moving (a moving frame shades by central differences, sceneProjection.ts), with and
+ * without the device, the ultrasound, temporal interpolation and a clipping plane, on each MR
+ * grid layout a study can have (MR alone, MR and one mask, all masks).
+ */
+function shippedVariants(): Record<string, string>[] {
+  const layouts = [['mr'], ['mr', MR_GRID_CHANNELS[1]!], MR_GRID_CHANNELS].map(mrGridLayout);
+  const out = new Map<string, Record<string, string>>();
+  const on = [false, true];
+  for (const preset of Object.keys(QUALITY_PRESETS) as QualityPreset[])
+    for (const moving of on)
+      for (const device of on)
+        for (const us of on)
+          for (const interp of on)
+            for (const clip of on)
+              for (const mrLayout of layouts) {
+                const c = defaultVolumeConfig();
+                const { stepVoxels: _, ...economies } = QUALITY_PRESETS[preset];
+                Object.assign(c, economies);
+                if (moving && c.gradient === 'texture') c.gradient = 'central';
+                c.occluder.visible = device;
+                c.temporalInterpolation = interp;
+                c.clipPlanes = clip ? [[0, 0, 1, 0]] : [];
+                const { defines } = volumeMaterialParams(c, { hasUltrasound: us, mrLayout });
+                out.set(definesKey(defines), defines);
+              }
+  return [...out.values()];
+}
+
+async function compile(variants: Record<string, string>[]) {
+  const failures: { defines: string; log: string }[] = [];
+  // In batches, so one evaluate stays short and progress is visible.
+  for (let i = 0; i < variants.length; i += 64)
+    failures.push(
+      ...(await page.evaluate(
+        (sets) => (window as unknown as ProbeWindow).__atrium.compileVariants(sets),
+        variants.slice(i, i + 64),
+      )),
+    );
+  return failures;
+}
+
+const shipped = shippedVariants();
+const shippedKeys = new Set(shipped.map(definesKey));
+const rest = allVariants().filter((d) => !shippedKeys.has(definesKey(d)));
+const sampled = sample(rest, budgeted(320, rest.length));
+
 describe('shader variants', () => {
-  it(`all ${allVariants().length} define combinations compile`, async () => {
-    const variants = allVariants();
-    const failures: { defines: string; log: string }[] = [];
-    // In batches, so one evaluate stays short and progress is visible.
-    for (let i = 0; i < variants.length; i += 64) {
-      const batch = variants.slice(i, i + 64);
-      failures.push(
-        ...(await page.evaluate(
-          (sets) => (window as unknown as ProbeWindow).__atrium.compileVariants(sets),
-          batch,
-        )),
-      );
-    }
+  it(`the shipped presets' ${shipped.length} variants compile`, async () => {
+    expect(shipped.length).toBeGreaterThan(20);
+    expect(await compile(shipped)).toEqual([]);
+  }, 300_000);
+
+  it(`${sampled.length} of the other ${rest.length} define combinations compile (seed ${TEST_SEED}, budget ${TEST_BUDGET}: ATRIUM_TEST_SEED=${TEST_SEED} reruns them)`, async () => {
+    const failures = await compile(sampled);
     expect(failures.slice(0, 3)).toEqual([]);
   }, 600_000);
 });

@@ -5,9 +5,6 @@
  * fully opaque and fully transparent tables, tiny and huge steps, an oblique grid with 10 mm
  * slices (true proportions), and a volume far from the world origin.
  */
-import { mkdtemp, rm } from 'node:fs/promises';
-import { tmpdir } from 'node:os';
-import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { centeredGrid, MR_GRID } from '../../app/shared/phantom/phantom.ts';
@@ -18,25 +15,25 @@ import { gridBounds } from '../../app/shared/render/volumeGeometry.ts';
 import type { Grid } from '../../app/shared/study/schema.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { writeMrVariant } from '../support/mrVariant.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
+import { appUrl, ownStudies, sharedBrowser } from '../support/e2e.ts';
+import { waitForApp, waitForResident, callProbe } from '../support/browser.ts';
 import { referenceImage, type Snapshot } from '../support/reference.ts';
-import type { AtriumProbe } from '../../app/renderer/probeTypes.ts';
+import type { AtriumProbe } from '../../app/renderer/probe/probeTypes.ts';
 import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
 type Pose = Parameters<AtriumProbe['setCamera']>[0];
-let server: StaticServer, browser: Browser, work: string;
+let browser: Browser, own: Awaited<ReturnType<typeof ownStudies>>;
 const studies: Record<string, Study> = {};
 
 /** A phantom variant with 2 MR phases (and no ultrasound) on the given MR grid. */
 async function writeVariant(name: string, mrGrid: Grid, produce?: ChunkProducer) {
-  studies[name] = await writeMrVariant(work, name, { mrPhases: 2, mrGrid, produce });
+  studies[name] = await writeMrVariant(own.dir, name, { mrPhases: 2, mrGrid, produce });
 }
 
 const FAR = 1e5; // mm: a volume 100 m from the origin
 
 beforeAll(async () => {
-  work = await mkdtemp(join(tmpdir(), 'atrium-stability-'));
+  own = await ownStudies('stability');
   studies.demo = await openStudy(dirSource(inject('studyDir')));
   // Oblique, anisotropic: rotated 25° and 15°, 10 mm slices (like a stack of cine slices).
   const oblique = centeredGrid([170, 115, 16], [1.48, 1.48, 10], [0, 0, 0]);
@@ -59,25 +56,17 @@ beforeAll(async () => {
   // Uniform volume: zero gradient everywhere.
   const small = centeredGrid([32, 32, 32], [2, 2, 2], [0, 0, 0]);
   await writeVariant('uniform', small, (ch) => new Uint8Array(32 ** 3).fill(ch === 'mr' ? 220 : 0));
-  server = await startStaticServer({
-    webRoot: 'dist/web',
-    studyDir: inject('studyDir'),
-    studiesRoot: work,
-  });
-  browser = await launchChromium();
+  browser = await sharedBrowser();
 }, 300_000);
 
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
-  await rm(work, { recursive: true, force: true });
+  await own?.remove();
 });
 
 async function open(study: string): Promise<Page> {
   const page = await browser.newPage({ viewport: { width: 480, height: 340 } });
-  await page.goto(
-    `${server.url}?probe=1&dpr=1${study === 'demo' ? '' : `&study=./studies/${study}/`}`,
-  );
+  await page.goto(appUrl(study === 'demo' ? 'demo' : own.ref(study)));
   const s = await waitForApp(page);
   expect(s.error).toBeNull();
   await waitForResident(page, 120_000);

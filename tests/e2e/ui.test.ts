@@ -3,34 +3,24 @@ import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
+import { appUrl, openApp } from '../support/e2e.ts';
 import { truthPathFor } from '../../preprocess/writePhantom.ts';
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
-import { fieldAt } from '../../app/shared/scene/fields.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
+import { fieldAt } from '../../app/shared/schema/fields.ts';
 import { parseInvite } from '../../app/shared/scene/invite.ts';
-import {
-  launchChromium,
-  waitForApp,
-  watchConsole,
-  type PageLog,
-  waitForResident,
-} from '../support/browser.ts';
+import { waitForApp, type PageLog } from '../support/browser.ts';
 
-let server: StaticServer, browser: Browser, page: Page, log: PageLog;
+let browser: Browser, page: Page, log: PageLog;
 const snapshot = () => page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
 
 beforeAll(async () => {
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
-  browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 900, height: 640 } });
-  log = watchConsole(page);
-  await page.goto(`${server.url}?probe=1&dpr=1`);
-  expect((await waitForApp(page)).ready).toBe(true);
-  await waitForResident(page, 120_000);
+  ({ browser, page, log } = await openApp({
+    viewport: { width: 900, height: 640 },
+    resident: true,
+  }));
 });
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
 });
 
 const get = () =>
@@ -351,7 +341,7 @@ describe('the device and the session panel', () => {
   it('a session whose signaling server cannot be reached says so, not "Online"; its invite names the further relays', async () => {
     const p = await browser.newPage({ viewport: { width: 900, height: 640 } });
     await p.goto(
-      `${server.url}?probe=1&dpr=1&signal=${encodeURIComponent('ws://127.0.0.1:9')}&relays=${encodeURIComponent('ws://127.0.0.1:10,ws://127.0.0.1:11')}`,
+      `${appUrl()}&signal=${encodeURIComponent('ws://127.0.0.1:9')}&relays=${encodeURIComponent('ws://127.0.0.1:10,ws://127.0.0.1:11')}`,
     );
     expect((await waitForApp(p)).ready).toBe(true);
     await p.getByRole('button', { name: 'Start shared session' }).click();

@@ -6,21 +6,14 @@
  * nothing uploaded, the crosshair, the mask outlines, the device's cross-section and the caliper
  * in a slice. Real Chromium, WebGL2 on SwiftShader, the demo phantom.
  */
-import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
-import type { ProbeWindow, ProbePane, ProbeSlices } from '../../app/renderer/probeTypes.ts';
-import { startStaticServer, type StaticServer } from '../../scripts/staticServer.ts';
-import {
-  callProbe,
-  launchChromium,
-  waitForApp,
-  waitForResident,
-  watchConsole,
-  type PageLog,
-} from '../support/browser.ts';
+import type { ProbeWindow, ProbePane, ProbeSlices } from '../../app/renderer/probe/probeTypes.ts';
+import { openApp } from '../support/e2e.ts';
+import { callProbe, type PageLog } from '../support/browser.ts';
 
 type V3 = [number, number, number];
-let server: StaticServer, browser: Browser, page: Page, log: PageLog;
+let browser: Browser, page: Page, log: PageLog;
 const call = <T>(fn: string, ...args: unknown[]): Promise<T> => callProbe<T>(page, fn, ...args);
 const dot = (a: readonly number[], b: readonly number[]) =>
   a[0]! * b[0]! + a[1]! * b[1]! + a[2]! * b[2]!;
@@ -33,17 +26,13 @@ const slices = () => call<ProbeSlices>('slices');
 const T = { timeout: 20_000 };
 
 beforeAll(async () => {
-  server = await startStaticServer({ webRoot: 'dist/web', studyDir: inject('studyDir') });
-  browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 1200, height: 760 } });
-  log = watchConsole(page);
-  await page.goto(`${server.url}?probe=1&dpr=1`);
-  expect((await waitForApp(page)).ready).toBe(true);
-  await waitForResident(page, 120_000);
+  ({ browser, page, log } = await openApp({
+    viewport: { width: 1200, height: 760 },
+    resident: true,
+  }));
 });
 afterAll(async () => {
   await browser?.close();
-  await server?.close();
 });
 
 describe('standard views', () => {

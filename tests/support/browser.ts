@@ -2,18 +2,19 @@
  * Real Chromium for end-to-end tests: Debian's /usr/bin/chromium (or $CHROMIUM) driven by
  * playwright-core, WebGL2 on SwiftShader. No test contacts any host but loopback.
  */
-import type { ProbeWindow } from '../../app/renderer/probeTypes.ts';
+import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { existsSync } from 'node:fs';
-import { chromium, type Browser, type Page } from 'playwright-core';
+import { chromium, type Browser, type BrowserServer, type Page } from 'playwright-core';
 
 export const CHROMIUM = process.env.CHROMIUM ?? '/usr/bin/chromium';
 
-export async function launchChromium(): Promise<Browser> {
+/** The launch options every test and bench uses: Debian's Chromium, SwiftShader WebGL2. */
+function launchOptions() {
   if (!existsSync(CHROMIUM))
     throw new Error(
       `Chromium not found at ${CHROMIUM}: install it (apt-get install chromium) or set CHROMIUM`,
     );
-  return chromium.launch({
+  return {
     executablePath: CHROMIUM,
     args: [
       '--no-sandbox',
@@ -23,7 +24,17 @@ export async function launchChromium(): Promise<Browser> {
       '--ignore-gpu-blocklist',
       '--force-device-scale-factor=1',
     ],
-  });
+  };
+}
+
+/** A Chromium process of this caller's own (a peer that must be a separate browser process). */
+export function launchChromium(): Promise<Browser> {
+  return chromium.launch(launchOptions());
+}
+
+/** A Chromium that other processes connect to (the e2e run's shared one: globalSetup.ts). */
+export function launchChromiumServer(): Promise<BrowserServer> {
+  return chromium.launchServer(launchOptions());
 }
 
 export interface PageLog {

@@ -1,13 +1,13 @@
 /** Build the CPU reference scene for a page snapshot from the study on disk (same bytes the GPU got). */
-import type { ProbeSnapshot } from '../../app/renderer/probeTypes.ts';
-import type { MrGridLayout } from '../../app/shared/study/channels.ts';
+import type { ProbeSnapshot } from '../../app/renderer/probe/probeTypes.ts';
+import type { MrGridLayout } from '../../app/shared/schema/channels.ts';
 import { downsample, levelDims } from '../../app/shared/render/levels.ts';
 import type { Study } from '../../app/shared/study/reader.ts';
-import {
-  packMrGrid,
-  renderReference,
-  type ReferenceScene,
-} from '../../app/shared/render/cpuRaycast.ts';
+import { rmSync } from 'node:fs';
+import { availableParallelism, tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { Worker } from 'node:worker_threads';
+import { packMrGrid, type ReferenceScene } from '../../app/shared/render/cpuRaycast.ts';
 
 /** What the page's probe hands over: the GPU's pixels and the numbers to redraw them. */
 export type Snapshot = ProbeSnapshot;
@@ -73,5 +73,64 @@ export async function referenceScene(study: Study, snap: Snapshot): Promise<Refe
 }
 
 export async function referenceImage(study: Study, snap: Snapshot): Promise<Uint8Array> {
-  return renderReference(await referenceScene(study, snap));
+  return renderReferenceParallel(await referenceScene(study, snap));
+}
+
+/**
+ * renderReference's image, drawn by one thread a core (rows interleaved between them): the
+ * float64 reference costs most of an image test, and the GPU is idle while it draws. Every
+ * pixel is computed by the same renderPixel, so the bytes are the same.
+ */
+export async function renderReferenceParallel(scene: ReferenceScene): Promise<Uint8Array> {
+  const threads = await pool();
+  const id = ++lastId;
+  const shares = await Promise.all(
+    threads.map(
+      (w, first) =>
+        new Promise<Uint8Array>((ok, fail) => {
+          const onMessage = (m: { id: number; rows: Uint8Array }) => {
+            if (m.id !== id) return;
+            w.off('message', onMessage);
+            w.off('error', fail);
+            ok(m.rows);
+          };
+          w.on('message', onMessage);
+          w.once('error', fail);
+          w.postMessage({ id, scene, first, step: threads.length });
+        }),
+    ),
+  );
+  const out = new Uint8Array(scene.width * scene.height * 4);
+  const rowBytes = scene.width * 4;
+  shares.forEach((rows, first) => {
+    for (let i = 0, y = first; y < scene.height; i++, y += shares.length)
+      out.set(rows.subarray(i * rowBytes, (i + 1) * rowBytes), y * rowBytes);
+  });
+  return out;
+}
+
+let lastId = 0;
+let threads: Promise<Worker[]> | undefined;
+/** The threads, started once per test process (the worker bundled by esbuild: plain Node loads it). */
+function pool(): Promise<Worker[]> {
+  threads ??= (async () => {
+    const file = join(tmpdir(), `atrium-reference-worker-${process.pid}.mjs`);
+    const { build } = await import('esbuild');
+    await build({
+      entryPoints: ['tests/support/referenceWorker.ts'],
+      bundle: true,
+      platform: 'node',
+      format: 'esm',
+      target: 'node20',
+      outfile: file,
+      logLevel: 'warning',
+    });
+    process.once('exit', () => rmSync(file, { force: true }));
+    return Array.from({ length: Math.max(1, availableParallelism()) }, () => {
+      const w = new Worker(file);
+      w.unref(); // the test process exits without waiting for them
+      return w;
+    });
+  })();
+  return threads;
 }

@@ -21,6 +21,7 @@ import {
 import { tryApplyUpdate } from '../../app/shared/scene/remote.ts';
 import { createRng } from '../../app/shared/phantom/rng.ts';
 import { CHANNEL_IDS } from '../../app/shared/render/volumeParams.ts';
+import { budgeted, TEST_SEED } from '../support/budget.ts';
 
 const ME = { user: 'me' };
 
@@ -349,8 +350,12 @@ function session(seed: number): string[] {
 }
 
 describe('convergence fuzz', () => {
-  it('1,000 seeded sessions of 3–5 replicas converge to identical state', () => {
-    for (let seed = 1; seed <= 1000; seed++) {
+  // 100 sessions at budget 1 from a window that moves with the run's seed, 1,000 at budget 10
+  // (npm run test:extensive); a failure names its seed.
+  const sessions = budgeted(100, 10_000);
+  const first = 1 + (TEST_SEED % 100_000);
+  it(`${sessions} seeded sessions of 3–5 replicas converge to identical state (seeds ${first}…${first + sessions - 1})`, () => {
+    for (let seed = first; seed < first + sessions; seed++) {
       const states = session(seed);
       if (!states.every((s) => s === states[0]))
         throw new Error(`replicas diverged for seed ${seed} (rerun session(${seed}))`);

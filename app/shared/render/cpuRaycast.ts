@@ -356,12 +356,21 @@ export function renderPixel(
 
 /** Whole image, rows from the bottom (as gl.readPixels returns them), RGBA8. */
 export function renderReference(s: ReferenceScene): Uint8Array {
-  const out = new Uint8Array(s.width * s.height * 4);
-  for (let y = 0; y < s.height; y++)
+  return renderReferenceRows(s, 0, 1);
+}
+
+/**
+ * Rows `first`, `first + step`, … of the whole image, packed in that order: one share of the
+ * image when several threads draw it (every pixel is independent of the others).
+ */
+export function renderReferenceRows(s: ReferenceScene, first: number, step: number): Uint8Array {
+  const rows = Math.max(0, Math.ceil((s.height - first) / step));
+  const out = new Uint8Array(rows * s.width * 4);
+  for (let i = 0, y = first; y < s.height; i++, y += step)
     for (let x = 0; x < s.width; x++) {
       const px = renderPixel(s, x, y);
       for (let c = 0; c < 4; c++)
-        out[(y * s.width + x) * 4 + c] = Math.round(Math.min(1, Math.max(0, px[c]!)) * 255);
+        out[(i * s.width + x) * 4 + c] = Math.round(Math.min(1, Math.max(0, px[c]!)) * 255);
     }
   return out;
 }

@@ -35,7 +35,7 @@ import {
 } from '../../app/shared/scene/studyBinding.ts';
 import { openSealedRelay, relayLink } from '../../app/renderer/collab/relayProvider.ts';
 import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
-import { RELAY_STUDY_BYTES_PER_SECOND } from '../../app/shared/limits.ts';
+import { RELAY_STUDY_BYTES_PER_SECOND } from '../../app/shared/schema/limits.ts';
 import { memoryStore } from '../support/memoryStudy.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 

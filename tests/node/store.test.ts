@@ -19,6 +19,7 @@ import {
   setPlayback,
 } from '../../app/shared/scene/sceneDoc.ts';
 import { runDurability } from '../support/durability.ts';
+import { budgeted, TEST_SEED } from '../support/budget.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-store-'));
 afterAll(() => rmSync(dir, { recursive: true, force: true }));
@@ -205,9 +206,12 @@ describe('store', () => {
     ro.close();
   });
 
-  it('kill -9 of the writer at random moments loses no acknowledged comment (200 cycles)', async () => {
-    const r = await runDurability(200, join(dir, 'kill'), 42);
-    expect(r.acknowledged).toBeGreaterThan(200);
+  // 20 cycles at budget 1, 200 at budget 10 (npm run test:extensive); the moments are drawn
+  // from the run's seed.
+  const cycles = budgeted(20, 2_000);
+  it(`kill -9 of the writer at random moments loses no acknowledged comment (${cycles} cycles, seed ${TEST_SEED})`, async () => {
+    const r = await runDurability(cycles, join(dir, 'kill'), TEST_SEED);
+    expect(r.acknowledged).toBeGreaterThan(cycles);
     expect(r).toMatchObject({ lost: 0, integrityFailures: 0, tableMismatches: 0 });
   }, 300_000);
 

@@ -1,0 +1,130 @@
+/**
+ * What the test tiers cost on this machine (issue 36): the fast tier's wall time, and the
+ * whole of `npm test` — each check before vitest, then vitest — with the files and tests it ran
+ * and the ten slowest files (tests/support/runReport.ts writes them). Writes
+ * docs/bench/tests.{json,md} and the README summary. Targets: fast ≤ 90 s, full ≤ 900 s.
+ *   npm run bench:tests [-- --skip-fast]
+ * The build cache (scripts/cache.ts) is as this machine has it: `cache` in the JSON says whether
+ * the web build and the studies were already there (a fresh machine builds them first; run with
+ * ATRIUM_CACHE=$(mktemp -d) to time that).
+ */
+import { execFileSync, spawnSync } from 'node:child_process';
+import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import type { RunReport } from '../support/runReport.ts';
+import { CHROMIUM } from '../support/browser.ts';
+import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+
+const TARGETS = { fastSeconds: 90, fullSeconds: 900 };
+const CHECKS = ['system', 'typecheck', 'lint', 'format:check', 'cycles'] as const;
+
+/** One npm script, timed by wall clock; its output goes to this terminal. */
+function timed(script: string, env: NodeJS.ProcessEnv = {}): { seconds: number; ok: boolean } {
+  const t0 = performance.now();
+  const r = spawnSync('npm', ['run', '--silent', script], {
+    stdio: 'inherit',
+    env: { ...process.env, ...env },
+  });
+  return { seconds: (performance.now() - t0) / 1000, ok: r.status === 0 };
+}
+
+const work = mkdtempSync(join(tmpdir(), 'atrium-bench-tests-'));
+const reportOf = (name: string) => join(work, `${name}.json`);
+const read = (name: string) => JSON.parse(readFileSync(reportOf(name), 'utf8')) as RunReport;
+
+const skipFast = process.argv.includes('--skip-fast');
+const fast = skipFast ? null : timed('test:fast', { ATRIUM_TEST_REPORT: reportOf('fast') });
+const fastReport = skipFast ? null : read('fast');
+
+const checks = CHECKS.map((c) => ({ step: c, ...timed(c) }));
+const vitest = timed('test:all', { ATRIUM_TEST_REPORT: reportOf('full') });
+const full = read('full');
+rmSync(work, { recursive: true, force: true });
+
+const fullSeconds = checks.reduce((s, c) => s + c.seconds, 0) + vitest.seconds;
+const slowest = [...full.files].sort((x, y) => y.seconds - x.seconds).slice(0, 10);
+const result = {
+  environment: environment(
+    execFileSync(CHROMIUM, ['--version'], { encoding: 'utf8' }).replace(/^\D*/, '').trim(),
+    'SwiftShader (WebGL2) in the e2e tier',
+  ),
+  budget: process.env.ATRIUM_TEST_BUDGET ?? '1',
+  targets: TARGETS,
+  fastSeconds: fast?.seconds ?? null,
+  fastFiles: fastReport?.files.length ?? null,
+  fastTests: fastReport ? fastReport.tests.passed + fastReport.tests.failed : null,
+  fullSeconds,
+  checks: checks.map((c) => ({ step: c.step, seconds: c.seconds, ok: c.ok })),
+  vitestSeconds: vitest.seconds,
+  ok: checks.every((c) => c.ok) && vitest.ok && (fast?.ok ?? true),
+  files: full.files.length,
+  tests: full.tests,
+  byProject: Object.fromEntries(
+    [...new Set(full.files.map((f) => f.project))].map((p) => [
+      p,
+      {
+        files: full.files.filter((f) => f.project === p).length,
+        fileSeconds: full.files.filter((f) => f.project === p).reduce((s, f) => s + f.seconds, 0),
+      },
+    ]),
+  ),
+  slowest: slowest.map((f) => ({ file: f.file, project: f.project, seconds: f.seconds })),
+  skipped: full.skipped,
+};
+
+const met = (v: number | null, t: number) => (v === null ? 'not run' : v <= t ? 'met' : 'not met');
+const s1 = (v: number) => v.toFixed(1);
+const md = [
+  `# Test tiers (npm run bench:tests)`,
+  '',
+  `${result.environment.machine}; Node ${result.environment.node}; ${result.environment.date}; budget ${result.budget}.`,
+  '',
+  table(
+    ['tier', 'wall s', 'files', 'tests', 'target s', ''],
+    [
+      [
+        'npm run test:fast',
+        fast ? s1(fast.seconds) : '—',
+        result.fastFiles ?? '—',
+        result.fastTests ?? '—',
+        TARGETS.fastSeconds,
+        met(result.fastSeconds, TARGETS.fastSeconds),
+      ],
+      [
+        'npm test (checks + vitest)',
+        s1(fullSeconds),
+        result.files,
+        `${full.tests.passed} passed, ${full.tests.failed} failed, ${full.tests.skipped} skipped`,
+        TARGETS.fullSeconds,
+        met(fullSeconds, TARGETS.fullSeconds),
+      ],
+    ],
+  ),
+  '',
+  table(
+    ['step of npm test', 'wall s'],
+    [...checks.map((c) => [c.step, s1(c.seconds)]), ['vitest (all tiers)', s1(vitest.seconds)]],
+  ),
+  '',
+  'The ten slowest files (set-up, import and tests; files of different tiers run side by side, two at a time):',
+  '',
+  table(
+    ['file', 'tier', 's'],
+    slowest.map((f) => [f.file, f.project, s1(f.seconds)]),
+  ),
+  '',
+  full.skipped.length
+    ? `Skipped: ${full.skipped.map((s) => `${s.test} (${s.reason})`).join('; ')}.`
+    : 'Nothing skipped.',
+].join('\n');
+
+writeFileSync('docs/bench/tests.json', JSON.stringify(result, null, 1) + '\n');
+writeFileSync('docs/bench/tests.md', md + '\n');
+process.stdout.write(`\n${md}\n`);
+writeReadmeSummary(
+  'tests',
+  `<!-- bench:tests (written by npm run bench:tests) -->\n${md.split('\n').slice(2).join('\n')}\n<!-- /bench:tests -->`,
+  ['docs/bench/tests.json', 'docs/bench/tests.md'],
+);
+if (!result.ok) process.exitCode = 1;
