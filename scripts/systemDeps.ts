@@ -22,6 +22,12 @@ export const SYSTEM_NEEDS: readonly Need[] = [
     for: 'the browser tests (WebGL2 on SwiftShader)',
   },
   { binary: 'redis-server', apt: 'redis-server', for: 'the relay on Redis' },
+  { binary: 'Orthanc', apt: 'orthanc', for: 'the DICOMweb tests (a real PACS)' },
+  {
+    binary: '/usr/share/orthanc/plugins/libOrthancDicomWeb.so',
+    apt: 'orthanc-dicomweb',
+    for: "the DICOMweb tests (Orthanc's DICOMweb plugin)",
+  },
 ];
 
 function found(binary: string): boolean {
@@ -33,7 +39,8 @@ function found(binary: string): boolean {
       return false;
     }
   };
-  if (binary.includes('/')) return runnable(binary);
+  // A path that is not a program (a plugin's .so) counts when it is there.
+  if (binary.includes('/')) return /\.so$/.test(binary) ? existsSync(binary) : runnable(binary);
   return (process.env.PATH ?? '').split(delimiter).some((d) => d && runnable(join(d, binary)));
 }
 

@@ -5,6 +5,7 @@
  *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N] [--memory-gb G]
  *   [--geometry sform|qform|pixdim]   (which of a contradictory NIfTI header's geometries to trust)
  * npm run import -- --list <DICOM folder>   (the folder's series, numbered for --series)
+ * npm run import -- --dicomweb <base URL> …   (from a PACS: importDicomweb.ts)
  * Reads, validates, registers and segments, then writes a study package; a progress bar with
  * the step and an ETA goes to stderr. Exit 1 with the step and file that failed; nothing is left
  * at --out then.
@@ -17,9 +18,14 @@ import { folderFiles, nodeBackend } from '../import/nodeIo.ts';
 import { runImport } from '../import/nodeImport.ts';
 import { RIGID_SETTINGS } from '../import/register.ts';
 import { ImportError } from '../import/volume.ts';
+import { DicomWebError } from '../import/dicomweb.ts';
 import { fail, parseFlags } from './args.ts';
+import { dicomWebImport, listDicomWeb } from './importDicomweb.ts';
+import { progressBar } from './progress.ts';
 
 const { flags } = parseFlags(process.argv.slice(2));
+const fromPacs = flags.has('dicomweb');
+if (fromPacs && !flags.has('out')) await listDicomWeb(flags);
 const list = (v: string | undefined) => {
   if (!v) return [];
   if (statSync(v, { throwIfNoEntry: false })?.isDirectory()) {
@@ -31,7 +37,7 @@ const list = (v: string | undefined) => {
   }
   return v.split(',');
 };
-if (flags.has('list')) {
+if (flags.has('list') && !fromPacs) {
   const dir = flags.get('list')!;
   try {
     const { series, skipped } = await listDicomSeries(
@@ -57,7 +63,7 @@ function geometrySource(v: string): GeometrySource {
 }
 const out = flags.get('out');
 const mr = list(flags.get('mr'));
-if (!out || !mr.length)
+if (!out || (!mr.length && !fromPacs))
   fail('usage: npm run import -- --mr <DICOM folder | file> [--us …] [--labels …] --out <dir>');
 const setting = flags.get('setting');
 const rigid = setting ? RIGID_SETTINGS.find((s) => s.name === setting) : undefined;
@@ -65,31 +71,28 @@ if (setting && !rigid) fail(`--setting: one of ${RIGID_SETTINGS.map((s) => s.nam
 const num = (name: string) => (flags.has(name) ? Number(flags.get(name)) : undefined);
 
 const t0 = performance.now();
-let last = '';
-const bar = (step: string, f: number) => {
-  const el = (performance.now() - t0) / 1000;
-  const eta = f > 0.02 ? (el / f) * (1 - f) : NaN;
-  const w = 30;
-  const line = `[${'#'.repeat(Math.round(f * w)).padEnd(w, '.')}] ${(f * 100).toFixed(0).padStart(3)}%  ${step.padEnd(24)} ${el.toFixed(0)} s${Number.isFinite(eta) ? `, ETA ${eta.toFixed(0)} s` : ''}`;
-  if (line !== last) process.stderr.write(`\r${line}`);
-  last = line;
-};
+const bar = progressBar();
 try {
-  const r = await runImport({
-    mr,
-    us: list(flags.get('us')),
-    usTimes: flags.get('us-times')?.split(',').map(Number),
+  const common = {
     labels: flags.get('labels'),
     out: out!,
     heartRateBpm: num('bpm'),
     edPhase: num('ed'),
     rigid,
     label: flags.get('label'),
-    series: num('series'),
-    ...(flags.has('geometry') && { geometry: geometrySource(flags.get('geometry')!) }),
     ...(flags.has('memory-gb') && { memoryBudgetBytes: num('memory-gb')! * 1024 ** 3 }),
-    onProgress: (p) => bar(p.step, p.fraction),
-  });
+    onProgress: (p: { step: string; fraction: number }) => bar(p.step, p.fraction),
+  };
+  const r = fromPacs
+    ? await dicomWebImport(flags, common)
+    : await runImport({
+        ...common,
+        mr,
+        us: list(flags.get('us')),
+        usTimes: flags.get('us-times')?.split(',').map(Number),
+        series: num('series'),
+        ...(flags.has('geometry') && { geometry: geometrySource(flags.get('geometry')!) }),
+      });
   process.stderr.write('\n');
   for (const w of r.warnings) process.stderr.write(`warning: ${w}\n`);
   process.stdout.write(
@@ -101,5 +104,6 @@ try {
   process.stderr.write('\n');
   if (e instanceof ImportError)
     fail(`import failed at "${e.step}"${e.file ? ` in ${e.file}` : ''}: ${e.problem}`);
+  if (e instanceof DicomWebError) fail(e.message);
   fail((e as Error).stack ?? String(e));
 }

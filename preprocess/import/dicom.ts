@@ -13,6 +13,8 @@ import { checkGeometry, ImportError, type Volume } from './volume.ts';
 import { num, readDicomHeader } from './dicomParse.ts';
 import { listDicomSeries, seriesLine, TAGS } from './dicomSeries.ts';
 import { frameInfos, frameReader, hasFunctionalGroups, T } from './dicomFrames.ts';
+import { sourceSeries } from './dicomSource.ts';
+import type { SourceSeries } from '../../app/shared/study/schema.ts';
 
 /** Multi-frame SOP classes whose per-frame geometry lives in the functional groups (read). */
 const MULTI_FRAME: Record<string, string> = {
@@ -82,6 +84,8 @@ export interface Cine {
   phaseTimes: number[];
   heartRateBpm: number | null;
   slices: number;
+  /** The series' UIDs for the package's source block; null when they cannot be kept (warned). */
+  source: SourceSeries | null;
   /** What the import log says: files skipped, rates that disagree, a slice thickness used. */
   warnings: string[];
 }
@@ -312,11 +316,22 @@ export async function readDicomCine(
   const valid = tt.every(
     (t, k) => Number.isFinite(t) && t >= 0 && t < 1 && (k === 0 || t > tt[k - 1]!),
   );
+  const source = sourceSeries(
+    'mr',
+    chosen.tagged.map(({ tags }) => ({
+      study: tags.get(TAGS.study),
+      series: tags.get(TAGS.series),
+      sop: tags.get(TAGS.sopInstance),
+      frameOfReference: tags.get(TAGS.frameOfReference),
+    })),
+    warnings,
+  );
   return {
     phases,
     phaseTimes: valid ? tt.map((t) => t - tt[0]!) : even,
     heartRateBpm: heartRate,
     slices: slices.length,
+    source,
     warnings,
   };
 }

@@ -1,9 +1,9 @@
 /**
  * A DICOM folder's series (the series browser: `npm run import -- --list`, the app's picker):
- * each file's tags read once through @itk-wasm/dicom (geometry, timing and the series' number
- * and description — no patient tag), grouped by SeriesInstanceUID. Files that are not DICOM
- * and a DICOMDIR are skipped and counted; a file with a DICOM preamble that cannot be read is
- * damaged, and refused with what is wrong with it.
+ * each file's tags read once through @itk-wasm/dicom (geometry, timing, the series' number and
+ * description, the UIDs of the package's source block — no patient tag), grouped by
+ * SeriesInstanceUID. Files that are not DICOM and a DICOMDIR are skipped and counted; a file
+ * with a DICOM preamble that cannot be read is damaged, and refused with what is wrong with it.
  */
 import type { ImportFile, ItkBackend } from './io.ts';
 import { isPart10, readDicomHeader } from './dicomParse.ts';
@@ -25,6 +25,10 @@ export const TAGS = {
   seriesDescription: '0008|103e',
   sopClass: '0008|0016',
   frames: '0028|0008',
+  // The package's source block (dicomSource.ts): UIDs only, never a patient tag.
+  study: '0020|000d',
+  sopInstance: '0008|0018',
+  frameOfReference: '0020|0052',
 };
 const MEDIA_DIRECTORY = '1.2.840.10008.1.3.10';
 

@@ -14,7 +14,8 @@
  */
 import { HEART_RATE_BPM, isValid } from '../../app/shared/schema/fields.ts';
 import { writeStudy, type StudyDescription } from '../../app/shared/study/writer.ts';
-import type { Channel } from '../../app/shared/study/schema.ts';
+import type { Channel, SourceSeries } from '../../app/shared/study/schema.ts';
+import { datasetUids, sourceSeries } from './dicomSource.ts';
 import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
 import { inspectUltrasoundDicom, readUltrasoundDicom, usPhaseTimes } from './dicomUltrasound.ts';
@@ -178,6 +179,7 @@ async function importInto(
   const budget = opt.memoryBudgetBytes ?? DEFAULT_MEMORY_BUDGET;
   const usDicom = await ultrasoundDicomFiles(opt.us ?? [], warnings);
   const usInspected = usDicom ? await inspectUltrasoundDicom(usDicom) : null;
+  const sources: (SourceSeries | null)[] = [];
   const usHeaders = usInspected
     ? usInspected.map((u) => ({
         size: [u.kind.size[0], u.kind.size[1], u.kind.size[2] * u.kind.size[3]],
@@ -206,6 +208,7 @@ async function importInto(
         (voxels, phases) => checkBudget(voxels * phases * BYTES_PER_MR_VOXEL, budget),
       );
       warnings.push(...cine.warnings);
+      sources.push(cine.source);
       return { mr: cine.phases, mrTimes: cine.phaseTimes, bpm: cine.heartRateBpm };
     }
     const v = await readPhases(opt.mr, itk, 'MR', p, warnings, opt.geometry);
@@ -236,6 +239,14 @@ async function importInto(
       usFromDicom = t.times;
       return r.volumes.slice(0, t.keep);
     });
+  if (usInspected)
+    sources.push(
+      sourceSeries(
+        'us',
+        usInspected.map((u) => datasetUids(u.header.dataset)),
+        warnings,
+      ),
+    );
   const usTimes = opt.usTimes ?? usFromDicom ?? evenTimes(us.length);
   if (us.length && usTimes.length !== us.length)
     throw new ImportError(
@@ -365,6 +376,8 @@ async function importInto(
     channels,
     ...(us8.length ? { registration: { method: 'elastix-mattes-mi-rigid', usToMr } } : {}),
   };
+  const source = sources.filter((s) => s !== null);
+  if (source.length) desc.source = { series: source };
   await phase('write package', W.write, async (p) => {
     const idx = Object.fromEntries(STRUCTURES.map((s, i) => [s.id, i])) as Record<string, number>;
     await writeStudy(

@@ -1,7 +1,7 @@
 /**
  * A small DICOM Part 10 writer for the importer's tests: Explicit VR Little Endian, one 16-bit
  * monochrome frame, the geometry and timing tags the importer reads (and the SOP class and frame
- * count a multi-frame file carries). No patient tags. Real files for the real reader
+ * count a multi-frame file carries). No patient tags unless a test asks for them. Real files for the real reader
  * (@itk-wasm/dicom's GDCM), written the way a scanner's are.
  */
 import { writeFileSync } from 'node:fs';
@@ -19,6 +19,10 @@ export interface DicomSlice {
   seriesUid?: string;
   seriesNumber?: number;
   seriesDescription?: string;
+  /** Patient tags, for the tests that check a package never carries them (DICOMweb). */
+  patientName?: string;
+  patientId?: string;
+  frameOfReferenceUid?: string;
   sopClass?: string;
   frames?: number;
   pixels: Uint16Array;
@@ -77,6 +81,8 @@ export function writeDicomSlice(path: string, s: DicomSlice): void {
     str(0x0008, 0x0018, 'UI', instanceUid),
     str(0x0008, 0x0060, 'CS', 'MR'),
     str(0x0008, 0x103e, 'LO', s.seriesDescription ?? 'cine'),
+    ...(s.patientName !== undefined ? [str(0x0010, 0x0010, 'PN', s.patientName)] : []),
+    ...(s.patientId !== undefined ? [str(0x0010, 0x0020, 'LO', s.patientId)] : []),
     ...(s.sliceThickness !== undefined ? [str(0x0018, 0x0050, 'DS', ds([s.sliceThickness]))] : []),
     ...(s.triggerTimeMs !== undefined ? [str(0x0018, 0x1060, 'DS', ds([s.triggerTimeMs]))] : []),
     ...(s.heartRateBpm !== undefined ? [str(0x0018, 0x1088, 'IS', String(s.heartRateBpm))] : []),
@@ -86,6 +92,9 @@ export function writeDicomSlice(path: string, s: DicomSlice): void {
     str(0x0020, 0x0013, 'IS', String(s.instance)),
     str(0x0020, 0x0032, 'DS', ds(s.position)),
     str(0x0020, 0x0037, 'DS', ds(s.orientation ?? [1, 0, 0, 0, 1, 0])),
+    ...(s.frameOfReferenceUid !== undefined
+      ? [str(0x0020, 0x0052, 'UI', s.frameOfReferenceUid)]
+      : []),
     us(0x0028, 0x0002, 1),
     str(0x0028, 0x0004, 'CS', 'MONOCHROME2'),
     ...(s.frames !== undefined ? [str(0x0028, 0x0008, 'IS', String(s.frames))] : []),

@@ -121,6 +121,65 @@ describe('study package', () => {
     ));
   it('rejects unknown fields', () =>
     rejects((m) => void (m.patientName = 'x'), /unknown field "patientName"/));
+  describe('the source block (DICOM UIDs, never the patient)', () => {
+    const src = () => ({
+      role: 'mr' as const,
+      studyInstanceUid: '1.2.826.0.1.3680043.9.7777.1',
+      seriesInstanceUid: '2.16.124.113543.6006.99.08975550791105350405',
+      frameOfReferenceUid: '1.2.3',
+      sopInstanceUids: ['1.2.3.4', '1.2.3.5'],
+    });
+    it('is optional and kept when valid', async () => {
+      const { manifest } = await smallPackage();
+      expect(parseManifest(clone(manifest)).source).toBeUndefined();
+      const m = clone(manifest);
+      m.source = { series: [src()] };
+      expect(parseManifest(m).source).toEqual({ series: [src()] });
+    });
+    it('rejects a malformed or over-long UID, a duplicate, an unknown role', async () => {
+      const withSeries = (patch: (s: Record<string, unknown>) => void) => (m: Manifest) => {
+        const s = src() as unknown as Record<string, unknown>;
+        patch(s);
+        m.source = { series: [s as never] };
+      };
+      await rejects(
+        withSeries((s) => (s.studyInstanceUid = '1.2.abc')),
+        /source\.series\[0\]\.studyInstanceUid = "1\.2\.abc" is not a valid value/,
+      );
+      await rejects(
+        withSeries((s) => (s.seriesInstanceUid = `1.${'2'.repeat(64)}`)),
+        /seriesInstanceUid must be a string of at most 64 characters/,
+      );
+      await rejects(
+        withSeries((s) => (s.sopInstanceUids = ['1.2', '1.2'])),
+        /lists an instance twice/,
+      );
+      await rejects(
+        withSeries((s) => (s.sopInstanceUids = [])),
+        /must not be empty/,
+      );
+      await rejects(
+        withSeries((s) => (s.role = 'ct')),
+        /role = "ct" is not a valid value/,
+      );
+      await rejects(
+        withSeries((s) => (s.frameOfReferenceUid = 7)),
+        /frameOfReferenceUid must be a string/,
+      );
+    });
+    it('has no place for a patient name, ID, birth date or accession number', async () => {
+      for (const field of ['patientName', 'patientId', 'patientBirthDate', 'accessionNumber']) {
+        await rejects(
+          (m) => void (m.source = { series: [{ ...src(), [field]: 'x' }] }),
+          `unknown field "${field}"`,
+        );
+        await rejects(
+          (m) => void (m.source = { series: [src()], [field]: 'x' } as never),
+          `unknown field "${field}"`,
+        );
+      }
+    });
+  });
   it('rejects phase times that are not increasing', () =>
     rejects((m) => void (m.modalities.mr!.phaseTimes[2] = 0.1), /strictly increasing/));
   it('rejects chunk files outside chunks/', () =>

@@ -17,6 +17,13 @@ export const MAX_CHANNELS = 16;
 export const MAX_MANIFEST_BYTES = 16 * 1024 * 1024;
 export const MAX_ECG_SAMPLES = 100_000;
 export const MAX_LANDMARKS = 256;
+/** A source series' instances: a DICOM folder's cap (preprocess/import/dicomSeries.ts). */
+export const MAX_SOURCE_INSTANCES = 20_000;
+export const MAX_SOURCE_SERIES = 8;
+/** A DICOM UID (PS3.5 §9.1): digits and dots, at most 64 characters. Leading zeros in a
+ * component are outside the standard but common in real archives (Sunnybrook's), so allowed. */
+export const DICOM_UID = /^[0-9]+(\.[0-9]+)*$/;
+export const MAX_UID_LENGTH = 64;
 
 export type ChannelKind = 'intensity' | 'mask';
 export type ModalityId = 'mr' | 'us';
@@ -57,6 +64,26 @@ export interface Landmark {
   world: [number, number, number];
 }
 
+/**
+ * One DICOM series an import read: its UIDs only — never a patient's name, ID, birth date or
+ * accession number (the package travels to colleagues). The export (issue 32) writes the plan
+ * into the MR series' study and references these instances.
+ */
+export interface SourceSeries {
+  /** Which of the package's modalities the series became. */
+  role: ModalityId;
+  studyInstanceUid: string;
+  seriesInstanceUid: string;
+  frameOfReferenceUid?: string;
+  /** Every instance read, sorted (order-free, so a folder and a PACS give the same list). */
+  sopInstanceUids: string[];
+}
+
+/** Where a package came from: the DICOM series it was imported from (absent for other files). */
+export interface StudySource {
+  series: SourceSeries[];
+}
+
 export interface ChunkEntry {
   channel: string;
   phase: number;
@@ -82,6 +109,7 @@ export interface Manifest {
   channels: Channel[];
   registration?: Registration;
   landmarks?: Landmark[];
+  source?: StudySource;
   /** Ordered phase-major (every channel of phase 0 first) so the first image can appear early. */
   chunks: ChunkEntry[];
 }
@@ -219,6 +247,7 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
     'channels',
     'registration',
     'landmarks',
+    'source',
     'chunks',
   ]);
 
@@ -316,6 +345,8 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
     });
   }
 
+  const source = o.source === undefined ? undefined : parseSource(c, o.source, modalities);
+
   // Chunks: exactly one per (channel, phase), each with the size its grid implies.
   const expected = new Map<string, number>();
   for (const ch of channels) {
@@ -372,7 +403,44 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
   if (ecg) out.ecg = ecg;
   if (registration) out.registration = registration;
   if (landmarks) out.landmarks = landmarks;
+  if (source) out.source = source;
   return out;
+}
+
+function parseSource(c: Checker, v: unknown, modalities: Manifest['modalities']): StudySource {
+  const o = c.obj(v, 'source');
+  // Only these keys: a patient's name, ID, birth date or accession number has no place to go.
+  c.keys(o, 'source', ['series']);
+  const uid = (x: unknown, at: string) => c.str(x, at, DICOM_UID, MAX_UID_LENGTH);
+  const series = c.arr(o.series, 'source.series', MAX_SOURCE_SERIES).map((x, i) => {
+    const at = `source.series[${i}]`;
+    const s = c.obj(x, at);
+    c.keys(s, at, [
+      'role',
+      'studyInstanceUid',
+      'seriesInstanceUid',
+      'frameOfReferenceUid',
+      'sopInstanceUids',
+    ]);
+    const role = c.str(s.role, `${at}.role`, /^(mr|us)$/) as ModalityId;
+    if (!modalities[role]) c.fail(`${at}.role "${role}" is not among modalities`);
+    const sops = c
+      .arr(s.sopInstanceUids, `${at}.sopInstanceUids`, MAX_SOURCE_INSTANCES)
+      .map((u, k) => uid(u, `${at}.sopInstanceUids[${k}]`));
+    if (!sops.length) c.fail(`${at}.sopInstanceUids must not be empty`);
+    if (new Set(sops).size !== sops.length) c.fail(`${at}.sopInstanceUids lists an instance twice`);
+    const out: SourceSeries = {
+      role,
+      studyInstanceUid: uid(s.studyInstanceUid, `${at}.studyInstanceUid`),
+      seriesInstanceUid: uid(s.seriesInstanceUid, `${at}.seriesInstanceUid`),
+      sopInstanceUids: sops,
+    };
+    if (s.frameOfReferenceUid !== undefined)
+      out.frameOfReferenceUid = uid(s.frameOfReferenceUid, `${at}.frameOfReferenceUid`);
+    return out;
+  });
+  if (!series.length) c.fail('source.series must not be empty');
+  return { series };
 }
 
 /** The grid a channel's voxels live on. */

@@ -1,0 +1,375 @@
+/**
+ * DICOMweb in (issue 32): QIDO-RS search of studies and of a study's series, WADO-RS retrieve
+ * of a series' instances as a stream of parts. Portable (fetch, streams, TextDecoder): the
+ * Node side (nodeDicomweb.ts) writes the parts to a folder and hands it to the importer; the
+ * app's import worker can call the same functions.
+ *
+ * Why fetch and our own multipart reader, not dicomweb-client (0.11.3, the OHIF project's):
+ * it is built on XMLHttpRequest, which Node 20 lacks (`new XMLHttpRequest()` throws
+ * ReferenceError there, checked), and its retrieve resolves with every instance of a series in
+ * memory at once — no stream to disk, no per-instance progress. With a polyfill it would still
+ * buffer hundreds of MB; multipart.ts is ~170 lines and tested against Orthanc and broken bodies.
+ *
+ * Credentials (a bearer token or basic user and password) travel in the Authorization header
+ * only, never in a URL; every message names the server by `redactUrl` (no user info, no query).
+ */
+import { boundaryOf, contentTypeParam, MultipartError, readMultipart } from './multipart.ts';
+
+export type Credentials = { token: string } | { user: string; password: string };
+
+export interface DicomWebServer {
+  /** The DICOMweb base URL (e.g. http://pacs:8042/dicom-web). */
+  url: string;
+  credentials?: Credentials;
+  /** The fetch to use (tests, a host's own); the platform's by default. */
+  fetch?: typeof fetch;
+  signal?: AbortSignal;
+}
+
+/** A DICOMweb failure: the server (without credentials), what was asked and the cause. */
+export class DicomWebError extends Error {
+  constructor(
+    readonly server: string,
+    readonly what: string,
+    readonly problem: string,
+    readonly status?: number,
+  ) {
+    super(`${server}: ${what}: ${problem}`);
+    this.name = 'DicomWebError';
+  }
+}
+
+/** The URL as messages may show it: no user name or password, no query, no fragment. */
+export function redactUrl(url: string): string {
+  try {
+    const u = new URL(url);
+    return `${u.protocol}//${u.host}${u.pathname.replace(/\/+$/, '')}`;
+  } catch {
+    return '(an invalid URL)';
+  }
+}
+
+function authHeader(c: Credentials | undefined): Record<string, string> {
+  if (!c) return {};
+  if ('token' in c) return { authorization: `Bearer ${c.token}` };
+  const bytes = new TextEncoder().encode(`${c.user}:${c.password}`);
+  return { authorization: `Basic ${btoa(String.fromCharCode(...bytes))}` };
+}
+
+/** The base URL checked: http(s), no credentials in it (they belong in the header). */
+function base(server: DicomWebServer): string {
+  let u: URL;
+  try {
+    u = new URL(server.url);
+  } catch {
+    throw new DicomWebError(
+      '(an invalid URL)',
+      'the server',
+      `"${redactUrl(server.url)}" is not a URL`,
+    );
+  }
+  if (u.protocol !== 'http:' && u.protocol !== 'https:')
+    throw new DicomWebError(redactUrl(server.url), 'the server', 'only http and https are spoken');
+  if (u.username || u.password)
+    throw new DicomWebError(
+      redactUrl(server.url),
+      'the server',
+      'credentials in the URL are refused (they would be logged): use --token or --user/--password',
+    );
+  return u.href.replace(/\/+$/, '');
+}
+
+/** Why a request failed, in words a user can act on. */
+function httpProblem(status: number, hasCredentials: boolean, body: string): string {
+  const detail = body.replace(/\s+/g, ' ').trim().slice(0, 160);
+  if (status === 401)
+    return hasCredentials
+      ? 'the server refused these credentials (401 Unauthorized)'
+      : 'the server asks for credentials (401 Unauthorized): give --token, or --user and --password';
+  if (status === 403) return 'not allowed for these credentials (403 Forbidden)';
+  if (status === 404) return 'not on the server (404 Not Found)';
+  if (status >= 500) return `the server failed (${status})${detail ? `: ${detail}` : ''}`;
+  return `the server answered ${status}${detail ? `: ${detail}` : ''}`;
+}
+
+/** Why fetch itself threw (no HTTP answer): connection refused, name unknown, aborted. */
+function networkProblem(e: unknown): string {
+  const err = e as { name?: string; message?: string; cause?: { code?: string; message?: string } };
+  if (err.name === 'AbortError') return 'cancelled';
+  const code = err.cause?.code;
+  if (code === 'ECONNREFUSED')
+    return 'connection refused (is the server running, and on this port?)';
+  if (code === 'ENOTFOUND') return 'the host name is unknown';
+  if (code === 'ETIMEDOUT' || code === 'UND_ERR_CONNECT_TIMEOUT') return 'the connection timed out';
+  if (code === 'ECONNRESET' || code === 'UND_ERR_SOCKET') return 'the connection was reset';
+  return `no answer (${err.cause?.message ?? err.message ?? String(e)})`;
+}
+
+async function request(
+  server: DicomWebServer,
+  path: string,
+  accept: string,
+  what: string,
+): Promise<Response> {
+  const url = `${base(server)}${path}`;
+  const name = redactUrl(server.url);
+  let r: Response;
+  try {
+    r = await (server.fetch ?? fetch)(url, {
+      headers: { accept, ...authHeader(server.credentials) },
+      ...(server.signal ? { signal: server.signal } : {}),
+    });
+  } catch (e) {
+    throw new DicomWebError(name, what, networkProblem(e));
+  }
+  if (!r.ok) {
+    const body = await r.text().catch(() => '');
+    throw new DicomWebError(
+      name,
+      what,
+      httpProblem(r.status, !!server.credentials, body),
+      r.status,
+    );
+  }
+  return r;
+}
+
+// ---- QIDO-RS ----
+
+type DicomJson = Record<string, { vr?: string; Value?: unknown[] }>;
+const first = (o: DicomJson, tag: string): unknown => o[tag]?.Value?.[0];
+const text = (o: DicomJson, tag: string): string => {
+  const v = first(o, tag);
+  if (v && typeof v === 'object' && 'Alphabetic' in v)
+    return String((v as { Alphabetic: unknown }).Alphabetic);
+  return v === undefined || v === null ? '' : String(v);
+};
+const count = (o: DicomJson, tag: string): number | null => {
+  const n = Number(first(o, tag));
+  return Number.isFinite(n) ? n : null;
+};
+
+async function qido(server: DicomWebServer, path: string, what: string): Promise<DicomJson[]> {
+  const r = await request(server, path, 'application/dicom+json', what);
+  const type = r.headers.get('content-type') ?? '';
+  const body = await r.text();
+  // An empty answer (204, or 200 with no body) is an empty result, as PS3.18 allows.
+  if (!body.trim()) return [];
+  if (!/^application\/(dicom\+)?json/i.test(type))
+    throw new DicomWebError(
+      redactUrl(server.url),
+      what,
+      `the server answered ${type || 'no content type'}, not application/dicom+json`,
+    );
+  let json: unknown;
+  try {
+    json = JSON.parse(body);
+  } catch {
+    throw new DicomWebError(redactUrl(server.url), what, 'the answer is not valid JSON');
+  }
+  if (!Array.isArray(json))
+    throw new DicomWebError(redactUrl(server.url), what, 'the answer is not a list of data sets');
+  return json as DicomJson[];
+}
+
+/**
+ * A query value percent-encoded where it must be, and the characters a query may hold as they
+ * are (`^` the name separator, `?` the DICOM wildcard) left raw, as a browser's URL parser
+ * leaves them: Orthanc 1.10's QIDO-RS does not decode escapes in a value, so "DOE%5EJANE"
+ * matches nothing there while "DOE^JANE" matches (checked against it).
+ */
+const queryValue = (v: string) => encodeURIComponent(v).replace(/%5E/g, '^').replace(/%3F/g, '?');
+
+export interface StudyQuery {
+  /** PatientName, DICOM wildcards allowed (`DOE^J*`). */
+  patientName?: string;
+  patientId?: string;
+  /** StudyDate: YYYYMMDD or a range YYYYMMDD-YYYYMMDD. */
+  studyDate?: string;
+  /** ModalitiesInStudy (MR, US…). */
+  modality?: string;
+  /** StudyDescription, wildcards allowed. */
+  description?: string;
+  limit?: number;
+}
+
+/** A study as the search lists it (shown to the user; never written to a package). */
+export interface StudyHit {
+  studyInstanceUid: string;
+  patientName: string;
+  patientId: string;
+  studyDate: string;
+  description: string;
+  modalities: string[];
+  series: number | null;
+  instances: number | null;
+}
+
+/** QIDO-RS: the studies matching `q`. */
+export async function searchStudies(
+  server: DicomWebServer,
+  q: StudyQuery = {},
+): Promise<StudyHit[]> {
+  const p: [string, string][] = [];
+  if (q.patientName) p.push(['PatientName', q.patientName]);
+  if (q.patientId) p.push(['PatientID', q.patientId]);
+  if (q.studyDate) p.push(['StudyDate', q.studyDate]);
+  if (q.modality) p.push(['ModalitiesInStudy', q.modality]);
+  if (q.description) p.push(['StudyDescription', q.description]);
+  if (q.limit) p.push(['limit', String(q.limit)]);
+  for (const f of ['00081030', '00080061', '00201206', '00201208']) p.push(['includefield', f]);
+  const query = p.map(([k, v]) => `${k}=${queryValue(v)}`).join('&');
+  const rows = await qido(server, `/studies?${query}`, 'the study search');
+  return rows.map((o) => ({
+    studyInstanceUid: text(o, '0020000D'),
+    patientName: text(o, '00100010'),
+    patientId: text(o, '00100020'),
+    studyDate: text(o, '00080020'),
+    description: text(o, '00081030'),
+    modalities: (o['00080061']?.Value ?? []).map(String),
+    series: count(o, '00201206'),
+    instances: count(o, '00201208'),
+  }));
+}
+
+/** A series of a study (the series browser's row). */
+export interface SeriesHit {
+  seriesInstanceUid: string;
+  modality: string;
+  number: number | null;
+  description: string;
+  instances: number | null;
+  /** Frames over all instances (a multi-frame file holds many); null when not asked for. */
+  frames: number | null;
+}
+
+/** QIDO-RS: a study's series, in series-number order; `frames` counts each series' frames. */
+export async function searchSeries(
+  server: DicomWebServer,
+  study: string,
+  o: { frames?: boolean } = {},
+): Promise<SeriesHit[]> {
+  const what = `the series of study ${study}`;
+  const rows = await qido(
+    server,
+    `/studies/${encodeURIComponent(study)}/series?includefield=0008103E&includefield=00201209`,
+    what,
+  );
+  const out: SeriesHit[] = rows.map((r) => ({
+    seriesInstanceUid: text(r, '0020000E'),
+    modality: text(r, '00080060'),
+    number: count(r, '00200011'),
+    description: text(r, '0008103E'),
+    instances: count(r, '00201209'),
+    frames: null,
+  }));
+  if (o.frames)
+    for (const s of out) {
+      const inst = await qido(
+        server,
+        `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(s.seriesInstanceUid)}/instances?includefield=00280008`,
+        `the instances of series ${s.seriesInstanceUid}`,
+      );
+      s.frames = inst.reduce((a, i) => a + (count(i, '00280008') ?? 1), 0);
+    }
+  return out.sort((a, b) => (a.number ?? 1e9) - (b.number ?? 1e9));
+}
+
+// ---- WADO-RS ----
+
+export interface RetrieveProgress {
+  instances: number;
+  /** From the search, when known. */
+  of: number | null;
+  bytes: number;
+}
+
+/** Where a retrieve's instances go, one at a time, as their bytes arrive. */
+export interface InstanceSink {
+  begin(index: number): void | Promise<void>;
+  data(bytes: Uint8Array): void | Promise<void>;
+  end(): void | Promise<void>;
+}
+
+const DICOM_PART = 'application/dicom';
+
+/**
+ * WADO-RS: every instance of a series, as Part 10 files, streamed into `sink`. Refused by name:
+ * an answer that is not `multipart/related; type="application/dicom"`, a part of another type,
+ * a body cut short, no instance at all.
+ */
+export async function retrieveSeries(
+  server: DicomWebServer,
+  study: string,
+  series: string,
+  sink: InstanceSink,
+  o: { expected?: number | null; onProgress?: (p: RetrieveProgress) => void } = {},
+): Promise<number> {
+  const what = `series ${series}`;
+  const name = redactUrl(server.url);
+  const r = await request(
+    server,
+    `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(series)}`,
+    // transfer-syntax=* lets the server send what it stores (no transcoding on the way).
+    `multipart/related; type="${DICOM_PART}"; transfer-syntax=*`,
+    what,
+  );
+  const type = r.headers.get('content-type') ?? '';
+  const boundary = boundaryOf(type);
+  const partType = contentTypeParam(type, 'type');
+  if (!/^multipart\/related\b/i.test(type) || !boundary || (partType && partType !== DICOM_PART))
+    throw new DicomWebError(
+      name,
+      what,
+      `the server answered "${type.slice(0, 100) || 'no content type'}", not multipart/related; type="${DICOM_PART}"`,
+    );
+  if (!r.body) throw new DicomWebError(name, what, 'the answer has no body');
+  let bytes = 0,
+    done = 0;
+  const progress = () => o.onProgress?.({ instances: done, of: o.expected ?? null, bytes });
+  const reader = r.body.getReader();
+  const chunks: AsyncIterable<Uint8Array> = {
+    async *[Symbol.asyncIterator]() {
+      for (;;) {
+        let x: ReadableStreamReadResult<Uint8Array>;
+        try {
+          x = await reader.read();
+        } catch (e) {
+          throw new DicomWebError(
+            name,
+            what,
+            `the connection broke after ${bytes} bytes, ${done} instance(s) (${networkProblem(e)})`,
+          );
+        }
+        if (x.done) return;
+        bytes += x.value.length;
+        yield x.value;
+      }
+    },
+  };
+  let n: number;
+  try {
+    n = await readMultipart(chunks, boundary, {
+      begin: async (headers, index) => {
+        const t = (headers.get('content-type') ?? DICOM_PART).split(';')[0]!.trim().toLowerCase();
+        if (t !== DICOM_PART)
+          throw new MultipartError(`part ${index + 1} is ${t}, not ${DICOM_PART}`);
+        await sink.begin(index);
+      },
+      data: (b) => sink.data(b),
+      end: async () => {
+        await sink.end();
+        done++;
+        progress();
+      },
+    });
+  } catch (e) {
+    // Stop the transfer rather than leave the rest of a refused body streaming in.
+    await reader.cancel().catch(() => {});
+    if (e instanceof MultipartError) throw new DicomWebError(name, what, e.message);
+    throw e;
+  }
+  reader.releaseLock();
+  if (!n) throw new DicomWebError(name, what, 'the server sent no instance');
+  return n;
+}

@@ -1,0 +1,176 @@
+/**
+ * A study from a PACS into a package (issue 32, the command line's half): the study's series
+ * listed (QIDO-RS), the MR cine and the ultrasound chosen — as given, or as the file import
+ * would (one MR series; one US series where present), else the list and a request for
+ * `--series` — each retrieved (WADO-RS) into a temporary folder as its bytes arrive, then the
+ * folders handed to the same importer as files on disk (`runImport`). The temporary folder is
+ * removed whatever happens; the package is written atomically, so a failure at any point
+ * leaves nothing at `out`.
+ */
+import { createWriteStream, type WriteStream } from 'node:fs';
+import { mkdir, mkdtemp, rm } from 'node:fs/promises';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { once } from 'node:events';
+import {
+  DicomWebError,
+  redactUrl,
+  retrieveSeries,
+  searchSeries,
+  type DicomWebServer,
+  type SeriesHit,
+} from './dicomweb.ts';
+import { runImport, type ImportOptions } from './nodeImport.ts';
+import type { ImportReport, Progress } from './pipeline.ts';
+import { ImportError } from './volume.ts';
+
+export interface DicomWebImportOptions extends Omit<ImportOptions, 'mr' | 'us' | 'series'> {
+  server: DicomWebServer;
+  study: string;
+  /** SeriesInstanceUIDs to import (their modality says which is the MR and which the US). */
+  series?: string[];
+}
+
+export interface DicomWebImportReport extends ImportReport {
+  /** The series retrieved, by role. */
+  retrieved: { role: 'mr' | 'us'; series: SeriesHit; bytes: number }[];
+}
+
+/** Share of the progress bar the retrieve takes (loopback Sunnybrook: ~1 s of ~5 s). */
+const RETRIEVE_WEIGHT = 0.3;
+
+const line = (s: SeriesHit) =>
+  `${s.seriesInstanceUid} (${s.modality || '?'}${s.number !== null ? `, series ${s.number}` : ''}${s.description ? ` “${s.description}”` : ''}, ${s.instances ?? '?'} instances)`;
+
+/** Which series become the MR and the ultrasound; refuses with the study's list. */
+export function chooseSeries(
+  server: string,
+  study: string,
+  all: readonly SeriesHit[],
+  wanted?: readonly string[],
+): { mr: SeriesHit; us: SeriesHit | null } {
+  const list = all.map(line).join('; ');
+  const fail = (problem: string): never => {
+    throw new DicomWebError(server, `study ${study}`, problem);
+  };
+  if (!all.length) fail('no such study on the server (its series search is empty)');
+  const picked = wanted?.length
+    ? wanted.map(
+        (uid) =>
+          all.find((s) => s.seriesInstanceUid === uid) ??
+          fail(`series ${uid} is not in this study; its series: ${list}`),
+      )
+    : all;
+  const by = (m: string) => picked.filter((s) => s.modality.toUpperCase() === m);
+  if (wanted?.length)
+    for (const s of picked)
+      if (!['MR', 'US'].includes(s.modality.toUpperCase()))
+        fail(
+          `series ${s.seriesInstanceUid} is ${s.modality || 'of no modality'}: only an MR cine and an ultrasound series are imported`,
+        );
+  const mr = by('MR'),
+    us = by('US');
+  const ask = (what: string) =>
+    fail(`${what} — choose with --series <UID>[,<UID>] (an MR cine, and an ultrasound): ${list}`);
+  if (!mr.length) ask('no MR series');
+  if (mr.length > 1) ask(`${mr.length} MR series`);
+  if (us.length > 1) ask(`${us.length} ultrasound series`);
+  return { mr: mr[0]!, us: us[0] ?? null };
+}
+
+/** One series' instances written to `dir` as 00001.dcm, 00002.dcm, … as they arrive. */
+async function retrieveTo(
+  o: DicomWebImportOptions,
+  s: SeriesHit,
+  dir: string,
+  onProgress: (fraction: number) => void,
+): Promise<number> {
+  await mkdir(dir, { recursive: true });
+  let out: WriteStream | null = null;
+  let bytes = 0;
+  const close = async () => {
+    if (!out) return;
+    const w = out;
+    out = null;
+    w.end();
+    await once(w, 'close');
+  };
+  try {
+    await retrieveSeries(
+      o.server,
+      o.study,
+      s.seriesInstanceUid,
+      {
+        begin(index) {
+          out = createWriteStream(join(dir, `${String(index + 1).padStart(5, '0')}.dcm`));
+        },
+        async data(b) {
+          bytes += b.length;
+          // Backpressure: wait for the disk when the stream's buffer is full.
+          if (!out!.write(b)) await once(out!, 'drain');
+        },
+        end: close,
+      },
+      {
+        expected: s.instances,
+        onProgress: (p) => onProgress(p.of ? Math.min(1, p.instances / p.of) : 0),
+      },
+    );
+  } finally {
+    await close();
+  }
+  return bytes;
+}
+
+/**
+ * Import a study's series from a DICOMweb server into a package at `out`. Throws
+ * DicomWebError (server, series, cause) for what the server does, ImportError for what the
+ * importer refuses; nothing is left at `out` then, nor in the temporary folder.
+ */
+export async function importFromDicomWeb(
+  opt: DicomWebImportOptions,
+): Promise<DicomWebImportReport> {
+  const { server, study, series, onProgress, ...rest } = opt;
+  const name = redactUrl(server.url);
+  const report = (step: string, fraction: number) => onProgress?.({ step, fraction });
+  report('search series', 0);
+  const all = await searchSeries(server, study);
+  const chosen = chooseSeries(name, study, all, series);
+  const roles = [
+    { role: 'mr' as const, series: chosen.mr },
+    ...(chosen.us ? [{ role: 'us' as const, series: chosen.us }] : []),
+  ];
+  const tmp = await mkdtemp(join(tmpdir(), 'atrium-dicomweb-'));
+  try {
+    const retrieved: DicomWebImportReport['retrieved'] = [];
+    const total = roles.reduce((a, r) => a + (r.series.instances ?? 1), 0);
+    let before = 0;
+    for (const r of roles) {
+      const step = `retrieve ${r.role.toUpperCase()}`;
+      const share = (r.series.instances ?? 1) / total;
+      const bytes = await retrieveTo(opt, r.series, join(tmp, r.role), (f) =>
+        report(step, RETRIEVE_WEIGHT * (before + share * f)),
+      );
+      before += share;
+      retrieved.push({ ...r, bytes });
+    }
+    const r = await runImport({
+      ...rest,
+      mr: [join(tmp, 'mr')],
+      ...(chosen.us ? { us: [join(tmp, 'us')] } : {}),
+      onProgress: (p: Progress) =>
+        report(p.step, RETRIEVE_WEIGHT + (1 - RETRIEVE_WEIGHT) * p.fraction),
+    }).catch((e: unknown) => {
+      // The importer names a temporary file; the user needs the server and the series.
+      if (!(e instanceof ImportError)) throw e;
+      throw new DicomWebError(
+        name,
+        roles.map((x) => `${x.role.toUpperCase()} series ${x.series.seriesInstanceUid}`).join(', '),
+        `import failed at "${e.step}"${e.file ? ` in instance ${e.file}` : ''}: ${e.problem}`,
+      );
+    });
+    return { ...r, retrieved };
+  } finally {
+    await rm(tmp, { recursive: true, force: true });
+  }
+}
