@@ -48,7 +48,7 @@ import {
   SIGNED_SNAPSHOT_HEAD,
 } from '../app/shared/trust/relayControl.ts';
 import type { RoomBus } from './redisBus.ts';
-import { createWriterChecks, isSealedUpdate } from './writerChecks.ts';
+import { createWriterChecks, isSealedUpdate, type WriterChecks } from './writerChecks.ts';
 
 export interface RelayOptions {
   maxFrameBytes: number;
@@ -125,31 +125,26 @@ export interface Relay {
   close(): void;
 }
 
-export function createRelay(options: Partial<RelayOptions> = {}): Relay {
-  const o = { ...DEFAULT_RELAY, ...options };
-  const rooms = new Map<string, Set<Member>>();
-  let connections = 0;
+/** Close a member, once: the reason logged, and terminated a second later if it lingers. */
+function dropMember(o: RelayOptions, m: Member, code: number, why: string) {
+  if (m.dropped) return;
+  m.dropped = true;
+  o.reason(`relay: ${why}`);
+  m.ws.close(code, why);
+  setTimeout(() => m.ws.terminate(), 1000).unref();
+}
+
+/**
+ * What the process has queued for its receivers: each delivery within the receiver's ceiling (a
+ * slow reader is terminated) and the process's budget (over it, the delivery is refused and the
+ * caller drops the sender), and a joiner's catch-up paced by it.
+ */
+function createDelivery(o: RelayOptions) {
   let queuedBytes = 0;
   let slowReaders = 0;
-  let audienceSkipped = 0;
-  let uncheckedUpdates = 0;
-  const wss = new WebSocketServer({
-    noServer: true,
-    // A signed snapshot carries its time and signature beside one frame (a signed document
-    // frame only its signature).
-    maxPayload: o.maxFrameBytes + SIGNED_SNAPSHOT_HEAD,
-    // What this relay understands, agreed in the handshake (relayControl.ts).
-    handleProtocols: (asked) => chooseRelayProtocol(asked),
-    perMessageDeflate: false,
-  });
-
-  const drop = (m: Member, code: number, why: string) => {
-    if (m.dropped) return;
-    m.dropped = true;
-    o.reason(`relay: ${why}`);
-    m.ws.close(code, why);
-    setTimeout(() => m.ws.terminate(), 1000).unref();
-  };
+  /** Catch-ups waiting for the process's queue to drain (each send's callback wakes them). */
+  const drains: (() => void)[] = [];
+  const drained = () => new Promise<void>((ok) => drains.push(ok));
   /** Queue bytes for one receiver, within its ceiling and the process's budget. */
   const deliver = (to: Member, bytes: Uint8Array): boolean => {
     if (to.ws.readyState !== to.ws.OPEN) return true;
@@ -168,33 +163,13 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     });
     return true;
   };
-  const skips = (m: Member, frame: Uint8Array) => {
-    const skip = frame[1] === FRAME_KINDS.audience && !m.takesAudience;
-    if (skip) audienceSkipped++;
-    return skip;
-  };
-  /** Catch-ups waiting for the process's queue to drain (each send's callback wakes them). */
-  const drains: (() => void)[] = [];
-  const drained = () => new Promise<void>((ok) => drains.push(ok));
-  const bus = o.bus ?? null;
-  const lastSnapshot = new Map<string, number>();
-  const checks = createWriterChecks(o.maxFrameBytes);
-  /** The room's member count (over every process sharing it) to its members here. */
-  const tell = (name: string, room: Set<Member>) => {
-    const msg = membersFrame(room.size + (bus?.othersCount(name) ?? 0));
-    for (const m of room) deliver(m, msg);
-  };
-  const announce = (name: string, room: Set<Member>) => {
-    bus?.announce(name, room.size);
-    tell(name, room);
-  };
   /**
    * A joiner's catch-up from the room's stream (snapshot, then the frames after it, read a page
    * at a time), paced by what its socket has taken and counted in the process's queued bytes
    * like every delivery (it waits while they are over the budget), then the stream's length
    * (editors compact a long one).
    */
-  const catchUp = async (name: string, me: Member) => {
+  const catchUp = async (bus: RoomBus | null, name: string, me: Member) => {
     if (!bus) return;
     try {
       for await (const f of bus.backlog(name)) {
@@ -208,6 +183,159 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     } catch {
       o.reason('relay: catch-up from redis failed');
     }
+  };
+  return {
+    deliver,
+    catchUp,
+    queuedBytes: () => queuedBytes,
+    slowReaders: () => slowReaders,
+  };
+}
+
+/** What a member's frames are handled with: the process's options, delivery, checks and stream. */
+interface RelayContext {
+  o: RelayOptions;
+  bus: RoomBus | null;
+  checks: WriterChecks;
+  deliver(to: Member, bytes: Uint8Array): boolean;
+  /** Whether `m` is spared `frame` (audience presence to a member that takes none), counted. */
+  skips(m: Member, frame: Uint8Array): boolean;
+  /** When each room's last snapshot was kept here. */
+  lastSnapshot: Map<string, number>;
+  counts: { uncheckedUpdates: number };
+}
+
+/**
+ * One member's frames: each one rate-limited and checked, a sealed frame forwarded to the room's
+ * other members (here and, through the bus, on other processes), a control frame handled
+ * (`memberControl`); anything else drops the member.
+ */
+function memberFrames(c: RelayContext, name: string, room: Set<Member>, me: Member) {
+  const { o, bus, checks } = c;
+  const drop = (code: number, why: string) => dropMember(o, me, code, why);
+  /** A sealed frame to the room's other members (here and on other processes). */
+  function forward(bytes: Buffer, keep: boolean) {
+    me.lastFrame = Date.now();
+    for (const other of room) {
+      if (other === me || c.skips(other, bytes)) continue;
+      if (!c.deliver(other, bytes)) return drop(1013, 'relay over its memory budget');
+    }
+    bus?.publish(name, bytes, keep);
+  }
+  return (data: RawData, isBinary: boolean) => {
+    if (me.dropped) return;
+    if (!me.frames.take()) return drop(1008, 'rate limit');
+    if (!isBinary) return drop(1008, 'text frame');
+    const bytes = data as Buffer;
+    if (!me.bytes.take(bytes.length)) return drop(1008, 'byte rate limit');
+    if (bytes[0] === CONTROL_VERSION_BYTE) return memberControl(c, name, me, bytes, forward);
+    if (bytes.length > o.maxFrameBytes) return drop(1009, 'frame too large');
+    if (bytes.length < FRAME_OVERHEAD || bytes[0] !== FRAME_VERSION)
+      return drop(1008, 'not a sealed frame');
+    let keep = false;
+    if (bytes[1] === FRAME_KINDS.syncUpdate) {
+      // A writer's room: its document frames come signed for the relay (control, below).
+      const checkable = checks.namesWriter(name);
+      if (checkable && me.level >= RELAY_LEVEL_SIGNED_UPDATES)
+        return drop(1008, 'document frame not signed for the relay');
+      // An older build's (or an older room's): the members check it; the stream keeps only
+      // what the relay could check.
+      keep = !checkable;
+      if (checkable) c.counts.uncheckedUpdates++;
+    }
+    forward(bytes, keep);
+  };
+}
+
+/**
+ * A member's control frame: a document frame signed for the relay, its audience filter, or a
+ * snapshot to compact the stream.
+ */
+function memberControl(
+  c: RelayContext,
+  name: string,
+  me: Member,
+  bytes: Buffer,
+  forward: (frame: Buffer, keep: boolean) => void,
+) {
+  const { o, bus, checks } = c;
+  const drop = (code: number, why: string) => dropMember(o, me, code, why);
+  if (bytes[1] === CONTROL_SIGNED_UPDATE) {
+    const u = checks.update(name, bytes);
+    return u.ok ? forward(u.frame, true) : drop(1008, u.why);
+  }
+  if (bytes[1] === CONTROL_AUDIENCE && bytes.length === 3) {
+    me.takesAudience = bytes[2] !== 0;
+    me.lastFrame = Date.now();
+    return;
+  }
+  if (bytes[1] === CONTROL_SNAPSHOT) {
+    // An older build's snapshot: anyone with the read key could have made it, so it never
+    // trims; kept as an ordinary stream entry in an older build's room (whose name carries
+    // no writer). A writer's room was made by a build that signs its snapshots: there it is
+    // nobody's honest frame, and the stream keeps only what the writer signed.
+    const frame = bytes.subarray(2);
+    if (!isSealedUpdate(frame) || frame.length > o.maxFrameBytes)
+      return drop(1008, 'not a sealed snapshot');
+    if (checks.namesWriter(name)) return drop(1008, 'snapshot not signed by the writer');
+    me.lastFrame = Date.now();
+    return bus?.append(name, Buffer.from(frame));
+  }
+  if (bytes[1] !== CONTROL_SIGNED_SNAPSHOT) return drop(1008, 'unknown control frame');
+  // A writer's snapshot (writerChecks.ts): kept, and trimming the stream behind it.
+  const snap = checks.snapshot(name, bytes);
+  if (!snap.ok) return drop(1008, snap.why);
+  me.lastFrame = Date.now();
+  if (!bus) return;
+  const frame = snap.frame;
+  const at = c.lastSnapshot.get(name) ?? 0;
+  // Past the rate, or from a clock far ahead, it is kept as an ordinary stream entry: no
+  // member's state is dropped, and the stream is not trimmed by it.
+  if (
+    Date.now() - at < (o.snapshotEveryMs ?? 60_000) ||
+    snap.t > Date.now() + SNAPSHOT_CLOCK_SKEW_MS
+  )
+    return bus.append(name, frame);
+  c.lastSnapshot.set(name, Date.now());
+  void bus
+    .snapshot(name, frame, snap.t)
+    .then((kept) => kept || o.reason('relay: an older snapshot ignored'))
+    .catch(() => o.reason('relay: snapshot failed'));
+}
+
+export function createRelay(options: Partial<RelayOptions> = {}): Relay {
+  const o = { ...DEFAULT_RELAY, ...options };
+  const rooms = new Map<string, Set<Member>>();
+  let connections = 0;
+  const counts = { audienceSkipped: 0, uncheckedUpdates: 0 };
+  const wss = new WebSocketServer({
+    noServer: true,
+    // A signed snapshot carries its time and signature beside one frame (a signed document
+    // frame only its signature).
+    maxPayload: o.maxFrameBytes + SIGNED_SNAPSHOT_HEAD,
+    // What this relay understands, agreed in the handshake (relayControl.ts).
+    handleProtocols: (asked) => chooseRelayProtocol(asked),
+    perMessageDeflate: false,
+  });
+
+  const { deliver, catchUp, queuedBytes, slowReaders } = createDelivery(o);
+  const skips = (m: Member, frame: Uint8Array) => {
+    const skip = frame[1] === FRAME_KINDS.audience && !m.takesAudience;
+    if (skip) counts.audienceSkipped++;
+    return skip;
+  };
+  const bus = o.bus ?? null;
+  const lastSnapshot = new Map<string, number>();
+  const checks = createWriterChecks(o.maxFrameBytes);
+  const context: RelayContext = { o, bus, checks, deliver, skips, lastSnapshot, counts };
+  /** The room's member count (over every process sharing it) to its members here. */
+  const tell = (name: string, room: Set<Member>) => {
+    const msg = membersFrame(room.size + (bus?.othersCount(name) ?? 0));
+    for (const m of room) deliver(m, msg);
+  };
+  const announce = (name: string, room: Set<Member>) => {
+    bus?.announce(name, room.size);
+    tell(name, room);
   };
 
   function onConnection(ws: WebSocket, name: string) {
@@ -257,88 +385,9 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
         bus?.unsubscribe(name);
       } else announce(name, r);
     });
-    ws.on('message', (data: RawData, isBinary: boolean) => {
-      if (me.dropped) return;
-      if (!me.frames.take()) return drop(me, 1008, 'rate limit');
-      if (!isBinary) return drop(me, 1008, 'text frame');
-      const bytes = data as Buffer;
-      if (!me.bytes.take(bytes.length)) return drop(me, 1008, 'byte rate limit');
-      if (bytes[0] === CONTROL_VERSION_BYTE) return control(bytes);
-      if (bytes.length > o.maxFrameBytes) return drop(me, 1009, 'frame too large');
-      if (bytes.length < FRAME_OVERHEAD || bytes[0] !== FRAME_VERSION)
-        return drop(me, 1008, 'not a sealed frame');
-      let keep = false;
-      if (bytes[1] === FRAME_KINDS.syncUpdate) {
-        // A writer's room: its document frames come signed for the relay (control, below).
-        const checkable = checks.namesWriter(name);
-        if (checkable && me.level >= RELAY_LEVEL_SIGNED_UPDATES)
-          return drop(me, 1008, 'document frame not signed for the relay');
-        // An older build's (or an older room's): the members check it; the stream keeps only
-        // what the relay could check.
-        keep = !checkable;
-        if (checkable) uncheckedUpdates++;
-      }
-      forward(bytes, keep);
-    });
-    /** A sealed frame to the room's other members (here and on other processes). */
-    function forward(bytes: Buffer, keep: boolean) {
-      me.lastFrame = Date.now();
-      for (const other of r) {
-        if (other === me || skips(other, bytes)) continue;
-        if (!deliver(other, bytes)) return drop(me, 1013, 'relay over its memory budget');
-      }
-      bus?.publish(name, bytes, keep);
-    }
-    /**
-     * A member's control frame: a document frame signed for the relay, its audience filter, or a
-     * snapshot to compact the stream.
-     */
-    function control(bytes: Buffer) {
-      if (bytes[1] === CONTROL_SIGNED_UPDATE) {
-        const u = checks.update(name, bytes);
-        return u.ok ? forward(u.frame, true) : drop(me, 1008, u.why);
-      }
-      if (bytes[1] === CONTROL_AUDIENCE && bytes.length === 3) {
-        me.takesAudience = bytes[2] !== 0;
-        me.lastFrame = Date.now();
-        return;
-      }
-      if (bytes[1] === CONTROL_SNAPSHOT) {
-        // An older build's snapshot: anyone with the read key could have made it, so it never
-        // trims; kept as an ordinary stream entry in an older build's room (whose name carries
-        // no writer). A writer's room was made by a build that signs its snapshots: there it is
-        // nobody's honest frame, and the stream keeps only what the writer signed.
-        const frame = bytes.subarray(2);
-        if (!isSealedUpdate(frame) || frame.length > o.maxFrameBytes)
-          return drop(me, 1008, 'not a sealed snapshot');
-        if (checks.namesWriter(name)) return drop(me, 1008, 'snapshot not signed by the writer');
-        me.lastFrame = Date.now();
-        return bus?.append(name, Buffer.from(frame));
-      }
-      if (bytes[1] !== CONTROL_SIGNED_SNAPSHOT) return drop(me, 1008, 'unknown control frame');
-      // A writer's snapshot (writerChecks.ts): kept, and trimming the stream behind it.
-      const snap = checks.snapshot(name, bytes);
-      if (!snap.ok) return drop(me, 1008, snap.why);
-      me.lastFrame = Date.now();
-      if (!bus) return;
-      const frame = snap.frame;
-      const at = lastSnapshot.get(name) ?? 0;
-      // Past the rate, or from a clock far ahead, it is kept as an ordinary stream entry: no
-      // member's state is dropped, and the stream is not trimmed by it.
-      if (
-        Date.now() - at < (o.snapshotEveryMs ?? 60_000) ||
-        snap.t > Date.now() + SNAPSHOT_CLOCK_SKEW_MS
-      )
-        return bus.append(name, frame);
-      lastSnapshot.set(name, Date.now());
-      void bus
-        .snapshot(name, frame, snap.t)
-        .then((kept) => kept || o.reason('relay: an older snapshot ignored'))
-        .catch(() => o.reason('relay: snapshot failed'));
-    }
-
+    ws.on('message', memberFrames(context, name, r, me));
     announce(name, r);
-    void catchUp(name, me);
+    void catchUp(bus, name, me);
   }
 
   const heartbeat = setInterval(() => {
@@ -350,7 +399,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
           continue;
         }
         if (now - m.lastFrame > o.idleMs) {
-          drop(m, 1000, 'idle');
+          dropMember(o, m, 1000, 'idle');
           continue;
         }
         m.alive = false;
@@ -383,10 +432,10 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     stats: () => ({
       rooms: rooms.size,
       connections,
-      queuedBytes,
-      slowReaders,
-      audienceSkipped,
-      uncheckedUpdates,
+      queuedBytes: queuedBytes(),
+      slowReaders: slowReaders(),
+      audienceSkipped: counts.audienceSkipped,
+      uncheckedUpdates: counts.uncheckedUpdates,
       ...(bus ? { redis: bus.stats() } : {}),
     }),
     close() {

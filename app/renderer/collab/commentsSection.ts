@@ -52,6 +52,167 @@ export interface CommentsSection {
   showAnchor(a: V3 | null): void;
 }
 
+/** A thread is resolved when its latest reply resolves it (a later reply reopens it). */
+function threadResolved(comments: Record<string, Comment>, id: string): boolean {
+  const last = Object.values(comments)
+    .filter((r) => r.parent === id && r.status !== 'deleted')
+    .sort((a, b) => b.time - a.time)[0];
+  return last?.status === 'resolved';
+}
+
+/** The threads as the list shows them, numbered: the pins use the same numbers. */
+function shownThreads(comments: Record<string, Comment>) {
+  // A deleted reply is gone; a deleted thread stays as a placeholder while it has replies.
+  const visible = (id: string, c: Comment) =>
+    c.status !== 'deleted' ||
+    (!c.parent && Object.values(comments).some((r) => r.parent === id && r.status !== 'deleted'));
+  return sortedThreads(comments)
+    .filter(([id, c]) => visible(id, c))
+    .map(([id, c], i) => ({ id, c, number: i + 1, resolved: threadResolved(comments, id) }));
+}
+
+/** What a comment's buttons do. */
+interface ItemActions {
+  open(c: Comment): void;
+  edit(id: string): void;
+  remove(id: string): void;
+  reply(id: string): void;
+  /** Resolve the thread, or reopen it when `resolved`. */
+  resolve(id: string, resolved: boolean): void;
+}
+
+/**
+ * One comment of the list: its heading (number, author, phase, time) with its authorship mark,
+ * which opens it; its text; Edit and Delete for this user's own; Reply and Resolve (or Reopen) on
+ * a thread. A deleted comment is a placeholder.
+ */
+function commentItem(
+  id: string,
+  c: Comment,
+  number: string,
+  v: {
+    who: Authorship | undefined;
+    /** The author key's fingerprint, once computed. */
+    print: string | undefined;
+    /** This device's key wrote it. */
+    mine: boolean;
+    resolved(): boolean;
+  },
+  act: ItemActions,
+): HTMLLIElement {
+  const open = el(
+    'button',
+    { type: 'button', class: 'comment-open', 'data-comment': id, 'data-reads': '' },
+    `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleString()}`,
+  );
+  const who = v.who;
+  const mark = el(
+    'span',
+    { class: `authorship ${who ?? ''}`, 'data-authorship': who ?? '' },
+    who === 'verified' ? ` ✓ verified · key ${v.print ?? '…'}` : ' (unverified: not signed)',
+  );
+  open.append(mark);
+  open.addEventListener('click', () => act.open(c));
+  if (c.status === 'deleted')
+    return el('li', { class: 'comment-deleted' }, el('p', {}, '(deleted by its author)'));
+  const body = el('p', {}, c.text);
+  if (c.edited !== null) body.append(el('span', { class: 'comment-edited' }, ' (edited)'));
+  if (c.status === 'resolved') body.classList.add('comment-resolution');
+  const li = el('li', {}, open, body);
+  if (v.mine && c.status === 'open') {
+    const edit = el(
+      'button',
+      { type: 'button', 'aria-label': `Edit comment ${number || id}` },
+      'Edit',
+    );
+    edit.addEventListener('click', () => act.edit(id));
+    const del = el(
+      'button',
+      { type: 'button', 'aria-label': `Delete comment ${number || id}` },
+      'Delete',
+    );
+    del.addEventListener('click', () => act.remove(id));
+    li.append(edit, del);
+  }
+  if (!c.parent) {
+    const reply = el('button', { type: 'button' }, 'Reply');
+    reply.addEventListener('click', () => act.reply(id));
+    const resolved = v.resolved();
+    const resolve = el(
+      'button',
+      { type: 'button', 'aria-label': `${resolved ? 'Reopen' : 'Resolve'} thread ${number}` },
+      resolved ? 'Reopen' : 'Resolve',
+    );
+    resolve.addEventListener('click', () => act.resolve(id, resolved));
+    if (resolved) li.classList.add('thread-resolved');
+    li.append(reply, resolve);
+  }
+  return li;
+}
+
+/**
+ * What is shown: each comment as its author last signed it (see the header). Every change to the
+ * document's comments is checked, in order (a comment whose content is unchanged is not verified
+ * again); a change its author did not sign is refused and, where this window may write, the
+ * signed version put back. `shown` is handed what is to be shown after each check.
+ */
+function createCommentChecks(s: Session, shown: (next: Record<string, Comment>) => void) {
+  const authorship: Record<string, Authorship> = {};
+  const signed = new Map<string, Comment>(); // the last verified version of each id
+  const prints = new Map<string, string>();
+  let refusedChanges = 0;
+  const restoreOrigin = { restore: true }; // not this user's edit: undo does not track it
+  const checked = new Map<string, { key: string; a: Authorship }>();
+  let checking = Promise.resolve();
+  const check = () => {
+    checking = checking.then(async () => {
+      const raw = readScene(s.doc).state.comments;
+      const next: Record<string, Comment> = {};
+      const restore: [string, Comment][] = [];
+      for (const [id, c] of Object.entries(raw)) {
+        // A comment whose content is what was last checked is not verified again: a change to
+        // one comment costs one signature check, not one per comment in the session.
+        const key = JSON.stringify(c);
+        let a = checked.get(id)?.key === key ? checked.get(id)!.a : undefined;
+        if (!a) checked.set(id, { key, a: (a = await verifyComment(id, c)) });
+        if (a === 'verified') {
+          signed.set(id, c);
+          next[id] = c;
+          authorship[id] = a;
+          if (c.authorKey && !prints.has(c.authorKey))
+            prints.set(c.authorKey, await fingerprint(fromB64url(c.authorKey)));
+        } else if (a === 'unsigned' && !signed.has(id)) {
+          next[id] = c;
+          authorship[id] = a;
+        } else if (signed.has(id)) {
+          // A change its author did not sign: show, and put back, the signed version.
+          refusedChanges++;
+          next[id] = signed.get(id)!;
+          restore.push([id, signed.get(id)!]);
+        } else refusedChanges++; // never verified: not shown
+      }
+      for (const [id, c] of signed)
+        if (!(id in raw)) {
+          refusedChanges++; // removed by someone: its author's comment stays
+          next[id] = c;
+          restore.push([id, c]);
+        }
+      if (s.canWrite()) for (const [id, c] of restore) restoreComment(s.doc, id, c, restoreOrigin);
+      for (const id of Object.keys(authorship)) if (!(id in next)) delete authorship[id];
+      shown(next);
+    });
+  };
+  const cs = s.doc.getMap('comments');
+  s.doc.on('afterTransaction', (tr: Y.Transaction) => {
+    if (!changedRoots(s.doc, tr).has('comments')) return;
+    // This user's own removal (an undo of their comment) is theirs to make.
+    if (tr.local && tr.origin !== restoreOrigin)
+      for (const id of [...signed.keys()]) if (!cs.has(id)) signed.delete(id);
+    check();
+  });
+  return { check, authorship, prints, refusedChanges: () => refusedChanges };
+}
+
 export function createCommentsSection(o: {
   session: Session;
   author: () => string;
@@ -160,88 +321,33 @@ export function createCommentsSection(o: {
     exportJson,
   );
 
-  function item(id: string, c: Comment, number: string): HTMLLIElement {
-    const open = el(
-      'button',
-      { type: 'button', class: 'comment-open', 'data-comment': id, 'data-reads': '' },
-      `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleString()}`,
+  const actions: ItemActions = {
+    open: (c) => o.onOpen(c),
+    edit: (id) => setEditing(id),
+    remove: (id) => void resign(id, { status: 'deleted', text: '(deleted)', anchor: null }),
+    reply(id) {
+      setReply(id);
+      text.focus();
+    },
+    resolve: (id, resolved) =>
+      void addSigned(resolved ? 'open' : 'resolved', resolved ? 'Reopened' : 'Resolved', id),
+  };
+  const item = (id: string, c: Comment, number: string) =>
+    commentItem(
+      id,
+      c,
+      number,
+      {
+        who: checks.authorship[id],
+        print: checks.prints.get(c.authorKey ?? ''),
+        mine: !!myKey && c.authorKey === myKey,
+        resolved: () => threadResolved(comments, id),
+      },
+      actions,
     );
-    const who = authorship[id];
-    const mark = el(
-      'span',
-      { class: `authorship ${who ?? ''}`, 'data-authorship': who ?? '' },
-      who === 'verified'
-        ? ` ✓ verified · key ${prints.get(c.authorKey ?? '') ?? '…'}`
-        : ' (unverified: not signed)',
-    );
-    open.append(mark);
-    open.addEventListener('click', () => o.onOpen(c));
-    if (c.status === 'deleted')
-      return el('li', { class: 'comment-deleted' }, el('p', {}, '(deleted by its author)'));
-    const body = el('p', {}, c.text);
-    if (c.edited !== null) body.append(el('span', { class: 'comment-edited' }, ' (edited)'));
-    if (c.status === 'resolved') body.classList.add('comment-resolution');
-    const li = el('li', {}, open, body);
-    if (myKey && c.authorKey === myKey && c.status === 'open') {
-      const edit = el(
-        'button',
-        { type: 'button', 'aria-label': `Edit comment ${number || id}` },
-        'Edit',
-      );
-      edit.addEventListener('click', () => setEditing(id));
-      const del = el(
-        'button',
-        { type: 'button', 'aria-label': `Delete comment ${number || id}` },
-        'Delete',
-      );
-      del.addEventListener(
-        'click',
-        () => void resign(id, { status: 'deleted', text: '(deleted)', anchor: null }),
-      );
-      li.append(edit, del);
-    }
-    if (!c.parent) {
-      const reply = el('button', { type: 'button' }, 'Reply');
-      reply.addEventListener('click', () => {
-        setReply(id);
-        text.focus();
-      });
-      const resolved = threadResolved(id);
-      const resolve = el(
-        'button',
-        { type: 'button', 'aria-label': `${resolved ? 'Reopen' : 'Resolve'} thread ${number}` },
-        resolved ? 'Reopen' : 'Resolve',
-      );
-      resolve.addEventListener(
-        'click',
-        () =>
-          void addSigned(resolved ? 'open' : 'resolved', resolved ? 'Reopened' : 'Resolved', id),
-      );
-      if (resolved) li.classList.add('thread-resolved');
-      li.append(reply, resolve);
-    }
-    return li;
-  }
-  /** A thread is resolved when its latest reply resolves it (a later reply reopens it). */
-  function threadResolved(id: string): boolean {
-    const last = Object.values(comments)
-      .filter((r) => r.parent === id && r.status !== 'deleted')
-      .sort((a, b) => b.time - a.time)[0];
-    return last?.status === 'resolved';
-  }
-  /** The threads as the list shows them, numbered: the pins use the same numbers. */
-  function shownThreads() {
-    // A deleted reply is gone; a deleted thread stays as a placeholder while it has replies.
-    const visible = (id: string, c: Comment) =>
-      c.status !== 'deleted' ||
-      (!c.parent && Object.values(comments).some((r) => r.parent === id && r.status !== 'deleted'));
-    return sortedThreads(comments)
-      .filter(([id, c]) => visible(id, c))
-      .map(([id, c], i) => ({ id, c, number: i + 1, resolved: threadResolved(id) }));
-  }
   function render() {
     list.replaceChildren(
-      ...shownThreads().map(({ id, c, number }) => {
+      ...shownThreads(comments).map(({ id, c, number }) => {
         const replies = Object.entries(comments)
           .filter(([, r]) => r.parent === id && r.status !== 'deleted')
           .sort((a, b) => a[1].time - b[1].time || (a[0] < b[0] ? -1 : 1));
@@ -259,88 +365,35 @@ export function createCommentsSection(o: {
       render();
     })
     .catch(() => undefined);
-  // What is shown: each comment as its author last signed it (see the header).
   let comments: Record<string, Comment> = {};
-  const authorship: Record<string, Authorship> = {};
-  const signed = new Map<string, Comment>(); // the last verified version of each id
-  const prints = new Map<string, string>();
-  let refusedChanges = 0;
-  const restoreOrigin = { restore: true }; // not this user's edit: undo does not track it
   // A colleague's new comment is announced (not those the page opened with, nor this user's own;
   // a batch, as on joining a session that has comments, is announced as one notice).
   const mine = new Set<string>();
   let known: Set<string> | null = null;
   const { notice, announce } = createCommentNotice(o.onOpen);
-  const checked = new Map<string, { key: string; a: Authorship }>();
-  let checking = Promise.resolve();
-  const check = () => {
-    checking = checking.then(async () => {
-      const raw = readScene(s.doc).state.comments;
-      const next: Record<string, Comment> = {};
-      const restore: [string, Comment][] = [];
-      for (const [id, c] of Object.entries(raw)) {
-        // A comment whose content is what was last checked is not verified again: a change to
-        // one comment costs one signature check, not one per comment in the session.
-        const key = JSON.stringify(c);
-        let a = checked.get(id)?.key === key ? checked.get(id)!.a : undefined;
-        if (!a) checked.set(id, { key, a: (a = await verifyComment(id, c)) });
-        if (a === 'verified') {
-          signed.set(id, c);
-          next[id] = c;
-          authorship[id] = a;
-          if (c.authorKey && !prints.has(c.authorKey))
-            prints.set(c.authorKey, await fingerprint(fromB64url(c.authorKey)));
-        } else if (a === 'unsigned' && !signed.has(id)) {
-          next[id] = c;
-          authorship[id] = a;
-        } else if (signed.has(id)) {
-          // A change its author did not sign: show, and put back, the signed version.
-          refusedChanges++;
-          next[id] = signed.get(id)!;
-          restore.push([id, signed.get(id)!]);
-        } else refusedChanges++; // never verified: not shown
-      }
-      for (const [id, c] of signed)
-        if (!(id in raw)) {
-          refusedChanges++; // removed by someone: its author's comment stays
-          next[id] = c;
-          restore.push([id, c]);
-        }
-      if (s.canWrite()) for (const [id, c] of restore) restoreComment(s.doc, id, c, restoreOrigin);
-      for (const id of Object.keys(authorship)) if (!(id in next)) delete authorship[id];
-      const arrived = known
-        ? Object.keys(next).filter((id) => !known!.has(id) && !mine.has(id))
-        : [];
-      known = new Set([...(known ?? []), ...Object.keys(next)]);
-      announce(arrived, next);
-      if (JSON.stringify(next) === JSON.stringify(comments)) return;
-      comments = next;
-      render();
-      o.onChange();
-    });
-  };
-  const cs = s.doc.getMap('comments');
-  s.doc.on('afterTransaction', (tr: Y.Transaction) => {
-    if (!changedRoots(s.doc, tr).has('comments')) return;
-    // This user's own removal (an undo of their comment) is theirs to make.
-    if (tr.local && tr.origin !== restoreOrigin)
-      for (const id of [...signed.keys()]) if (!cs.has(id)) signed.delete(id);
-    check();
+  const checks = createCommentChecks(s, (next) => {
+    const arrived = known ? Object.keys(next).filter((id) => !known!.has(id) && !mine.has(id)) : [];
+    known = new Set([...(known ?? []), ...Object.keys(next)]);
+    announce(arrived, next);
+    if (JSON.stringify(next) === JSON.stringify(comments)) return;
+    comments = next;
+    render();
+    o.onChange();
   });
-  check();
+  checks.check();
   render();
   return {
     root,
     notice,
-    threads: () => shownThreads(),
+    threads: () => shownThreads(comments),
     get comments() {
       return comments;
     },
     get authorship() {
-      return { ...authorship };
+      return { ...checks.authorship };
     },
     get refusedChanges() {
-      return refusedChanges;
+      return checks.refusedChanges();
     },
     showAnchor(a) {
       anchorOut.textContent = a

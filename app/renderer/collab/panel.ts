@@ -5,11 +5,12 @@
  * pointers, comment threads anchored on the anatomy (click one to restore its phase and view).
  */
 import { el, safeStorage, section } from '../dom/dom.ts';
-import type { Session } from './session.ts';
+import type { Session, SessionStatus } from './session.ts';
 import { createCommentsSection } from './commentsSection.ts';
 import { inviteFragment, newInvite, viewerInvite } from '../../shared/scene/invite.ts';
 import { bindStudy } from '../../shared/scene/studyBinding.ts';
 import type { StudyIdentity } from '../../shared/study/identity.ts';
+import type { ClockSync } from '../../shared/scene/clock.ts';
 import { PALETTE, readPresence, type Presence } from '../../shared/scene/presence.ts';
 import type { CameraPose } from '../../shared/scene/sceneDoc.ts';
 import type { V3 } from '../../shared/math/vec3.ts';
@@ -62,21 +63,69 @@ export interface CollabPanel {
 
 const NAME_KEY = 'atrium.userName';
 
-export function createCollabPanel(h: CollabHost): CollabPanel {
-  const s = h.session;
-  const me = s.doc.clientID;
-  const stored = safeStorage()?.getItem(NAME_KEY);
-  const user = {
-    name: stored && stored.length <= 80 ? stored : `Reviewer ${me % 1000}`,
-    color: PALETTE[me % PALETTE.length]!,
-  };
-  s.awareness.setLocalStateField('user', user);
-  s.awareness.setLocalStateField('presenting', false);
-  s.awareness.setLocalStateField('pointer', null);
-  s.awareness.setLocalStateField('drag', null);
-  let following: number | null = null;
+type User = { name: string; color: string };
+type Peer = { id: number; p: Presence };
 
-  // ---- session section ----
+/** The other participants with a valid presence, by client id. */
+function peersOf(s: Session, me: number): Peer[] {
+  const out: Peer[] = [];
+  s.awareness.getStates().forEach((st, id) => {
+    if (id === me) return;
+    const p = readPresence(st);
+    if (p) out.push({ id, p });
+  });
+  return out.sort((a, b) => a.id - b.id);
+}
+
+/** The connection line: a notice, solo, offline, unreachable, or online with its transports. */
+function connectionText(st: SessionStatus, notice: string): string {
+  return notice
+    ? notice
+    : !st.invite
+      ? 'Solo (start a shared session to invite colleagues)'
+      : !st.online
+        ? 'Offline: edits are kept and merge when you are back online'
+        : !st.signalingConnected && !st.relayConnected
+          ? `Not connected: ${signalHost(st.invite.signal)} cannot be reached. Edits are kept here and merge once it can`
+          : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.largeSession ? ' · large session: viewers through the relay' : ''}${st.signalingConnected || st.transport === 'relay' || (st.largeSession && st.role === 'viewer') ? '' : ' · signaling unreachable'}`;
+}
+
+function clockText(c: ClockSync): string {
+  return c.status === 'reference'
+    ? 'Clock: session reference'
+    : c.status === 'synced'
+      ? `Clock: synced, offset ${c.offsetMs.toFixed(1)} ms (±${((c.rttMs ?? 0) / 2).toFixed(1)} ms)`
+      : c.status === 'syncing'
+        ? 'Clock: syncing…'
+        : 'Clock: local';
+}
+
+/** Remote values quarantined (`q`) and frames refused (`f`), or nothing. */
+function rejectedText(q: number, f: number): string {
+  return [
+    q ? `${q} remote value${q === 1 ? '' : 's'} rejected` : '',
+    f ? `${f} frame${f === 1 ? '' : 's'} refused (not sealed for this room, or not signed)` : '',
+  ]
+    .filter(Boolean)
+    .join(' · ');
+}
+
+/**
+ * The Session section: name, start, the editor and viewer links, the role badge, online/offline,
+ * present, undo and redo, the connection and clock lines, the participants with their follow
+ * buttons and the following banner. `render` shows the session's status.
+ */
+function createSessionSection(
+  h: CollabHost,
+  user: User,
+  a: {
+    following(): number | null;
+    follow(id: number | null): void;
+    publishCamera(): void;
+    notice(message: string): void;
+  },
+) {
+  const s = h.session;
   const nameInput = el('input', { type: 'text', maxlength: '80', value: user.name });
   nameInput.addEventListener('change', () => {
     const v = nameInput.value.trim().slice(0, 80);
@@ -96,8 +145,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       })
       .catch((e: Error) => {
         start.disabled = false;
-        noticeText = `Could not start a session: ${e.message}`;
-        renderPeople();
+        a.notice(`Could not start a session: ${e.message}`);
       });
   });
   const link = el('input', { type: 'text', readonly: '', value: '', id: 'session-editor-link' });
@@ -126,7 +174,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
     present.setAttribute('aria-pressed', String(on));
     present.textContent = on ? 'Stop presenting' : 'Present';
     s.awareness.setLocalStateField('presenting', on);
-    if (on) publishCamera();
+    if (on) a.publishCamera();
   });
   const undo = el('button', { type: 'button' }, 'Undo');
   const redo = el('button', { type: 'button' }, 'Redo');
@@ -138,7 +186,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   const people = el('ul', { id: 'participants', 'aria-label': 'Participants' });
   const followBanner = el('p', { id: 'following', role: 'status', hidden: '' });
   const stopFollow = el('button', { type: 'button' }, 'Stop following');
-  stopFollow.addEventListener('click', () => follow(null));
+  stopFollow.addEventListener('click', () => a.follow(null));
   const followRow = el('div', { hidden: '' }, followBanner, stopFollow);
 
   const linkLabel = el('label', {}, 'Editor link (can change the plan)', link);
@@ -163,6 +211,123 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
     followRow,
   );
 
+  return {
+    root,
+    render(st: SessionStatus, notice: string, peers: () => Peer[]) {
+      connection.textContent = connectionText(st, notice);
+      const base = location.href.split('#')[0];
+      const editor = st.role === 'editor';
+      link.value = st.invite && editor ? `${base}#${inviteFragment(st.invite)}` : '';
+      viewLink.value = st.invite ? `${base}#${inviteFragment(viewerInvite(st.invite))}` : '';
+      start.hidden = !!st.invite;
+      // Sharing controls appear once there is a session to share; a viewer can pass on only a
+      // viewer link.
+      for (const e of [viewLabel, copyView, online, present]) e.hidden = !st.invite;
+      for (const e of [linkLabel, copy]) e.hidden = !st.invite || !editor;
+      badge.hidden = !st.role;
+      badge.textContent = st.role === 'viewer' ? 'Viewer · read-only' : st.role ? 'Editor' : '';
+      badge.dataset.role = st.role ?? '';
+      undo.hidden = redo.hidden = st.role === 'viewer';
+      online.textContent = st.online ? 'Work offline' : 'Go online';
+      online.setAttribute('aria-pressed', String(!st.online));
+      clockOut.textContent = clockText(s.clock);
+      rejected.textContent = rejectedText(h.quarantined(), st.rejectedUpdates);
+      const following = a.following();
+      people.replaceChildren(
+        el('li', {}, swatch(user.color), `${user.name} (you)`),
+        ...peers().map(({ id, p }) => {
+          const b = el(
+            'button',
+            { type: 'button' },
+            following === id ? 'Following' : `Follow ${p.user.name}`,
+          );
+          b.addEventListener('click', () => a.follow(a.following() === id ? null : id));
+          return el(
+            'li',
+            {},
+            swatch(p.user.color),
+            p.user.name,
+            p.presenting ? ' (presenting)' : '',
+            b,
+          );
+        }),
+      );
+    },
+    /** The banner of whom this window follows (`p`, when its presence is known). */
+    showFollowing(id: number | null, p: Presence | null) {
+      followRow.hidden = id === null;
+      followBanner.hidden = id === null;
+      followBanner.textContent = p ? `Following ${p.user.name}: move the view to stop` : '';
+    },
+  };
+}
+
+/**
+ * The overlay's marks (other users' pointers, comment pins), kept by key: each layout places the
+ * marks it shows, and the marks it did not are removed.
+ */
+function createMarks(viewport: HTMLElement) {
+  const overlay = el('div', { class: 'overlay', 'aria-hidden': 'true' });
+  viewport.append(overlay);
+  const marks = new Map<string, HTMLElement>();
+  function mark(key: string, label: string, color: string, cls: string): HTMLElement {
+    let m = marks.get(key);
+    if (!m) {
+      m = el('div', { class: cls }, el('span', {}, label));
+      overlay.append(m);
+      marks.set(key, m);
+    }
+    m.style.setProperty('--c', color);
+    m.querySelector('span')!.textContent = label;
+    return m;
+  }
+  return {
+    /** One layout: `place` each mark shown, then `done`. */
+    layout() {
+      const seen = new Set<string>();
+      return {
+        place(key: string, label: string, color: string, cls: string, xy: [number, number]) {
+          const m = mark(key, label, color, cls);
+          m.style.transform = `translate(${xy[0]}px, ${xy[1]}px)`;
+          seen.add(key);
+        },
+        done() {
+          for (const [k, m] of marks)
+            if (!seen.has(k)) {
+              m.remove();
+              marks.delete(k);
+            }
+        },
+      };
+    },
+  };
+}
+
+export function createCollabPanel(h: CollabHost): CollabPanel {
+  const s = h.session;
+  const me = s.doc.clientID;
+  const stored = safeStorage()?.getItem(NAME_KEY);
+  const user: User = {
+    name: stored && stored.length <= 80 ? stored : `Reviewer ${me % 1000}`,
+    color: PALETTE[me % PALETTE.length]!,
+  };
+  s.awareness.setLocalStateField('user', user);
+  s.awareness.setLocalStateField('presenting', false);
+  s.awareness.setLocalStateField('pointer', null);
+  s.awareness.setLocalStateField('drag', null);
+  let following: number | null = null;
+
+  // ---- session section ----
+  const sessionUi = createSessionSection(h, user, {
+    following: () => following,
+    follow,
+    publishCamera,
+    notice(message) {
+      noticeText = message;
+      renderPeople();
+    },
+  });
+
   // ---- comments section (its own module) ----
   const commentsUi = createCommentsSection({
     session: s,
@@ -180,127 +345,32 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   h.viewport.append(commentsUi.notice);
 
   // ---- overlay: pointers and comment pins ----
-  const overlay = el('div', { class: 'overlay', 'aria-hidden': 'true' });
-  h.viewport.append(overlay);
-  const marks = new Map<string, HTMLElement>();
-  function mark(key: string, label: string, color: string, cls: string): HTMLElement {
-    let m = marks.get(key);
-    if (!m) {
-      m = el('div', { class: cls }, el('span', {}, label));
-      overlay.append(m);
-      marks.set(key, m);
-    }
-    m.style.setProperty('--c', color);
-    m.querySelector('span')!.textContent = label;
-    return m;
-  }
-
-  const peers = () => {
-    const out: { id: number; p: Presence }[] = [];
-    s.awareness.getStates().forEach((st, id) => {
-      if (id === me) return;
-      const p = readPresence(st);
-      if (p) out.push({ id, p });
-    });
-    return out.sort((a, b) => a.id - b.id);
-  };
+  const marks = createMarks(h.viewport);
+  const peers = () => peersOf(s, me);
 
   function layout() {
-    const seen = new Set<string>();
+    const frame = marks.layout();
     for (const { id, p } of peers()) {
       if (!p.pointer) continue;
       const key = `ptr:${id}`;
       const xy = h.project(p.pointer.p);
       if (!xy) continue;
-      const m = mark(
-        key,
-        `${p.user.name} · phase ${Math.floor(p.pointer.phase) + 1}`,
-        p.user.color,
-        'pointer',
-      );
-      m.style.transform = `translate(${xy[0]}px, ${xy[1]}px)`;
-      seen.add(key);
+      const label = `${p.user.name} · phase ${Math.floor(p.pointer.phase) + 1}`;
+      frame.place(key, label, p.user.color, 'pointer', xy);
     }
     // The pins of the threads as listed, numbered alike; a resolved thread's pin is put away.
     for (const { id, c, number: n, resolved } of commentsUi.threads()) {
       if (!c.anchor || resolved) continue;
       const xy = h.project(c.anchor);
       if (!xy) continue;
-      const key = `pin:${id}`;
-      const m = mark(key, String(n), '#ffd54f', 'pin');
-      m.style.transform = `translate(${xy[0]}px, ${xy[1]}px)`;
-      seen.add(key);
+      frame.place(`pin:${id}`, String(n), '#ffd54f', 'pin', xy);
     }
-    for (const [k, m] of marks)
-      if (!seen.has(k)) {
-        m.remove();
-        marks.delete(k);
-      }
+    frame.done();
   }
 
   let noticeText = '';
   function renderPeople() {
-    const st = s.status();
-    connection.textContent = noticeText
-      ? noticeText
-      : !st.invite
-        ? 'Solo (start a shared session to invite colleagues)'
-        : !st.online
-          ? 'Offline: edits are kept and merge when you are back online'
-          : !st.signalingConnected && !st.relayConnected
-            ? `Not connected: ${signalHost(st.invite.signal)} cannot be reached. Edits are kept here and merge once it can`
-            : `Online · ${st.directPeers} direct peer${st.directPeers === 1 ? '' : 's'}${st.relayConnected ? ' · relay connected' : ''}${st.largeSession ? ' · large session: viewers through the relay' : ''}${st.signalingConnected || st.transport === 'relay' || (st.largeSession && st.role === 'viewer') ? '' : ' · signaling unreachable'}`;
-    const base = location.href.split('#')[0];
-    const editor = st.role === 'editor';
-    link.value = st.invite && editor ? `${base}#${inviteFragment(st.invite)}` : '';
-    viewLink.value = st.invite ? `${base}#${inviteFragment(viewerInvite(st.invite))}` : '';
-    start.hidden = !!st.invite;
-    // Sharing controls appear once there is a session to share; a viewer can pass on only a
-    // viewer link.
-    for (const e of [viewLabel, copyView, online, present]) e.hidden = !st.invite;
-    for (const e of [linkLabel, copy]) e.hidden = !st.invite || !editor;
-    badge.hidden = !st.role;
-    badge.textContent = st.role === 'viewer' ? 'Viewer · read-only' : st.role ? 'Editor' : '';
-    badge.dataset.role = st.role ?? '';
-    undo.hidden = redo.hidden = st.role === 'viewer';
-    online.textContent = st.online ? 'Work offline' : 'Go online';
-    online.setAttribute('aria-pressed', String(!st.online));
-    const c = s.clock;
-    clockOut.textContent =
-      c.status === 'reference'
-        ? 'Clock: session reference'
-        : c.status === 'synced'
-          ? `Clock: synced, offset ${c.offsetMs.toFixed(1)} ms (±${((c.rttMs ?? 0) / 2).toFixed(1)} ms)`
-          : c.status === 'syncing'
-            ? 'Clock: syncing…'
-            : 'Clock: local';
-    const q = h.quarantined();
-    const f = st.rejectedUpdates;
-    rejected.textContent = [
-      q ? `${q} remote value${q === 1 ? '' : 's'} rejected` : '',
-      f ? `${f} frame${f === 1 ? '' : 's'} refused (not sealed for this room, or not signed)` : '',
-    ]
-      .filter(Boolean)
-      .join(' · ');
-    people.replaceChildren(
-      el('li', {}, swatch(user.color), `${user.name} (you)`),
-      ...peers().map(({ id, p }) => {
-        const b = el(
-          'button',
-          { type: 'button' },
-          following === id ? 'Following' : `Follow ${p.user.name}`,
-        );
-        b.addEventListener('click', () => follow(following === id ? null : id));
-        return el(
-          'li',
-          {},
-          swatch(p.user.color),
-          p.user.name,
-          p.presenting ? ' (presenting)' : '',
-          b,
-        );
-      }),
-    );
+    sessionUi.render(s.status(), noticeText, peers);
     if (following !== null && !s.awareness.getStates().has(following)) follow(null);
     commentsUi.showAnchor(h.anchor());
   }
@@ -308,9 +378,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   function follow(id: number | null) {
     following = id;
     const p = id === null ? null : readPresence(s.awareness.getStates().get(id));
-    followRow.hidden = id === null;
-    followBanner.hidden = id === null;
-    followBanner.textContent = p ? `Following ${p.user.name}: move the view to stop` : '';
+    sessionUi.showFollowing(id, p);
     if (p?.camera) h.setCamera(p.camera);
     renderPeople();
   }
@@ -342,7 +410,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
   publishCamera();
 
   return {
-    root,
+    root: sessionUi.root,
     comments: commentsUi.root,
     get following() {
       return following;

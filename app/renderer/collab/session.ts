@@ -103,7 +103,7 @@ export interface Session {
   destroy(): void;
 }
 
-export function createSession(opts: {
+interface SessionOptions {
   transport: Transport;
   iceServers: RTCIceServer[];
   /** 'relay' makes WebRTC use TURN only (none configured: it cannot connect, as behind a firewall). */
@@ -115,70 +115,72 @@ export function createSession(opts: {
   maxDirectPeers?: number;
   /** How often an editor checks whether its room has become large. */
   largeCheckMs?: number;
-}): Session {
-  const doc = new Y.Doc();
-  const awareness = new Awareness(doc);
-  markPresenceProtocol(awareness);
-  const origin = { user: doc.clientID };
-  let keys: RoomKeys | null = null;
-  let codec: FrameCodec | null = null;
-  let refusedLocalWrites = 0;
-  const canWrite = () => !invite || !!keys?.canWrite;
-  // A viewer's writes are refused at the document: nothing changes, nothing is sent.
+}
+
+/** What the room's providers are built from and report to (the session's parts). */
+interface ProvidersContext {
+  opts: SessionOptions;
+  doc: Y.Doc;
+  awareness: Awareness;
+  /** The joined room and its keys; null until the keys are ready. */
+  room(): { invite: Invite; keys: RoomKeys; codec: FrameCodec } | null;
+  online(): boolean;
+  closed(): boolean;
+  emit(): void;
+  reject(why: string): void;
+  port: StudyPort;
+  guard(update: Uint8Array): string | null;
+}
+
+/**
+ * A viewer's writes are refused at the document: nothing changes, nothing is sent. `doc.transact`
+ * with the user's origin does nothing while `refused()`, and calls `onRefused`.
+ */
+function refuseViewerWrites(
+  doc: Y.Doc,
+  origin: { user: number },
+  refused: () => boolean,
+  onRefused: () => void,
+) {
   const transact = doc.transact.bind(doc);
   doc.transact = (<T>(fn: (tr: Y.Transaction) => T, o?: unknown): T => {
-    if (o === origin && invite && !keys?.canWrite) {
-      refusedLocalWrites++;
-      queueMicrotask(emit);
+    if (o === origin && refused()) {
+      onRefused();
       return undefined as T;
     }
     return transact(fn, o);
   }) as Y.Doc['transact'];
-  const undo = new Y.UndoManager(
-    ['playback', 'occluder', 'channels', 'render', 'clip', 'comments'].map((k) => doc.getMap(k)),
-    { trackedOrigins: new Set([origin]), captureTimeout: 400 },
-  );
-  const clock = createClockSync(awareness, opts.localNow);
-  let webrtc: WebrtcProvider | null = null;
-  let relay: WebsocketProvider | null = null;
-  let invite: Invite | null = null;
-  let online = true;
-  let signalingConnected = false;
-  let rejectedUpdates = 0;
-  const rejectReasons: string[] = [];
-  let relayMembers = 0;
-  let relayFallback = false;
-  let largeSession = false;
-  let studyId: string | null = null;
-  let studyPort: StudyPort | null = null;
-  let rtcLinks: ReturnType<typeof adaptWebrtc> | null = null;
-  let unwatchSignaling = () => undefined as void;
-  const relayStudyLink = relayLink(() => relay, RELAY_STUDY_BYTES_PER_SECOND);
-  const port: StudyPort = {
-    receive: (link, m) => studyPort?.receive(link, m),
-    changed: () => studyPort?.changed(),
-  };
-  const guard = (update: Uint8Array) => refuseOtherStudy(update, studyId);
-  const reject = (why: string) => {
-    rejectedUpdates++;
-    rejectReasons.push(why);
-    if (rejectReasons.length > 8) rejectReasons.shift();
-    emit();
-  };
-  const listeners = new Set<() => void>();
-  const emit = () => listeners.forEach((f) => f());
-  awareness.on('change', emit);
-  clock.on(emit);
-  // Providers remove this window's presence when they close (y-webrtc asynchronously); this
-  // window is still here, offline or about to reconnect: put it back.
+}
+
+/**
+ * Providers remove this window's presence when they close (y-webrtc asynchronously); this window
+ * is still here, offline or about to reconnect: put it back.
+ */
+function keepOwnPresence(awareness: Awareness, doc: Y.Doc, closed: () => boolean) {
   let mine = awareness.getLocalState();
-  let closed = false;
   awareness.on('update', ({ removed }: { removed: number[] }) => {
     const now = awareness.getLocalState();
     if (now !== null) mine = now;
-    else if (!closed && mine && removed.includes(doc.clientID))
-      queueMicrotask(() => !closed && awareness.setLocalState(mine));
+    else if (!closed() && mine && removed.includes(doc.clientID))
+      queueMicrotask(() => !closed() && awareness.setLocalState(mine));
   });
+}
+
+/**
+ * The room's providers — y-webrtc, the sealed relay, or both — and when each is opened: the
+ * transport asked for, auto's fallback to the relay (see the header), and a large session.
+ */
+function createProviders(c: ProvidersContext) {
+  const { opts, doc, awareness, emit, reject, port, guard } = c;
+  let webrtc: WebrtcProvider | null = null;
+  let relay: WebsocketProvider | null = null;
+  let signalingConnected = false;
+  let relayMembers = 0;
+  let relayFallback = false;
+  let largeSession = false;
+  let rtcLinks: ReturnType<typeof adaptWebrtc> | null = null;
+  let unwatchSignaling = () => undefined as void;
+  const relayStudyLink = relayLink(() => relay, RELAY_STUDY_BYTES_PER_SECOND);
 
   const cap = opts.maxDirectPeers ?? MAX_DIRECT_PEERS;
   /**
@@ -189,10 +191,12 @@ export function createSession(opts: {
    */
   let largeTimer: ReturnType<typeof setInterval> | undefined;
   async function connect() {
-    if (!invite || !codec || !keys) return;
+    const r = c.room();
+    if (!r) return;
+    const { invite, codec } = r;
     if (opts.transport === 'auto' && !webrtc && !relay) {
       const n = await roomSize(invite);
-      if (!online || closed) return;
+      if (!c.online() || c.closed()) return;
       if (n !== null && n >= cap) {
         largeSession = true;
         openRelay();
@@ -201,9 +205,9 @@ export function createSession(opts: {
       if (codec.canWrite) {
         clearInterval(largeTimer);
         largeTimer = setInterval(() => {
-          if (relay || !invite || !online) return;
+          if (relay || !c.online()) return;
           void roomSize(invite).then((m) => {
-            if (m !== null && m >= cap && online && !relay) {
+            if (m !== null && m >= cap && c.online() && !relay) {
               largeSession = true;
               openRelay();
             }
@@ -238,7 +242,9 @@ export function createSession(opts: {
     else if (opts.transport === 'auto') watchFallback();
   }
   function openRelay() {
-    if (relay || !invite || !codec || !keys) return;
+    const r = c.room();
+    if (relay || !r) return;
+    const { invite, keys, codec } = r;
     relay = openSealedRelay({
       url: relayUrl(invite.signal),
       fallbacks: (invite.relays ?? []).map(relayUrl),
@@ -302,6 +308,83 @@ export function createSession(opts: {
   }
 
   return {
+    connect,
+    disconnect,
+    studyLinks: (): TransferLink[] => [
+      ...(rtcLinks?.links() ?? []),
+      ...(relay?.wsconnected ? [relayStudyLink] : []),
+    ],
+    status: () => ({
+      signalingConnected,
+      relayConnected: !!relay?.wsconnected,
+      directPeers: webrtc ? connectedPeers(webrtc) : 0,
+      relayMembers,
+      relayFallback,
+      largeSession,
+    }),
+  };
+}
+
+export function createSession(opts: SessionOptions): Session {
+  const doc = new Y.Doc();
+  const awareness = new Awareness(doc);
+  markPresenceProtocol(awareness);
+  const origin = { user: doc.clientID };
+  let keys: RoomKeys | null = null;
+  let codec: FrameCodec | null = null;
+  let refusedLocalWrites = 0;
+  const canWrite = () => !invite || !!keys?.canWrite;
+  refuseViewerWrites(
+    doc,
+    origin,
+    () => !!invite && !keys?.canWrite,
+    () => {
+      refusedLocalWrites++;
+      queueMicrotask(emit);
+    },
+  );
+  const undo = new Y.UndoManager(
+    ['playback', 'occluder', 'channels', 'render', 'clip', 'comments'].map((k) => doc.getMap(k)),
+    { trackedOrigins: new Set([origin]), captureTimeout: 400 },
+  );
+  const clock = createClockSync(awareness, opts.localNow);
+  let invite: Invite | null = null;
+  let online = true;
+  let rejectedUpdates = 0;
+  const rejectReasons: string[] = [];
+  let studyId: string | null = null;
+  let studyPort: StudyPort | null = null;
+  const port: StudyPort = {
+    receive: (link, m) => studyPort?.receive(link, m),
+    changed: () => studyPort?.changed(),
+  };
+  const guard = (update: Uint8Array) => refuseOtherStudy(update, studyId);
+  const reject = (why: string) => {
+    rejectedUpdates++;
+    rejectReasons.push(why);
+    if (rejectReasons.length > 8) rejectReasons.shift();
+    emit();
+  };
+  const listeners = new Set<() => void>();
+  const emit = () => listeners.forEach((f) => f());
+  awareness.on('change', emit);
+  clock.on(emit);
+  let closed = false;
+  keepOwnPresence(awareness, doc, () => closed);
+  const providers = createProviders({
+    opts,
+    doc,
+    awareness,
+    room: () => (invite && keys && codec ? { invite, keys, codec } : null),
+    online: () => online,
+    closed: () => closed,
+    emit,
+    reject,
+    port,
+    guard,
+  });
+
+  return {
     doc,
     awareness,
     clock,
@@ -322,48 +405,48 @@ export function createSession(opts: {
       }
       if (closed) return;
       codec = createFrameCodec(keys);
-      if (online) void connect();
+      if (online) void providers.connect();
       emit();
     },
     canWrite,
     setStudy(id) {
       studyId = id;
     },
-    studyLinks: () => [
-      ...(rtcLinks?.links() ?? []),
-      ...(relay?.wsconnected ? [relayStudyLink] : []),
-    ],
+    studyLinks: providers.studyLinks,
     setStudyPort(p) {
       studyPort = p;
     },
     setOnline(on) {
       if (on === online) return;
       online = on;
-      if (on) void connect();
-      else disconnect();
+      if (on) void providers.connect();
+      else providers.disconnect();
       emit();
     },
-    status: () => ({
-      online,
-      invite,
-      transport: opts.transport,
-      signalingConnected,
-      relayConnected: !!relay?.wsconnected,
-      directPeers: webrtc ? connectedPeers(webrtc) : 0,
-      participants: awareness.getStates().size,
-      rejectedUpdates,
-      rejectReasons: [...rejectReasons],
-      role: invite ? roleOf(invite) : null,
-      refusedLocalWrites,
-      relayMembers,
-      relayFallback,
-      largeSession,
-      studyId,
-    }),
+    status: () => {
+      const p = providers.status();
+      return {
+        online,
+        invite,
+        transport: opts.transport,
+        signalingConnected: p.signalingConnected,
+        relayConnected: p.relayConnected,
+        directPeers: p.directPeers,
+        participants: awareness.getStates().size,
+        rejectedUpdates,
+        rejectReasons: [...rejectReasons],
+        role: invite ? roleOf(invite) : null,
+        refusedLocalWrites,
+        relayMembers: p.relayMembers,
+        relayFallback: p.relayFallback,
+        largeSession: p.largeSession,
+        studyId,
+      };
+    },
     on: (fn) => void listeners.add(fn),
     destroy() {
       closed = true;
-      disconnect();
+      providers.disconnect();
       clock.destroy();
       awareness.destroy();
       doc.destroy();

@@ -19,7 +19,7 @@ import { annotateShaderLog } from '../../shared/render/shaderInclude.ts';
 import type { VolumeParams } from '../../shared/render/volumeParams.ts';
 import { channelMacro, LUT_ROWS, MR_GRID_CHANNELS } from '../../shared/schema/channels.ts';
 import type { PhasePair } from '../../shared/render/playback.ts';
-import { createAdaptiveResolution } from './adaptiveResolution.ts';
+import { createFrameLoop } from './frameLoop.ts';
 import { compileVariants, precompile } from './compileVariants.ts';
 import { createGradientTexture } from './gradientTexture.ts';
 import { createSkipTexture } from './skipTexture.ts';
@@ -77,11 +77,10 @@ export interface ViewerOptions {
   draw?: boolean;
 }
 
-export function createViewer(
-  container: HTMLElement,
-  pixelRatio: number,
-  opts: ViewerOptions = {},
-): Viewer {
+type Uniforms = Record<string, THREE.IUniform>;
+
+/** The WebGL2 renderer on a new canvas in `container`, labelled and focusable. */
+function createCanvasRenderer(container: HTMLElement, pixelRatio: number): THREE.WebGLRenderer {
   const renderer = new THREE.WebGLRenderer({
     antialias: false,
     preserveDrawingBuffer: true,
@@ -93,25 +92,131 @@ export function createViewer(
   container.appendChild(renderer.domElement);
   renderer.domElement.setAttribute('aria-label', 'Volume rendering');
   renderer.domElement.tabIndex = 0;
-  const uploads = instrumentUploads(renderer.getContext() as WebGL2RenderingContext);
+  return renderer;
+}
 
+/** The viewer's listeners, by event (`on` returns its disposer). */
+function createViewerEvents() {
   const listeners: { [K in keyof ViewerEvents]: Set<ViewerEvents[K]> } = {
     frame: new Set(),
     shaderError: new Set(),
     interaction: new Set(),
     cameraChange: new Set(),
   };
-  const emit = <K extends keyof ViewerEvents>(k: K, ...args: Parameters<ViewerEvents[K]>) => {
-    for (const fn of listeners[k]) (fn as (...a: Parameters<ViewerEvents[K]>) => void)(...args);
+  return {
+    emit<K extends keyof ViewerEvents>(k: K, ...args: Parameters<ViewerEvents[K]>) {
+      for (const fn of listeners[k]) (fn as (...a: Parameters<ViewerEvents[K]>) => void)(...args);
+    },
+    on<K extends keyof ViewerEvents>(event: K, fn: ViewerEvents[K]) {
+      listeners[event].add(fn as never);
+      return () => listeners[event].delete(fn as never);
+    },
+    clear() {
+      for (const set of Object.values(listeners)) set.clear();
+    },
   };
+}
+
+/** A failed compile's logs, each line named by its chunk for the material's defines. */
+function shaderErrorMessage(
+  gl: WebGLRenderingContext,
+  program: WebGLProgram,
+  vs: WebGLShader,
+  fs: WebGLShader,
+  materialName: string,
+): string {
+  const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)]
+    .filter(Boolean)
+    .join('\n');
+  return `shader compile failed: ${annotateShaderLog(log, materialName.replace(/^volume\(|\)$/g, '').split(','))}`;
+}
+
+/** The nearest resident texture to phase k (phases stream in; never sample a missing one). */
+function resident(list: (THREE.Data3DTexture | undefined)[], k: number) {
+  for (let d = 0; d < list.length; d++) {
+    const a = list[(k + d) % list.length] ?? list[(k - d + list.length) % list.length];
+    if (a) return a;
+  }
+  return null;
+}
+
+/** Set a uniform; whether that changed it. */
+const bind = (u: Uniforms, k: string, v: unknown) => u[k]!.value !== v && ((u[k]!.value = v), true);
+
+/**
+ * Bind the resident textures of an MR and an ultrasound phase pair; whether anything changed
+ * (the same bound again — a phase arriving while another is shown — draws nothing).
+ */
+function bindPhases(u: Uniforms, r: Residency, mr: PhasePair, us: PhasePair | null): boolean {
+  let changed = bind(u, 'uMrGrid0', resident(r.mr, mr.k0));
+  changed = bind(u, 'uMrGrid1', resident(r.mr, mr.k1)) || changed;
+  changed = bind(u, 'uPhaseFrac', mr.frac) || changed;
+  if (us && r.usGrid) {
+    changed = bind(u, 'uUs0', resident(r.us, us.k0)) || changed;
+    changed = bind(u, 'uUs1', resident(r.us, us.k1)) || changed;
+    changed = bind(u, 'uUsFrac', us.frac) || changed;
+    u.uWorldToUsTex!.value = toMatrix4(r.worldToUsTex(us.k0));
+  }
+  return changed;
+}
+
+/** The volume seen from the front (anterior, head up), its whole bounding sphere in view. */
+function frameVolume(
+  camera: THREE.PerspectiveCamera,
+  controls: OrbitControls,
+  bounds: { center: [number, number, number]; radius: number },
+) {
+  const { center, radius } = bounds;
+  const dist = (radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2))) * 0.85;
+  camera.up.set(0, 0, 1); // superior up
+  orbitAbout(controls, camera.up);
+  camera.position.set(center[0], center[1] - dist, center[2]); // anterior view (LPS: −y is anterior)
+  // No depth test is used, so a small near plane costs nothing and never cuts into the volume
+  // when the user orbits close or flies inside.
+  camera.near = 0.5;
+  camera.far = dist + radius * 4;
+  camera.updateProjectionMatrix();
+  controls.target.set(...center);
+  controls.update();
+}
+
+/** Draw once into a float target (after `prepare(width, height)`) and read it back. */
+function renderToFloats(
+  renderer: THREE.WebGLRenderer,
+  scene: THREE.Scene,
+  camera: THREE.PerspectiveCamera,
+  prepare: (width: number, height: number) => void,
+): Float32Array {
+  const size = renderer.getDrawingBufferSize(new THREE.Vector2());
+  const target = new THREE.WebGLRenderTarget(size.x, size.y, {
+    type: THREE.FloatType,
+    format: THREE.RGBAFormat,
+    depthBuffer: false,
+  });
+  try {
+    prepare(size.x, size.y);
+    renderer.setRenderTarget(target);
+    renderer.render(scene, camera);
+    const out = new Float32Array(size.x * size.y * 4);
+    renderer.readRenderTargetPixels(target, 0, 0, size.x, size.y, out);
+    return out;
+  } finally {
+    renderer.setRenderTarget(null);
+    target.dispose();
+  }
+}
+
+export function createViewer(
+  container: HTMLElement,
+  pixelRatio: number,
+  opts: ViewerOptions = {},
+): Viewer {
+  const renderer = createCanvasRenderer(container, pixelRatio);
+  const uploads = instrumentUploads(renderer.getContext() as WebGL2RenderingContext);
+
+  const events = createViewerEvents();
   renderer.debug.onShaderError = (gl, program, vs, fs) => {
-    const log = [gl.getProgramInfoLog(program), gl.getShaderInfoLog(vs), gl.getShaderInfoLog(fs)]
-      .filter(Boolean)
-      .join('\n');
-    emit(
-      'shaderError',
-      `shader compile failed: ${annotateShaderLog(log, material.name.replace(/^volume\(|\)$/g, '').split(','))}`,
-    );
+    events.emit('shaderError', shaderErrorMessage(gl, program, vs, fs, material.name));
   };
 
   const scene = new THREE.Scene();
@@ -129,31 +234,10 @@ export function createViewer(
 
   let residency: Residency | undefined;
   let bounds = { center: [0, 0, 0] as [number, number, number], radius: 100 };
-  let dirty = false;
   let frameId = 0;
-  let animator: (() => void) | null = null;
-  // Reduced resolution while moving (adaptiveResolution.ts): the scale is the pixel ratio's.
-  const adaptive = createAdaptiveResolution({
-    targetMs: opts.targetFrameMs,
-    enabled: opts.adaptive,
-  });
-  let dragging = false;
-  let movingFrames = 0;
-  const onePixel = new Uint8Array(4);
   let releasePrecompiled: (() => void) | undefined;
-  /** Set a uniform; whether that changed it. */
-  const bind = (k: string, v: unknown) => u[k]!.value !== v && ((u[k]!.value = v), true);
-  const applyScale = (s: number) => {
-    if (renderer.getPixelRatio() !== pixelRatio * s) renderer.setPixelRatio(pixelRatio * s);
-  };
-  const moving = () => animator !== null || dragging;
-  const motionStopped = () => {
-    movingFrames = 0;
-    if (adaptive.scale !== 1) {
-      applyScale(adaptive.still());
-      requestRender(); // refine: one full-resolution frame
-    }
-  };
+  const loop = createFrameLoop({ renderer, pixelRatio, opts, draw });
+  const { requestRender, renderNow } = loop;
 
   const resize = () => {
     const w = Math.max(1, container.clientWidth),
@@ -177,8 +261,7 @@ export function createViewer(
     u.uGradTex!.value = g.texture;
     u.uGradOffset!.value = g.offset;
   };
-  function renderNow(): number {
-    dirty = false;
+  function draw(): number {
     bindGradient();
     const gl = renderer.getContext();
     setCameraUniforms(u, camera, gl.drawingBufferWidth, gl.drawingBufferHeight);
@@ -189,75 +272,26 @@ export function createViewer(
       releasePrecompiled = undefined;
     }
     frameId++;
-    emit('frame', frameId);
+    events.emit('frame', frameId);
     return frameId;
   }
-  /**
-   * A frame while moving. One in eight (from the second: the first may carry a compile) is timed
-   * to completion — drawn, then one pixel read back, which waits for it — and its cost sets the
-   * next frames' scale; the others are not held up, so the page's messages are not either.
-   */
-  function movingFrame() {
-    if (movingFrames++ % 8 !== 1) return void renderNow();
-    const t0 = performance.now();
-    renderNow();
-    const gl = renderer.getContext();
-    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, onePixel);
-    applyScale(adaptive.moving(performance.now() - t0));
-  }
-  function tick() {
-    if (animator) {
-      animator();
-      movingFrame();
-      requestAnimationFrame(tick);
-    } else if (dirty) {
-      if (dragging) movingFrame();
-      else renderNow();
-    }
-  }
-  function requestRender() {
-    if (dirty || animator) return;
-    dirty = true;
-    requestAnimationFrame(tick);
-  }
   controls.addEventListener('change', () => {
-    emit('cameraChange');
+    events.emit('cameraChange');
     requestRender();
   });
   controls.addEventListener('start', () => {
-    dragging = true;
-    emit('interaction', true);
+    loop.setDragging(true);
+    events.emit('interaction', true);
   });
   controls.addEventListener('end', () => {
-    dragging = false;
-    if (!moving()) motionStopped();
-    emit('interaction', false);
+    loop.setDragging(false);
+    events.emit('interaction', false);
   });
 
   function resetView() {
-    const { center, radius } = bounds;
-    const dist = (radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2))) * 0.85;
-    camera.up.set(0, 0, 1); // superior up
-    orbitAbout(controls, camera.up);
-    camera.position.set(center[0], center[1] - dist, center[2]); // anterior view (LPS: −y is anterior)
-    // No depth test is used, so a small near plane costs nothing and never cuts into the volume
-    // when the user orbits close or flies inside.
-    camera.near = 0.5;
-    camera.far = dist + radius * 4;
-    camera.updateProjectionMatrix();
-    controls.target.set(...center);
-    controls.update();
+    frameVolume(camera, controls, bounds);
     requestRender();
   }
-
-  /** The nearest resident texture to phase k (phases stream in; never sample a missing one). */
-  const resident = (list: (THREE.Data3DTexture | undefined)[], k: number) => {
-    for (let d = 0; d < list.length; d++) {
-      const a = list[(k + d) % list.length] ?? list[(k - d + list.length) % list.length];
-      if (a) return a;
-    }
-    return null;
-  };
 
   return {
     renderer,
@@ -301,73 +335,38 @@ export function createViewer(
       if (residency) skip.set(grid, residency.blocks, residency.mrGrid.dims);
     },
     setFrame(mr, us) {
-      if (!residency) return;
-      // The same bound again (a phase arriving while another is shown) draws nothing.
-      let changed = bind('uMrGrid0', resident(residency.mr, mr.k0));
-      changed = bind('uMrGrid1', resident(residency.mr, mr.k1)) || changed;
-      changed = bind('uPhaseFrac', mr.frac) || changed;
-      if (us && residency.usGrid) {
-        changed = bind('uUs0', resident(residency.us, us.k0)) || changed;
-        changed = bind('uUs1', resident(residency.us, us.k1)) || changed;
-        changed = bind('uUsFrac', us.frac) || changed;
-        u.uWorldToUsTex!.value = toMatrix4(residency.worldToUsTex(us.k0));
-      }
-      if (changed) requestRender();
+      if (residency && bindPhases(u, residency, mr, us)) requestRender();
     },
     resetView,
     requestRender,
-    setAnimator(fn) {
-      const was = animator;
-      animator = fn;
-      if (fn && !was) requestAnimationFrame(tick);
-      if (!fn && !moving()) motionStopped();
-      if (!fn) requestRender();
-    },
+    setAnimator: loop.setAnimator,
     renderNow,
-    renderFloat() {
-      const size = renderer.getDrawingBufferSize(new THREE.Vector2());
-      const target = new THREE.WebGLRenderTarget(size.x, size.y, {
-        type: THREE.FloatType,
-        format: THREE.RGBAFormat,
-        depthBuffer: false,
-      });
-      try {
+    renderFloat: () =>
+      renderToFloats(renderer, scene, camera, (w, h) => {
         bindGradient();
-        setCameraUniforms(u, camera, size.x, size.y);
-        renderer.setRenderTarget(target);
-        renderer.render(scene, camera);
-        const out = new Float32Array(size.x * size.y * 4);
-        renderer.readRenderTargetPixels(target, 0, 0, size.x, size.y, out);
-        return out;
-      } finally {
-        renderer.setRenderTarget(null);
-        target.dispose();
-      }
-    },
+        setCameraUniforms(u, camera, w, h);
+      }),
     compileVariants: (defineSets) => compileVariants(renderer, camera, mesh, defineSets),
     precompile(p) {
       if (opts.draw !== false)
         releasePrecompiled = precompile(renderer, camera, mesh, p, gradients);
     },
-    on(event, fn) {
-      listeners[event].add(fn as never);
-      return () => listeners[event].delete(fn as never);
-    },
+    on: events.on,
     get frameId() {
       return frameId;
     },
     resolution: () => ({
-      scale: adaptive.scale,
-      fullFrameMs: adaptive.fullFrameMs,
-      targetMs: adaptive.targetMs,
+      scale: loop.adaptive.scale,
+      fullFrameMs: loop.adaptive.fullFrameMs,
+      targetMs: loop.adaptive.targetMs,
     }),
     dispose() {
-      animator = null;
+      loop.stop();
       resizeObserver.disconnect();
       gradients.dispose();
       skip.dispose();
       controls.dispose();
-      for (const set of Object.values(listeners)) set.clear();
+      events.clear();
       renderer.dispose();
       renderer.domElement.remove();
     },
