@@ -7,7 +7,12 @@
  */
 import type { ProbeWindow } from '../app/renderer/probe/probeTypes.ts';
 import { ensureDemoStudy } from './demoStudy.ts';
-import { launchChromium, waitForApp, waitForResident } from '../tests/support/browser.ts';
+import {
+  launchChromium,
+  waitForApp,
+  waitForResident,
+  zUpCamera,
+} from '../tests/support/browser.ts';
 import { startStaticServer } from './staticServer.ts';
 import { existsSync, mkdtempSync, rmSync } from 'node:fs';
 import { runImport } from '../preprocess/import/nodeImport.ts';
@@ -29,15 +34,9 @@ try {
   if (!state.ready) throw new Error(state.error ?? 'not ready');
   await waitForResident(page, 300_000);
   // A left anterior oblique view, the chambers enhanced by their masks.
-  await page.evaluate(() =>
-    (window as unknown as ProbeWindow).__atrium.setCamera({
-      position: [330, -520, 180],
-      target: [5, 8, 5],
-      up: [0, 0, 1],
-      fov: 30,
-      near: 0.5,
-      far: 3000,
-    }),
+  await page.evaluate(
+    (pose) => (window as unknown as ProbeWindow).__atrium.setCamera(pose),
+    zUpCamera([330, -520, 180], [5, 8, 5], { fov: 30, near: 0.5, far: 3000 }),
   );
   await page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
   await page.screenshot({ path: 'docs/screenshot.png' });

@@ -49,10 +49,19 @@ function creators(h: DicomHeader, group: number): string {
     .join(' ');
 }
 
-function classify(h: DicomHeader, name: string, after: string): Kind {
-  const fail = (p: string): never => {
+/** An ultrasound volume's grid as the readers hand it on: axis-aligned, `dims` and `spacing`. */
+const checkVolumeGeometry = (name: string, dims: number[], spacing: number[]) =>
+  checkGeometry(name, dims, spacing, [1, 0, 0, 0, 1, 0, 0, 0, 1], 'read ultrasound');
+
+/** How a reader of `name` gives up: an ImportError naming the file and the problem. */
+const failReading =
+  (name: string) =>
+  (p: string): never => {
     throw new ImportError('read ultrasound', name, p);
   };
+
+function classify(h: DicomHeader, name: string, after: string): Kind {
+  const fail = failReading(name);
   const sop = str(h.dataset, T.sopClass) ?? '';
   const frames = num(h.dataset, T.frames) || 1;
   const rows = num(h.dataset, T.rows),
@@ -152,10 +161,14 @@ export async function readUltrasoundDicom(
   for (const { file, header, kind } of inspected) {
     const hr = num(header.dataset, T.heartRate);
     if (heartRate === null && hr > 0) heartRate = hr;
-    const r =
-      kind.kind === 'philips'
-        ? await philips(file, header, kind, () => onVolume?.(volumes.length + 1, total))
-        : await enhanced(file, header, itk, () => onVolume?.(volumes.length + 1, total));
+    const source = {
+      file,
+      h: header,
+      k: kind,
+      itk,
+      tick: () => onVolume?.(volumes.length + 1, total),
+    };
+    const r = kind.kind === 'philips' ? await philips(source) : await enhanced(source);
     volumes.push(...r.volumes);
     if (r.timesMs && timed && inspected.length === 1) times.push(...r.timesMs);
     else timed = false;
@@ -163,15 +176,18 @@ export async function readUltrasoundDicom(
   return { volumes, timesMs: timed && times.length ? times : null, heartRateBpm: heartRate };
 }
 
-async function philips(
-  file: ImportFile,
-  h: DicomHeader,
-  k: Kind,
-  tick: () => void,
-): Promise<{ volumes: Volume[]; timesMs: number[] | null }> {
-  const fail = (p: string): never => {
-    throw new ImportError('read ultrasound', file.name, p);
-  };
+/** What a reader of one file's volumes is given: the file, its header and kind, `tick` a volume. */
+interface VolumeSource {
+  file: ImportFile;
+  h: DicomHeader;
+  k: Kind;
+  itk: ItkBackend;
+  tick: () => void;
+}
+type FileVolumes = Pick<UltrasoundDicom, 'volumes' | 'timesMs'>;
+
+async function philips({ file, h, k, tick }: VolumeSource): Promise<FileVolumes> {
+  const fail = failReading(file.name);
   const [cols, rows, slices, n] = k.size;
   for (const u of PHYSICAL_UNITS)
     if (num(h.dataset, u) !== UNITS_CM)
@@ -179,13 +195,7 @@ async function philips(
   const dx = num(h.dataset, PHYSICAL_DELTA[0]!) * 10,
     dy = num(h.dataset, PHYSICAL_DELTA[1]!) * 10,
     dz = num(h.dataset, PHILIPS_SLICE_CM) * 10;
-  checkGeometry(
-    file.name,
-    [cols, rows, slices],
-    [dx, dy, dz],
-    [1, 0, 0, 0, 1, 0, 0, 0, 1],
-    'read ultrasound',
-  );
+  checkVolumeGeometry(file.name, [cols, rows, slices], [dx, dy, dz]);
   // The file's frames are volumes; a volume's bytes are its slices' rows in order.
   const per = cols * rows * slices;
   if (!h.pixels || h.pixels.encapsulated || h.pixels.length < per * n)
@@ -211,15 +221,8 @@ async function philips(
   return { volumes, timesMs: ft > 0 ? volumes.map((_, v) => v * ft) : null };
 }
 
-async function enhanced(
-  file: ImportFile,
-  h: DicomHeader,
-  itk: ItkBackend,
-  tick: () => void,
-): Promise<{ volumes: Volume[]; timesMs: number[] | null }> {
-  const fail = (p: string): never => {
-    throw new ImportError('read ultrasound', file.name, p);
-  };
+async function enhanced({ file, h, itk, tick }: VolumeSource): Promise<FileVolumes> {
+  const fail = failReading(file.name);
   const infos = frameInfos(h, file.name, true);
   const px = frameReader(file, h, itk);
   const o = infos[0]!.orientation;
@@ -268,13 +271,7 @@ async function enhanced(
   const [cols, rows] = [px.columns, px.rows];
   const dx = ps[1]!,
     dy = ps[0]!;
-  checkGeometry(
-    file.name,
-    [cols, rows, slices],
-    [dx, dy, dz],
-    [1, 0, 0, 0, 1, 0, 0, 0, 1],
-    'read ultrasound',
-  );
+  checkVolumeGeometry(file.name, [cols, rows, slices], [dx, dy, dz]);
   const p0 = ordered[0]![0]!.position;
   const voxelToWorld = [
     rowDir[0] * dx,

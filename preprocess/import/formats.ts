@@ -129,22 +129,48 @@ async function nrrdHeader(file: ImportFile): Promise<Header> {
   if (enc !== 'raw' && enc !== 'gzip' && enc !== 'gz')
     throw new ImportError('read', name, `encoding ${enc} is not supported`);
   const rel = f.get('data file') ?? f.get('datafile');
-  const target = rel ? await dataFile(file, rel) : file;
-  const skip = rel ? 0 : bytes;
+  const data = rel ? { file: await dataFile(file, rel), lines } : null;
+  return voxelBytes('nrrd', size, spacing, direction, bpv, {
+    file: data?.file ?? file,
+    skip: rel ? 0 : bytes,
+    zipped: enc === 'raw' ? null : 'gzip',
+    detached: data,
+  });
+}
+
+/**
+ * The end of a text header's check (NRRD's, MetaImage's): the bytes the voxels take, and the
+ * bytes their file holds past `skip` (once inflated, where `zipped` says how); `detached`, the
+ * data file beside a detached header.
+ */
+async function voxelBytes(
+  format: 'nrrd' | 'meta',
+  size: number[],
+  spacing: number[],
+  direction: number[],
+  bpv: number,
+  data: {
+    file: ImportFile;
+    skip: number;
+    zipped: 'gzip' | 'zlib' | null;
+    detached: { file: ImportFile; lines: string[] } | null;
+  },
+): Promise<Header> {
+  const { file, skip, zipped, detached } = data;
   const declared = size.reduce((a, b) => a * b, 1) * bpv;
   const available =
-    enc === 'raw'
-      ? target.blob.size - skip
-      : (await decompress(target, { skip, cap: declared })).length;
+    zipped === null
+      ? file.blob.size - skip
+      : (await decompress(file, { skip, zlib: zipped === 'zlib', cap: declared })).length;
   return {
-    format: 'nrrd',
+    format,
     size: size as Header['size'],
     spacing: spacing as Header['spacing'],
     direction,
     bytesPerVoxel: bpv,
     declaredBytes: declared,
     availableBytes: available,
-    ...(rel ? { detached: { data: target, lines } } : {}),
+    ...(detached ? { detached: { data: detached.file, lines: detached.lines } } : {}),
     warnings: [],
   };
 }
@@ -185,24 +211,13 @@ async function metaHeader(file: ImportFile): Promise<Header> {
   if (/^LIST/i.test(df) || /%/.test(df))
     throw new ImportError('read', name, 'ElementDataFile lists are not supported');
   const local = df === 'LOCAL';
-  const target = local ? file : await dataFile(file, df);
-  const declared = size.reduce((a, b) => a * b, 1) * bpv;
-  const skip = local ? bytes : 0;
-  let available: number;
-  if (compressed)
-    available = (await decompress(target, { skip, zlib: true, cap: declared })).length;
-  else available = target.blob.size - skip;
-  return {
-    format: 'meta',
-    size: size as Header['size'],
-    spacing: spacing as Header['spacing'],
-    direction,
-    bytesPerVoxel: bpv,
-    declaredBytes: declared,
-    availableBytes: available,
-    ...(local ? {} : { detached: { data: target, lines } }),
-    warnings: [],
-  };
+  const data = local ? null : { file: await dataFile(file, df), lines };
+  return voxelBytes('meta', size, spacing, direction, bpv, {
+    file: data?.file ?? file,
+    skip: local ? bytes : 0,
+    zipped: compressed ? 'zlib' : null,
+    detached: data,
+  });
 }
 
 export function formatOf(file: string): Header['format'] {

@@ -9,7 +9,13 @@ import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { mkdirSync, writeFileSync } from 'node:fs';
 import { ensureDemoStudy } from '../../scripts/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
-import { launchChromium, waitForApp, waitForResident, callProbe } from '../support/browser.ts';
+import {
+  launchChromium,
+  waitForApp,
+  waitForResident,
+  callProbe,
+  zUpCamera,
+} from '../support/browser.ts';
 import { compareImages } from '../support/imageCompare.ts';
 import { QUALITY_PRESETS } from '../../app/shared/render/volumeParams.ts';
 import { createHeart } from '../../app/shared/phantom/anatomy.ts';
@@ -106,25 +112,11 @@ await reset();
 const views = [
   {
     name: 'anterior',
-    pose: {
-      position: [5, -640, 10],
-      target: [5, 8, 10],
-      up: [0, 0, 1],
-      fov: 30,
-      near: 0.5,
-      far: 3000,
-    },
+    pose: zUpCamera([5, -640, 10], [5, 8, 10], { fov: 30, near: 0.5, far: 3000 }),
   },
   {
     name: 'left oblique',
-    pose: {
-      position: [420, -460, 160],
-      target: [5, 8, 10],
-      up: [0, 0, 1],
-      fov: 30,
-      near: 0.5,
-      far: 3000,
-    },
+    pose: zUpCamera([420, -460, 160], [5, 8, 10], { fov: 30, near: 0.5, far: 3000 }),
   },
 ];
 const spacings = [2, 1.5, 1, 0.75, 0.5, 0.35, 0.25, 0.125];
@@ -412,14 +404,11 @@ const septum = createHeart(0).septum;
 const asd = septum.center as [number, number, number];
 const nrm = septum.normal as [number, number, number];
 const devicePose = { position: asd, rotation: axisToQuaternion(nrm), scale: 1 };
-const deviceView = {
-  position: [asd[0] - nrm[0] * 160 + 40, asd[1] - nrm[1] * 160 - 90, asd[2] - nrm[2] * 160 + 30],
-  target: asd,
-  up: [0, 0, 1],
-  fov: 30,
-  near: 0.5,
-  far: 3000,
-};
+const deviceView = zUpCamera(
+  [asd[0] - nrm[0] * 160 + 40, asd[1] - nrm[1] * 160 - 90, asd[2] - nrm[2] * 160 + 30],
+  asd,
+  { fov: 30, near: 0.5, far: 3000 },
+);
 await call('setCamera', deviceView);
 const volumeOnly = {
   static: await msPerFrame('each-phase', 9),

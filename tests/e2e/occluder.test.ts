@@ -13,10 +13,9 @@ import { suggestSize } from '../../app/shared/occluder/catalogue.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { openApp } from '../support/e2e.ts';
 import { type PageLog, callProbe } from '../support/browser.ts';
-import { referenceImage, referenceScene, type Snapshot } from '../support/reference.ts';
+import { expectMatchesReference, referenceScene, type Snapshot } from '../support/reference.ts';
 import { renderPixel } from '../../app/shared/render/cpuRaycast.ts';
 import { MIN_PICK_ALPHA } from '../../app/shared/render/pick.ts';
-import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
 let browser: Browser, page: Page, log: PageLog, study: Study;
 const septum = createHeart(0).septum;
@@ -63,14 +62,7 @@ async function compare(name: string, tol = { mean: 1, p99: 6 }) {
   const nf = await call<{ nan: number; inf: number }>('nonFinite');
   expect(nf, `${name}: non-finite`).toMatchObject({ nan: 0, inf: 0 });
   const snap = await call<Snapshot>('snapshot');
-  const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
-  const cpu = await referenceImage(study, snap);
-  const st = compareImages(gpu, cpu, snap.background);
-  if (st.meanError >= tol.mean || st.p99Error > tol.p99)
-    saveComparison(`occluder-${name}`, snap.width, snap.height, gpu, cpu);
-  expect(st.meanError, `${name}: mean error`).toBeLessThan(tol.mean);
-  expect(st.p99Error, `${name}: p99 error`).toBeLessThanOrEqual(tol.p99);
-  return { gpu, snap };
+  return expectMatchesReference(study, snap, `occluder-${name}`, tol);
 }
 
 describe('occluder in the volume', () => {

@@ -7,7 +7,7 @@ import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { renderPixel } from '../../app/shared/render/cpuRaycast.ts';
-import { referenceScene, renderReferenceParallel, type Snapshot } from '../support/reference.ts';
+import { expectMatchesReference, type Snapshot } from '../support/reference.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { appUrl, sharedBrowser } from '../support/e2e.ts';
 import {
@@ -17,7 +17,7 @@ import {
   waitForResident,
   callProbe,
 } from '../support/browser.ts';
-import { compareImages, saveComparison } from '../support/imageCompare.ts';
+import { compareImages } from '../support/imageCompare.ts';
 
 let browser: Browser, page: Page, log: PageLog, study: Study;
 
@@ -40,27 +40,20 @@ async function snapshot(): Promise<Snapshot> {
   return page.evaluate(() => (window as unknown as ProbeWindow).__atrium.snapshot());
 }
 
-async function expectMatchesReference(name: string, p99 = 3) {
-  const snap = await snapshot();
-  const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
-  const params = await referenceScene(study, snap);
-  const cpu = await renderReferenceParallel(params);
-  const stats = compareImages(gpu, cpu, snap.background);
-  const where =
-    stats.meanError >= 0.5 || stats.p99Error > p99
-      ? saveComparison(name, snap.width, snap.height, gpu, cpu)
-      : '';
+async function expectPhaseMatches(name: string, p99 = 3) {
   // Stated tolerance: SwiftShader samples in float32 with fixed-point filter weights; the
   // reference is float64. Mean under 0.5/255, 99 % of pixels within 3/255.
-  expect(stats.nonBackgroundFraction, 'the heart covers part of the frame').toBeGreaterThan(0.05);
-  expect(stats.meanError, `mean error (diff images in ${where})`).toBeLessThan(0.5);
-  expect(stats.p99Error, `p99 error (diff images in ${where})`).toBeLessThanOrEqual(p99);
+  const { snap, gpu, scene, stats } = await expectMatchesReference(study, await snapshot(), name, {
+    mean: 0.5,
+    p99,
+    drawn: 0.05,
+  });
 
   // Probe pixels along the middle row: each within 6/255 of the reference's exact pixel.
   const y = Math.floor(snap.height / 2);
   for (const fx of [0.3, 0.4, 0.5, 0.6]) {
     const x = Math.floor(snap.width * fx);
-    const want = renderPixel(params, x, y)
+    const want = renderPixel(scene, x, y)
       .slice(0, 3)
       .map((v) => v * 255);
     const got = Array.from(gpu.subarray((y * snap.width + x) * 4, (y * snap.width + x) * 4 + 3));
@@ -86,7 +79,7 @@ describe('first render', () => {
   });
 
   it('renders phase 0 as the CPU reference does', async () => {
-    const { snap, stats } = await expectMatchesReference('phase0');
+    const { snap, stats } = await expectPhaseMatches('phase0');
     expect(snap.renderer).toMatch(/SwiftShader/);
     console.log(
       `phase 0 vs reference: mean ${stats.meanError.toFixed(3)}, p99 ${stats.p99Error}, max ${stats.maxError} (8-bit), renderer ${snap.renderer}`,
@@ -195,7 +188,7 @@ describe('first render', () => {
       ]) {
         const exact = { gradient: 'central', shadeMinAlpha: 1 / 255, earlyStopAlpha: 0.99 };
         await call('configure', { jitter: false, ...exact, ...economy });
-        await expectMatchesReference(`economy-${Object.values(economy).join('-')}`);
+        await expectPhaseMatches(`economy-${Object.values(economy).join('-')}`);
       }
     } finally {
       await call('configure', {
@@ -242,7 +235,7 @@ describe('first render', () => {
     await page.getByLabel('Phase', { exact: true }).fill('7');
     await page.waitForFunction(() => (window as unknown as ProbeWindow).__atrium.mr.k0 === 7);
     await page.getByLabel('MR lookup table').selectOption('blood and muscle');
-    const { snap } = await expectMatchesReference('phase7');
+    const { snap } = await expectPhaseMatches('phase7');
     expect(snap.mr.k0).toBe(7);
     expect(snap.pixelsBase64).not.toBe(before.pixelsBase64);
     expect(log.errors).toEqual([]);

@@ -10,10 +10,9 @@ import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { writeMrVariant } from '../support/mrVariant.ts';
 import { appUrl, ownStudies, sharedBrowser } from '../support/e2e.ts';
-import { waitForApp, waitForResident, callProbe } from '../support/browser.ts';
-import { referenceImage, type Snapshot } from '../support/reference.ts';
+import { waitForApp, waitForResident, callProbe, zUpCamera } from '../support/browser.ts';
+import { expectMatchesReference, type Snapshot } from '../support/reference.ts';
 import type { AtriumProbe } from '../../app/renderer/probe/probeTypes.ts';
-import { compareImages, saveComparison } from '../support/imageCompare.ts';
 
 let browser: Browser, own: Awaited<ReturnType<typeof ownStudies>>;
 const studies: Record<string, Study> = {};
@@ -47,25 +46,19 @@ async function open(study: string, query = ''): Promise<Page> {
 const call = <T>(page: Page, fn: string, arg?: unknown): Promise<T> => callProbe<T>(page, fn, arg);
 type ResidencyInfo = ReturnType<AtriumProbe['residency']>;
 
-async function expectMatchesReference(page: Page, study: string, name: string) {
+async function expectResidentMatches(page: Page, study: string, name: string) {
   await call(page, 'configure', { jitter: false });
-  await call(page, 'setCamera', {
-    position: [60, -560, 120],
-    target: [5, 8, 10],
-    up: [0, 0, 1],
-    fov: 30,
-    near: 1,
-    far: 3000,
-  });
+  await call(
+    page,
+    'setCamera',
+    zUpCamera([60, -560, 120], [5, 8, 10], { fov: 30, near: 1, far: 3000 }),
+  );
   const snap = await call<Snapshot>(page, 'snapshot');
-  const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
-  const cpu = await referenceImage(studies[study]!, snap);
-  const stats = compareImages(gpu, cpu, snap.background);
-  if (stats.meanError >= 0.5 || stats.p99Error > 3)
-    saveComparison(`residency-${name}`, snap.width, snap.height, gpu, cpu);
-  expect(stats.nonBackgroundFraction, `${name}: the heart is drawn`).toBeGreaterThan(0.05);
-  expect(stats.meanError, `${name}: mean error vs CPU`).toBeLessThan(0.5);
-  expect(stats.p99Error, `${name}: p99 error vs CPU`).toBeLessThanOrEqual(3);
+  await expectMatchesReference(studies[study]!, snap, `residency-${name}`, {
+    mean: 0.5,
+    p99: 3,
+    drawn: 0.05,
+  });
   return snap;
 }
 
@@ -83,7 +76,7 @@ describe('residency', () => {
     );
     expect(defines).toContain('CH_MR');
     expect(defines).not.toMatch(/CH_(LAA|MYO|RAV)/);
-    await expectMatchesReference(page, 'mrOnly', 'mr-only');
+    await expectResidentMatches(page, 'mrOnly', 'mr-only');
     await expect
       .poll(() => page.locator('#status').textContent())
       .toMatch(/resident \([\d.]+ MB on the GPU\)/);
@@ -94,7 +87,7 @@ describe('residency', () => {
     const page = await open('mrLaa');
     const r = await call<ResidencyInfo>(page, 'residency');
     expect(r.components).toBe(2);
-    const snap = await expectMatchesReference(page, 'mrLaa', 'mr+laa');
+    const snap = await expectResidentMatches(page, 'mrLaa', 'mr+laa');
     expect(snap.params.defines.TEXEL_LAA).toBe('1');
     await page.close();
   }, 300_000);
@@ -110,7 +103,7 @@ describe('residency', () => {
     await expect
       .poll(() => page.locator('#status').textContent())
       .toContain('at 1/2 resolution (85×58×50) to fit the GPU budget');
-    await expectMatchesReference(page, 'demo', 'demo-level1');
+    await expectResidentMatches(page, 'demo', 'demo-level1');
     await page.close();
   }, 300_000);
 });

@@ -16,10 +16,10 @@ import type { Grid } from '../../app/shared/study/schema.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { writeMrVariant } from '../support/mrVariant.ts';
 import { appUrl, ownStudies, sharedBrowser } from '../support/e2e.ts';
-import { waitForApp, waitForResident, callProbe } from '../support/browser.ts';
-import { referenceImage, type Snapshot } from '../support/reference.ts';
+import { waitForApp, waitForResident, callProbe, zUpCamera } from '../support/browser.ts';
+import { expectMatchesReference, type Snapshot } from '../support/reference.ts';
 import type { AtriumProbe } from '../../app/renderer/probe/probeTypes.ts';
-import { compareImages, saveComparison } from '../support/imageCompare.ts';
+import { compareImages } from '../support/imageCompare.ts';
 
 type Pose = Parameters<AtriumProbe['setCamera']>[0];
 let browser: Browser, own: Awaited<ReturnType<typeof ownStudies>>;
@@ -88,14 +88,7 @@ async function expectStable(
   );
   expect(nf, `${name}: non-finite pixels`).toMatchObject({ nan: 0, inf: 0, outOfRange: 0 });
   const snap = await call<Snapshot>(page, 'snapshot');
-  const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
-  const cpu = await referenceImage(studies[study]!, snap);
-  const stats = compareImages(gpu, cpu, snap.background);
-  if (stats.meanError >= tolerance.mean || stats.p99Error > tolerance.p99)
-    saveComparison(`stability-${name}`, snap.width, snap.height, gpu, cpu);
-  expect(stats.meanError, `${name}: mean error vs CPU`).toBeLessThan(tolerance.mean);
-  expect(stats.p99Error, `${name}: p99 error vs CPU`).toBeLessThanOrEqual(tolerance.p99);
-  return { gpu, stats, snap };
+  return expectMatchesReference(studies[study]!, snap, `stability-${name}`, tolerance);
 }
 
 describe('numerical stability', () => {
@@ -111,73 +104,36 @@ describe('numerical stability', () => {
     const poses: [string, Pose][] = [
       [
         'along a face (zero x direction on the face plane)',
-        {
-          position: [lo[0]!, c[1] - 600, c[2]],
-          target: [lo[0]!, c[1], c[2]],
-          up: [0, 0, 1],
-          fov: 30,
-        },
+        zUpCamera([lo[0]!, c[1] - 600, c[2]], [lo[0]!, c[1], c[2]], { fov: 30 }),
       ],
       [
         'along an edge',
-        {
-          position: [lo[0]!, c[1] - 600, lo[2]!],
-          target: [lo[0]!, c[1], lo[2]!],
-          up: [0, 0, 1],
-          fov: 30,
-        },
+        zUpCamera([lo[0]!, c[1] - 600, lo[2]!], [lo[0]!, c[1], lo[2]!], { fov: 30 }),
       ],
       [
         'from a corner along an axis',
-        {
-          position: [lo[0]!, lo[1]!, lo[2]!],
-          target: [lo[0]! + 100, lo[1]!, lo[2]!],
-          up: [0, 0, 1],
-          fov: 60,
-        },
+        zUpCamera([lo[0]!, lo[1]!, lo[2]!], [lo[0]! + 100, lo[1]!, lo[2]!], { fov: 60 }),
       ],
       [
         'camera inside the volume',
-        {
-          position: [c[0], c[1] + 5, c[2]],
-          target: [c[0], c[1] + 50, c[2]],
-          up: [0, 0, 1],
-          fov: 60,
-          near: 0.5,
-        },
+        zUpCamera([c[0], c[1] + 5, c[2]], [c[0], c[1] + 50, c[2]], { fov: 60, near: 0.5 }),
       ],
-      [
-        'extreme zoom in',
-        { position: [c[0], c[1] - 800, c[2]], target: c, up: [0, 0, 1], fov: 0.2 },
-      ],
+      ['extreme zoom in', zUpCamera([c[0], c[1] - 800, c[2]], c, { fov: 0.2 })],
       [
         'extreme zoom out',
-        {
-          position: [c[0], c[1] - 1e5, c[2]],
-          target: c,
-          up: [0, 0, 1],
-          fov: 30,
-          near: 1e4,
-          far: 2e5,
-        },
+        zUpCamera([c[0], c[1] - 1e5, c[2]], c, { fov: 30, near: 1e4, far: 2e5 }),
       ],
-      [
-        'very wide angle',
-        { position: [c[0], c[1] - radius * 1.2, c[2]], target: c, up: [0, 0, 1], fov: 170 },
-      ],
+      ['very wide angle', zUpCamera([c[0], c[1] - radius * 1.2, c[2]], c, { fov: 170 })],
     ];
     for (const [name, pose] of poses) {
       await call(page, 'setCamera', pose);
       await expectStable(page, 'demo', name);
     }
-    await call(page, 'setCamera', {
-      position: [c[0], c[1] - 700, c[2]],
-      target: c,
-      up: [0, 0, 1],
-      fov: 30,
-      near: 100,
-      far: 2000,
-    });
+    await call(
+      page,
+      'setCamera',
+      zUpCamera([c[0], c[1] - 700, c[2]], c, { fov: 30, near: 100, far: 2000 }),
+    );
     // Fully opaque table: the first sample inside the box is the image.
     await call(page, 'configure', {
       lutPoints: {
@@ -224,14 +180,7 @@ describe('numerical stability', () => {
   });
 
   it('an oblique grid with 10 mm slices renders the anatomy with its true proportions', async () => {
-    const pose = {
-      position: [5, -650, 10],
-      target: [5, 8, 10],
-      up: [0, 0, 1],
-      fov: 30,
-      near: 100,
-      far: 2000,
-    };
+    const pose = zUpCamera([5, -650, 10], [5, 8, 10], { fov: 30, near: 100, far: 2000 });
     const silhouettes: Uint8Array[] = [];
     for (const name of ['regular', 'oblique']) {
       const page = await open(name);
@@ -264,14 +213,15 @@ describe('numerical stability', () => {
     ] as const) {
       const page = await open(name);
       await call(page, 'configure', { position: 0 });
-      await call(page, 'setCamera', {
-        position: [5 + shift, -650 + shift, 10 + shift],
-        target: [5 + shift, 8 + shift, 10 + shift],
-        up: [0, 0, 1],
-        fov: 30,
-        near: 100,
-        far: 2000,
-      });
+      await call(
+        page,
+        'setCamera',
+        zUpCamera([5 + shift, -650 + shift, 10 + shift], [5 + shift, 8 + shift, 10 + shift], {
+          fov: 30,
+          near: 100,
+          far: 2000,
+        }),
+      );
       images.push((await expectStable(page, name, `${name} placement`, { mean: 1.5, p99: 8 })).gpu);
       await page.close();
     }

@@ -2,7 +2,7 @@
  * Real Chromium for end-to-end tests: Debian's /usr/bin/chromium (or $CHROMIUM) driven by
  * playwright-core, WebGL2 on SwiftShader. No test contacts any host but loopback.
  */
-import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
+import type { AtriumProbe, ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { existsSync } from 'node:fs';
 import { chromium, type Browser, type BrowserServer, type Page } from 'playwright-core';
 
@@ -80,6 +80,16 @@ export function callProbe<T>(page: Page, fn: string, ...args: unknown[]): Promis
     [fn, args] as const,
   );
 }
+
+/**
+ * A camera for the probe's setCamera: at `position`, looking at `target`, z up; `lens`, the field
+ * of view (degrees) and, where given, the near and far planes (mm).
+ */
+export const zUpCamera = (
+  position: number[],
+  target: number[],
+  lens: { fov: number; near?: number; far?: number },
+): Parameters<AtriumProbe['setCamera']>[0] => ({ position, target, up: [0, 0, 1], ...lens });
 
 /** Wait for the app's signal that every phase of every channel is resident on the GPU. */
 export async function waitForResident(page: Page, timeout = 120_000): Promise<void> {

@@ -8,6 +8,8 @@ import { availableParallelism, tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { Worker } from 'node:worker_threads';
 import { packMrGrid, type ReferenceScene } from '../../app/shared/render/cpuRaycast.ts';
+import { expect } from 'vitest';
+import { compareImages, saveComparison, type ImageStats } from './imageCompare.ts';
 
 /** What the page's probe hands over: the GPU's pixels and the numbers to redraw them. */
 export type Snapshot = ProbeSnapshot;
@@ -74,6 +76,56 @@ export async function referenceScene(study: Study, snap: Snapshot): Promise<Refe
 
 export async function referenceImage(study: Study, snap: Snapshot): Promise<Uint8Array> {
   return renderReferenceParallel(await referenceScene(study, snap));
+}
+
+/** How close a GPU image must come to the CPU reference, in 8-bit units. */
+export interface ReferenceTolerance {
+  /** The mean error stays under this. */
+  mean: number;
+  /** 99 % of pixels are within this. */
+  p99: number;
+  /** Where given: more than this share of the frame is off the background (the heart is drawn). */
+  drawn?: number;
+}
+
+/** A snapshot held to the reference: its pixels, the reference scene and image, the errors. */
+export interface ReferenceMatch {
+  snap: Snapshot;
+  gpu: Uint8Array;
+  scene: ReferenceScene;
+  cpu: Uint8Array;
+  stats: ImageStats;
+}
+
+/**
+ * Hold a page's snapshot to the float64 CPU reference drawn from `study` (the bytes the GPU got),
+ * within `tolerance`; on a miss both images and their diff are kept under test-results/`name`.
+ */
+export async function expectMatchesReference(
+  study: Study,
+  snap: Snapshot,
+  name: string,
+  tolerance: ReferenceTolerance,
+): Promise<ReferenceMatch> {
+  const gpu = new Uint8Array(Buffer.from(snap.pixelsBase64, 'base64'));
+  const scene = await referenceScene(study, snap);
+  const cpu = await renderReferenceParallel(scene);
+  const stats = compareImages(gpu, cpu, snap.background);
+  const where =
+    stats.meanError >= tolerance.mean || stats.p99Error > tolerance.p99
+      ? saveComparison(name, snap.width, snap.height, gpu, cpu)
+      : '';
+  if (tolerance.drawn !== undefined)
+    expect(stats.nonBackgroundFraction, `${name}: the heart is drawn`).toBeGreaterThan(
+      tolerance.drawn,
+    );
+  expect(stats.meanError, `${name}: mean error vs CPU (diff images in ${where})`).toBeLessThan(
+    tolerance.mean,
+  );
+  expect(stats.p99Error, `${name}: p99 error vs CPU (diff images in ${where})`).toBeLessThanOrEqual(
+    tolerance.p99,
+  );
+  return { snap, gpu, scene, cpu, stats };
 }
 
 /**

@@ -40,17 +40,14 @@ export function transformDirection(m: Mat4, d: Vec3): [number, number, number] {
   ];
 }
 
+/** The upper-left 3×3 block (the affine part), row by row. */
+function block3(m: Mat4): [number, number, number, number, number, number, number, number, number] {
+  return [m[0]!, m[1]!, m[2]!, m[4]!, m[5]!, m[6]!, m[8]!, m[9]!, m[10]!];
+}
+
 /** Determinant of the upper-left 3×3 block (the affine part). */
 export function det3(m: Mat4): number {
-  const a = m[0]!,
-    b = m[1]!,
-    c = m[2]!;
-  const d = m[4]!,
-    e = m[5]!,
-    f = m[6]!;
-  const g = m[8]!,
-    h = m[9]!,
-    i = m[10]!;
+  const [a, b, c, d, e, f, g, h, i] = block3(m);
   return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g);
 }
 
@@ -68,15 +65,7 @@ export function invertAffine(m: Mat4): number[] {
   if (m[12] !== 0 || m[13] !== 0 || m[14] !== 0 || m[15] !== 1) {
     throw new Error('matrix is not affine (last row must be 0 0 0 1)');
   }
-  const a = m[0]!,
-    b = m[1]!,
-    c = m[2]!;
-  const d = m[4]!,
-    e = m[5]!,
-    f = m[6]!;
-  const g = m[8]!,
-    h = m[9]!,
-    i = m[10]!;
+  const [a, b, c, d, e, f, g, h, i] = block3(m);
   const inv = [
     (e * i - f * h) / det,
     (c * h - b * i) / det,
@@ -91,24 +80,12 @@ export function invertAffine(m: Mat4): number[] {
   const tx = m[3]!,
     ty = m[7]!,
     tz = m[11]!;
-  return [
-    inv[0]!,
-    inv[1]!,
-    inv[2]!,
-    -(inv[0]! * tx + inv[1]! * ty + inv[2]! * tz),
-    inv[3]!,
-    inv[4]!,
-    inv[5]!,
-    -(inv[3]! * tx + inv[4]! * ty + inv[5]! * tz),
-    inv[6]!,
-    inv[7]!,
-    inv[8]!,
-    -(inv[6]! * tx + inv[7]! * ty + inv[8]! * tz),
-    0,
-    0,
-    0,
-    1,
-  ];
+  // Row r of the inverse: the inverted block's row, then minus that row applied to the translation.
+  const row = (r: number): number[] => {
+    const [p, q, s] = [inv[r * 3]!, inv[r * 3 + 1]!, inv[r * 3 + 2]!];
+    return [p, q, s, -(p * tx + q * ty + s * tz)];
+  };
+  return [...row(0), ...row(1), ...row(2), 0, 0, 0, 1];
 }
 
 /** Column lengths of the affine block: the voxel spacing a voxel→world matrix implies. */

@@ -129,37 +129,32 @@ export function usGrid(): Grid {
   };
 }
 
-const MR_VALUE = new Float32Array(12);
-MR_VALUE[Label.air] = 0;
-MR_VALUE[Label.lung] = 0.05;
-MR_VALUE[Label.chestWall] = 0.3;
-MR_VALUE[Label.mediastinum] = 0.5;
-MR_VALUE[Label.lvBlood] = 0.86;
-MR_VALUE[Label.lvMyocardium] = 0.34;
-MR_VALUE[Label.rvBlood] = 0.84;
-MR_VALUE[Label.laBlood] = 0.85;
-MR_VALUE[Label.raBlood] = 0.83;
-MR_VALUE[Label.aortaBlood] = 0.88;
-MR_VALUE[Label.wall] = 0.38;
-MR_VALUE[Label.asdBlood] = 0.84;
-
-/** Ultrasound echogenicity: blood anechoic, walls and septum bright. */
-const US_ECHO = new Float32Array(12);
-US_ECHO[Label.air] = 0;
-US_ECHO[Label.lung] = 0.25;
-US_ECHO[Label.chestWall] = 0.5;
-US_ECHO[Label.mediastinum] = 0.42;
-US_ECHO[Label.lvMyocardium] = 0.6;
-US_ECHO[Label.wall] = 0.75;
-for (const l of [
-  Label.lvBlood,
-  Label.rvBlood,
-  Label.laBlood,
-  Label.raBlood,
-  Label.aortaBlood,
-  Label.asdBlood,
-])
-  US_ECHO[l] = 0.04;
+/**
+ * Per tissue label: the MR value, then the ultrasound echogenicity (blood anechoic, walls and
+ * septum bright).
+ */
+const TISSUE: Record<keyof typeof Label, readonly [mr: number, us: number]> = {
+  air: [0, 0],
+  lung: [0.05, 0.25],
+  chestWall: [0.3, 0.5],
+  mediastinum: [0.5, 0.42],
+  lvBlood: [0.86, 0.04],
+  lvMyocardium: [0.34, 0.6],
+  rvBlood: [0.84, 0.04],
+  laBlood: [0.85, 0.04],
+  raBlood: [0.83, 0.04],
+  aortaBlood: [0.88, 0.04],
+  wall: [0.38, 0.75],
+  asdBlood: [0.84, 0.04],
+};
+const tissueColumn = (c: 0 | 1): Float32Array => {
+  const out = new Float32Array(12);
+  for (const [name, values] of Object.entries(TISSUE))
+    out[Label[name as keyof typeof Label]] = values[c];
+  return out;
+};
+const MR_VALUE = tissueColumn(0);
+const US_ECHO = tissueColumn(1);
 
 export const MASK_LABELS = {
   laa: [Label.laBlood, Label.aortaBlood],

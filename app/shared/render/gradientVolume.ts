@@ -26,36 +26,33 @@ const voxelAt = (texels: Uint8Array, dims: Dims, stride: number, comp: number) =
     ]!;
 };
 
+type OfComponent<T> = (texels: Uint8Array, dims: Dims, stride: number, comp: number) => T;
+
 /**
- * What `make` gives for component `comp` of `texels`, made once per texel array (a phase's) and
- * component, kept while the array lives.
+ * `make` for component `comp` of `texels`, made once per texel array (a phase's) and component,
+ * kept while the array lives.
  */
-function perComponent<T>(
-  cache: WeakMap<Uint8Array, Map<string, T>>,
-  texels: Uint8Array,
-  stride: number,
-  comp: number,
-  make: () => T,
-): T {
-  let byKey = cache.get(texels);
-  if (!byKey) cache.set(texels, (byKey = new Map()));
-  const key = `${stride}/${comp}`;
-  let v = byKey.get(key);
-  if (v === undefined) byKey.set(key, (v = make()));
-  return v;
+function perComponent<T>(make: OfComponent<T>): OfComponent<T> {
+  const cache = new WeakMap<Uint8Array, Map<string, T>>();
+  return (texels, dims, stride, comp) => {
+    let byKey = cache.get(texels);
+    if (!byKey) cache.set(texels, (byKey = new Map()));
+    const key = `${stride}/${comp}`;
+    let v = byKey.get(key);
+    if (v === undefined) byKey.set(key, (v = make(texels, dims, stride, comp)));
+    return v;
+  };
 }
 
-const encodingCache = new WeakMap<Uint8Array, Map<string, GradientEncoding>>();
 /** How the GPU keeps the gradient of component `comp` of `texels` (see above). */
-export const gradientEncoding = (
+export const gradientEncoding = perComponent(encodingOf);
+
+function encodingOf(
   texels: Uint8Array,
   dims: Dims,
   stride: number,
   comp: number,
-): GradientEncoding =>
-  perComponent(encodingCache, texels, stride, comp, () => encodingOf(texels, dims, stride, comp));
-
-function encodingOf(texels: Uint8Array, dims: Dims, stride: number, comp: number) {
+): GradientEncoding {
   const [nx, ny, nz] = dims;
   const limit = Math.floor(nx * ny * nz * GRADIENT_UNORM8_CLAMP_SHARE);
   const M = GRADIENT_UNORM8_MAX;
@@ -97,16 +94,9 @@ function encodingOf(texels: Uint8Array, dims: Dims, stride: number, comp: number
  * component `comp` (values in 0–1) with clamped neighbours, three floats a voxel, clamped as the
  * phase's encoding clamps them. Kept per texel array (a phase's is computed once).
  */
-const gradientCache = new WeakMap<Uint8Array, Map<string, Float64Array>>();
-export const gradientVolume = (
-  texels: Uint8Array,
-  dims: Dims,
-  stride: number,
-  comp: number,
-): Float64Array =>
-  perComponent(gradientCache, texels, stride, comp, () => gradientOf(texels, dims, stride, comp));
+export const gradientVolume = perComponent(gradientOf);
 
-function gradientOf(texels: Uint8Array, dims: Dims, stride: number, comp: number) {
+function gradientOf(texels: Uint8Array, dims: Dims, stride: number, comp: number): Float64Array {
   const [nx, ny, nz] = dims;
   const out = new Float64Array(nx * ny * nz * 3);
   const v = voxelAt(texels, dims, stride, comp);

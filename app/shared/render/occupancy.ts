@@ -92,8 +92,11 @@ export function foldMrGridRanges(
   }
 }
 
-/** The R8 case of the fold (MR alone): one component's range over one block's box. */
-function foldR8(
+/**
+ * A fold specialised to one layout: the components' ranges over one block's box (voxels i0–i1,
+ * j0–j1, k0–k1 of an nx × ny × … grid of texels `t`) into `lo` and `hi`.
+ */
+type BlockFold = (
   t: Uint8Array,
   nx: number,
   ny: number,
@@ -105,7 +108,10 @@ function foldR8(
   k1: number,
   lo: Uint8Array,
   hi: Uint8Array,
-): void {
+) => void;
+
+/** The R8 case of the fold (MR alone): one component's range over one block's box. */
+const foldR8: BlockFold = (t, nx, ny, i0, i1, j0, j1, k0, k1, lo, hi) => {
   let l = 255,
     h = 0;
   for (let k = k0; k <= k1; k++)
@@ -119,22 +125,10 @@ function foldR8(
     }
   lo[0] = l;
   hi[0] = h;
-}
+};
 
 /** The RGBA8 case of the fold, unrolled: the four components' ranges over one block's box. */
-function foldRgba(
-  t: Uint8Array,
-  nx: number,
-  ny: number,
-  i0: number,
-  i1: number,
-  j0: number,
-  j1: number,
-  k0: number,
-  k1: number,
-  lo: Uint8Array,
-  hi: Uint8Array,
-): void {
+const foldRgba: BlockFold = (t, nx, ny, i0, i1, j0, j1, k0, k1, lo, hi) => {
   let l0 = 255,
     l1 = 255,
     l2 = 255,
@@ -169,7 +163,7 @@ function foldRgba(
   hi[1] = h1;
   hi[2] = h2;
   hi[3] = h3;
-}
+};
 
 /**
  * Fold one ultrasound volume into per-MR-block ranges: each US voxel centre is mapped into MR
