@@ -94,5 +94,27 @@ export async function cachedArtefact(
   } finally {
     await rm(tmp, { recursive: true, force: true });
   }
+  await prune(name, KEEP);
   return { dir, built: true };
+}
+
+/** How many builds of each artefact stay (other branches' sources, the build before). */
+const KEEP = 3;
+
+/** Remove all but the `keep` newest finished builds of `name` (and any abandoned temporary one). */
+async function prune(name: string, keep: number): Promise<void> {
+  const root = cacheRoot();
+  const mine = readdirSync(root).filter((d) => d.startsWith(`${name}-`));
+  const done = mine
+    .filter((d) => existsSync(join(root, d, '.complete')))
+    .map((d) => ({ d, t: statSync(join(root, d, '.complete')).mtimeMs }))
+    .sort((a, b) => b.t - a.t);
+  const stale = [
+    ...done.slice(keep).map((x) => x.d),
+    // A temporary folder of a build that died more than a day ago.
+    ...mine.filter(
+      (d) => d.includes('.tmp-') && Date.now() - statSync(join(root, d)).mtimeMs > 86_400_000,
+    ),
+  ];
+  await Promise.all(stale.map((d) => rm(join(root, d), { recursive: true, force: true })));
 }

@@ -51,5 +51,11 @@ export async function ensurePhantomStudy(
 
 /** The demo study (20 MR and 14 ultrasound phases, registered): its package folder. */
 export function ensureDemoStudy(log: Log = () => undefined): Promise<string> {
-  return ensurePhantomStudy('phantom', {}, true, log, ', about two minutes on two cores');
+  return ensurePhantomStudy(
+    'phantom',
+    {},
+    true,
+    log,
+    '; registering its ultrasound takes most of it',
+  );
 }

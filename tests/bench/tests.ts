@@ -9,10 +9,11 @@
  * ATRIUM_CACHE=$(mktemp -d) to time that).
  */
 import { execFileSync, spawnSync } from 'node:child_process';
-import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import type { RunReport } from '../support/runReport.ts';
+import { cacheRoot } from '../../scripts/cache.ts';
 import { CHROMIUM } from '../support/browser.ts';
 import { environment, table, writeReadmeSummary } from './benchSupport.ts';
 
@@ -29,6 +30,13 @@ function timed(script: string, env: NodeJS.ProcessEnv = {}): { seconds: number; 
   return { seconds: (performance.now() - t0) / 1000, ok: r.status === 0 };
 }
 
+/** The cached artefacts there are (scripts/cache.ts), to say which the run had to build. */
+const cached = () =>
+  new Set(
+    existsSync(cacheRoot()) ? readdirSync(cacheRoot()).filter((d) => !d.includes('.tmp-')) : [],
+  );
+const cachedBefore = cached();
+
 const work = mkdtempSync(join(tmpdir(), 'atrium-bench-tests-'));
 const reportOf = (name: string) => join(work, `${name}.json`);
 const read = (name: string) => JSON.parse(readFileSync(reportOf(name), 'utf8')) as RunReport;
@@ -42,6 +50,7 @@ const vitest = timed('test:all', { ATRIUM_TEST_REPORT: reportOf('full') });
 const full = read('full');
 rmSync(work, { recursive: true, force: true });
 
+const builtInRun = [...cached()].filter((d) => !cachedBefore.has(d));
 const fullSeconds = checks.reduce((s, c) => s + c.seconds, 0) + vitest.seconds;
 const slowest = [...full.files].sort((x, y) => y.seconds - x.seconds).slice(0, 10);
 const result = {
@@ -57,6 +66,9 @@ const result = {
   fullSeconds,
   checks: checks.map((c) => ({ step: c.step, seconds: c.seconds, ok: c.ok })),
   vitestSeconds: vitest.seconds,
+  // What the run built because the cache outside the work tree lacked it (a fresh machine
+  // builds all of them: the web build, the demo and the small study).
+  cache: { root: cacheRoot(), builtInRun },
   ok: checks.every((c) => c.ok) && vitest.ok && (fast?.ok ?? true),
   files: full.files.length,
   tests: full.tests,
@@ -78,7 +90,7 @@ const s1 = (v: number) => v.toFixed(1);
 const md = [
   `# Test tiers (npm run bench:tests)`,
   '',
-  `${result.environment.machine}; Node ${result.environment.node}; ${result.environment.date}; budget ${result.budget}.`,
+  `${result.environment.machine}; Node ${result.environment.node}; ${result.environment.date}; budget ${result.budget}; ${builtInRun.length ? `built during the run (not cached yet): ${builtInRun.join(', ')}` : 'the web build and the studies were cached (scripts/cache.ts)'}.`,
   '',
   table(
     ['tier', 'wall s', 'files', 'tests', 'target s', ''],
