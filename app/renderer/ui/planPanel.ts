@@ -10,7 +10,6 @@ import { checkFit, type FitReport } from '../../shared/plan/fit.ts';
 import { cyclePlotSvg, septalDiagramSvg } from '../../shared/plan/figures.ts';
 import type { CyclePlan } from '../../shared/plan/cycle.ts';
 import { frameAt, toFrame } from '../../shared/plan/track.ts';
-import { DEFICIENT_RIM_MM } from '../../shared/plan/rims.ts';
 import { RIMS, type RimId } from '../../shared/schema/rims.ts';
 import { sizeForWaist } from '../../shared/occluder/catalogue.ts';
 import type { V3 } from '../../shared/math/vec3.ts';
@@ -19,6 +18,7 @@ import type { AppContext, Panel } from '../context/appContext.ts';
 import type { Planner } from '../plan/planClient.ts';
 import type { Residency } from '../gpu/residency.ts';
 import { checkbox, el, section, select } from '../dom/dom.ts';
+import { f1, phaseRows, phaseTable, planSummary, warningItems } from './planTable.ts';
 
 export interface PlanPanel extends Panel {
   /** A click on the anatomy: a landmark being placed takes it (true: consumed). */
@@ -32,8 +32,6 @@ export interface PlanPanel extends Panel {
   /** Every MR phase is resident: measure the plan. */
   start(res: Residency): void;
 }
-
-const f1 = (v: number | null | undefined) => (v === null || v === undefined ? '–' : v.toFixed(1));
 
 export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
   const { projection: pj, doc, me, timing } = ctx;
@@ -61,28 +59,7 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
   const placeLandmark = el('button', { type: 'button' }, 'Place at the next click');
   const clearLandmarks = el('button', { type: 'button' }, 'Clear placed landmarks');
   const report = el('button', { type: 'button', disabled: '' }, 'Plan report');
-  const tableBody = el('tbody');
-  const table = el(
-    'details',
-    { class: 'plan-table' },
-    el('summary', {}, 'Per-phase measurements'),
-    el(
-      'table',
-      {},
-      el(
-        'thead',
-        {},
-        el(
-          'tr',
-          {},
-          ...['Phase', 'R-R', 'Max', 'Min', 'Area', ...RIMS.map((r) => r.name)].map((h) =>
-            el('th', { scope: 'col' }, h),
-          ),
-        ),
-      ),
-      tableBody,
-    ),
-  );
+  const { table, body: tableBody } = phaseTable();
   let placing: RimId | null = null;
   let fit: FitReport | null = null;
   let shownPhase = -1;
@@ -149,54 +126,12 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     follow.input.disabled = !ready;
     follow.input.checked = pj.scene.occluder.frame === 'septum';
     if (!plan) return;
-    if (!placing) {
-      const L = plan.largest;
-      const why = plan.phases.find((x) => !x.ok);
-      line.value = L
-        ? `Largest defect ${f1(L.maxDiameterMm)} × ${f1(L.minDiameterMm)} mm at phase ${L.phase + 1} (${timing.mrTimes[L.phase]!.toFixed(2)} R-R); smallest ${f1(plan.smallest?.maxDiameterMm)} mm at phase ${(plan.smallest?.phase ?? 0) + 1}.`
-        : `No defect measured: ${why && !why.ok ? why.reason : 'no phase'}.`;
-    }
+    if (!placing) line.value = planSummary(plan, timing.mrTimes);
     suggestion.textContent = fit?.suggestion
       ? `Use the suggested size: ${fit.suggestion.model} (largest ${f1(plan.largest?.maxDiameterMm)} + 2 mm)`
       : 'No catalogue size fits';
-    warnings.replaceChildren(
-      ...(fit?.warnings.length
-        ? fit.warnings.map((w) =>
-            el('li', { class: `warning ${w.severity}`, 'data-warning': w.id }, w.text),
-          )
-        : [
-            el(
-              'li',
-              { class: 'ok' },
-              `No fit warnings for the ${fit?.size.waistDiameterMm ?? '–'} mm device.`,
-            ),
-          ]),
-    );
-    tableBody.replaceChildren(
-      ...plan.phases.map((ph, k) =>
-        el(
-          'tr',
-          {},
-          el('td', {}, String(k + 1)),
-          el('td', {}, timing.mrTimes[k]!.toFixed(2)),
-          ...(ph.ok
-            ? [
-                el('td', {}, f1(ph.maxDiameterMm)),
-                el('td', {}, f1(ph.minDiameterMm)),
-                el('td', {}, ph.areaMm2.toFixed(0)),
-                ...RIMS.map((r) => {
-                  const v = ph.rimsMm[r.id];
-                  return el(
-                    'td',
-                    v !== null && v < DEFICIENT_RIM_MM ? { class: 'deficient' } : {},
-                    f1(v),
-                  );
-                }),
-              ]
-            : [el('td', { colspan: String(3 + RIMS.length) }, ph.reason)]),
-        ),
-      ),
-    );
+    warnings.replaceChildren(...warningItems(fit));
+    tableBody.replaceChildren(...phaseRows(plan, timing.mrTimes));
     drawFigures(true);
   }
 
