@@ -295,16 +295,8 @@ export function openStore(
   };
 }
 
-interface Row {
-  room: string;
-  id: string;
-  author: string;
-  text: string;
-  time: number;
-  phase: number;
-  parent: string | null;
-  anchor: string | null;
-}
+/** A comment's row: its room, and the anchor as JSON text. */
+type Row = Omit<StoredComment, 'anchor'> & { room: string; anchor: string | null };
 const fromRow = (r: Row): StoredComment => ({
   id: r.id,
   author: r.author,

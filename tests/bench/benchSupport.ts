@@ -1,6 +1,9 @@
-/** Shared bits of the benchmarks: environment record, tables, a small SVG line plot. */
+/**
+ * Shared bits of the benchmarks: environment record, tables, a small SVG line plot, and what every
+ * bench writes (docs/bench/<name>.json and .md, the README's block).
+ */
 import { execFileSync } from 'node:child_process';
-import { readFileSync, writeFileSync } from 'node:fs';
+import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { cpus, totalmem, platform, release } from 'node:os';
 
 export function environment(browserVersion: string, renderer: string) {
@@ -111,15 +114,34 @@ export const median = (a: number[]) => {
   return s.length % 2 ? s[(s.length - 1) / 2]! : (s[s.length / 2 - 1]! + s[s.length / 2]!) / 2;
 };
 
+/** docs/bench/<name>.json: the run's numbers, which the prose and the next runs cite. */
+export function writeBenchJson(name: string, result: unknown, indent: 1 | 2 = 2): void {
+  mkdirSync('docs/bench', { recursive: true });
+  writeFileSync(`docs/bench/${name}.json`, `${JSON.stringify(result, null, indent)}\n`);
+}
+
 /**
- * Replace the README's block between `<!-- bench:<name> … -->` and `<!-- /bench:<name> -->` with
- * `summary` (numbers a bench printed, never typed by hand), then format it and the bench's files
- * the house way (npm test checks the format).
+ * The run's report: docs/bench/<name>.md written and printed, and the README's block between
+ * `<!-- bench:<name> … -->` and `<!-- /bench:<name> -->` rewritten with `summary`'s lines (numbers
+ * this run printed, never typed by hand); then both are formatted the house way (npm test checks
+ * the format).
  */
-export function writeReadmeSummary(name: string, summary: string, files: string[]): void {
+export function publishReport(name: string, md: string, summary: string[]): void {
+  const report = `docs/bench/${name}.md`;
+  writeFileSync(report, md);
+  process.stdout.write(`${md}\n`);
+  const block = [
+    `<!-- bench:${name} (written by npm run bench:${name}) -->`,
+    ...summary,
+    `<!-- /bench:${name} -->`,
+  ].join('\n');
   const readme = readFileSync('README.md', 'utf8');
   const marked = new RegExp(`<!-- bench:${name}[\\s\\S]*?<!-- /bench:${name} -->`);
-  if (marked.test(readme)) writeFileSync('README.md', readme.replace(marked, summary));
+  if (marked.test(readme))
+    writeFileSync(
+      'README.md',
+      readme.replace(marked, () => block),
+    );
   execFileSync(
     process.execPath,
     [
@@ -128,10 +150,18 @@ export function writeReadmeSummary(name: string, summary: string, files: string[
       '--log-level',
       'warn',
       'README.md',
-      ...files,
+      report,
     ],
     { stdio: 'inherit' },
   );
+}
+
+/** The line that says which of a bench's targets this run did not meet (each target once). */
+export function targetsLine(targets: readonly { what: string; met: boolean }[]): string {
+  const unmet = targets.filter((t) => !t.met).map((t) => t.what);
+  return unmet.length
+    ? `${unmet.length} of ${targets.length} targets not met on this machine: ${unmet.join('; ')}.`
+    : `All ${targets.length} targets met on this machine.`;
 }
 
 /** Median and range of one row's rounds. */
@@ -153,18 +183,18 @@ export const showSpread = (s: Spread, digits = 1) =>
 
 /**
  * Measure every row once per round, the order reversed on every other round, so the drift of a
- * shared machine falls on every row alike; each row's list of round values comes back.
+ * shared machine falls on every row alike; each row's spread over the rounds comes back.
  */
 export async function interleaved<R>(
   rows: readonly R[],
   rounds: number,
   measure: (row: R) => Promise<number>,
-): Promise<number[][]> {
+): Promise<Spread[]> {
   const out = rows.map(() => [] as number[]);
   for (let r = 0; r < rounds; r++) {
     const order = rows.map((_, i) => i);
     if (r % 2) order.reverse();
     for (const i of order) out[i]!.push(await measure(rows[i]!));
   }
-  return out;
+  return out.map(spread);
 }

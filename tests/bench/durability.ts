@@ -2,12 +2,12 @@
  * npm run bench:durability -- --cycles N (default 500): the kill -9 harness of
  * tests/support/durability.ts against a real SQLite file; writes docs/bench/durability.json.
  */
-import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { parseFlags, fail } from '../../preprocess/cli/args.ts';
 import { runDurability } from '../support/durability.ts';
-import { environment } from './benchSupport.ts';
+import { environment, writeBenchJson } from './benchSupport.ts';
 
 const { flags } = parseFlags(process.argv.slice(2));
 const cycles = Number(flags.get('cycles') ?? 500);
@@ -23,8 +23,7 @@ try {
     store: 'better-sqlite3 12, WAL, synchronous=FULL, one transaction per update + comment rows',
     environment: { ...env, disk: dir },
   };
-  mkdirSync('docs/bench', { recursive: true });
-  writeFileSync('docs/bench/durability.json', JSON.stringify(out, null, 2) + '\n');
+  writeBenchJson('durability', out);
   process.stdout.write(`${JSON.stringify(out, null, 2)}\n`);
   if (r.lost || r.integrityFailures || r.tableMismatches) process.exitCode = 1;
 } finally {

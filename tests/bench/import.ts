@@ -7,7 +7,7 @@
  * propagated masks against the phantom's true masks, per phase and structure.
  * Writes docs/bench/import.{json,md,svg} and the README block.
  */
-import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { rmSync, writeFileSync } from 'node:fs';
 import { identity, transformPoint } from '../../app/shared/math/mat4.ts';
 import {
   diceOfPhase,
@@ -34,7 +34,7 @@ import {
 } from '../../preprocess/import/register.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, publishReport, table, writeBenchJson } from './benchSupport.ts';
 import { importPlot } from './importPlot.ts';
 import { execFileSync } from 'node:child_process';
 import { cpus } from 'node:os';
@@ -248,8 +248,7 @@ const result = {
     elastix: '@itk-wasm/elastix 1.0.1',
   },
 };
-mkdirSync('docs/bench', { recursive: true });
-writeFileSync('docs/bench/import.json', JSON.stringify(result, null, 1) + '\n');
+writeBenchJson('import', result, 1);
 const regTable = table(
   [
     'setting',
@@ -381,24 +380,16 @@ const md = [
   '![TRE versus time](import.svg)',
   '',
 ].join('\n');
-writeFileSync('docs/bench/import.md', md);
 writeFileSync('docs/bench/import.svg', importPlot(registration, nativeRows, threads));
-process.stdout.write(`${md}\n`);
 function nativeSummary(): string {
   if (!wholeNative || !nativeRows.length) return '';
   const nd = nativeRows.find((r) => r.setting === DEFAULT_RIGID)!;
   return ` Side by side, native elastix (${nativeVersion}, ${threads} threads) with the same maps: default setting TRE ${nd.meanTreMm.toFixed(2)} mm in ${nd.secondsPerPhase.toFixed(2)} s per phase, whole import ${wholeNative.seconds.toFixed(0)} s, Dice min ${wholeNative.diceMin.toFixed(3)}.`;
 }
-writeReadmeSummary(
-  'import',
-  [
-    '<!-- bench:import (written by npm run bench:import) -->',
-    '',
-    `Measured by \`npm run bench:import\` on ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix} (WebAssembly). Default setting: TRE ${def.meanTreMm.toFixed(2)} mm mean in ${def.secondsPerPhase.toFixed(2)} s per phase; Dice min ${result.diceMin.toFixed(3)}, mean ${result.diceMean.toFixed(3)}; whole import ${importSeconds.toFixed(0)} s. The same import of a small phantom took ${nodeSeconds.toFixed(1)} s in Node and ${workerSeconds.toFixed(1)} s in the browser build's Web Worker.${nativeSummary()} Details: [docs/bench/import.md](docs/bench/import.md).`,
-    '',
-    regTable,
-    '',
-    '<!-- /bench:import -->',
-  ].join('\n'),
-  ['docs/bench/import.json', 'docs/bench/import.md'],
-);
+publishReport('import', md, [
+  '',
+  `Measured by \`npm run bench:import\` on ${result.environment.machine}, Node ${process.version}, ${result.environment.elastix} (WebAssembly). Default setting: TRE ${def.meanTreMm.toFixed(2)} mm mean in ${def.secondsPerPhase.toFixed(2)} s per phase; Dice min ${result.diceMin.toFixed(3)}, mean ${result.diceMean.toFixed(3)}; whole import ${importSeconds.toFixed(0)} s. The same import of a small phantom took ${nodeSeconds.toFixed(1)} s in Node and ${workerSeconds.toFixed(1)} s in the browser build's Web Worker.${nativeSummary()} Details: [docs/bench/import.md](docs/bench/import.md).`,
+  '',
+  regTable,
+  '',
+]);

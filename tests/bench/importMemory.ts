@@ -11,7 +11,7 @@
  *   --child <json>   (internal) run one import and print its measurements
  */
 import { execFileSync } from 'node:child_process';
-import { createWriteStream, mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { createWriteStream, mkdirSync, readFileSync, rmSync } from 'node:fs';
 import { once } from 'node:events';
 import { createGzip } from 'node:zlib';
 import { join } from 'node:path';
@@ -19,7 +19,7 @@ import { exportPhantomInputs, importInputsOf } from '../../preprocess/import/exp
 import { runImport, type ImportOptions } from '../../preprocess/import/nodeImport.ts';
 import { DEFAULT_MEMORY_BUDGET, estimateImportBytes } from '../../preprocess/import/pipeline.ts';
 import { writeNifti } from '../../preprocess/import/writeFormats.ts';
-import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, publishReport, table, writeBenchJson } from './benchSupport.ts';
 
 const MiB = 1024 ** 2;
 
@@ -180,21 +180,9 @@ const md = [
   memoryTable(true),
   '',
 ].join('\n');
-mkdirSync('docs/bench', { recursive: true });
-writeFileSync(
-  'docs/bench/memory.json',
-  JSON.stringify({ environment: env, budgetBytes: DEFAULT_MEMORY_BUDGET, rows }, null, 1),
-);
-writeFileSync('docs/bench/memory.md', md);
-process.stdout.write(md);
-writeReadmeSummary(
-  'memory',
-  [
-    '<!-- bench:memory (written by npm run bench:memory) -->',
-    `Import memory (\`npm run bench:memory\`, ${env.machine}; peak RSS of a fresh Node process per import; the budget is ${DEFAULT_MEMORY_BUDGET / 1024 ** 3} GiB, checked from the headers):`,
-    '',
-    memoryTable(false),
-    '<!-- /bench:memory -->',
-  ].join('\n'),
-  ['docs/bench/memory.md', 'docs/bench/memory.json'],
-);
+writeBenchJson('memory', { environment: env, budgetBytes: DEFAULT_MEMORY_BUDGET, rows }, 1);
+publishReport('memory', md, [
+  `Import memory (\`npm run bench:memory\`, ${env.machine}; peak RSS of a fresh Node process per import; the budget is ${DEFAULT_MEMORY_BUDGET / 1024 ** 3} GiB, checked from the headers):`,
+  '',
+  memoryTable(false),
+]);

@@ -22,10 +22,11 @@ import {
   environment,
   interleaved,
   median,
+  publishReport,
   showSpread,
   spread,
   table,
-  writeReadmeSummary,
+  writeBenchJson,
   type Spread,
 } from './benchSupport.ts';
 import { nifti4d } from './peer/nifti.ts';
@@ -364,8 +365,7 @@ const result = {
   frames: frameRows,
   loads: { ...loads, firstFrameRatio: ratioOf('first'), allResidentRatio: ratioOf('all') },
 };
-mkdirSync('docs/bench', { recursive: true });
-writeFileSync('docs/bench/peer.json', JSON.stringify(result, null, 2) + '\n');
+writeBenchJson('peer', result);
 const mb = (b: number) => `${(b / 1e6).toFixed(1)} MB`;
 const met = (v: number, t: number) => (v <= t ? 'met' : '**not met**');
 const md = [
@@ -438,9 +438,7 @@ const md = [
   '- Resident bytes: every texture allocation and deletion counted by wrapping WebGL2’s texImage3D/texStorage3D/deleteTexture before either viewer starts (3D textures only: volumes and gradients).',
   '',
 ].join('\n');
-writeFileSync('docs/bench/peer.md', md);
-const summary = [
-  '<!-- bench:peer (written by npm run bench:peer) -->',
+publishReport('peer', md, [
   `Measured by \`npm run bench:peer\` against NiiVue 0.69 in the same Chromium (${env.renderer}); Atrium ÷ NiiVue, median of ${ROUNDS} interleaved rounds, 400×400:`,
   '',
   table(
@@ -460,9 +458,6 @@ const summary = [
   ),
   '',
   'Both sizes, ranges and how the comparison is made fair: [docs/bench/peer.md](docs/bench/peer.md).',
-  '<!-- /bench:peer -->',
-].join('\n');
-writeReadmeSummary('peer', summary, ['docs/bench/peer.md', 'docs/bench/peer.json']);
-process.stdout.write(md + '\n');
+]);
 await browser.close();
 await server.close();

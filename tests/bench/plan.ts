@@ -14,7 +14,7 @@
  * - per phase: the septal plane fit, the defect's outline and diameters, the rims, ms.
  * - the shared Sunnybrook patient, imported: what the planner measures there (no truth).
  */
-import { existsSync, mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { createPhantom, MR_GRID } from '../../app/shared/phantom/phantom.ts';
@@ -32,7 +32,14 @@ import { mrPhases, cycleTime } from '../../app/shared/render/playback.ts';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
-import { environment, linePlot, median, table, writeReadmeSummary } from './benchSupport.ts';
+import {
+  environment,
+  linePlot,
+  median,
+  publishReport,
+  table,
+  writeBenchJson,
+} from './benchSupport.ts';
 
 const CASES: { position: AsdPosition; diameterMm: number }[] = [
   { position: 'central', diameterMm: 18 },
@@ -232,8 +239,7 @@ const result = {
   cases: runs,
   sunnybrook: sb,
 };
-mkdirSync('docs/bench', { recursive: true });
-writeFileSync('docs/bench/plan.json', JSON.stringify(result, null, 1) + '\n');
+writeBenchJson('plan', result, 1);
 
 const caseTable = table(
   [
@@ -299,7 +305,6 @@ const md = [
   '![Largest diameter error per phase](plan.svg)',
   '',
 ].join('\n');
-writeFileSync('docs/bench/plan.md', md);
 const colours = ['#d9480f', '#1971c2', '#2b8a3e', '#862e9c'];
 writeFileSync(
   'docs/bench/plan.svg',
@@ -315,17 +320,10 @@ writeFileSync(
     { xTicks: [1, 5, 10, 15, 20] },
   ),
 );
-process.stdout.write(`${md}\n`);
-writeReadmeSummary(
-  'plan',
-  [
-    '<!-- bench:plan (written by npm run bench:plan) -->',
-    '',
-    `Measured by \`npm run bench:plan\` on ${result.environment.machine}: over four phantom defects (central 10, 18, 26 mm; 18 mm with a deficient aortic rim) and all 20 phases, the largest diameter within ${result.defectDiameterErrorMm.toFixed(2)} mm of the truth (target ${result.targets.defectDiameterErrorMm.toFixed(1)}), every rim within ${result.rimErrorMm.toFixed(2)} mm (target ${result.targets.rimErrorMm.toFixed(1)}), a device following the septum within ${result.deviceFollowResidualMm.toFixed(2)} mm of the true defect centre over the cycle (target ${result.targets.deviceFollowResidualMm.toFixed(1)}; pinned: ${result.pinnedResidualMm.toFixed(2)} mm). Per phase: septal plane ${perPhaseMs.septalPlane.median.toFixed(0)} ms, defect ${perPhaseMs.defect.median.toFixed(0)} ms, rims ${perPhaseMs.rims.median.toFixed(2)} ms (medians). Details: [docs/bench/plan.md](docs/bench/plan.md).`,
-    '',
-    caseTable,
-    '',
-    '<!-- /bench:plan -->',
-  ].join('\n'),
-  ['docs/bench/plan.json', 'docs/bench/plan.md'],
-);
+publishReport('plan', md, [
+  '',
+  `Measured by \`npm run bench:plan\` on ${result.environment.machine}: over four phantom defects (central 10, 18, 26 mm; 18 mm with a deficient aortic rim) and all 20 phases, the largest diameter within ${result.defectDiameterErrorMm.toFixed(2)} mm of the truth (target ${result.targets.defectDiameterErrorMm.toFixed(1)}), every rim within ${result.rimErrorMm.toFixed(2)} mm (target ${result.targets.rimErrorMm.toFixed(1)}), a device following the septum within ${result.deviceFollowResidualMm.toFixed(2)} mm of the true defect centre over the cycle (target ${result.targets.deviceFollowResidualMm.toFixed(1)}; pinned: ${result.pinnedResidualMm.toFixed(2)} mm). Per phase: septal plane ${perPhaseMs.septalPlane.median.toFixed(0)} ms, defect ${perPhaseMs.defect.median.toFixed(0)} ms, rims ${perPhaseMs.rims.median.toFixed(2)} ms (medians). Details: [docs/bench/plan.md](docs/bench/plan.md).`,
+  '',
+  caseTable,
+  '',
+]);

@@ -6,7 +6,7 @@
  * channel difference.
  */
 import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
-import { mkdirSync, writeFileSync } from 'node:fs';
+import { writeFileSync } from 'node:fs';
 import { ensureDemoStudy } from '../../scripts/demoStudy.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import {
@@ -25,10 +25,10 @@ import {
   interleaved,
   linePlot,
   median,
+  publishReport,
   showSpread,
-  spread,
   table,
-  writeReadmeSummary,
+  writeBenchJson,
   type Spread,
 } from './benchSupport.ts';
 import { fullSizeFigures, loadFigures } from './renderLoad.ts';
@@ -180,7 +180,7 @@ for (const interpolation of [false, true]) {
     return msOverViews(spacing <= 0.25 ? 2 : FRAMES);
   });
   rows.forEach(([spacing, jitter], i) => {
-    const ms = spread(times[i]!);
+    const ms = times[i]!;
     accuracy.push({
       spacing,
       spacingMm: spacing * MIN_SPACING,
@@ -251,8 +251,8 @@ const economies = economyRows.map((e, i) => ({
   meanError: economyErrors[i]!.mean,
   p99Error: economyErrors[i]!.p99,
   fetchesPerSample: economyErrors[i]!.fetches,
-  msPerFrame: spread(economyTimes[i]!).median,
-  ms: spread(economyTimes[i]!),
+  msPerFrame: economyTimes[i]!.median,
+  ms: economyTimes[i]!,
   admissible:
     economyErrors[i]!.mean <= economyErrors[0]!.mean + 0.05 &&
     economyErrors[i]!.p99 <= economyErrors[0]!.p99 + 1,
@@ -368,7 +368,7 @@ const effectTimes = await interleaved(variants, Math.max(3, ROUNDS - 2), ([effec
 const effectSpreads: Spread[] = [];
 variants.forEach(([effect, patch], i) => {
   const c = effectCounts[i]!;
-  const ms = spread(effectTimes[i]!);
+  const ms = effectTimes[i]!;
   effectSpreads.push(ms);
   effects.push({
     effect,
@@ -447,8 +447,8 @@ const occluderTimes = await interleaved(occluderRows, 3, async ({ maxSteps, epsi
 const occluderAccuracy = occluderRows.map((r, i) => ({
   ...r,
   ...occluderErrors[i]!,
-  msPerFrame: spread(occluderTimes[i]!).median,
-  ms: spread(occluderTimes[i]!),
+  msPerFrame: occluderTimes[i]!.median,
+  ms: occluderTimes[i]!,
 }));
 for (const r of occluderAccuracy)
   log(
@@ -504,8 +504,7 @@ const result = {
   classification:
     'post-classified only (interpolate, then look up); pre-classification is not offered, so it is not measured',
 };
-mkdirSync('docs/bench', { recursive: true });
-writeFileSync('docs/bench/render.json', JSON.stringify(result, null, 2) + '\n');
+writeBenchJson('render', result);
 const svg = linePlot(
   'Accuracy versus time (demo phantom, SwiftShader)',
   'ms per frame (log)',
@@ -679,11 +678,8 @@ const md = [
   'From navigation; 3 interleaved rounds, each a fresh browser context with the cache disabled; 100 Mbit/s is DevTools network throttling of the page (down and up, 1 ms latency).',
   '',
 ].join('\n');
-writeFileSync('docs/bench/render.md', md);
-
 // The README's summary is rewritten from this run, so its numbers are always ones a bench printed.
-const summary = [
-  '<!-- bench:render (written by npm run bench:render) -->',
+publishReport('render', md, [
   `Measured by \`npm run bench:render\` on ${env.machine}, ${env.browser}, ${env.renderer}; canvas ${result.view.canvas.join('×')}.`,
   '',
   table(
@@ -734,9 +730,6 @@ const summary = [
   '![accuracy versus time](docs/bench/render.svg)',
   '',
   'Full tables: [docs/bench/render.md](docs/bench/render.md); fields: [docs/bench/README.md](docs/bench/README.md).',
-  '<!-- /bench:render -->',
-].join('\n');
-writeReadmeSummary('render', summary, ['docs/bench/render.md']);
-process.stdout.write(md + '\n');
+]);
 await browser.close();
 await server.close();

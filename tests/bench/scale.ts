@@ -15,7 +15,7 @@
  * Writes docs/bench/scale.{json,md,svg} and the README block.
  */
 import { once } from 'node:events';
-import { mkdirSync, writeFileSync } from 'node:fs';
+import { writeFileSync } from 'node:fs';
 import { cpus } from 'node:os';
 import { Redis } from 'ioredis';
 import WebSocket from 'ws';
@@ -24,7 +24,7 @@ import { setOccluder } from '../../app/shared/scene/sceneDoc.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 import { startRedis } from '../support/redis.ts';
 import { joinRelay, until } from '../support/relayClient.ts';
-import { environment, linePlot, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, linePlot, publishReport, table, writeBenchJson } from './benchSupport.ts';
 import { lateJoinOnHourStream } from './scaleLateJoin.ts';
 import { cpuOf, redisCpuOf, rssOf, startViewerWorkers } from './scaleWorkers.ts';
 
@@ -264,7 +264,6 @@ const bytesPerFrame = Math.round(
   frameBytes.reduce((a, b) => a + b, 0) / Math.max(1, frameBytes.length),
 );
 
-mkdirSync('docs/bench', { recursive: true });
 const result = {
   environment: env,
   fanout,
@@ -276,7 +275,7 @@ const result = {
   costs: { relayCpuMsPerDelivery: perDeliveryCpuMs, redisCpuMsPerPublish: redisCpuPerPublishMs },
   capacity: { viewersPerProcessAt5Hz: viewersPerProcess, redisPublishesPerSecond },
 };
-writeFileSync('docs/bench/scale.json', JSON.stringify(result, null, 1));
+writeBenchJson('scale', result, 1);
 writeFileSync(
   'docs/bench/scale.svg',
   linePlot(
@@ -372,21 +371,13 @@ const md = [
   `From the costs measured at ${top.viewers} viewers: the relay processes spent **${perDeliveryCpuMs.toFixed(3)} ms of CPU per change delivered** to a member, Redis **${redisCpuPerPublishMs.toFixed(3)} ms per change** — each the process's whole CPU over the measured window divided by the changes, so it includes the viewers' presence renewals, keepalives and the stream's length queries (an upper bound on a change's own cost). At ${rate} changes a second (a drag streaming) and ${cpuBudget * 100} % of a core per relay process, one process serves about **${viewersPerProcess} viewers** in total (rooms × viewers per room); one Redis instance about **${redisPublishesPerSecond} changes a second** across all rooms (each reaching every process with members, so its cost grows with processes per room, not viewers). The next limits: a relay process's CPU on fan-out first (it grows with viewers × rate), then its network (a device move is a ${bytesPerFrame}-byte sealed frame, measured: ${viewersPerProcess} viewers × ${rate}/s ≈ ${((viewersPerProcess * rate * bytesPerFrame) / 1e6).toFixed(1)} MB/s out), then Redis's single thread (used_memory now ${(Number(redisInfo.match(/used_memory:(\d+)/)?.[1] ?? 0) / 2 ** 20).toFixed(1)} MiB; a room's stream is capped at 20,000 entries and compacted by its editors).`,
   '',
 ].join('\n');
-writeFileSync('docs/bench/scale.md', md);
-process.stdout.write(md);
-writeReadmeSummary(
-  'scale',
-  [
-    '<!-- bench:scale (written by npm run bench:scale) -->',
-    `Relay on Redis (\`npm run bench:scale\`, ${env.machine}; 3 relay processes, Redis and all clients on the same machine): change → arrival p99 ${fanout[0]!.p99Ms.toFixed(1)} ms at 2 viewers, ${top.p99Ms.toFixed(1)} ms at ${top.viewers} (${relayPath.p99Ms.toFixed(1)} ms for the relay path alone: ${relayPath.listeners} sockets that open nothing); a relay killed mid-session: every viewer back in ${relayKill.reconnectMs} ms, ${relayKill.lostUpdates} missing an update; late join on a one-hour session: ${lateJoin.map((l) => `${l.lateJoinMs.toFixed(0)} ms (${l.case}, ${l.streamEntries} entries)`).join(', ')}. Details and the capacity model: [docs/bench/scale.md](docs/bench/scale.md).`,
-    '',
-    fanTable,
-    '',
-    '![Latency against viewers](docs/bench/scale.svg)',
-    '<!-- /bench:scale -->',
-  ].join('\n'),
-  ['docs/bench/scale.md', 'docs/bench/scale.json'],
-);
+publishReport('scale', md, [
+  `Relay on Redis (\`npm run bench:scale\`, ${env.machine}; 3 relay processes, Redis and all clients on the same machine): change → arrival p99 ${fanout[0]!.p99Ms.toFixed(1)} ms at 2 viewers, ${top.p99Ms.toFixed(1)} ms at ${top.viewers} (${relayPath.p99Ms.toFixed(1)} ms for the relay path alone: ${relayPath.listeners} sockets that open nothing); a relay killed mid-session: every viewer back in ${relayKill.reconnectMs} ms, ${relayKill.lostUpdates} missing an update; late join on a one-hour session: ${lateJoin.map((l) => `${l.lateJoinMs.toFixed(0)} ms (${l.case}, ${l.streamEntries} entries)`).join(', ')}. Details and the capacity model: [docs/bench/scale.md](docs/bench/scale.md).`,
+  '',
+  fanTable,
+  '',
+  '![Latency against viewers](docs/bench/scale.svg)',
+]);
 
 for (const w of workers) w.proc.kill();
 for (const r of relays) r.stop();

@@ -8,6 +8,7 @@ import { readScene, setOccluder } from '../../app/shared/scene/sceneDoc.ts';
 import { addComment } from '../../app/shared/scene/commentsDoc.ts';
 import type { SignalingProcess } from '../support/signaling.ts';
 import { joinRelay, until } from '../support/relayClient.ts';
+import { plainComment } from '../support/comments.ts';
 
 const log = (s: string) => process.stderr.write(`${s}\n`);
 const now = () => performance.timeOrigin + performance.now();
@@ -25,19 +26,7 @@ export async function lateJoinOnHourStream(on: SignalingProcess, db: Redis, HOUR
     // One hour of heavy work, fast-forwarded: 7,200 updates (device moves and a comment a minute).
     for (let i = 0; i < HOUR_UPDATES; i++) {
       if (i % 120 === 0)
-        addComment(
-          editor.doc,
-          {
-            author: 'Dr P',
-            text: `note ${i / 120}`,
-            time: i,
-            phase: 0,
-            anchor: null,
-            camera: null,
-            parent: null,
-          },
-          'p',
-        );
+        addComment(editor.doc, plainComment('Dr P', `note ${i / 120}`, { time: i }), 'p');
       else setOccluder(editor.doc, { visible: true, position: [(i % 40) - 20, 1, 2] }, 'p');
       if (i % 100 === 99) await wait(300); // ~330 a second: within the relay's 400 frames/s
     }

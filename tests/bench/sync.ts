@@ -13,7 +13,7 @@
  * Writes docs/bench/sync.json and .md and the README summary.
  */
 import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
-import { mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { rmSync } from 'node:fs';
 import { cpus } from 'node:os';
 import type { Browser, Page } from 'playwright-core';
 import * as Y from 'yjs';
@@ -30,7 +30,7 @@ import {
   setPlayback,
 } from '../../app/shared/scene/sceneDoc.ts';
 import { FRAME_OVERHEAD } from '../../app/shared/trust/frames.ts';
-import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, publishReport, table, targetsLine, writeBenchJson } from './benchSupport.ts';
 import { startSignalingProcess } from '../support/signaling.ts';
 import { ensureWebBuild } from '../../scripts/webBuild.ts';
 
@@ -379,8 +379,7 @@ result.environment = {
   transport:
     'loopback, WebRTC data channels without STUN/TURN (host candidates), y-websocket relay in the signaling process',
 };
-mkdirSync('docs/bench', { recursive: true });
-writeFileSync('docs/bench/sync.json', JSON.stringify(result, null, 2) + '\n');
+writeBenchJson('sync', result);
 
 const L = result.latencyMs as ReturnType<typeof stats>;
 const R = result.relayLatencyMs as ReturnType<typeof stats>;
@@ -397,10 +396,7 @@ const targets = [
   },
 ];
 const [p99T, skewT, growthT, ratioT, crowdT] = targets.map((t) => `≤ ${t.max}`);
-const unmet = targets.filter((t) => !(t.value <= t.max)).map((t) => t.what);
-const unmetLine = unmet.length
-  ? `${unmet.length} of ${targets.length} targets not met on this machine: ${unmet.join('; ')}.`
-  : `All ${targets.length} targets met on this machine.`;
+const unmetLine = targetsLine(targets.map((t) => ({ what: t.what, met: t.value <= t.max })));
 const bytes = result.bytesPerChange as number;
 const rows: (string | number)[][] = [
   [
@@ -435,6 +431,12 @@ const rows: (string | number)[][] = [
     crowdT!,
   ],
 ];
+/** Convergence latency by peer count (or case): one row each. */
+const convergenceTable = (byPeers: Record<string, ReturnType<typeof stats>>) =>
+  table(
+    ['peers', 'p50 (ms)', 'p95 (ms)', 'p99 (ms)', 'n'],
+    Object.entries(byPeers).map(([n, s]) => [n, s.p50, s.p95, s.p99, s.n]),
+  );
 const md = [
   '# Sync benchmark',
   '',
@@ -447,33 +449,19 @@ const md = [
   '',
   '## Convergence (a change on one peer until every other peer has it)',
   '',
-  table(
-    ['peers', 'p50 (ms)', 'p95 (ms)', 'p99 (ms)', 'n'],
-    Object.entries(convergence).map(([n, s]) => [n, s.p50, s.p95, s.p99, s.n]),
-  ),
+  convergenceTable(convergence),
   '',
   'Without local persistence (`?persist=0`), same machine:',
   '',
-  table(
-    ['peers', 'p50 (ms)', 'p95 (ms)', 'p99 (ms)', 'n'],
-    Object.entries(bare).map(([n, s]) => [n, s.p50, s.p95, s.p99, s.n]),
-  ),
+  convergenceTable(bare),
   '',
   `8 / 2 without persistence: ${(result.eightOverTwoWithoutPersistence as number).toFixed(2)}. Eight Chromium processes share ${cpus().length} cores here.`,
   '',
   'Eight peers of which six draw nothing (`?render=0`: the session, its document and its WebRTC links, no canvas drawn), without persistence — the sync layer rather than eight software renderers:',
   '',
-  table(
-    ['peers', 'p50 (ms)', 'p95 (ms)', 'p99 (ms)', 'n'],
-    [
-      [
-        '8 (6 not rendering)',
-        ...(['p50', 'p95', 'p99', 'n'] as const).map(
-          (k) => (result.convergenceCrowdNotRenderingMs as ReturnType<typeof stats>)[k],
-        ),
-      ],
-    ],
-  ),
+  convergenceTable({
+    '8 (6 not rendering)': result.convergenceCrowdNotRenderingMs as ReturnType<typeof stats>,
+  }),
   `8 (6 not rendering) / 2: ${(result.eightOverTwoCrowdNotRendering as number).toFixed(2)}.`,
   '',
   '## Document growth',
@@ -487,9 +475,7 @@ const md = [
   `Bytes per change count the Yjs update and y-webrtc's framing, then the sealed frame as sent (FRAME_OVERHEAD, ${FRAME_OVERHEAD} bytes more: app/shared/trust/frames.ts); DTLS/SCTP headers are not included.`,
   '',
 ].join('\n');
-writeFileSync('docs/bench/sync.md', md);
-const summary = [
-  '<!-- bench:sync (written by npm run bench:sync) -->',
+publishReport('sync', md, [
   `Measured by \`npm run bench:sync\` on ${env.machine}, ${env.browser}, separate browser processes on loopback.`,
   '',
   table(['measure', 'result', 'target'], rows),
@@ -497,9 +483,6 @@ const summary = [
   unmetLine,
   '',
   'Full tables: [docs/bench/sync.md](docs/bench/sync.md).',
-  '<!-- /bench:sync -->',
-].join('\n');
-writeReadmeSummary('sync', summary, ['docs/bench/sync.md', 'docs/bench/sync.json']);
-process.stdout.write(md + '\n');
+]);
 await web.close();
 signaling.stop();

@@ -9,13 +9,13 @@
  * ATRIUM_CACHE=$(mktemp -d) to time that).
  */
 import { execFileSync, spawnSync } from 'node:child_process';
-import { existsSync, mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdtempSync, readdirSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import type { RunReport } from '../support/runReport.ts';
 import { cacheRoot } from '../../scripts/cache.ts';
 import { CHROMIUM } from '../support/browser.ts';
-import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, publishReport, table, writeBenchJson } from './benchSupport.ts';
 
 const TARGETS = { fastSeconds: 90, fullSeconds: 900 };
 const CHECKS = ['system', 'typecheck', 'lint', 'format:check', 'cycles'] as const;
@@ -131,12 +131,7 @@ const md = [
     : 'Nothing skipped.',
 ].join('\n');
 
-writeFileSync('docs/bench/tests.json', JSON.stringify(result, null, 1) + '\n');
-writeFileSync('docs/bench/tests.md', md + '\n');
-process.stdout.write(`\n${md}\n`);
-writeReadmeSummary(
-  'tests',
-  `<!-- bench:tests (written by npm run bench:tests) -->\n${md.split('\n').slice(2).join('\n')}\n<!-- /bench:tests -->`,
-  ['docs/bench/tests.json', 'docs/bench/tests.md'],
-);
+writeBenchJson('tests', result, 1);
+// The README's block is the report less its title.
+publishReport('tests', `${md}\n`, md.split('\n').slice(2));
 if (!result.ok) process.exitCode = 1;

@@ -14,7 +14,6 @@
  * Writes docs/bench/transfer.{json,md} and the README summary.
  */
 import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
-import { mkdirSync, writeFileSync } from 'node:fs';
 import type { Browser, Page } from 'playwright-core';
 import {
   RELAY_BYTES_PER_SECOND,
@@ -26,7 +25,7 @@ import { dirSource } from '../../preprocess/studyFs.ts';
 import { startStaticServer } from '../../scripts/staticServer.ts';
 import { callProbe, launchChromium, waitForApp, waitForResident } from '../support/browser.ts';
 import { startSignalingProcess } from '../support/signaling.ts';
-import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, publishReport, table, writeBenchJson } from './benchSupport.ts';
 import { ensureWebBuild } from '../../scripts/webBuild.ts';
 
 await ensureWebBuild((s) => process.stderr.write(`${s}\n`));
@@ -261,8 +260,7 @@ const result = {
     `The relay row is paced by the transfer itself at ${(RELAY_STUDY_BYTES_PER_SECOND / 2 ** 20).toFixed(2)} MiB/s, ${((100 * RELAY_STUDY_BYTES_PER_SECOND) / RELAY_BYTES_PER_SECOND).toFixed(0)} % of the relay’s per-member rate (${(RELAY_BYTES_PER_SECOND / 2 ** 20).toFixed(0)} MiB/s; app/shared/schema/limits.ts), whatever the link; this run crossed it at ${relayed.megabytesPerSecond.toFixed(1)} MB/s.`,
   ],
 };
-mkdirSync('docs/bench', { recursive: true });
-writeFileSync('docs/bench/transfer.json', `${JSON.stringify(result, null, 2)}\n`);
+writeBenchJson('transfer', result);
 const t = table(
   [
     'path',
@@ -295,20 +293,12 @@ const md = [
   ...result.notes.map((n) => `- ${n}`),
   '',
 ].join('\n');
-writeFileSync('docs/bench/transfer.md', md);
-console.log(md);
-writeReadmeSummary(
-  'transfer',
-  [
-    '<!-- bench:transfer (written by npm run bench:transfer) -->',
-    '',
-    `Measured by \`npm run bench:transfer\` on ${env.machine}, ${env.browser}, separate browser processes on loopback; the demo study as shipped (${(identity.bytes / 1e6).toFixed(1)} MB). "Session" is the latency of a device edit (one every 50 ms) from the serving peer to the fetching one while the study streams, and after.`,
-    '',
-    t,
-    '',
-    ...result.notes.map((n) => `- ${n}`),
-    '',
-    '<!-- /bench:transfer -->',
-  ].join('\n'),
-  ['docs/bench/transfer.json', 'docs/bench/transfer.md'],
-);
+publishReport('transfer', md, [
+  '',
+  `Measured by \`npm run bench:transfer\` on ${env.machine}, ${env.browser}, separate browser processes on loopback; the demo study as shipped (${(identity.bytes / 1e6).toFixed(1)} MB). "Session" is the latency of a device edit (one every 50 ms) from the serving peer to the fetching one while the study streams, and after.`,
+  '',
+  t,
+  '',
+  ...result.notes.map((n) => `- ${n}`),
+  '',
+]);

@@ -37,7 +37,8 @@ import { dirSource } from '../../preprocess/studyFs.ts';
 import { commentAppendCost } from './commentAppend.ts';
 import { sealingCost } from './sealingCost.ts';
 import { startTrustHarness, update } from './trustHarness.ts';
-import { environment, table, writeReadmeSummary } from './benchSupport.ts';
+import { environment, publishReport, table, targetsLine, writeBenchJson } from './benchSupport.ts';
+import { plainComment } from '../support/comments.ts';
 
 const h = await startTrustHarness();
 const { server, health, until, pair, raw, closed, honestStillWorks, attacks, attack, hold } = h;
@@ -49,19 +50,7 @@ const [a, b] = await pair(invite);
 
 await attack('eavesdrop on the relay (even in the derived room)', async () => {
   const spy = await raw(keys.relayRoom);
-  addComment(
-    a.doc,
-    {
-      author: 'Dr Confidential',
-      text: 'Aortic rim 2 mm',
-      time: 1,
-      phase: 0,
-      anchor: null,
-      camera: null,
-      parent: null,
-    },
-    'a',
-  );
+  addComment(a.doc, plainComment('Dr Confidential', 'Aortic rim 2 mm'), 'a');
   await until(() => b.doc.getMap('comments').size === 1);
   const heard = Buffer.concat(spy.seen);
   spy.ws.close();
@@ -152,15 +141,7 @@ await attack('forged authorship (edit, re-sign, move a colleague’s comment)', 
   const me = await newIdentity();
   const evil = await newIdentity();
   const id = await commentIdFor(me.publicKey);
-  const base = {
-    author: 'Dr Able',
-    text: 'rim 4 mm',
-    time: 1,
-    phase: 0,
-    anchor: null,
-    camera: null,
-    parent: null,
-  };
+  const base = plainComment('Dr Able', 'rim 4 mm');
   const c = await signComment(me, id, base);
   const results = [
     await verifyComment(id, { ...c, text: 'rim 9 mm' }),
@@ -174,33 +155,38 @@ await attack('forged authorship (edit, re-sign, move a colleague’s comment)', 
   return 'all three read as forged; the e2e suite shows the signed version kept and put back';
 });
 
+/** Junk of `bytes` bytes behind a valid version byte: it passes the relay's first check. */
+const junkFrame = (bytes: number, fill: number) => {
+  const f = Buffer.alloc(bytes, fill);
+  f[0] = FRAME_VERSION;
+  return f;
+};
+/**
+ * Send `frame` until the relay closes the socket or `max` are sent, never more than `queued`
+ * bytes waiting on this side; how many were sent.
+ */
+async function flood(ws: WebSocket, frame: Buffer, max = Infinity, queued = 4 << 20) {
+  let sent = 0;
+  while (ws.readyState === WebSocket.OPEN && sent < max) {
+    ws.send(frame);
+    sent++;
+    while (ws.bufferedAmount > queued && ws.readyState === WebSocket.OPEN)
+      await new Promise((ok) => setTimeout(ok, 1));
+  }
+  return sent;
+}
+
 const dropsBefore = (await health()).relay.slowReaders;
 await attack('big-frame flood (the old relay parsed every sync request)', async () => {
   const r = await raw(keys.relayRoom);
-  const big = Buffer.alloc(1024 * 1024, 7);
-  big[0] = FRAME_VERSION;
-  let sent = 0;
-  while (r.ws.readyState === WebSocket.OPEN && sent < 300) {
-    r.ws.send(big);
-    sent++;
-    while (r.ws.bufferedAmount > 4 << 20 && r.ws.readyState === WebSocket.OPEN)
-      await new Promise((ok) => setTimeout(ok, 1));
-  }
+  const sent = await flood(r.ws, junkFrame(1024 * 1024, 7), 300);
   await closed(r.ws);
   await honestStillWorks(a, b, 62);
   return `flooder cut off after ${sent} MiB (byte budget); honest pair unaffected`;
 });
 await attack('awareness-sized flood: 400 × 256 KiB', async () => {
   const r = await raw(keys.relayRoom);
-  const frame = Buffer.alloc(256 * 1024, 3);
-  frame[0] = FRAME_VERSION;
-  let sent = 0;
-  while (r.ws.readyState === WebSocket.OPEN && sent < 400) {
-    r.ws.send(frame);
-    sent++;
-    while (r.ws.bufferedAmount > 4 << 20 && r.ws.readyState === WebSocket.OPEN)
-      await new Promise((ok) => setTimeout(ok, 1));
-  }
+  const sent = await flood(r.ws, junkFrame(256 * 1024, 3), 400);
   await closed(r.ws);
   await honestStillWorks(a, b, 63);
   hold(sent < 400, 'all 400 accepted');
@@ -210,17 +196,8 @@ await attack('slow reader (never reads) while others send', async () => {
   const slow = await raw(keys.relayRoom);
   (slow.ws as unknown as { _socket: Socket })._socket.pause();
   const senders = await Promise.all([0, 1, 2, 3].map(() => raw(keys.relayRoom)));
-  const frame = Buffer.alloc(256 * 1024, 5);
-  frame[0] = FRAME_VERSION;
-  await Promise.all(
-    senders.map(async (s) => {
-      while (s.ws.readyState === WebSocket.OPEN) {
-        s.ws.send(frame);
-        while (s.ws.bufferedAmount > 1 << 20 && s.ws.readyState === WebSocket.OPEN)
-          await new Promise((ok) => setTimeout(ok, 1));
-      }
-    }),
-  );
+  const frame = junkFrame(256 * 1024, 5);
+  await Promise.all(senders.map((s) => flood(s.ws, frame, Infinity, 1 << 20)));
   let dropped = 0;
   const t0 = Date.now();
   while (!dropped && Date.now() - t0 < 10_000)
@@ -330,8 +307,7 @@ const result = {
   storedComments,
   capRefusesNew,
 };
-await mkdir('docs/bench', { recursive: true });
-await writeFile('docs/bench/trust.json', JSON.stringify(result, null, 2) + '\n');
+writeBenchJson('trust', result);
 const held = attacks.filter((x) => x.held).length;
 // Each numeric target once: the rows' target column and the count of those not met read it.
 const T = { rssMb: 300, sealedOverPlain: 1.15, appendMs: 10 };
@@ -342,10 +318,7 @@ const targets = [
   { what: `comment append at ${storedComments} comments`, met: appendMsAt10k <= T.appendMs },
   { what: `comment ${MAX_COMMENTS + 1} refused`, met: capRefusesNew },
 ];
-const unmet = targets.filter((t) => !t.met).map((t) => t.what);
-const unmetLine = unmet.length
-  ? `${unmet.length} of ${targets.length} targets not met on this machine: ${unmet.join('; ')}.`
-  : `All ${targets.length} targets met on this machine.`;
+const unmetLine = targetsLine(targets);
 const rows: (string | number)[][] = [
   ['attacks held', `${held} / ${attacks.length}`, 'all'],
   ['relay peak RSS under the floods (MB)', relayPeakRssMb, `≤ ${T.rssMb}`],
@@ -396,9 +369,7 @@ const md = [
   '(synchronous=FULL).',
   '',
 ].join('\n');
-await writeFile('docs/bench/trust.md', md);
-const summary = [
-  '<!-- bench:trust (written by npm run bench:trust) -->',
+publishReport('trust', md, [
   `Measured by \`npm run bench:trust\` on ${env.machine}, Node ${env.node}, the real signaling process on loopback.`,
   '',
   table(['measure', 'result', 'target'], rows),
@@ -406,8 +377,5 @@ const summary = [
   unmetLine,
   '',
   'Every attack with its result: [docs/bench/trust.md](docs/bench/trust.md).',
-  '<!-- /bench:trust -->',
-].join('\n');
-writeReadmeSummary('trust', summary, ['docs/bench/trust.md', 'docs/bench/trust.json']);
-process.stdout.write(md + '\n');
+]);
 process.exit(0);

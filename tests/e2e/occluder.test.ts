@@ -36,6 +36,9 @@ const deviceView = {
 };
 
 const call = <T>(fn: string, arg?: unknown): Promise<T> => callProbe<T>(page, fn, arg);
+/** A white lookup table from (value, opacity) stops: what is opaque matters here, not colour. */
+const whiteTable = (...stops: [x: number, a: number][]) =>
+  stops.map(([x, a]) => ({ x, r: 1, g: 1, b: 1, a }));
 
 beforeAll(async () => {
   study = await openStudy(dirSource(inject('studyDir')));
@@ -171,13 +174,7 @@ describe('occluder in the volume', () => {
       shading: false,
       occluder: { visible: false },
       lutPoints: {
-        mr: [
-          { x: 0, r: 1, g: 1, b: 1, a: 0 },
-          { x: 0.25, r: 1, g: 1, b: 1, a: 0 },
-          { x: 0.3, r: 1, g: 1, b: 1, a: 0.6 },
-          { x: 0.44, r: 1, g: 1, b: 1, a: 0.6 },
-          { x: 0.47, r: 1, g: 1, b: 1, a: 0 },
-        ],
+        mr: whiteTable([0, 0], [0.25, 0], [0.3, 0.6], [0.44, 0.6], [0.47, 0]),
       },
       clipPlanes: [
         [
@@ -243,12 +240,7 @@ describe('occluder in the volume', () => {
     for (const a of [0.02, 0.01, 0.005, 0.0025, 0.00125]) {
       await call('configure', {
         lutPoints: {
-          mr: [
-            { x: 0, r: 1, g: 1, b: 1, a: 0 },
-            { x: 0.3, r: 1, g: 1, b: 1, a: 0 },
-            { x: 0.35, r: 1, g: 1, b: 1, a },
-            { x: 1, r: 1, g: 1, b: 1, a },
-          ],
+          mr: whiteTable([0, 0], [0.3, 0], [0.35, a], [1, a]),
         },
       });
       const scene = await referenceScene(study, await call<Snapshot>('snapshot'));

@@ -8,16 +8,14 @@
 import { existsSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { gzipSync } from 'node:zlib';
-import { niftiWith as niftiAt, reject, small, tempDir } from '../support/importFixtures.ts';
-import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { importDir, reject, small } from '../support/importFixtures.ts';
+import { beforeAll, describe, expect, it } from 'vitest';
 import { identity } from '../../app/shared/math/mat4.ts';
 import { openStudy, verifyStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import {
   diceOfPhase,
-  exportPhantomInputs,
   importInputsOf,
-  SMALL_PHANTOM,
   tre,
   type PhantomInputs,
 } from '../../preprocess/import/exportPhantom.ts';
@@ -34,10 +32,7 @@ import { multiply } from '../../app/shared/math/mat4.ts';
 import { toItk } from '../../preprocess/import/volume.ts';
 import { nodeFile } from '../../preprocess/import/nodeIo.ts';
 
-const { dir, remove } = tempDir();
-afterAll(remove);
-const niftiWith = (name: string, patch: (h: Buffer) => void, cut = 0) =>
-  niftiAt(dir, name, patch, cut);
+const { dir, niftiWith, phantomInputs } = importDir();
 
 describe('readers refuse bad files with the file and the field', () => {
   it('read valid NIfTI (3D, 4D, gzip) and MetaImage back with their geometry', async () => {
@@ -201,7 +196,7 @@ describe('the phantom through the importer', () => {
   let report: Awaited<ReturnType<typeof runImport>>;
   const steps: string[] = [];
   beforeAll(async () => {
-    inputs = await exportPhantomInputs(join(dir, 'phantom-in'), SMALL_PHANTOM);
+    inputs = await phantomInputs();
     report = await runImport({
       ...importInputsOf(inputs),
       out,

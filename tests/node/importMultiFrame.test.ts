@@ -10,8 +10,8 @@
  */
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { tempDir } from '../support/importFixtures.ts';
+import { beforeAll, describe, expect, it } from 'vitest';
+import { importDir } from '../support/importFixtures.ts';
 import { writeDicomSlice } from '../support/dicomWriter.ts';
 import {
   writeEnhancedMr,
@@ -28,16 +28,9 @@ import { readDicomHeader } from '../../preprocess/import/dicomParse.ts';
 import { frameInfos, frameReader } from '../../preprocess/import/dicomFrames.ts';
 import { ImportError } from '../../preprocess/import/volume.ts';
 import { readUltrasoundDicom, usPhaseTimes } from '../../preprocess/import/dicomUltrasound.ts';
-import {
-  exportPhantomInputs,
-  importInputsOf,
-  SMALL_PHANTOM,
-  tre,
-  type PhantomInputs,
-} from '../../preprocess/import/exportPhantom.ts';
+import { importInputsOf, tre, type PhantomInputs } from '../../preprocess/import/exportPhantom.ts';
 
-const { dir, remove } = tempDir();
-afterAll(remove);
+const { dir, phantomInputs } = importDir();
 const out = (name: string) => join(dir, `${name}-study`);
 const fails = (p: Promise<unknown>) =>
   p.then(
@@ -246,7 +239,7 @@ describe('the data-set reader on damaged files', () => {
 describe('3D ultrasound DICOM', () => {
   let inputs: PhantomInputs;
   beforeAll(async () => {
-    inputs = await exportPhantomInputs(join(dir, 'phantom-in'), SMALL_PHANTOM);
+    inputs = await phantomInputs();
   }, 120_000);
 
   it('Enhanced US Volume: the phantom’s ultrasound as DICOM reads back exactly and registers within 2 mm', async () => {

@@ -7,8 +7,8 @@
  */
 import { existsSync, mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { niftiWith as niftiAt, reject, small, tempDir } from '../support/importFixtures.ts';
-import { afterAll, describe, expect, it } from 'vitest';
+import { importDir, reject, small } from '../support/importFixtures.ts';
+import { describe, expect, it } from 'vitest';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';
@@ -17,10 +17,7 @@ import { writeNifti } from '../../preprocess/import/writeFormats.ts';
 import { readImageFile } from '../../preprocess/import/formats.ts';
 import { writeDicomSlice } from '../support/dicomWriter.ts';
 
-const { dir, remove } = tempDir();
-afterAll(remove);
-const niftiWith = (name: string, patch: (h: Buffer) => void, cut = 0) =>
-  niftiAt(dir, name, patch, cut);
+const { dir, niftiWith } = importDir();
 
 describe('geometry that is true or refused', () => {
   it('geometry that is true or refused: a sheared sform, vector intents, a two-file NIfTI, no orientation', async () => {

@@ -27,6 +27,7 @@ import { createFrameCodec } from '../../app/shared/trust/frames.ts';
 import { RELAY_PROTOCOLS } from '../../app/shared/trust/relayControl.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 import { joinRelay } from '../support/relayClient.ts';
+import { plainComment } from '../support/comments.ts';
 
 let server: SignalingProcess;
 let url = '';
@@ -70,11 +71,7 @@ const health = async () =>
     };
   };
 const comment = (doc: Y.Doc, author: string, text: string) =>
-  addComment(
-    doc,
-    { author, text, time: 1, phase: 0, anchor: null, camera: null, parent: null },
-    'me',
-  );
+  addComment(doc, plainComment(author, text), 'me');
 /** A raw socket in a relay room (asking for a relay subprotocol, if given), recording what it hears. */
 async function listener(room: string, protocol?: string) {
   const ws = new WebSocket(`${url}/relay/${room}`, protocol ?? []);

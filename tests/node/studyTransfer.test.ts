@@ -9,9 +9,8 @@ import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import * as Y from 'yjs';
 import WebSocket from 'ws';
 import { Awareness } from 'y-protocols/awareness';
-import { createPhantom, centeredGrid } from '../../app/shared/phantom/phantom.ts';
+import { centeredGrid } from '../../app/shared/phantom/phantom.ts';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
-import { writeStudy } from '../../app/shared/study/writer.ts';
 import { MANIFEST_FILE } from '../../app/shared/study/schema.ts';
 import {
   createStudyExchange,
@@ -36,26 +35,20 @@ import {
 import { openSealedRelay, relayLink } from '../../app/renderer/collab/relayProvider.ts';
 import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
 import { RELAY_STUDY_BYTES_PER_SECOND } from '../../app/shared/schema/limits.ts';
-import { memoryStore } from '../support/memoryStudy.ts';
+import { memoryPhantom, usGridAt } from '../support/smallPhantom.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
 
 let study: Study;
 
 beforeAll(async () => {
-  const store = memoryStore();
-  const p = createPhantom({
+  const { source } = await memoryPhantom({
     seed: 3,
     mrPhases: 4,
     usPhases: 2,
     mrGrid: centeredGrid([40, 36, 30], [4, 4, 5], [5, 8, 10]),
-    usGrid: {
-      dims: [20, 22, 18],
-      spacing: [8, 8, 8],
-      voxelToWorld: [8, 0, 0, -70, 0, -8, 0, 80, 0, 0, 8, -30, 0, 0, 0, 1],
-    },
+    usGrid: usGridAt([20, 22, 18], [8, 8, 8], [-70, 80, -30]),
   });
-  await writeStudy(store.sink, p.description, p.produce);
-  study = await openStudy(store.source);
+  study = await openStudy(source);
 });
 
 interface Node {

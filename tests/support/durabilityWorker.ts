@@ -7,6 +7,7 @@
 import * as Y from 'yjs';
 import { openStore } from '../../app/main/store.ts';
 import { addComment } from '../../app/shared/scene/sceneDoc.ts';
+import { plainComment } from './comments.ts';
 
 const [path, room, cycle] = process.argv.slice(2) as [string, string, string];
 const store = openStore(path);
@@ -23,17 +24,10 @@ let i = 0;
 const step = () => {
   for (let k = 0; k < 5; k++) {
     pendingId = `c${cycle}x${i++}`;
+    const text = `comment ${pendingId} ${'·'.repeat(i % 50)}`;
     addComment(
       doc,
-      {
-        author: 'Dr Durable',
-        text: `comment ${pendingId} ${'·'.repeat(i % 50)}`,
-        time: Date.now(),
-        phase: i % 20,
-        anchor: null,
-        camera: null,
-        parent: null,
-      },
+      plainComment('Dr Durable', text, { time: Date.now(), phase: i % 20 }),
       'me',
       pendingId,
     );

@@ -1,19 +1,43 @@
 /**
  * The importer tests' small files: a 6×5×4 oblique-free volume, a valid NIfTI with a patched
- * header, and the refusal check (an ImportError naming the file and matching the message).
+ * header, the small phantom exported as a scanner would hand it over, and the refusal check (an
+ * ImportError naming the file and matching the message).
  */
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { expect } from 'vitest';
+import { afterAll, expect } from 'vitest';
 import { readImagePath } from '../../preprocess/import/nodeImport.ts';
 import { writeNifti } from '../../preprocess/import/writeFormats.ts';
 import { ImportError, type Volume } from '../../preprocess/import/volume.ts';
+import {
+  exportPhantomInputs,
+  SMALL_PHANTOM,
+  type PhantomInputs,
+} from '../../preprocess/import/exportPhantom.ts';
 
 /** A temporary folder for one test file, and its removal (for afterAll). */
 export function tempDir(): { dir: string; remove: () => void } {
   const dir = mkdtempSync(join(tmpdir(), 'atrium-import-'));
   return { dir, remove: () => rmSync(dir, { recursive: true, force: true }) };
+}
+
+/**
+ * This test file's folder, removed after its last test (the hook is registered here), with the
+ * fixtures that write into it: a patched NIfTI, and the small phantom's inputs (`phantom-in/`).
+ */
+export function importDir(): {
+  dir: string;
+  niftiWith: (name: string, patch: (h: Buffer) => void, cut?: number) => string;
+  phantomInputs: () => Promise<PhantomInputs>;
+} {
+  const { dir, remove } = tempDir();
+  afterAll(remove);
+  return {
+    dir,
+    niftiWith: (name, patch, cut = 0) => niftiWith(dir, name, patch, cut),
+    phantomInputs: () => exportPhantomInputs(join(dir, 'phantom-in'), SMALL_PHANTOM),
+  };
 }
 
 export const small = (data?: Float32Array): Volume => ({

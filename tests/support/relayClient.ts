@@ -9,7 +9,7 @@ import { Awareness } from 'y-protocols/awareness';
 import type { WebsocketProvider } from 'y-websocket';
 import { openSealedRelay, PRESENCE_PROTOCOL } from '../../app/renderer/collab/relayProvider.ts';
 import { FRAME_KINDS } from '../../app/shared/trust/keys.ts';
-import { inviteKeys, relayUrl, type Invite } from '../../app/shared/scene/invite.ts';
+import { inviteKeys, relayEndpoints, type Invite } from '../../app/shared/scene/invite.ts';
 import { createFrameCodec } from '../../app/shared/trust/frames.ts';
 import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
 
@@ -50,8 +50,7 @@ export async function joinRelay(
       f[1] === FRAME_KINDS.audience ? { ok: false, error: 'unknown frame kind' } : open(f);
   }
   const p = openSealedRelay({
-    url: relayUrl(invite.signal),
-    fallbacks: (invite.relays ?? []).map(relayUrl),
+    ...relayEndpoints(invite),
     keys,
     codec,
     doc,

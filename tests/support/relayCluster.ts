@@ -17,6 +17,7 @@ import type { Invite } from '../../app/shared/scene/invite.ts';
 import { startSignalingProcess, type SignalingProcess } from './signaling.ts';
 import { startRedis, type RedisProcess } from './redis.ts';
 import { joinRelay, type RelayMember } from './relayClient.ts';
+import { plainComment } from './comments.ts';
 
 export interface RelayCluster {
   redis: RedisProcess;
@@ -71,11 +72,7 @@ export const at = (
   relays: fallbacks.map((f) => f.url),
 });
 export const comment = (doc: Y.Doc, text: string) =>
-  addComment(
-    doc,
-    { author: 'Dr A', text, time: 1, phase: 0, anchor: null, camera: null, parent: null },
-    'a',
-  );
+  addComment(doc, plainComment('Dr A', text), 'a');
 /** The document as one sync message (what an editor's snapshot seals). */
 export const syncUpdate = (doc: Y.Doc) => {
   const e = encoding.createEncoder();

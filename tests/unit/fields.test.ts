@@ -26,6 +26,7 @@ import {
   setClipPlanes,
   setCrop,
   setOccluder,
+  setPlan,
   setPlayback,
   setRender,
   type Comment,
@@ -75,34 +76,24 @@ interface Row {
 }
 const rows: Row[] = [];
 const scene = (doc: Y.Doc) => readScene(doc).state;
-for (const [k, field] of Object.entries(DOCUMENT_MAPS.playback))
-  rows.push({
-    map: 'playback',
-    key: k,
-    path: `playback.${k}`,
-    field,
-    write: (d, v) => setPlayback(d, { [k]: v }, ME),
-    read: (d) => scene(d).playback[k as keyof ReturnType<typeof scene>['playback']],
-  });
-for (const [k, field] of Object.entries(DOCUMENT_MAPS.occluder))
-  if (k !== 'pose')
-    rows.push({
-      map: 'occluder',
-      key: k,
-      path: `occluder.${k}`,
-      field,
-      write: (d, v) => setOccluder(d, { [k]: v }, ME),
-      read: (d) => scene(d).occluder[k as keyof ReturnType<typeof scene>['occluder']],
-    });
-for (const [k, field] of Object.entries(DOCUMENT_MAPS.render))
-  rows.push({
-    map: 'render',
-    key: k,
-    path: `render.${k}`,
-    field,
-    write: (d, v) => setRender(d, { [k]: v }, ME),
-    read: (d) => scene(d).render[k as keyof ReturnType<typeof scene>['render']],
-  });
+/** The maps written a patch at a time, by their writers (the occluder's pose: its own test). */
+const PATCH_WRITERS = {
+  playback: setPlayback,
+  occluder: setOccluder,
+  render: setRender,
+  plan: setPlan,
+} as const;
+for (const map of Object.keys(PATCH_WRITERS) as (keyof typeof PATCH_WRITERS)[])
+  for (const [k, field] of Object.entries(DOCUMENT_MAPS[map]))
+    if (!(map === 'occluder' && k === 'pose'))
+      rows.push({
+        map,
+        key: k,
+        path: `${map}.${k}`,
+        field,
+        write: (d, v) => PATCH_WRITERS[map](d, { [k]: v }, ME),
+        read: (d) => (scene(d)[map] as Record<string, unknown>)[k],
+      });
 for (const id of CHANNEL_IDS)
   for (const [k, field] of Object.entries(channelFields(id)))
     if (field.kind !== 'value')

@@ -14,6 +14,7 @@ import { createHandlers, type IpcCaller } from '../../app/main/ipc.ts';
 import { openStore } from '../../app/main/store.ts';
 import { openLibrary } from '../../app/main/library.ts';
 import { addComment } from '../../app/shared/scene/sceneDoc.ts';
+import { plainComment } from '../support/comments.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-ipc-'));
 afterAll(() => rmSync(dir, { recursive: true, force: true }));
@@ -30,11 +31,7 @@ const ID = 'ab'.repeat(32);
 const libraryFiles = () => JSON.stringify(library.list());
 const app: IpcCaller = { senderFrame: { url: 'atrium://app/index.html', parent: null } };
 const doc = new Y.Doc();
-addComment(
-  doc,
-  { author: 'A', text: 'kept', time: 1, phase: 0, anchor: null, camera: null, parent: null },
-  'me',
-);
+addComment(doc, plainComment('A', 'kept'), 'me');
 const update = Y.encodeStateAsUpdate(doc);
 
 const valid: Record<Channel, unknown[]> = {

@@ -9,29 +9,21 @@ import {
 import { ASD_MINOR_RATIO, createHeart, Label } from '../../app/shared/phantom/anatomy.ts';
 import { END_SYSTOLE } from '../../app/shared/phantom/cardiacCycle.ts';
 import { syntheticEcg } from '../../app/shared/phantom/ecg.ts';
-import { writeStudy } from '../../app/shared/study/writer.ts';
 import { sha256Hex } from '../../app/shared/study/sha256.ts';
 import { multiply, transformPoint } from '../../app/shared/math/mat4.ts';
-import { memoryStore } from '../support/memoryStudy.ts';
+import { memoryPhantom, usGridAt } from '../support/smallPhantom.ts';
 
-const small = (seed: number) =>
-  createPhantom({
-    seed,
-    mrPhases: 4,
-    usPhases: 3,
-    mrGrid: centeredGrid([34, 24, 20], [5, 5, 5], [5, 8, 10]),
-    usGrid: {
-      dims: [20, 26, 18],
-      spacing: [9.9, 10, 6.4],
-      voxelToWorld: [9.9, 0, 0, -95, 0, -10, 0, 60, 0, 0, 6.4, -20, 0, 0, 0, 1],
-    },
-  });
+const small = (seed: number) => ({
+  seed,
+  mrPhases: 4,
+  usPhases: 3,
+  mrGrid: centeredGrid([34, 24, 20], [5, 5, 5], [5, 8, 10]),
+  usGrid: usGridAt([20, 26, 18], [9.9, 10, 6.4], [-95, 60, -20]),
+});
 
 async function packageDigest(seed: number): Promise<string> {
-  const store = memoryStore();
-  const p = small(seed);
-  await writeStudy(store.sink, p.description, p.produce);
-  const all = [...store.files.entries()].sort(([a], [b]) => a.localeCompare(b));
+  const { files } = await memoryPhantom(small(seed));
+  const all = [...files.entries()].sort(([a], [b]) => a.localeCompare(b));
   const parts = await Promise.all(all.map(async ([k, v]) => `${k}:${await sha256Hex(v)}`));
   return sha256Hex(new TextEncoder().encode(parts.join('\n')));
 }

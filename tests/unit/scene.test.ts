@@ -22,6 +22,7 @@ import { tryApplyUpdate } from '../../app/shared/scene/remote.ts';
 import { createRng } from '../../app/shared/phantom/rng.ts';
 import { CHANNEL_IDS } from '../../app/shared/render/volumeParams.ts';
 import { budgeted, TEST_SEED } from '../support/budget.ts';
+import { plainComment } from '../support/comments.ts';
 
 const ME = { user: 'me' };
 
@@ -77,21 +78,7 @@ describe('scene document', () => {
       'channels.mr.points',
     );
     expect(() => setCrop(doc, { min: [0.5, 0, 0], max: [0.4, 1, 1] }, ME)).toThrow('crop');
-    expect(() =>
-      addComment(
-        doc,
-        {
-          author: 'x',
-          text: 'y'.repeat(5000),
-          time: 1,
-          phase: 0,
-          anchor: null,
-          camera: null,
-          parent: null,
-        },
-        ME,
-      ),
-    ).toThrow('comment text');
+    expect(() => addComment(doc, plainComment('x', 'y'.repeat(5000)), ME)).toThrow('comment text');
     expect(() =>
       setClipPlanes(
         doc,

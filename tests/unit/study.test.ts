@@ -17,28 +17,18 @@ import {
 } from '../../app/shared/study/schema.ts';
 import { writePhantom } from '../../preprocess/writePhantom.ts';
 import { memoryStore } from '../support/memoryStudy.ts';
+import { memoryPhantom, usGridAt } from '../support/smallPhantom.ts';
 
 /** A small phantom (coarse grids, few phases) so each case runs in milliseconds. */
-function smallPhantom(seed = 1) {
-  return createPhantom({
-    seed,
-    mrPhases: 3,
-    usPhases: 2,
-    mrGrid: centeredGrid([24, 20, 16], [7, 7, 8], [5, 8, 10]),
-    usGrid: {
-      dims: [12, 14, 10],
-      spacing: [12, 12, 10],
-      voxelToWorld: [12, 0, 0, -70, 0, -12, 0, 80, 0, 0, 10, -30, 0, 0, 0, 1],
-    },
-  });
-}
-
-async function smallPackage(seed = 1) {
-  const store = memoryStore();
-  const p = smallPhantom(seed);
-  const manifest = await writeStudy(store.sink, p.description, p.produce);
-  return { ...store, manifest, phantom: p };
-}
+const smallOptions = (seed = 1) => ({
+  seed,
+  mrPhases: 3,
+  usPhases: 2,
+  mrGrid: centeredGrid([24, 20, 16], [7, 7, 8], [5, 8, 10]),
+  usGrid: usGridAt([12, 14, 10], [12, 12, 10], [-70, 80, -30]),
+});
+const smallPhantom = () => createPhantom(smallOptions());
+const smallPackage = (seed = 1) => memoryPhantom(smallOptions(seed));
 
 const clone = (m: Manifest): Manifest => JSON.parse(JSON.stringify(m));
 
@@ -319,11 +309,7 @@ function smallPhantomOptions() {
     mrPhases: 2,
     usPhases: 2,
     mrGrid: centeredGrid([16, 12, 10], [10, 10, 10], [5, 8, 10]),
-    usGrid: {
-      dims: [8, 8, 8] as [number, number, number],
-      spacing: [15, 15, 15] as [number, number, number],
-      voxelToWorld: [15, 0, 0, -60, 0, -15, 0, 80, 0, 0, 15, -40, 0, 0, 0, 1],
-    },
+    usGrid: usGridAt([8, 8, 8], [15, 15, 15], [-60, 80, -40]),
   };
 }
 

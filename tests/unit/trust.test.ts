@@ -28,6 +28,7 @@ import {
 } from '../../app/shared/trust/authorship.ts';
 import { cleanName } from '../../app/shared/schema/fields.ts';
 import { readPresence } from '../../app/shared/scene/presence.ts';
+import { plainComment } from '../support/comments.ts';
 
 const syncMsg = (step: number, payload: Uint8Array) => {
   const e = encoding.createEncoder();
@@ -227,16 +228,7 @@ describe('signed authorship', () => {
   it('a comment signed before edits existed (v1) still verifies, and only as it was', async () => {
     const me = await newIdentity();
     const id = await commentIdFor(me.publicKey);
-    const c = {
-      author: 'Dr A',
-      text: 'Rim',
-      time: 1,
-      phase: 0,
-      anchor: null,
-      camera: null,
-      parent: null,
-      authorKey: me.publicKey,
-    };
+    const c = { ...plainComment('Dr A', 'Rim'), authorKey: me.publicKey };
     const v1 = new TextEncoder().encode(
       JSON.stringify([
         'atrium/v1 comment',

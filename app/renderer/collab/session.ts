@@ -29,7 +29,13 @@ import { Awareness, removeAwarenessStates } from 'y-protocols/awareness';
 import { WebrtcProvider } from 'y-webrtc';
 import type { WebsocketProvider } from 'y-websocket';
 import { createClockSync, type ClockSync } from '../../shared/scene/clock.ts';
-import { inviteKeys, relayUrl, roleOf, type Invite, type Role } from '../../shared/scene/invite.ts';
+import {
+  inviteKeys,
+  relayEndpoints,
+  roleOf,
+  type Invite,
+  type Role,
+} from '../../shared/scene/invite.ts';
 import { createFrameCodec, type FrameCodec } from '../../shared/trust/frames.ts';
 import type { SocketClass } from '../../shared/trust/sealedSocket.ts';
 import type { RoomKeys } from '../../shared/trust/keys.ts';
@@ -246,8 +252,7 @@ function createProviders(c: ProvidersContext) {
     if (relay || !r) return;
     const { invite, keys, codec } = r;
     relay = openSealedRelay({
-      url: relayUrl(invite.signal),
-      fallbacks: (invite.relays ?? []).map(relayUrl),
+      ...relayEndpoints(invite),
       keys,
       codec,
       doc,

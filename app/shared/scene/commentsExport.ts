@@ -2,15 +2,13 @@
  * Comments as CSV (every cell quoted, spreadsheet formulas neutralised; the phase numbered as the
  * app shows it, from 1) or JSON (the document's values: phase from 0). Pure.
  */
-export interface ExportedComment {
-  id: string;
-  author: string;
-  text: string;
-  time: number;
-  phase: number;
-  parent: string | null;
-  anchor: [number, number, number] | null;
-}
+import type { Comment } from '../schema/fields.ts';
+
+/** What an export carries of a comment: its id and the fields a reader of the list needs. */
+export type ExportedComment = { id: string } & Pick<
+  Comment,
+  'author' | 'text' | 'time' | 'phase' | 'parent' | 'anchor'
+>;
 
 export function commentsToCsv(list: readonly ExportedComment[]): string {
   const cell = (v: unknown) => {

@@ -153,3 +153,9 @@ export const inviteKeys = (i: Invite): Promise<RoomKeys> =>
 
 /** The relay endpoint that goes with a signaling server. */
 export const relayUrl = (signal: string) => `${signal}/relay`;
+
+/** The relays an invite names: its signaling server's first, then the others it lists. */
+export const relayEndpoints = (i: Invite): { url: string; fallbacks: string[] } => ({
+  url: relayUrl(i.signal),
+  fallbacks: (i.relays ?? []).map(relayUrl),
+});

@@ -15,9 +15,13 @@ import {
   type StudyFetch,
   type TransferLink,
   type TransferMessage,
-  type TransferStatus,
 } from './transferProtocol.ts';
-import { createTransferRequests, updateStatus, type Request } from './transferRequests.ts';
+import {
+  createTransferRequests,
+  updateStatus,
+  type Request,
+  type RequestLimits,
+} from './transferRequests.ts';
 
 /** A promise's two ends, kept until the transfer settles it. */
 type Settle<T> = { ok: (v: T) => void; fail: (e: Error) => void };
@@ -80,14 +84,13 @@ function createDelivery() {
  * yet), and again every `everyMs` until the fetch is done or refused — while fetching too, now
  * and then, for more peers.
  */
-function createAsking(o: {
-  me: string;
-  links(): TransferLink[];
-  st: TransferStatus;
-  everyMs: number;
-  /** Requests in flight. */
-  busy(): number;
-}) {
+function createAsking(
+  o: Pick<RequestLimits, 'me' | 'links' | 'st'> & {
+    everyMs: number;
+    /** Requests in flight. */
+    busy(): number;
+  },
+) {
   const asked = new Set<string>();
   let timer: ReturnType<typeof setInterval> | undefined;
   function ask(study: string, onlyNew = false) {
@@ -123,18 +126,12 @@ export interface TransferFetcher {
   dispose(): void;
 }
 
-export function createTransferFetcher(o: {
-  me: string;
-  links(): TransferLink[];
-  /** The exchange's status: this fills in the fetch's part of it. */
-  st: TransferStatus;
-  stallMs: number;
-  perPeer: number;
-  inflight: number;
-  askEveryMs: number;
-  onChange(): void;
-}): TransferFetcher {
-  const { me, st } = o;
+/** The fetching side (see the header); it fills in its part of the exchange's status `st`. */
+export function createTransferFetcher(
+  o: RequestLimits & { askEveryMs: number; onChange(): void },
+): TransferFetcher {
+  const { askEveryMs, onChange, ...limits } = o;
+  const { me, st } = limits;
   let disposed = false;
   let want: FetchOptions | null = null;
   let manifest: Manifest | null = null;
@@ -145,12 +142,7 @@ export function createTransferFetcher(o: {
   let manifestSettle: Settle<{ bytes: Uint8Array; manifest: Manifest }> | null = null;
   let doneSettle: Settle<void> | null = null;
   const requests = createTransferRequests({
-    me,
-    links: () => o.links(),
-    st,
-    stallMs: o.stallMs,
-    perPeer: o.perPeer,
-    inflight: o.inflight,
+    ...limits,
     target: () => (want && !disposed ? { study: want.want.id, manifest } : null),
     isKept: (path) => kept.has(path),
     complete: (r) => void complete(r),
@@ -161,13 +153,13 @@ export function createTransferFetcher(o: {
     me,
     links: () => o.links(),
     st,
-    everyMs: o.askEveryMs,
+    everyMs: askEveryMs,
     busy: () => requests.size(),
   });
 
   function refresh() {
     updateStatus(st, requests.providers.values());
-    o.onChange();
+    onChange();
   }
   /** A request whose bytes have all arrived: checked against the invite or the manifest. */
   async function complete(r: Request) {

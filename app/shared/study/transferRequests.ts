@@ -116,21 +116,29 @@ export interface TransferRequests {
   cancel(): void;
 }
 
-export function createTransferRequests(o: {
+/** Who asks, over which links, the status the requests fill in, and their limits. */
+export interface RequestLimits {
   me: string;
   links(): TransferLink[];
   st: TransferStatus;
+  /** A peer sends nothing for a file this long: dropped for the transfer. */
   stallMs: number;
+  /** Files in flight per peer and in all. */
   perPeer: number;
   inflight: number;
-  /** The study asked for and, once verified, its manifest; null when nothing is to be sent. */
-  target(): { study: string; manifest: Manifest | null } | null;
-  /** Whether a file is verified already (a dropped peer's request for it is not queued again). */
-  isKept(path: string): boolean;
-  /** A request whose bytes have all arrived, out of flight. */
-  complete(r: Request): void;
-  refresh(): void;
-}): TransferRequests {
+}
+
+export function createTransferRequests(
+  o: RequestLimits & {
+    /** The study asked for and, once verified, its manifest; null when nothing is to be sent. */
+    target(): { study: string; manifest: Manifest | null } | null;
+    /** Whether a file is verified already (a dropped peer's request for it is not queued again). */
+    isKept(path: string): boolean;
+    /** A request whose bytes have all arrived, out of flight. */
+    complete(r: Request): void;
+    refresh(): void;
+  },
+): TransferRequests {
   const { me, st, stallMs, perPeer } = o;
   const providers = new Map<string, Provider>();
   const requests = new Map<number, Request>();
