@@ -3,8 +3,11 @@
  * says so and serves the browser build on a loopback port, printing the URL.
  * Also starts the signaling server (with the relay) on loopback port 4444 for shared sessions.
  *   npm start -- [--study <dir>] [--port N] [--signal-port N] [--relays wss://a,wss://b] [--web]
+ *     [--pacs <DICOMweb base URL>]
  * `--relays`: further relays (other signaling servers' /relay) that invites made here name, so
  * members fail over to them when one dies (issue 15).
+ * `--pacs`: the browser build serves /pacs/ by forwarding to that DICOMweb server
+ * (scripts/pacsForward.ts), the Open from PACS section's default server (issue 32).
  */
 import { execFileSync, spawn } from 'node:child_process';
 import { resolve } from 'node:path';
@@ -37,6 +40,8 @@ const signalQuery = pageQuery ? `?${pageQuery}` : '';
 
 const electron = electronBinary();
 if ('path' in electron && !flags.has('web')) {
+  if (flags.has('pacs'))
+    log('--pacs serves the browser build: add --web (Open from PACS is there)');
   execFileSync(process.execPath, ['--import', 'tsx', 'scripts/buildMain.ts'], { stdio: 'inherit' });
   const args = ['app/main/dist/main.js', `--study=${study}`];
   if (signaling) args.push(`--signal=${signaling.url}`);
@@ -49,9 +54,15 @@ if ('path' in electron && !flags.has('web')) {
   if ('missing' in electron)
     log(`Electron is not available: ${electron.missing}.\nServing the browser build instead.`);
   const port = Number(flags.get('port') ?? process.env.PORT ?? 5173);
-  const server = await startStaticServer({ webRoot: 'dist/web', studyDir: study, port });
+  const pacs = flags.get('pacs');
+  const server = await startStaticServer({
+    webRoot: 'dist/web',
+    studyDir: study,
+    port,
+    ...(pacs ? { pacs, log } : {}),
+  });
   process.stdout.write(
-    `Atrium (browser build) at ${server.url}${signalQuery}  — study: ${study}\nPress Ctrl+C to stop.\n`,
+    `Atrium (browser build) at ${server.url}${signalQuery}  — study: ${study}\n${pacs ? `PACS: /pacs/ forwards to ${pacs}\n` : ''}Press Ctrl+C to stop.\n`,
   );
   const stop = () =>
     void Promise.all([server.close(), signaling?.close()]).then(() => process.exit(0));

@@ -1,11 +1,13 @@
 /**
  * A small static server for the browser build: the app at /, a study package at /study/.
- * Loopback by default; paths are resolved inside their roots (no traversal); GET/HEAD only.
+ * Loopback by default; paths are resolved inside their roots (no traversal); GET/HEAD only —
+ * but for /pacs/, the optional same-origin forward to one DICOMweb server (pacsForward.ts).
  */
 import { createReadStream } from 'node:fs';
 import { stat } from 'node:fs/promises';
 import { createServer, type Server } from 'node:http';
 import { extname, resolve, sep } from 'node:path';
+import { PACS_PREFIX, pacsForward } from './pacsForward.ts';
 
 const TYPES: Record<string, string> = {
   '.html': 'text/html; charset=utf-8',
@@ -34,12 +36,26 @@ export async function startStaticServer(opts: {
   studiesRoot?: string;
   host?: string;
   port?: number;
+  /** A DICOMweb base URL served at /pacs/ (fixed here, never taken from a request). */
+  pacs?: string;
+  /** Where the forward says each answer's status (nothing else is logged). */
+  log?: (line: string) => void;
 }): Promise<StaticServer> {
   const webRoot = resolve(opts.webRoot);
   const studyRoot = opts.studyDir ? resolve(opts.studyDir) : undefined;
   const studiesRoot = opts.studiesRoot ? resolve(opts.studiesRoot) : undefined;
+  const forward = opts.pacs ? pacsForward(opts.pacs, opts.log) : null;
   const server: Server = createServer(async (req, res) => {
     try {
+      if (req.url?.startsWith(PACS_PREFIX)) {
+        // The page's check (`HEAD /pacs/`: 204 where there is a forward) answered without an
+        // error status where there is none, so a page's console stays clean.
+        if (!forward)
+          return void res
+            .writeHead(req.method === 'HEAD' && req.url === PACS_PREFIX ? 200 : 404)
+            .end('no PACS forward configured');
+        return forward(req, res);
+      }
       if (req.method !== 'GET' && req.method !== 'HEAD') {
         res.writeHead(405).end();
         return;

@@ -26,6 +26,7 @@ import { createSceneProjection } from './scene/sceneProjection.ts';
 import { autoTable, DEMO_STUDY, openForSession, studyScene } from './study/studyOpen.ts';
 import { assign } from './dom/dom.ts';
 import { createImportPanel } from './ui/importPanel.ts';
+import { createPacsPanel } from './ui/pacsPanel.ts';
 import { createShortcuts } from './ui/shortcuts.ts';
 import { createStudyPicker } from './ui/studyPicker.ts';
 import { createViewer, type Viewer } from './gpu/viewer.ts';
@@ -123,8 +124,8 @@ async function boot(): Promise<() => void> {
   // study opens, so a study that fails can be replaced.
   createShortcuts(document.querySelector('header')!);
   const picker = createStudyPicker({ desktop: isDesktopHost() });
-  const importer = isDesktopHost() ? null : createImportPanel({ open: picker.open });
-  $('panel').append(picker.root, ...(importer ? [importer.root] : []));
+  const imports = isDesktopHost() ? [] : [createImportPanel(picker), createPacsPanel(picker)];
+  $('panel').append(picker.root, ...imports.map((p) => p.root));
   setStatus('Loading study…');
   const wallNow = calibratedWallClock();
   const session = newSession(params, wallNow);
@@ -164,7 +165,7 @@ async function boot(): Promise<() => void> {
     mrPhases: scene.timing.mrTimes.length,
     mrDims: scene.mrDims,
   };
-  const ui = mountPanels(ctx, study, importer, {
+  const ui = mountPanels(ctx, study, imports, {
     signal: params.get('signal') ?? 'ws://127.0.0.1:4444', // an invite names its own
     relays: (params.get('relays') ?? '').split(',').filter(Boolean),
     persist: params.get('persist') !== '0',

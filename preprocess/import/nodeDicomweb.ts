@@ -21,6 +21,7 @@ import {
   type SeriesHit,
 } from './dicomweb.ts';
 import { runImport, type ImportOptions } from './nodeImport.ts';
+import { chooseSeries } from './seriesChoice.ts';
 import type { ImportReport, Progress } from './pipeline.ts';
 import { ImportError } from './volume.ts';
 
@@ -36,47 +37,11 @@ export interface DicomWebImportReport extends ImportReport {
   retrieved: { role: 'mr' | 'us'; series: SeriesHit; bytes: number }[];
 }
 
+/** The series choice is portable (the app's series browser makes the same one). */
+export { chooseSeries };
+
 /** Share of the progress bar the retrieve takes (loopback Sunnybrook: ~1 s of ~5 s). */
 const RETRIEVE_WEIGHT = 0.3;
-
-const line = (s: SeriesHit) =>
-  `${s.seriesInstanceUid} (${s.modality || '?'}${s.number !== null ? `, series ${s.number}` : ''}${s.description ? ` “${s.description}”` : ''}, ${s.instances ?? '?'} instances)`;
-
-/** Which series become the MR and the ultrasound; refuses with the study's list. */
-export function chooseSeries(
-  server: string,
-  study: string,
-  all: readonly SeriesHit[],
-  wanted?: readonly string[],
-): { mr: SeriesHit; us: SeriesHit | null } {
-  const list = all.map(line).join('; ');
-  const fail = (problem: string): never => {
-    throw new DicomWebError(server, `study ${study}`, problem);
-  };
-  if (!all.length) fail('no such study on the server (its series search is empty)');
-  const picked = wanted?.length
-    ? wanted.map(
-        (uid) =>
-          all.find((s) => s.seriesInstanceUid === uid) ??
-          fail(`series ${uid} is not in this study; its series: ${list}`),
-      )
-    : all;
-  const by = (m: string) => picked.filter((s) => s.modality.toUpperCase() === m);
-  if (wanted?.length)
-    for (const s of picked)
-      if (!['MR', 'US'].includes(s.modality.toUpperCase()))
-        fail(
-          `series ${s.seriesInstanceUid} is ${s.modality || 'of no modality'}: only an MR cine and an ultrasound series are imported`,
-        );
-  const mr = by('MR'),
-    us = by('US');
-  const ask = (what: string) =>
-    fail(`${what} — choose with --series <UID>[,<UID>] (an MR cine, and an ultrasound): ${list}`);
-  if (!mr.length) ask('no MR series');
-  if (mr.length > 1) ask(`${mr.length} MR series`);
-  if (us.length > 1) ask(`${us.length} ultrasound series`);
-  return { mr: mr[0]!, us: us[0] ?? null };
-}
 
 /** One series' instances written to `dir` as 00001.dcm, 00002.dcm, … as they arrive. */
 async function retrieveTo(

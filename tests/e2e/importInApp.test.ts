@@ -12,7 +12,6 @@ import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import { openStudy } from '../../app/shared/study/reader.ts';
-import type { StudySource } from '../../app/shared/study/io.ts';
 import {
   diceOfPhase,
   exportPhantomInputs,
@@ -26,6 +25,7 @@ import { writeDicomSlice } from '../support/dicomWriter.ts';
 import { writeUltrasoundOther } from '../support/dicomMultiFrame.ts';
 import { waitForApp, type PageLog } from '../support/browser.ts';
 import { appUrl, openApp } from '../support/e2e.ts';
+import { storedPackage } from '../support/storedPackage.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-inapp-import-'));
 let browser: Browser, page: Page, log: PageLog, inputs: PhantomInputs;
@@ -55,57 +55,6 @@ async function pick(o: { mr?: string[]; dicom?: string; us?: string[]; labels?: 
 }
 const importButton = () => page.getByRole('button', { name: 'Import', exact: true });
 
-/** The package the page kept in IndexedDB (folderSource's store), as a StudySource. */
-async function storedPackage(): Promise<{ label: string; source: StudySource } | null> {
-  const v = await page.evaluate(
-    () =>
-      new Promise<{ label: string; files: [string, string][] } | null>((ok, fail) => {
-        const req = indexedDB.open('atrium-studies');
-        // Never create the database here: that is the page's to do.
-        req.onupgradeneeded = () => req.transaction!.abort();
-        req.onerror = () => (req.error?.name === 'AbortError' ? ok(null) : fail(req.error));
-        req.onsuccess = () => {
-          const db = req.result;
-          if (!db.objectStoreNames.contains('picked')) return ok(null);
-          const get = db.transaction('picked').objectStore('picked').get('current');
-          get.onsuccess = async () => {
-            const r = get.result as { label: string; files: [string, Blob][] } | undefined;
-            db.close();
-            if (!r) return ok(null);
-            const b64 = async (b: Blob) => {
-              const u = new Uint8Array(await b.arrayBuffer());
-              let s = '';
-              for (let i = 0; i < u.length; i += 0x8000)
-                s += String.fromCharCode(...u.subarray(i, i + 0x8000));
-              return btoa(s);
-            };
-            ok({
-              label: r.label,
-              files: await Promise.all(
-                r.files.map(async ([n, b]) => [n, await b64(b)] as [string, string]),
-              ),
-            });
-          };
-          get.onerror = () => fail(get.error);
-        };
-      }),
-  );
-  if (!v) return null;
-  const files = new Map(v.files.map(([n, b]) => [n, new Uint8Array(Buffer.from(b, 'base64'))]));
-  return {
-    label: v.label,
-    source: {
-      location: 'indexeddb',
-      async read(p) {
-        const f = files.get(p);
-        if (!f) throw new Error(`${p} not stored`);
-        return f;
-      },
-      list: async () => [...files.keys()],
-    },
-  };
-}
-
 describe('in-app import (browser build, Web Worker)', () => {
   it('a bad file fails at its step, naming the file; the open study stays', async () => {
     const bad = join(dir, 'cut.nii.gz');
@@ -118,7 +67,7 @@ describe('in-app import (browser build, Web Worker)', () => {
     );
     expect(page.url()).not.toContain('local');
     expect(await importButton().isEnabled()).toBe(true);
-    expect(await storedPackage()).toBeNull();
+    expect(await storedPackage(page)).toBeNull();
     // Phase times that do not fit the volumes: the importer's own message, at its step.
     await pick({ mr: inputs.mr, us: inputs.us });
     await page.getByLabel('Ultrasound phase times').fill('0, 0.5');
@@ -159,7 +108,7 @@ describe('in-app import (browser build, Web Worker)', () => {
     await page.getByRole('button', { name: 'Cancel import' }).click();
     expect(await status().textContent()).toBe('Import cancelled; nothing was stored.');
     expect(await section().locator('progress').isVisible()).toBe(false);
-    expect(await storedPackage()).toBeNull();
+    expect(await storedPackage(page)).toBeNull();
     expect(page.url()).not.toContain('local');
   }, 90_000);
 
@@ -185,7 +134,7 @@ describe('in-app import (browser build, Web Worker)', () => {
       expect.arrayContaining(['register ultrasound', 'propagate segmentation']),
     );
 
-    const pkg = (await storedPackage())!;
+    const pkg = (await storedPackage(page))!;
     const study = await openStudy(pkg.source);
     const m = study.manifest;
     expect(m.channels.map((c) => c.id)).toEqual(['mr', 'laa', 'myo', 'rav', 'us']);
@@ -259,8 +208,8 @@ describe('in-app import of a DICOM cine folder', () => {
     await importButton().click();
     await page.waitForURL(/study=local%3A/, { timeout: 180_000 });
     expect((await waitForApp(page)).ready).toBe(true);
-    expect((await storedPackage())!.label).toBe('Sunnybrook');
-    const inApp = await openStudy((await storedPackage())!.source);
+    expect((await storedPackage(page))!.label).toBe('Sunnybrook');
+    const inApp = await openStudy((await storedPackage(page))!.source);
     const viaNode = await openStudy(dirSource(nodeOut));
     expect(inApp.manifest.grids).toEqual(viaNode.manifest.grids);
     expect(inApp.manifest.modalities).toEqual(viaNode.manifest.modalities);

@@ -5,9 +5,11 @@
  */
 import { spawn, type ChildProcess } from 'node:child_process';
 import { mkdtempSync, rmSync } from 'node:fs';
-import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
+import { freePort } from '../../scripts/freePort.ts';
+
+export { freePort };
 
 export interface RedisProcess {
   url: string;
@@ -21,16 +23,6 @@ export interface RedisProcess {
   /** Stop it and remove its directory. */
   remove(): Promise<void>;
 }
-
-export const freePort = () =>
-  new Promise<number>((ok, fail) => {
-    const s = createServer();
-    s.once('error', fail);
-    s.listen(0, '127.0.0.1', () => {
-      const a = s.address();
-      s.close(() => ok(typeof a === 'object' && a ? a.port : 0));
-    });
-  });
 
 function launch(port: number, dir: string): Promise<ChildProcess> {
   const proc = spawn(

@@ -24,7 +24,7 @@ const $ = (id: string) => document.getElementById(id)!;
 export function mountPanels(
   ctx: AppContext,
   study: Study,
-  importer: { root: HTMLElement } | null,
+  imports: readonly { root: HTMLElement }[],
   o: {
     signal: string;
     /** Further relays new invites name (`?relays=`). */
@@ -71,7 +71,7 @@ export function mountPanels(
   panel.prepend(collab.panel.root);
   panel.append(channels.root, rendering.root, views.root, clipping.root);
   panel.append(device.root, plan.root, device.caliperRoot, collab.panel.comments);
-  if (importer) panel.append(importer.root); // a rare action: last
+  panel.append(...imports.map((i) => i.root)); // Import, Open from PACS: rare actions, last
   if (o.slices) slices.setOpen(true);
   const parts = [
     input,
