@@ -15,6 +15,9 @@ const PORTABLE_IMPORTER = {
   except: [/^preprocess\/import\/node/, /^preprocess\/import\/(exportPhantom|writeFormats)\.ts$/],
 };
 
+/** The export's portable core (the DICOM objects and DICOMweb out): no Node. */
+const PORTABLE_EXPORT = { folder: 'preprocess/export', except: [/^preprocess\/export\/node/] };
+
 /** What the page may import of npm: DOM, WebGL and the sync providers. */
 const PAGE = [...YJS, 'three', 'three/*', 'y-webrtc', 'y-websocket', 'y-indexeddb'];
 
@@ -77,20 +80,27 @@ export const LAYERS = {
   // Preprocessing in Node (CLIs, file I/O).
   preprocess: {
     folders: ['preprocess', 'app/shared'],
-    packages: [...NODE, 'itk-wasm', '@itk-wasm/*'],
+    packages: [...NODE, 'itk-wasm', '@itk-wasm/*', 'dcmjs'],
   },
   // Its portable core: no Node.
   'preprocess/import': {
     folders: [PORTABLE_IMPORTER, 'app/shared'],
     packages: ['itk-wasm', '@itk-wasm/*'],
   },
+  // The export's portable core: the DICOM objects (dcmjs) and DICOMweb out (the importer's client).
+  'preprocess/export': {
+    folders: [PORTABLE_EXPORT, PORTABLE_IMPORTER, 'app/shared'],
+    packages: ['dcmjs'],
+  },
 };
-// The Node-only files of the importer are the preprocess layer's, not the core's.
-const NODE_IMPORTER_FILES = PORTABLE_IMPORTER.except;
+// The Node-only files of the importer and the export are the preprocess layer's, not the core's.
+const NODE_FILES = [PORTABLE_IMPORTER, PORTABLE_EXPORT];
 
 /** The layer of a repo-relative file path, or null. */
 export function layerOf(file) {
-  if (file.startsWith('preprocess/import/') && NODE_IMPORTER_FILES.some((re) => re.test(file)))
+  if (
+    NODE_FILES.some((p) => file.startsWith(`${p.folder}/`) && p.except.some((re) => re.test(file)))
+  )
     return 'preprocess';
   let best = null;
   for (const name of Object.keys(LAYERS))

@@ -28,6 +28,7 @@ export const SYSTEM_NEEDS: readonly Need[] = [
     apt: 'orthanc-dicomweb',
     for: "the DICOMweb tests (Orthanc's DICOMweb plugin)",
   },
+  { binary: 'dsrdump', apt: 'dcmtk', for: "the DICOM export tests (dcmtk's dsrdump and dcmdump)" },
 ];
 
 function found(binary: string): boolean {

@@ -10,135 +10,34 @@
  * memory at once — no stream to disk, no per-instance progress. With a polyfill it would still
  * buffer hundreds of MB; multipart.ts is ~170 lines and tested against Orthanc and broken bodies.
  *
- * Credentials (a bearer token or basic user and password) travel in the Authorization header
- * only, never in a URL; every message names the server by `redactUrl` (no user info, no query).
+ * The server, its credentials, one request and its failures: dicomwebRequest.ts (re-exported
+ * here, the one door the importer, the app and the export use).
  */
 import { boundaryOf, contentTypeParam, MultipartError, readMultipart } from './multipart.ts';
+import {
+  DicomWebError,
+  networkProblem,
+  redactUrl,
+  request,
+  seconds,
+  waitMs,
+  type DicomWebServer,
+} from './dicomwebRequest.ts';
 
-export type Credentials = { token: string } | { user: string; password: string };
-
-export interface DicomWebServer {
-  /** The DICOMweb base URL (e.g. http://pacs:8042/dicom-web). */
-  url: string;
-  credentials?: Credentials;
-  /** The fetch to use (tests, a host's own); the platform's by default. */
-  fetch?: typeof fetch;
-  signal?: AbortSignal;
-}
-
-/** A DICOMweb failure: the server (without credentials), what was asked and the cause. */
-export class DicomWebError extends Error {
-  constructor(
-    readonly server: string,
-    readonly what: string,
-    readonly problem: string,
-    readonly status?: number,
-  ) {
-    super(`${server}: ${what}: ${problem}`);
-    this.name = 'DicomWebError';
-  }
-}
-
-/** The URL as messages may show it: no user name or password, no query, no fragment. */
-export function redactUrl(url: string): string {
-  try {
-    const u = new URL(url);
-    return `${u.protocol}//${u.host}${u.pathname.replace(/\/+$/, '')}`;
-  } catch {
-    return '(an invalid URL)';
-  }
-}
-
-function authHeader(c: Credentials | undefined): Record<string, string> {
-  if (!c) return {};
-  if ('token' in c) return { authorization: `Bearer ${c.token}` };
-  const bytes = new TextEncoder().encode(`${c.user}:${c.password}`);
-  return { authorization: `Basic ${btoa(String.fromCharCode(...bytes))}` };
-}
-
-/** The base URL checked: http(s), no credentials in it (they belong in the header). */
-function base(server: DicomWebServer): string {
-  let u: URL;
-  try {
-    u = new URL(server.url);
-  } catch {
-    throw new DicomWebError(
-      '(an invalid URL)',
-      'the server',
-      `"${redactUrl(server.url)}" is not a URL`,
-    );
-  }
-  if (u.protocol !== 'http:' && u.protocol !== 'https:')
-    throw new DicomWebError(redactUrl(server.url), 'the server', 'only http and https are spoken');
-  if (u.username || u.password)
-    throw new DicomWebError(
-      redactUrl(server.url),
-      'the server',
-      'credentials in the URL are refused (they would be logged): use --token or --user/--password',
-    );
-  return u.href.replace(/\/+$/, '');
-}
-
-/** Why a request failed, in words a user can act on. */
-function httpProblem(status: number, hasCredentials: boolean, body: string): string {
-  const detail = body.replace(/\s+/g, ' ').trim().slice(0, 160);
-  if (status === 401)
-    return hasCredentials
-      ? 'the server refused these credentials (401 Unauthorized)'
-      : 'the server asks for credentials (401 Unauthorized): give --token, or --user and --password';
-  if (status === 403) return 'not allowed for these credentials (403 Forbidden)';
-  if (status === 404) return 'not on the server (404 Not Found)';
-  if (status >= 500) return `the server failed (${status})${detail ? `: ${detail}` : ''}`;
-  return `the server answered ${status}${detail ? `: ${detail}` : ''}`;
-}
-
-/** Why fetch itself threw (no HTTP answer): connection refused, name unknown, aborted. */
-function networkProblem(e: unknown): string {
-  const err = e as { name?: string; message?: string; cause?: { code?: string; message?: string } };
-  if (err.name === 'AbortError') return 'cancelled';
-  const code = err.cause?.code;
-  if (code === 'ECONNREFUSED')
-    return 'connection refused (is the server running, and on this port?)';
-  if (code === 'ENOTFOUND') return 'the host name is unknown';
-  if (code === 'ETIMEDOUT' || code === 'UND_ERR_CONNECT_TIMEOUT') return 'the connection timed out';
-  if (code === 'ECONNRESET' || code === 'UND_ERR_SOCKET') return 'the connection was reset';
-  return `no answer (${err.cause?.message ?? err.message ?? String(e)})`;
-}
-
-async function request(
-  server: DicomWebServer,
-  path: string,
-  accept: string,
-  what: string,
-): Promise<Response> {
-  const url = `${base(server)}${path}`;
-  const name = redactUrl(server.url);
-  let r: Response;
-  try {
-    r = await (server.fetch ?? fetch)(url, {
-      headers: { accept, ...authHeader(server.credentials) },
-      ...(server.signal ? { signal: server.signal } : {}),
-    });
-  } catch (e) {
-    throw new DicomWebError(name, what, networkProblem(e));
-  }
-  if (!r.ok) {
-    const body = await r.text().catch(() => '');
-    throw new DicomWebError(
-      name,
-      what,
-      httpProblem(r.status, !!server.credentials, body),
-      r.status,
-    );
-  }
-  return r;
-}
+export {
+  DicomWebError,
+  redactUrl,
+  request,
+  type Credentials,
+  type DicomWebServer,
+} from './dicomwebRequest.ts';
 
 // ---- QIDO-RS ----
 
-type DicomJson = Record<string, { vr?: string; Value?: unknown[] }>;
-const first = (o: DicomJson, tag: string): unknown => o[tag]?.Value?.[0];
-const text = (o: DicomJson, tag: string): string => {
+/** A DICOM JSON data set (PS3.18 F.2), and its first value or text of a tag. */
+export type DicomJson = Record<string, { vr?: string; Value?: unknown[] }>;
+export const first = (o: DicomJson, tag: string): unknown => o[tag]?.Value?.[0];
+export const text = (o: DicomJson, tag: string): string => {
   const v = first(o, tag);
   if (v && typeof v === 'object' && 'Alphabetic' in v)
     return String((v as { Alphabetic: unknown }).Alphabetic);
@@ -149,7 +48,12 @@ const count = (o: DicomJson, tag: string): number | null => {
   return Number.isFinite(n) ? n : null;
 };
 
-async function qido(server: DicomWebServer, path: string, what: string): Promise<DicomJson[]> {
+/** A QIDO-RS (or metadata) GET answered with a list of DICOM JSON data sets. */
+export async function qido(
+  server: DicomWebServer,
+  path: string,
+  what: string,
+): Promise<DicomJson[]> {
   const r = await request(server, path, 'application/dicom+json', what);
   const type = r.headers.get('content-type') ?? '';
   const body = await r.text();
@@ -178,7 +82,8 @@ async function qido(server: DicomWebServer, path: string, what: string): Promise
  * leaves them: Orthanc 1.10's QIDO-RS does not decode escapes in a value, so "DOE%5EJANE"
  * matches nothing there while "DOE^JANE" matches (checked against it).
  */
-const queryValue = (v: string) => encodeURIComponent(v).replace(/%5E/g, '^').replace(/%3F/g, '?');
+export const queryValue = (v: string) =>
+  encodeURIComponent(v).replace(/%5E/g, '^').replace(/%3F/g, '?');
 
 export interface StudyQuery {
   /** PatientName, DICOM wildcards allowed (`DOE^J*`). */
@@ -293,6 +198,22 @@ export interface InstanceSink {
 
 const DICOM_PART = 'application/dicom';
 
+/** The next chunk, or null when none came within `ms` (the stream is then cancelled). */
+async function readWithin(
+  reader: ReadableStreamDefaultReader<Uint8Array>,
+  ms: number,
+): Promise<ReadableStreamReadResult<Uint8Array> | null> {
+  let timer: ReturnType<typeof setTimeout> | undefined;
+  const stalled = new Promise<null>((ok) => (timer = setTimeout(() => ok(null), ms)));
+  try {
+    const x = await Promise.race([reader.read(), stalled]);
+    if (!x) void reader.cancel().catch(() => undefined);
+    return x;
+  } finally {
+    clearTimeout(timer);
+  }
+}
+
 /**
  * WADO-RS: every instance of a series, as Part 10 files, streamed into `sink`. Refused by name:
  * an answer that is not `multipart/related; type="application/dicom"`, a part of another type,
@@ -303,13 +224,19 @@ export async function retrieveSeries(
   study: string,
   series: string,
   sink: InstanceSink,
-  o: { expected?: number | null; onProgress?: (p: RetrieveProgress) => void } = {},
+  o: {
+    expected?: number | null;
+    onProgress?: (p: RetrieveProgress) => void;
+    /** One instance of the series only (its SOPInstanceUID): a resumed retrieve's request. */
+    instance?: string;
+  } = {},
 ): Promise<number> {
-  const what = `series ${series}`;
+  const what = o.instance ? `instance ${o.instance} of series ${series}` : `series ${series}`;
   const name = redactUrl(server.url);
+  const one = o.instance ? `/instances/${encodeURIComponent(o.instance)}` : '';
   const r = await request(
     server,
-    `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(series)}`,
+    `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(series)}${one}`,
     // transfer-syntax=* lets the server send what it stores (no transcoding on the way).
     `multipart/related; type="${DICOM_PART}"; transfer-syntax=*`,
     what,
@@ -331,9 +258,9 @@ export async function retrieveSeries(
   const chunks: AsyncIterable<Uint8Array> = {
     async *[Symbol.asyncIterator]() {
       for (;;) {
-        let x: ReadableStreamReadResult<Uint8Array>;
+        let x: ReadableStreamReadResult<Uint8Array> | null;
         try {
-          x = await reader.read();
+          x = await readWithin(reader, waitMs(server));
         } catch (e) {
           throw new DicomWebError(
             name,
@@ -341,6 +268,12 @@ export async function retrieveSeries(
             `the connection broke after ${bytes} bytes, ${done} instance(s) (${networkProblem(e)})`,
           );
         }
+        if (!x)
+          throw new DicomWebError(
+            name,
+            what,
+            `no data for ${seconds(waitMs(server))} after ${bytes} bytes, ${done} instance(s)`,
+          );
         if (x.done) return;
         bytes += x.value.length;
         yield x.value;

@@ -7,14 +7,13 @@
  * (geometry, phase times, source UIDs) and the same chunks byte for byte. Failures name the
  * server and the series and leave nothing at --out: a study that is not there, wrong
  * credentials (an Orthanc with a user), no server, and answers Orthanc never gives (a body cut
- * short, a connection dropped, the wrong content type, a 500) from a tiny server of the test.
+ * short, a connection dropped, the wrong content type, a 500, no answer, a body that stalls)
+ * from a tiny server of the test.
  */
-import { execFile } from 'node:child_process';
-import { existsSync, mkdirSync, readdirSync, readFileSync } from 'node:fs';
+import { existsSync, readdirSync, readFileSync } from 'node:fs';
 import { createServer, type Server } from 'node:http';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { promisify } from 'node:util';
 import { afterAll, beforeAll, beforeEach, describe, expect, it } from 'vitest';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
@@ -27,16 +26,22 @@ import {
 import { readMultipart } from '../../preprocess/import/multipart.ts';
 import { importFromDicomWeb } from '../../preprocess/import/nodeDicomweb.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
-import { writeDicomSlice } from '../support/dicomWriter.ts';
+import { CINE_PATIENT, CINE_SERIES, CINE_STUDY, writeTestCine } from '../support/testCine.ts';
 import { tempDir } from '../support/importFixtures.ts';
-import { orthancMissing, startOrthanc, type OrthancProcess } from '../support/orthanc.ts';
+import { runCli } from '../support/cli.ts';
+import {
+  dicomFiles,
+  orthancMissing,
+  startOrthanc,
+  type OrthancProcess,
+} from '../support/orthanc.ts';
 import { freePort } from '../support/redis.ts';
 
 const SUNNYBROOK = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
-const STUDY = '1.2.826.0.1.3680043.9.7777.1';
-const SERIES = '1.2.826.0.1.3680043.9.7777.1.1';
+const STUDY = CINE_STUDY;
+const SERIES = CINE_SERIES;
 const FRAME = '1.2.826.0.1.3680043.9.7777.1.0.1';
-const PATIENT = { name: 'DOE^JANE', id: 'PID-4711' };
+const PATIENT = CINE_PATIENT;
 
 const missing = orthancMissing();
 const { dir, remove } = tempDir();
@@ -45,37 +50,18 @@ let cineFolder = '';
 const server = (): DicomWebServer => ({ url: pacs!.dicomWeb });
 
 /** A cine series: 3 slices × 5 phases of 16×12 pixels, 7 mm apart, oblique, with patient tags. */
-function writeCine(folder: string) {
-  mkdirSync(folder, { recursive: true });
-  const c = Math.cos(0.3),
-    s = Math.sin(0.3);
-  for (let z = 0; z < 3; z++)
-    for (let k = 0; k < 5; k++) {
-      const n = z * 5 + k + 1;
-      writeDicomSlice(join(folder, `IM-${n}.dcm`), {
-        rows: 12,
-        columns: 16,
-        position: [10 - 7 * z * s, -20, 5 + 7 * z * c],
-        orientation: [c, 0, s, 0, 1, 0],
-        pixelSpacing: [1.25, 1.5],
-        sliceThickness: 7,
-        triggerTimeMs: k * 160,
-        heartRateBpm: 75,
-        instance: n,
-        seriesUid: SERIES,
-        seriesDescription: 'SA cine',
-        patientName: PATIENT.name,
-        patientId: PATIENT.id,
-        frameOfReferenceUid: FRAME,
-        pixels: Uint16Array.from(
-          { length: 192 },
-          (_, i) => 200 + ((i * 7 + 31 * k + 57 * z) % 400),
-        ),
-      });
-    }
-}
+const writeCine = (folder: string) =>
+  writeTestCine(folder, {
+    slices: 3,
+    phases: 5,
+    rows: 12,
+    columns: 16,
+    pixelSpacing: [1.25, 1.5],
+    position: (z) => [10 - 7 * z * Math.sin(0.3), -20, 5 + 7 * z * Math.cos(0.3)],
+    orientation: [Math.cos(0.3), 0, Math.sin(0.3), 0, 1, 0],
+    frameOfReferenceUid: FRAME,
+  });
 
-const dicomFiles = (folder: string) => readdirSync(folder).map((f) => join(folder, f));
 const atriumTemps = () => readdirSync(tmpdir()).filter((f) => f.startsWith('atrium-dicomweb-'));
 
 /** Two packages are the same: the manifest's text, and every chunk byte for byte. */
@@ -213,6 +199,7 @@ async function startFake(part: Buffer) {
   fake = createServer((req, res) => {
     const url = req.url ?? '';
     const study = /\/studies\/([0-9.]+)/.exec(url)?.[1] ?? '';
+    if (study === '1.5') return; // takes the request and never answers
     if (url.endsWith('/series?includefield=0008103E&includefield=00201209')) {
       if (study === '1.3') {
         res.writeHead(500, { 'content-type': 'text/plain' });
@@ -242,6 +229,13 @@ async function startFake(part: Buffer) {
       res.writeHead(200, { 'content-type': 'text/html' });
       return res.end('<html>login</html>');
     }
+    if (study === '1.6') {
+      // Answers, sends one part's first bytes, then nothing (a stalled proxy or server).
+      res.writeHead(200, {
+        'content-type': 'multipart/related; type="application/dicom"; boundary=b0undary',
+      });
+      return res.write(Buffer.concat([Buffer.from(head), part.subarray(0, 500)]));
+    }
     if (study === '1.4') {
       // The connection drops mid-body (a proxy's timeout, a server that died).
       res.writeHead(200, {
@@ -256,21 +250,17 @@ async function startFake(part: Buffer) {
   const a = fake.address();
   fakeUrl = `http://127.0.0.1:${typeof a === 'object' && a ? a.port : 0}/dicom-web`;
 }
-afterAll(() => new Promise<void>((ok) => (fake ? fake.close(() => ok()) : ok())));
+afterAll(
+  () =>
+    new Promise<void>((ok) => {
+      fake?.closeAllConnections(); // the requests it never answers
+      return fake ? fake.close(() => ok()) : ok();
+    }),
+);
 
-const run = promisify(execFile);
-/** The CLI, as a user runs it: its exit status and stderr. */
-async function cli(args: string[], env: Record<string, string> = {}) {
-  try {
-    await run('npx', ['tsx', 'preprocess/cli/import.ts', ...args], {
-      env: { ...process.env, ...env },
-    });
-    return { code: 0, stderr: '' };
-  } catch (e) {
-    const x = e as { code: number; stderr: string };
-    return { code: x.code, stderr: x.stderr };
-  }
-}
+/** The import CLI, as a user runs it: its exit status and stderr. */
+const cli = (args: string[], env: Record<string, string> = {}) =>
+  runCli('preprocess/cli/import.ts', args, env);
 
 describe('DICOMweb failures: a clear message, nothing at --out', () => {
   /** importFromDicomWeb's refusal: a DicomWebError whose message matches; no package, no temp. */
@@ -350,7 +340,7 @@ describe('DICOMweb failures: a clear message, nothing at --out', () => {
     }
   });
 
-  it('a body cut short, a dropped connection, the wrong content type, a 500', async () => {
+  it('a body cut short, a dropped connection, the wrong content type, a 500, no answer, a stalled body', async () => {
     await startFake(readFileSync(dicomFiles(cineFolder)[0]!));
     const s = { url: fakeUrl };
     await refuses(
@@ -368,6 +358,14 @@ describe('DICOMweb failures: a clear message, nothing at --out', () => {
       s,
       '1.3',
       /the series of study 1\.3: the server failed \(500\): database is locked/,
+    );
+    // A server that never answers, and one whose body stops: given up on, not waited for.
+    const impatient = { url: fakeUrl, timeoutMs: 400 };
+    await refuses(impatient, '1.5', /the series of study 1\.5: no answer within 0\.4 s/);
+    await refuses(
+      impatient,
+      '1.6',
+      /series 1\.9\.1: no data for 0\.4 s after \d+ bytes, 0 instance\(s\)/,
     );
     const out = join(dir, 'cli-truncated');
     const r = await cli([

@@ -13,11 +13,12 @@ import { deviceIdentity } from '../collab/identity.ts';
 import { desktopHost } from '../dom/desktopHost.ts';
 import type { Residency } from '../gpu/residency.ts';
 import type { PlanPanel } from '../ui/planPanel.ts';
-import { buildReport } from '../plan/reportBuilder.ts';
+import { buildReportInput } from '../plan/reportBuilder.ts';
+import { reportHtml, type ReportInput } from '../../shared/plan/report.ts';
 
 export interface ReportAction {
-  /** The report's HTML now (the probe's and the CLI's entry). */
-  build(): Promise<string>;
+  /** The report's input now (the probe's and the CLIs' entry: the HTML and the DICOM SR). */
+  input(): Promise<ReportInput>;
   setResidency(r: Residency): void;
 }
 
@@ -28,14 +29,14 @@ export function bindReport(
   label: () => string,
 ): ReportAction {
   let residency: Residency | null = null;
-  async function build(): Promise<string> {
+  async function input(): Promise<ReportInput> {
     const { plan: p, fit } = plan.current();
     if (!p || !fit || !residency) throw new Error('the plan is still being measured');
     const name = readPresence(ctx.session.awareness.getLocalState())?.user.name ?? 'this user';
     const id = await deviceIdentity().catch(() => null);
     const print = id ? await fingerprint(fromB64url(id.publicKey)) : null;
     const role = ctx.session.status().role ?? (ctx.session.canWrite() ? 'editor' : 'viewer');
-    return buildReport(
+    return buildReportInput(
       ctx,
       residency,
       p,
@@ -46,8 +47,9 @@ export function bindReport(
   }
   const host = desktopHost();
   const run = () =>
-    void build().then(
-      async (html) => {
+    void input().then(
+      async (r) => {
+        const html = reportHtml(r);
         if (host) {
           // The desktop app: main asks where, and writes the HTML and its PDF.
           const path = await host.reportSave(html);
@@ -68,7 +70,7 @@ export function bindReport(
     if (command === 'plan-report') run();
   });
   return {
-    build,
+    input,
     setResidency(r) {
       residency = r;
     },

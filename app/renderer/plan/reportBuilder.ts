@@ -1,5 +1,6 @@
 /**
- * The plan report from the open session: the plan and fit as the Closure plan section has them,
+ * The plan report's input from the open session (`reportHtml` writes the page from it; the
+ * DICOM export, preprocess/export/, writes its SR from the same input): the plan and fit as the Closure plan section has them,
  * the device as the document has it, the participants (this user and the peers present, with
  * the identity fingerprints of those who signed comments), the comment threads as verified, and
  * six device views — left-atrial en face, right-atrial en face, side — at end-diastole (phase 1)
@@ -11,7 +12,7 @@ import { quaternionToAxis } from '../../shared/occluder/pose.ts';
 import { addScaled, dot, type V3 } from '../../shared/math/vec3.ts';
 import { sizeForWaist } from '../../shared/occluder/catalogue.ts';
 import { frameAt, qrotate, toFrame } from '../../shared/plan/track.ts';
-import { reportHtml, type ReportInput } from '../../shared/plan/report.ts';
+import type { ReportInput } from '../../shared/plan/report.ts';
 import { standardView } from '../../shared/render/anatomyAxes.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
 import { readPresence } from '../../shared/scene/presence.ts';
@@ -97,14 +98,14 @@ async function who(c: Comment, id: string): Promise<string> {
   return a === 'unsigned' ? 'unverified (not signed)' : 'forged: not shown in the app';
 }
 
-export async function buildReport(
+export async function buildReportInput(
   ctx: AppContext,
   res: Residency,
   plan: CyclePlan,
   fit: FitReport,
   study: { label: string; checksum: string; heartRateBpm: number },
   me: { name: string; fingerprint: string | null; role: string },
-): Promise<string> {
+): Promise<ReportInput> {
   const { viewer, projection: pj, timing, session } = ctx;
   if (!plan.track) throw new Error('the plan has no measured septum: nothing to report');
   const es = endSystolePhase(res);
@@ -177,7 +178,7 @@ export async function buildReport(
       replies,
     });
   }
-  return reportHtml({
+  return {
     generatedAt: new Date().toISOString(),
     app: 'Atrium',
     study: {
@@ -212,5 +213,5 @@ export async function buildReport(
     endSystole: es,
     views,
     comments: threads,
-  });
+  };
 }

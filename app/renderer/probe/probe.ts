@@ -93,7 +93,7 @@ export function installProbe(status: BootStatus): {
     tamperServing: notYet,
     plan: notYet,
     device: notYet,
-    report: notYet,
+    reportInput: notYet,
     loadSession: notYet,
   } as AtriumProbe;
   (window as unknown as { __atrium: AtriumProbe }).__atrium = probe;

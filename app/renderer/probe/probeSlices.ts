@@ -117,7 +117,7 @@ export function planHooks(app: RunningApp): Partial<AtriumProbe> {
         suggestion: fit?.suggestion?.model ?? null,
       };
     },
-    report: () => app.report.build(),
+    reportInput: () => app.report.input(),
     loadSession: (b64) => {
       const bin = atob(b64);
       const update = Uint8Array.from(bin, (c) => c.charCodeAt(0));

@@ -9,6 +9,7 @@ import type { PhasePair } from '../../shared/render/playback.ts';
 import type { VolumeParams } from '../../shared/render/volumeParams.ts';
 import type { CameraPose, SceneState } from '../../shared/scene/sceneDoc.ts';
 import type { Presence } from '../../shared/scene/presence.ts';
+import type { ReportInput } from '../../shared/plan/report.ts';
 
 /** The GPU's pixels and every number the CPU reference needs to redraw them. */
 export interface ProbeSnapshot {
@@ -207,8 +208,11 @@ export interface AtriumProbe {
   plan(): ProbePlan;
   /** The report CLI: merge a session snapshot's document (one Yjs update, base64). */
   loadSession(updateBase64: string): void;
-  /** The plan report's HTML, built as the Plan report button builds it. */
-  report(): Promise<string>;
+  /**
+   * The plan report's input, built as the Plan report button builds it (`reportHtml` writes
+   * its page; `npm run report` and `npm run export` take it from here).
+   */
+  reportInput(): Promise<ReportInput>;
   /** The device as drawn now (world) and as the document stores it, with its frame. */
   device(): {
     shown: { position: V3; rotation: number[]; visible: boolean };
