@@ -101,7 +101,9 @@ const md = [
         result.fastFiles ?? '—',
         result.fastTests ?? '—',
         TARGETS.fastSeconds,
-        met(result.fastSeconds, TARGETS.fastSeconds),
+        fast?.ok === false
+          ? 'failed: not a measurement'
+          : met(result.fastSeconds, TARGETS.fastSeconds),
       ],
       [
         'npm test (checks + vitest)',
@@ -109,7 +111,8 @@ const md = [
         result.files,
         `${full.tests.passed} passed, ${full.tests.failed} failed, ${full.tests.skipped} skipped`,
         TARGETS.fullSeconds,
-        met(fullSeconds, TARGETS.fullSeconds),
+        // A run with a failure times less than the suite: no target is met by it.
+        result.ok ? met(fullSeconds, TARGETS.fullSeconds) : 'failed: not a measurement',
       ],
     ],
   ),

@@ -11,6 +11,7 @@ import { afterAll, beforeAll, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import type { ProbePlan, ProbeSnapshot, ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import type { PhantomTruth } from '../../app/shared/phantom/phantom.ts';
+import { reportHtml, type ReportInput } from '../../app/shared/plan/report.ts';
 import { truthPathFor } from '../../preprocess/writePhantom.ts';
 import { openApp } from '../support/e2e.ts';
 import { callProbe, type PageLog } from '../support/browser.ts';
@@ -203,7 +204,7 @@ describe('landmarks and the report', () => {
     await page.getByLabel('Comment', { exact: true }).fill('Aortic rim adequate; ASO 24 planned.');
     await page.getByRole('button', { name: 'Add comment' }).click();
     await expect.poll(() => page.locator('#comment-list li').count(), T).toBeGreaterThan(0);
-    const html = await call<string>('report');
+    const html = reportHtml(await call<ReportInput>('reportInput'));
     const doc = await browser.newPage();
     await doc.setContent(html);
     for (const id of [

@@ -40,7 +40,9 @@ describe('document frames signed for the relay', () => {
     expect(checks.namesWriter(keys.relayRoom)).toBe(true);
     expect(checks.namesWriter(keys.relayRoom.slice(0, 22))).toBe(false);
 
-    const sent = (await editor.sealForRelay(update(21)))!;
+    // One update for both seals: each Y.Doc's random client id varies its encoded length.
+    const u = update(21);
+    const sent = (await editor.sealForRelay(u))!;
     expect([sent[0], sent[1]]).toEqual([0, 6]);
     const passed = checks.update(keys.relayRoom, sent);
     expect(passed.ok).toBe(true);
@@ -49,7 +51,7 @@ describe('document frames signed for the relay', () => {
     expect(opened.ok && opened.signed).toBe(true);
     // The frame inside is the shape `seal` gives (version, kind, …, trailer).
     expect([passed.frame[0], passed.frame[1]]).toEqual([FRAME_VERSION, 2]);
-    expect(passed.frame.length).toBe((await editor.seal(update(21)))!.length);
+    expect(passed.frame.length).toBe((await editor.seal(u))!.length);
 
     // A viewer seals no update either way; anything but an update goes as `seal` gives it.
     expect(await viewer.sealForRelay(update(22))).toBeNull();
