@@ -1,7 +1,7 @@
 /**
  * npm run import -- --mr <DICOM folder | file | 3D/4D file[,file…]>
  *   [--us <4D file | folder | a,b,… | 3D/4D ultrasound DICOM file or folder>]
- *   [--us-times t0,t1,…] [--labels <ED label map>] --out <dir> [--bpm N] [--ed K]
+ *   [--us-times t0,t1,…] [--labels <ED label map | DICOM SEG>] --out <dir> [--bpm N] [--ed K]
  *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N] [--memory-gb G]
  *   [--geometry sform|qform|pixdim]   (which of a contradictory NIfTI header's geometries to trust)
  * npm run import -- --list <DICOM folder>   (the folder's series, numbered for --series)

@@ -1,6 +1,7 @@
 /**
  * The import's DICOMweb flags (issue 32):
  *   npm run import -- --dicomweb <URL> --study <StudyInstanceUID> [--series <UID>,…] --out <dir>
+ *     (--series may name a SEG series: its masks become the study's, as with --labels seg.dcm)
  *   npm run import -- --dicomweb <base URL> [--patient-name X] [--patient-id X] [--date D]
  *     [--modality M] [--description X]          (the studies found, one a line)
  *   npm run import -- --dicomweb <base URL> --study <UID>   (its series, for --series)

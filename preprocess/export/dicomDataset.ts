@@ -4,7 +4,7 @@
  * SOP common module, and Part 10 encoding by dcmjs (Explicit VR Little Endian; ASCII, else UTF-8). Portable.
  */
 import dcmjs, { type NaturalDataset } from 'dcmjs';
-import { PRIVATE_SCHEME } from './dicomCodes.ts';
+import { PRIVATE_SCHEME } from '../import/dicomCodes.ts';
 
 /** Explicit VR Little Endian: every reader takes it; Orthanc stores it as it is. */
 export const EXPLICIT_LE = '1.2.840.10008.1.2.1';

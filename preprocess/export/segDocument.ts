@@ -1,6 +1,6 @@
 /**
  * The study's chamber masks as a DICOM Segmentation (BINARY): one segment per mask channel
- * (schema/channels.ts; codes in dicomCodes.ts), every MR phase's soft mask thresholded at 50 %
+ * (schema/channels.ts; codes in import/dicomCodes.ts; import/dicomSeg.ts reads it back), every MR phase's soft mask thresholded at 50 %
  * (a u8 voxel ≥ 128), one frame per (segment, phase, slice) that holds a voxel, ordered so.
  *
  * Geometry, exactly the package's MR grid: a frame is one k slice (columns along i, rows along
@@ -22,7 +22,8 @@ import { cross, dot, norm, type Vec3 } from '../../app/shared/math/vec3.ts';
 import { transformPoint } from '../../app/shared/math/mat4.ts';
 import { MASK_CHANNELS } from '../../app/shared/schema/channels.ts';
 import type { Grid } from '../../app/shared/study/schema.ts';
-import { codeItem, DCM, SCT, SEGMENT_CODES } from './dicomCodes.ts';
+import { codeItem, DCM, SCT, SEGMENT_CODES } from '../import/dicomCodes.ts';
+import { SEGMENTATION_STORAGE } from '../import/dicomSeg.ts';
 import {
   commonModules,
   newUid,
@@ -31,7 +32,6 @@ import {
   type SourceInstance,
 } from './dicomDataset.ts';
 
-export const SEGMENTATION_STORAGE = '1.2.840.10008.5.1.4.1.1.66.4';
 /** 50 % of a u8 soft mask: 127.5, so a voxel of 128 or more is inside. */
 export const MASK_THRESHOLD_U8 = 128;
 

@@ -5,7 +5,8 @@
  * largest and smallest caliper diameter and area, the five rims by name, the septal length —
  * and one for the planned device (family, catalogue size, waist and disc diameters, the
  * suggested size, every fit warning as TEXT). Built from the same `ReportInput` the HTML report
- * is written from, so the two cannot disagree. Codes: dicomCodes.ts, docs/dicom-export.md.
+ * is written from, so the two cannot disagree. Codes: import/dicomCodes.ts, docs/dicom-export.md;
+ * srRead.ts reads it back.
  * Values are written to 0.01 mm (the outline's edges are found to 0.01 mm, defect.ts). Pure.
  */
 import type { NaturalDataset } from 'dcmjs';
@@ -22,7 +23,7 @@ import {
   SCT,
   UCUM,
   type Code,
-} from './dicomCodes.ts';
+} from '../import/dicomCodes.ts';
 import {
   commonModules,
   decimal,

@@ -76,6 +76,15 @@ const IMPLICIT_VR: Record<number, string> = {
   [tag(0x0028, 0x9110)]: 'SQ',
   [tag(0x0028, 0x9145)]: 'SQ',
   [tag(0x0018, 0x9118)]: 'SQ',
+  // A Segmentation's (dicomSeg.ts): its segments, their codes, each frame's segment
+  [tag(0x0062, 0x0002)]: 'SQ',
+  [tag(0x0062, 0x0003)]: 'SQ',
+  [tag(0x0062, 0x000f)]: 'SQ',
+  [tag(0x0062, 0x000a)]: 'SQ',
+  [tag(0x0020, 0x9222)]: 'SQ',
+  [tag(0x0062, 0x0004)]: 'US',
+  [tag(0x0062, 0x000b)]: 'US',
+  [tag(0x0062, 0x000e)]: 'US',
 };
 const BINARY: Record<string, [number, (d: DataView, o: number) => number]> = {
   US: [2, (d, o) => d.getUint16(o, true)],

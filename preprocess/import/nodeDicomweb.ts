@@ -2,13 +2,13 @@
  * A study from a PACS into a package (issue 32, the command line's half): the study's series
  * listed (QIDO-RS), the MR cine and the ultrasound chosen — as given, or as the file import
  * would (one MR series; one US series where present), else the list and a request for
- * `--series` — each retrieved (WADO-RS) into a temporary folder as its bytes arrive, then the
+ * `--series`; a SEG series, as the labels, where `--series` names it — each retrieved (WADO-RS) into a temporary folder as its bytes arrive, then the
  * folders handed to the same importer as files on disk (`runImport`). The temporary folder is
  * removed whatever happens; the package is written atomically, so a failure at any point
  * leaves nothing at `out`.
  */
 import { createWriteStream, type WriteStream } from 'node:fs';
-import { mkdir, mkdtemp, rm } from 'node:fs/promises';
+import { mkdir, mkdtemp, readdir, rm } from 'node:fs/promises';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { once } from 'node:events';
@@ -32,9 +32,13 @@ export interface DicomWebImportOptions extends Omit<ImportOptions, 'mr' | 'us' |
   series?: string[];
 }
 
+type Role = 'mr' | 'us' | 'labels';
+/** How the series of a role are named in progress and messages. */
+const ROLE_NAME: Record<Role, string> = { mr: 'MR', us: 'US', labels: 'SEG' };
+
 export interface DicomWebImportReport extends ImportReport {
   /** The series retrieved, by role. */
-  retrieved: { role: 'mr' | 'us'; series: SeriesHit; bytes: number }[];
+  retrieved: { role: Role; series: SeriesHit; bytes: number }[];
 }
 
 /** The series choice is portable (the app's series browser makes the same one). */
@@ -87,6 +91,18 @@ async function retrieveTo(
   return bytes;
 }
 
+/** The one SEG object a retrieved label series holds (a SEG is one instance: the masks' file). */
+async function oneSeg(server: string, s: SeriesHit, dir: string): Promise<string> {
+  const files = await readdir(dir);
+  if (files.length !== 1)
+    throw new DicomWebError(
+      server,
+      `SEG series ${s.seriesInstanceUid}`,
+      `it holds ${files.length} instances: one SEG object of the study's masks is read`,
+    );
+  return join(dir, files[0]!);
+}
+
 /**
  * Import a study's series from a DICOMweb server into a package at `out`. Throws
  * DicomWebError (server, series, cause) for what the server does, ImportError for what the
@@ -101,9 +117,12 @@ export async function importFromDicomWeb(
   report('search series', 0);
   const all = await searchSeries(server, study);
   const chosen = chooseSeries(name, study, all, series);
+  if (chosen.labels && rest.labels)
+    throw new DicomWebError(name, `study ${study}`, 'give --labels or a SEG series, not both');
   const roles = [
     { role: 'mr' as const, series: chosen.mr },
     ...(chosen.us ? [{ role: 'us' as const, series: chosen.us }] : []),
+    ...(chosen.labels ? [{ role: 'labels' as const, series: chosen.labels }] : []),
   ];
   const tmp = await mkdtemp(join(tmpdir(), 'atrium-dicomweb-'));
   try {
@@ -111,7 +130,7 @@ export async function importFromDicomWeb(
     const total = roles.reduce((a, r) => a + (r.series.instances ?? 1), 0);
     let before = 0;
     for (const r of roles) {
-      const step = `retrieve ${r.role.toUpperCase()}`;
+      const step = `retrieve ${ROLE_NAME[r.role]}`;
       const share = (r.series.instances ?? 1) / total;
       const bytes = await retrieveTo(opt, r.series, join(tmp, r.role), (f) =>
         report(step, RETRIEVE_WEIGHT * (before + share * f)),
@@ -123,6 +142,7 @@ export async function importFromDicomWeb(
       ...rest,
       mr: [join(tmp, 'mr')],
       ...(chosen.us ? { us: [join(tmp, 'us')] } : {}),
+      ...(chosen.labels ? { labels: await oneSeg(name, chosen.labels, join(tmp, 'labels')) } : {}),
       onProgress: (p: Progress) =>
         report(p.step, RETRIEVE_WEIGHT + (1 - RETRIEVE_WEIGHT) * p.fraction),
     }).catch((e: unknown) => {
@@ -130,7 +150,7 @@ export async function importFromDicomWeb(
       if (!(e instanceof ImportError)) throw e;
       throw new DicomWebError(
         name,
-        roles.map((x) => `${x.role.toUpperCase()} series ${x.series.seriesInstanceUid}`).join(', '),
+        roles.map((x) => `${ROLE_NAME[x.role]} series ${x.series.seriesInstanceUid}`).join(', '),
         `import failed at "${e.step}"${e.file ? ` in instance ${e.file}` : ''}: ${e.problem}`,
       );
     });

@@ -6,7 +6,7 @@
  *   US: window → median 3³ → threshold 100/255 → field-of-view crop → Mattes-MI rigid to the
  *       end-diastolic MR (multi-resolution) → per phase, starting from it
  *   ED labels → B-spline ED → phase k → masks through the transform → Gaussian → soft u8 masks
- *   → writeStudy
+ *   (or a DICOM SEG of every phase: its masks as they are, labels.ts) → writeStudy
  *
  * It reads ImportFiles and writes a StudySink through an ItkBackend, so it runs unchanged in Node
  * (nodeImport.ts: paths and a folder) and in the browser's import worker (picked files, and a
@@ -30,6 +30,7 @@ export { DEFAULT_MEMORY_BUDGET, estimateImportBytes } from './budget.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { gaussian, percentiles, quantize } from './filters.ts';
 import { inspectImage, readImageFile, type GeometrySource } from './formats.ts';
+import { inspectLabels, labelVoxels, readLabels } from './labels.ts';
 import {
   DEFAULT_BSPLINE,
   propagateMasks,
@@ -42,7 +43,6 @@ import { gridOf, ImportError, sameGrid, type Volume } from './volume.ts';
 
 /** The segmented structures, label values 1..n in texel order (the channel table's masks). */
 export const STRUCTURES = MASK_CHANNELS;
-const STRUCTURE_LEGEND = STRUCTURES.map((s) => `${s.label} ${s.name}`).join(', ');
 /** The seed's ultrasound threshold, on the 8-bit windowed intensities. */
 export { US_THRESHOLD } from './register.ts';
 export const MASK_SIGMA_MM = 1.2;
@@ -62,7 +62,10 @@ export interface ImportInput {
   us?: ImportFile[];
   /** Ultrasound phase times (fractions of R-R); evenly spaced if absent. */
   usTimes?: number[];
-  /** End-diastolic label map on the MR grid: 1 LA + aorta, 2 LV myocardium, 3 RA + RV. */
+  /**
+   * End-diastolic label map on the MR grid (1 LA + aorta, 2 LV myocardium, 3 RA + RV), or a
+   * DICOM SEG of the MR: every phase's masks, or the end-diastolic phase's (labels.ts).
+   */
   labels?: ImportFile;
   heartRateBpm?: number;
   /** Index of the end-diastolic MR phase (default 0). */
@@ -174,11 +177,12 @@ async function importInto(
     return r;
   };
 
-  // ---- ultrasound DICOM's headers and the memory budget, before any voxel is read ----
+  // ---- a SEG's and ultrasound DICOM's headers and the memory budget, before any voxel is read ----
   const warnings: string[] = [];
   const budget = opt.memoryBudgetBytes ?? DEFAULT_MEMORY_BUDGET;
   const usDicom = await ultrasoundDicomFiles(opt.us ?? [], warnings);
   const usInspected = usDicom ? await inspectUltrasoundDicom(usDicom) : null;
+  const seg = opt.labels ? await inspectLabels(opt.labels) : null;
   const sources: (SourceSeries | null)[] = [];
   const usHeaders = usInspected
     ? usInspected.map((u) => ({
@@ -187,13 +191,8 @@ async function importInto(
     : await Promise.all((opt.us ?? []).map((f) => inspectImage(f)));
   if (opt.mrDicomFolder === undefined) {
     const headers = await Promise.all(opt.mr.map((f) => inspectImage(f)));
-    const labelVoxels = opt.labels
-      ? (await inspectImage(opt.labels, 'labels')).size.slice(0, 3).reduce((a, b) => a * b, 1)
-      : 0;
-    checkBudget(
-      estimateImportBytes([...headers, ...usHeaders], labelVoxels, opt.mr.length),
-      budget,
-    );
+    const labelCount = opt.labels ? await labelVoxels(opt.labels, seg) : 0;
+    checkBudget(estimateImportBytes([...headers, ...usHeaders], labelCount, opt.mr.length), budget);
   }
 
   // ---- read + validate ----
@@ -261,26 +260,20 @@ async function importInto(
       'phase times must increase strictly within [0, 1)',
     );
   const labels = opt.labels
-    ? await phase('read labels', W.read * 0.1, async () => {
-        const name = opt.labels!.name;
-        const [l, ...rest] = await readImageFile(opt.labels!, itk, { purpose: 'labels', warnings });
-        if (rest.length || !l)
-          throw new ImportError('read labels', name, 'a 3D label map is expected');
-        if (!sameGrid(l, mr[ed]!, 0.01))
-          throw new ImportError(
-            'read labels',
-            name,
-            'the label map is not on the MR grid (dims and voxel→world must match)',
-          );
-        for (const x of l.data)
-          if (!(Number.isInteger(x) && x >= 0 && x <= STRUCTURES.length))
-            throw new ImportError(
-              'read labels',
-              name,
-              `label value ${x}: only 0–${STRUCTURES.length} are defined (${STRUCTURE_LEGEND})`,
-            );
-        return l;
-      })
+    ? await phase('read labels', W.read * 0.1, () =>
+        readLabels(
+          opt.labels!,
+          seg,
+          itk,
+          {
+            grid: mr[ed]!,
+            delaysMs: mrTimes.map((t) => (t * 60_000) / heartRateBpm),
+            ed,
+            source: sources.find((s) => s?.role === 'mr') ?? null,
+          },
+          warnings,
+        ),
+      )
     : null;
 
   // ---- intensities to 8 bits, one window per modality over all its phases ----
@@ -338,26 +331,28 @@ async function importInto(
       rigidSeconds += r.seconds;
     });
 
-  // ---- segmentation: ED labels carried to every phase ----
-  const soft: Uint8Array[][] = []; // [phase][structure]
-  if (labels)
+  // ---- segmentation: ED labels carried to every phase, or a SEG's phases as they are ----
+  const soft: Uint8Array[][] = labels?.kind === 'phases' ? labels.masks : []; // [phase][structure]
+  if (labels?.kind === 'ed') {
+    const edMap = labels.labels;
     await phase('propagate segmentation', W.masks, async (p) => {
       const toSoft = (m: Volume) => quantize(gaussian(m, MASK_SIGMA_MM), 0, 1);
       const binary = STRUCTURES.map((s) => ({
-        ...labels,
-        data: labels.data.map((x) => (x === s.label ? 1 : 0)),
+        ...edMap,
+        data: edMap.data.map((x) => (x === s.label ? 1 : 0)),
       }));
       const fixed = mrQ(ed);
       for (let k = 0; k < mr8.length; k++) {
         if (k === ed) soft[k] = binary.map(toSoft);
         else {
           const bs = opt.bspline ?? DEFAULT_BSPLINE;
-          const r = await propagateMasks(itk, fixed, mrQ(k), labels, STRUCTURES.length, bs);
+          const r = await propagateMasks(itk, fixed, mrQ(k), edMap, STRUCTURES.length, bs);
           soft[k] = r.masks.map(toSoft);
         }
         p((k + 1) / mr8.length);
       }
     });
+  }
 
   // ---- the package ----
   const channels: Channel[] = [{ id: 'mr', kind: 'intensity', modality: 'mr' }];

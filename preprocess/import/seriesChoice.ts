@@ -17,13 +17,17 @@ const ofModality = (all: readonly SeriesHit[], m: string) =>
 export const ROLE_MODALITIES = { mr: 'MR', us: 'US', labels: 'SEG' } as const;
 export type SeriesRole = keyof typeof ROLE_MODALITIES;
 
-/** Which series become the MR and the ultrasound; refuses with the study's list. */
+/**
+ * Which series become the MR, the ultrasound and the labels; refuses with the study's list. A
+ * segmentation (SEG) is taken only where `--series` names it: the command line never gives a
+ * study masks it was not asked for (the series browser pre-chooses one, in view, for the user).
+ */
 export function chooseSeries(
   server: string,
   study: string,
   all: readonly SeriesHit[],
   wanted?: readonly string[],
-): { mr: SeriesHit; us: SeriesHit | null } {
+): { mr: SeriesHit; us: SeriesHit | null; labels: SeriesHit | null } {
   const list = all.map(line).join('; ');
   const fail = (problem: string): never => {
     throw new DicomWebError(server, `study ${study}`, problem);
@@ -36,25 +40,31 @@ export function chooseSeries(
           fail(`series ${uid} is not in this study; its series: ${list}`),
       )
     : all;
+  const roles = Object.values(ROLE_MODALITIES) as string[];
   if (wanted?.length)
     for (const s of picked)
-      if (!['MR', 'US'].includes(s.modality.toUpperCase()))
+      if (!roles.includes(s.modality.toUpperCase()))
         fail(
-          `series ${s.seriesInstanceUid} is ${s.modality || 'of no modality'}: only an MR cine and an ultrasound series are imported`,
+          `series ${s.seriesInstanceUid} is ${s.modality || 'of no modality'}: only an MR cine, an ultrasound series and a segmentation (SEG) are imported`,
         );
   const mr = ofModality(picked, 'MR'),
-    us = ofModality(picked, 'US');
+    us = ofModality(picked, 'US'),
+    labels = wanted?.length ? ofModality(picked, 'SEG') : [];
   const ask = (what: string) =>
-    fail(`${what} — choose with --series <UID>[,<UID>] (an MR cine, and an ultrasound): ${list}`);
+    fail(
+      `${what} — choose with --series <UID>[,<UID>…] (an MR cine, and an ultrasound or a SEG): ${list}`,
+    );
   if (!mr.length) ask('no MR series');
   if (mr.length > 1) ask(`${mr.length} MR series`);
   if (us.length > 1) ask(`${us.length} ultrasound series`);
-  return { mr: mr[0]!, us: us[0] ?? null };
+  if (labels.length > 1) ask(`${labels.length} SEG series`);
+  return { mr: mr[0]!, us: us[0] ?? null, labels: labels[0] ?? null };
 }
 
 /**
  * The series browser's first choice per role: the one series of that modality where there is
- * exactly one (as `chooseSeries` picks without `--series`), else none — several MR series are
+ * exactly one (as `chooseSeries` picks the MR and the ultrasound without `--series`; the one
+ * SEG too, which the command line takes only when named), else none — several MR series are
  * the user's to choose, never a guess.
  */
 export function preselectSeries(all: readonly SeriesHit[]): Record<SeriesRole, SeriesHit | null> {

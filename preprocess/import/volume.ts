@@ -169,7 +169,7 @@ export function fromItk(im: Image, file: string): Volume[] {
   return out;
 }
 
-export const sameGrid = (a: Volume, b: Volume, tolMm = 1e-3) =>
+export const sameGrid = (a: Omit<Volume, 'data'>, b: Omit<Volume, 'data'>, tolMm = 1e-3) =>
   a.dims.every((d, i) => d === b.dims[i]) &&
   a.voxelToWorld.every((v, i) => Math.abs(v - b.voxelToWorld[i]!) <= tolMm);
 

@@ -16,7 +16,7 @@ import { cpSync, existsSync, readdirSync, readFileSync, rmSync, writeFileSync } 
 import { createServer, type IncomingMessage, type Server } from 'node:http';
 import { delimiter, join } from 'node:path';
 import { promisify } from 'node:util';
-import dcmjs, { type NaturalDataset } from 'dcmjs';
+import type { NaturalDataset } from 'dcmjs';
 import { afterAll, beforeAll, beforeEach, describe, expect, it } from 'vitest';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { invertAffine, transformPoint } from '../../app/shared/math/mat4.ts';
@@ -36,6 +36,7 @@ import { orthancMissing, startOrthanc, type OrthancProcess } from '../support/or
 import { freePort } from '../support/redis.ts';
 import { cineInstanceUid, writeStudyCine, type CineTags } from '../support/studyCine.ts';
 import { planReportInput, tinyPdf } from '../support/planInput.ts';
+import { readDicom, segOf } from '../support/segVariants.ts';
 
 const STUDY = '1.2.826.0.1.3680043.9.7777.1';
 const PATIENT = { name: 'ROE^RICHARD', id: 'PID-0815' };
@@ -69,12 +70,6 @@ const pdf = tinyPdf();
 const out = join(dir, 'out');
 const server = (): DicomWebServer => ({ url: pacs!.dicomWeb });
 
-/** A Part 10 file read back by dcmjs, naturalized. */
-const readDicom = (bytes: Uint8Array): NaturalDataset => {
-  const { DicomMessage, DicomMetaDictionary } = dcmjs.data;
-  const b = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-  return DicomMetaDictionary.naturalizeDataset(DicomMessage.readFile(b as ArrayBuffer).dict);
-};
 const fileOf = (name: string) => exported.files.find((f) => f.name === name)!;
 type Seq = NaturalDataset[];
 
@@ -209,8 +204,9 @@ describe('the plan to a real PACS as SR, SEG and Encapsulated PDF', () => {
     expect(segments.map((s) => s.SegmentLabel)).toEqual(MASK_CHANNELS.map((c) => c.name));
     const types = segments.map((s) => (s.SegmentedPropertyTypeCodeSequence as Seq)[0]!.CodeValue);
     expect(types).toEqual(['LA-AORTA', '49848007', 'RA-RV']);
-    // Decode: each frame's bits (LSB first, frames back to back) into its (segment, phase, k).
-    const bits = new Uint8Array((seg.PixelData as ArrayBuffer[])[0]!);
+    // Decode by the importer's SEG reader (its bits, LSB first, frames back to back) into each
+    // frame's (segment, phase, k) as the data set names them.
+    const pixels = await (await segOf(fileOf('seg.dcm').bytes)).readFrames();
     const frames = seg.PerFrameFunctionalGroupsSequence as Seq;
     expect(Number(seg.NumberOfFrames)).toBe(frames.length);
     const inverse = invertAffine(grid.voxelToWorld);
@@ -227,10 +223,7 @@ describe('the plan to a real PACS as SR, SEG and Encapsulated PDF', () => {
       const key = `${s! - 1}/${p1! - 1}`;
       const vol = decoded.get(key) ?? new Uint8Array(nx * ny * nz);
       decoded.set(key, vol);
-      for (let v = 0; v < nx * ny; v++) {
-        const b = i * nx * ny + v;
-        vol[(k1! - 1) * nx * ny + v] = (bits[b >> 3]! >> (b & 7)) & 1;
-      }
+      vol.set(pixels(i), (k1! - 1) * nx * ny);
     });
     let voxels = 0;
     for (const [s, c] of MASK_CHANNELS.entries())
@@ -239,8 +232,8 @@ describe('the plan to a real PACS as SR, SEG and Encapsulated PDF', () => {
         const vol = decoded.get(`${s}/${p}`) ?? new Uint8Array(mask.length);
         let wrong = 0;
         mask.forEach((v, i) => {
-          if (+(v >= 128) !== vol[i]) wrong++;
-          voxels += vol[i]!;
+          if ((v >= 128 ? 255 : 0) !== vol[i]) wrong++;
+          voxels += +(vol[i]! > 0);
         });
         expect(wrong, `${c.id} phase ${p + 1}`).toBe(0);
       }

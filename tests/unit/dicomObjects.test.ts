@@ -12,7 +12,7 @@ import { describe, expect, it } from 'vitest';
 import type { ReportInput } from '../../app/shared/plan/report.ts';
 import { RIMS } from '../../app/shared/schema/rims.ts';
 import type { Grid } from '../../app/shared/study/schema.ts';
-import { ALL_CODES, RIM_CODES } from '../../preprocess/export/dicomCodes.ts';
+import { ALL_CODES, RIM_CODES } from '../../preprocess/import/dicomCodes.ts';
 import {
   encodePart10,
   newStudyModules,

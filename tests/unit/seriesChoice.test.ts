@@ -26,7 +26,19 @@ describe('series choice', () => {
     ];
     const first = preselectSeries(all);
     expect(first).toEqual({ mr: all[0], us: all[1], labels: all[2] });
-    expect(chooseSeries('pacs', 'study', all)).toEqual({ mr: all[0], us: all[1] });
+    expect(chooseSeries('pacs', 'study', all)).toEqual({ mr: all[0], us: all[1], labels: null });
+  });
+
+  it('takes a SEG series only where --series names it; other modalities are refused by name', () => {
+    const all = [hit('1.1', 'MR', 1), hit('1.3', 'SEG', 3), hit('1.4', 'SR', 4)];
+    expect(chooseSeries('pacs', 'study', all, ['1.1', '1.3'])).toEqual({
+      mr: all[0],
+      us: null,
+      labels: all[1],
+    });
+    expect(() => chooseSeries('pacs', 'study', all, ['1.1', '1.4'])).toThrow(
+      /series 1\.4 is SR: only an MR cine, an ultrasound series and a segmentation \(SEG\) are imported/,
+    );
   });
 
   it('chooses none where several would be a guess; the command line refuses with the list', () => {

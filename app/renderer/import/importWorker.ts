@@ -43,6 +43,10 @@ const volumes = (fs: NamedFile[]): ImportFile[] =>
     .filter((f) => isImageName(f.name))
     .sort((a, b) => natural.compare(a.name, b.name));
 
+/** Labels: a label map's header where one is picked, else the one file (a DICOM SEG). */
+const labelsFile = (fs: NamedFile[]): ImportFile | undefined =>
+  fs.some((f) => isImageName(f.name)) ? volumes(fs)[0] : files(fs)[0];
+
 /** Ultrasound: the image headers when there are any, else every file (3D ultrasound DICOM). */
 const ultrasound = (fs: NamedFile[]): ImportFile[] =>
   fs.some((f) => isImageName(f.name))
@@ -88,7 +92,7 @@ scope.onmessage = (e) => {
               }
             : { mr: volumes(r.mr) }),
           ...(r.us.length ? { us: ultrasound(r.us) } : {}),
-          ...(r.labels.length ? { labels: volumes(r.labels)[0]! } : {}),
+          ...(r.labels.length ? { labels: labelsFile(r.labels)! } : {}),
           ...(r.heartRateBpm ? { heartRateBpm: r.heartRateBpm } : {}),
           ...(r.usTimes ? { usTimes: r.usTimes } : {}),
           ...(r.edPhase !== undefined ? { edPhase: r.edPhase } : {}),

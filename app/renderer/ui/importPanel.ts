@@ -79,7 +79,12 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     seriesNote,
     el('label', {}, 'or MR: NIfTI / NRRD / MetaImage (or DICOM) files', mrFiles),
     el('label', {}, 'Ultrasound volumes (optional; or 3D ultrasound DICOM)', usFiles),
-    el('label', {}, 'End-diastolic labels (optional: 1 LA+Ao, 2 LV myo, 3 RA+RV)', labelFiles),
+    el(
+      'label',
+      {},
+      'Labels (optional: an end-diastolic label map, 1 LA+Ao, 2 LV myo, 3 RA+RV, or a DICOM SEG)',
+      labelFiles,
+    ),
     el('label', {}, 'Ultrasound phase times (fractions of R-R, comma-separated)', usTimes),
     el('label', {}, 'End-diastolic MR phase (index)', edPhase),
     el('label', {}, 'Heart rate of the import (bpm; else from the files)', bpm),
@@ -161,8 +166,11 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     // MR files without an image header are DICOM (an Enhanced MR file, or a series' files).
     const dicomFiles = !dicom && !volumeCount(mr);
     // Ultrasound without an image header is taken for DICOM: the importer names what it is.
-    if (labels.length && volumeCount(labels) !== 1)
-      return refuse('Pick one label map (and its data file, for .mhd/.nhdr)');
+    // Labels: one label map, or one file without an image header (a DICOM SEG: the importer
+    // names what it is).
+    const seg = labels.length === 1 && !volumeCount(labels);
+    if (labels.length && !seg && volumeCount(labels) !== 1)
+      return refuse('Pick one label map (and its data file, for .mhd/.nhdr), or one DICOM SEG');
     const hr = bpm.value ? Number(bpm.value) : undefined;
     if (hr !== undefined && !isValid(HEART_RATE_BPM, hr))
       return refuse(`Heart rate: ${HEART_RATE_BPM.min} to ${HEART_RATE_BPM.max} bpm`);

@@ -6,7 +6,8 @@
  * studies, the chosen study's series with the MR cine, ultrasound and labels pre-chosen, then
  * Retrieve: a progress bar in instances and bytes, Cancel, and a Retrieve after a break or a
  * Cancel that fetches only what is missing. The instances go to the same importer a picked
- * DICOM folder goes to, in a Web Worker, and the package opens as an import's does.
+ * DICOM folder goes to, in a Web Worker (a label series, one DICOM SEG, as the study's labels:
+ * preprocess/import/segLabels.ts), and the package opens as an import's does.
  */
 import type { PickedStudy } from '../study/folderSource.ts';
 import { ImportCancelled, ImportFailure, startImport } from '../import/importRunner.ts';
@@ -213,10 +214,6 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
     if (!s || !study || !series) return;
     const picked = series.picked();
     if (!picked.mr) return refuse('Choose the MR cine series');
-    if (picked.labels)
-      return refuse(
-        'A label series (DICOM SEG) cannot be imported yet: the importer reads label maps from NIfTI, NRRD or MetaImage files (Import above). Choose “none” for Labels.',
-      );
     const h = study;
     const abort = (busy = new AbortController());
     setBusy(true);
@@ -226,7 +223,7 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
     retrievePicked({ ...s, signal: abort.signal }, h.studyInstanceUid, picked, (p) => {
       bar.value = p.fraction;
       held = `${p.held}${p.of !== null ? ` of ${p.of}` : ''} instances`;
-      const role = p.role === 'mr' ? 'MR' : 'ultrasound';
+      const role = { mr: 'MR', us: 'ultrasound', labels: 'SEG' }[p.role];
       say(`Retrieving ${role} series ${p.series.number ?? ''}: ${held}, ${kB(p.bytes)}`);
     })
       .then(async (files) => {
@@ -235,13 +232,18 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
           s.url,
           Object.values(picked).filter((x) => !!x),
         );
+        // A SEG is one object (the masks of every phase); a series of several is not one SEG.
+        if (files.labels && files.labels.length !== 1)
+          throw new Error(
+            `The label series holds ${files.labels.length} instances: one DICOM SEG of the study's masks is imported. Choose “none” for Labels.`,
+          );
         say('Retrieved; importing…');
         const running = startImport(
           {
             mr: files.mr!,
             mrDicomFolder: `series ${picked.mr!.number ?? picked.mr!.seriesInstanceUid}`,
             us: files.us ?? [],
-            labels: [],
+            labels: files.labels ?? [],
             label: studyLabel(h),
           },
           (p) => {

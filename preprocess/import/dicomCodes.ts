@@ -1,6 +1,6 @@
 /**
  * Every coded concept the plan's DICOM objects use, written once (docs/dicom-export.md lists
- * them). Standard codes where DICOM defines one — DCM (PS3.16 Annex D), SNOMED CT (SCT), UCUM
+ * them); the export writes them, the importer reads a SEG's segments by them (segmentChannel). Standard codes where DICOM defines one — DCM (PS3.16 Annex D), SNOMED CT (SCT), UCUM
  * units — each checked against the standard's tables (pydicom's PS3.16 concept dictionary);
  * the project's private scheme `99ATRIUM` where it does not: the five rims, the septal length,
  * the trigger delay, the device's dimensions, a fit warning, and the two masks that join two
@@ -115,6 +115,23 @@ export const SEGMENT_CODES: Record<
   myo: { type: SCT.lvMyocardium, covers: [SCT.lvMyocardium] },
   rav: { type: ATRIUM.rightAtriumAndVentricle, covers: [SCT.rightAtrium, SCT.rightVentricle] },
 };
+
+/** A mask channel's id. */
+export type MaskChannelId = keyof typeof SEGMENT_CODES;
+
+/**
+ * Which mask channel a SEG segment's Segmented Property Type fills: Atrium's own segment types,
+ * and the SNOMED CT structures they cover where another program's SEG names those (a left
+ * atrium and an aorta both go to the first mask, a right atrium and a right ventricle to the
+ * third). SNOMED CT's older designator SRT is read as SCT. Null: a structure no mask holds.
+ */
+export function segmentChannel(type: { value: string; scheme: string }): MaskChannelId | null {
+  const scheme = type.scheme === 'SRT' ? SCT.heart.scheme : type.scheme;
+  const same = (c: Code) => c.value === type.value && c.scheme === scheme;
+  for (const [id, codes] of Object.entries(SEGMENT_CODES))
+    if (same(codes.type) || codes.covers.some(same)) return id as MaskChannelId;
+  return null;
+}
 
 /** Every private code, for the Coding Scheme Identification and the docs' table. */
 export const PRIVATE_CODES: readonly Code[] = [
