@@ -9,7 +9,11 @@
  * - of the request's headers only Accept, Content-Type, Content-Length and Authorization pass;
  *   of the answer's, the content's own — never WWW-Authenticate, which would have the browser
  *   ask for a password in a dialog of its own instead of the panel saying what the server said;
- * - nothing is logged but the method and the status (no path: it holds UIDs; no header).
+ * - nothing is logged but the method and the status (no path: it holds UIDs; no header);
+ * - only the app's own page is answered: a request must name this server by a loopback name
+ *   (or the host it was started on) in its Host header, and an Origin, where a browser sends
+ *   one, must be that same host. A page of another site whose name it made resolve to loopback
+ *   (DNS rebinding) or that posts across origins gets 403, not the patient's images.
  * `HEAD /pacs/` answers 204: how the panel knows the forward is there.
  */
 import { request as httpRequest, type IncomingMessage, type ServerResponse } from 'node:http';
@@ -20,10 +24,25 @@ export const PACS_PREFIX = '/pacs/';
 const PASSED_IN = ['accept', 'content-type', 'content-length', 'authorization'];
 const PASSED_OUT = ['content-type', 'content-length', 'content-location', 'location'];
 
-/** The forward's request handler for `base` (http or https, no credentials in it). */
+const LOOPBACK = new Set(['localhost', '127.0.0.1', '[::1]']);
+
+/** Whether the request comes from a page of this server (see above), by Host and Origin. */
+export function fromOwnPage(req: IncomingMessage, ownHost?: string): boolean {
+  const host = (req.headers.host ?? '').toLowerCase();
+  const name = host.replace(/:\d+$/, '');
+  if (!LOOPBACK.has(name) && name !== ownHost?.toLowerCase()) return false;
+  const origin = req.headers.origin;
+  return origin === undefined || origin === `http://${host}` || origin === `https://${host}`;
+}
+
+/**
+ * The forward's request handler for `base` (http or https, no credentials in it); `ownHost` is
+ * the host name the static server listens on, where it is not a loopback one.
+ */
 export function pacsForward(
   base: string,
   log: (line: string) => void = () => {},
+  ownHost?: string,
 ): (req: IncomingMessage, res: ServerResponse) => void {
   const target = new URL(base);
   if (target.protocol !== 'http:' && target.protocol !== 'https:')
@@ -33,6 +52,7 @@ export function pacsForward(
   const root = target.pathname.replace(/\/+$/, '');
   const send = target.protocol === 'https:' ? httpsRequest : httpRequest;
   return (req, res) => {
+    if (!fromOwnPage(req, ownHost)) return void res.writeHead(403).end('not a page of this app');
     if (req.method === 'HEAD' && req.url === PACS_PREFIX) return void res.writeHead(204).end();
     if (req.method !== 'GET' && req.method !== 'POST')
       return void res.writeHead(405, { allow: 'GET, POST' }).end();

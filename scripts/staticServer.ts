@@ -44,7 +44,7 @@ export async function startStaticServer(opts: {
   const webRoot = resolve(opts.webRoot);
   const studyRoot = opts.studyDir ? resolve(opts.studyDir) : undefined;
   const studiesRoot = opts.studiesRoot ? resolve(opts.studiesRoot) : undefined;
-  const forward = opts.pacs ? pacsForward(opts.pacs, opts.log) : null;
+  const forward = opts.pacs ? pacsForward(opts.pacs, opts.log, opts.host) : null;
   const server: Server = createServer(async (req, res) => {
     try {
       if (req.url?.startsWith(PACS_PREFIX)) {

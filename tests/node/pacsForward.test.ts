@@ -2,7 +2,8 @@
  * The static server's /pacs/ forward (scripts/pacsForward.ts, `npm start -- --pacs`): to the
  * one server fixed at start and nowhere else, GET and POST only, the Authorization header
  * through and the cookie not, no WWW-Authenticate back (the browser would ask in a dialog of
- * its own), `HEAD /pacs/` as the page's check (204); without `--pacs`, /pacs/ is not there.
+ * its own), `HEAD /pacs/` as the page's check (204), nothing for a page that is not the app's
+ * (another site's name for loopback, another origin); without `--pacs`, /pacs/ is not there.
  * A real upstream HTTP server on loopback stands for the PACS.
  */
 import { createServer, request, type IncomingHttpHeaders, type Server } from 'node:http';
@@ -92,6 +93,31 @@ describe('the /pacs/ forward', () => {
     });
     expect(raw).toBe(400);
     expect(seen).toEqual([]);
+  });
+
+  it("answers this app's page only: not another site's name for loopback, not another origin", async () => {
+    seen = [];
+    const status = (headers: Record<string, string>, method = 'GET') =>
+      new Promise<number>((ok) => {
+        const u = new URL(app.url);
+        request({ host: u.hostname, port: u.port, path: '/pacs/studies', method, headers }, (r) =>
+          ok(r.statusCode ?? 0),
+        ).end();
+      });
+    const own = new URL(app.url).host;
+    // DNS rebinding: a page of rebind.example whose name now resolves to 127.0.0.1.
+    expect(await status({ host: `rebind.example:${new URL(app.url).port}` })).toBe(403);
+    // Another site's page posting across origins (a form, a fetch without CORS).
+    expect(await status({ host: own, origin: 'http://attacker.example' }, 'POST')).toBe(403);
+    expect(seen).toEqual([]);
+    // The app's own page, by each loopback name, with or without its Origin.
+    expect(await status({ host: own, authorization: 'Bearer t' })).toBe(200);
+    expect(await status({ host: own, origin: `http://${own}`, authorization: 'Bearer t' })).toBe(
+      200,
+    );
+    const port = new URL(app.url).port;
+    expect(await status({ host: `localhost:${port}`, authorization: 'Bearer t' })).toBe(200);
+    expect(seen).toHaveLength(3);
   });
 
   it('is not there without --pacs', async () => {
