@@ -154,6 +154,10 @@ export async function readDicomCine(
       inst: Number(tags.get(TAGS.instance) ?? i),
       hr: Number(tags.get(TAGS.heartRate)),
       read: async () => {
+        // Native pixels by byte range (dicomFrames.ts, as a multi-frame file's), compressed ones
+        // through GDCM there; GDCM for the whole file only where our reader cannot read it.
+        const own = await readDicomHeader(file).catch(() => null);
+        if (own?.pixels) return frameReader(file, own, itk).read(0);
         let im;
         try {
           im = await itk.readDicomImage(file);

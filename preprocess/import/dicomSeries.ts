@@ -1,12 +1,12 @@
 /**
  * A DICOM folder's series (the series browser: `npm run import -- --list`, the app's picker):
- * each file's tags read once through @itk-wasm/dicom (geometry, timing, the series' number and
- * description, the UIDs of the package's source block — no patient tag), grouped by
- * SeriesInstanceUID. Files that are not DICOM and a DICOMDIR are skipped and counted; a file
+ * each file's tags read once (by dicomParse.ts; through @itk-wasm/dicom where it cannot):
+ * geometry, timing, the series' number and description, the UIDs of the package's source block,
+ * no patient tag; grouped by SeriesInstanceUID. Files that are not DICOM and a DICOMDIR are skipped and counted; a file
  * with a DICOM preamble that cannot be read is damaged, and refused with what is wrong with it.
  */
 import type { ImportFile, ItkBackend } from './io.ts';
-import { isPart10, readDicomHeader } from './dicomParse.ts';
+import { isPart10, nums, readDicomHeader, str, tag } from './dicomParse.ts';
 import { ImportError } from './volume.ts';
 
 export const TAGS = {
@@ -31,6 +31,33 @@ export const TAGS = {
   frameOfReference: '0020|0052',
 };
 const MEDIA_DIRECTORY = '1.2.840.10008.1.3.10';
+
+const BINARY_VRS = new Set(['US', 'UL', 'SS', 'SL', 'FL', 'FD']);
+const TAG_NUMBERS = Object.values(TAGS).map((key) => {
+  const [g, e] = key.split('|').map((x) => parseInt(x, 16)) as [number, number];
+  return [key, tag(g, e)] as const;
+});
+
+/**
+ * A file's TAGS by our own data-set reader (dicomParse.ts), as GDCM gives them (text values,
+ * numbers of binary VRs as decimal strings, multiple values joined by "\\"): no wasm call per
+ * file, which cost ~60–100 ms each (bench:pacs: 2,000 files took minutes). Null where the reader
+ * cannot read the file (not DICOM, a retired syntax): GDCM is asked then, as before.
+ */
+async function ownTags(file: ImportFile): Promise<Map<string, string> | null> {
+  const ds = await readDicomHeader(file).then(
+    (h) => h.dataset,
+    () => null,
+  );
+  if (!ds) return null;
+  const tags = new Map<string, string>();
+  for (const [key, t] of TAG_NUMBERS) {
+    const e = ds.get(t);
+    if (!e || e.items) continue;
+    tags.set(key, BINARY_VRS.has(e.vr) ? nums(ds, t).join('\\') : (str(ds, t) ?? ''));
+  }
+  return tags;
+}
 
 /** One series of a folder (the series browser's row). */
 export interface SeriesInfo {
@@ -63,7 +90,7 @@ export async function listDicomSeries(
   for (const [i, file] of files.entries()) {
     let tags: Map<string, string>;
     try {
-      tags = new Map(await itk.readDicomTags(file, Object.values(TAGS)));
+      tags = (await ownTags(file)) ?? new Map(await itk.readDicomTags(file, Object.values(TAGS)));
     } catch {
       // A file that says it is DICOM (its preamble) but cannot be read is damaged, not stray:
       // refused with what is wrong with it. Anything else is skipped and counted.
