@@ -20,8 +20,8 @@
  *
  * Writes docs/bench/pacs.{json,md} and the README block.
  *   --small            the small phantom (4 phases, 200 files) instead of the demo's 2,000
- *   --phantom-rounds N rounds of the phantom (default 1 for the demo: its import alone is minutes)
- *   --rounds N         rounds of Sunnybrook (default 3)
+ *   --phantom-rounds N rounds of the phantom (default 5)
+ *   --rounds N         rounds of Sunnybrook (default 5)
  */
 import {
   cpSync,
@@ -79,8 +79,8 @@ const count = (name: string, fallback: number) => {
   if (!Number.isInteger(n) || n < 1) throw new Error(`--${name} needs a whole number ≥ 1`);
   return n;
 };
-const phantomRounds = count('phantom-rounds', small ? 3 : 1);
-const sbRounds = count('rounds', 3);
+const phantomRounds = count('phantom-rounds', 5);
+const sbRounds = count('rounds', 5);
 const log = (s: string) => process.stderr.write(`${s}\n`);
 const missing = orthancMissing();
 if (missing) throw new Error(`bench:pacs needs Orthanc: ${missing}`);
