@@ -11,6 +11,7 @@ import {
   DicomWebError,
   first,
   qido,
+  seriesPath,
   queryValue,
   redactUrl,
   request,
@@ -77,7 +78,7 @@ export async function seriesInstances(
 ): Promise<SourceInstance[]> {
   const rows = await qido(
     server,
-    `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(series)}/metadata`,
+    `${seriesPath(study, series)}/metadata`,
     `the metadata of series ${series}`,
   );
   return rows.map((r) => {

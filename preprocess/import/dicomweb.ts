@@ -34,6 +34,10 @@ export {
 
 // ---- QIDO-RS ----
 
+/** A series' path under the base URL (QIDO-RS, WADO-RS and its metadata add to it). */
+export const seriesPath = (study: string, series: string): string =>
+  `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(series)}`;
+
 /** A DICOM JSON data set (PS3.18 F.2), and its first value or text of a tag. */
 export type DicomJson = Record<string, { vr?: string; Value?: unknown[] }>;
 export const first = (o: DicomJson, tag: string): unknown => o[tag]?.Value?.[0];
@@ -172,7 +176,7 @@ export async function searchSeries(
     for (const s of out) {
       const inst = await qido(
         server,
-        `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(s.seriesInstanceUid)}/instances?includefield=00280008`,
+        `${seriesPath(study, s.seriesInstanceUid)}/instances?includefield=00280008`,
         `the instances of series ${s.seriesInstanceUid}`,
       );
       s.frames = inst.reduce((a, i) => a + (count(i, '00280008') ?? 1), 0);
@@ -236,7 +240,7 @@ export async function retrieveSeries(
   const one = o.instance ? `/instances/${encodeURIComponent(o.instance)}` : '';
   const r = await request(
     server,
-    `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(series)}${one}`,
+    `${seriesPath(study, series)}${one}`,
     // transfer-syntax=* lets the server send what it stores (no transcoding on the way).
     `multipart/related; type="${DICOM_PART}"; transfer-syntax=*`,
     what,

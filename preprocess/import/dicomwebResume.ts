@@ -10,6 +10,7 @@
 import {
   DicomWebError,
   qido,
+  seriesPath,
   redactUrl,
   retrieveSeries,
   text,
@@ -56,7 +57,7 @@ export async function listInstances(
 ): Promise<string[]> {
   const rows = await qido(
     server,
-    `/studies/${encodeURIComponent(study)}/series/${encodeURIComponent(series)}/instances?includefield=00080018`,
+    `${seriesPath(study, series)}/instances?includefield=00080018`,
     `the instances of series ${series}`,
   );
   return rows.map((r) => text(r, '00080018')).filter(Boolean);
