@@ -10,13 +10,15 @@ import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
 import {
+  definesKey,
   EXCLUSIVE_SWITCHES,
+  SHADER_SWITCHES,
+  variantDefines,
+} from '../../app/shared/render/shaderSwitches.ts';
+import {
   MAX_CLIP_PLANES,
   QUALITY_PRESETS,
-  SHADER_SWITCHES,
   defaultVolumeConfig,
-  definesKey,
-  variantDefines,
   volumeMaterialParams,
   type QualityPreset,
 } from '../../app/shared/render/volumeParams.ts';

@@ -14,11 +14,8 @@ import {
   MR_GRID_CHANNELS,
 } from '../../app/shared/schema/channels.ts';
 import { resolveIncludes } from '../../app/shared/render/shaderInclude.ts';
-import {
-  defaultVolumeConfig,
-  SHADER_SWITCHES,
-  volumeMaterialParams,
-} from '../../app/shared/render/volumeParams.ts';
+import { SHADER_SWITCHES } from '../../app/shared/render/shaderSwitches.ts';
+import { defaultVolumeConfig, volumeMaterialParams } from '../../app/shared/render/volumeParams.ts';
 import { STRUCTURES } from '../../preprocess/import/pipeline.ts';
 import { createPhantom } from '../../app/shared/phantom/phantom.ts';
 

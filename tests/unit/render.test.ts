@@ -6,11 +6,8 @@ import {
   usPhases,
   type Playback,
 } from '../../app/shared/render/playback.ts';
-import {
-  defaultVolumeConfig,
-  definesKey,
-  volumeMaterialParams,
-} from '../../app/shared/render/volumeParams.ts';
+import { definesKey } from '../../app/shared/render/shaderSwitches.ts';
+import { defaultVolumeConfig, volumeMaterialParams } from '../../app/shared/render/volumeParams.ts';
 import {
   blockDims,
   emptyRanges,

@@ -2,9 +2,9 @@
 import * as THREE from 'three';
 import { volumeShaders } from './shaderSources.ts';
 import { LUT_SIZE } from '../../shared/render/lut.ts';
+import { definesKey } from '../../shared/render/shaderSwitches.ts';
 import {
   defaultVolumeConfig,
-  definesKey,
   volumeMaterialParams,
   type VolumeParams,
 } from '../../shared/render/volumeParams.ts';

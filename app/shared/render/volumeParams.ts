@@ -15,13 +15,13 @@ import { sizeForWaist } from '../occluder/catalogue.ts';
 import {
   CHANNELS,
   CHANNELS_BY_ROW,
-  channelLayoutDefines,
   channelMacro,
   FULL_MR_GRID,
   type ChannelId,
   type MrGridLayout,
 } from '../schema/channels.ts';
 
+import { variantDefines, type ShaderSwitch } from './shaderSwitches.ts';
 import {
   channelFields,
   CLIP_FIELDS,
@@ -36,41 +36,6 @@ import {
 
 export { CHANNEL_IDS, LUT_ROW, type ChannelId } from '../schema/channels.ts';
 export { MAX_CLIP_PLANES } from '../schema/fields.ts';
-
-/**
- * Every on/off switch of the volume shader, by its #define. volumeMaterialParams emits switches
- * only through `variantDefines`, and the shader-variant test enumerates this list, so a new
- * switch cannot go uncompiled.
- */
-export const SHADER_SWITCHES = [
-  ...CHANNELS.map((c) => channelMacro('CH', c.id)),
-  'USE_SHADING',
-  'USE_TEMPORAL_INTERP',
-  'USE_JITTER',
-  'USE_SKIPPING',
-  'USE_OCCLUDER',
-  'USE_FORWARD_GRADIENT',
-  'USE_GRADIENT_TEXTURE',
-  'COUNT_FETCHES',
-] as const;
-export type ShaderSwitch = (typeof SHADER_SWITCHES)[number];
-
-/** Switches of which volumeMaterialParams emits at most one (one config field chooses). */
-export const EXCLUSIVE_SWITCHES: readonly (readonly ShaderSwitch[])[] = [
-  ['USE_FORWARD_GRADIENT', 'USE_GRADIENT_TEXTURE'],
-];
-
-/** The full define set of one variant: its switches, the clip-plane count, the channel layout. */
-export function variantDefines(
-  on: Iterable<ShaderSwitch>,
-  clipPlanes: number,
-  layout: MrGridLayout = FULL_MR_GRID,
-): Record<string, string> {
-  const d: Record<string, string> = channelLayoutDefines(layout);
-  for (const k of on) d[k] = '';
-  d.NUM_CLIP_PLANES = String(clipPlanes);
-  return d;
-}
 
 /** A channel's part of the render config: its document fields' values (schema/fields.ts). */
 export type ChannelSettings = Pick<
@@ -364,14 +329,6 @@ export function volumeMaterialParams(
       },
     },
   };
-}
-
-/** Stable key of a define set: equal keys share one compiled program. */
-export function definesKey(defines: Record<string, string>): string {
-  return Object.keys(defines)
-    .sort()
-    .map((k) => (defines[k] ? `${k}=${defines[k]}` : k))
-    .join(';');
 }
 
 /**
