@@ -19,6 +19,7 @@ import { runImport } from '../import/nodeImport.ts';
 import { RIGID_SETTINGS } from '../import/register.ts';
 import { ImportError } from '../import/volume.ts';
 import { DicomWebError } from '../import/dicomweb.ts';
+import type { DicomWebImportReport } from '../import/nodeDicomweb.ts';
 import { fail, parseFlags } from './args.ts';
 import { dicomWebImport, listDicomWeb } from './importDicomweb.ts';
 import { progressBar } from './progress.ts';
@@ -94,6 +95,11 @@ try {
         ...(flags.has('geometry') && { geometry: geometrySource(flags.get('geometry')!) }),
       });
   process.stderr.write('\n');
+  const retrieved = 'retrieved' in r ? (r as DicomWebImportReport).retrieved : [];
+  for (const x of retrieved.filter((x) => x.resumedFrom))
+    process.stderr.write(
+      `resumed: ${x.resumedFrom} of ${x.series.instances ?? '?'} instances of series ${x.series.seriesInstanceUid} were kept from an earlier try\n`,
+    );
   for (const w of r.warnings) process.stderr.write(`warning: ${w}\n`);
   process.stdout.write(
     `wrote ${out}: ${r.mrPhases} MR phases, ${r.usPhases} ultrasound phases` +

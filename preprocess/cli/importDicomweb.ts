@@ -7,6 +7,10 @@
  *   npm run import -- --dicomweb <base URL> --study <UID>   (its series, for --series)
  * Credentials: --token <bearer> (or ATRIUM_DICOMWEB_TOKEN), or --user <name> with --password
  * (or ATRIUM_DICOMWEB_PASSWORD). Never printed: messages name the server without them.
+ * A retrieve that breaks (the server, the network, Ctrl+C) keeps the instances that arrived
+ * whole in a folder of the system's temporary folder, readable by its owner only, and the
+ * message names it: the same command again asks the server for the rest only
+ * (nodeInstanceStore.ts). Once the package is written nothing is kept.
  */
 import {
   DicomWebError,

@@ -120,11 +120,26 @@ export async function isPart10(file: ImportFile): Promise<boolean> {
   return b.length === 132 && String.fromCharCode(...b.subarray(128, 132)) === 'DICM';
 }
 
+/**
+ * Each file's header, read once: the importer asks for it when it lists a folder's series and
+ * again when it reads the pixels, and a DICOMweb retrieve reads it as the instance arrives (so
+ * the listing finds it parsed while the network was the wait). By the file's bytes (its Blob:
+ * the retrieve names an instance by its SOP only after reading it), held only as long as they are.
+ */
+const headers = new WeakMap<Blob, Promise<DicomHeader>>();
+
 /** The data set up to the pixel data (located, not read). */
-export async function readDicomHeader(
+export function readDicomHeader(
   file: ImportFile,
   maxHeaderBytes = 256 << 20,
 ): Promise<DicomHeader> {
+  if (maxHeaderBytes !== 256 << 20) return readHeader(file, maxHeaderBytes);
+  let h = headers.get(file.blob);
+  if (!h) headers.set(file.blob, (h = readHeader(file, maxHeaderBytes)));
+  return h;
+}
+
+async function readHeader(file: ImportFile, maxHeaderBytes: number): Promise<DicomHeader> {
   const size = file.blob.size;
   for (let n = Math.min(size, 1 << 20); ; n = Math.min(size, n * 4)) {
     const bytes = await head(file, n);

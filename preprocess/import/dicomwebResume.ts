@@ -5,7 +5,7 @@
  * a Cancel, leaves the instances that arrived whole. The next try lists the series' instances
  * (QIDO-RS) and asks only for those not held, one WADO-RS instance request each
  * (`/studies/{s}/series/{se}/instances/{i}`). Portable (fetch, Blob): the app's PACS section
- * keeps the instances in memory; the command line could keep them on disk.
+ * keeps the instances in memory; the command line on disk (nodeInstanceStore.ts).
  */
 import {
   DicomWebError,
@@ -101,7 +101,9 @@ async function sopOf(server: DicomWebServer, series: string, b: Blob, n: number)
 
 /**
  * Fetch what `store` lacks of a series: the whole series when it holds nothing, else only the
- * missing instances. Resolves with how many instances this try fetched; throws DicomWebError
+ * missing instances. Resolves with how many instances this try fetched and, when it resumed,
+ * the series' instances as the server lists them now (a store may hold one the series no
+ * longer has); throws DicomWebError
  * (server, series or instance, cause) with what arrived whole kept in `store`.
  */
 export async function retrieveMissing(
@@ -110,7 +112,7 @@ export async function retrieveMissing(
   series: string,
   store: InstanceStore,
   o: { expected?: number | null; onProgress?: (p: ResumeProgress) => void } = {},
-): Promise<{ fetched: number; resumed: boolean }> {
+): Promise<{ fetched: number; resumed: boolean; instances: string[] | null }> {
   let bytes = 0,
     fetched = 0,
     of = o.expected ?? null;
@@ -130,12 +132,12 @@ export async function retrieveMissing(
     );
   if (!store.size) {
     await retrieveSeries(server, study, series, keep(null), { expected: of });
-    return { fetched, resumed: false };
+    return { fetched, resumed: false, instances: null };
   }
   const all = await listInstances(server, study, series);
   of = all.length;
   report();
   for (const sop of all.filter((s) => !store.has(s)))
     await retrieveSeries(server, study, series, keep(sop), { instance: sop });
-  return { fetched, resumed: true };
+  return { fetched, resumed: true, instances: all };
 }

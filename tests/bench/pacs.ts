@@ -6,7 +6,8 @@
  *   Sunnybrook cine, each seeded into Debian's Orthanc on loopback (scripts/orthanc.ts) and
  *   imported two ways in the same run, interleaved round by round: from its files on disk
  *   (`runImport`, the folder) and from the PACS (`importFromDicomWeb`: QIDO-RS series search,
- *   WADO-RS retrieve into a temporary folder, the same `runImport`). Per series: instances,
+ *   WADO-RS retrieve into its resumable store on disk, handed to the same importer from memory
+ *   with each header parsed as it arrived — nodeInstanceStore.ts). Per series: instances,
  *   bytes, seconds (retrieve + import to a package), retrieveSeconds (from the call to the last
  *   instance written, by the import's own progress callbacks), firstImageSeconds (from the call
  *   to the first whole instance), and retrieveOverLocal = median PACS seconds / median local
@@ -384,7 +385,7 @@ try {
     '',
     '## Retrieve: from Orthanc beside the same files from disk',
     '',
-    'PACS: `importFromDicomWeb` (QIDO-RS series search, WADO-RS retrieve written to a temporary folder instance by instance, then `runImport` on it); retrieve = from the call to the importer’s first step; first image = from the call to the first whole instance. Local: `runImport` on the folder.',
+    'PACS: `importFromDicomWeb` (QIDO-RS series search, WADO-RS retrieve written instance by instance to its resumable store, each header parsed as it lands, then the importer on those files from memory); retrieve = from the call to the importer’s first step; first image = from the call to the first whole instance. Local: `runImport` on the folder (each header read once, as on the PACS side).',
     '',
     retrieveTable,
     '',

@@ -10,9 +10,8 @@
  * short, a connection dropped, the wrong content type, a 500, no answer, a body that stalls)
  * from a tiny server of the test.
  */
-import { existsSync, readdirSync, readFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readdirSync, readFileSync, rmSync } from 'node:fs';
 import { createServer, type Server } from 'node:http';
-import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { afterAll, beforeAll, beforeEach, describe, expect, it } from 'vitest';
 import { openStudy } from '../../app/shared/study/reader.ts';
@@ -27,7 +26,7 @@ import { readMultipart } from '../../preprocess/import/multipart.ts';
 import { importFromDicomWeb } from '../../preprocess/import/nodeDicomweb.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { CINE_PATIENT, CINE_SERIES, CINE_STUDY, writeTestCine } from '../support/testCine.ts';
-import { tempDir } from '../support/importFixtures.ts';
+import { expectSamePackage, tempDir } from '../support/importFixtures.ts';
 import { runCli } from '../support/cli.ts';
 import {
   dicomFiles,
@@ -62,19 +61,9 @@ const writeCine = (folder: string) =>
     frameOfReferenceUid: FRAME,
   });
 
-const atriumTemps = () => readdirSync(tmpdir()).filter((f) => f.startsWith('atrium-dicomweb-'));
-
-/** Two packages are the same: the manifest's text, and every chunk byte for byte. */
-function expectSamePackage(a: string, b: string) {
-  const ma = readFileSync(join(a, 'manifest.json'), 'utf8');
-  expect(readFileSync(join(b, 'manifest.json'), 'utf8')).toBe(ma);
-  const chunks = readdirSync(join(a, 'chunks')).sort();
-  expect(readdirSync(join(b, 'chunks')).sort()).toEqual(chunks);
-  for (const f of chunks)
-    expect(readFileSync(join(b, 'chunks', f)).equals(readFileSync(join(a, 'chunks', f))), f).toBe(
-      true,
-    );
-}
+/** Where the imports keep a broken retrieve's instances (nodeInstanceStore.ts): this file's own. */
+const keepIn = () => join(dir, 'kept');
+const kept = () => (existsSync(keepIn()) ? readdirSync(keepIn()) : []);
 
 beforeAll(async () => {
   if (missing) return;
@@ -121,7 +110,6 @@ describe('DICOMweb from a real Orthanc', () => {
   it('retrieve + import gives the package the same files give from disk, with the source UIDs and no patient', async () => {
     const fromDisk = join(dir, 'disk');
     const fromPacs = join(dir, 'pacs');
-    const temps = atriumTemps();
     await runImport({ mr: [cineFolder], out: fromDisk, label: 'cine' });
     const steps: { step: string; fraction: number }[] = [];
     const r = await importFromDicomWeb({
@@ -129,6 +117,7 @@ describe('DICOMweb from a real Orthanc', () => {
       study: STUDY,
       out: fromPacs,
       label: 'cine',
+      keepIn: keepIn(),
       onProgress: (p) => steps.push(p),
     });
     expect(r.mrPhases).toBe(5);
@@ -138,7 +127,7 @@ describe('DICOMweb from a real Orthanc', () => {
     expect(steps.at(-1)).toEqual({ step: 'done', fraction: 1 });
     for (let i = 1; i < steps.length; i++)
       expect(steps[i]!.fraction).toBeGreaterThanOrEqual(steps[i - 1]!.fraction);
-    expect(atriumTemps()).toEqual(temps);
+    expect(kept()).toEqual([]);
 
     expectSamePackage(fromDisk, fromPacs);
     const study = await openStudy(dirSource(fromPacs));
@@ -259,26 +248,39 @@ afterAll(
 );
 
 /** The import CLI, as a user runs it: its exit status and stderr. */
-const cli = (args: string[], env: Record<string, string> = {}) =>
-  runCli('preprocess/cli/import.ts', args, env);
+/** The command line, its temporary folder (where a broken retrieve keeps instances) this file's. */
+const cli = (args: string[], env: Record<string, string> = {}) => {
+  mkdirSync(keepIn(), { recursive: true });
+  return runCli('preprocess/cli/import.ts', args, { TMPDIR: keepIn(), ...env });
+};
 
 describe('DICOMweb failures: a clear message, nothing at --out', () => {
-  /** importFromDicomWeb's refusal: a DicomWebError whose message matches; no package, no temp. */
+  /**
+   * importFromDicomWeb's refusal: a DicomWebError whose message matches; no package. Nothing
+   * kept, unless the message says where the instances that arrived whole are (a retrieve that
+   * broke): then that folder holds them, and is removed here.
+   */
   async function refuses(s: DicomWebServer, study: string, re: RegExp, series?: string[]) {
     const out = join(dir, `refused-${Math.random().toString(36).slice(2)}`);
-    const temps = atriumTemps();
     const e = await importFromDicomWeb({
       server: s,
       study,
       out,
+      keepIn: keepIn(),
       ...(series ? { series } : {}),
     }).catch((x: unknown) => x);
     expect(e, String(e)).toBeInstanceOf(DicomWebError);
-    expect((e as Error).message).toMatch(re);
+    const message = (e as Error).message;
+    expect(message).toMatch(re);
     expect(existsSync(out)).toBe(false);
     expect(readdirSync(dir).filter((f) => f.startsWith('refused-'))).toEqual([]);
-    expect(atriumTemps()).toEqual(temps);
-    return (e as Error).message;
+    const held = /the (\d+) instance\(s\) that arrived whole are kept in (\S+) /.exec(message);
+    if (held) {
+      expect(readdirSync(held[2]!).length).toBe(Number(held[1]));
+      rmSync(keepIn(), { recursive: true, force: true });
+    }
+    expect(kept()).toEqual([]);
+    return message;
   }
 
   it('a study or series that is not there, and a server that is not there', async () => {
@@ -379,9 +381,13 @@ describe('DICOMweb failures: a clear message, nothing at --out', () => {
       out,
     ]);
     expect(r.code).toBe(1);
-    expect(r.stderr).toMatch(/error: .*series 1\.9\.1: the body ends inside part 2/);
+    expect(r.stderr).toMatch(
+      /error: .*series 1\.9\.1: the body ends inside part 2.*; the 1 instance\(s\) that arrived whole are kept in .*: run the same command again to retrieve only the rest/,
+    );
     expect(r.stderr).not.toContain('tok-123');
     expect(existsSync(out)).toBe(false);
+    expect(kept().filter((f) => f.startsWith('atrium-dicomweb-'))).toHaveLength(1);
+    rmSync(keepIn(), { recursive: true, force: true });
   });
 });
 

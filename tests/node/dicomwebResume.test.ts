@@ -3,9 +3,11 @@
  * Orthanc: an empty store gets the whole series in one WADO-RS answer, byte for byte as the
  * files were written; a store holding some instances asks for the rest only, one instance
  * request each after a QIDO list; a connection cut mid-body and a Cancel keep the instances
- * that arrived whole, and the next call completes the series with the same bytes.
+ * that arrived whole, and the next call completes the series with the same bytes. The command
+ * line's import keeps them on disk between its runs: the same import again asks for the rest
+ * only, and gives the package the files give.
  */
-import { mkdirSync, readdirSync, readFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readdirSync, readFileSync, statSync } from 'node:fs';
 import { join } from 'node:path';
 import { afterAll, beforeAll, beforeEach, describe, expect, it } from 'vitest';
 import { DicomWebError, type DicomWebServer } from '../../preprocess/import/dicomweb.ts';
@@ -14,8 +16,11 @@ import {
   memoryInstanceStore,
   retrieveMissing,
 } from '../../preprocess/import/dicomwebResume.ts';
+import { importFromDicomWeb } from '../../preprocess/import/nodeDicomweb.ts';
+import { runImport } from '../../preprocess/import/nodeImport.ts';
+import { instanceFolder } from '../../preprocess/import/nodeInstanceStore.ts';
 import { writeDicomSlice } from '../support/dicomWriter.ts';
-import { tempDir } from '../support/importFixtures.ts';
+import { expectSamePackage, tempDir } from '../support/importFixtures.ts';
 import { orthancMissing, startOrthanc, type OrthancProcess } from '../support/orthanc.ts';
 
 const STUDY = '1.2.826.0.1.3680043.9.7777.1';
@@ -107,7 +112,7 @@ describe('a resumable retrieve from a real Orthanc', () => {
       expected: COUNT,
       onProgress: (p) => seen.push(p.held),
     });
-    expect(r).toEqual({ fetched: COUNT, resumed: false });
+    expect(r).toEqual({ fetched: COUNT, resumed: false, instances: null });
     expect(paths.slice(1)).toEqual([`/studies/${STUDY}/series/${SERIES}`]);
     expect(Math.max(...seen)).toBe(COUNT);
     await expectWritten(store);
@@ -120,7 +125,8 @@ describe('a resumable retrieve from a real Orthanc', () => {
       store.put(sop, new Blob([new Uint8Array(written.get(sop)!)]));
     const { server, paths } = recorded();
     const r = await retrieveMissing(server, STUDY, SERIES, store);
-    expect(r).toEqual({ fetched: COUNT - 5, resumed: true });
+    expect(r).toEqual({ fetched: COUNT - 5, resumed: true, instances: expect.any(Array) });
+    expect(r.instances!.sort()).toEqual([...written.keys()].sort());
     expect(paths[0]).toBe(`/studies/${STUDY}/series/${SERIES}/instances`);
     expect(paths.slice(1).sort()).toEqual(
       sops
@@ -147,6 +153,7 @@ describe('a resumable retrieve from a real Orthanc', () => {
     expect(await retrieveMissing(again.server, STUDY, SERIES, store)).toEqual({
       fetched: COUNT - held,
       resumed: true,
+      instances: expect.any(Array),
     });
     expect(again.paths.length).toBe(1 + COUNT - held);
     await expectWritten(store);
@@ -165,5 +172,56 @@ describe('a resumable retrieve from a real Orthanc', () => {
     expect(store.size).toBeGreaterThanOrEqual(3);
     await retrieveMissing(recorded().server, STUDY, SERIES, store);
     await expectWritten(store);
+  });
+});
+
+describe("the command line's import resumes (nodeInstanceStore.ts)", () => {
+  it('a cut keeps the whole instances on disk; the same import asks only for the rest, and gives the package the files give', async () => {
+    const keepIn = join(dir, 'kept');
+    const out = join(dir, 'from-pacs');
+    const total = [...written.values()].reduce((a, b) => a + b.length, 0);
+    const cut = recorded({ cutAfterBytes: Math.round(total / 2) });
+    const e = await importFromDicomWeb({
+      server: cut.server,
+      study: STUDY,
+      out,
+      label: 'resume',
+      keepIn,
+    }).catch((x: unknown) => x);
+    expect(e).toBeInstanceOf(DicomWebError);
+    const m = new RegExp(
+      `^${pacs!.dicomWeb}: series ${SERIES}: the connection broke after \\d+ bytes.*; the (\\d+) instance\\(s\\) that arrived whole are kept in (\\S+) \\(readable by you only\\): run the same command again to retrieve only the rest$`,
+    ).exec((e as Error).message);
+    expect(m, (e as Error).message).not.toBeNull();
+    const folder = instanceFolder(pacs!.dicomWeb, STUDY, SERIES, keepIn);
+    expect(m![2]).toBe(folder);
+    expect(existsSync(out)).toBe(false);
+    // Whole instances only, byte for byte as written, named by their SOP; the owner's alone.
+    const held = readdirSync(folder);
+    expect(held.length).toBe(Number(m![1]));
+    expect(held.length).toBeGreaterThan(0);
+    expect(held.length).toBeLessThan(COUNT);
+    for (const f of held)
+      expect(readFileSync(join(folder, f)).equals(written.get(f.replace(/\.dcm$/, ''))!), f).toBe(
+        true,
+      );
+    expect(statSync(folder).mode & 0o077).toBe(0);
+
+    const again = recorded();
+    const r = await importFromDicomWeb({
+      server: again.server,
+      study: STUDY,
+      out,
+      label: 'resume',
+      keepIn,
+    });
+    expect(r.retrieved[0]!.resumedFrom).toBe(held.length);
+    // The series search, the instance list, then one request per instance not held.
+    expect(again.paths.filter((p) => p.includes('/instances/'))).toHaveLength(COUNT - held.length);
+    expect(again.paths.filter((p) => p === `/studies/${STUDY}/series/${SERIES}`)).toEqual([]);
+    expect(existsSync(folder)).toBe(false);
+    const fromFiles = join(dir, 'from-files');
+    await runImport({ mr: [join(dir, 'cine')], out: fromFiles, label: 'resume' });
+    expectSamePackage(fromFiles, out);
   });
 });

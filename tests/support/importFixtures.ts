@@ -3,7 +3,7 @@
  * header, the small phantom exported as a scanner would hand it over, and the refusal check (an
  * ImportError naming the file and matching the message).
  */
-import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { afterAll, expect } from 'vitest';
@@ -62,4 +62,16 @@ export function niftiWith(dir: string, name: string, patch: (h: Buffer) => void,
   const f = join(dir, `${name}.nii`);
   writeFileSync(f, cut ? b.subarray(0, b.length - cut) : b);
   return f;
+}
+
+/** Two packages are the same: the manifest's text, and every chunk byte for byte. */
+export function expectSamePackage(a: string, b: string) {
+  const ma = readFileSync(join(a, 'manifest.json'), 'utf8');
+  expect(readFileSync(join(b, 'manifest.json'), 'utf8')).toBe(ma);
+  const chunks = readdirSync(join(a, 'chunks')).sort();
+  expect(readdirSync(join(b, 'chunks')).sort()).toEqual(chunks);
+  for (const f of chunks)
+    expect(readFileSync(join(b, 'chunks', f)).equals(readFileSync(join(a, 'chunks', f))), f).toBe(
+      true,
+    );
 }
