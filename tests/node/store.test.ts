@@ -155,17 +155,22 @@ describe('store', () => {
     const doc = tracked(store, 'room2');
     const a = addComment(doc, comment('Aortic rim deficient, "3 mm"'), 'me');
     addComment(doc, comment('=HYPERLINK("http://x")', a), 'me');
+    addComment(doc, comment('\t=1+2', a), 'me');
+    addComment(doc, comment('\r-3+cmd', a), 'me');
+    addComment(doc, comment('  @SUM(A1)', a), 'me');
     expect(store.search('room2', 'aortic').map((c) => c.id)).toEqual([a]);
     expect(store.search('room2', '100%')).toEqual([]);
     const csv = store.exportComments('room2', 'csv');
     expect(csv).toContain('"Aortic rim deficient, ""3 mm"""');
     expect(csv).toContain(`"'=HYPERLINK(""http://x"")"`);
+    for (const cell of ['"\'\t=1+2"', '"\'\r-3+cmd"', '"\'  @SUM(A1)"'])
+      expect(csv).toContain(cell);
     // The phase as the app shows it ("phase 4" for the document's phase 3).
     expect(csv.split('\r\n')[1]!.split(',')[3]).toBe('"4"');
     const json = JSON.parse(store.exportComments('room2', 'json')) as { parent: string | null }[];
-    expect(json.map((c) => c.parent)).toEqual([null, a]);
+    expect(json.map((c) => c.parent)).toEqual([null, a, a, a, a]);
     doc.getMap('comments').delete(a);
-    expect(store.comments('room2').length).toBe(1);
+    expect(store.comments('room2').length).toBe(4);
     store.close();
   });
 

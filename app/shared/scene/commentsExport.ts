@@ -1,5 +1,5 @@
 /**
- * Comments as CSV (every cell quoted, spreadsheet formulas neutralised; the phase numbered as the
+ * Comments as CSV (every cell quoted, spreadsheet formulas neutralised — a leading = + - @, tab or CR; the phase numbered as the
  * app shows it, from 1) or JSON (the document's values: phase from 0). Pure.
  */
 import type { Comment } from '../schema/fields.ts';
@@ -13,8 +13,9 @@ export type ExportedComment = { id: string } & Pick<
 export function commentsToCsv(list: readonly ExportedComment[]): string {
   const cell = (v: unknown) => {
     const s = v === null || v === undefined ? '' : String(v);
-    // A leading = + - @ would run as a formula in a spreadsheet: prefix a quote.
-    return `"${(/^[=+\-@]/.test(s) ? `'${s}` : s).replace(/"/g, '""')}"`;
+    // A leading = + - @ (after blanks too), tab or carriage return would run as a formula in a
+    // spreadsheet (OWASP's CSV injection list): prefix a quote.
+    return `"${(/^(?:[\t\r]|\s*[=+\-@])/.test(s) ? `'${s}` : s).replace(/"/g, '""')}"`;
   };
   const head = ['id', 'author', 'time', 'phase', 'parent', 'anchor', 'text'];
   return [
