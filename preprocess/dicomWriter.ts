@@ -1,8 +1,10 @@
 /**
- * A small DICOM Part 10 writer (`npm run pacs:demo`'s cine, the importer's and DICOMweb tests): Explicit VR Little Endian, one 16-bit
- * monochrome frame, the geometry and timing tags the importer reads (and the SOP class and frame
- * count a multi-frame file carries). No patient tags unless a test asks for them. Real files for the real reader
- * (@itk-wasm/dicom's GDCM), written the way a scanner's are.
+ * A small DICOM Part 10 writer (`npm run pacs:demo`'s cine and ultrasound, the importer's and
+ * DICOMweb tests): Explicit VR Little Endian, one 16-bit monochrome frame, the geometry and
+ * timing tags the importer reads (and the SOP class and frame count a multi-frame file carries;
+ * the elements and sequences studyUltrasound.ts's Enhanced US Volume is made of). No patient
+ * tags unless a caller gives them (the demo's made-up patient, the tests'). Real files for the
+ * real readers, written the way a scanner's are.
  */
 import { writeFileSync } from 'node:fs';
 
@@ -28,6 +30,8 @@ export interface DicomSlice {
   pixels: Uint16Array;
 }
 
+/** The study every file written here belongs to (made up, under 1.2.826.0.1.3680043.9.7777). */
+export const STUDY_UID = '1.2.826.0.1.3680043.9.7777.1';
 const MR_STORAGE = '1.2.840.10008.5.1.4.1.1.4';
 const EXPLICIT_LE = '1.2.840.10008.1.2.1';
 const IMPLICIT_LE = '1.2.840.10008.1.2';
@@ -86,7 +90,7 @@ export function writeDicomSlice(path: string, s: DicomSlice): void {
     ...(s.sliceThickness !== undefined ? [str(0x0018, 0x0050, 'DS', ds([s.sliceThickness]))] : []),
     ...(s.triggerTimeMs !== undefined ? [str(0x0018, 0x1060, 'DS', ds([s.triggerTimeMs]))] : []),
     ...(s.heartRateBpm !== undefined ? [str(0x0018, 0x1088, 'IS', String(s.heartRateBpm))] : []),
-    str(0x0020, 0x000d, 'UI', '1.2.826.0.1.3680043.9.7777.1'),
+    str(0x0020, 0x000d, 'UI', STUDY_UID),
     str(0x0020, 0x000e, 'UI', s.seriesUid ?? '1.2.826.0.1.3680043.9.7777.1.1'),
     str(0x0020, 0x0011, 'IS', String(s.seriesNumber ?? 1)),
     str(0x0020, 0x0013, 'IS', String(s.instance)),

@@ -1,11 +1,15 @@
 /**
  * npm run pacs:demo: a local PACS to try Open from PACS and `npm run import -- --dicomweb`
  * against (issue 32). Debian's Orthanc with its DICOMweb plugin (scripts/orthanc.ts: temporary
- * storage, loopback, a free port or `--port N`), seeded with the demo phantom's MR as the DICOM
- * cine a scanner would send (preprocess/studyCine.ts: one classic MR file per slice and phase,
- * the grid's geometry, trigger times from the phase times) and, where present, the Sunnybrook
- * cine of ../shared/data (`SUNNYBROOK_DICOM` to point elsewhere). Prints the DICOMweb URL and
- * the `npm start -- --pacs` line, and stays up until Ctrl+C, which removes its storage.
+ * storage, loopback, a free port or `--port N`), seeded (scripts/pacsSeed.ts) with the demo
+ * phantom as its scanners would send it, one study of a made-up patient: the MR as a DICOM cine
+ * (preprocess/studyCine.ts: one classic MR file per slice and phase, the grid's geometry,
+ * trigger times from the phase times) and the 3D ultrasound as one Enhanced US Volume
+ * (preprocess/studyUltrasound.ts: its own grid and frame of reference — misregistered, as the
+ * phantom's is, for the import to register — every volume's trigger delay, the 8-bit voxels);
+ * and, where present, the Sunnybrook cine of ../shared/data (`SUNNYBROOK_DICOM` to point
+ * elsewhere). Prints the DICOMweb URL and the `npm start -- --pacs` line, and stays up until
+ * Ctrl+C, which removes its storage.
  *   npm run pacs:demo -- [--port N]
  */
 import { existsSync, mkdtempSync, rmSync } from 'node:fs';
@@ -13,20 +17,13 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { openStudy } from '../app/shared/study/reader.ts';
 import { parseFlags, fail } from '../preprocess/cli/args.ts';
-import { writeStudyCine } from '../preprocess/studyCine.ts';
+import { STUDY_UID } from '../preprocess/dicomWriter.ts';
 import { dirSource } from '../preprocess/studyFs.ts';
 import { ensureDemoStudy } from './demoStudy.ts';
 import { dicomFiles, orthancMissing, startOrthanc } from './orthanc.ts';
+import { PHANTOM_MR, seedStudy } from './pacsSeed.ts';
 
 const SUNNYBROOK = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
-/** The phantom's tags: a made-up patient (the demo has none), series 1 of the phantom study. */
-const PHANTOM = {
-  seriesUid: '1.2.826.0.1.3680043.9.7777.1.1',
-  seriesNumber: 1,
-  frameOfReferenceUid: '1.2.826.0.1.3680043.9.7777.1.0.1',
-  patientName: 'PHANTOM^ATRIUM',
-  patientId: 'ATRIUM-DEMO',
-};
 
 const { flags } = parseFlags(process.argv.slice(2));
 const log = (s: string) => process.stderr.write(`${s}\n`);
@@ -46,16 +43,12 @@ const stop = () =>
   });
 process.on('SIGINT', stop);
 process.on('SIGTERM', stop);
+let seeded = { mr: 0, us: 0 };
 try {
-  log('writing the demo phantom’s MR as a DICOM cine…');
-  const files = await writeStudyCine(
-    await openStudy(dirSource(demo)),
-    join(work, 'phantom'),
-    PHANTOM,
+  log('the demo phantom:');
+  seeded = await seedStudy(pacs, await openStudy(dirSource(demo)), join(work, 'phantom'), (s) =>
+    log(`  ${s}`),
   );
-  log(`seeding Orthanc: the phantom (${files.length} instances)…`);
-  await pacs.seed(files);
-  rmSync(join(work, 'phantom'), { recursive: true, force: true });
   if (existsSync(SUNNYBROOK)) {
     const sb = dicomFiles(SUNNYBROOK);
     log(`seeding Orthanc: Sunnybrook SCD0000101 (${sb.length} instances)…`);
@@ -68,9 +61,12 @@ try {
 }
 process.stdout.write(
   [
-    `Orthanc (DICOMweb) at ${pacs.dicomWeb}  — patient PHANTOM^ATRIUM${existsSync(SUNNYBROOK) ? ', and SCD0000101' : ''}`,
+    `Orthanc (DICOMweb) at ${pacs.dicomWeb}`,
+    `  ${PHANTOM_MR.patientName}: study ${STUDY_UID}, the phantom's MR cine (series 1, ${seeded.mr} instances) and 3D ultrasound (series 2, ${seeded.us} Enhanced US Volume instance)`,
+    ...(existsSync(SUNNYBROOK) ? ['  SCD0000101: the Sunnybrook MR cine'] : []),
     `The app with it:      npm start -- --web --pacs ${pacs.dicomWeb}   (then Open from PACS, Search)`,
     `The command line:     npm run import -- --dicomweb ${pacs.dicomWeb} --patient-name 'PHANTOM*'`,
+    `  and the phantom:    npm run import -- --dicomweb ${pacs.dicomWeb} --study ${STUDY_UID} --out <dir>`,
     'Press Ctrl+C to stop (its storage is removed).',
     '',
   ].join('\n'),

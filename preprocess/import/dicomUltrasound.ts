@@ -3,8 +3,9 @@
  * anchor for which variants exist and which tags matter):
  *   - Enhanced US Volume Storage (1.2.840.10008.5.1.4.1.1.6.2): frames are planes, placed by the
  *     per-frame (else shared) Plane Position / Orientation (Volume) and Pixel Measures, grouped
- *     into volumes by Temporal Position Index (else time offset); times from the Temporal
- *     Position Time Offset.
+ *     into volumes by Temporal Position Index (else time offset); times from the R wave where
+ *     every volume has a Nominal Cardiac Trigger Delay (Cardiac Synchronization), else from the
+ *     first volume by the Temporal Position Time Offset.
  *   - Philips QLAB's Cartesian export (SOP class 1.2.840.113543.6.6.1.3.10002, or a US file with
  *     its private 3001 group): NumberOfFrames volumes of (3001,1001) slices, PhysicalDeltaX/Y and
  *     (3001,1003) in cm, FrameTime per volume, 8-bit voxels volume after volume.
@@ -107,8 +108,13 @@ const volumeKey = (f: { temporalIndex: number; timeOffsetS: number }) =>
 
 export interface UltrasoundDicom {
   volumes: Volume[];
-  /** Each volume's time from the first, ms; null when the files carry none. */
+  /**
+   * Each volume's time, ms: from the R wave where `fromTrigger`, else from the first volume;
+   * null when the files carry none.
+   */
   timesMs: number[] | null;
+  /** Whether the times are the volumes' cardiac trigger delays (from the R wave). */
+  fromTrigger: boolean;
   heartRateBpm: number | null;
 }
 
@@ -157,6 +163,7 @@ export async function readUltrasoundDicom(
   const volumes: Volume[] = [];
   const times: number[] = [];
   let timed = true;
+  let fromTrigger = true;
   let heartRate: number | null = null;
   for (const { file, header, kind } of inspected) {
     const hr = num(header.dataset, T.heartRate);
@@ -172,8 +179,10 @@ export async function readUltrasoundDicom(
     volumes.push(...r.volumes);
     if (r.timesMs && timed && inspected.length === 1) times.push(...r.timesMs);
     else timed = false;
+    fromTrigger &&= r.fromTrigger;
   }
-  return { volumes, timesMs: timed && times.length ? times : null, heartRateBpm: heartRate };
+  const timesMs = timed && times.length ? times : null;
+  return { volumes, timesMs, fromTrigger: !!timesMs && fromTrigger, heartRateBpm: heartRate };
 }
 
 /** What a reader of one file's volumes is given: the file, its header and kind, `tick` a volume. */
@@ -184,7 +193,7 @@ interface VolumeSource {
   itk: ItkBackend;
   tick: () => void;
 }
-type FileVolumes = Pick<UltrasoundDicom, 'volumes' | 'timesMs'>;
+type FileVolumes = Pick<UltrasoundDicom, 'volumes' | 'timesMs' | 'fromTrigger'>;
 
 async function philips({ file, h, k, tick }: VolumeSource): Promise<FileVolumes> {
   const fail = failReading(file.name);
@@ -218,7 +227,7 @@ async function philips({ file, h, k, tick }: VolumeSource): Promise<FileVolumes>
     tick();
   }
   const ft = num(h.dataset, T.frameTime);
-  return { volumes, timesMs: ft > 0 ? volumes.map((_, v) => v * ft) : null };
+  return { volumes, timesMs: ft > 0 ? volumes.map((_, v) => v * ft) : null, fromTrigger: false };
 }
 
 async function enhanced({ file, h, itk, tick }: VolumeSource): Promise<FileVolumes> {
@@ -299,19 +308,24 @@ async function enhanced({ file, h, itk, tick }: VolumeSource): Promise<FileVolum
     volumes.push({ dims: [cols, rows, slices], spacing: [dx, dy, dz], voxelToWorld, data });
     tick();
   }
+  const triggers = ordered.map((fs) => fs[0]!.triggerMs);
+  if (triggers.every(Number.isFinite)) return { volumes, timesMs: triggers, fromTrigger: true };
   const offsets = ordered.map((fs) => fs[0]!.timeOffsetS);
   const timed = offsets.every(Number.isFinite);
-  return { volumes, timesMs: timed ? offsets.map((t) => (t - offsets[0]!) * 1000) : null };
+  const timesMs = timed ? offsets.map((t) => (t - offsets[0]!) * 1000) : null;
+  return { volumes, timesMs, fromTrigger: false };
 }
 
 /**
- * Volume times (ms from the first) as fractions of the R-R interval at `bpm`, the first volume
- * taken as the R wave (the files carry no trigger): volumes past one cycle are left out, said.
+ * Volume times as fractions of the R-R interval at `bpm`: ms from the R wave where `fromTrigger`
+ * (the files' trigger delays), else from the first volume, taken as the R wave. Volumes past one
+ * cycle are left out, said.
  */
 export function usPhaseTimes(
   timesMs: number[],
   bpm: number,
   warnings: string[],
+  fromTrigger = false,
 ): { times: number[]; keep: number } {
   const rr = 60_000 / bpm;
   const keep = timesMs.filter((t) => t < rr).length;
@@ -320,7 +334,9 @@ export function usPhaseTimes(
       `the ultrasound loop spans ${(timesMs[timesMs.length - 1]! / rr).toFixed(2)} cycles at ${bpm} bpm: its first ${keep} volumes (one R-R interval) are kept`,
     );
   warnings.push(
-    'ultrasound volume times from the DICOM (FrameTime or temporal offsets); its first volume is taken as the R wave (no trigger in the file) — give the phase times to correct that',
+    fromTrigger
+      ? 'ultrasound volume times from the DICOM (the cardiac trigger delays)'
+      : 'ultrasound volume times from the DICOM (FrameTime or temporal offsets); its first volume is taken as the R wave (no trigger in the file) — give the phase times to correct that',
   );
   return { times: timesMs.slice(0, keep).map((t) => t / rr), keep };
 }

@@ -46,6 +46,11 @@ export const STRUCTURES = MASK_CHANNELS;
 /** The seed's ultrasound threshold, on the 8-bit windowed intensities. */
 export { US_THRESHOLD } from './register.ts';
 export const MASK_SIGMA_MM = 1.2;
+/**
+ * The ultrasound's window to 8 bits: these percentiles over all its volumes (the speckle's
+ * brightest 0.2 % clipped), as the MR's are its 0.5–99.5 %. 8-bit DICOM is windowed too.
+ */
+export const US_WINDOW_PERCENTILES = [0.5, 99.8] as const;
 
 export interface ImportInput {
   /** A 3D/4D NIfTI, NRRD or MetaImage file (several 3D files: phases), or a DICOM series. */
@@ -234,7 +239,7 @@ async function importInto(
       if (!usInspected) return readPhases(opt.us!, itk, 'ultrasound', p, warnings);
       const r = await readUltrasoundDicom(usInspected, itk, (d, n) => p(d / n));
       if (!r.timesMs || opt.usTimes) return r.volumes;
-      const t = usPhaseTimes(r.timesMs, r.heartRateBpm ?? heartRateBpm, warnings);
+      const t = usPhaseTimes(r.timesMs, r.heartRateBpm ?? heartRateBpm, warnings, r.fromTrigger);
       usFromDicom = t.times;
       return r.volumes.slice(0, t.keep);
     });
@@ -294,7 +299,7 @@ async function importInto(
       );
       [lo, hi] = [min, max];
     }
-    const [ulo, uhi] = us.length ? percentiles(us, 0.5, 99.8) : [0, 1];
+    const [ulo, uhi] = us.length ? percentiles(us, ...US_WINDOW_PERCENTILES) : [0, 1];
     return { mr8: mr.map((v) => quantize(v, lo, hi)), us8: us.map((v) => quantize(v, ulo, uhi)) };
   });
   // The raw voxels are not needed past this point: only their grids are kept, so the read

@@ -2,11 +2,12 @@
  * Multi-frame DICOM through the importer (issue: real scanners' data): an Enhanced MR cine is
  * placed by its functional groups and imports as the same study as its classic single-frame
  * series; 3D ultrasound DICOM — Enhanced US Volume and Philips QLAB's Cartesian export — is read
- * with its geometry and frame times (the phantom's ultrasound as Enhanced US DICOM registers as
- * its MetaImage does), and the vendors' private formats and 2D loops are named and refused
- * before the MR is read. Files written here (tests/support/dicomWriter.ts, dicomMultiFrame.ts), read by the real
- * readers (GDCM through @itk-wasm/dicom for the tags it gives, our data-set reader for the
- * functional groups).
+ * with its geometry and volume times (from the R wave by the trigger delays, else from the
+ * first volume; the phantom's ultrasound as Enhanced US DICOM registers as its MetaImage does),
+ * and the vendors' private formats and 2D loops are named and refused before the MR is read.
+ * Files written here (tests/support/dicomWriter.ts, dicomMultiFrame.ts; the Enhanced US Volume
+ * by the product's writer, preprocess/studyUltrasound.ts), read by the real readers (GDCM
+ * through @itk-wasm/dicom for the tags it gives, our data-set reader for the functional groups).
  */
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
@@ -246,18 +247,13 @@ describe('3D ultrasound DICOM', () => {
     const vols = await Promise.all(inputs.us.map(async (p) => (await readImagePath(p))[0]!));
     const v0 = vols[0]!;
     const rr = 60_000 / inputs.heartRateBpm;
-    const frameTimeMs = (inputs.usTimes[1]! - inputs.usTimes[0]!) * rr;
     const file = join(dir, 'us-enhanced.dcm');
     const pixels = new Uint8Array(vols.length * v0.data.length);
     vols.forEach((v, j) => pixels.set(Uint8Array.from(v.data), j * v0.data.length));
-    writeEnhancedUs(file, {
-      dims: v0.dims,
-      voxelToWorld: v0.voxelToWorld,
-      volumes: vols.length,
-      frameTimeMs,
-      pixels,
-    });
+    const volume = { dims: v0.dims, voxelToWorld: v0.voxelToWorld, pixels };
+    writeEnhancedUs(file, { ...volume, timesMs: inputs.usTimes.map((t) => t * rr) });
     const read = await readUltrasoundDicom([await nodeFile(file)], nodeBackend);
+    expect(read.fromTrigger).toBe(true);
     expect(read.volumes).toHaveLength(vols.length);
     read.volumes.forEach((v, j) => {
       expect(v.dims).toEqual(v0.dims);
@@ -267,18 +263,28 @@ describe('3D ultrasound DICOM', () => {
       ).toBe(true);
     });
     expect(read.timesMs!.map((t) => t / rr)).toEqual(
-      inputs.usTimes.map((t) => expect.closeTo(t - inputs.usTimes[0]!, 6)),
+      inputs.usTimes.map((t) => expect.closeTo(t, 12)),
     );
+    // With the trigger delays the times run from the R wave, even where the first volume is
+    // not at it; without them (a system that records none) from the first volume.
+    const late = inputs.usTimes.map((t) => t * rr + 40);
+    for (const trigger of [true, false]) {
+      const f = join(dir, `us-late-${trigger}.dcm`);
+      writeEnhancedUs(f, { ...volume, timesMs: late, trigger });
+      const r = await readUltrasoundDicom([await nodeFile(f)], nodeBackend);
+      expect(r.fromTrigger).toBe(trigger);
+      expect(r.timesMs).toEqual(late.map((t) => expect.closeTo(trigger ? t : t - 40, 9)));
+    }
     // Through the whole import, no phase times given: they come from the file.
     const { usTimes: _given, ...given } = importInputsOf(inputs);
     const r = await runImport({ ...given, labels: undefined, us: [file], out: out('us-enh') });
     expect(r.usPhases).toBe(vols.length);
-    expect(r.warnings.join(' ')).toMatch(/ultrasound volume times from the DICOM/);
+    expect(r.warnings.join(' ')).toMatch(
+      /ultrasound volume times from the DICOM \(the cardiac trigger delays\)/,
+    );
     for (const m of r.usToMr) expect(tre(m, inputs.truth).mean).toBeLessThan(2);
     const m = (await openStudy(dirSource(out('us-enh')))).manifest;
-    m.modalities.us!.phaseTimes.forEach((t, j) =>
-      expect(t).toBeCloseTo(inputs.usTimes[j]! - inputs.usTimes[0]!, 6),
-    );
+    m.modalities.us!.phaseTimes.forEach((t, j) => expect(t).toBeCloseTo(inputs.usTimes[j]!, 12));
   }, 240_000);
 
   it('Philips QLAB Cartesian: volumes of (3001,1001) slices, spacing in cm, FrameTime; a loop past one cycle is cut', async () => {

@@ -1,8 +1,8 @@
 /**
  * Multi-frame DICOM for the importer's tests: an Enhanced MR cine with its functional groups,
- * an Enhanced US Volume, a Philips QLAB Cartesian export (as SlicerHeart reads it) and the
- * vendors' native or 2D ultrasound files the importer must name and refuse. Written with the
- * Part 10 writer's elements (dicomWriter.ts); no patient tags.
+ * a Philips QLAB Cartesian export (as SlicerHeart reads it) and the vendors' native or 2D
+ * ultrasound files the importer must name and refuse, written with the Part 10 writer's
+ * elements (dicomWriter.ts), no patient tags; and the Enhanced US Volume, the product's writer.
  */
 import {
   ds,
@@ -11,6 +11,7 @@ import {
   pixelTags,
   seq,
   str,
+  STUDY_UID,
   ul,
   us,
   withImplicitVR,
@@ -83,8 +84,8 @@ function enhancedMr(path: string, o: Parameters<typeof writeEnhancedMr>[1]): voi
     str(0x0008, 0x0060, 'CS', 'MR'),
     str(0x0008, 0x103e, 'LO', 'enhanced cine'),
     ...(o.heartRateBpm !== undefined ? [str(0x0018, 0x1088, 'IS', String(o.heartRateBpm))] : []),
-    str(0x0020, 0x000d, 'UI', '1.2.826.0.1.3680043.9.7777.1'),
-    str(0x0020, 0x000e, 'UI', `1.2.826.0.1.3680043.9.7777.1.${o.seriesNumber ?? 1}`),
+    str(0x0020, 0x000d, 'UI', STUDY_UID),
+    str(0x0020, 0x000e, 'UI', `${STUDY_UID}.${o.seriesNumber ?? 1}`),
     str(0x0020, 0x0011, 'IS', String(o.seriesNumber ?? 1)),
     str(0x0020, 0x0013, 'IS', '1'),
     ...pixelTags(o.rows, o.columns, o.frames.length, 16),
@@ -94,69 +95,8 @@ function enhancedMr(path: string, o: Parameters<typeof writeEnhancedMr>[1]): voi
   ]);
 }
 
-/**
- * An Enhanced US Volume Storage file: `volumes` × `slices` frames of 8-bit pixels on the grid
- * `voxelToWorld` (row-major 4×4, orthogonal), each frame's Plane Position (Volume), Frame Content
- * and Temporal Position (its volume's time offset) per frame, Plane Orientation (Volume) and
- * Pixel Measures (with SpacingBetweenSlices) shared.
- */
-export function writeEnhancedUs(
-  path: string,
-  o: {
-    dims: [number, number, number];
-    voxelToWorld: number[];
-    volumes: number;
-    frameTimeMs: number;
-    heartRateBpm?: number;
-    /** Volume after volume, each plane after plane. */
-    pixels: Uint8Array;
-  },
-): void {
-  const sop = '1.2.840.10008.5.1.4.1.1.6.2';
-  const uid = '1.2.826.0.1.3680043.9.7777.3.1';
-  const m = o.voxelToWorld;
-  const col = (i: number) => [m[i]!, m[4 + i]!, m[8 + i]!];
-  const norm = (v: number[]) => Math.hypot(...v);
-  const [sx, sy, sz] = [norm(col(0)), norm(col(1)), norm(col(2))];
-  const perFrame: Buffer[][] = [];
-  for (let v = 0; v < o.volumes; v++)
-    for (let z = 0; z < o.dims[2]; z++)
-      perFrame.push([
-        seq(0x0020, 0x930e, [
-          [
-            fd(
-              0x0020,
-              0x9301,
-              [0, 1, 2].map((r) => m[4 * r + 3]! + z * m[4 * r + 2]!),
-            ),
-          ],
-        ]),
-        seq(0x0020, 0x9111, [[ul(0x0020, 0x9128, v + 1), ul(0x0020, 0x9057, z + 1)]]),
-        seq(0x0020, 0x9310, [[fd(0x0020, 0x930d, [(v * o.frameTimeMs) / 1000])]]),
-      ]);
-  writePart10(path, sop, uid, [
-    str(0x0008, 0x0016, 'UI', sop),
-    str(0x0008, 0x0018, 'UI', uid),
-    str(0x0008, 0x0060, 'CS', 'US'),
-    ...(o.heartRateBpm !== undefined ? [str(0x0018, 0x1088, 'IS', String(o.heartRateBpm))] : []),
-    str(0x0020, 0x000d, 'UI', '1.2.826.0.1.3680043.9.7777.1'),
-    str(0x0020, 0x000e, 'UI', '1.2.826.0.1.3680043.9.7777.3'),
-    str(0x0020, 0x0011, 'IS', '3'),
-    ...pixelTags(o.dims[1], o.dims[0], o.volumes * o.dims[2], 8),
-    seq(0x5200, 0x9229, [
-      [
-        seq(0x0020, 0x930f, [
-          [fd(0x0020, 0x9302, [...col(0).map((x) => x / sx), ...col(1).map((x) => x / sy)])],
-        ]),
-        seq(0x0028, 0x9110, [
-          [str(0x0028, 0x0030, 'DS', ds([sy, sx])), str(0x0018, 0x0088, 'DS', ds([sz]))],
-        ]),
-      ],
-    ]),
-    seq(0x5200, 0x9230, perFrame),
-    pixelData(o.pixels),
-  ]);
-}
+/** The Enhanced US Volume is the product's (preprocess/studyUltrasound.ts, `npm run pacs:demo`). */
+export { writeEnhancedUs } from '../../preprocess/studyUltrasound.ts';
 
 /**
  * A Philips QLAB Cartesian export as SlicerHeart reads it: its own SOP class, NumberOfFrames
