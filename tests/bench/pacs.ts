@@ -45,7 +45,8 @@ import { importFromDicomWeb } from '../../preprocess/import/nodeDicomweb.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { exportContext } from '../../preprocess/export/exportPlan.ts';
 import { exportPlan } from '../../preprocess/export/nodeExport.ts';
-import { writeStudyCine, type CineTags } from '../../preprocess/studyCine.ts';
+import { writeStudyCine } from '../../preprocess/studyCine.ts';
+import { PHANTOM_MR } from '../../scripts/pacsSeed.ts';
 import { ensureDemoStudy, ensurePhantomStudy } from '../../scripts/demoStudy.ts';
 import { dicomFiles, orthancMissing, startOrthanc } from '../../scripts/orthanc.ts';
 import { launchChromium } from '../support/browser.ts';
@@ -63,14 +64,8 @@ import {
 
 const TARGET_RATIO = 1.3;
 const SUNNYBROOK = process.env.SUNNYBROOK_DICOM ?? '../shared/data/sunnybrook/SCD0000101/dicom';
-/** The phantom's tags, as `npm run pacs:demo` gives them. */
-const PHANTOM: CineTags = {
-  seriesUid: '1.2.826.0.1.3680043.9.7777.1.1',
-  seriesNumber: 1,
-  frameOfReferenceUid: '1.2.826.0.1.3680043.9.7777.1.0.1',
-  patientName: 'PHANTOM^ATRIUM',
-  patientId: 'ATRIUM-DEMO',
-};
+/** The phantom's MR tags, as `npm run pacs:demo` gives them (the MR only is timed here). */
+const PHANTOM = PHANTOM_MR;
 const AUTHOR = 'Ada Lovelace';
 
 const { flags } = parseFlags(process.argv.slice(2));

@@ -445,6 +445,32 @@ describe('collaboration across browser processes', () => {
     await x.context().browser()!.close();
   });
 
+  it('a review alone, then a room’s invite followed in the same window: the room gets none of it', async () => {
+    const b2 = await launchChromium();
+    browsers.push(b2);
+    const x = await b2.newPage({ viewport: { width: 760, height: 520 } });
+    logs.push(watchConsole(x));
+    await x.goto(appUrl('demo'));
+    expect((await waitForApp(x)).ready).toBe(true);
+    await x.getByLabel('Comment', { exact: true }).fill('Solo note, not for the room');
+    await x.getByRole('button', { name: 'Add comment' }).click();
+    await until(x, 'Object.keys(c.scene.comments).length === 1 && !c.status.invite');
+    await Promise.all([
+      x.waitForEvent('load'),
+      x.evaluate((h) => void (location.hash = h), inviteFragment(invite)),
+    ]);
+    await waitForApp(x);
+    await until(x, `c.status.invite && c.status.invite.room === ${JSON.stringify(invite.room)}`);
+    // Synced with the room (its comments arrived), and the solo note is in neither window.
+    const roomComments = Object.keys((await collab(a)).scene.comments).length;
+    await until(x, `Object.keys(c.scene.comments).length === ${roomComments}`);
+    for (const p of [x, a])
+      expect(Object.values((await collab(p)).scene.comments).map((c) => c.text)).not.toContain(
+        'Solo note, not for the room',
+      );
+    await b2.close();
+  });
+
   it('an insider editor on the relay: invalid values are quarantined, nobody crashes', async () => {
     // The editor link's holder is trusted to write, not to write sense: values still checked.
     const keys = await inviteKeys(invite);

@@ -74,6 +74,17 @@ describe('browser host', () => {
     const before = await stored(persistence[0]!.key);
     await page.getByLabel('Comment', { exact: true }).fill('Kept across a reload');
     await page.getByRole('button', { name: 'Add comment' }).click();
+    // A peer's name and text are bidi-isolated in the list (a U+202E in them reorders nothing else).
+    const isolated = await page.evaluate(() => {
+      const text = [...document.querySelectorAll('.comment-text bdi')].find(
+        (b) => b.textContent === 'Kept across a reload',
+      );
+      const author = text?.closest('li')?.querySelector('bdi.comment-author');
+      return text && author
+        ? [getComputedStyle(text).unicodeBidi, getComputedStyle(author).unicodeBidi]
+        : null;
+    });
+    expect(isolated).toEqual(['isolate', 'isolate']);
     await page.getByLabel('Show LV myocardium').uncheck();
     await page.waitForFunction(
       ([db, n]) =>

@@ -120,6 +120,31 @@ describe('session clock', () => {
     }
   });
 
+  it('a viewer never holds the session time, even with the smallest id; it follows the editor', async () => {
+    for (let round = 0; round < 3; round++) {
+      const x = peer(round * 100),
+        y = peer(-round * 70 - 40);
+      const [viewer, editor] = x.aw.clientID < y.aw.clientID ? [x, y] : [y, x];
+      // The session's rule (session.ts): editors only, by the role signed presence keeps.
+      editor.aw.setLocalStateField('role', 'editor');
+      viewer.aw.setLocalStateField('role', 'viewer');
+      const opts = {
+        aloneMs: 300,
+        eligible: (s: unknown) => (s as { role?: string })?.role === 'editor',
+      };
+      start(editor, opts);
+      start(viewer, { ...opts, canLead: () => false });
+      link(x, y, 1);
+      await until(() => editor.clock.status === 'reference' && viewer.clock.status === 'synced');
+      expect([editor.clock.reference, viewer.clock.reference]).toEqual([
+        editor.aw.clientID,
+        editor.aw.clientID,
+      ]);
+      await until(() => viewer.clock.samples >= 4);
+      expect(Math.abs(disagreement(x, y))).toBeLessThan(3);
+    }
+  });
+
   it('a follower is never established before its reference, whatever its estimate', async () => {
     // The race of peers that start together, in set times: the smaller id (a bare Awareness
     // here, its clock field written by hand) answers the first ping while still alone and only

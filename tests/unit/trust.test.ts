@@ -7,7 +7,8 @@
 import { describe, expect, it } from 'vitest';
 import * as Y from 'yjs';
 import * as encoding from 'lib0/encoding';
-import { Awareness, encodeAwarenessUpdate } from 'y-protocols/awareness';
+import * as decoding from 'lib0/decoding';
+import { applyAwarenessUpdate, Awareness, encodeAwarenessUpdate } from 'y-protocols/awareness';
 import {
   checkSignalUrl,
   inviteFragment,
@@ -17,7 +18,12 @@ import {
   roleOf,
   viewerInvite,
 } from '../../app/shared/scene/invite.ts';
-import { createFrameCodec, FRAME_OVERHEAD, kindOf } from '../../app/shared/trust/frames.ts';
+import {
+  createFrameCodec,
+  FRAME_OVERHEAD,
+  kindOf,
+  MAX_UNSIGNED_CLIENTS,
+} from '../../app/shared/trust/frames.ts';
 import { FRAME_KINDS } from '../../app/shared/trust/keys.ts';
 import { utf8 } from '../../app/shared/trust/bytes.ts';
 import {
@@ -178,6 +184,134 @@ describe('sealed frames', () => {
     expect(text(fromViewer)).toContain('"name":"V"');
     expect(text(fromViewer)).toContain('"drag":null');
     expect(text(fromEditor)).toContain('"position":[1,2,3]');
+  });
+});
+
+describe('presence: a viewer steers no one (frames.ts presencePolicy)', () => {
+  /** An awareness message of several states, as y-protocols encodes one (id, clock, JSON). */
+  const statesMsg = (states: [number, number, unknown][]) => {
+    const inner = encoding.createEncoder();
+    encoding.writeVarUint(inner, states.length);
+    for (const [id, clock, st] of states) {
+      encoding.writeVarUint(inner, id);
+      encoding.writeVarUint(inner, clock);
+      encoding.writeVarString(inner, JSON.stringify(st));
+    }
+    const e = encoding.createEncoder();
+    encoding.writeVarUint(e, 1);
+    encoding.writeVarUint8Array(e, encoding.toUint8Array(inner));
+    return encoding.toUint8Array(e);
+  };
+  /** The states an opened awareness message carries, applied as y-protocols applies them. */
+  const empty = () => {
+    const a = new Awareness(new Y.Doc());
+    a.setLocalState(null); // only what the message carries
+    return a;
+  };
+  const applied = (message: Uint8Array, into = empty()) => {
+    const d = decoding.createDecoder(message);
+    decoding.readVarUint(d);
+    applyAwarenessUpdate(into, decoding.readVarUint8Array(d), 'test');
+    return into;
+  };
+  const claim = {
+    user: { name: 'Dr Mallory', color: '#123456' },
+    role: 'editor',
+    presenting: true,
+    drag: { position: [1, 2, 3], rotation: [0, 0, 0, 1] },
+    clock: {
+      status: 'reference',
+      established: -1e15,
+      ping: { to: 7, seq: 1, t0: 5 },
+      pongs: { '7': { seq: 1, t0: 5, t1: 9e12, t2: 9e12 } },
+    },
+  };
+
+  it("a viewer's presence loses the drag, presenting, the editor role and the clock's authority; an editor's keeps them", async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444');
+    const viewer = createFrameCodec(await inviteKeys(viewerInvite(inv)));
+    const editor = createFrameCodec(await inviteKeys(inv));
+    const other = createFrameCodec(await inviteKeys(inv));
+    const fromViewer = await editor.open((await viewer.seal(statesMsg([[5, 3, claim]])))!);
+    const fromEditor = await other.open((await editor.seal(statesMsg([[6, 3, claim]])))!);
+    expect(fromViewer.ok && !fromViewer.signed && fromEditor.ok && fromEditor.signed).toBe(true);
+    const v = applied((fromViewer as { message: Uint8Array }).message)
+      .getStates()
+      .get(5);
+    expect(v).toEqual({
+      user: claim.user,
+      presenting: false,
+      drag: null,
+      // It may ping (its own view syncs); it is no reference and answers no one.
+      clock: { status: 'syncing', established: null, ping: claim.clock.ping, pongs: {} },
+    });
+    expect(readPresence(v)!.editor).toBe(false);
+    const e = applied((fromEditor as { message: Uint8Array }).message)
+      .getStates()
+      .get(6);
+    expect(e).toEqual(claim);
+    expect(readPresence(e)!.editor).toBe(true);
+  });
+
+  it("no frame speaks for this window, and an editor's client id is not a viewer's to claim", async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444');
+    const me = new Awareness(new Y.Doc());
+    me.setLocalState({ user: { name: 'Dr Able', color: '#00aa00' }, role: 'editor' });
+    const mine = createFrameCodec(await inviteKeys(inv), { self: () => me.clientID });
+    const viewer = createFrameCodec(await inviteKeys(viewerInvite(inv)));
+    const editor = createFrameCodec(await inviteKeys(inv));
+    // The editor Baker (client 41) is seen, signed; then a viewer claims 41 and this window's id.
+    const baker = { user: { name: 'Dr Baker', color: '#0000aa' }, role: 'editor' };
+    const seen = await mine.open((await editor.seal(statesMsg([[41, 2, baker]])))!);
+    expect(seen.ok && seen.signed).toBe(true);
+    for (const sender of [viewer, editor]) {
+      const o = await mine.open(
+        (await sender.seal(
+          statesMsg([
+            [me.clientID, 999, claim],
+            [41, 999, claim],
+          ]),
+        ))!,
+      );
+      expect(o.ok).toBe(true);
+      const states = applied((o as { message: Uint8Array }).message).getStates();
+      expect(states.has(me.clientID)).toBe(false);
+      // The viewer's claim on 41 is dropped; an editor's own signed word on it is an editor's.
+      expect(states.has(41)).toBe(sender === editor);
+    }
+    // Applied to this window's awareness, nothing a frame says changes this window's state.
+    const o = await mine.open((await viewer.seal(statesMsg([[me.clientID, 999, claim]])))!);
+    applied((o as { message: Uint8Array }).message, me);
+    expect(readPresence(me.getLocalState())!.user.name).toBe('Dr Able');
+  });
+
+  it('past MAX_UNSIGNED_CLIENTS, new client ids from unsigned presence are dropped', async () => {
+    const inv = await newInvite('ws://127.0.0.1:4444');
+    const editor = createFrameCodec(await inviteKeys(inv));
+    const viewer = createFrameCodec(await inviteKeys(viewerInvite(inv)));
+    const fakes = Array.from(
+      { length: 2000 },
+      (_, i) =>
+        [1000 + i, 1, { user: { name: `Fake ${i}`, color: '#111111' } }] as [
+          number,
+          number,
+          unknown,
+        ],
+    );
+    const o = await editor.open((await viewer.seal(statesMsg(fakes)))!);
+    const states = applied((o as { message: Uint8Array }).message).getStates();
+    expect(states.size).toBe(MAX_UNSIGNED_CLIENTS);
+    // The ids already taken stay updatable; no new one is taken.
+    const again = await editor.open(
+      (await viewer.seal(
+        statesMsg([
+          [1000, 2, { user: { name: 'Renamed', color: '#111111' } }],
+          [9999, 1, {}],
+        ]),
+      ))!,
+    );
+    const later = applied((again as { message: Uint8Array }).message).getStates();
+    expect([...later.keys()]).toEqual([1000]);
   });
 });
 

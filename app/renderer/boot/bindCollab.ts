@@ -75,15 +75,17 @@ export function bindCollab(
 
   const persisted = persistRooms(ctx, opts);
   // An invite in the fragment (never sent to any server) joins its room while the study loads.
-  // One document per room: another room's invite, followed in this window, opens a new page
-  // (its own document and persistence) instead of joining this document to that room.
-  const joinFromFragment = () => {
+  // One document per room: an invite followed in this window once it is open — from another
+  // room, or from a review alone — opens a new page (the room's own document and persistence)
+  // instead of joining this document to that room: a solo review's comments never reach a
+  // room's members unless its user starts a session from it.
+  const joinFromFragment = (e?: HashChangeEvent) => {
     try {
       const invite = parseInvite(location.hash);
       const current = session.status().invite;
       if (!invite || invite.room === current?.room) return;
-      // Another room, or a session about another study: the page opens anew for it.
-      if (current || (invite.study && invite.study.id !== opts.study.id))
+      // Followed later, another room, or a session about another study: the page opens anew.
+      if (e || current || (invite.study && invite.study.id !== opts.study.id))
         return void location.reload();
       session.join(invite).catch((e: Error) => panel.notice(e.message));
     } catch (e) {

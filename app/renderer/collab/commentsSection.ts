@@ -15,7 +15,7 @@
 import type * as Y from 'yjs';
 import { changedRoots } from '../../shared/scene/changes.ts';
 import { commentsToCsv, commentsToJson } from '../../shared/scene/commentsExport.ts';
-import { COMMENT_FIELDS, MAX_COMMENT_CHARS } from '../../shared/schema/fields.ts';
+import { cleanName, COMMENT_FIELDS, MAX_COMMENT_CHARS } from '../../shared/schema/fields.ts';
 import {
   addComment,
   readScene,
@@ -100,10 +100,14 @@ function commentItem(
   },
   act: ItemActions,
 ): HTMLLIElement {
+  // A peer's name and text are isolated (<bdi>, dir=auto): a bidi override in them (U+202E)
+  // cannot reorder the heading's phase, time or mark, nor the list around them.
   const open = el(
     'button',
     { type: 'button', class: 'comment-open', 'data-comment': id, 'data-reads': '' },
-    `${number ? `${number}. ` : ''}${c.author} · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleString()}`,
+    number ? `${number}. ` : '',
+    el('bdi', { class: 'comment-author' }, cleanName(c.author)),
+    ` · phase ${Math.floor(c.phase) + 1} · ${new Date(c.time).toLocaleString()}`,
   );
   const who = v.who;
   const mark = el(
@@ -115,7 +119,7 @@ function commentItem(
   open.addEventListener('click', () => act.open(c));
   if (c.status === 'deleted')
     return el('li', { class: 'comment-deleted' }, el('p', {}, '(deleted by its author)'));
-  const body = el('p', {}, c.text);
+  const body = el('p', { class: 'comment-text' }, el('bdi', { dir: 'auto' }, c.text));
   if (c.edited !== null) body.append(el('span', { class: 'comment-edited' }, ' (edited)'));
   if (c.status === 'resolved') body.classList.add('comment-resolution');
   const li = el('li', {}, open, body);

@@ -234,7 +234,7 @@ function createSessionSection(
       rejected.textContent = rejectedText(h.quarantined(), st.rejectedUpdates);
       const following = a.following();
       people.replaceChildren(
-        el('li', {}, swatch(user.color), `${user.name} (you)`),
+        el('li', {}, swatch(user.color), el('bdi', {}, user.name), ' (you)'),
         ...peers().map(({ id, p }) => {
           const b = el(
             'button',
@@ -246,7 +246,8 @@ function createSessionSection(
             'li',
             {},
             swatch(p.user.color),
-            p.user.name,
+            el('bdi', {}, p.user.name), // isolated: a name's script cannot reorder the row
+            p.editor ? '' : ' (viewer)',
             p.presenting ? ' (presenting)' : '',
             b,
           );

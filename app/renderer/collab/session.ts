@@ -29,6 +29,7 @@ import { Awareness, removeAwarenessStates } from 'y-protocols/awareness';
 import { WebrtcProvider } from 'y-webrtc';
 import type { WebsocketProvider } from 'y-websocket';
 import { createClockSync, type ClockSync } from '../../shared/scene/clock.ts';
+import { isEditorState, ROLE_FIELD } from '../../shared/scene/presence.ts';
 import {
   inviteKeys,
   relayEndpoints,
@@ -352,7 +353,11 @@ export function createSession(opts: SessionOptions): Session {
     ['playback', 'occluder', 'channels', 'render', 'clip', 'comments'].map((k) => doc.getMap(k)),
     { trackedOrigins: new Set([origin]), captureTimeout: 400 },
   );
-  const clock = createClockSync(awareness, opts.localNow);
+  // The session's time is held by an editor (or by this window alone); a viewer follows it.
+  const clock = createClockSync(awareness, opts.localNow, {
+    eligible: isEditorState,
+    canLead: canWrite,
+  });
   let invite: Invite | null = null;
   let online = true;
   let rejectedUpdates = 0;
@@ -409,7 +414,9 @@ export function createSession(opts: SessionOptions): Session {
         throw e;
       }
       if (closed) return;
-      codec = createFrameCodec(keys);
+      codec = createFrameCodec(keys, { self: () => doc.clientID });
+      // Presence says this window is an editor; only presence signed by the write key keeps it.
+      awareness.setLocalStateField(ROLE_FIELD, keys.canWrite ? 'editor' : 'viewer');
       if (online) void providers.connect();
       emit();
     },

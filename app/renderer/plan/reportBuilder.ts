@@ -91,6 +91,9 @@ function drawViews(ctx: AppContext, res: Residency, plan: CyclePlan, k: number) 
   return out;
 }
 
+/** Peers present listed by name in the report, at most (the rest as a count). */
+export const MAX_PRESENT_LISTED = 24;
+
 async function who(c: Comment, id: string): Promise<string> {
   const a = await verifyComment(id, c);
   if (a === 'verified' && c.authorKey)
@@ -129,19 +132,31 @@ export async function buildReportInput(
   };
   pj.endPreview('report.');
   const size = sizeForWaist(o.waistMm);
-  // Participants: this user, the peers present, and whoever signed a comment.
+  // Participants: this user, the peers present, and whoever signed a comment. A peer's
+  // presence names it as it chose (not bound to a key): an editor's role is the write key's
+  // (frames.ts keeps it only in signed presence), a viewer's name is marked as given; past
+  // MAX_PRESENT_LISTED, a count.
   const participants = [me];
   const seen = new Set([me.name]);
+  let unlisted = 0;
   for (const [id, st] of session.awareness.getStates()) {
     const p = readPresence(st);
     if (id === ctx.doc.clientID || !p || seen.has(p.user.name)) continue;
+    if (participants.length > MAX_PRESENT_LISTED) {
+      unlisted++;
+      continue;
+    }
     seen.add(p.user.name);
     participants.push({
       name: p.user.name,
-      role: p.presenting ? 'presenter' : 'present',
+      role: p.editor
+        ? `editor, ${p.presenting ? 'presenting' : 'present'}`
+        : 'viewer, present (name as given)',
       fingerprint: null,
     });
   }
+  if (unlisted)
+    participants.push({ name: `${unlisted} more present`, role: 'not listed', fingerprint: null });
   const comments = pj.scene.comments;
   const threads: ReportInput['comments'] = [];
   const ids = Object.keys(comments).sort((a, b) => comments[a]!.time - comments[b]!.time);

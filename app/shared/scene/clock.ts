@@ -3,6 +3,8 @@
  * shared time, so peers estimate their offset to the session NTP-style over Awareness (which
  * every provider carries: WebRTC data channels and the relay alike).
  *
+ * - Only the session's editors may hold the time (`eligible`, `canLead`): a viewer follows it, and
+ *   what a viewer publishes about the clock cannot move anyone else's (frames.ts strips it).
  * - The reference is the longest-established peer: among peers whose clock is 'reference' or
  *   'synced', the smallest (established, clientID), where `established` is the session time at
  *   which the peer first became either, frozen from then on and published. Every peer elects
@@ -69,6 +71,13 @@ export interface ClockSyncOptions {
   timeoutMs: number;
   /** Samples kept for the best-of filter. */
   keep: number;
+  /**
+   * Whether a peer's presence may hold the session's time: the session's editors only (their
+   * role survives only in presence signed by the write key, frames.ts); viewers follow it.
+   */
+  eligible: (state: unknown) => boolean;
+  /** Whether this window may hold it (an editor, or a review alone). */
+  canLead: () => boolean;
 }
 
 const DEFAULTS: ClockSyncOptions = {
@@ -78,6 +87,8 @@ const DEFAULTS: ClockSyncOptions = {
   periodMs: 2000,
   timeoutMs: 1000,
   keep: 8,
+  eligible: () => true,
+  canLead: () => true,
 };
 
 export interface ClockSync {
@@ -166,12 +177,12 @@ export function createClockSync(
   function elect(): number | null {
     const peers: { id: number; c: ClockField }[] = [];
     awareness.getStates().forEach((s, id) => {
-      const c = id === me ? null : peerClock(s);
+      const c = id === me || !o.eligible(s) ? null : peerClock(s);
       if (c) peers.push({ id, c });
     });
     if (peers.length === 0) return null;
     const mine = { id: me, c: { status, established } as ClockField };
-    const all = [...peers, mine];
+    const all = o.canLead() ? [...peers, mine] : peers;
     const settled = all.filter((p) => p.c.established !== null);
     if (!settled.length) return Math.min(...all.map((p) => p.id));
     settled.sort((a, b) => a.c.established! - b.c.established! || a.id - b.id);
@@ -241,8 +252,9 @@ export function createClockSync(
     for (const id of others([...added!, ...updated!])) {
       const c = peerClock(awareness.getStates().get(id));
       if (!c) continue;
-      // Answer a ping addressed to this peer with the session time of its arrival.
-      if (c.ping && c.ping.to === me && pongs[id]?.seq !== c.ping.seq) {
+      // Answer a ping addressed to this peer with the session time of its arrival (a window
+      // that may not hold the session's time answers none).
+      if (c.ping && c.ping.to === me && o.canLead() && pongs[id]?.seq !== c.ping.seq) {
         const t1 = sessionNow();
         pongs[id] = { seq: c.ping.seq, t0: c.ping.t0, t1, t2: t1 };
         answered.push(id);

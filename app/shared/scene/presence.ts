@@ -13,6 +13,11 @@ export interface Presence {
   pointer: { p: [number, number, number]; phase: number } | null;
   camera: CameraPose | null;
   presenting: boolean;
+  /**
+   * The user holds the session's write key: an editor's role survives only in presence signed
+   * by that key (frames.ts), so a viewer cannot claim it.
+   */
+  editor: boolean;
   /** The device pose while this user drags it (committed to the document on release). */
   drag: {
     position: [number, number, number];
@@ -60,6 +65,7 @@ export function readPresence(state: unknown): Presence | null {
         : null,
     camera: isCamera(s.camera) ? (s.camera as CameraPose) : null,
     presenting: s.presenting === true,
+    editor: s.role === 'editor',
     drag:
       drag && poseProblem(drag.position, drag.rotation, POSE_ROTATION_BOUND.presence) === null
         ? {
@@ -69,3 +75,11 @@ export function readPresence(state: unknown): Presence | null {
         : null,
   };
 }
+
+/** The presence field naming an editor (set by the session, kept only in signed presence). */
+export const ROLE_FIELD = 'role';
+/** An editor's presence (the clock's candidates). */
+export const isEditorState = (state: unknown): boolean =>
+  !!state &&
+  typeof state === 'object' &&
+  (state as Record<string, unknown>)[ROLE_FIELD] === 'editor';

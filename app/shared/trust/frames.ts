@@ -16,9 +16,14 @@
  *
  * Policy, in `open`: a frame that does not decrypt is refused; a document update (sync step 2 or
  * update) must carry a valid signature by the session's write key, else it is refused, counted
- * and never applied; an awareness frame that is not signed by the write key (a viewer's) loses
- * its device drag before anyone sees it (a viewer cannot move the device on others' screens,
- * even as a preview); an editor signs the presence frames that carry a drag. A viewer's `seal` refuses to send document updates at all.
+ * and never applied. Presence (`presencePolicy`): an editor signs every presence frame it sends;
+ * one that is not signed by the write key (a viewer's) steers no one — each state in it loses
+ * its device drag, its presenting, its editor role and its clock's authority (it may ping, so
+ * its own view syncs, but it cannot be elected the session's time reference nor answer others'
+ * pings), a state for a client id an editor's signed presence holds is dropped, and past
+ * `maxUnsignedClients` new client ids are dropped; no frame, signed or not, may carry a state
+ * for this window's own client id (y-protocols would take it as this window's). A viewer's
+ * `seal` refuses to send document updates at all.
  *
  * Replaying a frame inside its room is harmless: Yjs updates are idempotent and awareness
  * ignores older clocks.
@@ -106,7 +111,18 @@ export interface FrameCodec {
   signForRelay(bytes: Bytes): Promise<Uint8Array | null>;
 }
 
-export function createFrameCodec(keys: RoomKeys): FrameCodec {
+export interface CodecOptions {
+  /** This window's presence client id: no frame may speak for it. */
+  self?: () => number;
+  /** New client ids taken from unsigned (viewers') presence, at most (default 64). */
+  maxUnsignedClients?: number;
+}
+
+/** Presence states of unsigned frames this codec takes client ids from, at most, by default. */
+export const MAX_UNSIGNED_CLIENTS = 64;
+
+export function createFrameCodec(keys: RoomKeys, options: CodecOptions = {}): FrameCodec {
+  const presence = presencePolicy(options);
   const ad = (kind: FrameKind) => utf8(`atrium/v1 frame|${keys.room}|${kind}`);
   const toSign = (kind: FrameKind, sealed: Uint8Array) =>
     concat(utf8(`atrium/v1 sign|${keys.room}|${kind}|`), sealed);
@@ -122,12 +138,9 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
     const kind: FrameKind =
       opts.audience && own === FRAME_KINDS.awareness && !keys.sign ? FRAME_KINDS.audience : own;
     if (kind === FRAME_KINDS.syncUpdate && !keys.sign) return null;
-    // Editors sign updates, and their presence when it carries a device drag (the only part
-    // of presence a viewer may not send): the rest of presence goes unsigned, which keeps
-    // clock pings and pointers from queueing behind signatures.
-    const sign =
-      keys.sign &&
-      (kind === FRAME_KINDS.syncUpdate || (kind === FRAME_KINDS.awareness && carriesDrag(message)));
+    // Editors sign updates and every presence frame: what an editor's presence may carry (a
+    // drag, presenting, the clock's authority) a viewer's may not (see presencePolicy).
+    const sign = keys.sign && (kind === FRAME_KINDS.syncUpdate || kind === FRAME_KINDS.awareness);
     const flags = (sign ? SIGNED : 0) | (opts.hello ? HELLO : 0);
     const nonce = randomBytes(12);
     const ct = new Uint8Array(
@@ -198,9 +211,9 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
             : 'document update not signed by the session’s write key',
         };
       if (signed && !valid) return { ok: false, error: 'frame with a wrong signature' };
-      if ((kind === FRAME_KINDS.awareness || audience) && !valid) {
+      if (kind === FRAME_KINDS.awareness || audience) {
         try {
-          message = withoutDrag(message);
+          message = presence(message, valid);
         } catch {
           return { ok: false, error: 'malformed awareness message' };
         }
@@ -210,43 +223,72 @@ export function createFrameCodec(keys: RoomKeys): FrameCodec {
   };
 }
 
-const DRAG = utf8('"drag":{');
-/** The awareness message carries a device drag (its JSON has a non-null `drag`). */
-function carriesDrag(message: Uint8Array): boolean {
-  outer: for (let i = 0; i + DRAG.length <= message.length; i++) {
-    for (let j = 0; j < DRAG.length; j++) if (message[i + j] !== DRAG[j]) continue outer;
-    return true;
-  }
-  return false;
+/** A presence state's fields that only an editor's signed presence may carry. */
+function withoutAuthority(state: Record<string, unknown>): void {
+  if ('drag' in state) state.drag = null;
+  if ('presenting' in state) state.presenting = false;
+  delete state.role;
+  const c = state.clock as Record<string, unknown> | null | undefined;
+  if (c && typeof c === 'object')
+    state.clock = {
+      status: c.status === 'alone' ? 'alone' : 'syncing',
+      established: null,
+      ping: c.ping ?? null,
+      pongs: {},
+    };
 }
 
 /**
- * An awareness message with every state's `drag` removed (what a viewer's presence may not
- * carry). The rest of each state (name, pointer, camera, clock) is kept as sent.
+ * The presence policy of one codec (see the header): `filter(message, signed)` gives the
+ * awareness message with what its sender may not say removed. Keeps, across frames, the client
+ * ids an editor's signed presence holds and those taken from unsigned presence.
  */
-export function withoutDrag(message: Uint8Array): Uint8Array {
-  const d = decoding.createDecoder(message);
-  decoding.readVarUint(d); // AWARENESS
-  const inner = decoding.createDecoder(decoding.readVarUint8Array(d));
-  const out = encoding.createEncoder();
-  const n = decoding.readVarUint(inner);
-  encoding.writeVarUint(out, n);
-  for (let i = 0; i < n; i++) {
-    encoding.writeVarUint(out, decoding.readVarUint(inner)); // client id
-    encoding.writeVarUint(out, decoding.readVarUint(inner)); // clock
-    const json = decoding.readVarString(inner);
-    let state: unknown = null;
-    try {
-      state = JSON.parse(json);
-    } catch {
-      state = null;
+function presencePolicy(o: CodecOptions) {
+  const editors = new Set<number>();
+  const unsigned = new Set<number>();
+  const cap = o.maxUnsignedClients ?? MAX_UNSIGNED_CLIENTS;
+  return (message: Uint8Array, signed: boolean): Uint8Array => {
+    const d = decoding.createDecoder(message);
+    decoding.readVarUint(d); // AWARENESS
+    const inner = decoding.createDecoder(decoding.readVarUint8Array(d));
+    const n = decoding.readVarUint(inner);
+    const kept: [number, number, string][] = [];
+    const self = o.self?.();
+    for (let i = 0; i < n; i++) {
+      const id = decoding.readVarUint(inner);
+      const clock = decoding.readVarUint(inner);
+      const json = decoding.readVarString(inner);
+      if (id === self) continue; // nobody speaks for this window
+      let state: unknown = null;
+      try {
+        state = JSON.parse(json);
+      } catch {
+        state = null;
+      }
+      const obj = state && typeof state === 'object' ? (state as Record<string, unknown>) : null;
+      if (signed) {
+        if (obj?.role === 'editor') editors.add(id);
+        kept.push([id, clock, json]);
+        continue;
+      }
+      if (editors.has(id)) continue; // an editor's client id, claimed without its signature
+      if (!unsigned.has(id)) {
+        if (unsigned.size >= cap) continue;
+        unsigned.add(id);
+      }
+      if (obj) withoutAuthority(obj);
+      kept.push([id, clock, JSON.stringify(obj)]);
     }
-    if (state && typeof state === 'object' && 'drag' in state)
-      (state as Record<string, unknown>).drag = null;
-    encoding.writeVarString(out, JSON.stringify(state));
-  }
-  const msg = encoding.createEncoder();
-  encoding.writeVarUint(msg, AWARENESS);
-  encoding.writeVarUint8Array(msg, encoding.toUint8Array(out));
-  return encoding.toUint8Array(msg);
+    const out = encoding.createEncoder();
+    encoding.writeVarUint(out, kept.length);
+    for (const [id, clock, json] of kept) {
+      encoding.writeVarUint(out, id);
+      encoding.writeVarUint(out, clock);
+      encoding.writeVarString(out, json);
+    }
+    const msg = encoding.createEncoder();
+    encoding.writeVarUint(msg, AWARENESS);
+    encoding.writeVarUint8Array(msg, encoding.toUint8Array(out));
+    return encoding.toUint8Array(msg);
+  };
 }
