@@ -2,7 +2,8 @@
  * The trust layer (app/shared/trust) through Node's WebCrypto: invites with editor and viewer
  * keys, sealed frames that open only with the room's keys, in their room and kind, updates that
  * must carry the write key's signature, a viewer that cannot send updates, presence from a viewer
- * without its device drag.
+ * without what steers others (drag, presenting, editor role, clock authority), no frame speaking
+ * for this window or for an editor's client id, a cap on the client ids unsigned presence adds.
  */
 import { describe, expect, it } from 'vitest';
 import * as Y from 'yjs';
