@@ -8,7 +8,8 @@ const outDir = fileURLToPath(new URL('./dist/web', import.meta.url));
 
 /**
  * The itk-wasm pipelines the in-app import runs (app/renderer/import/browserBackend.ts), copied
- * from node_modules to dist/web/pipelines/<package>/ so they load from our own origin.
+ * from node_modules to dist/web/pipelines/<package>/ so they load from our own origin; and the
+ * licence of the fonts the report's PDF embeds, to dist/web/licenses/.
  */
 export const IMPORT_PIPELINES: Record<string, { from: string; names: string[] }> = {
   'image-io': {
@@ -32,6 +33,12 @@ function importPipelines(): Plugin {
       out = resolve(config.root, config.build.outDir);
     },
     writeBundle() {
+      // The report's fonts (DejaVu Sans, emitted as assets) ship with their licence notice.
+      mkdirSync(join(out, 'licenses'), { recursive: true });
+      copyFileSync(
+        'node_modules/dejavu-fonts-ttf/LICENSE',
+        join(out, 'licenses', 'dejavu-fonts-LICENSE.txt'),
+      );
       for (const [dir, { from, names }] of Object.entries(IMPORT_PIPELINES)) {
         mkdirSync(join(out, 'pipelines', dir), { recursive: true });
         for (const n of names)

@@ -53,6 +53,12 @@ const ROOM_LAYERS = Object.fromEntries(
 export const LAYERS = {
   // Pure: every runtime. Only pure npm packages.
   'app/shared': { folders: ['app/shared'], packages: YJS },
+  // The closure plan, and the report's PDF writer (reportPdf.ts): pdf-lib and its fontkit are
+  // pure JavaScript (no DOM, no Node), so the page and Node make the same PDF.
+  'app/shared/plan': {
+    folders: ['app/shared'],
+    packages: [...YJS, 'pdf-lib', '@pdf-lib/fontkit'],
+  },
   // The schema's floor (field tables, value checks, channels, limits): every layer that may
   // import app/shared may import it; it imports only math/, so nothing in app/shared loops
   // through it, and no package.
@@ -63,9 +69,15 @@ export const LAYERS = {
   // only the entry; each room below it is a layer of its own.
   'app/renderer': { folders: ['app/renderer', 'app/shared', 'shaders'], packages: PAGE },
   ...ROOM_LAYERS,
-  // The in-app import: the importer's portable core in a Web Worker.
+  // The plan room also takes the report PDF's fonts, as assets of the build (plan/reportPdfPage.ts).
+  'app/renderer/plan': {
+    ...ROOM_LAYERS['app/renderer/plan'],
+    packages: [...PAGE, 'dejavu-fonts-ttf/*'],
+  },
+  // The in-app import (the importer's portable core in a Web Worker), and the page's DICOMweb:
+  // Open from PACS, and Send Plan to PACS… (the export's portable core).
   'app/renderer/import': {
-    folders: [...upTo('import'), 'app/shared', PORTABLE_IMPORTER],
+    folders: [...upTo('import'), 'app/shared', PORTABLE_IMPORTER, PORTABLE_EXPORT],
     packages: [...YJS, 'itk-wasm', '@itk-wasm/*'],
   },
   // The preload only bridges.

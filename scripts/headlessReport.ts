@@ -47,9 +47,10 @@ export function readSessionSnapshot(path: string): string {
 
 /**
  * The plan measured (and, without a session, the device placed); its summary line. (The
- * callbacks of page.evaluate run in the page: each names the probe itself.)
+ * callbacks of page.evaluate run in the page: each names the probe itself.) The app's Send
+ * Plan to PACS… test readies its page the same way.
  */
-async function measure(page: Page, session: string | null, log: (s: string) => void) {
+export async function measurePlan(page: Page, session: string | null, log: (s: string) => void) {
   if (session)
     await page.evaluate(
       (b64) => (window as unknown as ProbeWindow).__atrium.loadSession(b64),
@@ -103,7 +104,7 @@ export async function headlessReport(o: {
     if (!state.ready) throw new Error(state.error ?? 'the app did not open the study');
     o.log('loading every phase…');
     await waitForResident(page, 600_000);
-    const summary = await measure(page, o.session, o.log);
+    const summary = await measurePlan(page, o.session, o.log);
     const input = await page.evaluate(() =>
       (window as unknown as ProbeWindow).__atrium.reportInput(),
     );

@@ -29,6 +29,11 @@ export const SYSTEM_NEEDS: readonly Need[] = [
     for: "the DICOMweb tests (Orthanc's DICOMweb plugin)",
   },
   { binary: 'dsrdump', apt: 'dcmtk', for: "the DICOM export tests (dcmtk's dsrdump and dcmdump)" },
+  {
+    binary: 'pdftotext',
+    apt: 'poppler-utils',
+    for: "the report PDF's tests (poppler's pdftotext, pdffonts and pdfimages read it)",
+  },
 ];
 
 function found(binary: string): boolean {

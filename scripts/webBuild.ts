@@ -1,7 +1,8 @@
 /**
  * The browser build in dist/web, built by vite once per set of inputs and cached outside the
  * work tree (scripts/cache.ts): the key hashes every file of the renderer, the shared code,
- * the shaders, the in-app importer, the build's configuration and the lockfile. dist/web is a
+ * the shaders, the in-app importer and the export (Send Plan to PACS…), the build's
+ * configuration and the lockfile. dist/web is a
  * copy of the cached build, marked with its key, so it is refreshed when the key changes.
  */
 import { execFileSync } from 'node:child_process';
@@ -15,6 +16,7 @@ const INPUTS = [
   'app/shared',
   'shaders',
   'preprocess/import',
+  'preprocess/export',
   'vite.config.ts',
   'tsconfig.base.json',
   'tsconfig.web.json',

@@ -124,7 +124,8 @@ async function boot(): Promise<() => void> {
   // study opens, so a study that fails can be replaced.
   createShortcuts(document.querySelector('header')!);
   const picker = createStudyPicker({ desktop: isDesktopHost() });
-  const imports = isDesktopHost() ? [] : [createImportPanel(picker), createPacsPanel(picker)];
+  const pacs = isDesktopHost() ? null : createPacsPanel(picker);
+  const imports = pacs ? [createImportPanel(picker), pacs] : [];
   $('panel').append(picker.root, ...imports.map((p) => p.root));
   setStatus('Loading study…');
   const wallNow = calibratedWallClock();
@@ -172,6 +173,7 @@ async function boot(): Promise<() => void> {
     studyUrl,
     slices: params.get('slices') === '1',
     label: opened.label,
+    pacs,
   });
   viewer.on('interaction', (active) => ctx.projection.setSession({ interacting: active }));
   const { residency, done } = loadPhases(ctx, study, (res) => {

@@ -25,7 +25,19 @@ export const SOFTWARE = {
  * own `uid()` draws from Math.random).
  */
 export function newUid(): string {
-  return `2.25.${BigInt(`0x${crypto.randomUUID().replace(/-/g, '')}`).toString(10)}`;
+  return `2.25.${BigInt(`0x${randomUuidHex()}`).toString(10)}`;
+}
+
+/**
+ * A version 4 UUID's 32 hex digits from getRandomValues (RFC 9562 §5.4): crypto.randomUUID is
+ * offered on secure pages only, and the browser build may be served over plain HTTP on a
+ * hospital's network.
+ */
+export function randomUuidHex(): string {
+  const b = crypto.getRandomValues(new Uint8Array(16));
+  b[6] = (b[6]! & 0x0f) | 0x40; // version 4
+  b[8] = (b[8]! & 0x3f) | 0x80; // the RFC's variant
+  return [...b].map((x) => x.toString(16).padStart(2, '0')).join('');
 }
 
 /** The patient module and the general study module as the PACS holds them. */

@@ -20,6 +20,7 @@ import {
   type DicomWebServer,
 } from '../import/dicomweb.ts';
 import {
+  randomUuidHex,
   PATIENT_KEYWORDS,
   STUDY_KEYWORDS,
   type SourceInstance,
@@ -101,7 +102,7 @@ function multipart(files: readonly Uint8Array[]): {
   body: Uint8Array<ArrayBuffer>;
   contentType: string;
 } {
-  const boundary = `atrium-${crypto.randomUUID()}`;
+  const boundary = `atrium-${randomUuidHex()}`;
   const enc = new TextEncoder();
   const head = enc.encode(`--${boundary}\r\nContent-Type: application/dicom\r\n\r\n`);
   const sep = enc.encode('\r\n');

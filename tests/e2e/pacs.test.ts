@@ -8,12 +8,11 @@
  * origin, and an Orthanc with a user given the wrong password (401). Credentials stay in
  * sessionStorage: not in localStorage, the shared document or the URL.
  *
- * Between the forward and Orthanc stands a gate of this file: a plain HTTP pass-through that
- * counts requests and, when held, stops a series' body part-way (as a slow or broken link
- * would) until the page goes away — so Cancel has a retrieve in flight to stop.
+ * Between the forward and Orthanc stands a gate (tests/support/pacsGate.ts): a plain HTTP
+ * pass-through that counts requests and, when held, stops a series' body part-way (as a slow or
+ * broken link would) until the page goes away — so Cancel has a retrieve in flight to stop.
  */
 import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
-import { createServer, request, type Server } from 'node:http';
 import { join } from 'node:path';
 import { afterAll, beforeAll, beforeEach, describe, expect, inject, it } from 'vitest';
 import type { Browser, Page } from 'playwright-core';
@@ -25,6 +24,7 @@ import { collabOf, waitForApp, watchConsole, type PageLog } from '../support/bro
 import { tempDir } from '../support/importFixtures.ts';
 import { storedPackage } from '../support/storedPackage.ts';
 import { orthancMissing, startOrthanc, type OrthancProcess } from '../support/orthanc.ts';
+import { startGate, type Gate } from '../support/pacsGate.ts';
 
 const [STUDY, SERIES, PATIENT] = [CINE_STUDY, CINE_SERIES, CINE_PATIENT];
 const USER = { name: 'atrium', password: 'correct-horse' };
@@ -49,65 +49,6 @@ const writeCine = (folder: string): string[] =>
     pixelSpacing: [1.25, 1.25],
     position: (z) => [0, 0, 7 * z],
   });
-
-interface Gate {
-  url: string;
-  /** Request paths (after /dicom-web) since the last `clear()`. */
-  paths: string[];
-  /** Hold a series' body after this many bytes (null: pass everything). */
-  holdAfter: number | null;
-  /** Resolves once a held body has stopped. */
-  held: Promise<void>;
-  clear(): void;
-  close(): Promise<void>;
-}
-
-async function startGate(target: string): Promise<Gate> {
-  const t = new URL(target);
-  let onHeld = () => {};
-  const g: Gate = {
-    url: '',
-    paths: [],
-    holdAfter: null,
-    held: Promise.resolve(),
-    clear() {
-      g.paths = [];
-      g.held = new Promise((ok) => (onHeld = ok));
-    },
-    close: () => new Promise((ok) => server.close(() => ok())),
-  };
-  const server: Server = createServer((req, res) => {
-    const path = (req.url ?? '/').split('?')[0]!;
-    g.paths.push(path.replace(/^\/dicom-web/, ''));
-    const up = request(
-      { host: t.hostname, port: t.port, path: req.url, method: req.method, headers: req.headers },
-      (answer) => {
-        res.writeHead(answer.statusCode ?? 502, answer.headers);
-        const holding = g.holdAfter !== null && /\/series\/[^/]+$/.test(path);
-        let sent = 0;
-        answer.on('data', (b: Buffer) => {
-          if (!holding) return void res.write(b);
-          if (sent >= g.holdAfter!) return;
-          const part = b.subarray(0, g.holdAfter! - sent);
-          sent += part.length;
-          res.write(part);
-          if (sent >= g.holdAfter!) {
-            answer.pause();
-            onHeld();
-          }
-        });
-        answer.on('end', () => !holding && res.end());
-        res.once('close', () => answer.destroy());
-      },
-    );
-    up.once('error', () => res.destroy());
-    req.pipe(up);
-  });
-  await new Promise<void>((ok) => server.listen(0, '127.0.0.1', ok));
-  const a = server.address();
-  g.url = `http://127.0.0.1:${typeof a === 'object' && a ? a.port : 0}`;
-  return g;
-}
 
 beforeAll(async () => {
   if (missing) return;

@@ -4,63 +4,41 @@
  * dcmdump) and by dcmjs.
  *
  * The study: the small phantom (masks and a defect the planner measures), its MR written as a
- * DICOM cine with a patient's name and ID (tests/support/studyCine.ts), seeded into Orthanc and
- * imported back over DICOMweb — so the package gets the `source` block of a real import, on
+ * DICOM cine with a patient's name and ID, seeded into Orthanc and imported back over DICOMweb
+ * (tests/support/pacsStudy.ts) — so the package gets the `source` block of a real import, on
  * the phantom's own grid (checked), and the phantom's masks. The plan is the planner's, run
  * here in Node (app/shared/plan is pure; the CLI takes the same ReportInput from the app in
  * headless Chromium, whose planner runs the same code), and the PDF is a small one of our own
- * (the CLI's is Chromium's print of the report).
+ * (the CLI's is Chromium's print of the report). The SR's dump is checked by
+ * tests/support/srDump.ts, as the app's Send Plan to PACS… test (e2e/sendPlan.test.ts) checks
+ * the SR the page sent.
  */
-import { execFile } from 'node:child_process';
-import { cpSync, existsSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { readdirSync, readFileSync, rmSync } from 'node:fs';
 import { createServer, type IncomingMessage, type Server } from 'node:http';
-import { delimiter, join } from 'node:path';
-import { promisify } from 'node:util';
+import { join } from 'node:path';
 import type { NaturalDataset } from 'dcmjs';
 import { afterAll, beforeAll, beforeEach, describe, expect, it } from 'vitest';
-import { openStudy, type Study } from '../../app/shared/study/reader.ts';
+import type { Study } from '../../app/shared/study/reader.ts';
 import { invertAffine, transformPoint } from '../../app/shared/math/mat4.ts';
 import { MASK_CHANNELS } from '../../app/shared/schema/channels.ts';
-import { RIMS } from '../../app/shared/schema/rims.ts';
-import { dirSource } from '../../preprocess/studyFs.ts';
-import { SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
-import { importFromDicomWeb } from '../../preprocess/import/nodeDicomweb.ts';
 import { searchSeries, type DicomWebServer } from '../../preprocess/import/dicomweb.ts';
-import { decimal, triggerDelayMs } from '../../preprocess/export/dicomDataset.ts';
 import { buildPlanExport, exportContext } from '../../preprocess/export/exportPlan.ts';
 import { exportPlan, StowError, type ExportResult } from '../../preprocess/export/nodeExport.ts';
-import { ensurePhantomStudy } from '../../scripts/demoStudy.ts';
 import { runCli } from '../support/cli.ts';
 import { tempDir } from '../support/importFixtures.ts';
 import { orthancMissing, startOrthanc, type OrthancProcess } from '../support/orthanc.ts';
+import { PACS_PHANTOM, phantomFromPacs } from '../support/pacsStudy.ts';
 import { freePort } from '../support/redis.ts';
-import { cineInstanceUid, writeStudyCine, type CineTags } from '../support/studyCine.ts';
+import { dcmtkMissing, expectSrDump, runDcmtk as run } from '../support/srDump.ts';
+import { cineInstanceUid } from '../support/studyCine.ts';
 import { planReportInput, tinyPdf } from '../support/planInput.ts';
 import { readDicom, segOf } from '../support/segVariants.ts';
 
-const STUDY = '1.2.826.0.1.3680043.9.7777.1';
-const PATIENT = { name: 'ROE^RICHARD', id: 'PID-0815' };
-const CINE: CineTags = {
-  seriesUid: '1.2.826.0.1.3680043.9.7777.1.3',
-  seriesNumber: 3,
-  frameOfReferenceUid: '1.2.826.0.1.3680043.9.7777.1.0.3',
-  patientName: PATIENT.name,
-  patientId: PATIENT.id,
-};
+const { studyUid: STUDY, patient: PATIENT, cine: CINE } = PACS_PHANTOM;
 const AUTHOR = 'Ada Lovelace';
 
-/** dcmtk's readers, the independent check of every object. */
-const dcmtkMissing = () =>
-  ['dsrdump', 'dcmdump'].some(
-    (b) => !(process.env.PATH ?? '').split(delimiter).some((d) => d && existsSync(join(d, b))),
-  )
-    ? 'dcmtk is not installed (apt-get install dcmtk): dsrdump and dcmdump read the objects'
-    : null;
 const missing = orthancMissing() ?? dcmtkMissing();
 const { dir, remove } = tempDir();
-const exec = promisify(execFile);
-/** dcmtk's readers: their dump of a SEG's per-frame groups runs to megabytes. */
-const run = (cmd: string, args: string[]) => exec(cmd, args, { maxBuffer: 1 << 28 });
 let pacs: OrthancProcess | null = null;
 let study: Study; // the phantom with the import's source block
 let plain: Study; // the phantom as written: no source
@@ -76,24 +54,10 @@ type Seq = NaturalDataset[];
 beforeAll(async () => {
   if (missing) return;
   pacs = await startOrthanc();
-  const phantom = await ensurePhantomStudy('small', SMALL_PHANTOM, false);
-  plain = await openStudy(dirSource(phantom));
-  const cine = await writeStudyCine(plain, join(dir, 'cine'), CINE);
-  expect(await pacs.seed(cine)).toBe(cine.length);
-  const imported = join(dir, 'imported');
-  await importFromDicomWeb({ server: server(), study: STUDY, out: imported, label: 'cine' });
-  const { manifest } = await openStudy(dirSource(imported));
-  // The cine is the phantom's grid: the import reads it back to a micrometre.
-  const grid = (s: typeof manifest) => s.grids[s.modalities.mr!.grid]!.voxelToWorld;
-  grid(manifest).forEach((v, i) => expect(v).toBeCloseTo(grid(plain.manifest)[i]!, 4));
-  const withSource = join(dir, 'with-source');
-  cpSync(phantom, withSource, { recursive: true });
-  const m = JSON.parse(readFileSync(join(withSource, 'manifest.json'), 'utf8')) as object;
-  writeFileSync(
-    join(withSource, 'manifest.json'),
-    JSON.stringify({ ...m, source: manifest.source }, null, 1),
-  );
-  study = await openStudy(dirSource(withSource));
+  ({ plain, study } = await phantomFromPacs(pacs, {
+    work: dir,
+    out: join(dir, 'with-source'),
+  }));
   const { ctx, warnings } = await exportContext(study, server());
   contextWarnings = warnings;
   const input = await planReportInput(study, AUTHOR);
@@ -124,48 +88,13 @@ describe('the plan to a real PACS as SR, SEG and Encapsulated PDF', () => {
   });
 
   it('dsrdump reads the SR: each phase, its diameters, area, rims by name; the device; the warnings; the observer', async () => {
-    const r = await run('dsrdump', ['+Pl', join(out, 'sr.dcm')]);
-    expect(r.stderr).toBe(''); // no warning about a missing or wrong attribute
-    const text = r.stdout;
-    expect(text).toContain(`Patient             : ${PATIENT.name} (#${PATIENT.id})`);
-    expect(text).toContain(`<has obs context PNAME:(,,"Person Observer Name")="${AUTHOR}">`);
     const input = await planReportInput(study, AUTHOR);
-    const groups = text.split('<contains CONTAINER:(,,"Measurement Group")').slice(1);
-    expect(groups).toHaveLength(input.plan.phases.length + 1);
-    input.plan.phases.forEach((p, k) => {
-      const g = groups[k]!;
-      const ms = triggerDelayMs(input.study.phaseTimes[k]!, input.study.heartRateBpm);
-      expect(g).toContain(`"Tracking Identifier")="MR phase ${k + 1} of 4 (${decimal(ms, 1)} ms)"`);
-      expect(g).toContain(
-        `"Trigger delay from the R wave")="${decimal(ms)}" (ms,UCUM,"millisecond")`,
-      );
-      if (!p.ok) throw new Error(`phase ${k + 1} of the phantom was not measured: ${p.reason}`);
-      const mm = (v: number | null) => `="${decimal(v!)}" (mm,UCUM,"millimeter")`;
-      expect(g).toMatch(
-        new RegExp(
-          `"Diameter"\\)${esc(mm(p.maxDiameterMm))}>\\s+<has concept mod CODE:\\(,,"Derivation"\\)=\\(56851009,SCT,"Maximum"\\)>`,
-        ),
-      );
-      expect(g).toMatch(
-        new RegExp(
-          `"Diameter"\\)${esc(mm(p.minDiameterMm))}>\\s+<has concept mod CODE:\\(,,"Derivation"\\)=\\(255605001,SCT,"Minimum"\\)>`,
-        ),
-      );
-      expect(g).toContain(`"Area")="${decimal(p.areaMm2)}" (mm2,UCUM,"square millimeter")`);
-      for (const rim of RIMS) expect(g).toContain(`"${rim.name} rim")${mm(p.rimsMm[rim.id])}`);
-      expect(g).toContain(`"Septal length through the defect")${mm(p.septalLengthMm)}`);
-    });
-    const device = groups.at(-1)!;
-    const d = input.device;
-    expect(device).toContain(`"Planned closure device")="${d.model}"`);
-    expect(device).toContain(`"Device family")="Amplatzer Septal Occluder"`);
-    expect(device).toContain(`"Catalogue size")="${d.model}"`);
-    expect(device).toContain(`"Device waist diameter")="${decimal(d.waistMm)}" (mm`);
-    expect(device).toContain(`"Left atrial disc diameter")="${decimal(d.laDiscMm)}" (mm`);
-    expect(device).toContain(`"Right atrial disc diameter")="${decimal(d.raDiscMm)}" (mm`);
     expect(input.fit.warnings.length).toBeGreaterThan(0); // the phantom's thin posterior rim
-    for (const w of input.fit.warnings)
-      expect(device).toContain(`"Fit warning")="${w.severity}: ${w.text}"`);
+    await expectSrDump(join(out, 'sr.dcm'), input, {
+      patientName: PATIENT.name,
+      patientId: PATIENT.id,
+      author: AUTHOR,
+    });
     // Its evidence: every instance of the source MR series.
     const sr = readDicom(fileOf('sr.dcm').bytes);
     const [ev] = sr.CurrentRequestedProcedureEvidenceSequence as Seq;

@@ -1,7 +1,8 @@
 /**
  * Every panel and binding of an open study, in the side panel's order, with one disposer: the
  * collaboration's, the channels', rendering, views (with the slice views), clipping, the device,
- * the closure plan, the caliper, comments, import; the playback bar; the input on the 3D view.
+ * the closure plan (with Send Plan to PACS… where the page has Open from PACS), the caliper,
+ * comments, import; the playback bar; the input on the 3D view.
  */
 import type { Study } from '../../shared/study/reader.ts';
 import type { AppContext } from '../context/appContext.ts';
@@ -17,6 +18,7 @@ import { createViewsPanel } from '../ui/viewsPanel.ts';
 import { createPlanPanel } from '../ui/planPanel.ts';
 import { createPlanner } from '../plan/planClient.ts';
 import { bindReport } from './reportAction.ts';
+import { bindSendPlan, type PacsTarget } from './sendPlanAction.ts';
 import { studyRimLandmarks } from '../../shared/plan/rims.ts';
 
 const $ = (id: string) => document.getElementById(id)!;
@@ -33,6 +35,8 @@ export function mountPanels(
     studyUrl: string;
     slices: boolean;
     label: string;
+    /** Open from PACS, where the page has it: Send Plan to PACS… sends to its server. */
+    pacs: PacsTarget | null;
   },
 ) {
   const mrGrid = study.manifest.grids[study.manifest.modalities.mr!.grid]!;
@@ -50,6 +54,7 @@ export function mountPanels(
   const input = bindViewportInput(ctx, { device, playback });
   const plan = createPlanPanel(ctx, createPlanner(studyRimLandmarks(study.manifest.landmarks)));
   const report = bindReport(ctx, plan, study, () => o.label);
+  const send = o.pacs ? bindSendPlan(plan, report, study, o.pacs) : null;
   input.onPick((p) => {
     if (!plan.pick(p)) slices.setCrosshair(p);
   });
@@ -84,6 +89,7 @@ export function mountPanels(
     views,
     rendering,
     channels,
+    ...(send ? [send] : []),
   ];
   return {
     channels,

@@ -29,8 +29,8 @@ import {
 import { preselectSeries, type SeriesRole } from '../../../preprocess/import/seriesChoice.ts';
 import type { NamedFile } from './protocol.ts';
 
-export { DicomWebError, preselectSeries };
-export type { Credentials, SeriesHit, SeriesRole, StudyHit, StudyQuery };
+export { DicomWebError, preselectSeries, redactUrl };
+export type { Credentials, DicomWebServer, SeriesHit, SeriesRole, StudyHit, StudyQuery };
 
 /** The forward's path on this origin (scripts/pacsForward.ts). */
 export const FORWARD_PATH = 'pacs';
@@ -107,6 +107,14 @@ export function keepCredentials(url: string, c: Credentials | null): void {
 }
 
 export const lastServer = () => session()?.getItem(SERVER_KEY) ?? null;
+
+/** A failure in the panels' words (the command line's credential flags named as the form's). */
+export const pacsProblem = (e: unknown) =>
+  e instanceof DicomWebError
+    ? e.message.replace(/give --token, or --user and --password/, 'choose Credentials')
+    : e instanceof Error
+      ? e.message
+      : String(e);
 
 // ---- search and retrieve ----
 

@@ -7,7 +7,8 @@
  * Retrieve: a progress bar in instances and bytes, Cancel, and a Retrieve after a break or a
  * Cancel that fetches only what is missing. The instances go to the same importer a picked
  * DICOM folder goes to, in a Web Worker (a label series, one DICOM SEG, as the study's labels:
- * preprocess/import/segLabels.ts), and the package opens as an import's does.
+ * preprocess/import/segLabels.ts), and the package opens as an import's does. The server and
+ * credentials this form names are where the Closure plan's Send Plan to PACS… sends (`target`).
  */
 import type { PickedStudy } from '../study/folderSource.ts';
 import { ImportCancelled, ImportFailure, startImport } from '../import/importRunner.ts';
@@ -20,11 +21,13 @@ import {
   keepCredentials,
   keptCredentials,
   lastServer,
+  pacsProblem,
   releaseHeld,
   retrievePicked,
   server,
   serverUrl,
   type Credentials,
+  type DicomWebServer,
   type StudyHit,
 } from '../import/pacsClient.ts';
 import { el, section } from '../dom/dom.ts';
@@ -37,14 +40,6 @@ const text = (label: string, attrs: Record<string, string> = {}) => {
 };
 
 const kB = (n: number) => (n < 1e6 ? `${(n / 1e3).toFixed(1)} kB` : `${(n / 1e6).toFixed(1)} MB`);
-
-/** A DicomWebError's words for the panel (the command line's flags named as the panel's). */
-const problemOf = (e: unknown) =>
-  e instanceof DicomWebError
-    ? e.message.replace(/give --token, or --user and --password/, 'choose Credentials')
-    : e instanceof Error
-      ? e.message
-      : String(e);
 
 /** The package's label: the study's description and date, never the patient (it travels). */
 const studyLabel = (h: StudyHit) =>
@@ -135,10 +130,10 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
     problem.hidden = false;
     problem.textContent = s;
   };
-  /** The server as the form gives it, its credentials kept for this tab; or a refusal. */
-  const current = () => {
+  /** The server as the form gives it, its credentials kept for this tab; or why not. */
+  const target = (): { server: DicomWebServer } | { problem: string } => {
     const u = serverUrl(url.input.value || '');
-    if ('problem' in u) return void refuse(u.problem);
+    if ('problem' in u) return u;
     const c: Credentials | null =
       kind.value === 'token' && token.input.value
         ? { token: token.input.value }
@@ -146,7 +141,12 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
           ? { user: user.input.value, password: password.input.value }
           : null;
     keepCredentials(u.url, c);
-    return server(u.url, c);
+    return { server: server(u.url, c) };
+  };
+  const current = () => {
+    const t = target();
+    if ('problem' in t) return void refuse(t.problem);
+    return t.server;
   };
 
   let busy: AbortController | null = null;
@@ -181,7 +181,7 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
       },
       (e: unknown) => {
         say('');
-        refuse(problemOf(e));
+        refuse(pacsProblem(e));
       },
     );
   });
@@ -204,7 +204,7 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
       },
       (e: unknown) => {
         say('');
-        refuse(problemOf(e));
+        refuse(pacsProblem(e));
       },
     );
   };
@@ -272,7 +272,7 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
         refuse(
           e instanceof ImportFailure
             ? `Import failed at “${e.step}”${e.file ? ` (${e.file})` : ''}: ${e.problem}`
-            : `${problemOf(e)}${e instanceof DicomWebError ? ' — Retrieve again fetches only what is missing.' : ''}`,
+            : `${pacsProblem(e)}${e instanceof DicomWebError ? ' — Retrieve again fetches only what is missing.' : ''}`,
         );
       });
   });
@@ -280,5 +280,12 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
     busy?.abort();
     cancelImport?.();
   });
-  return { root };
+  return {
+    root,
+    /** The server the form names (Send Plan to PACS… sends there), or why there is none. */
+    target: (): { server: DicomWebServer } | { problem: string } =>
+      url.input.value.trim()
+        ? target()
+        : { problem: 'no PACS server: give its DICOMweb URL in Open from PACS' },
+  };
 }

@@ -3,7 +3,8 @@
  * the phase on screen marked, the largest named), the en-face septal diagram with the rims at the
  * phase on screen, the fit warnings for the chosen device, the size suggestion, the device placed
  * in the defect and following the septum (or pinned in space), the rims' landmarks placed by a
- * click on the anatomy (shared in the document), the per-phase table, and the plan report.
+ * click on the anatomy (shared in the document), the per-phase table, the plan report and the
+ * actions beside it (Send Plan to PACS…, boot/sendPlanAction.ts).
  * The measurements are the planner's (plan/planClient.ts); this only shows and writes.
  */
 import { checkFit, type FitReport } from '../../shared/plan/fit.ts';
@@ -31,6 +32,11 @@ export interface PlanPanel extends Panel {
   say(text: string): void;
   /** Every MR phase is resident: measure the plan. */
   start(res: Residency): void;
+  /**
+   * An action beside Plan report (Send Plan to PACS…): its button in the same row, ready when
+   * the plan is (told on every refresh), and what it shows under the row.
+   */
+  addAction(a: { button: HTMLButtonElement; below: HTMLElement; ready(on: boolean): void }): void;
 }
 
 export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
@@ -64,6 +70,8 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
   let fit: FitReport | null = null;
   let shownPhase = -1;
   const reportListeners = new Set<() => void>();
+  const actions: { ready(on: boolean): void }[] = [];
+  const actionRow = el('div', { class: 'row' }, report);
 
   const phaseOnScreen = () => {
     const f = pj.frame.mr;
@@ -123,6 +131,7 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     fit = plan ? checkFit(plan, pj.scene.occluder.waistMm, offset) : null;
     const ready = !!plan?.largest;
     for (const b of [suggestion, place, report]) b.disabled = !ready;
+    for (const a of actions) a.ready(ready);
     follow.input.disabled = !ready;
     follow.input.checked = pj.scene.occluder.frame === 'septum';
     if (!plan) return;
@@ -198,7 +207,7 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     follow.root,
     el('div', { class: 'row' }, rimPick.root, placeLandmark, clearLandmarks),
     table,
-    report,
+    actionRow,
   );
   root.id = 'plan';
   observer?.observe(root);
@@ -224,6 +233,12 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     },
     say: (text) => void (line.value = text),
     onReport: (fn) => void reportListeners.add(fn),
+    addAction(a) {
+      actionRow.append(a.button);
+      root.append(a.below);
+      actions.push(a);
+      a.ready(!report.disabled);
+    },
     dispose() {
       observer?.disconnect();
       offPlan();

@@ -1,65 +1,35 @@
 /**
  * The plan report: one self-contained HTML page (styles inline, figures as inline SVG, the
- * device views as PNG data URLs) that a user can attach to the patient's record, and print to
+ * device views as JPEG data URLs) that a user can attach to the patient's record, and print to
  * PDF. Every value that came from a user or a peer (names, comments, the study's label) is
- * escaped. Pure: the page and the CLI build the input, this writes the text.
+ * escaped. Its words and figures are reportText.ts's, which the app's own PDF (reportPdf.ts)
+ * lays out too. Pure: the page and the CLI build the input, this writes the text.
  */
-import type { CyclePlan } from './cycle.ts';
-import type { FitReport } from './fit.ts';
-import { cyclePlotSvg, septalDiagramSvg } from './figures.ts';
-import { DEFICIENT_RIM_MM } from './rims.ts';
-import { RIMS } from '../schema/rims.ts';
+import {
+  commentMeta,
+  devicePose,
+  FOOTER,
+  noWarningsText,
+  PHASE_COLUMNS,
+  phaseRows,
+  provenanceLine,
+  REPORT_TITLE,
+  reportFigures,
+  RIMS_NOTE,
+  rimSources,
+  studyLine,
+  summaryText,
+  viewCaption,
+  type ReportInput,
+} from './reportText.ts';
 
-export interface ReportInput {
-  generatedAt: string;
-  app: string;
-  study: {
-    label: string;
-    /** The study's identity: the sha256 of its manifest. */
-    checksum: string;
-    mrPhases: number;
-    phaseTimes: readonly number[];
-    heartRateBpm: number;
-  };
-  participants: { name: string; role: string; fingerprint: string | null }[];
-  device: {
-    model: string;
-    waistMm: number;
-    laDiscMm: number;
-    raDiscMm: number;
-    frame: 'world' | 'septum';
-    /** World position (mm) and axis at end-diastole. */
-    positionMm: readonly number[];
-    axis: readonly number[];
-    /** The waist centre's offset from the defect's centre at end-diastole (superior, anterior, normal; mm). */
-    offsetMm: readonly number[];
-    cableAttached: boolean;
-    visible: boolean;
-  };
-  plan: CyclePlan;
-  fit: FitReport;
-  endDiastole: number;
-  endSystole: number;
-  /** The app's own renders: label, phase, image data URL (JPEG, quality 0.92). */
-  views: { label: string; phase: number; png: string }[];
-  comments: {
-    author: string;
-    verified: string;
-    time: string;
-    phase: number;
-    text: string;
-    status: string;
-    replies: { author: string; verified: string; time: string; text: string; status: string }[];
-  }[];
-}
+export type { ReportInput };
 
 const esc = (s: string) =>
   s.replace(
     /[<>&"']/g,
     (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;', "'": '&#39;' })[c]!,
   );
-const f1 = (v: number | null | undefined) => (v === null || v === undefined ? '–' : v.toFixed(1));
-const vec = (v: readonly number[], d = 1) => `(${v.map((x) => x.toFixed(d)).join(', ')})`;
 
 const STYLE = `
 body{font:13px/1.45 -apple-system,'Segoe UI',Roboto,sans-serif;color:#212529;margin:24px auto;max-width:900px;padding:0 16px}
@@ -75,59 +45,37 @@ blockquote{margin:4px 0 4px 12px;padding-left:8px;border-left:3px solid #dee2e6}
 `;
 
 export function reportHtml(r: ReportInput): string {
-  const { plan, fit } = r;
-  const L = plan.largest;
-  const rimHead = RIMS.map((x) => `<th>${esc(x.name)}</th>`).join('');
-  const rows = plan.phases
-    .map((p, k) => {
-      const t = r.study.phaseTimes[k] ?? 0;
-      const mark = k === r.endDiastole ? ' ED' : k === r.endSystole ? ' ES' : '';
-      if (!p.ok)
-        return `<tr><td>${k + 1}${mark}</td><td>${t.toFixed(2)}</td><td class="l" colspan="${3 + RIMS.length}">${esc(p.reason)}</td></tr>`;
-      const rims = RIMS.map((x) => {
-        const v = p.rimsMm[x.id];
-        return `<td${v !== null && v < DEFICIENT_RIM_MM ? ' class="deficient"' : ''}>${f1(v)}</td>`;
-      }).join('');
-      return `<tr><td>${k + 1}${mark}</td><td>${t.toFixed(2)}</td><td>${f1(p.maxDiameterMm)}</td><td>${f1(p.minDiameterMm)}</td><td>${p.areaMm2.toFixed(0)}</td>${rims}<td>${f1(p.septalLengthMm)}</td></tr>`;
+  const { fit } = r;
+  const head = PHASE_COLUMNS.map((h) => `<th>${esc(h)}</th>`).join('');
+  const rows = phaseRows(r)
+    .map((p) => {
+      const lead = `<td>${esc(p.phase)}</td><td>${p.rr}</td>`;
+      if ('reason' in p)
+        return `<tr>${lead}<td class="l" colspan="${PHASE_COLUMNS.length - 2}">${esc(p.reason)}</td></tr>`;
+      const cells = p.cells.map((c, i) => {
+        const deficient = p.deficient[i - 3]; // the rims follow max, min and area
+        return `<td${deficient ? ' class="deficient"' : ''}>${c}</td>`;
+      });
+      return `<tr>${lead}${cells.join('')}</tr>`;
     })
     .join('');
-  const sources = RIMS.map((x) => {
-    const s = plan.rims[x.id];
-    const from =
-      s.source === 'placed'
-        ? `a landmark placed at phase ${s.phase + 1}`
-        : s.source === 'study'
-          ? 'the study’s landmark'
-          : 'the patient’s axes (no landmark)';
-    return `<li>${esc(x.name)}: towards ${esc(x.landmark)}, from ${from}</li>`;
-  }).join('');
-  const device = r.device;
-  const deviceSvg = (k: number) =>
-    septalDiagramSvg(
-      plan,
-      k,
-      device.visible
-        ? {
-            offset: device.offsetMm,
-            waistMm: device.waistMm,
-            laDiscMm: device.laDiscMm,
-          }
-        : null,
-    );
+  const figures = reportFigures(r);
+  const summary = summaryText(r);
+  const [pose, place] = devicePose(r);
   const warnings = fit.warnings.length
     ? `<ul>${fit.warnings.map((w) => `<li class="${w.severity}" data-warning="${w.id}">${esc(w.text)}</li>`).join('')}</ul>`
-    : `<p>No fit warnings for the ${fit.size.waistDiameterMm} mm device.</p>`;
+    : `<p>${esc(noWarningsText(r))}</p>`;
   const views = r.views.length
-    ? `<div class="views">${r.views.map((v) => `<figure><img alt="${esc(v.label)}, phase ${v.phase + 1}" src="${esc(v.png)}"><figcaption>${esc(v.label)} · phase ${v.phase + 1}${v.phase === r.endDiastole ? ' (ED)' : v.phase === r.endSystole ? ' (ES)' : ''}</figcaption></figure>`).join('')}</div>`
+    ? `<div class="views">${r.views.map((v) => `<figure><img alt="${esc(v.label)}, phase ${v.phase + 1}" src="${esc(v.png)}"><figcaption>${esc(viewCaption(r, v))}</figcaption></figure>`).join('')}</div>`
     : '<p class="muted">No views were rendered.</p>';
   const comments = r.comments.length
     ? r.comments
         .map(
           (c) =>
-            `<div class="thread"><p><b>${esc(c.author)}</b> <span class="muted">${esc(c.verified)} · ${esc(c.time)} · phase ${c.phase + 1}${c.status !== 'open' ? ` · ${esc(c.status)}` : ''}</span></p><blockquote>${esc(c.text)}</blockquote>${c.replies
+            `<div class="thread"><p><b>${esc(c.author)}</b> <span class="muted">${esc(commentMeta(c))}</span></p><blockquote>${esc(c.text)}</blockquote>${c.replies
               .map(
                 (x) =>
-                  `<blockquote><b>${esc(x.author)}</b> <span class="muted">${esc(x.verified)} · ${esc(x.time)}${x.status !== 'open' ? ` · ${esc(x.status)}` : ''}</span><br>${esc(x.text)}</blockquote>`,
+                  `<blockquote><b>${esc(x.author)}</b> <span class="muted">${esc(commentMeta(x))}</span><br>${esc(x.text)}</blockquote>`,
               )
               .join('')}</div>`,
         )
@@ -140,25 +88,27 @@ export function reportHtml(r: ReportInput): string {
     )
     .join('');
   return `<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>ASD closure plan — ${esc(r.study.label)}</title><style>${STYLE}</style></head>
+<html lang="en"><head><meta charset="utf-8"><title>${REPORT_TITLE} — ${esc(r.study.label)}</title><style>${STYLE}</style></head>
 <body>
-<header id="summary"><h1>ASD closure plan</h1>
-<p>${esc(r.study.label)} · ${r.study.mrPhases} MR phases · ${r.study.heartRateBpm} bpm<br>
-<span class="muted">Study package sha256 ${esc(r.study.checksum)} · generated ${esc(r.generatedAt)} by ${esc(r.app)}</span></p>
-<p><b>${L ? `Largest defect ${f1(L.maxDiameterMm)} × ${f1(L.minDiameterMm)} mm at phase ${L.phase + 1} (${(r.study.phaseTimes[L.phase] ?? 0).toFixed(2)} R-R)` : 'No defect measured'}</b>${plan.smallest ? `; smallest ${f1(plan.smallest.maxDiameterMm)} mm at phase ${plan.smallest.phase + 1}` : ''}.
-Device: ${esc(device.model)}${fit.suggestion ? ` · suggested ${esc(fit.suggestion.model ?? '')} (largest + 2 mm; usual waist ${f1(fit.rangeMm?.[0])}–${f1(fit.rangeMm?.[1])} mm)` : ''}.</p></header>
+<header id="summary"><h1>${REPORT_TITLE}</h1>
+<p>${esc(studyLine(r))}<br>
+<span class="muted">${esc(provenanceLine(r))}</span></p>
+<p><b>${esc(summary.largest)}</b>${esc(summary.rest)}
+${esc(summary.device)}</p></header>
 <section id="participants"><h2>Participants</h2><table><tr><th class="l">Name</th><th class="l">Role</th><th class="l">Identity key</th></tr>${participants}</table></section>
 <section id="device"><h2>Device and pose</h2>
-<p>${esc(device.model)}: waist ${f1(device.waistMm)} mm, left-atrial disc ${f1(device.laDiscMm)} mm, right-atrial disc ${f1(device.raDiscMm)} mm; cable ${device.cableAttached ? 'attached' : 'detached'}; ${device.visible ? 'shown' : 'hidden'}.<br>
-${device.frame === 'septum' ? 'Follows the septum at the defect through the cycle' : 'Pinned in space'}; at end-diastole its waist centre is at ${vec(device.positionMm)} mm (LPS), axis ${vec(device.axis, 3)}, ${f1(Math.hypot(device.offsetMm[0]!, device.offsetMm[1]!))} mm from the defect's centre in the septal plane.</p></section>
+<p>${esc(pose)}<br>
+${esc(place)}</p></section>
 <section id="warnings"><h2>Fit warnings</h2>${warnings}</section>
-<section id="cycle"><h2>The defect through the cycle</h2><div class="figs">${cyclePlotSvg(plan, fit, null)}</div>
-<table><tr><th>Phase</th><th>R-R</th><th>Max mm</th><th>Min mm</th><th>Area mm²</th>${rimHead}<th>Septum mm</th></tr>${rows}</table>
-<p class="muted">Rims in mm (deficient under ${DEFICIENT_RIM_MM} mm). Each rim runs in the septal plane from the defect's edge to where the septum ends:</p><ul class="muted">${sources}</ul></section>
-<section id="rims"><h2>Rim diagram (en face, from the right atrium)</h2><div class="figs">${deviceSvg(r.endDiastole)}${L && L.phase !== r.endDiastole ? deviceSvg(L.phase) : ''}</div></section>
+<section id="cycle"><h2>The defect through the cycle</h2><div class="figs">${figures.cycle}</div>
+<table><tr>${head}</tr>${rows}</table>
+<p class="muted">${esc(RIMS_NOTE)}</p><ul class="muted">${rimSources(r)
+    .map((l) => `<li>${esc(l)}</li>`)
+    .join('')}</ul></section>
+<section id="rims"><h2>Rim diagram (en face, from the right atrium)</h2><div class="figs">${figures.rims.map((f) => f.svg).join('')}</div></section>
 <section id="views"><h2>Device views</h2>${views}</section>
 <section id="comments"><h2>Comments</h2>${comments}</section>
-<footer><p class="muted">Measured from the study's masks and MR by Atrium's planner: the septal plane where the atrial masks meet, the defect as the blood-bright part of the septum, its diameters as caliper widths of its outline, rims along each landmark's direction. A planning aid, not a diagnosis: the operator confirms every measure on the images.</p></footer>
+<footer><p class="muted">${esc(FOOTER)}</p></footer>
 </body></html>
 `;
 }
