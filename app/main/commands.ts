@@ -13,6 +13,7 @@ import { readScene } from '../shared/scene/sceneDoc.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import type { RecentStudies } from './recent.ts';
 import type { Progress } from '../../preprocess/import/pipeline.ts';
+import type { PacsImportOutcome } from '../shared/pacsContract.ts';
 import { runImportInThread } from './importThread.ts';
 import type { Store } from './store.ts';
 
@@ -24,7 +25,12 @@ export interface Dialogs {
   showError(title: string, message: string): void;
   /** What to import (MR, optional ultrasound and labels) and where to write it, or null. */
   pickImport?(): Promise<ImportChoice | null>;
+  /** Where to write a study package (a new folder), or null if cancelled. */
+  pickPackageFolder?(title: string, defaultName: string): Promise<string | null>;
 }
+
+/** How an import ended (a failure throws): the same words the page gets for a PACS import. */
+export type ImportOutcome = PacsImportOutcome;
 
 export interface ImportChoice {
   mr: string[];
@@ -99,6 +105,32 @@ export function createCommands(deps: CommandDeps) {
       return false;
     }
   }
+  /**
+   * One import at a time: `choose` asks what and where (null: the user cancelled), `run` imports
+   * into its `out` on the import thread, then the package opens. Nothing is left at `out` when
+   * `run` fails (thrown) or is cancelled.
+   */
+  async function importWith<T extends { out: string }>(
+    choose: () => Promise<T | null>,
+    run: (choice: T, signal: AbortSignal) => Promise<unknown>,
+  ): Promise<ImportOutcome> {
+    if (importing) return 'busy';
+    const choice = await choose();
+    if (!choice) return 'no folder';
+    if (importing) return 'busy'; // another began while the dialogs were open
+    const ctl = (importing = new AbortController());
+    deps.onImporting?.(true);
+    try {
+      await run(choice, ctl.signal);
+    } catch (e) {
+      if (ctl.signal.aborted) return 'cancelled';
+      throw e;
+    } finally {
+      importing = null;
+      deps.onImporting?.(false);
+    }
+    return (await open(choice.out)) ? 'opened' : 'not opened';
+  }
   const room = () => {
     const r = deps.activeRoom();
     if (!r) dialogs.showError('Nothing to export', 'The window has not opened a session yet.');
@@ -126,21 +158,35 @@ export function createCommands(deps: CommandDeps) {
      * is left at the output. One import at a time.
      */
     async importStudy(onProgress?: (p: Progress) => void): Promise<boolean> {
-      if (importing) return false;
-      const choice = await dialogs.pickImport?.();
-      if (!choice) return false;
-      const ctl = (importing = new AbortController());
-      deps.onImporting?.(true);
       try {
-        await runImportInThread(choice, onProgress, ctl.signal);
+        const outcome = await importWith(
+          async () => (await dialogs.pickImport?.()) ?? null,
+          (choice, signal) => runImportInThread(choice, onProgress, signal),
+        );
+        return outcome === 'opened';
       } catch (e) {
-        if (!ctl.signal.aborted) fail('Import failed', e);
+        fail('Import failed', e);
         return false;
-      } finally {
-        importing = null;
-        deps.onImporting?.(false);
       }
-      return open(choice.out);
+    },
+    /**
+     * An import whose inputs main already has (Open from PACS): where to write the package is
+     * asked (a new folder), `run` imports into it on the import thread, then it opens. One
+     * import at a time with File ▸ Import's; File ▸ Cancel Import stops it too. A failure of
+     * `run` is thrown, for the caller to put in its words.
+     */
+    importTo(
+      title: string,
+      defaultName: string,
+      run: (out: string, signal: AbortSignal) => Promise<unknown>,
+    ): Promise<ImportOutcome> {
+      return importWith(
+        async () => {
+          const out = await dialogs.pickPackageFolder?.(title, defaultName);
+          return out ? { out } : null;
+        },
+        (choice, signal) => run(choice.out, signal),
+      );
     },
     /** File ▸ Cancel Import: stops the running import at once. */
     cancelImport(): boolean {

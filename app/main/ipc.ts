@@ -14,6 +14,7 @@ import {
 } from '../shared/ipc.ts';
 import { APP_ORIGIN } from './security.ts';
 import type { Library } from './library.ts';
+import type { Pacs } from './pacs.ts';
 import type { Store } from './store.ts';
 
 /** What main knows about the caller of an IPC invoke (a subset of IpcMainInvokeEvent). */
@@ -50,14 +51,25 @@ export function createHandlers(deps: {
   onLoad?: (room: string) => void;
   /** Save the plan report (asks where; writes the HTML and its PDF). */
   saveReport?: (html: string) => Promise<string | null>;
+  /** Open from PACS (pacs.ts): DICOMweb through main, the credentials held there. */
+  pacs?: Pacs;
 }): Handlers {
   const wrap =
-    <C extends Channel>(c: C, fn: (...a: IpcContract[C]['args']) => IpcContract[C]['result']) =>
+    <C extends Channel>(
+      c: C,
+      fn: (
+        ...a: IpcContract[C]['args']
+      ) => IpcContract[C]['result'] | Promise<IpcContract[C]['result']>,
+    ) =>
     async (e: IpcCaller, ...args: unknown[]) => {
       checkSender(e);
       const typed = checkArgs(c, args);
       return fn(...typed);
     };
+  const pacs = () => {
+    if (!deps.pacs) throw new IpcArgumentError('pacs: this window cannot reach a PACS');
+    return deps.pacs;
+  };
   const h: Handlers = {
     'store:append': wrap('store:append', (room, update) => deps.store.append(room, update)),
     'store:load': wrap('store:load', (room) => {
@@ -98,6 +110,15 @@ export function createHandlers(deps: {
       if (!deps.saveReport) throw new IpcArgumentError('report: this window cannot save files');
       return deps.saveReport(html);
     },
+    'pacs:servers': wrap('pacs:servers', () => pacs().servers()),
+    'pacs:remember': wrap('pacs:remember', (url, c, keep) => pacs().remember(url, c, keep)),
+    'pacs:forget': wrap('pacs:forget', (url) => pacs().forget(url)),
+    'pacs:search': wrap('pacs:search', (url, q) => pacs().search(url, q)),
+    'pacs:series': wrap('pacs:series', (url, study) => pacs().series(url, study)),
+    'pacs:import': wrap('pacs:import', (url, study, series, label) =>
+      pacs().import(url, study, series, label),
+    ),
+    'import:cancel': wrap('import:cancel', () => deps.pacs?.cancel() ?? false),
   };
   for (const c of CHANNELS) if (!h[c]) throw new IpcArgumentError(`no handler for ${c}`);
   return h;

@@ -4,12 +4,26 @@
  * --study=<dir> names another; File ▸ Open Study / Open Recent switch it (main validates the
  * package, points the scheme's /study/ root at it and reloads the page).
  */
-import { app, BrowserWindow, dialog, ipcMain, Menu, net, protocol, session } from 'electron';
+import {
+  app,
+  BrowserWindow,
+  dialog,
+  ipcMain,
+  Menu,
+  net,
+  protocol,
+  safeStorage,
+  session,
+} from 'electron';
 import { dirname, join, resolve, sep } from 'node:path';
 import { openRegularInside } from '../../preprocess/studyFs.ts';
+import type { Progress } from '../../preprocess/import/pipeline.ts';
 import { CHANNELS, MENU_CHANNEL, type MenuEvent } from '../shared/ipc.ts';
+import { IMPORT_PROGRESS_CHANNEL, type ImportProgress } from '../shared/pacsContract.ts';
 import { openLibrary } from './library.ts';
 import { createHandlers } from './ipc.ts';
+import { createPacs } from './pacs.ts';
+import { openPacsCredentials } from './pacsCredentials.ts';
 import { openStore } from './store.ts';
 import { openRecentStudies } from './recent.ts';
 import { createCommands, type Dialogs } from './commands.ts';
@@ -97,12 +111,37 @@ app.whenReady().then(() => {
   const recent = openRecentStudies(join(app.getPath('userData'), 'recent-studies.json'));
   if (recent.problem) console.warn(`recent studies: ${recent.problem}`);
   let activeRoom: string | null = null;
+  // An import's progress (File ▸ Import's, Open from PACS's): the window's bar and title, and
+  // the page. Reset when the import ends (onImporting below).
+  const showProgress = (p: Progress) => {
+    win.setProgressBar(p.fraction < 1 ? p.fraction : -1);
+    win.setTitle(p.fraction < 1 ? `Atrium — importing: ${p.step}` : 'Atrium');
+    const fraction = Math.min(1, Math.max(0, p.fraction || 0));
+    win.webContents.send(IMPORT_PROGRESS_CHANNEL, {
+      step: p.step.slice(0, 200),
+      fraction,
+    } satisfies ImportProgress);
+  };
+  // DICOMweb credentials per server: sealed by the OS keychain (Electron's safeStorage).
+  const pacs = createPacs({
+    credentials: openPacsCredentials(
+      join(app.getPath('userData'), 'pacs-credentials.json'),
+      safeStorage,
+    ),
+    imports: {
+      importTo: (title, name, run) => commands.importTo(title, name, run),
+      cancelImport: () => commands.cancelImport(),
+      isImporting: () => commands.isImporting(),
+    },
+    onProgress: showProgress,
+  });
   const handlers = createHandlers({
     store,
     library: openLibrary(join(app.getPath('userData'), 'library')),
     recent: () => recent.list().map((r) => r.label),
     onLoad: (room) => (activeRoom = room),
     saveReport: (html) => commands.saveReport(html),
+    pacs,
   });
   for (const channel of CHANNELS) ipcMain.handle(channel, handlers[channel]);
   app.on('will-quit', () => store.close());
@@ -113,6 +152,13 @@ app.whenReady().then(() => {
     backgroundColor: '#0b0d10',
     webPreferences: secureWebPreferences(join(here, 'preload.cjs')),
   });
+  const pickPackageFolder = async (title: string, defaultName: string) => {
+    const out = await dialog.showSaveDialog(win, {
+      title,
+      defaultPath: join(app.getPath('documents'), defaultName),
+    });
+    return out.canceled || !out.filePath ? null : out.filePath;
+  };
   const dialogs: Dialogs = {
     pickFolder: async (title) => {
       const r = await dialog.showOpenDialog(win, { title, properties: ['openDirectory'] });
@@ -141,18 +187,19 @@ app.whenReady().then(() => {
         title: 'Import: the end-diastolic label map (cancel for none)',
         properties: ['openFile'],
       });
-      const out = await dialog.showSaveDialog(win, {
-        title: 'Import: where to write the study package (a new folder)',
-        defaultPath: join(app.getPath('documents'), 'atrium-study'),
-      });
-      if (out.canceled || !out.filePath) return null;
+      const out = await pickPackageFolder(
+        'Import: where to write the study package (a new folder)',
+        'atrium-study',
+      );
+      if (!out) return null;
       return {
         mr: mr.filePaths,
         us: us.canceled ? [] : us.filePaths,
         labels: labels.canceled ? undefined : labels.filePaths[0],
-        out: out.filePath,
+        out,
       };
     },
+    pickPackageFolder,
   };
   const commands = createCommands({
     store,
@@ -165,7 +212,13 @@ app.whenReady().then(() => {
       win.webContents.reload();
       buildMenu();
     },
-    onImporting: () => buildMenu(),
+    onImporting: (running) => {
+      if (!running) {
+        win.setProgressBar(-1);
+        win.setTitle('Atrium');
+      }
+      buildMenu();
+    },
     printToPdf: async (htmlPath) => {
       // An offscreen window with no script and no preload: the report is static HTML.
       const w = new BrowserWindow({
@@ -188,16 +241,7 @@ app.whenReady().then(() => {
           recent.list(),
           {
             openStudy: () => void commands.openStudy(),
-            importStudy: () =>
-              void commands
-                .importStudy((p) => {
-                  win.setProgressBar(p.fraction < 1 ? p.fraction : -1);
-                  win.setTitle(p.fraction < 1 ? `Atrium — importing: ${p.step}` : 'Atrium');
-                })
-                .finally(() => {
-                  win.setProgressBar(-1);
-                  win.setTitle('Atrium');
-                }),
+            importStudy: () => void commands.importStudy(showProgress),
             cancelImport: () => void commands.cancelImport(),
             openRecent: (path) => void commands.openRecent(path).then(buildMenu),
             clearRecent: () => {

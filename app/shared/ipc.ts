@@ -7,6 +7,26 @@
 import { MAX_UPDATE_BYTES, ROOM_ID, ROOM_ID_RULE } from './schema/limits.ts';
 import { MAX_STUDY_BYTES, STUDY_ID } from './study/identity.ts';
 import { isPackageFile } from './study/schema.ts';
+import { IpcArgumentError } from './ipcError.ts';
+import {
+  checkCredentials,
+  checkKeep,
+  checkLabel,
+  checkSeriesList,
+  checkServerUrl,
+  checkStudyQuery,
+  checkUid,
+  type ImportProgress,
+  type PacsCredentials,
+  type PacsImportOutcome,
+  type PacsKeep,
+  type PacsSeries,
+  type PacsServerEntry,
+  type PacsStudy,
+  type PacsStudyQuery,
+} from './pacsContract.ts';
+
+export { IpcArgumentError };
 
 /** One file of a study kept in the library (the largest chunk a package may hold). */
 export const MAX_LIBRARY_FILE_BYTES = 1024 * 1024 * 1024;
@@ -51,6 +71,33 @@ export interface IpcContract {
    * beside it; resolves with the HTML's path, or null if the user cancelled.
    */
   'report:save': { args: [html: string]; result: string | null };
+  /** The servers main holds credentials for (never the secrets). */
+  'pacs:servers': { args: []; result: PacsServerEntry[] };
+  /**
+   * Keep a server's credentials in main: in the OS keychain (refused where there is none) or for
+   * this run only. They replace what was held for the server and never come back to the page.
+   */
+  'pacs:remember': {
+    args: [server: string, credentials: PacsCredentials, keep: PacsKeep];
+    result: PacsServerEntry;
+  };
+  /** Forget a server's credentials, wherever kept; false when none were held. */
+  'pacs:forget': { args: [server: string]; result: boolean };
+  /** QIDO-RS: the server's studies matching the query (its credentials looked up in main). */
+  'pacs:search': { args: [server: string, query: PacsStudyQuery]; result: PacsStudy[] };
+  /** QIDO-RS: a study's series, with their frames. */
+  'pacs:series': { args: [server: string, study: string]; result: PacsSeries[] };
+  /**
+   * Import the chosen series of a study (WADO-RS, resumable) on the import thread: main asks where
+   * to write the package (a new folder), then opens it as File ▸ Import does. Progress arrives
+   * through `onImportProgress`; `importCancel` stops it.
+   */
+  'pacs:import': {
+    args: [server: string, study: string, series: string[], label: string];
+    result: PacsImportOutcome;
+  };
+  /** Cancel the running import (File ▸ Import's or the PACS's); false when none runs. */
+  'import:cancel': { args: []; result: boolean };
 }
 /** The plan report's HTML, at most (the views are a few hundred KB each). */
 export const MAX_REPORT_CHARS = 64 * 1024 * 1024;
@@ -76,6 +123,13 @@ export const CHANNELS = [
   'library:mark',
   'library:remove',
   'report:save',
+  'pacs:servers',
+  'pacs:remember',
+  'pacs:forget',
+  'pacs:search',
+  'pacs:series',
+  'pacs:import',
+  'import:cancel',
 ] as const satisfies readonly Channel[];
 
 /** The preload's function name for a channel: 'store:append' → 'storeAppend'. */
@@ -93,6 +147,8 @@ export type HostBridge = {
   readonly kind: 'electron';
   /** A menu command for the page (File › Plan Report…). */
   readonly onMenu: (fn: (command: MenuEvent) => void) => void;
+  /** A running import's progress (File › Import's, or `pacsImport`'s). */
+  readonly onImportProgress: (fn: (p: ImportProgress) => void) => void;
 } & {
   readonly [C in Channel as BridgeName<C>]: (
     ...args: IpcContract[C]['args']
@@ -102,8 +158,6 @@ export type HostBridge = {
 export const EVERY_CHANNEL_LISTED: Exclude<Channel, (typeof CHANNELS)[number]> extends never
   ? true
   : never = true;
-
-export class IpcArgumentError extends Error {}
 
 const room = (v: unknown, what = 'room'): string => {
   if (typeof v !== 'string' || !ROOM_ID.test(v))
@@ -159,6 +213,13 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
     'library:mark': 3,
     'library:remove': 1,
     'report:save': 1,
+    'pacs:servers': 0,
+    'pacs:remember': 3,
+    'pacs:forget': 1,
+    'pacs:search': 2,
+    'pacs:series': 2,
+    'pacs:import': 4,
+    'import:cancel': 0,
   }[channel as Channel];
   if (n === undefined)
     throw new IpcArgumentError(`unknown channel ${String(channel).slice(0, 40)}`);
@@ -179,6 +240,8 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
     case 'study:recent':
     case 'library:list':
     case 'library:free':
+    case 'pacs:servers':
+    case 'import:cancel':
       return [] as IpcContract[C]['args'];
     case 'library:read':
       return [studyId(args[0]), packageFile(args[1])] as IpcContract[C]['args'];
@@ -199,6 +262,25 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
         throw new IpcArgumentError('report: an HTML document (<!doctype html>…)');
       return [html] as IpcContract[C]['args'];
     }
+    case 'pacs:remember':
+      return [
+        checkServerUrl(args[0]),
+        checkCredentials(args[1]),
+        checkKeep(args[2]),
+      ] as IpcContract[C]['args'];
+    case 'pacs:forget':
+      return [checkServerUrl(args[0])] as IpcContract[C]['args'];
+    case 'pacs:search':
+      return [checkServerUrl(args[0]), checkStudyQuery(args[1])] as IpcContract[C]['args'];
+    case 'pacs:series':
+      return [checkServerUrl(args[0]), checkUid(args[1], 'study')] as IpcContract[C]['args'];
+    case 'pacs:import':
+      return [
+        checkServerUrl(args[0]),
+        checkUid(args[1], 'study'),
+        checkSeriesList(args[2]),
+        checkLabel(args[3]),
+      ] as IpcContract[C]['args'];
   }
   throw new IpcArgumentError('unreachable');
 }

@@ -13,6 +13,7 @@
  * The server, its credentials, one request and its failures: dicomwebRequest.ts (re-exported
  * here, the one door the importer, the app and the export use).
  */
+import type { PacsSeries, PacsStudy, PacsStudyQuery } from '../../app/shared/pacsContract.ts';
 import { boundaryOf, contentTypeParam, MultipartError, readMultipart } from './multipart.ts';
 import {
   DicomWebError,
@@ -89,30 +90,10 @@ export async function qido(
 export const queryValue = (v: string) =>
   encodeURIComponent(v).replace(/%5E/g, '^').replace(/%3F/g, '?');
 
-export interface StudyQuery {
-  /** PatientName, DICOM wildcards allowed (`DOE^J*`). */
-  patientName?: string;
-  patientId?: string;
-  /** StudyDate: YYYYMMDD or a range YYYYMMDD-YYYYMMDD. */
-  studyDate?: string;
-  /** ModalitiesInStudy (MR, US…). */
-  modality?: string;
-  /** StudyDescription, wildcards allowed. */
-  description?: string;
-  limit?: number;
-}
-
-/** A study as the search lists it (shown to the user; never written to a package). */
-export interface StudyHit {
-  studyInstanceUid: string;
-  patientName: string;
-  patientId: string;
-  studyDate: string;
-  description: string;
-  modalities: string[];
-  series: number | null;
-  instances: number | null;
-}
+/** A study search, a study as it lists it, a series (the IPC contract's shapes, written once). */
+export type StudyQuery = PacsStudyQuery;
+export type StudyHit = PacsStudy;
+export type SeriesHit = PacsSeries;
 
 /** QIDO-RS: the studies matching `q`. */
 export async function searchStudies(
@@ -139,17 +120,6 @@ export async function searchStudies(
     series: count(o, '00201206'),
     instances: count(o, '00201208'),
   }));
-}
-
-/** A series of a study (the series browser's row). */
-export interface SeriesHit {
-  seriesInstanceUid: string;
-  modality: string;
-  number: number | null;
-  description: string;
-  instances: number | null;
-  /** Frames over all instances (a multi-frame file holds many); null when not asked for. */
-  frames: number | null;
 }
 
 /** QIDO-RS: a study's series, in series-number order; `frames` counts each series' frames. */

@@ -48,6 +48,14 @@ const valid: Record<Channel, unknown[]> = {
   'library:mark': [ID, 100, false],
   'library:remove': [ID],
   'report:save': ['<!doctype html><title>plan</title>'],
+  // The PACS channels' own tests: tests/unit/pacsIpc.test.ts.
+  'pacs:servers': [],
+  'pacs:remember': ['https://pacs.example/dicom-web', { token: 'abc' }, 'session'],
+  'pacs:forget': ['https://pacs.example/dicom-web'],
+  'pacs:search': ['https://pacs.example/dicom-web', { patientName: 'DOE*' }],
+  'pacs:series': ['https://pacs.example/dicom-web', '1.2.3'],
+  'pacs:import': ['https://pacs.example/dicom-web', '1.2.3', ['1.2.3.4'], 'cine'],
+  'import:cancel': [],
 };
 
 describe('IPC handlers', () => {
@@ -165,6 +173,13 @@ describe('IPC handlers', () => {
       'libraryMark',
       'libraryRemove',
       'reportSave',
+      'pacsServers',
+      'pacsRemember',
+      'pacsForget',
+      'pacsSearch',
+      'pacsSeries',
+      'pacsImport',
+      'importCancel',
     ]);
     for (const c of CHANNELS) expect(c).toMatch(/^[a-z]+:[a-z]+$/);
   });
