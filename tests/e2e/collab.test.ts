@@ -346,6 +346,41 @@ describe('collaboration across browser processes', () => {
     expect(states[1]).toBe(states[0]);
   });
 
+  it('a second key under a colleague’s name is shown as not that colleague, on every peer', async () => {
+    await a.getByLabel('Comment', { exact: true }).fill('Dr Able’s own note');
+    await a.getByRole('button', { name: 'Add comment' }).click();
+    await until(b, 'Object.values(c.scene.comments).some((x) => x.text === "Dr Able’s own note")');
+    // Baker (an editor, with his own key) takes Able's name and comments.
+    await b.getByLabel('Your name').fill('Dr Able');
+    await b.getByLabel('Your name').press('Enter');
+    await b.getByLabel('Comment', { exact: true }).fill('Signed as Dr Able, by another key');
+    await b.getByRole('button', { name: 'Add comment' }).click();
+    const marks = (p: Page) =>
+      p.evaluate(() =>
+        [...document.querySelectorAll('#comment-list li')].map((li) => ({
+          text: li.querySelector('p.comment-text')?.textContent ?? '',
+          mark: li.querySelector('.authorship')?.textContent ?? '',
+        })),
+      );
+    for (const p of [a, b]) {
+      await p.waitForFunction(() =>
+        [...document.querySelectorAll('.authorship.name-clash')].some((m) =>
+          m.closest('li')?.textContent?.includes('Signed as Dr Able, by another key'),
+        ),
+      );
+      const shown = await marks(p);
+      const impostor = shown.find((x) => x.text === 'Signed as Dr Able, by another key')!;
+      const own = shown.find((x) => x.text === 'Dr Able’s own note')!;
+      expect(impostor.mark).toMatch(/✓ verified · key .+ · not the Dr Able of key .+/);
+      expect(own.mark).toMatch(/✓ verified · key /);
+      expect(own.mark).not.toContain('not the');
+      // The key it names is the one Able's own comment shows.
+      expect(impostor.mark).toContain(/key (.+)$/.exec(own.mark)![1]!);
+    }
+    await b.getByLabel('Your name').fill('Dr Baker');
+    await b.getByLabel('Your name').press('Enter');
+  });
+
   it('with only the room id an attacker reads nothing and writes nothing', async () => {
     // The room id is y-webrtc's signaling topic: an attacker who learned it joins the relay
     // under it (as the old relay accepted) and listens in the signaling topic.

@@ -34,6 +34,7 @@ import {
   verifyComment,
 } from '../../app/shared/trust/authorship.ts';
 import { cleanName } from '../../app/shared/schema/fields.ts';
+import { nameHeldByAnother, nameHolders, nameKey } from '../../app/shared/trust/nameBinding.ts';
 import { readPresence } from '../../app/shared/scene/presence.ts';
 import { plainComment } from '../support/comments.ts';
 
@@ -313,6 +314,34 @@ describe('presence: a viewer steers no one (frames.ts presencePolicy)', () => {
     );
     const later = applied((again as { message: Uint8Array }).message).getStates();
     expect([...later.keys()]).toEqual([1000]);
+  });
+});
+
+describe('names bound to keys (nameBinding.ts)', () => {
+  const c = (id: string, author: string, authorKey: string, time: number) => ({
+    id,
+    author,
+    authorKey,
+    time,
+  });
+  it('the earliest key under a name holds it; another key under it, in any spelling, is named', () => {
+    const comments = [
+      c('b1', 'Dr Able', 'KEY-MALLORY', 2000),
+      c('a1', 'Dr Able', 'KEY-ABLE', 1000),
+      c('a2', 'Dr Able', 'KEY-ABLE', 3000),
+      c('m1', ' DR  ABLE\u202e', 'KEY-MALLORY', 4000), // case, blanks, a bidi override
+      c('m2', 'Ｄｒ Able', 'KEY-MALLORY', 5000), // full-width letters (NFKC)
+      c('z1', 'Dr Zed', 'KEY-MALLORY', 6000),
+    ];
+    const holders = nameHolders(comments);
+    expect(holders.get(nameKey('Dr Able'))).toBe('KEY-ABLE');
+    for (const x of comments)
+      expect(nameHeldByAnother(x, holders), x.id).toBe(
+        x.authorKey === 'KEY-MALLORY' && x.id !== 'z1' ? 'KEY-ABLE' : null,
+      );
+    // The same time: the smaller id holds it, on every peer alike.
+    const tie = nameHolders([c('y', 'Dr Tie', 'K2', 7), c('x', 'Dr Tie', 'K1', 7)]);
+    expect(tie.get(nameKey('Dr Tie'))).toBe('K1');
   });
 });
 

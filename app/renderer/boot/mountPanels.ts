@@ -4,6 +4,7 @@
  * the closure plan (with Send Plan to PACS… where the page has Open from PACS), the caliper,
  * comments, import; the playback bar; the input on the 3D view.
  */
+import type { Comment } from '../../shared/scene/sceneDoc.ts';
 import type { Study } from '../../shared/study/reader.ts';
 import type { AppContext } from '../context/appContext.ts';
 import { bindCollab } from './bindCollab.ts';
@@ -53,7 +54,15 @@ export function mountPanels(
   const playback = createPlaybackBar(ctx, $('playback'), study.manifest.ecg?.samplesMv);
   const input = bindViewportInput(ctx, { device, playback });
   const plan = createPlanPanel(ctx, createPlanner(studyRimLandmarks(study.manifest.landmarks)));
-  const report = bindReport(ctx, plan, study, () => o.label);
+  // The report states the comments as the Comments section shows them (made below).
+  let shownComments: () => Record<string, Comment> | null = () => null;
+  const report = bindReport(
+    ctx,
+    plan,
+    study,
+    () => o.label,
+    () => shownComments(),
+  );
   const send = o.pacs ? bindSendPlan(plan, report, study, o.pacs) : null;
   input.onPick((p) => {
     if (!plan.pick(p)) slices.setCrosshair(p);
@@ -68,6 +77,7 @@ export function mountPanels(
     manifestDigest: study.order[0]?.sha256 ?? '',
     study: study.identity,
   });
+  shownComments = () => collab.panel.shownComments();
   input.onPointer((p, shift) => {
     collab.panel.publishPointer(p);
     if (p && shift) slices.setCrosshair(p); // Shift + hover: the slices follow the pointer

@@ -4,6 +4,7 @@
  * HTML and its PDF (printToPDF), in the browser build it downloads as one HTML file (its PDF is
  * the browser's print of it, or `npm run report`'s).
  */
+import type { Comment } from '../../shared/scene/sceneDoc.ts';
 import { readPresence } from '../../shared/scene/presence.ts';
 import { fingerprint } from '../../shared/trust/keys.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
@@ -27,6 +28,8 @@ export function bindReport(
   plan: PlanPanel,
   study: Study,
   label: () => string,
+  /** The comments the Comments section shows (each as its author last signed it). */
+  shownComments: () => Record<string, Comment> | null = () => null,
 ): ReportAction {
   let residency: Residency | null = null;
   async function input(): Promise<ReportInput> {
@@ -43,6 +46,7 @@ export function bindReport(
       fit,
       { label: label(), checksum: study.identity.id, heartRateBpm: study.manifest.heartRateBpm },
       { name, fingerprint: print, role: `${role} (this report's author)` },
+      shownComments(),
     );
   }
   const host = desktopHost();

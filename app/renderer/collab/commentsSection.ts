@@ -30,6 +30,7 @@ import {
   type Authorship,
 } from '../../shared/trust/authorship.ts';
 import { fingerprint } from '../../shared/trust/keys.ts';
+import { nameHeldByAnother, nameHolders } from '../../shared/trust/nameBinding.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
 import { deviceIdentity } from './identity.ts';
 import { createCommentNotice } from './commentNotice.ts';
@@ -94,6 +95,8 @@ function commentItem(
     who: Authorship | undefined;
     /** The author key's fingerprint, once computed. */
     print: string | undefined;
+    /** The fingerprint of the key that holds this author name here, when it is another's. */
+    nameHolder: string | null;
     /** This device's key wrote it. */
     mine: boolean;
     resolved(): boolean;
@@ -115,6 +118,11 @@ function commentItem(
     { class: `authorship ${who ?? ''}`, 'data-authorship': who ?? '' },
     who === 'verified' ? ` ✓ verified · key ${v.print ?? '…'}` : ' (unverified: not signed)',
   );
+  if (who === 'verified' && v.nameHolder) {
+    // Another key signed under this name first: the name is not this key's to take.
+    mark.classList.add('name-clash');
+    mark.append(el('strong', {}, ` · not the ${cleanName(c.author)} of key ${v.nameHolder}`));
+  }
   open.append(mark);
   open.addEventListener('click', () => act.open(c));
   if (c.status === 'deleted')
@@ -167,6 +175,7 @@ function createCommentChecks(s: Session, shown: (next: Record<string, Comment>) 
   let refusedChanges = 0;
   const restoreOrigin = { restore: true }; // not this user's edit: undo does not track it
   const checked = new Map<string, { key: string; a: Authorship }>();
+  const holders = new Map<string, string>(); // each author name's key here (nameBinding.ts)
   let checking = Promise.resolve();
   const check = () => {
     checking = checking.then(async () => {
@@ -203,6 +212,13 @@ function createCommentChecks(s: Session, shown: (next: Record<string, Comment>) 
         }
       if (s.canWrite()) for (const [id, c] of restore) restoreComment(s.doc, id, c, restoreOrigin);
       for (const id of Object.keys(authorship)) if (!(id in next)) delete authorship[id];
+      holders.clear();
+      for (const [k, v] of nameHolders(
+        Object.entries(next)
+          .filter(([id, c]) => authorship[id] === 'verified' && c.authorKey)
+          .map(([id, c]) => ({ id, author: c.author, authorKey: c.authorKey!, time: c.time })),
+      ))
+        holders.set(k, v);
       shown(next);
     });
   };
@@ -214,7 +230,7 @@ function createCommentChecks(s: Session, shown: (next: Record<string, Comment>) 
       for (const id of [...signed.keys()]) if (!cs.has(id)) signed.delete(id);
     check();
   });
-  return { check, authorship, prints, refusedChanges: () => refusedChanges };
+  return { check, authorship, prints, holders, refusedChanges: () => refusedChanges };
 }
 
 export function createCommentsSection(o: {
@@ -336,19 +352,24 @@ export function createCommentsSection(o: {
     resolve: (id, resolved) =>
       void addSigned(resolved ? 'open' : 'resolved', resolved ? 'Reopened' : 'Resolved', id),
   };
-  const item = (id: string, c: Comment, number: string) =>
-    commentItem(
+  const item = (id: string, c: Comment, number: string) => {
+    const holder = c.authorKey
+      ? nameHeldByAnother({ author: c.author, authorKey: c.authorKey }, checks.holders)
+      : null;
+    return commentItem(
       id,
       c,
       number,
       {
         who: checks.authorship[id],
         print: checks.prints.get(c.authorKey ?? ''),
+        nameHolder: holder ? (checks.prints.get(holder) ?? '…') : null,
         mine: !!myKey && c.authorKey === myKey,
         resolved: () => threadResolved(comments, id),
       },
       actions,
     );
+  };
   function render() {
     list.replaceChildren(
       ...shownThreads(comments).map(({ id, c, number }) => {

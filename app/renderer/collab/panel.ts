@@ -4,6 +4,7 @@
  * estimated skew, participants with their colours, "present" and "follow", other users' 3D
  * pointers, comment threads anchored on the anatomy (click one to restore its phase and view).
  */
+import type { Comment } from '../../shared/scene/sceneDoc.ts';
 import { el, safeStorage, section } from '../dom/dom.ts';
 import type { Session, SessionStatus } from './session.ts';
 import { createCommentsSection } from './commentsSection.ts';
@@ -53,6 +54,8 @@ export interface CollabPanel {
   publishPointer(p: V3 | null): void;
   /** Show a problem with the session (a broken invite link). */
   notice(message: string): void;
+  /** The comments this window shows, each as its author last signed it (the report's). */
+  shownComments(): Record<string, Comment>;
   /** The comments as shown, how each one's authorship checked, forged changes refused. */
   commentTrust(): {
     shown: Record<string, { author: string; text: string }>;
@@ -422,6 +425,7 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       if (following !== null) follow(null);
     },
     publishCamera,
+    shownComments: () => commentsUi.comments,
     commentTrust: () => ({
       shown: Object.fromEntries(
         Object.entries(commentsUi.comments).map(([id, c]) => [

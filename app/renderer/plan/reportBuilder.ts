@@ -20,6 +20,8 @@ import type { Comment } from '../../shared/scene/sceneDoc.ts';
 import { verifyComment } from '../../shared/trust/authorship.ts';
 import { fingerprint } from '../../shared/trust/keys.ts';
 import { fromB64url } from '../../shared/trust/bytes.ts';
+import { nameHeldByAnother, nameHolders, type SignedName } from '../../shared/trust/nameBinding.ts';
+import { cleanName } from '../../shared/schema/fields.ts';
 import type { AppContext } from '../context/appContext.ts';
 import { cameraOf, setCameraOf } from '../gpu/cameraView.ts';
 import type { Residency } from '../gpu/residency.ts';
@@ -94,11 +96,38 @@ function drawViews(ctx: AppContext, res: Residency, plan: CyclePlan, k: number) 
 /** Peers present listed by name in the report, at most (the rest as a count). */
 export const MAX_PRESENT_LISTED = 24;
 
-async function who(c: Comment, id: string): Promise<string> {
-  const a = await verifyComment(id, c);
-  if (a === 'verified' && c.authorKey)
-    return `verified · key ${await fingerprint(fromB64url(c.authorKey))}`;
-  return a === 'unsigned' ? 'unverified (not signed)' : 'forged: not shown in the app';
+/**
+ * The comments' authorship as the report states it: verified with the key's fingerprint (and,
+ * where another key holds the author name in this document, which — nameBinding.ts), or
+ * unsigned. A comment that does not verify is not in the report (the window does not show it).
+ */
+async function commentAuthorship(comments: Record<string, Comment>) {
+  const out = new Map<string, { text: string; print: string | null; nameHolder: string | null }>();
+  const verified: SignedName[] = [];
+  const prints = new Map<string, string>();
+  for (const [id, c] of Object.entries(comments)) {
+    const a = await verifyComment(id, c);
+    if (a === 'forged') continue;
+    if (a === 'unsigned' || !c.authorKey) {
+      out.set(id, { text: 'unverified (not signed)', print: null, nameHolder: null });
+      continue;
+    }
+    if (!prints.has(c.authorKey))
+      prints.set(c.authorKey, await fingerprint(fromB64url(c.authorKey)));
+    verified.push({ id, author: c.author, authorKey: c.authorKey, time: c.time });
+  }
+  const holders = nameHolders(verified);
+  for (const v of verified) {
+    const print = prints.get(v.authorKey)!;
+    const other = nameHeldByAnother(v, holders);
+    const nameHolder = other ? prints.get(other)! : null;
+    out.set(v.id, {
+      text: `verified · key ${print}${nameHolder ? ` · not the ${cleanName(v.author)} of key ${nameHolder}` : ''}`,
+      print,
+      nameHolder,
+    });
+  }
+  return out;
 }
 
 export async function buildReportInput(
@@ -108,6 +137,8 @@ export async function buildReportInput(
   fit: FitReport,
   study: { label: string; checksum: string; heartRateBpm: number },
   me: { name: string; fingerprint: string | null; role: string },
+  /** The comments the window shows (commentsSection.ts); the document's, checked, without. */
+  shownComments: Record<string, Comment> | null = null,
 ): Promise<ReportInput> {
   const { viewer, projection: pj, timing, session } = ctx;
   if (!plan.track) throw new Error('the plan has no measured septum: nothing to report');
@@ -157,19 +188,29 @@ export async function buildReportInput(
   }
   if (unlisted)
     participants.push({ name: `${unlisted} more present`, role: 'not listed', fingerprint: null });
-  const comments = pj.scene.comments;
+  // The comments as the window shows them (each as its author last signed it), when given.
+  const comments = shownComments ?? pj.scene.comments;
+  const authorship = await commentAuthorship(comments);
   const threads: ReportInput['comments'] = [];
-  const ids = Object.keys(comments).sort((a, b) => comments[a]!.time - comments[b]!.time);
+  const ids = Object.keys(comments)
+    .filter((id) => authorship.has(id))
+    .sort((a, b) => comments[a]!.time - comments[b]!.time);
+  // Commenters by key, apart from the names presence gave (those are not bound to a key); a
+  // second key under a name another key holds is listed, and named as such.
+  const listedKeys = new Set(me.fingerprint ? [me.fingerprint] : []);
   for (const id of ids) {
     const c = comments[id]!;
-    const verified = await who(c, id);
-    const print = /key (.+)$/.exec(verified)?.[1] ?? null;
-    if (!seen.has(c.author)) {
+    const w = authorship.get(id)!;
+    if (w.print && !listedKeys.has(w.print)) {
+      listedKeys.add(w.print);
+      participants.push({
+        name: c.author,
+        role: w.nameHolder ? `commented (the name is key ${w.nameHolder}’s here)` : 'commented',
+        fingerprint: w.print,
+      });
+    } else if (!w.print && !seen.has(c.author)) {
       seen.add(c.author);
-      participants.push({ name: c.author, role: 'commented', fingerprint: print });
-    } else if (print) {
-      const p = participants.find((x) => x.name === c.author);
-      if (p && !p.fingerprint) p.fingerprint = print;
+      participants.push({ name: c.author, role: 'commented (unsigned)', fingerprint: null });
     }
     if (c.parent) continue;
     const replies = [];
@@ -177,7 +218,7 @@ export async function buildReportInput(
       const r = comments[rid]!;
       replies.push({
         author: r.author,
-        verified: await who(r, rid),
+        verified: authorship.get(rid)!.text,
         time: new Date(r.time).toISOString(),
         text: r.status === 'deleted' ? '(deleted)' : r.text,
         status: r.status,
@@ -185,7 +226,7 @@ export async function buildReportInput(
     }
     threads.push({
       author: c.author,
-      verified,
+      verified: w.text,
       time: new Date(c.time).toISOString(),
       phase: Math.round(c.phase),
       text: c.status === 'deleted' ? '(deleted)' : c.text,
