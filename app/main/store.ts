@@ -17,6 +17,7 @@
 import Database from 'better-sqlite3';
 import * as Y from 'yjs';
 import { readComment, type Comment } from '../shared/scene/sceneDoc.ts';
+import { verifyCommentSync } from './commentVerify.ts';
 import { ROOM_ID, ROOM_ID_RULE } from '../shared/schema/limits.ts';
 import { checkUpdate } from '../shared/scene/remote.ts';
 import {
@@ -46,6 +47,8 @@ export const MIGRATIONS: readonly string[] = [
      PRIMARY KEY (room, id)
    ) STRICT;
    CREATE INDEX comments_time ON comments (room, time);`,
+  // The key whose signature the row's version verified under (null: an unsigned comment).
+  `ALTER TABLE comments ADD COLUMN author_key TEXT;`,
 ];
 
 /** Rows a room's log may reach before it is merged (a review session writes a few hundred). */
@@ -120,11 +123,11 @@ export function openStore(
   const countRoom = db.prepare('SELECT count(*) AS n FROM updates WHERE room = ?');
   const deleteUpTo = db.prepare('DELETE FROM updates WHERE room = ? AND seq <= ?');
   const upsertComment = db.prepare(
-    `INSERT INTO comments (room, id, author, text, time, phase, parent, anchor)
-     VALUES (@room, @id, @author, @text, @time, @phase, @parent, @anchor)
+    `INSERT INTO comments (room, id, author, text, time, phase, parent, anchor, author_key)
+     VALUES (@room, @id, @author, @text, @time, @phase, @parent, @anchor, @authorKey)
      ON CONFLICT (room, id) DO UPDATE SET author = excluded.author, text = excluded.text,
        time = excluded.time, phase = excluded.phase, parent = excluded.parent,
-       anchor = excluded.anchor`,
+       anchor = excluded.anchor, author_key = excluded.author_key`,
   );
   const deleteComments = db.prepare('DELETE FROM comments WHERE room = ? AND id = ?');
   const listComments = db.prepare('SELECT * FROM comments WHERE room = ? ORDER BY time, id');
@@ -146,18 +149,29 @@ export function openStore(
     }
     return d;
   };
-  /** What the comments table holds per room (id → JSON), so a write touches only what changed. */
-  const tableOf = new Map<string, Map<string, string>>();
+  /**
+   * What the comments table holds per room (id → its row's JSON and the key it verified
+   * under), so a write touches only what changed and knows which rows are signed.
+   */
+  const tableOf = new Map<string, Map<string, { key: string; signedBy: string | null }>>();
   const table = (room: string) => {
     let t = tableOf.get(room);
     if (!t) {
-      t = new Map((listComments.all(room) as Row[]).map((r) => [r.id, JSON.stringify(fromRow(r))]));
+      t = new Map(
+        (listComments.all(room) as Row[]).map((r) => [
+          r.id,
+          { key: JSON.stringify(rowOf(r.id, fromRow(r))), signedBy: r.author_key ?? null },
+        ]),
+      );
       tableOf.set(room, t);
     }
     return t;
   };
   /** The row of one comment, as the table holds it. */
-  const rowOf = (id: string, c: Comment) => ({
+  const rowOf = (
+    id: string,
+    c: Pick<Comment, 'author' | 'text' | 'time' | 'phase' | 'parent' | 'anchor'>,
+  ) => ({
     id,
     author: c.author,
     text: c.text,
@@ -166,21 +180,39 @@ export function openStore(
     parent: c.parent,
     anchor: c.anchor,
   });
-  /** Bring the rows of the comments `ids` up to the document (inside the caller's transaction). */
+  /**
+   * Bring the rows of the comments `ids` up to the document (inside the caller's transaction),
+   * by the window's rule (commentsSection.ts): each comment as its author last signed it. A
+   * version that does not verify is not written (the row keeps the last signed one); an
+   * unsigned comment is written only where no signed version was; a signed row leaves the
+   * table only by its author's signed tombstone, not by someone removing it.
+   */
   const materialize = (room: string, doc: Y.Doc, ids: Iterable<string>) => {
     const t = table(room);
     for (const id of ids) {
       const c = readComment(doc, id);
+      const held = t.get(id);
+      const a = c ? verifyCommentSync(id, c) : null;
+      if (!c || a === 'forged' || (a === 'unsigned' && held?.signedBy)) {
+        if (!c && held && !held.signedBy && t.delete(id)) deleteComments.run(room, id);
+        continue;
+      }
       // A deleted comment (its author's tombstone) leaves the table: search and export skip it.
-      if (!c || c.status === 'deleted') {
+      if (c.status === 'deleted') {
         if (t.delete(id)) deleteComments.run(room, id);
         continue;
       }
       const row = rowOf(id, c);
       const key = JSON.stringify(row);
-      if (t.get(id) === key) continue;
-      upsertComment.run({ ...row, room, anchor: row.anchor ? JSON.stringify(row.anchor) : null });
-      t.set(id, key);
+      const signedBy = a === 'verified' ? c.authorKey : null;
+      if (held?.key === key && held.signedBy === signedBy) continue;
+      upsertComment.run({
+        ...row,
+        room,
+        anchor: row.anchor ? JSON.stringify(row.anchor) : null,
+        authorKey: signedBy,
+      });
+      t.set(id, { key, signedBy });
     }
   };
   /** Apply an update to the live document; the ids of the comments it touched. */
@@ -296,7 +328,11 @@ export function openStore(
 }
 
 /** A comment's row: its room, and the anchor as JSON text. */
-type Row = Omit<StoredComment, 'anchor'> & { room: string; anchor: string | null };
+type Row = Omit<StoredComment, 'anchor'> & {
+  room: string;
+  anchor: string | null;
+  author_key?: string | null;
+};
 const fromRow = (r: Row): StoredComment => ({
   id: r.id,
   author: r.author,

@@ -15,9 +15,11 @@ import { MIGRATIONS, openStore, StoreError } from '../../app/main/store.ts';
 import {
   addComment,
   readScene,
+  restoreComment,
   setOccluder,
   setPlayback,
 } from '../../app/shared/scene/sceneDoc.ts';
+import { commentIdFor, newIdentity, signComment } from '../../app/shared/trust/authorship.ts';
 import { runDurability } from '../support/durability.ts';
 import { budgeted, TEST_SEED } from '../support/budget.ts';
 
@@ -51,20 +53,15 @@ describe('store', () => {
     for (let k = 0; k < MIGRATIONS.length; k++) {
       const db = new Database(path);
       const before = db.pragma('user_version', { simple: true });
-      const tablesBefore = (
-        db.prepare("SELECT name FROM sqlite_master WHERE type = 'table'").all() as {
-          name: string;
-        }[]
-      ).map((t) => t.name);
+      const schema = () =>
+        (db.prepare('SELECT sql FROM sqlite_master ORDER BY name').all() as { sql: string }[])
+          .map((t) => t.sql)
+          .join('\n');
+      const schemaBefore = schema();
       expect(before).toBe(k);
       db.exec(MIGRATIONS[k]!);
       db.pragma(`user_version = ${k + 1}`);
-      const tablesAfter = (
-        db.prepare("SELECT name FROM sqlite_master WHERE type = 'table'").all() as {
-          name: string;
-        }[]
-      ).map((t) => t.name);
-      expect(tablesAfter.length).toBeGreaterThan(tablesBefore.length);
+      expect(schema()).not.toBe(schemaBefore); // each migration changes the schema
       // STRICT: a value of the wrong type is refused.
       const strict = db
         .prepare("SELECT sql FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%'")
@@ -172,6 +169,60 @@ describe('store', () => {
     doc.getMap('comments').delete(a);
     expect(store.comments('room2').length).toBe(4);
     store.close();
+  });
+
+  it('the comments table holds what the window shows: each comment as its author last signed it', async () => {
+    const store = openStore(fresh());
+    const doc = tracked(store, 'room5');
+    const me = await newIdentity();
+    const signedId = await commentIdFor(me.publicKey);
+    const signed = await signComment(me, signedId, comment('Signed by its author'));
+    restoreComment(doc, signedId, signed, 'me');
+    addComment(doc, comment('Unsigned, from before signatures'), 'me');
+    const rows = () => Object.fromEntries(store.comments('room5').map((c) => [c.text, c.author]));
+    expect(rows()).toEqual({
+      'Signed by its author': 'Dr A',
+      'Unsigned, from before signatures': 'Dr A',
+    });
+    // An insider's edit that its author did not sign, and an unsigned overwrite: not written.
+    restoreComment(doc, signedId, { ...signed, text: 'FORGED-CANARY', author: 'Dr A' }, 'evil');
+    restoreComment(
+      doc,
+      signedId,
+      { ...signed, text: 'UNSIGNED-CANARY', authorKey: null, sig: null },
+      'evil',
+    );
+    expect(Object.keys(rows())).toContain('Signed by its author');
+    // Someone removing the signed comment does not remove it; its author's signed edit does change it.
+    doc.getMap('comments').delete(signedId);
+    expect(Object.keys(rows())).toContain('Signed by its author');
+    const edited = await signComment(me, signedId, {
+      ...comment('Edited by its author'),
+      edited: 1_800_000_009_000,
+    });
+    restoreComment(doc, signedId, edited, 'me');
+    expect(Object.keys(rows()).sort()).toEqual([
+      'Edited by its author',
+      'Unsigned, from before signatures',
+    ]);
+    for (const format of ['csv', 'json'] as const) {
+      const out = store.exportComments('room5', format);
+      expect(out).not.toContain('FORGED-CANARY');
+      expect(out).not.toContain('UNSIGNED-CANARY');
+    }
+    expect(store.search('room5', 'CANARY')).toEqual([]);
+    // And so after a restart (the key each row verified under is kept with it).
+    store.close();
+    const again = openStore(store.path);
+    const d2 = tracked(again, 'room5');
+    restoreComment(d2, signedId, { ...edited, text: 'FORGED-CANARY' }, 'evil');
+    expect(
+      again
+        .comments('room5')
+        .map((c) => c.text)
+        .sort(),
+    ).toEqual(['Edited by its author', 'Unsigned, from before signatures']);
+    again.close();
   });
 
   it('refuses bad input whole; disk-full and read-only are reported and lose nothing', () => {

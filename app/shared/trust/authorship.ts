@@ -30,9 +30,11 @@ export interface Identity {
   publicKey: string;
 }
 
+/** A comment id's tag: the first KEY_TAG_BYTES of the SHA-256 of the author's key, base64url. */
+export const KEY_TAG_BYTES = 9;
 async function keyTag(publicKey: string): Promise<string> {
   const h = new Uint8Array(await globalThis.crypto.subtle.digest('SHA-256', fromB64url(publicKey)));
-  return toB64url(h.slice(0, 9));
+  return toB64url(h.slice(0, KEY_TAG_BYTES));
 }
 
 /** A fresh comment id for this author. */
@@ -40,7 +42,8 @@ export async function commentIdFor(publicKey: string): Promise<string> {
   return `${await keyTag(publicKey)}${toB64url(randomBytes(9))}`;
 }
 
-const signedBytes = (id: string, c: Comment, version: 1 | 2 = 2): Bytes => {
+/** The bytes a comment's signature covers (v1: before status and edits existed). */
+export const signedBytes = (id: string, c: Comment, version: 1 | 2 = 2): Bytes => {
   const v1 = [id, c.author, c.text, c.time, c.phase, c.anchor, c.camera, c.parent, c.authorKey];
   return utf8(
     JSON.stringify(
