@@ -10,8 +10,8 @@
  * bytes) per connection, caps on rooms and on connections per room (the server adds per-address
  * and whole-process caps, an Origin allow-list and header timeouts), a heartbeat, an idle
  * timeout, a ceiling on what one slow reader may have queued (it is dropped, not waited for) and
- * a memory budget for what the whole process has queued (the sender that would exceed it is
- * dropped). A frame that is not sealed closes that connection and nothing else.
+ * a memory budget for what the whole process has queued, shared fairly among the rooms (the
+ * sender whose room is over its share is dropped; one room cannot starve the others). A frame that is not sealed closes that connection and nothing else.
  *
  * The relay speaks to its members only in control frames (version byte 0): the member count,
  * on every join and leave and as a keepalive. They are not sealed and carry nothing but that.
@@ -21,7 +21,8 @@
  * only those that verify — a read-key holder's forged or junk update closes its connection and
  * reaches neither the members nor the room's stream. An older build's bare document frame (which
  * the relay cannot check) is passed on to the members online, who check it, but never kept in
- * the stream, so what a late joiner catches up from is all the writer's.
+ * the stream, so what a late joiner catches up from is all the writer's; a room whose name
+ * carries no writer keeps nothing in Redis at all.
  */
 import type { IncomingMessage } from 'node:http';
 import type { Duplex } from 'node:stream';
@@ -61,8 +62,14 @@ export interface RelayOptions {
   maxConnectionsPerRoom: number;
   /** What one receiver may have queued before it is dropped as a slow reader. */
   maxBufferedBytes: number;
-  /** What the whole process may have queued for all receivers together. */
+  /**
+   * What the whole process may have queued for all receivers together. At the budget, only a
+   * room holding more than its fair share (the budget over the rooms with something queued)
+   * is refused — its sender dropped — so one room (an attacker's paused readers) cannot take
+   * the budget from the others; the others go on up to 1.25 × the budget.
+   */
   memoryBudgetBytes: number;
+
   heartbeatMs: number;
   /** A member that sends nothing for this long is closed (honest peers renew presence ~15 s). */
   idleMs: number;
@@ -96,6 +103,8 @@ export const RELAY_PATH = new RegExp(`^/relay/(${ROOM_ID_CHARS})$`);
 
 interface Member {
   ws: WebSocket;
+  /** Its relay room (whose budget its deliveries count in). */
+  room: string;
   frames: TokenBucket;
   bytes: TokenBucket;
   alive: boolean;
@@ -142,6 +151,8 @@ function dropMember(o: RelayOptions, m: Member, code: number, why: string) {
 function createDelivery(o: RelayOptions) {
   let queuedBytes = 0;
   let slowReaders = 0;
+  /** What each room's receivers have queued (rooms with nothing queued are not held). */
+  const roomQueued = new Map<string, number>();
   /** Catch-ups waiting for the process's queue to drain (each send's callback wakes them). */
   const drains: (() => void)[] = [];
   const drained = () => new Promise<void>((ok) => drains.push(ok));
@@ -154,10 +165,20 @@ function createDelivery(o: RelayOptions) {
       to.ws.terminate();
       return true;
     }
-    if (queuedBytes + bytes.length > o.memoryBudgetBytes) return false;
+    const inRoom = roomQueued.get(to.room) ?? 0;
+    if (queuedBytes + bytes.length > o.memoryBudgetBytes) {
+      // At the budget: the room over its fair share is refused; the others go on, to a point.
+      const fair = o.memoryBudgetBytes / Math.max(1, roomQueued.size);
+      if (inRoom + bytes.length > fair) return false;
+      if (queuedBytes + bytes.length > o.memoryBudgetBytes * 1.25) return false;
+    }
     queuedBytes += bytes.length;
+    roomQueued.set(to.room, inRoom + bytes.length);
     to.ws.send(bytes, (err) => {
       queuedBytes -= bytes.length;
+      const left = (roomQueued.get(to.room) ?? 0) - bytes.length;
+      if (left > 0) roomQueued.set(to.room, left);
+      else roomQueued.delete(to.room);
       if (err) to.ws.terminate();
       if (drains.length) for (const ok of drains.splice(0)) ok();
     });
@@ -218,7 +239,8 @@ function memberFrames(c: RelayContext, name: string, room: Set<Member>, me: Memb
     me.lastFrame = Date.now();
     for (const other of room) {
       if (other === me || c.skips(other, bytes)) continue;
-      if (!c.deliver(other, bytes)) return drop(1013, 'relay over its memory budget');
+      if (!c.deliver(other, bytes))
+        return drop(1013, 'relay over its memory budget (this room’s or the relay’s)');
     }
     bus?.publish(name, bytes, keep);
   }
@@ -238,9 +260,10 @@ function memberFrames(c: RelayContext, name: string, room: Set<Member>, me: Memb
       const checkable = checks.namesWriter(name);
       if (checkable && me.level >= RELAY_LEVEL_SIGNED_UPDATES)
         return drop(1008, 'document frame not signed for the relay');
-      // An older build's (or an older room's): the members check it; the stream keeps only
-      // what the relay could check.
-      keep = !checkable;
+      // An older build's (or an older room's): the members check it. The stream keeps only
+      // what the relay could check: a room whose name carries no writer keeps nothing in Redis
+      // (anyone can name one; 24 sockets in such rooms filled Redis to 698 MiB in 50 s).
+      keep = false;
       if (checkable) c.counts.uncheckedUpdates++;
     }
     forward(bytes, keep);
@@ -270,16 +293,16 @@ function memberControl(
     return;
   }
   if (bytes[1] === CONTROL_SNAPSHOT) {
-    // An older build's snapshot: anyone with the read key could have made it, so it never
-    // trims; kept as an ordinary stream entry in an older build's room (whose name carries
-    // no writer). A writer's room was made by a build that signs its snapshots: there it is
-    // nobody's honest frame, and the stream keeps only what the writer signed.
+    // An older build's snapshot: anyone with the read key could have made it, so it is never
+    // kept (in an older build's room, whose name carries no writer, nothing is kept in Redis).
+    // A writer's room was made by a build that signs its snapshots: there it is nobody's
+    // honest frame, and the stream keeps only what the writer signed.
     const frame = bytes.subarray(2);
     if (!isSealedUpdate(frame) || frame.length > o.maxFrameBytes)
       return drop(1008, 'not a sealed snapshot');
     if (checks.namesWriter(name)) return drop(1008, 'snapshot not signed by the writer');
     me.lastFrame = Date.now();
-    return bus?.append(name, Buffer.from(frame));
+    return;
   }
   if (bytes[1] !== CONTROL_SIGNED_SNAPSHOT) return drop(1008, 'unknown control frame');
   // A writer's snapshot (writerChecks.ts): kept, and trimming the stream behind it.
@@ -362,6 +385,7 @@ export function createRelay(options: Partial<RelayOptions> = {}): Relay {
     if (room.size >= o.maxConnectionsPerRoom) return ws.close(1013, 'room full');
     const me: Member = {
       ws,
+      room: name,
       frames: createTokenBucket(o.messagesPerSecond, o.burst),
       bytes: createTokenBucket(o.bytesPerSecond, o.byteBurst),
       alive: true,

@@ -358,6 +358,50 @@ describe('blind relay', () => {
     slow.terminate();
   }, 60_000);
 
+  it("one room's paused readers cannot starve another room: its senders are dropped, the other's writes all arrive", async () => {
+    // The attacker's own room: 24 readers that never read, 4 senders of big frames.
+    const attackRoom = `starve${'x'.repeat(24)}`;
+    const readers = await Promise.all(
+      Array.from({ length: 24 }, async () => {
+        const ws = new WebSocket(`${url}/relay/${attackRoom}`, { localAddress: '127.0.0.5' });
+        ws.on('error', () => undefined);
+        await once(ws, 'open');
+        (ws as unknown as { _socket: Socket })._socket.pause();
+        return ws;
+      }),
+    );
+    const invite = await newInvite(url);
+    const a = await join(invite);
+    const b = await join(invite);
+    await until(() => a.members() === 2);
+    const big = Buffer.alloc(256 * 1024, 7);
+    big[0] = 1; // looks like a sealed frame: the relay cannot tell
+    const closes: string[] = [];
+    const senders = Array.from({ length: 4 }, async () => {
+      const ws = new WebSocket(`${url}/relay/${attackRoom}`, { localAddress: '127.0.0.5' });
+      ws.on('error', () => undefined);
+      ws.on('close', (_code, why) => closes.push(why.toString()));
+      await once(ws, 'open');
+      for (let i = 0; i < 200 && ws.readyState === WebSocket.OPEN; i++) {
+        ws.send(big);
+        while (ws.bufferedAmount > 1 << 20 && ws.readyState === WebSocket.OPEN)
+          await new Promise((r) => setTimeout(r, 1));
+      }
+    });
+    // The honest room writes while the attack runs: every write reaches the other member.
+    const writes = 79;
+    for (let i = 0; i < writes; i++) {
+      comment(a.doc, 'Dr A', `honest write ${i}`);
+      await new Promise((r) => setTimeout(r, 20));
+    }
+    await Promise.all(senders);
+    await until(() => Object.keys(readScene(b.doc).state.comments).length === writes, 20_000);
+    expect(a.p.wsconnected && b.p.wsconnected).toBe(true);
+    // The attack did reach the budget, and it was the attacker's senders that were dropped.
+    expect(closes.some((w) => /memory budget|rate limit/.test(w))).toBe(true);
+    for (const ws of readers) ws.terminate();
+  }, 60_000);
+
   it('drops empty rooms from memory', async () => {
     const bad = new WebSocket(`${url}/relay/not%20a%20room`);
     await new Promise((ok) => bad.once('error', ok).once('close', ok));

@@ -191,7 +191,7 @@ describe('relay rooms on Redis', () => {
     expect(code).toBe(1008);
     expect(reason.toString()).toBe('snapshot not signed by the session’s writer');
     // 2. An unsigned snapshot (an older build's kind) in a writer's room: closed, not kept. In an
-    //    older build's room (its name carries no writer) it is a stream entry, never a trim.
+    //    older build's room (its name carries no writer) nothing is kept: anyone can name one.
     const v2 = await socket(C);
     v2.send(snapshotFrame(sealed));
     const [code2, reason2] = (await once(v2, 'close')) as [number, Buffer];
@@ -201,8 +201,17 @@ describe('relay rooms on Redis', () => {
     const v2old = new WebSocket(`${C.url}/relay/${olderRoom}`);
     await once(v2old, 'open');
     v2old.send(snapshotFrame(sealed));
-    await eventually(async () => (await db.xlen(`atrium:log:${olderRoom}`)) === 1, 15_000, 'kept');
-    expect(await db.exists(`atrium:snap:${olderRoom}`)).toBe(0);
+    // A sealed frame after it, on the same connection: once it is through, the snapshot was too.
+    const probe = new WebSocket(`${C.url}/relay/${olderRoom}`);
+    await once(probe, 'open');
+    const through = new Promise<void>((ok) =>
+      probe.on('message', (d: Buffer) => Buffer.from(d).equals(Buffer.from(sealed)) && ok()),
+    );
+    v2old.send(sealed);
+    await through;
+    expect(await db.exists(`atrium:log:${olderRoom}`, `atrium:snap:${olderRoom}`)).toBe(0);
+    expect(v2old.readyState).toBe(WebSocket.OPEN);
+    probe.close();
     v2old.close();
     // 3. The editor's own snapshot compacts.
     const b = await join(at(invite, B), { compact: { afterFrames: 20, connectedMs: 0 } });
