@@ -118,6 +118,8 @@ export function createHandlers(deps: {
     'pacs:import': wrap('pacs:import', (url, study, series, label) =>
       pacs().import(url, study, series, label),
     ),
+    'pacs:source': wrap('pacs:source', (url, study, series) => pacs().source(url, study, series)),
+    'pacs:store': wrap('pacs:store', (url, study, files) => pacs().store(url, study, files)),
     'import:cancel': wrap('import:cancel', () => deps.pacs?.cancel() ?? false),
   };
   for (const c of CHANNELS) if (!h[c]) throw new IpcArgumentError(`no handler for ${c}`);

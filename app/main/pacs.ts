@@ -15,6 +15,11 @@
  * Every message names the server by its redacted URL (origin and path), carries no credential
  * (any that a server's answer echoes is cut out) and speaks the app's words, not the command
  * line's flags.
+ *
+ * Send Plan to PACS… (the page makes the plan's objects, as in the browser build): `source`
+ * reads what the export writes into them — the source study's patient and study modules, the
+ * source series' instances — and `store` sends the objects (one STOW-RS), both with the
+ * credentials held here (preprocess/export/dicomwebOut.ts).
  */
 import {
   searchSeries,
@@ -22,17 +27,21 @@ import {
   type Credentials,
   type DicomWebServer,
 } from '../../preprocess/import/dicomweb.ts';
+import { readExportSource, storeInstances } from '../../preprocess/export/dicomwebOut.ts';
 import type { Progress } from '../../preprocess/import/pipeline.ts';
 import { chooseSeries } from '../../preprocess/import/seriesChoice.ts';
 import {
   checkLabel,
+  checkPlanFiles,
   checkSeriesList,
   checkServerUrl,
   checkStudyQuery,
   checkUid,
   type PacsCredentials,
   type PacsImportOutcome,
+  type PacsExportSource,
   type PacsKeep,
+  type PacsPlanFile,
   type PacsStudyQuery,
 } from '../shared/pacsContract.ts';
 import { runDicomWebImportInThread } from './importThread.ts';
@@ -172,6 +181,25 @@ export function createPacs(deps: PacsDeps) {
             ),
         ),
       );
+    },
+
+    /** The export's reading of the source study: its modules, the source series' instances. */
+    async source(url: string, study: string, series: string): Promise<PacsExportSource> {
+      const s = serverOf(url);
+      const [st, se] = [checkUid(study, 'study'), checkUid(series, 'series')];
+      return guarded(s, () => readExportSource(s, st, se));
+    },
+
+    /**
+     * STOW-RS of the plan's objects into `study`: resolves once the server confirmed every one;
+     * a failure names the server and the cause (the page then offers the files to download).
+     */
+    async store(url: string, study: string, files: PacsPlanFile[]): Promise<true> {
+      const s = serverOf(url);
+      const uid = checkUid(study, 'study');
+      const checked = checkPlanFiles(files);
+      await guarded(s, () => storeInstances(s, uid, checked));
+      return true;
     },
 
     /** Stop the running import (File ▸ Import's or this one's). */

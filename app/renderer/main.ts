@@ -124,8 +124,9 @@ async function boot(): Promise<() => void> {
   // study opens, so a study that fails can be replaced.
   createShortcuts(document.querySelector('header')!);
   const picker = createStudyPicker({ desktop: isDesktopHost() });
-  const pacs = isDesktopHost() ? null : createPacsPanel(picker);
-  const imports = pacs ? [createImportPanel(picker), pacs] : [];
+  // Open from PACS in both (the desktop's through main); Import is the browser's (File ▸ Import).
+  const pacs = createPacsPanel(picker);
+  const imports = isDesktopHost() ? [pacs] : [createImportPanel(picker), pacs];
   $('panel').append(picker.root, ...imports.map((p) => p.root));
   setStatus('Loading study…');
   const wallNow = calibratedWallClock();

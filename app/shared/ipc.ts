@@ -12,14 +12,17 @@ import {
   checkCredentials,
   checkKeep,
   checkLabel,
+  checkPlanFiles,
   checkSeriesList,
   checkServerUrl,
   checkStudyQuery,
   checkUid,
   type ImportProgress,
   type PacsCredentials,
+  type PacsExportSource,
   type PacsImportOutcome,
   type PacsKeep,
+  type PacsPlanFile,
   type PacsSeries,
   type PacsServerEntry,
   type PacsStudy,
@@ -96,6 +99,16 @@ export interface IpcContract {
     args: [server: string, study: string, series: string[], label: string];
     result: PacsImportOutcome;
   };
+  /**
+   * Send Plan to PACS…: the source study's patient and study modules and the source series'
+   * instances (QIDO-RS, WADO-RS metadata), which the page's export writes into the plan.
+   */
+  'pacs:source': {
+    args: [server: string, study: string, series: string];
+    result: PacsExportSource;
+  };
+  /** Send Plan to PACS…: STOW-RS of the plan's files into the study; true once all are stored. */
+  'pacs:store': { args: [server: string, study: string, files: PacsPlanFile[]]; result: true };
   /** Cancel the running import (File ▸ Import's or the PACS's); false when none runs. */
   'import:cancel': { args: []; result: boolean };
 }
@@ -129,6 +142,8 @@ export const CHANNELS = [
   'pacs:search',
   'pacs:series',
   'pacs:import',
+  'pacs:source',
+  'pacs:store',
   'import:cancel',
 ] as const satisfies readonly Channel[];
 
@@ -219,6 +234,8 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
     'pacs:search': 2,
     'pacs:series': 2,
     'pacs:import': 4,
+    'pacs:source': 3,
+    'pacs:store': 3,
     'import:cancel': 0,
   }[channel as Channel];
   if (n === undefined)
@@ -280,6 +297,18 @@ export function checkArgs<C extends Channel>(channel: C, args: unknown[]): IpcCo
         checkUid(args[1], 'study'),
         checkSeriesList(args[2]),
         checkLabel(args[3]),
+      ] as IpcContract[C]['args'];
+    case 'pacs:source':
+      return [
+        checkServerUrl(args[0]),
+        checkUid(args[1], 'study'),
+        checkUid(args[2], 'series'),
+      ] as IpcContract[C]['args'];
+    case 'pacs:store':
+      return [
+        checkServerUrl(args[0]),
+        checkUid(args[1], 'study'),
+        checkPlanFiles(args[2]),
       ] as IpcContract[C]['args'];
   }
   throw new IpcArgumentError('unreachable');

@@ -1,6 +1,6 @@
 /**
- * Open from PACS in the desktop app (issue 32): the IPC contract's types and argument checks for
- * the `pacs:*` channels (ipc.ts lists the channels). The page's Content-Security-Policy allows
+ * Open from PACS and Send Plan to PACS… in the desktop app (issue 32): the IPC contract's types
+ * and argument checks for the `pacs:*` channels (ipc.ts lists the channels). The page's Content-Security-Policy allows
  * `connect-src 'self'` only, so main speaks DICOMweb for it; the page names a server by its URL
  * and main looks its credentials up there — they go from the page to main once, when the user
  * enters them, and never come back. Every check refuses without echoing what it was given (a
@@ -84,6 +84,47 @@ export interface PacsSeries {
  * server (redacted) and the series.
  */
 export type PacsImportOutcome = 'opened' | 'not opened' | 'cancelled' | 'no folder' | 'busy';
+
+/**
+ * Send Plan to PACS… in the desktop app: what the export reads of the source study through main
+ * (`pacs:source`) — its patient and general study modules, keyword → value, and the source
+ * series' instances — in the shapes the export builds its objects from
+ * (preprocess/export/dicomDataset.ts `StudyModules`, `SourceInstance`: written here once).
+ */
+export interface PacsStudyModules {
+  studyInstanceUid: string;
+  /** Keyword → value (PatientName, PatientID, PatientBirthDate, PatientSex, IssuerOfPatientID). */
+  patient: Record<string, string>;
+  /** StudyDate, StudyTime, ReferringPhysicianName, StudyID, AccessionNumber, StudyDescription. */
+  study: Record<string, string>;
+}
+/** One instance of the source MR series, as its metadata (WADO-RS) describes it. */
+export interface PacsSourceInstance {
+  classUid: string;
+  instanceUid: string;
+  /** ImagePositionPatient (single-frame instances), LPS mm. */
+  position: readonly number[] | null;
+  triggerTimeMs: number | null;
+  frames: number;
+  /** Rows and Columns (null where the metadata leaves them out). */
+  rows: number | null;
+  columns: number | null;
+}
+export interface PacsExportSource {
+  modules: PacsStudyModules;
+  instances: PacsSourceInstance[];
+}
+
+/** The plan's objects as `pacs:store` takes them: the export's file names (exportPlan.ts). */
+export const PLAN_FILE_NAMES = ['sr.dcm', 'seg.dcm', 'report.dcm'] as const;
+/** One plan object, at most (the SEG of every phase's masks is the largest: a few MB). */
+export const MAX_PLAN_FILE_BYTES = 64 * 1024 * 1024;
+/** One object of the plan for STOW-RS: its name, its Part 10 bytes, its SOP Instance UID. */
+export interface PacsPlanFile {
+  name: (typeof PLAN_FILE_NAMES)[number];
+  bytes: Uint8Array;
+  sopInstanceUid: string;
+}
 
 /** An import's progress as main sends it to the page (File ▸ Import's and the PACS's). */
 export interface ImportProgress {
@@ -223,4 +264,42 @@ export function checkCredentials(v: unknown): PacsCredentials {
 export function checkKeep(v: unknown): PacsKeep {
   if (v !== 'keychain' && v !== 'session') fail("keep: 'keychain' or 'session'");
   return v;
+}
+
+/** A Part 10 file begins with a 128-byte preamble, then 'DICM' (PS3.10 §7.1). */
+const isPart10 = (b: Uint8Array) =>
+  b.length >= 132 && b[128] === 0x44 && b[129] === 0x49 && b[130] === 0x43 && b[131] === 0x4d;
+
+/**
+ * The plan's files for STOW-RS: 1–3 `{ name, bytes, sopInstanceUid }`, each name once (sr.dcm,
+ * seg.dcm, report.dcm), the bytes a Uint8Array of at most 64 MiB that is a Part 10 file, the
+ * UID as the other channels take one, each once. Nothing else travels.
+ */
+export function checkPlanFiles(v: unknown): PacsPlanFile[] {
+  if (!Array.isArray(v) || Object.getPrototypeOf(v) !== Array.prototype)
+    fail('files: a list of the plan’s DICOM files');
+  const list = v as unknown[];
+  if (!list.length || list.length > PLAN_FILE_NAMES.length)
+    fail(`files: 1 to ${PLAN_FILE_NAMES.length} files (${PLAN_FILE_NAMES.join(', ')})`);
+  const files: PacsPlanFile[] = [];
+  // By index, so a hole in a sparse list is refused rather than skipped.
+  for (let i = 0; i < list.length; i++) {
+    const f = list[i];
+    if (!isPlain(f) || !keysAre(f, ['name', 'bytes', 'sopInstanceUid']))
+      fail('files: each one { name, bytes, sopInstanceUid }');
+    if (!(PLAN_FILE_NAMES as readonly unknown[]).includes(f.name))
+      fail(`file name: ${PLAN_FILE_NAMES.join(', ')}`);
+    const b = f.bytes;
+    if (!(b instanceof Uint8Array) || Object.getPrototypeOf(b) !== Uint8Array.prototype)
+      fail('file bytes: a Uint8Array');
+    if (b.length > MAX_PLAN_FILE_BYTES)
+      fail(`file bytes: at most ${MAX_PLAN_FILE_BYTES / 1024 / 1024} MiB`);
+    if (!isPart10(b)) fail("file bytes: a DICOM Part 10 file ('DICM' after the 128-byte preamble)");
+    const sopInstanceUid = checkUid(f.sopInstanceUid, 'file SOP instance');
+    files.push({ name: f.name as PacsPlanFile['name'], bytes: b, sopInstanceUid });
+  }
+  if (new Set(files.map((f) => f.name)).size !== files.length) fail('files: each name once');
+  if (new Set(files.map((f) => f.sopInstanceUid)).size !== files.length)
+    fail('files: each SOP instance once');
+  return files;
 }

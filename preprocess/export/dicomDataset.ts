@@ -4,6 +4,7 @@
  * SOP common module, and Part 10 encoding by dcmjs (Explicit VR Little Endian; ASCII, else UTF-8). Portable.
  */
 import dcmjs, { type NaturalDataset } from 'dcmjs';
+import type { PacsSourceInstance, PacsStudyModules } from '../../app/shared/pacsContract.ts';
 import { PRIVATE_SCHEME } from '../import/dicomCodes.ts';
 
 /** Explicit VR Little Endian: every reader takes it; Orthanc stores it as it is. */
@@ -40,14 +41,11 @@ export function randomUuidHex(): string {
   return [...b].map((x) => x.toString(16).padStart(2, '0')).join('');
 }
 
-/** The patient module and the general study module as the PACS holds them. */
-export interface StudyModules {
-  studyInstanceUid: string;
-  /** Keyword → value (PatientName, PatientID, PatientBirthDate, PatientSex, IssuerOfPatientID). */
-  patient: Record<string, string>;
-  /** StudyDate, StudyTime, ReferringPhysicianName, StudyID, AccessionNumber, StudyDescription. */
-  study: Record<string, string>;
-}
+/**
+ * The patient module and the general study module as the PACS holds them (the IPC contract's
+ * shape, written once: the desktop's main reads them for the page).
+ */
+export type StudyModules = PacsStudyModules;
 
 /** Patient module attributes copied from the PACS (type 2: present, maybe empty). */
 export const PATIENT_KEYWORDS = [
@@ -179,17 +177,7 @@ export function encodePart10(ds: NaturalDataset): Uint8Array {
 }
 
 /** One instance of the source MR series, as its metadata (WADO-RS) describes it. */
-export interface SourceInstance {
-  classUid: string;
-  instanceUid: string;
-  /** ImagePositionPatient (single-frame instances), LPS mm. */
-  position: readonly number[] | null;
-  triggerTimeMs: number | null;
-  frames: number;
-  /** Rows and Columns (null where the metadata leaves them out). */
-  rows: number | null;
-  columns: number | null;
-}
+export type SourceInstance = PacsSourceInstance;
 
 /** Where the objects go and what they refer to. */
 export interface ExportContext {

@@ -97,6 +97,20 @@ export async function seriesInstances(
   });
 }
 
+/**
+ * What the export reads of the source study, in one: its modules (QIDO-RS), then the source
+ * series' instances (WADO-RS metadata). The page calls it in the browser build, main for the
+ * desktop's page (`pacs:source`).
+ */
+export async function readExportSource(
+  server: DicomWebServer,
+  study: string,
+  series: string,
+): Promise<{ modules: StudyModules; instances: SourceInstance[] }> {
+  const modules = await readStudyModules(server, study);
+  return { modules, instances: await seriesInstances(server, study, series) };
+}
+
 /** One multipart/related body of Part 10 files, and its content type. */
 function multipart(files: readonly Uint8Array[]): {
   body: Uint8Array<ArrayBuffer>;

@@ -24,8 +24,10 @@ import {
   triggerDelayMs,
   type ExportContext,
   type SeriesOf,
+  type SourceInstance,
+  type StudyModules,
 } from './dicomDataset.ts';
-import { readStudyModules, seriesInstances } from './dicomwebOut.ts';
+import { readExportSource } from './dicomwebOut.ts';
 import { buildEncapsulatedPdf } from './pdfDocument.ts';
 import { buildSegmentation, type SegInput } from './segDocument.ts';
 import { sourceFrameRefs } from './sourceFrames.ts';
@@ -42,10 +44,23 @@ export interface PlanFile {
 /** Series numbers of the new series: high, so they sort after the scanner's. */
 export const SERIES_NUMBERS = { SR: 9001, SEG: 9002, DOC: 9003 } as const;
 
+/**
+ * Who reads the source study for the export: a DICOMweb server called from here, or one reached
+ * through another (the desktop's page asks main, which holds the credentials).
+ */
+export interface ExportSourceReader {
+  /** The server, redacted (the warnings name it). */
+  readonly name: string;
+  readSource(
+    study: string,
+    series: string,
+  ): Promise<{ modules: StudyModules; instances: SourceInstance[] }>;
+}
+
 /** Where the objects go: the source study's modules (from `server`), or a new study. */
 export async function exportContext(
   study: Study,
-  server: DicomWebServer | null,
+  server: DicomWebServer | ExportSourceReader | null,
   now = new Date(),
 ): Promise<{ ctx: ExportContext; warnings: string[] }> {
   const src = study.manifest.source?.series.find((s) => s.role === 'mr');
@@ -76,13 +91,22 @@ export async function exportContext(
       warnings,
     };
   }
-  const modules = await readStudyModules(server, src.studyInstanceUid);
-  const all = await seriesInstances(server, src.studyInstanceUid, src.seriesInstanceUid);
+  const reader: ExportSourceReader =
+    'url' in server
+      ? {
+          name: redactUrl(server.url),
+          readSource: (st, se) => readExportSource(server, st, se),
+        }
+      : server;
+  const { modules, instances: all } = await reader.readSource(
+    src.studyInstanceUid,
+    src.seriesInstanceUid,
+  );
   const imported = new Set(src.sopInstanceUids);
   const instances = all.filter((i) => imported.has(i.instanceUid));
   if (instances.length < imported.size)
     warnings.push(
-      `${imported.size - instances.length} of the ${imported.size} source instances are no longer on ${redactUrl(server.url)}: they are not referenced`,
+      `${imported.size - instances.length} of the ${imported.size} source instances are no longer on ${reader.name}: they are not referenced`,
     );
   return { ctx: { modules, now, source: { ...source, instances } }, warnings };
 }

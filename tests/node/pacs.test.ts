@@ -41,6 +41,7 @@ import {
   startOrthanc,
   type OrthancProcess,
 } from '../support/orthanc.ts';
+import { refusal } from '../support/ipcCaller.ts';
 import { testKeychain } from '../support/testKeychain.ts';
 import { CINE_PATIENT, CINE_SERIES, CINE_STUDY, writeTestCine } from '../support/testCine.ts';
 
@@ -175,15 +176,6 @@ afterAll(async () => {
   remove();
 });
 beforeEach((ctx) => ctx.skip(!!missing, missing ?? ''));
-
-/** A rejected handler's message (the page's side of Electron's invoke: the error's message). */
-const refusal = (p: Promise<unknown>) =>
-  p.then(
-    () => {
-      throw new Error('it was not refused');
-    },
-    (e: Error) => e.message,
-  );
 
 describe('Open from PACS in main, against a real Orthanc', () => {
   it('search and series as the page gets them', async () => {

@@ -15,6 +15,7 @@ import { openStore } from '../../app/main/store.ts';
 import { openLibrary } from '../../app/main/library.ts';
 import { addComment } from '../../app/shared/scene/sceneDoc.ts';
 import { plainComment } from '../support/comments.ts';
+import { part10 } from '../support/part10.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-ipc-'));
 afterAll(() => rmSync(dir, { recursive: true, force: true }));
@@ -55,6 +56,12 @@ const valid: Record<Channel, unknown[]> = {
   'pacs:search': ['https://pacs.example/dicom-web', { patientName: 'DOE*' }],
   'pacs:series': ['https://pacs.example/dicom-web', '1.2.3'],
   'pacs:import': ['https://pacs.example/dicom-web', '1.2.3', ['1.2.3.4'], 'cine'],
+  'pacs:source': ['https://pacs.example/dicom-web', '1.2.3', '1.2.3.4'],
+  'pacs:store': [
+    'https://pacs.example/dicom-web',
+    '1.2.3',
+    [{ name: 'sr.dcm', bytes: part10(), sopInstanceUid: '1.2.3.9' }],
+  ],
   'import:cancel': [],
 };
 
@@ -179,6 +186,8 @@ describe('IPC handlers', () => {
       'pacsSearch',
       'pacsSeries',
       'pacsImport',
+      'pacsSource',
+      'pacsStore',
       'importCancel',
     ]);
     for (const c of CHANNELS) expect(c).toMatch(/^[a-z]+:[a-z]+$/);

@@ -3,7 +3,10 @@
  * refuses a foreign sender and malformed arguments — URLs that are not http(s), carry a user
  * and password, a query or a fragment, or are huge; UIDs that are not [0-9.]{1,64}; series
  * lists that are empty, long or repeat; search fields that are unknown, long or hold control
- * characters; credentials of another shape; wrong arity — before anything happens: the
+ * characters; credentials of another shape; the plan's files for STOW (`pacs:store`) that are
+ * not 1–3 `{ name, bytes, sopInstanceUid }` with a known name each once, a plain Uint8Array of at
+ * most 64 MiB that begins as a Part 10 file ('DICM' at 128) and a UID each once; wrong arity
+ * — before anything happens: the
  * credentials file keeps its bytes, the keychain seals nothing, no dialog opens, nothing is
  * sent. No refusal repeats what it was given (a URL's password, a token). And the page's side
  * works: credentials kept in the keychain or for the session, listed without the secret,
@@ -23,7 +26,9 @@ import { openPacsCredentials } from '../../app/main/pacsCredentials.ts';
 import { openRecentStudies } from '../../app/main/recent.ts';
 import { openStore } from '../../app/main/store.ts';
 import { IpcArgumentError, type Channel } from '../../app/shared/ipc.ts';
-import { isImportProgress } from '../../app/shared/pacsContract.ts';
+import { checkArgs } from '../../app/shared/ipc.ts';
+import { isImportProgress, MAX_PLAN_FILE_BYTES } from '../../app/shared/pacsContract.ts';
+import { part10 } from '../support/part10.ts';
 import { testKeychain } from '../support/testKeychain.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-pacs-ipc-'));
@@ -66,6 +71,8 @@ const valid: Record<PacsChannel, unknown[]> = {
   'pacs:search': [URL_, { patientName: 'DOE^J*', studyDate: '20240101-', limit: 50 }],
   'pacs:series': [URL_, '1.2.826.0.1.3680043.9.7777.1'],
   'pacs:import': [URL_, '1.2.3', ['1.2.3.1', '1.2.3.2'], 'SA cine 2024-01-02'],
+  'pacs:source': [URL_, '1.2.3', '1.2.3.1'],
+  'pacs:store': [URL_, '1.2.3', [{ name: 'sr.dcm', bytes: part10(), sopInstanceUid: '2.25.7' }]],
   'import:cancel': [],
 };
 const fileBytes = () => (existsSync(file) ? readFileSync(file, 'latin1') : '(none)');
@@ -95,6 +102,23 @@ describe('the PACS channels', () => {
     expect(await handlers['pacs:forget'](app, 'http://pacs.example/other')).toBe(false);
     expect((await handlers['pacs:servers'](app)).map((s) => s.server)).toEqual([URL_]);
     expect(await handlers['import:cancel'](app)).toBe(false); // none runs
+  });
+
+  it('take the plan as the export makes it: the server keyed, up to three files, the bytes as sent', () => {
+    const files = (['sr.dcm', 'seg.dcm', 'report.dcm'] as const).map((name, i) => ({
+      name,
+      bytes: part10(300 + i),
+      sopInstanceUid: `2.25.${i + 1}`,
+    }));
+    const [server, study, checked] = checkArgs('pacs:store', [`${URL_}/`, '1.2.3', files]);
+    expect([server, study]).toEqual([URL_, '1.2.3']);
+    expect(checked).toEqual(files);
+    checked.forEach((f, i) => expect(f.bytes).toBe(files[i]!.bytes)); // not copied
+    expect(checkArgs('pacs:source', ['http://PACS.example/dw/', '1.2', '1.2.3'])).toEqual([
+      'http://pacs.example/dw',
+      '1.2',
+      '1.2.3',
+    ]);
   });
 
   it('refuse every foreign sender on every PACS channel, with no side effect', async () => {
@@ -151,6 +175,16 @@ describe('the PACS channels', () => {
       ['1.2'],
       '1.2\n',
     ];
+    const sr = { name: 'sr.dcm', bytes: part10(), sopInstanceUid: '2.25.1' };
+    const seg = { name: 'seg.dcm', bytes: part10(), sopInstanceUid: '2.25.2' };
+    const store = (files: unknown): [PacsChannel, unknown[]] => [
+      'pacs:store',
+      [URL_, study, files],
+    ];
+    const notDicm = part10();
+    notDicm[131] = 0x4e; // 'DICN'
+    const atStart = new Uint8Array(256);
+    atStart.set([0x44, 0x49, 0x43, 0x4d], 0);
     const bad: [PacsChannel, unknown[]][] = [
       ...urls.flatMap((u): [PacsChannel, unknown[]][] => [
         ['pacs:remember', [u, { token: 'abc' }, 'session']],
@@ -158,11 +192,50 @@ describe('the PACS channels', () => {
         ['pacs:search', [u, q]],
         ['pacs:series', [u, study]],
         ['pacs:import', [u, study, ['1.2.3.1'], '']],
+        ['pacs:source', [u, study, '1.2.3.1']],
+        ['pacs:store', [u, study, [sr]]],
       ]),
       ...uids.flatMap((uid): [PacsChannel, unknown[]][] => [
         ['pacs:series', [URL_, uid]],
         ['pacs:import', [URL_, uid, ['1.2.3.1'], '']],
         ['pacs:import', [URL_, study, [uid], '']],
+        ['pacs:source', [URL_, uid, '1.2.3.1']],
+        ['pacs:source', [URL_, study, uid]],
+        ['pacs:store', [URL_, uid, [sr]]],
+        store([{ ...sr, sopInstanceUid: uid }]),
+      ]),
+      // The plan's files.
+      store([]),
+      store([sr, seg, { ...sr, name: 'report.dcm', sopInstanceUid: '2.25.3' }, sr]),
+      store(sr),
+      store('sr.dcm'),
+      store({ 0: sr, length: 1 }),
+      store(new Array(1)), // a hole
+      store(Object.assign([sr, seg], { length: 3 })), // a hole after the files
+      store([sr, { ...sr, sopInstanceUid: '2.25.9' }]), // a name twice
+      store([sr, { ...seg, sopInstanceUid: sr.sopInstanceUid }]), // an instance twice
+      store([{ ...sr, name: 'x.dcm' }]),
+      store([{ ...sr, name: '../sr.dcm' }]),
+      store([{ ...sr, name: 'SR.DCM' }]),
+      store([{ ...sr, name: `${CANARY}.dcm` }]),
+      store([{ ...sr, name: 'sr.dcm\u0000' }]),
+      store([{ ...sr, extra: CANARY }]),
+      store([{ name: sr.name, bytes: sr.bytes }]),
+      store([{ ...sr, bytes: Array.from(sr.bytes) }]),
+      store([{ ...sr, bytes: Buffer.from(sr.bytes) }]),
+      store([{ ...sr, bytes: sr.bytes.buffer }]),
+      store([{ ...sr, bytes: new Uint16Array(128) }]),
+      store([{ ...sr, bytes: notDicm }]),
+      store([{ ...sr, bytes: atStart }]),
+      store([{ ...sr, bytes: part10(256).subarray(0, 131) }]),
+      store([{ ...sr, bytes: part10(MAX_PLAN_FILE_BYTES + 1) }]),
+      store([JSON.parse('{"__proto__": {"polluted": true}, "name": "sr.dcm"}')]),
+      store([
+        new (class {
+          name = 'sr.dcm';
+          bytes = part10();
+          sopInstanceUid = '2.25.1';
+        })(),
       ]),
       // The series list.
       ['pacs:import', [URL_, study, [], '']],
@@ -225,9 +298,15 @@ describe('the PACS channels', () => {
       ['pacs:series', [URL_, study, 'extra']],
       ['pacs:import', [URL_, study, ['1.1']]],
       ['pacs:remember', [URL_, { token: 'abc' }]],
+      ['pacs:source', [URL_, study]],
+      ['pacs:source', [URL_, study, '1.2.3.1', 'extra']],
+      ['pacs:store', [URL_, study]],
+      ['pacs:store', [URL_, study, [sr], 'extra']],
     ];
     for (const [c, args] of bad) {
-      const what = `${c} ${JSON.stringify(args).slice(0, 80)}`;
+      const short = (_: string, v: unknown) =>
+        ArrayBuffer.isView(v) ? `(${v.byteLength} bytes)` : v; // not 64 MiB of digits
+      const what = `${c} ${JSON.stringify(args, short).slice(0, 80)}`;
       const e = (await handlers[c](app, ...args).then(
         () => null,
         (x: unknown) => x,

@@ -1,19 +1,21 @@
 /**
- * Send Plan to PACS… wired (browser build, issue 32): the Closure plan section's control
- * (ui/sendPlan.ts) sends to the server the Open from PACS section names, with its credentials
- * (ui/pacsPanel.ts `target`), the open study's plan: the report's input as Plan report makes it
+ * Send Plan to PACS… wired (issue 32), in the browser build and the desktop app alike: the
+ * Closure plan section's control (ui/sendPlan.ts) sends to the server the Open from PACS section
+ * names (ui/pacsPanel.ts `target`: a `PacsDestination` of the page's PACS access — DICOMweb
+ * from the page in the browser, main's `pacs:source` and `pacs:store` with the credentials it
+ * holds in the desktop), the open study's plan: the report's input as Plan report makes it
  * (reportAction.ts), its PDF made in the page (plan/reportPdfPage.ts), then the export
- * (import/pacsSend.ts). The desktop app has no Open from PACS section yet, so no such button.
+ * (import/pacsSend.ts). A send that fails offers the files as downloads in both.
  */
 import type { Study } from '../../shared/study/reader.ts';
-import { redactUrl, type DicomWebServer } from '../import/pacsClient.ts';
+import type { PacsDestination } from '../import/pacsAccess.ts';
 import { createSendPlan } from '../ui/sendPlan.ts';
 import type { PlanPanel } from '../ui/planPanel.ts';
 import type { ReportAction } from './reportAction.ts';
 
 /** Where a send goes: the server and its credentials, or why there is none. */
 export interface PacsTarget {
-  target(): { server: DicomWebServer } | { problem: string };
+  target(): { destination: PacsDestination } | { problem: string };
 }
 
 export function bindSendPlan(
@@ -29,7 +31,7 @@ export function bindSendPlan(
   const control = createSendPlan({
     where() {
       const t = pacs.target();
-      return 'problem' in t ? t : { server: redactUrl(t.server.url), into };
+      return 'problem' in t ? t : { server: t.destination.name, into };
     },
     async send(onStep) {
       const t = pacs.target();
@@ -43,7 +45,7 @@ export function bindSendPlan(
       ]);
       return sendPlan({
         study,
-        server: t.server,
+        to: t.destination,
         onStep,
         report: async () => {
           const input = await report.input();

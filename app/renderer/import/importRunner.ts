@@ -18,6 +18,16 @@ export interface ImportProgress {
   etaSeconds: number | null;
 }
 
+export function formatEta(seconds: number | null): string {
+  if (seconds === null || !Number.isFinite(seconds)) return '';
+  const s = Math.max(1, Math.round(seconds));
+  return s < 60 ? `about ${s} s left` : `about ${Math.floor(s / 60)} min ${s % 60} s left`;
+}
+
+/** An import's progress as the Import and Open from PACS sections say it. */
+export const progressLine = (p: ImportProgress) =>
+  `${p.step} — ${Math.round(p.fraction * 100)} % ${formatEta(p.etaSeconds)}`.trim();
+
 export class ImportFailure extends Error {
   constructor(
     readonly step: string,

@@ -1,10 +1,11 @@
 /**
- * The page's side of Send Plan to PACS… (browser build, issue 32): the export's portable core,
- * as the command line runs it (scripts/export.ts) — `exportContext` (the study's patient and
- * study modules and the source series' instances read back from the PACS, so a refusal is
- * found early), the report made, `buildPlanExport` (SR, SEG, Encapsulated PDF), one STOW-RS
- * (`storeInstances`) — against the server the Open from PACS section names (pacsClient.ts: this
- * page's origin, its credentials from this tab's sessionStorage).
+ * The page's side of Send Plan to PACS… (issue 32, the browser build and the desktop app): the
+ * export's portable core, as the command line runs it (scripts/export.ts) — `exportContext` (the
+ * study's patient and study modules and the source series' instances read back from the PACS,
+ * so a refusal is found early), the report made, `buildPlanExport` (SR, SEG, Encapsulated PDF),
+ * one STOW-RS — against the destination the Open from PACS section names (pacsAccess.ts: in the
+ * browser the page's DICOMweb to its own origin with this tab's credentials; in the desktop
+ * main reads and stores, with the credentials it holds).
  *
  * Nothing is lost: when the PACS cannot be read, the objects are still made (with the study's
  * UID from the package and an empty patient module, and the message says so); when it cannot
@@ -12,13 +13,12 @@
  */
 import type { ReportInput } from '../../shared/plan/reportText.ts';
 import type { Study } from '../../shared/study/reader.ts';
-import { redactUrl, type DicomWebServer } from '../../../preprocess/import/dicomweb.ts';
 import {
   buildPlanExport,
   exportContext,
   type PlanFile,
 } from '../../../preprocess/export/exportPlan.ts';
-import { storeInstances } from '../../../preprocess/export/dicomwebOut.ts';
+import type { PacsDestination } from './pacsAccess.ts';
 import { pacsProblem } from './pacsClient.ts';
 
 export type { PlanFile };
@@ -40,23 +40,23 @@ const lost = (e: unknown, files: PlanFile[], note = '') =>
   `${pacsProblem(e)}. Nothing is lost: ${files.map((f) => f.name).join(', ')} are offered below to download${note}.`;
 
 /**
- * Send the open study's plan to `server`. `report` makes the report's input and PDF (after the
+ * Send the open study's plan `to` a PACS. `report` makes the report's input and PDF (after the
  * PACS answered); `onStep` says what is happening. Never throws: a failure is an outcome.
  */
 export async function sendPlan(o: {
   study: Study;
-  server: DicomWebServer;
+  to: PacsDestination;
   report: () => Promise<{ input: ReportInput; pdf: Uint8Array; warnings: string[] }>;
   onStep: (text: string) => void;
 }): Promise<SendOutcome> {
-  const name = redactUrl(o.server.url);
+  const name = o.to.name;
   const source = o.study.manifest.source?.series.find((s) => s.role === 'mr');
   o.onStep(
     source ? `Reading study ${source.studyInstanceUid} from ${name}…` : `Preparing the plan…`,
   );
   // The PACS unreadable: the objects are made all the same (for the downloads), not sent.
   let unread: unknown = null;
-  const { ctx, warnings } = await exportContext(o.study, o.server).catch((e: unknown) => {
+  const { ctx, warnings } = await exportContext(o.study, o.to).catch((e: unknown) => {
     unread = e;
     return exportContext(o.study, null);
   });
@@ -93,7 +93,7 @@ export async function sendPlan(o: {
   const kB = files.reduce((n, f) => n + f.bytes.length, 0) / 1024;
   o.onStep(`Sending ${files.length} objects (${kB.toFixed(0)} kB) to ${name} (STOW-RS)…`);
   try {
-    await storeInstances(o.server, ctx.modules.studyInstanceUid, files);
+    await o.to.store(ctx.modules.studyInstanceUid, files);
   } catch (e) {
     return { ok: false, problem: lost(e, files), files, warnings };
   }

@@ -11,6 +11,7 @@ import {
   ImportCancelled,
   ImportFailure,
   listSeries,
+  progressLine,
   startImport,
   type RunningImport,
 } from '../import/importRunner.ts';
@@ -33,12 +34,6 @@ const named = (list: FileList | null): NamedFile[] =>
       name: (f.webkitRelativePath || f.name).split('/').slice(1).join('/') || f.name,
       file: f,
     }));
-
-export function formatEta(seconds: number | null): string {
-  if (seconds === null || !Number.isFinite(seconds)) return '';
-  const s = Math.max(1, Math.round(seconds));
-  return s < 60 ? `about ${s} s left` : `about ${Math.floor(s / 60)} min ${s % 60} s left`;
-}
 
 export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<boolean> }) {
   const mrFolder = fileInput('MR DICOM folder', { folder: true });
@@ -202,8 +197,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
       },
       (p) => {
         bar.value = p.fraction;
-        status.textContent =
-          `${p.step} — ${Math.round(p.fraction * 100)} % ${formatEta(p.etaSeconds)}`.trim();
+        status.textContent = progressLine(p);
       },
     );
     running.result.then(

@@ -1,45 +1,23 @@
 /**
- * The Open from PACS section (browser build, issue 32; Electron's File menu has Import): a
- * DICOMweb server on this page's origin (the `--pacs` forward by default where the app's server
- * has one), its credentials (none, a bearer token, or a user and password; kept in this tab's
- * sessionStorage only — never localStorage, the shared document, a URL or a log), a search of
- * studies, the chosen study's series with the MR cine, ultrasound and labels pre-chosen, then
- * Retrieve: a progress bar in instances and bytes, Cancel, and a Retrieve after a break or a
- * Cancel that fetches only what is missing. The instances go to the same importer a picked
- * DICOM folder goes to, in a Web Worker (a label series, one DICOM SEG, as the study's labels:
- * preprocess/import/segLabels.ts), and the package opens as an import's does. The server and
+ * The Open from PACS section (issue 32), in the browser build and the desktop app alike, over the
+ * page's PACS access chosen once at start (import/pacsAccess.ts): a DICOMweb server (browser: on
+ * this page's origin, the `--pacs` forward by default where the app's server has one; desktop:
+ * any absolute http(s) URL, which main calls), its credentials (pacsCredentialsForm.ts: this
+ * tab's sessionStorage in the browser; main's OS keychain or this session in the desktop, never
+ * kept by the page), a search of studies, the chosen study's series with the MR cine,
+ * ultrasound and labels pre-chosen, then Retrieve: a progress bar, Cancel, and a Retrieve after
+ * a break or a Cancel that fetches only what is missing. Browser: the instances go to the same
+ * importer a picked DICOM folder goes to, in a Web Worker (a label series, one DICOM SEG, as the
+ * study's labels), and the package opens as an import's does; desktop: main imports them on its
+ * thread into a folder the user picks, and the window reopens with the package. The server and
  * credentials this form names are where the Closure plan's Send Plan to PACS… sends (`target`).
  */
 import type { PickedStudy } from '../study/folderSource.ts';
-import { ImportCancelled, ImportFailure, startImport } from '../import/importRunner.ts';
-import {
-  DicomWebError,
-  findSeries,
-  findStudies,
-  forwardPresent,
-  forwardUrl,
-  keepCredentials,
-  keptCredentials,
-  lastServer,
-  pacsProblem,
-  releaseHeld,
-  retrievePicked,
-  server,
-  serverUrl,
-  type Credentials,
-  type DicomWebServer,
-  type StudyHit,
-} from '../import/pacsClient.ts';
+import { pacsAccess, type PacsDestination } from '../import/pacsAccess.ts';
+import { pacsProblem, type StudyHit } from '../import/pacsClient.ts';
 import { el, section } from '../dom/dom.ts';
-import { formatEta } from './importPanel.ts';
+import { createCredentialsForm, textField as text } from './pacsCredentialsForm.ts';
 import { dicomDate, seriesTable, studyTable } from './pacsTables.ts';
-
-const text = (label: string, attrs: Record<string, string> = {}) => {
-  const input = el('input', { type: 'text', ...attrs });
-  return { input, root: el('label', {}, label, input) };
-};
-
-const kB = (n: number) => (n < 1e6 ? `${(n / 1e3).toFixed(1)} kB` : `${(n / 1e6).toFixed(1)} MB`);
 
 /** The package's label: the study's description and date, never the patient (it travels). */
 const studyLabel = (h: StudyHit) =>
@@ -49,17 +27,9 @@ const studyLabel = (h: StudyHit) =>
     .slice(0, 80);
 
 export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolean> }) {
-  const url = text('Server (DICOMweb base URL)', { placeholder: 'same origin, e.g. /pacs' });
-  const kind = el('select', { 'aria-label': 'Credentials' });
-  for (const [v, t] of [
-    ['none', 'none'],
-    ['token', 'bearer token'],
-    ['basic', 'user and password'],
-  ])
-    kind.add(new Option(t, v));
-  const token = text('Token', { type: 'password', autocomplete: 'off' });
-  const user = text('User', { autocomplete: 'username' });
-  const password = text('Password', { type: 'password', autocomplete: 'current-password' });
+  const access = pacsAccess(opts);
+  const url = text('Server (DICOMweb base URL)', { placeholder: access.placeholder });
+  const credentials = createCredentialsForm(access, url.input);
   const name = text('Patient name', { placeholder: 'DOE^J*' });
   const id = text('Patient ID');
   const date = text('Study date', { placeholder: 'YYYYMMDD or YYYYMMDD-YYYYMMDD' });
@@ -80,10 +50,7 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
   const root = section(
     'Open from PACS',
     url.root,
-    el('label', {}, 'Credentials', kind),
-    token.root,
-    user.root,
-    password.root,
+    ...credentials.roots,
     name.root,
     id.root,
     date.root,
@@ -99,102 +66,78 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
     problem,
   );
 
-  const showKind = () => {
-    token.root.hidden = kind.value !== 'token';
-    user.root.hidden = password.root.hidden = kind.value !== 'basic';
-  };
-  kind.addEventListener('change', showKind);
-  /** The kept credentials of the server typed, into the form. */
-  const fill = () => {
-    const c = keptCredentials(url.input.value);
-    kind.value = !c ? 'none' : 'token' in c ? 'token' : 'basic';
-    token.input.value = c && 'token' in c ? c.token : '';
-    user.input.value = c && 'user' in c ? c.user : '';
-    password.input.value = c && 'password' in c ? c.password : '';
-    showKind();
-  };
-  url.input.addEventListener('change', fill);
-  url.input.value = lastServer() ?? '';
-  fill();
-  // The forward of the app's own server, where there is one, is the default server.
-  if (!url.input.value)
-    void forwardPresent().then((yes) => {
-      if (yes && !url.input.value) {
-        url.input.value = forwardUrl();
-        fill();
-      }
-    });
+  url.input.addEventListener('change', credentials.serverChanged);
+  void access.defaultServer().then((s) => {
+    if (s && !url.input.value) {
+      url.input.value = s;
+      credentials.serverChanged();
+    }
+  });
 
   const say = (s: string) => ((status.textContent = s), (problem.hidden = true));
   const refuse = (s: string) => {
     problem.hidden = false;
     problem.textContent = s;
   };
-  /** The server as the form gives it, its credentials kept for this tab; or why not. */
-  const target = (): { server: DicomWebServer } | { problem: string } => {
-    const u = serverUrl(url.input.value || '');
-    if ('problem' in u) return u;
-    const c: Credentials | null =
-      kind.value === 'token' && token.input.value
-        ? { token: token.input.value }
-        : kind.value === 'basic' && user.input.value
-          ? { user: user.input.value, password: password.input.value }
-          : null;
-    keepCredentials(u.url, c);
-    return { server: server(u.url, c) };
-  };
-  const current = () => {
-    const t = target();
-    if ('problem' in t) return void refuse(t.problem);
-    return t.server;
+  /** The server as the form names it, or why it cannot be called. */
+  const serverOf = () => access.serverUrl(url.input.value || '');
+  /** The server as the form gives it, its credentials handed over first; null: refused. */
+  const current = async (): Promise<string | null> => {
+    const u = serverOf();
+    if ('problem' in u) return (refuse(u.problem), null);
+    try {
+      await credentials.commit(u.url);
+    } catch (e) {
+      return (refuse(pacsProblem(e)), null);
+    }
+    return u.url;
   };
 
-  let busy: AbortController | null = null;
-  let cancelImport: (() => void) | null = null;
   let series: ReturnType<typeof seriesTable> | null = null;
   const setBusy = (on: boolean) => {
-    for (const i of [search, retrieve, url.input, kind, token.input, user.input, password.input])
-      i.disabled = on;
+    for (const i of [search, retrieve, url.input, ...credentials.fields]) i.disabled = on;
     series?.setDisabled(on);
     cancel.hidden = !on;
     bar.hidden = !on;
   };
 
-  search.addEventListener('click', () => {
-    const s = current();
-    if (!s) return;
+  search.addEventListener('click', async () => {
     problem.hidden = true;
+    const s = await current();
+    if (!s) return;
     seriesBox.replaceChildren();
     retrieve.hidden = true;
     say('Searching…');
-    findStudies(s, {
-      patientName: name.input.value.trim(),
-      patientId: id.input.value.trim(),
-      studyDate: date.input.value.trim().replace(/(\d{4})-(\d{2})-(\d{2})/g, '$1$2$3'),
-      modality: modality.input.value.trim().toUpperCase(),
-      description: description.input.value.trim(),
-      limit: 100,
-    }).then(
-      (hits) => {
-        say(hits.length ? '' : 'No study matches.');
-        studies.replaceChildren(studyTable(hits, (h) => showSeries(h)));
-      },
-      (e: unknown) => {
-        say('');
-        refuse(pacsProblem(e));
-      },
-    );
+    access
+      .search(s, {
+        patientName: name.input.value.trim(),
+        patientId: id.input.value.trim(),
+        studyDate: date.input.value.trim().replace(/(\d{4})-(\d{2})-(\d{2})/g, '$1$2$3'),
+        modality: modality.input.value.trim().toUpperCase(),
+        description: description.input.value.trim(),
+        limit: 100,
+      })
+      .then(
+        (hits) => {
+          say(hits.length ? '' : 'No study matches.');
+          studies.replaceChildren(studyTable(hits, (h) => void showSeries(h)));
+        },
+        (e: unknown) => {
+          say('');
+          refuse(pacsProblem(e));
+        },
+      );
   });
 
   let study: StudyHit | null = null;
-  const showSeries = (h: StudyHit) => {
-    const s = current();
+  const showSeries = async (h: StudyHit) => {
+    const s = await current();
     if (!s) return;
     study = h;
     say('Listing the series…');
     seriesBox.replaceChildren();
     retrieve.hidden = true;
-    findSeries(s, h.studyInstanceUid).then(
+    access.series(s, h.studyInstanceUid).then(
       (all) => {
         if (study !== h) return;
         series = seriesTable(all);
@@ -209,83 +152,48 @@ export function createPacsPanel(opts: { open: (p: PickedStudy) => Promise<boolea
     );
   };
 
-  retrieve.addEventListener('click', () => {
-    const s = current();
-    if (!s || !study || !series) return;
+  retrieve.addEventListener('click', async () => {
+    if (!study || !series) return;
+    const h = study;
     const picked = series.picked();
     if (!picked.mr) return refuse('Choose the MR cine series');
-    const h = study;
-    const abort = (busy = new AbortController());
+    const s = await current();
+    if (!s) return;
     setBusy(true);
     bar.value = 0;
     say('Retrieving…');
-    let held = '';
-    retrievePicked({ ...s, signal: abort.signal }, h.studyInstanceUid, picked, (p) => {
-      bar.value = p.fraction;
-      held = `${p.held}${p.of !== null ? ` of ${p.of}` : ''} instances`;
-      const role = { mr: 'MR', us: 'ultrasound', labels: 'SEG' }[p.role];
-      say(`Retrieving ${role} series ${p.series.number ?? ''}: ${held}, ${kB(p.bytes)}`);
-    })
-      .then(async (files) => {
-        busy = null;
-        releaseHeld(
-          s.url,
-          Object.values(picked).filter((x) => !!x),
-        );
-        // A SEG is one object (the masks of every phase); a series of several is not one SEG.
-        if (files.labels && files.labels.length !== 1)
-          throw new Error(
-            `The label series holds ${files.labels.length} instances: one DICOM SEG of the study's masks is imported. Choose “none” for Labels.`,
-          );
-        say('Retrieved; importing…');
-        const running = startImport(
-          {
-            mr: files.mr!,
-            mrDicomFolder: `series ${picked.mr!.number ?? picked.mr!.seriesInstanceUid}`,
-            us: files.us ?? [],
-            labels: files.labels ?? [],
-            label: studyLabel(h),
-          },
-          (p) => {
-            bar.value = p.fraction;
-            say(`${p.step} — ${Math.round(p.fraction * 100)} % ${formatEta(p.etaSeconds)}`.trim());
-          },
-        );
-        cancelImport = running.cancel;
-        const pkg = await running.result;
-        cancelImport = null;
-        say(`Imported in ${pkg.seconds.toFixed(0)} s; opening…`);
-        if (!(await opts.open(pkg)))
-          say('Imported, but the package could not be opened (see Study above).');
-        setBusy(false);
-      })
-      .catch((e: unknown) => {
-        busy = null;
-        cancelImport = null;
-        setBusy(false);
-        if (abort.signal.aborted)
-          return say(
-            `Retrieve cancelled${held ? ` with ${held} held` : ''}; Retrieve again fetches only what is missing.`,
-          );
-        if (e instanceof ImportCancelled) return say('Import cancelled; nothing was stored.');
-        say('');
-        refuse(
-          e instanceof ImportFailure
-            ? `Import failed at “${e.step}”${e.file ? ` (${e.file})` : ''}: ${e.problem}`
-            : `${pacsProblem(e)}${e instanceof DicomWebError ? ' — Retrieve again fetches only what is missing.' : ''}`,
-        );
-      });
+    const end = await access.open(s, h.studyInstanceUid, picked, studyLabel(h), (text, f) => {
+      bar.value = f;
+      say(text);
+    });
+    setBusy(false);
+    if ('refuse' in end) {
+      say('');
+      refuse(end.refuse);
+    } else say(end.say);
   });
-  cancel.addEventListener('click', () => {
-    busy?.abort();
-    cancelImport?.();
-  });
+  cancel.addEventListener('click', () => access.cancel());
+
+  /** Where Send Plan to PACS… sends: the form's server, its credentials handed over first. */
+  const destination = (u: string): PacsDestination => {
+    const d = access.destination(u);
+    const ready = async () => {
+      if (!(await current())) throw new Error(problem.textContent || 'no PACS server');
+    };
+    return {
+      name: d.name,
+      readSource: async (st, se) => (await ready(), d.readSource(st, se)),
+      store: async (st, files) => (await ready(), d.store(st, files)),
+    };
+  };
   return {
     root,
     /** The server the form names (Send Plan to PACS… sends there), or why there is none. */
-    target: (): { server: DicomWebServer } | { problem: string } =>
-      url.input.value.trim()
-        ? target()
-        : { problem: 'no PACS server: give its DICOMweb URL in Open from PACS' },
+    target(): { destination: PacsDestination } | { problem: string } {
+      if (!url.input.value.trim())
+        return { problem: 'no PACS server: give its DICOMweb URL in Open from PACS' };
+      const u = serverOf();
+      return 'problem' in u ? u : { destination: destination(u.url) };
+    },
   };
 }

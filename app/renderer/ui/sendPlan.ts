@@ -1,6 +1,7 @@
 /**
- * Send Plan to PACS… in the Closure plan section (browser build, issue 32): the button beside
- * Plan report; a confirmation that names the server and the study the plan goes into (new
+ * Send Plan to PACS… in the Closure plan section (issue 32; the browser build and the desktop
+ * app, where main sets no download path, so Electron asks where with its save dialog): the
+ * button beside Plan report; a confirmation that names the server and the study the plan goes into (new
  * series there: a clinical record is written, so it is asked once); a status line while it
  * runs (reading the study from the PACS, making the report, writing the objects, the STOW);
  * then the series sent and the study, or the failure naming the server and the cause with the
