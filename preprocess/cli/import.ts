@@ -4,19 +4,22 @@
  *   [--us-times t0,t1,…] [--labels <ED label map | DICOM SEG>] --out <dir> [--bpm N] [--ed K]
  *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N] [--memory-gb G]
  *   [--geometry sform|qform|pixdim]   (which of a contradictory NIfTI header's geometries to trust)
+ *   [--us-init <file>]   (the ultrasound → MR starting alignment, 4×4 row-major; without it the
+ *                         importer finds one: usInit.ts)
  * npm run import -- --list <DICOM folder>   (the folder's series, numbered for --series)
  * npm run import -- --dicomweb <base URL> …   (from a PACS: importDicomweb.ts)
  * Reads, validates, registers and segments, then writes a study package; a progress bar with
  * the step and an ETA goes to stderr. Exit 1 with the step and file that failed; nothing is left
  * at --out then.
  */
-import { readdirSync, statSync } from 'node:fs';
+import { readdirSync, readFileSync, statSync } from 'node:fs';
 import { basename, join } from 'node:path';
 import { listDicomSeries } from '../import/dicomSeries.ts';
 import { GEOMETRY_SOURCES, type GeometrySource } from '../import/formats.ts';
 import { folderFiles, nodeBackend } from '../import/nodeIo.ts';
 import { runImport } from '../import/nodeImport.ts';
 import { RIGID_SETTINGS } from '../import/register.ts';
+import { parseUsInit } from '../import/usInit.ts';
 import { ImportError } from '../import/volume.ts';
 import { DicomWebError } from '../import/dicomweb.ts';
 import type { DicomWebImportReport } from '../import/nodeDicomweb.ts';
@@ -57,6 +60,20 @@ if (flags.has('list') && !fromPacs) {
     throw e;
   }
 }
+/** --us-init <file>: the ultrasound → MR starting alignment (usInit.ts parseUsInit). */
+function usInitFlag(path: string): number[] {
+  let text: string;
+  try {
+    text = readFileSync(path, 'utf8');
+  } catch (e) {
+    fail(`--us-init ${path}: cannot be read (${(e as Error).message})`);
+  }
+  try {
+    return parseUsInit(text);
+  } catch (e) {
+    fail(`--us-init ${path}: ${(e as Error).message}`);
+  }
+}
 function geometrySource(v: string): GeometrySource {
   if (!(GEOMETRY_SOURCES as readonly string[]).includes(v))
     fail(`--geometry: one of ${GEOMETRY_SOURCES.join(', ')}`);
@@ -82,6 +99,7 @@ try {
     rigid,
     label: flags.get('label'),
     ...(flags.has('memory-gb') && { memoryBudgetBytes: num('memory-gb')! * 1024 ** 3 }),
+    ...(flags.has('us-init') && { usToMrInit: usInitFlag(flags.get('us-init')!) }),
     onProgress: (p: { step: string; fraction: number }) => bar(p.step, p.fraction),
   };
   const r = fromPacs

@@ -334,6 +334,10 @@ async function importInto(
       );
       usToMr.push(...r.usToMr);
       rigidSeconds += r.seconds;
+      if (r.start !== 'the given start')
+        warnings.push(
+          `the ultrasound's own frame did not place it on the MR: registered from ${r.start} (usInit.ts) — check the fused view`,
+        );
     });
 
   // ---- segmentation: ED labels carried to every phase, or a SEG's phases as they are ----

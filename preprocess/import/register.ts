@@ -5,14 +5,18 @@
  *
  * Hard inputs are refused before elastix sees them (constant or empty volumes, volumes too thin
  * for the pyramid, no overlap after initialisation), and a result is checked after (finite, not
- * wildly far from where it started): the importer reports the step instead of writing NaN or a
- * transform that throws the ultrasound across the room.
+ * wildly far from where it started, most of the ultrasound inside the MR, its metric no worse
+ * than its start's): the importer reports the step instead of writing NaN or a transform that
+ * throws the ultrasound across the room. Without a given start, the first phase starts from the
+ * best of the identity and a centres-aligned rotation search (usInit.ts): an echo stored in its
+ * own frame registers too.
  */
-import { identity, invertAffine, multiply, transformPoint } from '../../app/shared/math/mat4.ts';
+import { invertAffine, multiply, transformPoint } from '../../app/shared/math/mat4.ts';
 import { median3, stats, thresholdAndCrop } from './filters.ts';
 import { bsplineTransform, resampleThrough } from './bspline.ts';
 import type { ItkBackend, ParameterMap } from './io.ts';
 import { ImportError, toItk, type Volume } from './volume.ts';
+import { alignmentScore, startingAlignments } from './usInit.ts';
 
 export interface RigidSetting {
   name: string;
@@ -282,6 +286,59 @@ export async function registerRigid(
   return { usToMr, seconds, shiftMm, rotationDeg };
 }
 
+/** A registered ultrasound's share of its field of view inside the MR, at least (else refused). */
+export const MIN_RESULT_OVERLAP = 0.5;
+
+/**
+ * The first ultrasound phase registered from the best starting alignment (usInit.ts): the given
+ * one only where `init` is given; else the identity (files in one frame) when it overlaps and
+ * scores best, and otherwise the centres-aligned search's best few too, each refined, the best
+ * result kept. A result is plausible when most of the ultrasound lies in the MR and its metric
+ * is no worse than where it started; none plausible is refused with what to do.
+ */
+async function registerFirst(
+  itk: ItkBackend,
+  us: Volume,
+  mr: Volume,
+  init: readonly number[] | null,
+  setting: RigidSetting,
+): Promise<RigidResult & { start: string }> {
+  const step = 'register ultrasound to MR';
+  const file = 'ultrasound phase 0';
+  const starts = init
+    ? [{ usToMr: [...init], ...alignmentScore(us, mr, init), label: 'the given start' }]
+    : startingAlignments(us, mr);
+  const tries = starts.slice(0, init ? 1 : 3);
+  let best: (RigidResult & { start: string; mi: number }) | null = null;
+  const problems: string[] = [];
+  for (const [i, c] of tries.entries()) {
+    // The best start refined first; the others only while no plausible result beats them.
+    if (best && best.mi >= c.mi && i > 0) break;
+    try {
+      const r = await registerRigid(itk, us, mr, c.usToMr, setting, file);
+      const sc = alignmentScore(us, mr, r.usToMr);
+      const overlap = overlapFraction(us, r.usToMr, mr);
+      if (overlap < MIN_RESULT_OVERLAP || sc.mi < c.mi * 0.98) {
+        problems.push(
+          `from ${c.label}: ${overlap < MIN_RESULT_OVERLAP ? `only ${(overlap * 100).toFixed(0)} % of the ultrasound lies in the MR` : 'the metric fell'}`,
+        );
+        continue;
+      }
+      if (!best || sc.mi > best.mi) best = { ...r, start: c.label, mi: sc.mi };
+    } catch (e) {
+      if (!(e instanceof ImportError) || tries.length === 1) throw e;
+      problems.push(`from ${c.label}: ${e.problem}`);
+    }
+  }
+  if (!best)
+    throw new ImportError(
+      step,
+      file,
+      `no plausible alignment of the ultrasound to the MR (${problems.join('; ') || 'no start overlaps the MR'}): give a starting alignment (--us-init <file of the 4×4 ultrasound → MR matrix>, or move it into place in the app)`,
+    );
+  return best;
+}
+
 /** Ultrasound below this (of 255, after windowing) is background: cropped away before registering. */
 export const US_THRESHOLD = 100;
 
@@ -304,7 +361,7 @@ export async function registerUltrasound(
     rigid?: RigidSetting;
     onPhase?: (done: number) => void;
   },
-): Promise<{ usToMr: number[][]; seconds: number }> {
+): Promise<{ usToMr: number[][]; seconds: number; start: string }> {
   const setting = o.rigid ?? RIGID_SETTINGS.find((s) => s.name === DEFAULT_RIGID)!;
   const mrAt = typeof mr === 'function' ? mr : (k: number) => mr[k]!;
   const prepared = us.map((v, j) => {
@@ -325,13 +382,12 @@ export async function registerUltrasound(
     }
     return best;
   };
-  const first = await registerRigid(
+  const first = await registerFirst(
     itk,
     prepared[0]!,
     mrAt(nearestMr(o.usTimes[0]!)),
-    o.init ?? identity(),
+    o.init ?? null,
     setting,
-    'ultrasound phase 0',
   );
   const usToMr = [first.usToMr];
   let seconds = first.seconds;
@@ -349,7 +405,7 @@ export async function registerUltrasound(
     seconds += r.seconds;
     o.onPhase?.(j + 1);
   }
-  return { usToMr, seconds };
+  return { usToMr, seconds, start: first.start };
 }
 
 /**
