@@ -41,13 +41,22 @@ export async function ensurePhantomStudy(
       register ? { itk: nodeBackend, log } : undefined,
     );
     const r = m.demoRegistration;
-    if (r)
+    if (r) {
       log(
         `  ultrasound registered (${r.method}, ${r.seconds.toFixed(0)} s): TRE ${r.treMeanMm.toFixed(2)} mm mean, ${r.treMaxMm.toFixed(2)} mm max (unregistered ${r.unregisteredMeanMm.toFixed(1)} mm)`,
       );
+      // The study every test and bench stands on: a registration off its truth is not cached.
+      if (!(r.treMeanMm <= MAX_DEMO_TRE_MM))
+        throw new Error(
+          `the ${name} study's ultrasound registered ${r.treMeanMm.toFixed(2)} mm from its truth (at most ${MAX_DEMO_TRE_MM} mm): not kept`,
+        );
+    }
   });
   return join(dir, 'study');
 }
+
+/** The phantom studies' registration must land within this of the truth (mean TRE, mm). */
+export const MAX_DEMO_TRE_MM = 2;
 
 /** The demo study (20 MR and 14 ultrasound phases, registered): its package folder. */
 export function ensureDemoStudy(log: Log = () => undefined): Promise<string> {

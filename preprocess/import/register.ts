@@ -308,11 +308,16 @@ async function registerFirst(
   const starts = init
     ? [{ usToMr: [...init], ...alignmentScore(us, mr, init), label: 'the given start' }]
     : startingAlignments(us, mr);
-  const tries = starts.slice(0, init ? 1 : 3);
+  // The given start (the identity: files already in one frame, the common case) is refined
+  // first wherever it overlaps enough to register, whatever the coarse score says; then the
+  // search's best, while one could still beat the best result.
+  const given = starts.findIndex((c) => c.label === 'the given start' && c.overlap >= 0.2);
+  const ordered = given >= 0 ? [starts[given]!, ...starts.filter((_, i) => i !== given)] : starts;
+  const tries = ordered.slice(0, init ? 1 : 3);
   let best: (RigidResult & { start: string; mi: number }) | null = null;
   const problems: string[] = [];
   for (const [i, c] of tries.entries()) {
-    // The best start refined first; the others only while no plausible result beats them.
+    // The others only while no plausible result beats their start's score.
     if (best && best.mi >= c.mi && i > 0) break;
     try {
       const r = await registerRigid(itk, us, mr, c.usToMr, setting, file);
