@@ -25,6 +25,7 @@ import { tempDir } from '../support/importFixtures.ts';
 import { storedPackage } from '../support/storedPackage.ts';
 import { orthancMissing, startOrthanc, type OrthancProcess } from '../support/orthanc.ts';
 import { startGate, type Gate } from '../support/pacsGate.ts';
+import { pacsPanel } from '../support/pacsPanel.ts';
 
 const [STUDY, SERIES, PATIENT] = [CINE_STUDY, CINE_SERIES, CINE_PATIENT];
 const USER = { name: 'atrium', password: 'correct-horse' };
@@ -72,10 +73,7 @@ afterAll(async () => {
 });
 beforeEach((ctx) => ctx.skip(!!missing, missing ?? ''));
 
-const section = () => page.locator('section[aria-label="Open from PACS"]');
-const alert = () => section().locator('[role="alert"]');
-const status = () => section().locator('.pacs-status');
-const button = (name: string) => section().getByRole('button', { name, exact: true });
+const { section, alert, status, button } = pacsPanel(() => page);
 
 /** The app on `server`, with the small study open (what is retrieved is the point here). */
 async function open(server: StaticServer) {

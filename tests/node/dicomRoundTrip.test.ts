@@ -16,17 +16,15 @@
  *   for the others (another study or frame of reference, off the grid, another matrix);
  * - the SR read back (srRead.ts) gives the plan's numbers to the SR's 0.01 mm.
  */
-import { cpSync, existsSync, readFileSync, writeFileSync } from 'node:fs';
+import { existsSync, readFileSync, writeFileSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { delimiter, join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { MASK_CHANNELS } from '../../app/shared/schema/channels.ts';
 import { RIMS } from '../../app/shared/schema/rims.ts';
 import type { ReportInput } from '../../app/shared/plan/report.ts';
-import type { StudySource } from '../../app/shared/study/schema.ts';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
-import { SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { importFromDicomWeb } from '../../preprocess/import/nodeDicomweb.ts';
 import { segLabels, type MrTarget } from '../../preprocess/import/segLabels.ts';
@@ -39,12 +37,13 @@ import {
 } from '../../preprocess/export/exportPlan.ts';
 import { buildSegmentation } from '../../preprocess/export/segDocument.ts';
 import { readPlanSr } from '../../preprocess/export/srRead.ts';
-import { ensurePhantomStudy } from '../../scripts/demoStudy.ts';
 import { tempDir } from '../support/importFixtures.ts';
 import { dicomFiles, orthancMissing, startOrthanc } from '../support/orthanc.ts';
 import { planReportInput, tinyPdf } from '../support/planInput.ts';
-import { cineInstanceUid, writeStudyCine, type CineTags } from '../support/studyCine.ts';
+import { phantomAsCine } from '../support/pacsStudy.ts';
+import type { CineTags } from '../support/studyCine.ts';
 import { editSeg, fractionalSeg, moveFrame, segmentType, segOf } from '../support/segVariants.ts';
+import { allZero, wrongAt50 } from '../support/segMasks.ts';
 
 const STUDY = '1.2.826.0.1.3680043.9.7777.1';
 const CINE: CineTags = {
@@ -70,36 +69,9 @@ function put(name: string, bytes: Uint8Array): string {
   return path;
 }
 
-/** The source block an import of the cine writes (checked against one below). */
-function cineSource(s: Study): StudySource {
-  const phases = s.manifest.modalities.mr!.phaseTimes.length;
-  const n = s.manifest.grids.mr!.dims[2] * phases;
-  const sops = Array.from({ length: n }, (_, i) =>
-    cineInstanceUid(CINE, phases, Math.floor(i / phases), i % phases),
-  );
-  return {
-    series: [
-      {
-        role: 'mr',
-        studyInstanceUid: STUDY,
-        seriesInstanceUid: CINE.seriesUid,
-        frameOfReferenceUid: CINE.frameOfReferenceUid,
-        sopInstanceUids: sops.sort(),
-      },
-    ],
-  };
-}
-
 beforeAll(async () => {
-  const phantom = await ensurePhantomStudy('small', SMALL_PHANTOM, false);
-  const plain = await openStudy(dirSource(phantom));
-  await writeStudyCine(plain, cine, CINE);
-  const withSource = join(dir, 'with-source');
-  cpSync(phantom, withSource, { recursive: true });
-  const m = JSON.parse(readFileSync(join(withSource, 'manifest.json'), 'utf8')) as object;
-  const manifest = { ...m, source: cineSource(plain) };
-  writeFileSync(join(withSource, 'manifest.json'), JSON.stringify(manifest, null, 1));
-  study = await openStudy(dirSource(withSource));
+  // The source block an import of the cine writes, computed (the --labels test checks it).
+  ({ study } = await phantomAsCine({ work: dir, out: join(dir, 'with-source'), tags: CINE }));
   const { ctx } = await exportContext(study, null);
   input = await planReportInput(study, AUTHOR);
   files = (await buildPlanExport(study, input, tinyPdf(), ctx)).files;
@@ -116,23 +88,6 @@ const onCine = (): MrTarget => {
 async function placed(name: string, bytes: Uint8Array, warnings: string[] = []) {
   return segLabels(await segOf(bytes, name), onCine(), warnings);
 }
-
-/** Voxels where `got` (a package's mask) differs from `want` thresholded at 50 %. */
-async function wrongAt50(pkg: Study, want: Study) {
-  const wrong: Record<string, number> = {};
-  const phases = want.manifest.modalities.mr!.phaseTimes.length;
-  for (const c of MASK_CHANNELS)
-    for (let p = 0; p < phases; p++) {
-      const [a, b] = [await pkg.loadChunk(c.id, p), await want.loadChunk(c.id, p)];
-      let n = 0;
-      a.forEach((v, i) => {
-        if (+(v >= 128) !== +(b[i]! >= 128)) n++;
-      });
-      wrong[`${c.id}/${p + 1}`] = n;
-    }
-  return wrong;
-}
-const allZero = (wrong: Record<string, number>) => Object.values(wrong).every((n) => n === 0);
 
 describe('a SEG read back as the study masks', () => {
   it('--labels seg.dcm, BINARY, every phase: the exported masks at 50 %, voxel for voxel, no registration', async () => {

@@ -4,19 +4,21 @@
  * name and ID (preprocess/studyCine.ts), seeded into Orthanc and imported back over DICOMweb —
  * so the package gets the `source` block of a real import, checked to be on the phantom's own
  * grid — and the phantom's masks and defect (a cine alone has none), in a copy of the phantom
- * with that source block. And an object read back from Orthanc by its own REST API, not our
- * DICOMweb client.
+ * with that source block. The same without the import (`phantomAsCine`: the block the import
+ * writes, computed), where the PACS is seeded later or not at all. And an object read back from
+ * Orthanc by its own REST API, not our DICOMweb client.
  */
 import { cpSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { expect } from 'vitest';
 import { openStudy, type Study } from '../../app/shared/study/reader.ts';
+import type { StudySource } from '../../app/shared/study/schema.ts';
 import { SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
 import { importFromDicomWeb } from '../../preprocess/import/nodeDicomweb.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
 import { ensurePhantomStudy } from '../../scripts/demoStudy.ts';
 import type { OrthancProcess } from './orthanc.ts';
-import { writeStudyCine, type CineTags } from './studyCine.ts';
+import { cineInstanceUid, writeStudyCine, type CineTags } from './studyCine.ts';
 
 const PATIENT = { name: 'ROE^RICHARD', id: 'PID-0815' } as const;
 /**
@@ -59,13 +61,47 @@ export async function phantomFromPacs(
   // The cine is the phantom's grid: the import reads it back to a micrometre.
   const grid = (s: typeof manifest) => s.grids[s.modalities.mr!.grid]!.voxelToWorld;
   grid(manifest).forEach((v, i) => expect(v).toBeCloseTo(grid(plain.manifest)[i]!, 4));
-  cpSync(phantom, o.out, { recursive: true });
-  const m = JSON.parse(readFileSync(join(o.out, 'manifest.json'), 'utf8')) as object;
-  writeFileSync(
-    join(o.out, 'manifest.json'),
-    JSON.stringify({ ...m, source: manifest.source }, null, 1),
+  return { plain, study: await withSource(phantom, o.out, manifest.source!), imported };
+}
+
+/** The phantom package `phantom` copied to `out` with `source` as its source block; opened. */
+async function withSource(phantom: string, out: string, source: StudySource): Promise<Study> {
+  cpSync(phantom, out, { recursive: true });
+  const m = JSON.parse(readFileSync(join(out, 'manifest.json'), 'utf8')) as object;
+  writeFileSync(join(out, 'manifest.json'), JSON.stringify({ ...m, source }, null, 1));
+  return openStudy(dirSource(out));
+}
+
+/**
+ * The small phantom's cine written with `tags` into `work`/cine (not seeded), and the phantom
+ * with the source block an import of that cine writes — computed, not imported
+ * (dicomRoundTrip.test.ts's `--labels` import checks it is the import's) — at `out`.
+ */
+export async function phantomAsCine(o: {
+  work: string;
+  out: string;
+  tags: CineTags;
+}): Promise<{ plain: Study; study: Study; cine: string[] }> {
+  const phantom = await ensurePhantomStudy('small', SMALL_PHANTOM, false);
+  const plain = await openStudy(dirSource(phantom));
+  const cine = await writeStudyCine(plain, join(o.work, 'cine'), o.tags);
+  const phases = plain.manifest.modalities.mr!.phaseTimes.length;
+  const n = plain.manifest.grids.mr!.dims[2] * phases;
+  const sops = Array.from({ length: n }, (_, i) =>
+    cineInstanceUid(o.tags, phases, Math.floor(i / phases), i % phases),
   );
-  return { plain, study: await openStudy(dirSource(o.out)), imported };
+  const source: StudySource = {
+    series: [
+      {
+        role: 'mr',
+        studyInstanceUid: PACS_PHANTOM.studyUid,
+        seriesInstanceUid: o.tags.seriesUid,
+        frameOfReferenceUid: o.tags.frameOfReferenceUid,
+        sopInstanceUids: sops.sort(),
+      },
+    ],
+  };
+  return { plain, study: await withSource(phantom, o.out, source), cine };
 }
 
 /** A series' Part 10 files as Orthanc stores them, found by its Series Instance UID (REST API). */
