@@ -13,7 +13,7 @@ import { ImportError } from './volume.ts';
  * 8 bits (3 × 5). The default budget leaves room in a 4 GiB Node or Electron process.
  */
 export const DEFAULT_MEMORY_BUDGET = 3 * 1024 ** 3;
-export const BYTES_PER_MR_VOXEL = 4 + 1;
+const BYTES_PER_MR_VOXEL = 4 + 1;
 export function estimateImportBytes(
   headers: readonly { size: readonly number[] }[],
   labelVoxels: number,
@@ -25,12 +25,15 @@ export function estimateImportBytes(
   const biggest = Math.max(0, ...voxels);
   return all * BYTES_PER_MR_VOXEL + biggest * 4 + (labelVoxels ? mrPhaseVoxels * 3 * 5 : 0);
 }
+/** Bytes for a message: GiB from 0.1 GiB up, else MiB (a small budget does not read "0.0 GiB"). */
+const size = (b: number) =>
+  b >= 0.1 * 1024 ** 3 ? `${(b / 1024 ** 3).toFixed(1)} GiB` : `${(b / 1024 ** 2).toFixed(1)} MiB`;
 export function checkBudget(bytes: number, budget: number): void {
   if (bytes > budget)
     throw new ImportError(
       'read',
       null,
-      `the inputs need about ${(bytes / 1024 ** 3).toFixed(1)} GiB to import, over the ${(budget / 1024 ** 3).toFixed(1)} GiB budget: crop or subsample them first, or raise the budget (--memory-gb) on a machine that has the memory`,
+      `the inputs need about ${size(bytes)} to import, over the ${size(budget)} budget: crop or subsample them first, or raise the budget (--memory-gb) on a machine that has the memory`,
     );
 }
 

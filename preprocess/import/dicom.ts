@@ -7,7 +7,7 @@
  * The true oblique, anisotropic geometry is kept (LPS, as DICOM). No patient tag is read.
  */
 import { HEART_RATE_BPM, isValid } from '../../app/shared/schema/fields.ts';
-import type { ImportFile, ItkBackend } from './io.ts';
+import { wasmFailure, type ImportFile, type ItkBackend } from './io.ts';
 import { cross, dot, normalize } from '../../app/shared/math/vec3.ts';
 import { checkGeometry, ImportError, type Volume } from './volume.ts';
 import { num, readDicomHeader } from './dicomParse.ts';
@@ -165,7 +165,7 @@ export async function readDicomCine(
           throw new ImportError(
             'read DICOM',
             file.name,
-            `pixel data cannot be read (${String((err as Error).message ?? err).slice(0, 120)})`,
+            `pixel data cannot be read (${wasmFailure(err)})`,
           );
         }
         return im.data as ArrayLike<number> | null;

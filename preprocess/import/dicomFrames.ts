@@ -6,7 +6,7 @@
  * (encapsulated) pixel data through GDCM once for the whole file. The modality value
  * transformation (rescale slope and intercept) is applied per frame.
  */
-import type { ImportFile, ItkBackend } from './io.ts';
+import { wasmFailure, type ImportFile, type ItkBackend } from './io.ts';
 import { frameGroups, items, num, nums, str, tag, type DicomHeader } from './dicomParse.ts';
 import { ImportError } from './volume.ts';
 
@@ -181,7 +181,7 @@ export function frameReader(
         },
         (e: unknown) =>
           fail(
-            `its compressed pixel data (${h.transferSyntax}) cannot be decoded (${String((e as Error)?.message ?? e).slice(0, 120)})`,
+            `its compressed pixel data (${h.transferSyntax}) cannot be decoded (${wasmFailure(e)})`,
           ),
       );
       const all = await decoded;

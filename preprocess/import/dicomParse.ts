@@ -4,8 +4,8 @@
  * per-frame functional groups that hold an Enhanced MR's or a 3D ultrasound volume's geometry and
  * timing — and where the pixel data starts, so one frame is read without the others.
  *
- * Part 10 files (128-byte preamble, "DICM", the meta group in explicit little endian) and bare
- * implicit-little-endian data sets; explicit and implicit little endian and the encapsulated
+ * Part 10 files (128-byte preamble, "DICM", the meta group in explicit little endian), the same
+ * without the preamble, and bare data sets (implicit little endian, or explicit); explicit and implicit little endian and the encapsulated
  * (compressed) syntaxes, whose pixels are left to GDCM. Big endian (retired) and deflated data
  * sets are refused, with how to re-save them. Only the header is read: the file is read in growing pieces until the pixel data's
  * element, whose value is located, not read. Lengths past the file, nesting past 8 levels and
@@ -116,8 +116,41 @@ class NeedMore extends Error {}
 
 /** Whether a file begins as a DICOM Part 10 file does ("DICM" after the 128-byte preamble). */
 export async function isPart10(file: ImportFile): Promise<boolean> {
-  const b = await head(file, 132);
-  return b.length === 132 && String.fromCharCode(...b.subarray(128, 132)) === 'DICM';
+  return dataSetStart(await head(file, 132)) === 'part10';
+}
+
+export const NOT_DICOM =
+  'not a DICOM file (no "DICM" after the preamble, and no data set at the start)';
+
+/** Every VR of the standard (PS3.5 6.2): an explicit-VR element carries one at bytes 4–5. */
+const VRS = new Set(
+  'AE AS AT CS DA DS DT FD FL IS LO LT OB OD OF OL OV OW PN SH SL SQ SS ST SV TM UC UI UL UN UR US UT UV'.split(
+    ' ',
+  ),
+);
+const explicitVrAt = (b: Uint8Array, at: number) =>
+  b.length >= at + 8 && VRS.has(String.fromCharCode(b[at + 4]!, b[at + 5]!));
+
+/**
+ * How a file's data set begins: after the Part 10 preamble; with the meta group but no preamble
+ * (some exporters and old archives drop the 128 bytes and "DICM"); a bare data set (group 0008
+ * first, implicit little endian as the standard's default, or explicit as some writers leave
+ * it); or null — not DICOM.
+ */
+function dataSetStart(b: Uint8Array): 'part10' | 'meta' | 'bare' | null {
+  if (b.length >= 132 && String.fromCharCode(...b.subarray(128, 132)) === 'DICM') return 'part10';
+  if (b.length < 8) return null;
+  const group = b[0]! | (b[1]! << 8);
+  if (group === 0x0002 && explicitVrAt(b, 0)) return 'meta';
+  return group === 0x0008 ? 'bare' : null;
+}
+
+/**
+ * Whether a file may be DICOM at all (a preamble, or a data set at its start): only such files
+ * are worth a GDCM call when our reader cannot read them (a stray README is not).
+ */
+export async function looksLikeDicom(file: ImportFile): Promise<boolean> {
+  return dataSetStart(await head(file, 132)) !== null;
 }
 
 /**
@@ -170,9 +203,10 @@ function parse(all: Uint8Array, fileSize: number, name: string): DicomHeader {
   let offset = 0;
   let transferSyntax = TS.implicitLE;
   const bytes = all;
-  const part10 = all.length >= 132 && String.fromCharCode(...all.subarray(128, 132)) === 'DICM';
-  if (part10) {
-    offset = 132;
+  const start = dataSetStart(all);
+  if (start === null) fail(NOT_DICOM);
+  if (start !== 'bare') {
+    offset = start === 'part10' ? 132 : 0;
     const meta = new Map<number, DicomElement>();
     const r = reader(all, fileSize, true, fail);
     while (offset + 6 <= all.length && r.view.getUint16(offset, true) === 0x0002) {
@@ -185,11 +219,7 @@ function parse(all: Uint8Array, fileSize: number, name: string): DicomHeader {
     transferSyntax = ts
       ? text(ts.value)
       : fail('the meta group has no TransferSyntaxUID (0002,0010)');
-  } else {
-    // A bare data set: only implicit little endian starts this way (a group 0008 element).
-    if (all.length < 8 || new DataView(all.buffer, all.byteOffset).getUint16(0, true) !== 0x0008)
-      fail('not a DICOM file (no "DICM" after the preamble, and no data set at the start)');
-  }
+  } else if (explicitVrAt(all, 0)) transferSyntax = TS.explicitLE;
   if (transferSyntax === TS.explicitBE)
     fail(
       'explicit big endian (a retired transfer syntax): re-save it little endian (dcmtk: dcmconv +te)',

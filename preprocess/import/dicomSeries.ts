@@ -6,7 +6,7 @@
  * with a DICOM preamble that cannot be read is damaged, and refused with what is wrong with it.
  */
 import type { ImportFile, ItkBackend } from './io.ts';
-import { isPart10, nums, readDicomHeader, str, tag } from './dicomParse.ts';
+import { isPart10, looksLikeDicom, nums, readDicomHeader, str, tag } from './dicomParse.ts';
 import { ImportError } from './volume.ts';
 
 export const TAGS = {
@@ -88,9 +88,15 @@ export async function listDicomSeries(
   const byUid = new Map<string, { file: ImportFile; tags: Map<string, string> }[]>();
   const skipped: string[] = [];
   for (const [i, file] of files.entries()) {
-    let tags: Map<string, string>;
+    let tags: Map<string, string> | null;
     try {
-      tags = (await ownTags(file)) ?? new Map(await itk.readDicomTags(file, Object.values(TAGS)));
+      // GDCM only for a file that may be DICOM and that our reader cannot read (a retired
+      // syntax): a stray file costs no wasm call, nor the trace itk-wasm prints when GDCM fails.
+      tags =
+        (await ownTags(file)) ??
+        ((await looksLikeDicom(file))
+          ? new Map(await itk.readDicomTags(file, Object.values(TAGS)))
+          : null);
     } catch {
       // A file that says it is DICOM (its preamble) but cannot be read is damaged, not stray:
       // refused with what is wrong with it. Anything else is skipped and counted.
@@ -103,12 +109,10 @@ export async function listDicomSeries(
             (e: unknown) => (e instanceof ImportError ? e.problem : String(e)),
           ),
         );
-      skipped.push(file.name);
-      onFile?.(i + 1, files.length * 2);
-      continue;
+      tags = null;
     }
     // A DICOMDIR (the media's index) is not an image: skipped like a stray file.
-    if ((tags.get(TAGS.sopClass) ?? '').trim().replace(/\0/g, '') === MEDIA_DIRECTORY) {
+    if (!tags || (tags.get(TAGS.sopClass) ?? '').trim().replace(/\0/g, '') === MEDIA_DIRECTORY) {
       skipped.push(file.name);
       onFile?.(i + 1, files.length * 2);
       continue;

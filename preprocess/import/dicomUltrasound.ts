@@ -11,7 +11,8 @@
  *     (3001,1003) in cm, FrameTime per volume, 8-bit voxels volume after volume.
  * Named and refused: the vendors' native 3D formats (GE's private MovieGroup, Philips's private
  * 200D data, and any other vendor's private data), which need the vendor's own decoder
- * (Image3dAPI), and 2D ultrasound (images and cine loops), which is not a volume.
+ * (Image3dAPI), and 2D ultrasound (images and cine loops), which is not a volume (a Philips 2D
+ * loop carries the 200D group too: it is told it is 2D, the 3D reason only as a condition).
  * Only the header is read first (`inspectUltrasoundDicom`), so a wrong file is refused before
  * the MR is read and its size counts in the import's memory budget.
  */
@@ -33,6 +34,7 @@ const PHILIPS_SLICE_CM = tag(0x3001, 0x1003);
 const PHYSICAL_DELTA = [tag(0x0018, 0x602c), tag(0x0018, 0x602e)];
 const PHYSICAL_UNITS = [tag(0x0018, 0x6024), tag(0x0018, 0x6026)];
 const UNITS_CM = 3;
+const PRESENTATION_INTENT = tag(0x0008, 0x0068);
 
 /** Whether a picked ultrasound file is DICOM (by name, or by its Part 10 preamble). */
 export async function isDicomFile(f: ImportFile): Promise<boolean> {
@@ -86,14 +88,24 @@ function classify(h: DicomHeader, name: string, after: string): Kind {
     fail(
       "GE 3D/4D ultrasound: its volumes are in GE's private MovieGroup (7FE1), which only GE's own decoder reads (Image3dAPI, as 3D Slicer's SlicerHeart uses it on Windows) — export Cartesian volumes from EchoPAC, or NRRD/NIfTI from 3D Slicer, and import those",
     );
-  if (/Philips US Imaging/i.test(creators(h, 0x200d)))
+  // Philips keeps its private 200D group in every ultrasound file, 2D loops too; its 3D/4D
+  // volumes are the objects marked FOR PROCESSING (its DICOM conformance statement, EPIQ and
+  // Affiniti 11). A 2D file is told it is 2D, with where a 3D acquisition's volumes would be.
+  const philips = /Philips US Imaging/i.test(creators(h, 0x200d));
+  const philips3d =
+    "its volumes are in Philips's private 200D group (not publicly specified) — export them from QLAB as Cartesian DICOM (which this importer reads), or NRRD/NIfTI from 3D Slicer";
+  const processing = /FOR PROCESSING/i.test(str(h.dataset, PRESENTATION_INTENT) ?? '');
+  if (philips && (processing || !US_2D[sop]))
+    fail(`Philips 3D/4D ultrasound as the scanner stores it: ${philips3d}`);
+  if (US_2D[sop]) {
+    const hint = philips
+      ? `if it is from a 3D/4D acquisition, ${philips3d}`
+      : manufacturer && 'any 3D data it carries is in private tags this importer cannot decode';
+    const about = [manufacturer, hint].filter(Boolean).join('; ');
     fail(
-      "Philips 3D/4D ultrasound as the scanner stores it: its volumes are in Philips's private 200D group (not publicly specified) — export them from QLAB as Cartesian DICOM (which this importer reads), or NRRD/NIfTI from 3D Slicer",
+      `${US_2D[sop]} without volume geometry: a 2D image or cine loop${about ? ` (${about})` : ''}, not a 3D volume`,
     );
-  if (US_2D[sop])
-    fail(
-      `${US_2D[sop]} without volume geometry: a 2D image or cine loop${manufacturer ? ` (${manufacturer}; any 3D data it carries is in private tags this importer cannot decode)` : ''}, not a 3D volume`,
-    );
+  }
   return fail(
     `not an ultrasound volume (SOP class ${sop || 'missing'}${str(h.dataset, T.modality) ? `, modality ${str(h.dataset, T.modality)}` : ''})`,
   );

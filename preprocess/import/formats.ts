@@ -7,7 +7,7 @@
  * the file and the field. Files are ImportFiles (named Blobs), so the same code runs in Node and
  * in the browser's import worker.
  */
-import { decompress, head, type ImportFile, type ItkBackend } from './io.ts';
+import { decompress, head, wasmFailure, type ImportFile, type ItkBackend } from './io.ts';
 import { latin1, MAX_HEADER, type Header } from './header.ts';
 import { niftiHeader, TWO_FILE_NIFTI, type GeometrySource, type Purpose } from './nifti.ts';
 
@@ -290,13 +290,11 @@ export async function readImageFile(
     );
   let image;
   try {
-    image = await itk.readImage(itk.readsDetachedData ? file : attached(file, h), h.format);
+    // Attached where the reader cannot find the data beside the header (io.ts `apart`).
+    const whole = itk.readsDetachedData && !h.detached?.data.apart;
+    image = await itk.readImage(whole ? file : attached(file, h), h.format);
   } catch (e) {
-    throw new ImportError(
-      'read',
-      file.name,
-      `image-io could not read it (${String((e as Error).message ?? e).slice(0, 200)})`,
-    );
+    throw new ImportError('read', file.name, `image-io could not read it (${wasmFailure(e)})`);
   }
   const vols = fromItk(image, file.name);
   // The user's choice of geometry replaces the reader's (ITK picks by its own rules).

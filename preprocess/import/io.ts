@@ -22,7 +22,21 @@ export interface ImportFile {
    * null when there is none. Refuses names that leave the header's folder.
    */
   sibling?(rel: string): Promise<ImportFile | null>;
+  /**
+   * Set on a data file `sibling` found where a reader opening the header by its path would not
+   * (the header and its data are links into different folders): the header is then attached.
+   */
+  apart?: boolean;
 }
+
+/**
+ * What an itk-wasm call that failed says, in one line: a C++ exception reaches JavaScript as a
+ * bare number (a pointer), which tells a user nothing.
+ */
+export const wasmFailure = (e: unknown): string =>
+  typeof e === 'number'
+    ? 'its reader raised an exception without a message'
+    : (String((e as Error)?.message ?? e).split('\n')[0] ?? '').slice(0, 200);
 
 export type ParameterMap = Record<string, string[]>;
 

@@ -10,7 +10,7 @@
 import { MASK_CHANNELS } from '../../app/shared/schema/channels.ts';
 import { isPart10 } from './dicomParse.ts';
 import { readSegmentation, type Segmentation } from './dicomSeg.ts';
-import { inspectImage, readImageFile } from './formats.ts';
+import { inspectImage, readImageFile, type GeometrySource } from './formats.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
 import { segLabels, type MrTarget, type SegLabels } from './segLabels.ts';
 import { ImportError, sameGrid } from './volume.ts';
@@ -33,19 +33,29 @@ export async function inspectLabels(file: ImportFile): Promise<Segmentation | nu
 }
 
 /** How many label voxels the budget counts: the map's, or the SEG's frames'. */
-export async function labelVoxels(file: ImportFile, seg: Segmentation | null): Promise<number> {
+export async function labelVoxels(
+  file: ImportFile,
+  seg: Segmentation | null,
+  geometry?: GeometrySource,
+): Promise<number> {
   if (seg) return seg.rows * seg.columns * seg.frames.length;
-  return (await inspectImage(file, 'labels')).size.slice(0, 3).reduce((a, b) => a * b, 1);
+  const h = await inspectImage(file, 'labels', geometry);
+  return h.size.slice(0, 3).reduce((a, b) => a * b, 1);
 }
 
-/** An end-diastolic label map file, checked against the MR grid and the label legend. */
+/**
+ * An end-diastolic label map file, checked against the MR grid and the label legend; a NIfTI
+ * header that contradicts itself is read with the MR's choice (`--geometry`): a label map is
+ * saved with its image's header.
+ */
 async function labelMapFile(
   file: ImportFile,
   itk: ItkBackend,
   mr: MrTarget,
   warnings: string[],
+  geometry?: GeometrySource,
 ): Promise<SegLabels> {
-  const [l, ...rest] = await readImageFile(file, itk, { purpose: 'labels', warnings });
+  const [l, ...rest] = await readImageFile(file, itk, { purpose: 'labels', warnings, geometry });
   if (rest.length || !l)
     throw new ImportError('read labels', file.name, 'a 3D label map is expected');
   if (!sameGrid(l, mr.grid, 0.01))
@@ -71,6 +81,7 @@ export async function readLabels(
   itk: ItkBackend,
   mr: MrTarget,
   warnings: string[],
+  geometry?: GeometrySource,
 ): Promise<SegLabels> {
-  return seg ? segLabels(seg, mr, warnings) : labelMapFile(file, itk, mr, warnings);
+  return seg ? segLabels(seg, mr, warnings) : labelMapFile(file, itk, mr, warnings, geometry);
 }

@@ -20,7 +20,6 @@ import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
 import { inspectUltrasoundDicom, readUltrasoundDicom, usPhaseTimes } from './dicomUltrasound.ts';
 import {
-  BYTES_PER_MR_VOXEL,
   checkBudget,
   DEFAULT_MEMORY_BUDGET,
   estimateImportBytes,
@@ -59,7 +58,10 @@ export interface ImportInput {
   mrDicomFolder?: string;
   /** Which series of a DICOM folder holding several (1-based, as listed). */
   series?: number;
-  /** Which of a contradictory NIfTI header's geometries to trust (refused without it). */
+  /**
+   * Which of a contradictory NIfTI header's geometries to trust (refused without it), for every
+   * NIfTI input: the MR, the ultrasound and the label map.
+   */
   geometry?: GeometrySource;
   /** The whole import's memory budget, bytes (default DEFAULT_MEMORY_BUDGET). */
   memoryBudgetBytes?: number;
@@ -193,12 +195,18 @@ async function importInto(
     ? usInspected.map((u) => ({
         size: [u.kind.size[0], u.kind.size[1], u.kind.size[2] * u.kind.size[3]],
       }))
-    : await Promise.all((opt.us ?? []).map((f) => inspectImage(f)));
-  if (opt.mrDicomFolder === undefined) {
-    const headers = await Promise.all(opt.mr.map((f) => inspectImage(f)));
-    const labelCount = opt.labels ? await labelVoxels(opt.labels, seg) : 0;
-    checkBudget(estimateImportBytes([...headers, ...usHeaders], labelCount, opt.mr.length), budget);
-  }
+    : await Promise.all((opt.us ?? []).map((f) => inspectImage(f, 'image', opt.geometry)));
+  // A DICOM MR's size is known once its tags are read (readDicomCine's beforePixels, below,
+  // checks the whole import again then); until then the other inputs are checked alone.
+  const mrHeaders =
+    opt.mrDicomFolder === undefined
+      ? await Promise.all(opt.mr.map((f) => inspectImage(f, 'image', opt.geometry)))
+      : [];
+  const labelCount = opt.labels ? await labelVoxels(opt.labels, seg, opt.geometry) : 0;
+  /** The whole import against the budget, with the MR's headers (a phase each for DICOM). */
+  const checkAll = (mr: readonly { size: readonly number[] }[]) =>
+    checkBudget(estimateImportBytes([...mr, ...usHeaders], labelCount, mr.length), budget);
+  checkAll(mrHeaders);
 
   // ---- read + validate ----
   const { mr, mrTimes, bpm } = await phase('read MR', W.read * 0.6, async (p) => {
@@ -209,7 +217,7 @@ async function importInto(
         itk,
         (d, n) => p(d / n),
         opt.series,
-        (voxels, phases) => checkBudget(voxels * phases * BYTES_PER_MR_VOXEL, budget),
+        (voxels, phases) => checkAll(Array.from({ length: phases }, () => ({ size: [voxels] }))),
       );
       warnings.push(...cine.warnings);
       sources.push(cine.source);
@@ -236,7 +244,7 @@ async function importInto(
   let us: Volume[] = [];
   if (opt.us?.length)
     us = await phase('read ultrasound', W.read * 0.3, async (p) => {
-      if (!usInspected) return readPhases(opt.us!, itk, 'ultrasound', p, warnings);
+      if (!usInspected) return readPhases(opt.us!, itk, 'ultrasound', p, warnings, opt.geometry);
       const r = await readUltrasoundDicom(usInspected, itk, (d, n) => p(d / n));
       if (!r.timesMs || opt.usTimes) return r.volumes;
       const t = usPhaseTimes(r.timesMs, r.heartRateBpm ?? heartRateBpm, warnings, r.fromTrigger);
@@ -277,6 +285,7 @@ async function importInto(
             source: sources.find((s) => s?.role === 'mr') ?? null,
           },
           warnings,
+          opt.geometry,
         ),
       )
     : null;

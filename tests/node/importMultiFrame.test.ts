@@ -326,13 +326,27 @@ describe('3D ultrasound DICOM', () => {
         /GE 3D\/4D ultrasound: its volumes are in GE's private MovieGroup \(7FE1\)/,
       ],
       [
+        // Philips's 3D/4D volumes as the scanner stores them: marked FOR PROCESSING.
         'philips.dcm',
         {
           sopClass: '1.2.840.10008.5.1.4.1.1.3.1',
           manufacturer: 'Philips Medical Systems',
           creator: [0x200d, 'Philips US Imaging DD 017'],
+          presentationIntent: 'FOR PROCESSING',
+          frames: 24,
         },
         /Philips 3D\/4D ultrasound as the scanner stores it: .*private 200D group .*export them from QLAB as Cartesian DICOM/,
+      ],
+      [
+        // A 2-frame 2D loop carries the same private group: it is told it is 2D (issue 34).
+        'philips2d.dcm',
+        {
+          sopClass: '1.2.840.10008.5.1.4.1.1.3.1',
+          manufacturer: 'Philips Medical Systems',
+          creator: [0x200d, 'Philips US Imaging DD 017'],
+          frames: 2,
+        },
+        /^read ultrasound \(philips2d\.dcm\): Ultrasound Multi-frame Image Storage without volume geometry: a 2D image or cine loop \(Philips Medical Systems; if it is from a 3D\/4D acquisition, its volumes are in Philips's private 200D group .*\), not a 3D volume$/,
       ],
       [
         'loop.dcm',

@@ -137,17 +137,25 @@ export function writePhilipsCartesian(
 
 /**
  * An ultrasound file as a scanner stores it natively or as a 2D loop: the SOP class, the
- * manufacturer and, where given, a private group's creator (GE's 7FE1, Philips's 200D).
+ * manufacturer and, where given, a private group's creator (GE's 7FE1, Philips's 200D) and the
+ * Presentation Intent Type (0008,0068; Philips marks its 3D/4D volumes FOR PROCESSING).
  */
 export function writeUltrasoundOther(
   path: string,
-  o: { sopClass: string; manufacturer: string; creator?: [number, string]; frames?: number },
+  o: {
+    sopClass: string;
+    manufacturer: string;
+    creator?: [number, string];
+    frames?: number;
+    presentationIntent?: string;
+  },
 ): void {
   const uid = '1.2.826.0.1.3680043.9.7777.5.1';
   const frames = o.frames ?? 2;
   writePart10(path, o.sopClass, uid, [
     str(0x0008, 0x0016, 'UI', o.sopClass),
     str(0x0008, 0x0018, 'UI', uid),
+    ...(o.presentationIntent ? [str(0x0008, 0x0068, 'CS', o.presentationIntent)] : []),
     str(0x0008, 0x0060, 'CS', 'US'),
     str(0x0008, 0x0070, 'LO', o.manufacturer),
     ...(o.creator ? [str(o.creator[0], 0x0010, 'LO', o.creator[1])] : []),
