@@ -67,6 +67,11 @@ beforeAll(async () => {
   invite = await newInvite(signalUrl);
   [a, b] = await Promise.all([peer('', 'Dr Able'), peer('&clockSkewMs=250', 'Dr Baker')]);
   await until(b, 'c.status.directPeers >= 1 && c.participants.length === 2');
+  // Two clinicians never share a colour (of two with one, the later client id moves).
+  await until(
+    a,
+    'new Set(c.participants.map((p) => p.presence && p.presence.user.color)).size === 2',
+  );
 });
 afterAll(async () => {
   await Promise.all(browsers.map((x) => x.close()));

@@ -397,7 +397,12 @@ export function createCommentsSection(o: {
   let known: Set<string> | null = null;
   const { notice, announce } = createCommentNotice(o.onOpen);
   const checks = createCommentChecks(s, (next) => {
-    const arrived = known ? Object.keys(next).filter((id) => !known!.has(id) && !mine.has(id)) : [];
+    // A colleague's: not this window's, nor this user's own from before a reload (its key).
+    const arrived = known
+      ? Object.keys(next).filter(
+          (id) => !known!.has(id) && !mine.has(id) && !(myKey && next[id]!.authorKey === myKey),
+        )
+      : [];
     known = new Set([...(known ?? []), ...Object.keys(next)]);
     announce(arrived, next);
     if (JSON.stringify(next) === JSON.stringify(comments)) return;

@@ -402,7 +402,23 @@ export function createCollabPanel(h: CollabHost): CollabPanel {
       layout();
     });
   };
+  // Two clinicians never share a colour: of two present with one, the later client id moves
+  // to the first free one (every window decides alike from the same presence).
+  const recolour = () => {
+    const taken = new Set<string>();
+    for (const [id, st] of s.awareness.getStates())
+      if (id < me) {
+        const p = readPresence(st);
+        if (p) taken.add(p.user.color);
+      }
+    if (!taken.has(user.color)) return;
+    const free = PALETTE.find((c) => !taken.has(c));
+    if (!free) return;
+    user.color = free;
+    s.awareness.setLocalStateField('user', { ...user });
+  };
   s.awareness.on('change', ({ updated, added }: Record<string, number[]>) => {
+    recolour();
     if (following !== null && [...updated!, ...added!].includes(following)) {
       const p = readPresence(s.awareness.getStates().get(following));
       if (p?.camera) h.setCamera(p.camera);
