@@ -82,6 +82,8 @@ export function pacsForward(
         log(`pacs ${req.method} ${answer.statusCode}`);
         res.writeHead(answer.statusCode ?? 502, { ...out, 'cache-control': 'no-store' });
         answer.pipe(res);
+        // The server's body broke off: so does the page's (never an unhandled stream error).
+        answer.once('error', () => res.destroy());
         // The page went away (Cancel): stop reading from the server too.
         res.once('close', () => answer.destroy());
       },
@@ -94,6 +96,7 @@ export function pacsForward(
     req.once('close', () => {
       if (!req.complete) upstream.destroy();
     });
+    req.once('error', () => upstream.destroy());
     req.pipe(upstream);
   };
 }

@@ -6,6 +6,7 @@
 import { createReadStream } from 'node:fs';
 import { stat } from 'node:fs/promises';
 import { createServer, type Server } from 'node:http';
+import { pipeline } from 'node:stream';
 import { extname, resolve, sep } from 'node:path';
 import { PACS_PREFIX, pacsForward } from './pacsForward.ts';
 
@@ -84,7 +85,11 @@ export async function startStaticServer(opts: {
         'x-content-type-options': 'nosniff',
       });
       if (req.method === 'HEAD') return void res.end();
-      createReadStream(file).pipe(res);
+      // A file removed between its stat and its read (a study being replaced) ends this
+      // response, cut short; it never takes the server down with an unhandled stream error.
+      pipeline(createReadStream(file), res, (err) => {
+        if (err) res.destroy();
+      });
     } catch {
       if (!res.headersSent) res.writeHead(400);
       res.end();
