@@ -121,6 +121,10 @@ describe('the study travels with the session', () => {
     expect(early.bytesDone).toBeLessThan(served.bytes);
     const bStudy = await b.evaluate(() => (window as unknown as ProbeWindow).__atrium.study);
     expect(bStudy?.id).toBe(served.id);
+    // The colleague sees which study it fetched: its name and shape, not only a checksum.
+    expect(await b.locator('.study-label').innerText()).toMatch(
+      /^Synthetic phantom \(ASD\) · \d+ MR phases, \d+ ultrasound, \d+ bpm \(from the session’s peers\)$/,
+    );
     // The line follows the transfer's status on its next refresh.
     await expect
       .poll(() => b.locator('#study-transfer').innerText())
@@ -149,7 +153,9 @@ describe('the study travels with the session', () => {
     });
     expect(reopened.ready).toBe(true);
     expect((await transfer(b)).state).toBe('idle');
-    expect(await b.locator('.study-label').innerText()).toContain('Kept study');
+    expect(await b.locator('.study-label').innerText()).toContain(
+      'fetched from a session earlier, kept on this machine',
+    );
     // The user can remove it.
     await b
       .locator(`#kept-studies li[data-study="${served.id}"]`)

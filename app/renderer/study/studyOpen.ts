@@ -58,8 +58,24 @@ async function openKept(id: string): Promise<OpenedStudy | null> {
   if (!k?.complete) return null;
   const study = await openStudy(keptSource(id));
   if (study.identity.id !== id) return null;
-  const label = `Kept study ${id.slice(0, 12)}`;
-  return { study, label, shown: `${label} (fetched from a session)` };
+  return fromSession(study, 'fetched from a session earlier, kept on this machine');
+}
+
+/**
+ * A study that came from a session's peers, named as its package names itself (the manifest's
+ * label, its phases and heart rate) so every participant sees which study it is, not only its
+ * checksum.
+ */
+function fromSession(study: Study, how: string): OpenedStudy {
+  const m = study.manifest;
+  const name = m.label?.trim() || `Study ${study.identity.id.slice(0, 12)}`;
+  const phases = m.modalities.mr?.phaseTimes.length ?? 0;
+  const echo = m.modalities.us ? `, ${m.modalities.us.phaseTimes.length} ultrasound` : '';
+  return {
+    study,
+    label: name,
+    shown: `${name} · ${phases} MR phases${echo}, ${m.heartRateBpm} bpm (${how})`,
+  };
 }
 
 export async function openPageStudy(studyUrl: string): Promise<OpenedStudy> {
@@ -112,8 +128,7 @@ export async function openForSession(o: {
     history.replaceState(null, '', location.pathname + location.search);
     return own;
   }
-  const study = await o.fetch(want);
-  return { study, label: 'Fetched from the session', shown: 'From the session’s peers' };
+  return fromSession(await o.fetch(want), 'from the session’s peers');
 }
 
 /** What the page takes from an open study: its timing, the device's home, the scene's base. */
