@@ -19,6 +19,7 @@ import { PDFDocument, PageSizes } from 'pdf-lib';
 import { afterAll, beforeAll, beforeEach, describe, expect, it } from 'vitest';
 import { openStudy } from '../../app/shared/study/reader.ts';
 import { reportPdf } from '../../app/shared/plan/reportPdf.ts';
+import { reportHtml } from '../../app/shared/plan/report.ts';
 import { phaseRows, summaryText, type ReportInput } from '../../app/shared/plan/reportText.ts';
 import { SMALL_PHANTOM } from '../../preprocess/import/exportPhantom.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
@@ -108,6 +109,27 @@ afterAll(() => remove());
 beforeEach((ctx) => ctx.skip(!!missing, missing ?? ''));
 
 const flat = (s: string) => s.replace(/\s+/g, ' ');
+
+describe('the same report as HTML (report.ts)', () => {
+  it("a peer's words are escaped and bidi-isolated: a U+202E or a tag in them reorders or runs nothing", () => {
+    const evil = '\u202Eexe.txt <script>alert(1)</script>';
+    const html = reportHtml({
+      ...input,
+      participants: [...input.participants, { name: evil, role: 'present', fingerprint: null }],
+      comments: [
+        ...input.comments,
+        { ...input.comments[1]!, author: evil, text: evil, replies: [] },
+      ],
+    });
+    expect(html).not.toContain('<script>alert');
+    const escaped = '\u202Eexe.txt &lt;script&gt;alert(1)&lt;/script&gt;';
+    // Every occurrence sits inside its own <bdi>: the name in the table, the author, the text.
+    const all = html.split(escaped).length - 1;
+    expect(all).toBe(3);
+    expect(html.split(`<bdi>${escaped}</bdi>`).length - 1).toBe(all);
+    for (const n of Object.values(NAMES)) expect(html).toContain(`<bdi>${n}</bdi>`);
+  });
+});
 
 describe('the plan report as a PDF made without a browser', () => {
   it('parses, on A4 pages that break where the content runs long, each with its footer', async () => {

@@ -30,6 +30,8 @@ const esc = (s: string) =>
     /[<>&"']/g,
     (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;', "'": '&#39;' })[c]!,
   );
+/** A peer's words (a name, a comment) escaped and bidi-isolated: a U+202E in them reorders nothing else. */
+const iso = (s: string) => `<bdi>${esc(s)}</bdi>`;
 
 const STYLE = `
 body{font:13px/1.45 -apple-system,'Segoe UI',Roboto,sans-serif;color:#212529;margin:24px auto;max-width:900px;padding:0 16px}
@@ -72,10 +74,10 @@ export function reportHtml(r: ReportInput): string {
     ? r.comments
         .map(
           (c) =>
-            `<div class="thread"><p><b>${esc(c.author)}</b> <span class="muted">${esc(commentMeta(c))}</span></p><blockquote>${esc(c.text)}</blockquote>${c.replies
+            `<div class="thread"><p><b>${iso(c.author)}</b> <span class="muted">${esc(commentMeta(c))}</span></p><blockquote dir="auto">${iso(c.text)}</blockquote>${c.replies
               .map(
                 (x) =>
-                  `<blockquote><b>${esc(x.author)}</b> <span class="muted">${esc(commentMeta(x))}</span><br>${esc(x.text)}</blockquote>`,
+                  `<blockquote><b>${iso(x.author)}</b> <span class="muted">${esc(commentMeta(x))}</span><br>${iso(x.text)}</blockquote>`,
               )
               .join('')}</div>`,
         )
@@ -84,7 +86,7 @@ export function reportHtml(r: ReportInput): string {
   const participants = r.participants
     .map(
       (p) =>
-        `<tr><td class="l">${esc(p.name)}</td><td class="l">${esc(p.role)}</td><td class="l">${p.fingerprint ? esc(p.fingerprint) : '<span class="muted">–</span>'}</td></tr>`,
+        `<tr><td class="l">${iso(p.name)}</td><td class="l">${esc(p.role)}</td><td class="l">${p.fingerprint ? esc(p.fingerprint) : '<span class="muted">–</span>'}</td></tr>`,
     )
     .join('');
   return `<!doctype html>
