@@ -227,6 +227,11 @@ async function importInto(
     return { mr: v, mrTimes: evenTimes(v.length), bpm: null };
   });
   const heartRateBpm = opt.heartRateBpm ?? bpm ?? HEART_RATE_BPM.default;
+  // Never made up in silence: the playback and every phase time stand on it.
+  if (opt.heartRateBpm === undefined && bpm === null)
+    warnings.push(
+      `no heart rate in the MR's files: ${heartRateBpm} bpm assumed, and its phases taken as evenly spaced over one cycle — give the patient's (--bpm N)`,
+    );
   if (!isValid(HEART_RATE_BPM, heartRateBpm))
     throw new ImportError(
       'read MR',

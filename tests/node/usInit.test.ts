@@ -96,6 +96,12 @@ describe('an echo in its own frame', () => {
     expect(tre(identity(), inputs.truth).mean).toBeGreaterThan(5); // the misregistration is real
     expect(tre(r.usToMr[0]!, inputs.truth).mean).toBeLessThan(2);
     expect(r.warnings.join('\n')).not.toMatch(/own frame/);
+    expect(r.warnings.join('\n')).not.toMatch(/heart rate/);
+    // Without the rate (a NIfTI cine carries none): assumed, and said — never in silence.
+    const bare = await runImport({ mr: inputs.mr, out: join(dir, 'out-no-bpm') });
+    expect(bare.warnings.join('\n')).toMatch(
+      /no heart rate in the MR's files: 70 bpm assumed.*give the patient's \(--bpm N\)/,
+    );
   }, 120_000);
 
   it('--us-init: a rigid 4×4 is taken, from a file, and anything else is refused by name', async () => {
