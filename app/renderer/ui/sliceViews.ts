@@ -12,8 +12,7 @@
  * points there — in a slice the defect's edge is unambiguous. Layout, crosshair and window are
  * this window's (session scope), like the camera.
  */
-import { addScaled, cross, dot, norm, scale, sub, type V3 } from '../../shared/math/vec3.ts';
-import { quaternionToAxis } from '../../shared/occluder/pose.ts';
+import { addScaled, dot, type V3 } from '../../shared/math/vec3.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
 import type { Grid } from '../../shared/study/schema.ts';
 import { MASK_CHANNELS, type ChannelId } from '../../shared/schema/channels.ts';
@@ -22,6 +21,7 @@ import { createSliceRenderer, type SlicePlane, type SliceLook } from '../gpu/sli
 import type { Caliper } from './caliper.ts';
 import { createDeviceSection, drawCaliper, drawCrosshair, drawLetters } from './sliceOverlays.ts';
 import { el, range, select } from '../dom/dom.ts';
+import { bindPaneInput, obliqueFrameOf, paneSlice } from './slicePanes.ts';
 
 export type PaneId = 'axial' | 'coronal' | 'sagittal' | 'oblique';
 export type ObliqueMode = 'along' | 'across';
@@ -47,9 +47,6 @@ export interface SliceViews extends Panel {
     masks: boolean,
   ): { rgba: Uint8ClampedArray; width: number; height: number } | null;
 }
-
-/** a · (1/|a|): not vec3's a / |a|, which can differ in the last bit; the slices keep theirs. */
-const unit = (a: V3): V3 => scale(a, 1 / (norm(a) || 1));
 
 /** Slicer's colours: red axial, green coronal, yellow sagittal; the oblique is blue. */
 const PANES: { id: PaneId; name: string; colour: string }[] = [
@@ -257,162 +254,6 @@ export function createSliceViews(
   return api;
 }
 
-type ObliqueFrame = { center: V3; axis: V3; from: string };
-
-/** The oblique slice's frame: the device's pose where it is shown, else the septum's. */
-function obliqueFrameOf(
-  o: AppContext['projection']['shown']['occluder'],
-  septum: { center: V3; normal: V3 } | null,
-): ObliqueFrame | null {
-  if (o.visible) {
-    const axis = quaternionToAxis(o.rotation);
-    const flip = septum && dot(axis, septum.normal) < 0 ? -1 : 1;
-    return { center: [...o.position], axis: scale(axis, flip), from: 'Device axis' };
-  }
-  if (septum) return { center: septum.center, axis: septum.normal, from: 'Septal normal' };
-  return null;
-}
-
-/** Where the slices are: the volume's bounds, the crosshair and the oblique's mode and offset. */
-interface SliceState {
-  bounds: { center: V3 };
-  halfExtent: number;
-  crosshair: V3;
-  oblique: ObliqueMode;
-  obliqueOffset: number;
-}
-
-/**
- * A pane's plane at `width × height` CSS pixels: the axial, coronal and sagittal panes stay
- * centred on the volume at the crosshair's depth; the oblique one (`frame`, asked for only by
- * it: the septum is measured when first asked for) lies along or across its frame's axis.
- */
-function paneSlice(
-  id: PaneId,
-  width: number,
-  height: number,
-  s: SliceState,
-  frame: () => ObliqueFrame | null,
-) {
-  const { bounds, halfExtent, crosshair } = s;
-  const aspect = width / Math.max(1, height);
-  let right: V3, up: V3, origin: V3;
-  if (id === 'oblique') {
-    const f = frame();
-    if (!f) return null;
-    const sup: V3 = [0, 0, 1];
-    const perp = (v: V3, a: V3) => unit(sub(v, scale(a, dot(v, a))));
-    if (s.oblique === 'along') {
-      right = f.axis;
-      up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
-    } else {
-      up = Math.abs(dot(sup, f.axis)) > 0.95 ? perp([0, -1, 0], f.axis) : perp(sup, f.axis);
-      right = cross(scale(f.axis, -1), up); // seen from the left atrium, as the en face view
-    }
-    const normal = unit(cross(right, up));
-    origin = addScaled(f.center, normal, s.obliqueOffset);
-    return {
-      origin,
-      right: scale(right, halfExtent * aspect),
-      up: scale(up, halfExtent),
-      normal,
-    };
-  }
-  const axes: Record<Exclude<PaneId, 'oblique'>, [V3, V3, V3]> = {
-    // right, up, and the normal a scroll moves along (superior, posterior, left)
-    axial: [
-      [1, 0, 0],
-      [0, -1, 0],
-      [0, 0, 1],
-    ],
-    coronal: [
-      [1, 0, 0],
-      [0, 0, 1],
-      [0, 1, 0],
-    ],
-    sagittal: [
-      [0, 1, 0],
-      [0, 0, 1],
-      [1, 0, 0],
-    ],
-  };
-  const [r0, u0, normal] = axes[id];
-  [right, up] = [r0, u0];
-  // The pane stays centred on the volume; only the slice's depth follows the crosshair.
-  origin = addScaled(bounds.center, normal, dot(sub(crosshair, bounds.center), normal));
-  return { origin, right: scale(right, halfExtent * aspect), up: scale(up, halfExtent), normal };
-}
-
-/** What a pane's pointer, wheel and keys act on. */
-interface PaneInputHost {
-  look: { window: number; level: number };
-  caliper: Caliper;
-  worldAt(id: PaneId, x: number, y: number): V3 | null;
-  setWindow(window: number, level: number): void;
-  setCrosshair(p: V3): void;
-  /** Step the pane's slice through the volume. */
-  scroll(id: PaneId, steps: number): void;
-}
-
-/**
- * A pane's input: a click or a drag moves the crosshair (while the caliper measures, a click
- * places its point), a right-drag windows, the wheel and PageUp/Down (or the arrows) step.
- */
-function bindPaneInput(canvas: HTMLCanvasElement, id: PaneId, h: PaneInputHost): void {
-  const { look, caliper } = h;
-  let wl: { x: number; y: number; window: number; level: number } | null = null;
-  let down: { x: number; y: number } | null = null;
-  const local = (e: MouseEvent) => {
-    const r = canvas.getBoundingClientRect();
-    return [e.clientX - r.left, e.clientY - r.top] as const;
-  };
-  canvas.addEventListener('contextmenu', (e) => e.preventDefault());
-  canvas.addEventListener('pointerdown', (e) => {
-    canvas.setPointerCapture(e.pointerId);
-    if (e.button === 2) wl = { x: e.clientX, y: e.clientY, window: look.window, level: look.level };
-    else if (e.button === 0) down = { x: e.clientX, y: e.clientY };
-  });
-  canvas.addEventListener('pointermove', (e) => {
-    if (wl) {
-      h.setWindow(wl.window + (e.clientX - wl.x) / 300, wl.level - (e.clientY - wl.y) / 300);
-      return;
-    }
-    if (down && !caliper.active && Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) {
-      const p = h.worldAt(id, ...local(e));
-      if (p) h.setCrosshair(p);
-    }
-  });
-  canvas.addEventListener('pointerup', (e) => {
-    const was = down;
-    down = null;
-    wl = null;
-    if (!was || e.button !== 0) return;
-    const p = h.worldAt(id, ...local(e));
-    if (!p) return;
-    if (caliper.active) caliper.add(p);
-    else h.setCrosshair(p);
-  });
-  canvas.addEventListener(
-    'wheel',
-    (e) => {
-      e.preventDefault();
-      h.scroll(id, e.deltaY > 0 ? -1 : 1);
-    },
-    { passive: false },
-  );
-  canvas.addEventListener('keydown', (e) => {
-    if (e.key === 'PageUp' || e.key === 'ArrowUp') h.scroll(id, 1);
-    else if (e.key === 'PageDown' || e.key === 'ArrowDown') h.scroll(id, -1);
-    else return;
-    e.preventDefault();
-    e.stopPropagation();
-  });
-}
-
-/**
- * The slice views' controls in the Views section: open, window and level, source, the oblique's
- * orientation. `setWindow` clamps and shows the window; `showOpen`, `showOblique` show state.
- */
 function createSliceControls(
   look: { window: number; level: number; source: 'mr' | 'us' },
   on: { toggle(): void; oblique(mode: ObliqueMode): void; changed(): void },
