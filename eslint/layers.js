@@ -19,7 +19,7 @@ const PORTABLE_IMPORTER = {
 const PORTABLE_EXPORT = { folder: 'preprocess/export', except: [/^preprocess\/export\/node/] };
 
 /** What the page may import of npm: DOM, WebGL and the sync providers. */
-const PAGE = [...YJS, 'three', 'three/*', 'y-webrtc', 'y-websocket', 'y-indexeddb'];
+const PAGE = [...YJS, 'three', 'three/*', 'y-webrtc', 'y-websocket'];
 
 /**
  * The renderer's rooms (app/renderer/CONTEXT.md), lowest first: a room may import itself and the
@@ -82,10 +82,12 @@ export const LAYERS = {
   },
   // The preload only bridges.
   'app/preload': { folders: ['app/preload', 'app/shared'], packages: ['electron'] },
-  // Electron main: Node, Electron, SQLite, and the importer on a worker thread.
+  // Electron main: Node, Electron, SQLite, and the importer on a worker thread. Its SQLite is the
+  // cipher binding only (the store is encrypted at rest, issue 33): plain better-sqlite3 is not
+  // allowed here, so no module can open an unencrypted store by habit.
   'app/main': {
     folders: ['app/main', 'app/shared', 'preprocess'],
-    packages: [...NODE, ...YJS, 'electron', 'better-sqlite3'],
+    packages: [...NODE, ...YJS, 'electron', 'better-sqlite3-multiple-ciphers'],
   },
   // The signaling server and relay: Node, the socket library and the Redis client, never the app's UI.
   signaling: { folders: ['signaling', 'app/shared'], packages: [...NODE, ...YJS, 'ws', 'ioredis'] },

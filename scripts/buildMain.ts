@@ -11,7 +11,13 @@ await build({
   target: 'node20',
   // The native module and the itk-wasm pipelines (which load their .wasm files from their own
   // package folders) stay real imports from node_modules.
-  external: ['electron', 'better-sqlite3', 'itk-wasm', '@itk-wasm/*'],
+  external: [
+    'electron',
+    'better-sqlite3',
+    'better-sqlite3-multiple-ciphers',
+    'itk-wasm',
+    '@itk-wasm/*',
+  ],
   logLevel: 'warning',
 });
 await build({

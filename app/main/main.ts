@@ -24,7 +24,7 @@ import { openLibrary } from './library.ts';
 import { createHandlers } from './ipc.ts';
 import { createPacs } from './pacs.ts';
 import { openPacsCredentials } from './pacsCredentials.ts';
-import { openStore } from './store.ts';
+import { openDesktopStore } from './desktopStore.ts';
 import { openRecentStudies } from './recent.ts';
 import { createCommands, type Dialogs } from './commands.ts';
 import { menuTemplate } from './menu.ts';
@@ -106,8 +106,10 @@ app.whenReady().then(() => {
     headers.set('X-Content-Type-Options', 'nosniff');
     return new Response(res.body, { status: res.status, headers });
   });
-  // The local store (WAL, synchronous=FULL), recent studies and the IPC contract's handlers.
-  const store = openStore(join(app.getPath('userData'), 'atrium.sqlite'));
+  // The local store (WAL, synchronous=FULL; encrypted, its key sealed by the OS keychain, or in
+  // memory for this run where it cannot be: `storeNotice` says why), recent studies and the IPC
+  // contract's handlers.
+  const { store, notice: storeNotice } = openDesktopStore(app.getPath('userData'), safeStorage);
   const recent = openRecentStudies(join(app.getPath('userData'), 'recent-studies.json'));
   if (recent.problem) console.warn(`recent studies: ${recent.problem}`);
   let activeRoom: string | null = null;
@@ -152,6 +154,15 @@ app.whenReady().then(() => {
     backgroundColor: '#0b0d10',
     webPreferences: secureWebPreferences(join(here, 'preload.cjs')),
   });
+  if (storeNotice) {
+    console.warn(`local store: ${storeNotice}`);
+    void dialog.showMessageBox(win, {
+      type: 'warning',
+      title: 'Atrium',
+      message: 'Comments and edits are not saved on this computer in this run',
+      detail: `${storeNotice}.`,
+    });
+  }
   const pickPackageFolder = async (title: string, defaultName: string) => {
     const out = await dialog.showSaveDialog(win, {
       title,

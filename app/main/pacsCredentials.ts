@@ -88,7 +88,7 @@ const isKey = (k: string) => {
 const kindOf = (c: PacsCredentials) => ('token' in c ? 'token' : 'basic') as StoredEntry['kind'];
 
 /** Why the keychain cannot keep a secret here, or null when it can. */
-function keychainProblem(k: Keychain): string | null {
+export function keychainProblem(k: Keychain): string | null {
   if (!k.isEncryptionAvailable())
     return 'the OS keychain is not available to this app (safeStorage cannot encrypt)';
   if (k.getSelectedStorageBackend?.() === 'basic_text')

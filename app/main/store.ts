@@ -13,11 +13,19 @@
  * comments it touched (observed while it applies), so it stays flat as a room grows (10,000
  * comments: see bench:trust). Should the write fail after the update was applied, the live
  * document is dropped and read again from the log: memory never runs ahead of the disk.
+ *
+ * At rest (issue 33): given `key`, the file (and its WAL) is SQLCipher-encrypted under it
+ * (storeCipher.ts), keyed before anything reads it; a wrong key or a damaged file is a
+ * StoreError ('key') and the file is left as it is. The desktop opens it through
+ * desktopStore.ts, which keeps the key sealed by the OS keychain; without `key` the file is
+ * plain SQLite (the tests and benches that measure the log itself).
  */
-import Database from 'better-sqlite3';
+import Database from 'better-sqlite3-multiple-ciphers';
 import * as Y from 'yjs';
 import { readComment, type Comment } from '../shared/scene/sceneDoc.ts';
 import { verifyCommentSync } from './commentVerify.ts';
+import { applyStoreKey } from './storeCipher.ts';
+import { classify, StoreError } from './storeError.ts';
 import { ROOM_ID, ROOM_ID_RULE } from '../shared/schema/limits.ts';
 import { checkUpdate } from '../shared/scene/remote.ts';
 import {
@@ -54,14 +62,7 @@ export const MIGRATIONS: readonly string[] = [
 /** Rows a room's log may reach before it is merged (a review session writes a few hundred). */
 export const DEFAULT_COMPACT_AFTER_ROWS = 500;
 
-export class StoreError extends Error {
-  constructor(
-    message: string,
-    readonly code: 'invalid' | 'full' | 'readonly' | 'io',
-  ) {
-    super(message);
-  }
-}
+export { StoreError };
 
 /** A comment as the table holds it (and as it is exported). */
 export type StoredComment = ExportedComment;
@@ -75,21 +76,13 @@ export interface Store {
   /** Merge the room's rows into one, in one transaction. */
   compact(room: string): { rowsBefore: number; rowsAfter: number };
   rows(room: string): number;
+  /** The rooms the log holds, sorted. */
+  rooms(): string[];
   comments(room: string): StoredComment[];
   search(room: string, text: string): StoredComment[];
   exportComments(room: string, format: 'csv' | 'json'): string;
   integrity(): string;
   close(): void;
-}
-
-function classify(e: unknown): StoreError {
-  const err = e as { code?: string; message?: string };
-  const code = err.code ?? '';
-  if (code === 'SQLITE_FULL')
-    return new StoreError('the disk is full: nothing was written', 'full');
-  if (code === 'SQLITE_READONLY' || code.startsWith('SQLITE_READONLY'))
-    return new StoreError('the store is read-only: nothing was written', 'readonly');
-  return new StoreError(`store error: ${err.message ?? String(e)}`, 'io');
 }
 
 export function openStore(
@@ -102,12 +95,15 @@ export function openStore(
      * store opens, and again each time appends take it past this.
      */
     compactAfterRows?: number;
+    /** The file's 32-byte SQLCipher key (storeCipher.ts); none: a plain SQLite file. */
+    key?: Uint8Array;
   } = {},
 ): Store {
   const compactAfter = Math.max(2, opts.compactAfterRows ?? DEFAULT_COMPACT_AFTER_ROWS);
-  let db: Database.Database;
+  let db: Database.Database | undefined;
   try {
     db = new Database(path, { readonly: !!opts.readonly, fileMustExist: !!opts.readonly });
+    if (opts.key) applyStoreKey(db, opts.key, path);
     if (!opts.readonly) {
       db.pragma('journal_mode = WAL');
       db.pragma('synchronous = FULL');
@@ -116,7 +112,8 @@ export function openStore(
     if (!opts.readonly) migrate(db);
     if (opts.maxPageCount) db.pragma(`max_page_count = ${Math.floor(opts.maxPageCount)}`);
   } catch (e) {
-    throw classify(e);
+    db?.close(); // a file refused at its key was not written to: it stays as it was
+    throw classify(e, path);
   }
   const insert = db.prepare('INSERT INTO updates (room, bytes, created) VALUES (?, ?, ?)');
   const selectRoom = db.prepare('SELECT seq, bytes FROM updates WHERE room = ? ORDER BY seq');
@@ -302,6 +299,10 @@ export function openStore(
     },
     compact: (roomIn) => compact(checkRoom(roomIn)),
     rows: (room) => (countRoom.get(checkRoom(room)) as { n: number }).n,
+    rooms: () =>
+      (
+        db.prepare('SELECT DISTINCT room FROM updates ORDER BY room').all() as { room: string }[]
+      ).map((r) => r.room),
     comments: (room) => (listComments.all(checkRoom(room)) as Row[]).map(fromRow),
     search(room, text) {
       if (typeof text !== 'string' || text.length > 200)

@@ -1,7 +1,7 @@
 /**
- * The browser host: the scene document persists in IndexedDB (y-indexeddb) — a comment and an
- * edit made offline survive a reload — and the page has no Node (`require`, `process`) and
- * carries its CSP. Real Chromium, real IndexedDB.
+ * The browser host: the scene document persists in IndexedDB (sealed: sealedStorage.test.ts) —
+ * a comment and an edit made offline survive a reload — and the page has no Node (`require`,
+ * `process`) and carries its CSP. Real Chromium, real IndexedDB.
  */
 import type { ProbeWindow } from '../../app/renderer/probe/probeTypes.ts';
 import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
@@ -31,7 +31,7 @@ const state = () =>
     const a = (window as unknown as ProbeWindow).__atrium;
     return { scene: a.collab().scene, persistence: a.persistence() };
   });
-/** Entries y-indexeddb has written for the document (explicit signal that it is stored). */
+/** Entries the sealed log has written for the document (explicit signal that it is stored). */
 const stored = (name: string) =>
   page.evaluate(
     (db) =>
@@ -46,7 +46,7 @@ const stored = (name: string) =>
           };
         };
       }),
-    `atrium-${name}`,
+    `atrium-sealed-${name}`,
   );
 
 describe('browser host', () => {
@@ -99,7 +99,7 @@ describe('browser host', () => {
           };
           req.onerror = () => ok(false);
         }),
-      [`atrium-${persistence[0]!.key}`, before] as const,
+      [`atrium-sealed-${persistence[0]!.key}`, before] as const,
     );
     await page.reload();
     expect((await waitForApp(page)).ready).toBe(true);

@@ -31,7 +31,7 @@ async function workerBundle(): Promise<string> {
     platform: 'node',
     format: 'esm',
     target: 'node20',
-    external: ['better-sqlite3'],
+    external: ['better-sqlite3', 'better-sqlite3-multiple-ciphers'],
     outfile: out,
     logLevel: 'warning',
     banner: {

@@ -73,6 +73,15 @@ describe('layering lint (allow-list)', () => {
     expect(await broken('allowedSignaling', 'signaling/fixture.ts')).toEqual([]);
     expect(await broken('allowedShared', 'app/shared/fixture.ts')).toEqual([]);
   });
+  it('main opens SQLite through the cipher binding only (the store is encrypted, issue 33)', async () => {
+    const [r] = await eslint.lintText(
+      "import Database from 'better-sqlite3';\nexport const d = Database;\n",
+      { filePath: 'app/main/x.ts' },
+    );
+    expect(r!.messages.map((m) => m.message)).toEqual([
+      expect.stringMatching(/^app\/main may not import the package "better-sqlite3"/),
+    ]);
+  });
   it("a renderer room imports only the rooms before it (app/renderer/CONTEXT.md), so they can't loop", async () => {
     const at = async (code: string, filePath: string) =>
       (await eslint.lintText(code, { filePath }))[0]!.messages.map((m) => m.message);

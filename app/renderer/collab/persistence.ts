@@ -1,12 +1,13 @@
 /**
  * Local persistence of the scene document, one adapter chosen once at boot: in Electron the
- * store of main (SQLite, through the preload's named functions), in the browser build
- * IndexedDB (y-indexeddb). Edits persist at once, offline or not; when peers are reachable the
- * document merges through the normal sync.
+ * store of main (SQLite, encrypted at rest, through the preload's named functions), in the
+ * browser build IndexedDB, every stored update sealed by the browser's own key (sealedIdb.ts;
+ * issue 33). Edits persist at once, offline or not; when peers are reachable the document
+ * merges through the normal sync.
  */
 import * as Y from 'yjs';
-import { IndexeddbPersistence } from 'y-indexeddb';
 import { desktopHost } from '../dom/desktopHost.ts';
+import { attachSealedLog } from './sealedIdb.ts';
 
 const LOADED = Symbol('persisted');
 
@@ -46,13 +47,8 @@ export function attachPersistence(doc: Y.Doc, key: string, seed = false): Persis
     });
     return { kind: 'sqlite', ready, errors, destroy: () => doc.off('update', onUpdate) };
   }
-  const idb = new IndexeddbPersistence(`atrium-${key}`, doc);
-  return {
-    kind: 'indexeddb',
-    ready: idb.whenSynced.then(() => undefined),
-    errors,
-    destroy: () => void idb.destroy(),
-  };
+  const log = attachSealedLog(doc, key, seed, LOADED);
+  return { kind: 'indexeddb', ready: log.ready, errors: log.errors, destroy: log.destroy };
 }
 
 /** A stable local key for a study opened without a shared session (not a patient id: a hash). */
