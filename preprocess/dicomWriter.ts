@@ -17,6 +17,8 @@ export interface DicomSlice {
   sliceThickness?: number;
   triggerTimeMs?: number;
   heartRateBpm?: number;
+  /** NominalInterval (0018,1062): the R-R interval, ms. */
+  nominalIntervalMs?: number;
   instance: number;
   seriesUid?: string;
   seriesNumber?: number;
@@ -27,12 +29,17 @@ export interface DicomSlice {
   frameOfReferenceUid?: string;
   sopClass?: string;
   frames?: number;
+  /** Modality (0008,0060): MR unless given; CT slices are CT Image Storage unless `sopClass`. */
+  modality?: 'MR' | 'CT';
+  /** The modality LUT, RescaleIntercept/Slope (0028,1052/1053): HU = slope · stored + intercept. */
+  rescale?: { intercept: number; slope: number };
   pixels: Uint16Array;
 }
 
 /** The study every file written here belongs to (made up, under 1.2.826.0.1.3680043.9.7777). */
 export const STUDY_UID = '1.2.826.0.1.3680043.9.7777.1';
 const MR_STORAGE = '1.2.840.10008.5.1.4.1.1.4';
+const CT_STORAGE = '1.2.840.10008.5.1.4.1.1.2';
 const EXPLICIT_LE = '1.2.840.10008.1.2.1';
 const IMPLICIT_LE = '1.2.840.10008.1.2';
 const LONG_VR = new Set(['OB', 'OW', 'OF', 'SQ', 'UT', 'UN']);
@@ -78,17 +85,20 @@ export const us = (g: number, e: number, v: number) => {
 export const ds = (v: readonly number[]) => v.map((x) => String(+x.toFixed(6))).join('\\');
 
 export function writeDicomSlice(path: string, s: DicomSlice): void {
-  const sop = s.sopClass ?? MR_STORAGE;
+  const sop = s.sopClass ?? (s.modality === 'CT' ? CT_STORAGE : MR_STORAGE);
   const instanceUid = `1.2.826.0.1.3680043.9.7777.${s.seriesNumber ?? 1}.${s.instance}`;
   const body = [
     str(0x0008, 0x0016, 'UI', sop),
     str(0x0008, 0x0018, 'UI', instanceUid),
-    str(0x0008, 0x0060, 'CS', 'MR'),
+    str(0x0008, 0x0060, 'CS', s.modality ?? 'MR'),
     str(0x0008, 0x103e, 'LO', s.seriesDescription ?? 'cine'),
     ...(s.patientName !== undefined ? [str(0x0010, 0x0010, 'PN', s.patientName)] : []),
     ...(s.patientId !== undefined ? [str(0x0010, 0x0020, 'LO', s.patientId)] : []),
     ...(s.sliceThickness !== undefined ? [str(0x0018, 0x0050, 'DS', ds([s.sliceThickness]))] : []),
     ...(s.triggerTimeMs !== undefined ? [str(0x0018, 0x1060, 'DS', ds([s.triggerTimeMs]))] : []),
+    ...(s.nominalIntervalMs !== undefined
+      ? [str(0x0018, 0x1062, 'IS', String(Math.round(s.nominalIntervalMs)))]
+      : []),
     ...(s.heartRateBpm !== undefined ? [str(0x0018, 0x1088, 'IS', String(s.heartRateBpm))] : []),
     str(0x0020, 0x000d, 'UI', STUDY_UID),
     str(0x0020, 0x000e, 'UI', s.seriesUid ?? '1.2.826.0.1.3680043.9.7777.1.1'),
@@ -109,6 +119,12 @@ export function writeDicomSlice(path: string, s: DicomSlice): void {
     us(0x0028, 0x0101, 16),
     us(0x0028, 0x0102, 15),
     us(0x0028, 0x0103, 0),
+    ...(s.rescale
+      ? [
+          str(0x0028, 0x1052, 'DS', ds([s.rescale.intercept])),
+          str(0x0028, 0x1053, 'DS', ds([s.rescale.slope])),
+        ]
+      : []),
     element(
       0x7fe0,
       0x0010,

@@ -15,7 +15,7 @@ import { DicomWebError, type Credentials } from '../../preprocess/import/dicomwe
 import type { ImportOptions } from '../../preprocess/import/nodeImport.ts';
 import type { DicomWebImportOptions } from '../../preprocess/import/nodeDicomweb.ts';
 import type { ImportReport, Progress } from '../../preprocess/import/pipeline.ts';
-import { ImportError } from '../../preprocess/import/volume.ts';
+import { ImportError, type ImportNeed } from '../../preprocess/import/volume.ts';
 
 /** The import thread's JS heap, MB (the voxels are outside it, in ArrayBuffers). */
 export const IMPORT_HEAP_MB = 1024;
@@ -39,7 +39,7 @@ export type ThreadJob =
 export type ThreadMessage =
   | { type: 'progress'; progress: Progress }
   | { type: 'done'; report: ImportReport }
-  | { type: 'failed'; step: string; file: string | null; problem: string }
+  | { type: 'failed'; step: string; file: string | null; problem: string; need?: ImportNeed }
   | { type: 'dicomweb-failed'; server: string; what: string; problem: string; status?: number };
 
 /** The bundled worker beside main.js; from source (tests, tsx) the .ts through tsx. */
@@ -106,7 +106,7 @@ function runInThread(
       else if (m.type === 'done') finish(() => ok(m.report));
       else if (m.type === 'dicomweb-failed')
         finish(() => fail(new DicomWebError(m.server, m.what, m.problem, m.status)));
-      else finish(() => fail(new ImportError(m.step, m.file, m.problem)));
+      else finish(() => fail(new ImportError(m.step, m.file, m.problem, m.need)));
     });
     worker.on('error', (e) => finish(() => fail(new ImportError('import', null, e.message))));
     worker.on('exit', (code) =>

@@ -4,6 +4,8 @@
  *   [--us-times t0,t1,…] [--labels <ED label map | DICOM SEG>] --out <dir> [--bpm N] [--ed K]
  *   [--setting quick|default|balanced|fine|…] [--label TEXT] [--series N] [--memory-gb G]
  *   [--geometry sform|qform|pixdim]   (which of a contradictory NIfTI header's geometries to trust)
+ *   [--modality mr|ct]   (the primary image's scanner where its files do not say: NIfTI, NRRD,
+ *                         MetaImage; a DICOM series' own Modality is read)
  *   [--us-init <file>]   (the ultrasound → MR starting alignment, 4×4 row-major; without it the
  *                         importer finds one: usInit.ts)
  * npm run import -- --list <DICOM folder>   (the folder's series, numbered for --series)
@@ -100,6 +102,7 @@ try {
     label: flags.get('label'),
     ...(flags.has('memory-gb') && { memoryBudgetBytes: num('memory-gb')! * 1024 ** 3 }),
     ...(flags.has('us-init') && { usToMrInit: usInitFlag(flags.get('us-init')!) }),
+    ...(flags.has('modality') && { modality: modalityFlag(flags.get('modality')!) }),
     onProgress: (p: { step: string; fraction: number }) => bar(p.step, p.fraction),
   };
   const r = fromPacs
@@ -130,4 +133,10 @@ try {
     fail(`import failed at "${e.step}"${e.file ? ` in ${e.file}` : ''}: ${e.problem}`);
   if (e instanceof DicomWebError) fail(e.message);
   fail((e as Error).stack ?? String(e));
+}
+
+function modalityFlag(v: string): 'MR' | 'CT' {
+  const m = v.trim().toUpperCase();
+  if (m !== 'MR' && m !== 'CT') fail(`--modality: mr or ct (got ${JSON.stringify(v)})`);
+  return m as 'MR' | 'CT';
 }

@@ -105,24 +105,23 @@ export function bsplineTransform(tp: ParameterMap[]): BsplineTransform {
 }
 
 /**
- * Resample `moving` onto the grid of `fixed` through T: out(p) = moving(T(p)), trilinear as ITK's
- * linear interpolator (inside [−½, size − ½) with the neighbours clamped; 0 outside).
- * `channels` > 1 treats `moving` as a label map 1…channels and returns each label's mask so
- * interpolated (values 0–1), from one pass.
+ * Every voxel of `fixed`'s grid mapped through T into `moving`'s: `visit(o, corners, weights)`
+ * with the output index and the 8 trilinear neighbours (clamped at the edges, as ITK's linear
+ * interpolator inside [−½, size − ½)) and their weights; voxels that land outside are not visited.
  */
-export function resampleThrough(
+function sampleThrough(
   t: BsplineTransform,
-  moving: Volume,
-  fixed: Volume,
-  channels = 0,
-): Float32Array[] {
+  moving: Pick<Volume, 'dims' | 'voxelToWorld'>,
+  fixed: Pick<Volume, 'dims' | 'voxelToWorld'>,
+  visit: (o: number, corners: Int32Array, weights: Float64Array) => void,
+) {
   const [X, Y, Z] = fixed.dims;
   const [mx, my, mz] = moving.dims;
   const f = fixed.voxelToWorld;
   const toMoving = invertAffine(moving.voxelToWorld);
-  const md = moving.data;
-  const outs = Array.from({ length: Math.max(1, channels) }, () => new Float32Array(X * Y * Z));
   const p = new Float64Array(3);
+  const corners = new Int32Array(8),
+    weights = new Float64Array(8);
   const clamp = (v: number, hi: number) => (v < 0 ? 0 : v > hi ? hi : v);
   for (let z = 0, o = 0; z < Z; z++)
     for (let y = 0; y < Y; y++)
@@ -156,15 +155,61 @@ export function resampleThrough(
           const di = c & 1,
             dj = (c >> 1) & 1,
             dk = c >> 2;
-          const w = (di ? fi : 1 - fi) * (dj ? fj : 1 - fj) * (dk ? fk : 1 - fk);
-          if (w === 0) continue;
-          const v =
-            md[
-              (clamp(k0 + dk, mz - 1) * my + clamp(j0 + dj, my - 1)) * mx + clamp(i0 + di, mx - 1)
-            ]!;
-          if (channels === 0) outs[0]![o]! += w * v;
-          else if (v >= 1 && v <= channels) outs[v - 1]![o]! += w;
+          weights[c] = (di ? fi : 1 - fi) * (dj ? fj : 1 - fj) * (dk ? fk : 1 - fk);
+          corners[c] =
+            (clamp(k0 + dk, mz - 1) * my + clamp(j0 + dj, my - 1)) * mx + clamp(i0 + di, mx - 1);
         }
+        visit(o, corners, weights);
       }
+}
+
+/**
+ * Resample `moving` onto the grid of `fixed` through T: out(p) = moving(T(p)), trilinear as ITK's
+ * linear interpolator (inside [−½, size − ½) with the neighbours clamped; 0 outside).
+ * `channels` > 1 treats `moving` as a label map 1…channels and returns each label's mask so
+ * interpolated (values 0–1), from one pass.
+ */
+export function resampleThrough(
+  t: BsplineTransform,
+  moving: Volume,
+  fixed: Volume,
+  channels = 0,
+): Float32Array[] {
+  const md = moving.data;
+  const size = fixed.dims[0] * fixed.dims[1] * fixed.dims[2];
+  const outs = Array.from({ length: Math.max(1, channels) }, () => new Float32Array(size));
+  sampleThrough(t, moving, fixed, (o, corners, weights) => {
+    for (let c = 0; c < 8; c++) {
+      const w = weights[c]!;
+      if (w === 0) continue;
+      const v = md[corners[c]!]!;
+      if (channels === 0) outs[0]![o]! += w * v;
+      else if (v >= 1 && v <= channels) outs[v - 1]![o]! += w;
+    }
+  });
+  return outs;
+}
+
+/**
+ * Several fields on `moving`'s grid (signed distances) resampled onto `fixed`'s through T in one
+ * pass, trilinear; where T leads outside the moving grid a field reads `outside`.
+ */
+export function resampleFieldsThrough(
+  t: BsplineTransform,
+  moving: Pick<Volume, 'dims' | 'voxelToWorld'>,
+  fields: readonly Float32Array[],
+  fixed: Pick<Volume, 'dims' | 'voxelToWorld'>,
+  outside: number,
+): Float32Array[] {
+  const size = fixed.dims[0] * fixed.dims[1] * fixed.dims[2];
+  const outs = fields.map(() => new Float32Array(size).fill(outside));
+  sampleThrough(t, moving, fixed, (o, corners, weights) => {
+    for (let f = 0; f < fields.length; f++) {
+      const src = fields[f]!;
+      let acc = 0;
+      for (let c = 0; c < 8; c++) acc += weights[c]! * src[corners[c]!]!;
+      outs[f]![o] = acc;
+    }
+  });
   return outs;
 }

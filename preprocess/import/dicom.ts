@@ -14,6 +14,7 @@ import { num, readDicomHeader } from './dicomParse.ts';
 import { listDicomSeries, seriesLine, TAGS } from './dicomSeries.ts';
 import { frameInfos, frameReader, hasFunctionalGroups, T } from './dicomFrames.ts';
 import { sourceSeries } from './dicomSource.ts';
+import { dicomRate, type OwnRate } from './heartRate.ts';
 import type { SourceSeries } from '../../app/shared/study/schema.ts';
 
 /** Multi-frame SOP classes whose per-frame geometry lives in the functional groups (read). */
@@ -46,13 +47,16 @@ interface Image {
   /** Order where trigger times are missing. */
   inst: number;
   hr: number;
+  /** NominalInterval (or the frame's R-R Interval Time Nominal), ms: NaN when absent. */
+  rr: number;
   read(): Promise<ArrayLike<number> | null>;
 }
 
 /**
  * A multi-frame file's frames as images: geometry from the per-frame (else shared) Plane
  * Position, Plane Orientation and Pixel Measures; time from the Cardiac Synchronization's
- * nominal trigger delay (else the temporal position index); the rate from HeartRate.
+ * nominal trigger delay (else the temporal position index); the rate from HeartRate, the R-R
+ * from NominalInterval (else the frame's R-R Interval Time Nominal).
  */
 async function enhancedImages(file: ImportFile, itk: ItkBackend, what: string): Promise<Image[]> {
   const h = await readDicomHeader(file);
@@ -64,6 +68,7 @@ async function enhancedImages(file: ImportFile, itk: ItkBackend, what: string): 
     );
   const px = frameReader(file, h, itk);
   const hr = num(h.dataset, T.heartRate);
+  const rr = num(h.dataset, T.nominalInterval);
   return frameInfos(h, file.name).map((f) => ({
     name: `${file.name} frame ${f.index + 1}`,
     o: f.orientation,
@@ -75,17 +80,22 @@ async function enhancedImages(file: ImportFile, itk: ItkBackend, what: string): 
     t: f.triggerMs,
     inst: Number.isFinite(f.temporalIndex) ? f.temporalIndex : f.index,
     hr,
+    rr: Number.isFinite(rr) && rr > 0 ? rr : f.rrMs,
     read: () => px.read(f.index),
   }));
 }
 
 export interface Cine {
   phases: Volume[];
+  /** Fractions of the R-R interval from the R wave (the first is the first trigger delay). */
   phaseTimes: number[];
-  heartRateBpm: number | null;
+  /** The rate the tags give, and which tag (null: the user's, `givenBpm`, stands alone). */
+  heartRate: OwnRate | null;
   slices: number;
   /** The series' UIDs for the package's source block; null when they cannot be kept (warned). */
   source: SourceSeries | null;
+  /** Its Modality (0008,0060) as the files say (null where they do not; ctImport.ts decides). */
+  modality: string | null;
   /** What the import log says: files skipped, rates that disagree, a slice thickness used. */
   warnings: string[];
 }
@@ -107,6 +117,8 @@ export async function readDicomCine(
   pick?: number,
   /** Told the series' size before any pixel is read (the importer's memory budget may refuse). */
   beforePixels?: (voxelsPerPhase: number, phases: number) => void,
+  /** The user's heart rate (--bpm): the phase times' where the tags give none. */
+  givenBpm?: number,
 ): Promise<Cine> {
   const warnings: string[] = [];
   const listed = await listDicomSeries(dir, all, itk, onFile);
@@ -153,6 +165,7 @@ export async function readDicomCine(
       t: Number(tags.get(TAGS.triggerTime) ?? NaN),
       inst: Number(tags.get(TAGS.instance) ?? i),
       hr: Number(tags.get(TAGS.heartRate)),
+      rr: Number(tags.get(TAGS.nominalInterval) ?? NaN),
       read: async () => {
         // Native pixels by byte range (dicomFrames.ts, as a multi-frame file's), compressed ones
         // through GDCM there; GDCM for the whole file only where our reader cannot read it.
@@ -284,6 +297,30 @@ export async function readDicomCine(
     0,
     1,
   ];
+  // Heart rate and phase times from one source: the first slice's own rate, with its own
+  // trigger times; rates that differ across slices are said, with their spread. Found (or
+  // refused, heartRate.ts) before any pixel is read.
+  const rates = entries.map((e) => e.hr).filter(Number.isFinite);
+  const first = slices[0]!.map((e) => e.hr).find(Number.isFinite);
+  const heartRate = first ?? (rates.length ? rates[0]! : null);
+  if (rates.length && Math.max(...rates) - Math.min(...rates) > HEART_RATE_SPREAD_BPM)
+    warnings.push(
+      `HeartRate (0018,1088) differs across slices: ${Math.min(...rates)}–${Math.max(...rates)} bpm; the phase times and the rate are the first slice's (${heartRate} bpm)`,
+    );
+  const own = dicomRate(
+    dir,
+    { heartRate, nominalMs: slices[0]!.map((e) => e.rr), triggerMs: slices[0]!.map((e) => e.t) },
+    givenBpm,
+    warnings,
+  );
+  // Phase times as fractions of the R-R interval from the R wave (the first phase's trigger
+  // delay kept): trigger times where they make sense, else even.
+  const rr = 60_000 / (own?.bpm ?? givenBpm!);
+  const tt = slices[0]!.map((e) => e.t / rr);
+  const even = Array.from({ length: nPhases }, (_, k) => k / nPhases);
+  const valid = tt.every(
+    (t, k) => Number.isFinite(t) && t >= 0 && t < 1 && (k === 0 || t > tt[k - 1]!),
+  );
   const per = cols * rows;
   beforePixels?.(per * slices.length, nPhases);
   const phases: Volume[] = [];
@@ -304,22 +341,6 @@ export async function readDicomCine(
     }
     phases.push({ dims: [cols, rows, slices.length], spacing: [dx, dy, gap], voxelToWorld, data });
   }
-  // Heart rate and phase times from one source: the first slice's own rate, with its own
-  // trigger times; rates that differ across slices are said, with their spread.
-  const rates = entries.map((e) => e.hr).filter(Number.isFinite);
-  const first = slices[0]!.map((e) => e.hr).find(Number.isFinite);
-  const heartRate = first ?? (rates.length ? rates[0]! : null);
-  if (rates.length && Math.max(...rates) - Math.min(...rates) > HEART_RATE_SPREAD_BPM)
-    warnings.push(
-      `HeartRate (0018,1088) differs across slices: ${Math.min(...rates)}–${Math.max(...rates)} bpm; the phase times and the rate are the first slice's (${heartRate} bpm)`,
-    );
-  // Phase times as fractions of the R-R interval: trigger times where they make sense, else even.
-  const rr = heartRate ? 60_000 / heartRate : NaN;
-  const tt = slices[0]!.map((e) => e.t / rr);
-  const even = Array.from({ length: nPhases }, (_, k) => k / nPhases);
-  const valid = tt.every(
-    (t, k) => Number.isFinite(t) && t >= 0 && t < 1 && (k === 0 || t > tt[k - 1]!),
-  );
   const source = sourceSeries(
     'mr',
     chosen.tagged.map(({ tags }) => ({
@@ -332,10 +353,11 @@ export async function readDicomCine(
   );
   return {
     phases,
-    phaseTimes: valid ? tt.map((t) => t - tt[0]!) : even,
-    heartRateBpm: heartRate,
+    phaseTimes: valid ? tt : even,
+    heartRate: own,
     slices: slices.length,
     source,
+    modality: chosen.tagged[0]?.tags.get(TAGS.modality)?.trim() || null,
     warnings,
   };
 }

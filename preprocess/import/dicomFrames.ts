@@ -22,6 +22,7 @@ export const T = {
   bitsAllocated: tag(0x0028, 0x0100),
   pixelRepresentation: tag(0x0028, 0x0103),
   heartRate: tag(0x0018, 0x1088),
+  nominalInterval: tag(0x0018, 0x1062),
   frameTime: tag(0x0018, 0x1063),
   pixelSpacing: tag(0x0028, 0x0030),
   sliceThickness: tag(0x0018, 0x0050),
@@ -40,6 +41,7 @@ export const T = {
   orientationVolume: tag(0x0020, 0x9302),
   cardiacSync: tag(0x0018, 0x9118),
   triggerDelay: tag(0x0020, 0x9153),
+  rrNominal: tag(0x0020, 0x9251),
   frameContent: tag(0x0020, 0x9111),
   temporalIndex: tag(0x0020, 0x9128),
   stackId: tag(0x0020, 0x9056),
@@ -59,6 +61,8 @@ export interface FrameInfo {
   spacingBetween: number;
   /** Nominal cardiac trigger delay, ms (NaN when absent). */
   triggerMs: number;
+  /** R-R Interval Time Nominal, ms (NaN when absent). */
+  rrMs: number;
   /** Temporal position index (NaN when absent). */
   temporalIndex: number;
   /** Temporal position time offset, s (NaN when absent). */
@@ -102,6 +106,7 @@ export function frameInfos(h: DicomHeader, name: string, volume = false): FrameI
       thickness: num(pm, T.sliceThickness),
       spacingBetween: num(pm, T.spacingBetweenSlices),
       triggerMs: num(g.macro(i, T.cardiacSync), T.triggerDelay),
+      rrMs: num(g.macro(i, T.cardiacSync), T.rrNominal),
       temporalIndex: num(fc, T.temporalIndex),
       timeOffsetS: num(g.macro(i, T.temporalPosition), T.timeOffset),
       stack: str(fc, T.stackId) ?? '',

@@ -18,6 +18,7 @@ export const TAGS = {
   instance: '0020|0013',
   triggerTime: '0018|1060',
   heartRate: '0018|1088',
+  nominalInterval: '0018|1062',
   modality: '0008|0060',
   sliceThickness: '0018|0050',
   series: '0020|000e',

@@ -1,8 +1,9 @@
 /**
- * The phantom as a scanner would hand it over: a 4D MR NIfTI, the ultrasound as one MetaImage
- * per phase (in its own, misregistered frame), the end-diastolic label map (1 LA + aorta, 2 LV
- * myocardium, 3 RA + RV) and, for scoring only, the true soft masks and the truth record. Used
- * by the importer's tests, `npm run bench:import` and `npm run phantom -- --export-inputs`.
+ * The phantom as a scanner would hand it over: a 4D MR NIfTI (its time step one R-R over its
+ * phases, so the file carries its heart rate), the ultrasound as one MetaImage per phase (in its
+ * own, misregistered frame), the end-diastolic label map (1 LA + aorta, 2 LV myocardium, 3 RA +
+ * RV) and, for scoring only, the true soft masks and the truth record. Used by the importer's
+ * tests, `npm run bench:import` and `npm run phantom -- --export-inputs`.
  */
 import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
@@ -48,7 +49,8 @@ export async function exportPhantomInputs(
   const mrTimes = d.modalities.mr!.phaseTimes;
   const frames: Volume[] = [];
   for (let k = 0; k < mrTimes.length; k++) frames.push(vol(mrGrid, await p.produce('mr', k)));
-  writeNifti(join(dir, 'mr.nii.gz'), frames, 'uint8');
+  // Its own time step, as a scanner's cine carries it: one R-R over the phases.
+  writeNifti(join(dir, 'mr.nii.gz'), frames, 'uint8', 60 / d.heartRateBpm / mrTimes.length);
   const usTimes = d.modalities.us!.phaseTimes;
   const us: string[] = [];
   for (let j = 0; j < usTimes.length; j++) {

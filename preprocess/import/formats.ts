@@ -3,12 +3,13 @@
  * header is parsed and checked here first — dimension and voxel caps, finite positive spacing,
  * a non-singular orientation, the declared data size against the file's, contradictory fields
  * (a NIfTI sform whose scale disagrees with pixdim) — and only then does @itk-wasm/image-io read
- * the voxels (the NIfTI header's checks are nifti.ts's). Every refusal is an ImportError naming
- * the file and the field. Files are ImportFiles (named Blobs), so the same code runs in Node and
+ * the voxels (the NIfTI header's checks are nifti.ts's). A 4D file's time step is read with the
+ * header (the MR's heart rate stands on it). Every refusal is an ImportError naming the file and
+ * the field. Files are ImportFiles (named Blobs), so the same code runs in Node and
  * in the browser's import worker.
  */
 import { decompress, head, wasmFailure, type ImportFile, type ItkBackend } from './io.ts';
-import { latin1, MAX_HEADER, type Header } from './header.ts';
+import { latin1, MAX_HEADER, type FrameStep, type Header } from './header.ts';
 import { niftiHeader, TWO_FILE_NIFTI, type GeometrySource, type Purpose } from './nifti.ts';
 
 import { checkGeometry, fromItk, ImportError, type Volume } from './volume.ts';
@@ -130,12 +131,41 @@ async function nrrdHeader(file: ImportFile): Promise<Header> {
     throw new ImportError('read', name, `encoding ${enc} is not supported`);
   const rel = f.get('data file') ?? f.get('datafile');
   const data = rel ? { file: await dataFile(file, rel), lines } : null;
-  return voxelBytes('nrrd', size, spacing, direction, bpv, {
+  const h = await voxelBytes('nrrd', size, spacing, direction, bpv, {
     file: data?.file ?? file,
     skip: rel ? 0 : bytes,
     zipped: enc === 'raw' ? null : 'gzip',
     detached: data,
   });
+  const frameStep = size[3]! > 1 ? nrrdFrameStep(f) : undefined;
+  return frameStep ? { ...h, frameStep } : h;
+}
+
+/** NRRD kinds the 4th axis may have and still be time (the rest are components: vector, list…). */
+const NRRD_TIME_KINDS = new Set(['time', 'domain', 'none', '???']);
+
+/**
+ * A 4D NRRD's time step: the 4th `spacings` (its `space directions` entry is `none`), in its
+ * `units` (none given: seconds or milliseconds, told apart by the rate), where `kinds` lets
+ * the axis be time.
+ */
+function nrrdFrameStep(f: Map<string, string>): FrameStep | undefined {
+  const kind = (f.get('kinds') ?? '').trim().split(/\s+/)[3]?.toLowerCase();
+  if (kind && !NRRD_TIME_KINDS.has(kind)) return undefined;
+  const dt = Number((f.get('spacings') ?? '').trim().split(/\s+/)[3]);
+  if (!(Number.isFinite(dt) && dt > 0)) return undefined;
+  const units = [...(f.get('units') ?? '').matchAll(/"([^"]*)"/g)].map((m) => m[1]!.trim());
+  const u = (units[3] ?? '').toLowerCase();
+  const unit = !u
+    ? 'either'
+    : /^(s|sec|secs|seconds?)$/.test(u)
+      ? 's'
+      : /^(ms|msec|msecs|milliseconds?)$/.test(u)
+        ? 'ms'
+        : /^(us|µs|μs|usec|usecs|microseconds?)$/.test(u)
+          ? 'us'
+          : null;
+  return { value: dt, unit, field: 'the 4th spacings' };
 }
 
 /**
@@ -212,12 +242,18 @@ async function metaHeader(file: ImportFile): Promise<Header> {
     throw new ImportError('read', name, 'ElementDataFile lists are not supported');
   const local = df === 'LOCAL';
   const data = local ? null : { file: await dataFile(file, df), lines };
-  return voxelBytes('meta', size, spacing, direction, bpv, {
+  const h = await voxelBytes('meta', size, spacing, direction, bpv, {
     file: data?.file ?? file,
     skip: local ? bytes : 0,
     zipped: compressed ? 'zlib' : null,
     detached: data,
   });
+  // A 4D file's 4th ElementSpacing: MetaImage has no time unit (seconds or milliseconds).
+  const dt =
+    dim === 4 && size[3]! > 1 ? Number(f.get('ElementSpacing')?.trim().split(/\s+/)[3]) : NaN;
+  return Number.isFinite(dt) && dt > 0
+    ? { ...h, frameStep: { value: dt, unit: 'either', field: 'the 4th ElementSpacing' } }
+    : h;
 }
 
 export function formatOf(file: string): Header['format'] {

@@ -1,4 +1,7 @@
-/** What every image reader's header check gives back, before any voxel is read. */
+/**
+ * What every image reader's header check gives back, before any voxel is read: the grid, the
+ * voxel bytes, a 4D file's time step (the MR's heart rate comes from it, heartRate.ts).
+ */
 import type { ImportFile } from './io.ts';
 
 export const MAX_HEADER = 64 * 1024;
@@ -24,6 +27,20 @@ export interface Header {
   /** NIfTI float data: how many voxels are NaN, and the first one's index. */
   nanVoxels?: number;
   firstNan?: number;
+  /** A 4D file's step between frames, where its header has one (heartRate.ts reads the rate). */
+  frameStep?: FrameStep;
+}
+
+/**
+ * The 4th axis' spacing as the header stores it, and its unit: one the header names ('s', 'ms',
+ * 'us'); 'either' where the format has none (MetaImage, a NRRD without `units`: seconds or
+ * milliseconds, told apart by the rate they give); null where the header says it is unknown
+ * (NIfTI xyzt_units 0). `field` names it for messages.
+ */
+export interface FrameStep {
+  value: number;
+  unit: 's' | 'ms' | 'us' | 'either' | null;
+  field: string;
 }
 
 export const latin1 = (b: Uint8Array) => new TextDecoder('latin1').decode(b);

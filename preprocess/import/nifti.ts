@@ -2,8 +2,9 @@
  * The NIfTI-1 header (.nii, .nii.gz), checked before any voxel is read: dimension and voxel
  * caps, the datatype, intents whose extra dimension is not time, pixdim against the sform (a
  * contradiction refused unless `--geometry` says which to trust), a sheared sform refused by its
- * angle, no orientation warned, and float voxels scanned for NaN on the way (a reader would make
- * them 0). Every refusal is an ImportError naming the file and the field.
+ * angle, no orientation warned, float voxels scanned for NaN on the way (a reader would make
+ * them 0), and a 4D file's time step (pixdim[4] in xyzt_units) kept for the heart rate. Every
+ * refusal is an ImportError naming the file and the field.
  */
 import { decompress, head, type ImportFile } from './io.ts';
 import { checkGeometry, ImportError } from './volume.ts';
@@ -83,6 +84,8 @@ const NOT_PHASES: Record<number, string> = {
   2004: 'RGBA_VECTOR',
   2005: 'SHAPE',
 };
+/** NIfTI xyzt_units' time codes that are a time (the rest leave a step's unit unknown). */
+const TIME_UNITS: Record<number, 's' | 'ms' | 'us'> = { 8: 's', 16: 'ms', 24: 'us' };
 /** Intents a label map may carry. */
 const LABEL_INTENTS = new Set([1002, 1003]);
 
@@ -221,7 +224,15 @@ export async function niftiHeader(
     ? (await decompress(file, { cap, visit: nan?.visit })).length - Math.ceil(voxOffset)
     : file.blob.size - Math.ceil(voxOffset);
   if (nan && !gz) await visitBlob(file, nan.visit, cap);
+  // The frames' step, pixdim[4], in xyzt_units' time unit (bits 0x38: 8 s, 16 ms, 24 µs; 0 and
+  // the non-time codes Hz, ppm, rad/s leave it unknown).
+  const dt = f32(92);
+  const frameStep =
+    dims[3]! > 1 && Number.isFinite(dt) && dt > 0
+      ? { value: dt, unit: TIME_UNITS[h[123]! & 0x38] ?? null, field: 'pixdim[4]' }
+      : undefined;
   return {
+    ...(frameStep && { frameStep }),
     ...(nan?.count ? { nanVoxels: nan.count, firstNan: nan.first } : {}),
     format: 'nifti',
     size: dims as Header['size'],

@@ -12,12 +12,14 @@
  * (nodeImport.ts: paths and a folder) and in the browser's import worker (picked files, and a
  * package kept in IndexedDB).
  */
-import { HEART_RATE_BPM, isValid } from '../../app/shared/schema/fields.ts';
 import { writeStudy, type StudyDescription } from '../../app/shared/study/writer.ts';
-import type { Channel, SourceSeries } from '../../app/shared/study/schema.ts';
+import type { Channel, Scanner, SourceSeries } from '../../app/shared/study/schema.ts';
+import { CT_VALUES } from '../../app/shared/schema/ctValues.ts';
+import { ctWindow, looksLikeHu, scannerOf } from './ctImport.ts';
 import { datasetUids, sourceSeries } from './dicomSource.ts';
 import type { StudySink } from '../../app/shared/study/io.ts';
 import { readDicomCine } from './dicom.ts';
+import { checkGivenRate, chooseRate, imageRate, type OwnRate } from './heartRate.ts';
 import { inspectUltrasoundDicom, readUltrasoundDicom, usPhaseTimes } from './dicomUltrasound.ts';
 import {
   checkBudget,
@@ -27,7 +29,8 @@ import {
 } from './budget.ts';
 export { DEFAULT_MEMORY_BUDGET, estimateImportBytes } from './budget.ts';
 import type { ImportFile, ItkBackend } from './io.ts';
-import { gaussian, percentiles, quantize } from './filters.ts';
+import { percentiles, quantize } from './filters.ts';
+import { signedDistance, softFromDistance, truncationMm } from './distance.ts';
 import { inspectImage, readImageFile, type GeometrySource } from './formats.ts';
 import { inspectLabels, labelVoxels, readLabels } from './labels.ts';
 import {
@@ -44,6 +47,7 @@ import { gridOf, ImportError, sameGrid, type Volume } from './volume.ts';
 export const STRUCTURES = MASK_CHANNELS;
 /** The seed's ultrasound threshold, on the 8-bit windowed intensities. */
 export { US_THRESHOLD } from './register.ts';
+/** The soft masks' edge: the profile of a boundary blurred by a Gaussian of this σ (mm). */
 export const MASK_SIGMA_MM = 1.2;
 /**
  * The ultrasound's window to 8 bits: these percentiles over all its volumes (the speckle's
@@ -75,6 +79,11 @@ export interface ImportInput {
    */
   labels?: ImportFile;
   heartRateBpm?: number;
+  /**
+   * The primary image's scanner (`--modality`): a DICOM series' own Modality (0008,0060) where
+   * it is DICOM (a contradicting choice is refused), else MR unless given.
+   */
+  modality?: Scanner;
   /** Index of the end-diastolic MR phase (default 0). */
   edPhase?: number;
   /** Initial US → MR transform (row-major 4×4); identity by default. */
@@ -207,9 +216,20 @@ async function importInto(
   const checkAll = (mr: readonly { size: readonly number[] }[]) =>
     checkBudget(estimateImportBytes([...mr, ...usHeaders], labelCount, mr.length), budget);
   checkAll(mrHeaders);
+  // The heart rate, the files' or the user's, never made up (heartRate.ts): an image MR's from
+  // its headers, so a refusal comes before any voxel is read (a DICOM cine's before its pixels).
+  checkGivenRate(opt.heartRateBpm);
+  const imageBpm =
+    opt.mrDicomFolder === undefined
+      ? imageRate(
+          opt.mr.map((f, i) => ({ name: f.name, header: mrHeaders[i]! })),
+          opt.heartRateBpm,
+          warnings,
+        )
+      : null;
 
   // ---- read + validate ----
-  const { mr, mrTimes, bpm } = await phase('read MR', W.read * 0.6, async (p) => {
+  const { mr, mrTimes, bpm, modality } = await phase('read MR', W.read * 0.6, async (p) => {
     if (opt.mrDicomFolder !== undefined) {
       const cine = await readDicomCine(
         opt.mrDicomFolder,
@@ -218,26 +238,29 @@ async function importInto(
         (d, n) => p(d / n),
         opt.series,
         (voxels, phases) => checkAll(Array.from({ length: phases }, () => ({ size: [voxels] }))),
+        opt.heartRateBpm,
       );
       warnings.push(...cine.warnings);
       sources.push(cine.source);
-      return { mr: cine.phases, mrTimes: cine.phaseTimes, bpm: cine.heartRateBpm };
+      return {
+        mr: cine.phases,
+        mrTimes: cine.phaseTimes,
+        bpm: cine.heartRate,
+        modality: cine.modality,
+      };
     }
     const v = await readPhases(opt.mr, itk, 'MR', p, warnings, opt.geometry);
-    return { mr: v, mrTimes: evenTimes(v.length), bpm: null };
+    return {
+      mr: v,
+      mrTimes: evenTimes(v.length),
+      bpm: imageBpm as OwnRate | null,
+      modality: null,
+    };
   });
-  const heartRateBpm = opt.heartRateBpm ?? bpm ?? HEART_RATE_BPM.default;
-  // Never made up in silence: the playback and every phase time stand on it.
-  if (opt.heartRateBpm === undefined && bpm === null)
-    warnings.push(
-      `no heart rate in the MR's files: ${heartRateBpm} bpm assumed, and its phases taken as evenly spaced over one cycle — give the patient's (--bpm N)`,
-    );
-  if (!isValid(HEART_RATE_BPM, heartRateBpm))
-    throw new ImportError(
-      'read MR',
-      null,
-      `heart rate ${heartRateBpm} bpm is out of range (${HEART_RATE_BPM.min}–${HEART_RATE_BPM.max})`,
-    );
+  // MR or CT: the series' own Modality, else the user's choice (ctImport.ts).
+  const scanner = scannerOf(modality, opt.modality, opt.mrDicomFolder ?? null);
+  // The playback and every phase time stand on it.
+  const heartRateBpm = chooseRate(bpm, opt.heartRateBpm, warnings);
   const ed = opt.edPhase ?? 0;
   if (!(ed >= 0 && ed < mr.length))
     throw new ImportError(
@@ -297,7 +320,8 @@ async function importInto(
 
   // ---- intensities to 8 bits, one window per modality over all its phases ----
   const { mr8, us8 } = await phase('quantize', W.quantize, async () => {
-    let [lo, hi] = percentiles(mr, 0.5, 99.5);
+    let [lo, hi] = scanner === 'CT' ? ctWindow(mr, warnings) : percentiles(mr, 0.5, 99.5);
+    if (scanner === 'MR') looksLikeHu(lo, warnings);
     if (!(hi > lo)) {
       // Not constant unless every voxel is the same: a sparse volume (a mask, a few bright
       // voxels) is windowed on its whole range instead, and the log says so.
@@ -359,18 +383,20 @@ async function importInto(
   if (labels?.kind === 'ed') {
     const edMap = labels.labels;
     await phase('propagate segmentation', W.masks, async (p) => {
-      const toSoft = (m: Volume) => quantize(gaussian(m, MASK_SIGMA_MM), 0, 1);
-      const binary = STRUCTURES.map((s) => ({
-        ...edMap,
-        data: edMap.data.map((x) => (x === s.label ? 1 : 0)),
-      }));
+      // Each structure as its signed distance (distance.ts), truncated, warped, and read back
+      // soft with its 50 % level on the boundary: the end-diastolic phase's masks alike.
+      const band = truncationMm(edMap.spacing);
+      const fields = STRUCTURES.map((s) =>
+        signedDistance(edMap.dims, edMap.spacing, (i) => edMap.data[i] === s.label, band),
+      );
+      const soft1 = (phi: Float32Array) => softFromDistance(phi, MASK_SIGMA_MM);
       const fixed = mrQ(ed);
       for (let k = 0; k < mr8.length; k++) {
-        if (k === ed) soft[k] = binary.map(toSoft);
+        if (k === ed) soft[k] = fields.map(soft1);
         else {
           const bs = opt.bspline ?? DEFAULT_BSPLINE;
-          const r = await propagateMasks(itk, fixed, mrQ(k), edMap, STRUCTURES.length, bs);
-          soft[k] = r.masks.map(toSoft);
+          const r = await propagateMasks(itk, fixed, mrQ(k), { grid: edMap, fields }, bs);
+          soft[k] = r.distances.map(soft1);
         }
         p((k + 1) / mr8.length);
       }
@@ -388,7 +414,11 @@ async function importInto(
     heartRateBpm,
     grids: { mr: gridOf(mrGrids[0]!), ...(us8.length ? { us: gridOf(usGrids[0]!) } : {}) },
     modalities: {
-      mr: { grid: 'mr', phaseTimes: mrTimes },
+      mr: {
+        grid: 'mr',
+        phaseTimes: mrTimes,
+        ...(scanner === 'CT' ? { scanner, values: CT_VALUES } : {}),
+      },
       ...(us8.length ? { us: { grid: 'us', phaseTimes: usTimes } } : {}),
     },
     channels,

@@ -13,10 +13,15 @@
  */
 import { invertAffine, multiply, transformPoint } from '../../app/shared/math/mat4.ts';
 import { median3, stats, thresholdAndCrop } from './filters.ts';
-import { bsplineTransform, resampleThrough } from './bspline.ts';
+import { bsplineTransform, resampleFieldsThrough, type BsplineTransform } from './bspline.ts';
 import type { ItkBackend, ParameterMap } from './io.ts';
 import { ImportError, toItk, type Volume } from './volume.ts';
-import { alignmentScore, startingAlignments } from './usInit.ts';
+import { alignmentScore, rankOf, startingAlignments } from './usInit.ts';
+
+const given0 = (us: Volume, mr: Volume, m: readonly number[]) => {
+  const sc = alignmentScore(us, mr, m);
+  return { ...sc, rank: rankOf(sc) };
+};
 
 export interface RigidSetting {
   name: string;
@@ -306,42 +311,83 @@ async function registerFirst(
   const step = 'register ultrasound to MR';
   const file = 'ultrasound phase 0';
   const starts = init
-    ? [{ usToMr: [...init], ...alignmentScore(us, mr, init), label: 'the given start' }]
+    ? [{ usToMr: [...init], ...given0(us, mr, init), label: 'the given start' }]
     : startingAlignments(us, mr);
   // The given start (the identity: files already in one frame, the common case) is refined
   // first wherever it overlaps enough to register, whatever the coarse score says; then the
   // search's best, while one could still beat the best result.
   const given = starts.findIndex((c) => c.label === 'the given start' && c.overlap >= 0.2);
   const ordered = given >= 0 ? [starts[given]!, ...starts.filter((_, i) => i !== given)] : starts;
-  const tries = ordered.slice(0, init ? 1 : 3);
-  let best: (RigidResult & { start: string; mi: number }) | null = null;
+  const tries = ordered.slice(0, init ? 1 : SEARCH_TRIES);
+  let best: (RigidResult & { start: string; rank: number }) | null = null;
+  const plausible: { usToMr: number[]; rank: number; start: string }[] = [];
   const problems: string[] = [];
+  const searched = () => plausible.filter((p) => p.start !== 'the given start').length;
   for (const [i, c] of tries.entries()) {
-    // The others only while no plausible result beats their start's score.
-    if (best && best.mi >= c.mi && i > 0) break;
+    // The others only while one could still beat the best result — and, where the best comes
+    // from the search, until a second search result can say whether it is the only fit.
+    const settled = best && (best.start === 'the given start' || searched() >= 2);
+    if (best && settled && best.rank >= c.rank && i > 0) break;
     try {
       const r = await registerRigid(itk, us, mr, c.usToMr, setting, file);
       const sc = alignmentScore(us, mr, r.usToMr);
       const overlap = overlapFraction(us, r.usToMr, mr);
-      if (overlap < MIN_RESULT_OVERLAP || sc.mi < c.mi * 0.98) {
+      if (overlap < MIN_RESULT_OVERLAP || rankOf(sc) < c.rank * 0.98) {
         problems.push(
           `from ${c.label}: ${overlap < MIN_RESULT_OVERLAP ? `only ${(overlap * 100).toFixed(0)} % of the ultrasound lies in the MR` : 'the metric fell'}`,
         );
         continue;
       }
-      if (!best || sc.mi > best.mi) best = { ...r, start: c.label, mi: sc.mi };
+      plausible.push({ usToMr: r.usToMr, rank: rankOf(sc), start: c.label });
+      if (!best || rankOf(sc) > best.rank) best = { ...r, start: c.label, rank: rankOf(sc) };
     } catch (e) {
       if (!(e instanceof ImportError) || tries.length === 1) throw e;
       problems.push(`from ${c.label}: ${e.problem}`);
     }
   }
+  const redo =
+    'give a starting alignment (--us-init <file of the 4×4 ultrasound → MR matrix>, or move it into place in the app)';
   if (!best)
     throw new ImportError(
       step,
       file,
-      `no plausible alignment of the ultrasound to the MR (${problems.join('; ') || 'no start overlaps the MR'}): give a starting alignment (--us-init <file of the 4×4 ultrasound → MR matrix>, or move it into place in the app)`,
+      `no plausible alignment of the ultrasound to the MR (${problems.join('; ') || 'no start overlaps the MR'}): ${redo}`,
     );
+  // A pose the search found is kept only where it is the one fit: another, elsewhere, that
+  // fits about as well means the metric cannot tell them apart (a partial cone over a whole
+  // heart), and keeping either would be a guess that could sit centimetres from the truth.
+  if (best.start !== 'the given start') {
+    const centre = usCentre(us);
+    const at = (m: readonly number[]) => transformPoint(m, centre);
+    const rival = plausible.find(
+      (p) =>
+        p.rank >= best!.rank * AMBIGUOUS_RANK &&
+        Math.hypot(...at(p.usToMr).map((x, k) => x - at(best!.usToMr)[k]!)) > AMBIGUOUS_MM,
+    );
+    if (rival)
+      throw new ImportError(
+        step,
+        file,
+        `the ultrasound's own frame does not place it on the MR, and the search found alignments ${Math.hypot(...at(rival.usToMr).map((x, k) => x - at(best!.usToMr)[k]!)).toFixed(0)} mm apart that fit about equally (${best.start}; ${rival.start}): ${redo}`,
+      );
+  }
   return best;
+}
+
+/** Search starts refined by elastix at most (each a rigid registration). */
+const SEARCH_TRIES = 4;
+/** Two plausible results this far apart (the cone's centre, mm)… */
+const AMBIGUOUS_MM = 15;
+/** …and the second within this share of the best's score: the search cannot choose. */
+const AMBIGUOUS_RANK = 0.95;
+
+/** The centre of a volume's grid, world mm. */
+function usCentre(v: Volume): [number, number, number] {
+  return transformPoint(v.voxelToWorld, [
+    (v.dims[0] - 1) / 2,
+    (v.dims[1] - 1) / 2,
+    (v.dims[2] - 1) / 2,
+  ]);
 }
 
 /** Ultrasound below this (of 255, after windowing) is background: cropped away before registering. */
@@ -415,17 +461,18 @@ export async function registerUltrasound(
 
 /**
  * B-spline registration of the end-diastolic MR (moving) to phase k (fixed), then the
- * end-diastolic label map carried onto phase k through it: each structure's mask linearly
- * interpolated (bspline.ts evaluates elastix's transform, all structures in one pass).
+ * end-diastolic structures carried onto phase k through it as signed distances (`distances`:
+ * the end-diastolic label map's, one per structure, mm, negative inside; distance.ts): all
+ * structures warped in one pass (bspline.ts evaluates elastix's transform), each read back with
+ * its boundary where φ = 0, so thin walls stay closed wherever the warp keeps them apart.
  */
 export async function propagateMasks(
   itk: ItkBackend,
   edMr: Volume,
   phaseMr: Volume,
-  labels: Volume,
-  structures: number,
+  distances: { grid: Volume; fields: readonly Float32Array[] },
   setting: BsplineSetting = DEFAULT_BSPLINE,
-): Promise<{ masks: Volume[]; seconds: number }> {
+): Promise<{ distances: Float32Array[]; transform: BsplineTransform; seconds: number }> {
   const step = 'propagate segmentation';
   checkRegistrable(step, null, phaseMr, 'the MR phase', setting.resolutions);
   const pm = await parameterMap(itk, 'bspline', setting.resolutions, setting.gridMm);
@@ -440,9 +487,16 @@ export async function propagateMasks(
   });
   const t0 = performance.now();
   const tp = await runElastix(itk, step, null, pm, phaseMr, edMr);
-  const masks = resampleThrough(bsplineTransform(tp), labels, phaseMr, structures).map((data) => ({
-    ...phaseMr,
-    data,
-  }));
-  return { masks, seconds: (performance.now() - t0) / 1000 };
+  const transform = bsplineTransform(tp);
+  const warped = resampleFieldsThrough(
+    transform,
+    distances.grid,
+    distances.fields,
+    phaseMr,
+    OUTSIDE_MM,
+  );
+  return { distances: warped, transform, seconds: (performance.now() - t0) / 1000 };
 }
+
+/** What a structure's signed distance reads where the warp leads off the end-diastolic grid. */
+const OUTSIDE_MM = 1e4;

@@ -10,12 +10,19 @@ import { DicomWebError, type SeriesHit } from './dicomweb.ts';
 const line = (s: SeriesHit) =>
   `${s.seriesInstanceUid} (${s.modality || '?'}${s.number !== null ? `, series ${s.number}` : ''}${s.description ? ` “${s.description}”` : ''}, ${s.instances ?? '?'} instances)`;
 
-const ofModality = (all: readonly SeriesHit[], m: string) =>
-  all.filter((s) => s.modality.toUpperCase() === m);
-
 /** The modalities the importer reads, by role (a label map comes as a segmentation). */
 export const ROLE_MODALITIES = { mr: 'MR', us: 'US', labels: 'SEG' } as const;
 export type SeriesRole = keyof typeof ROLE_MODALITIES;
+/** The primary (anatomical) image's modalities: an MR cine or a CT (ctImport.ts). */
+const PRIMARY = ['MR', 'CT'];
+
+/** A role's series: for the primary image, MR and CT alike. */
+const ofModality = (all: readonly SeriesHit[], m: string) =>
+  all.filter((s) =>
+    m === ROLE_MODALITIES.mr
+      ? PRIMARY.includes(s.modality.toUpperCase())
+      : s.modality.toUpperCase() === m,
+  );
 
 /**
  * Which series become the MR, the ultrasound and the labels; refuses with the study's list. A
@@ -40,22 +47,22 @@ export function chooseSeries(
           fail(`series ${uid} is not in this study; its series: ${list}`),
       )
     : all;
-  const roles = Object.values(ROLE_MODALITIES) as string[];
+  const roles = [...PRIMARY, ...Object.values(ROLE_MODALITIES)] as string[];
   if (wanted?.length)
     for (const s of picked)
       if (!roles.includes(s.modality.toUpperCase()))
         fail(
-          `series ${s.seriesInstanceUid} is ${s.modality || 'of no modality'}: only an MR cine, an ultrasound series and a segmentation (SEG) are imported`,
+          `series ${s.seriesInstanceUid} is ${s.modality || 'of no modality'}: only an MR or CT cine, an ultrasound series and a segmentation (SEG) are imported`,
         );
   const mr = ofModality(picked, 'MR'),
     us = ofModality(picked, 'US'),
     labels = wanted?.length ? ofModality(picked, 'SEG') : [];
   const ask = (what: string) =>
     fail(
-      `${what} — choose with --series <UID>[,<UID>…] (an MR cine, and an ultrasound or a SEG): ${list}`,
+      `${what} — choose with --series <UID>[,<UID>…] (an MR or CT cine, and an ultrasound or a SEG): ${list}`,
     );
-  if (!mr.length) ask('no MR series');
-  if (mr.length > 1) ask(`${mr.length} MR series`);
+  if (!mr.length) ask('no MR or CT series');
+  if (mr.length > 1) ask(`${mr.length} MR or CT series`);
   if (us.length > 1) ask(`${us.length} ultrasound series`);
   if (labels.length > 1) ask(`${labels.length} SEG series`);
   return { mr: mr[0]!, us: us[0] ?? null, labels: labels[0] ?? null };

@@ -30,12 +30,20 @@ export interface Volume {
   data: Voxels;
 }
 
+/**
+ * What the user can give for a refused import to go through: 'heartRate', the patient's rate
+ * (`--bpm N`, the import panel's "Heart rate" field), which no file of the MR carries.
+ */
+export type ImportNeed = 'heartRate';
+
 /** A failed import: which step, which file (if any), what. Nothing is written when it is thrown. */
 export class ImportError extends Error {
   constructor(
     readonly step: string,
     readonly file: string | null,
     readonly problem: string,
+    /** Set where an input the user can give would let it through (the app asks for it). */
+    readonly need?: ImportNeed,
   ) {
     super(`${step}${file ? ` (${file})` : ''}: ${problem}`);
     this.name = 'ImportError';
@@ -43,8 +51,14 @@ export class ImportError extends Error {
 }
 
 /** A failure as plain data (crosses a worker boundary): an ImportError's parts, or 'import'. */
-export function failureOf(e: unknown): { step: string; file: string | null; problem: string } {
-  if (e instanceof ImportError) return { step: e.step, file: e.file, problem: e.problem };
+export function failureOf(e: unknown): {
+  step: string;
+  file: string | null;
+  problem: string;
+  need?: ImportNeed;
+} {
+  if (e instanceof ImportError)
+    return { step: e.step, file: e.file, problem: e.problem, ...(e.need && { need: e.need }) };
   return { step: 'import', file: null, problem: String((e as Error)?.message ?? e) };
 }
 

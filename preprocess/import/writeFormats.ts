@@ -1,14 +1,24 @@
 /**
  * Minimal writers for NIfTI-1 and MetaImage, so the phantom can be handed to the importer as a
  * scanner would (tests, the import benchmark, `npm run phantom -- --export-inputs`). float32 or
- * uint8 voxels; the sform and the MetaImage TransformMatrix carry the full voxel→world affine.
+ * uint8 voxels; the sform and the MetaImage TransformMatrix carry the full voxel→world affine, a
+ * 4D NIfTI its time step.
  */
 import { writeFileSync } from 'node:fs';
 import { gzipSync } from 'node:zlib';
 import type { Volume } from './volume.ts';
 
-/** Volumes are in ITK's LPS world; NIfTI's sform is RAS, so its first two rows are negated. */
-export function writeNifti(file: string, frames: Volume[], type: 'float32' | 'uint8' = 'float32') {
+/**
+ * Volumes are in ITK's LPS world; NIfTI's sform is RAS, so its first two rows are negated.
+ * `frameSeconds`, a 4D file's time step (pixdim[4], in seconds): a cine's R-R over its frames,
+ * which the importer reads its heart rate from; 0 (unknown) where absent.
+ */
+export function writeNifti(
+  file: string,
+  frames: Volume[],
+  type: 'float32' | 'uint8' = 'float32',
+  frameSeconds = 0,
+) {
   const v = frames[0]!;
   const h = Buffer.alloc(352);
   h.writeInt32LE(348, 0);
@@ -21,7 +31,7 @@ export function writeNifti(file: string, frames: Volume[], type: 'float32' | 'ui
   h.writeInt16LE(type === 'float32' ? 32 : 8, 72);
   h.writeFloatLE(1, 76);
   v.spacing.forEach((s, i) => h.writeFloatLE(s, 80 + 4 * i));
-  h.writeFloatLE(1, 92);
+  h.writeFloatLE(frameSeconds, 92);
   h.writeFloatLE(352, 108);
   h.writeFloatLE(1, 112); // scl_slope
   h.writeUInt8(10 | 8, 123); // xyzt_units: mm, s

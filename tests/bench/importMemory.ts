@@ -146,7 +146,7 @@ for (const [label, k] of [
   const file = join(dir, `big-${k}.nii.gz`);
   log(`writing ${file} (${((per * k * 2) / MiB).toFixed(0)} MiB of int16)…`);
   await bigNifti(file, N, k);
-  const r = child({ mr: [file], out: join(dir, `big-${k}-out`) });
+  const r = child({ mr: [file], heartRateBpm: 70, out: join(dir, `big-${k}-out`) });
   rows.push({
     case: label,
     voxels: per * k,

@@ -21,6 +21,7 @@ import {
 } from '../../preprocess/import/exportPhantom.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
+import { writeNifti } from '../../preprocess/import/writeFormats.ts';
 import { writeDicomSlice } from '../support/dicomWriter.ts';
 import { writeUltrasoundOther } from '../support/dicomMultiFrame.ts';
 import { waitForApp, type PageLog } from '../support/browser.ts';
@@ -28,6 +29,7 @@ import { appUrl, openApp } from '../support/e2e.ts';
 import { storedPackage } from '../support/storedPackage.ts';
 
 const dir = mkdtempSync(join(tmpdir(), 'atrium-inapp-import-'));
+const IDENTITY = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1];
 let browser: Browser, page: Page, log: PageLog, inputs: PhantomInputs;
 
 // The study open before an import is the small one: what is imported is the point here.
@@ -95,6 +97,29 @@ describe('in-app import (browser build, Web Worker)', () => {
       .toMatch(
         /^Import failed at “read ultrasound” \(ge\.dcm\): GE 3D\/4D ultrasound: its volumes are in GE's private MovieGroup/,
       );
+  });
+
+  it('MR files without a heart rate: the field is marked, focused and told why', async () => {
+    // Two 3D files, one per phase: no time step between them, and no rate given.
+    const phases = [1, 2].map((k) => {
+      const f = join(dir, `phase-${k}.nii`);
+      const data = Float32Array.from({ length: 120 }, (_, i) => (i * k) % 17);
+      writeNifti(f, [{ dims: [6, 5, 4], spacing: [1, 1, 1], voxelToWorld: IDENTITY, data }]);
+      return f;
+    });
+    await pick({ mr: phases });
+    const rate = page.getByLabel('Heart rate of the import');
+    await rate.fill('');
+    await importButton().click();
+    await expect.poll(() => rate.getAttribute('aria-invalid'), { timeout: 60_000 }).toBe('true');
+    expect(await section().locator('#import-bpm-problem').textContent()).toMatch(
+      /^no heart rate in the MR's files \(2 files, one per phase.*"Heart rate" field$/,
+    );
+    expect(await rate.evaluate((e) => e === document.activeElement)).toBe(true);
+    expect(await problem().textContent()).toMatch(/^Import failed at “read MR”: no heart rate/);
+    await rate.fill('72'); // typing a rate clears the mark
+    expect(await rate.getAttribute('aria-invalid')).toBeNull();
+    await rate.fill('');
   });
 
   it('shows the step and progress, and Cancel stops it with nothing stored', async () => {

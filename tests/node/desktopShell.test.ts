@@ -209,7 +209,7 @@ describe('menu commands', () => {
       voxelToWorld: [2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 3, 0, 0, 0, 0, 1],
       data: Float32Array.from({ length: 960 }, (_, i) => (i * 7) % 300),
     };
-    writeNifti(mr, [v, v, v]);
+    writeNifti(mr, [v, v, v], 'float32', 0.25); // 3 frames 0.25 s apart: 80 bpm, its own rate
     const out = join(dir, 'imported');
     const s = setup({ importChoice: { mr: [mr], us: [], out } });
     const steps: string[] = [];
@@ -349,12 +349,16 @@ describe('packaging config', () => {
       validateConfiguration({ ...config, linux: { targett: 'x' } }, new DebugLogger(false)),
     ).rejects.toThrow(/configuration\.linux/);
   });
-  it('targets Linux (AppImage, deb), Windows and macOS; rebuilds and unpacks better-sqlite3', () => {
+  it('targets Linux (AppImage, deb), Windows and macOS; rebuilds and unpacks the SQLite bindings', () => {
     expect(config.linux.target).toEqual(['AppImage', 'deb']);
     expect(config.win.target).toEqual(['nsis']);
     expect(config.mac.target).toEqual(['dmg']);
     expect(config.npmRebuild).toBe(true); // @electron/rebuild against Electron's ABI
     expect(config.asarUnpack).toContain('**/node_modules/better-sqlite3/**/*.node');
+    // The store's own binding (SQLCipher, issue 33).
+    expect(config.asarUnpack).toContain(
+      '**/node_modules/better-sqlite3-multiple-ciphers/**/*.node',
+    );
     expect(config.files).toContain('app/main/dist/**');
     expect(config.files).toContain('dist/web/**');
     expect(config.extraResources[0].to).toBe('demo-study');

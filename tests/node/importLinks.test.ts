@@ -57,10 +57,13 @@ describe('inputs behind symbolic links import as the real files do', () => {
   // The packages of the real files, by their real paths: what every layout of links must give.
   beforeAll(async () => {
     cine = deflatedCine();
-    writeNifti(join(data, 'mr.nii'), [
-      small(),
-      small(Float32Array.from(small().data, (x) => 3 * x)),
-    ]);
+    // Two frames 0.375 s apart: a cine of 80 bpm (the file's own rate).
+    writeNifti(
+      join(data, 'mr.nii'),
+      [small(), small(Float32Array.from(small().data, (x) => 3 * x))],
+      'float32',
+      0.375,
+    );
     mkdirSync(set, { recursive: true });
     expect((await runImport({ mr: [join(data, 'cine')], out: out('cine-real') })).mrPhases).toBe(2);
     expect((await runImport({ mr: [join(data, 'mr.nii')], out: out('nifti-real') })).mrPhases).toBe(

@@ -147,6 +147,7 @@ describe('geometry that is true or refused', () => {
         mr: [frame],
         labels: gt,
         geometry,
+        heartRateBpm: 60, // one 3D frame carries no rate: the user's
         out: out(`acdc-${geometry}`),
       });
       const study = await openStudy(dirSource(out(`acdc-${geometry}`)));
@@ -293,7 +294,8 @@ describe('DICOM folders as scanners and PACS hand them over', () => {
       const metaEnd = 144 + b.readUInt32LE(140);
       writeFileSync(join(folder, `CT${z + 1}`), z ? b.subarray(metaEnd) : b.subarray(132));
     }
-    const r = await runImport({ mr: [folder], out: out('ct-bare') });
+    // One static phase carries no heart rate: the user's.
+    const r = await runImport({ mr: [folder], heartRateBpm: 60, out: out('ct-bare') });
     expect(r.mrPhases).toBe(1);
     expect((await openStudy(dirSource(out('ct-bare')))).manifest.grids.mr!.dims).toEqual([8, 8, 2]);
     expect(r.warnings.join(' ')).not.toMatch(/skipped/);

@@ -97,11 +97,14 @@ describe('an echo in its own frame', () => {
     expect(tre(r.usToMr[0]!, inputs.truth).mean).toBeLessThan(2);
     expect(r.warnings.join('\n')).not.toMatch(/own frame/);
     expect(r.warnings.join('\n')).not.toMatch(/heart rate/);
-    // Without the rate (a NIfTI cine carries none): assumed, and said — never in silence.
+    // Without --bpm: the NIfTI cine's own time step gives the rate, never an assumed one
+    // (tests/node/heartRate.test.ts: files without a rate are refused).
     const bare = await runImport({ mr: inputs.mr, out: join(dir, 'out-no-bpm') });
-    expect(bare.warnings.join('\n')).toMatch(
-      /no heart rate in the MR's files: 70 bpm assumed.*give the patient's \(--bpm N\)/,
-    );
+    expect(bare.warnings.join('\n')).not.toMatch(/heart rate/);
+    const m = JSON.parse(readFileSync(join(dir, 'out-no-bpm', 'manifest.json'), 'utf8')) as {
+      heartRateBpm: number;
+    };
+    expect(m.heartRateBpm).toBe(inputs.heartRateBpm);
   }, 120_000);
 
   it('--us-init: a rigid 4×4 is taken, from a file, and anything else is refused by name', async () => {

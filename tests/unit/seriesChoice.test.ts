@@ -37,7 +37,7 @@ describe('series choice', () => {
       labels: all[1],
     });
     expect(() => chooseSeries('pacs', 'study', all, ['1.1', '1.4'])).toThrow(
-      /series 1\.4 is SR: only an MR cine, an ultrasound series and a segmentation \(SEG\) are imported/,
+      /series 1\.4 is SR: only an MR or CT cine, an ultrasound series and a segmentation \(SEG\) are imported/,
     );
   });
 
@@ -45,8 +45,17 @@ describe('series choice', () => {
     const all = [hit('1.1', 'MR', 1), hit('1.2', 'MR', 2), hit('1.3', 'US', 3)];
     expect(preselectSeries(all)).toEqual({ mr: null, us: all[2], labels: null });
     expect(() => chooseSeries('pacs', 'study', all)).toThrow(
-      /^pacs: study study: 2 MR series — choose with --series/,
+      /^pacs: study study: 2 MR or CT series — choose with --series/,
     );
     expect(preselectSeries([])).toEqual({ mr: null, us: null, labels: null });
+  });
+
+  it('takes a CT as the primary image as it takes an MR cine', () => {
+    const all = [hit('1.1', 'CT', 1), hit('1.3', 'US', 3)];
+    expect(preselectSeries(all)).toEqual({ mr: all[0], us: all[1], labels: null });
+    expect(chooseSeries('pacs', 'study', all)).toEqual({ mr: all[0], us: all[1], labels: null });
+    expect(() => chooseSeries('pacs', 'study', [hit('1.1', 'CT', 1), hit('1.2', 'MR', 2)])).toThrow(
+      /2 MR or CT series/,
+    );
   });
 });

@@ -2,6 +2,7 @@
  * The page's side of the in-app import: one worker per import, its progress and an ETA, cancel
  * (terminate: the worker stops wherever it is, nothing is stored), and the package as files.
  */
+import type { ImportNeed } from '../../../preprocess/import/volume.ts';
 import type { PickedStudy } from '../study/folderSource.ts';
 import type {
   ImportRequest,
@@ -33,6 +34,8 @@ export class ImportFailure extends Error {
     readonly step: string,
     readonly file: string | null,
     readonly problem: string,
+    /** What the user can give for it to go through ('heartRate': the panel's field). */
+    readonly need?: ImportNeed,
   ) {
     super(`${step}${file ? ` (${file})` : ''}: ${problem}`);
   }
@@ -77,7 +80,7 @@ export function startImport(
       });
     } else if (m.type === 'failed') {
       end();
-      settle.fail(new ImportFailure(m.step, m.file, m.problem));
+      settle.fail(new ImportFailure(m.step, m.file, m.problem, m.need));
     }
   };
   worker.onerror = (e) => {

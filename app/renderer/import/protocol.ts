@@ -1,4 +1,5 @@
 /** Messages between the page and the import worker. */
+import type { ImportNeed } from '../../../preprocess/import/volume.ts';
 
 export interface NamedFile {
   name: string;
@@ -58,4 +59,11 @@ export type WorkerMessage =
       /** The import log's warnings (files skipped, rates that disagree…). */
       warnings: string[];
     }
-  | { type: 'failed'; step: string; file: string | null; problem: string };
+  | {
+      type: 'failed';
+      step: string;
+      file: string | null;
+      problem: string;
+      /** What the user can give for it to go through (the MR's heart rate: the panel asks). */
+      need?: ImportNeed;
+    };

@@ -3,7 +3,7 @@
  * folder or NIfTI/NRRD/MetaImage files, optional ultrasound volumes and an end-diastolic label
  * map — through the importer in a Web Worker, with the step, a progress bar, an ETA and Cancel.
  * The package it makes is opened like a picked folder; a failure names the step and the file,
- * and the open study stays.
+ * and the open study stays; one for want of the heart rate marks the field and says why there.
  */
 import { controlBounds, HEART_RATE_BPM, isValid, PHASE_INDEX } from '../../shared/schema/fields.ts';
 import type { PickedStudy } from '../study/folderSource.ts';
@@ -46,6 +46,18 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     'data-field': 'import.heartRateBpm',
     placeholder: 'optional',
   });
+  // Where the MR's files carry no heart rate the import is refused asking for one (the
+  // importer's `need: 'heartRate'`): the field is marked and the reason shown beside it.
+  const bpmProblem = el('output', { id: 'import-bpm-problem', 'aria-live': 'assertive' }, '');
+  bpmProblem.hidden = true;
+  bpm.setAttribute('aria-describedby', bpmProblem.id);
+  const askRate = (message: string | null) => {
+    bpmProblem.textContent = message ?? '';
+    bpmProblem.hidden = message === null;
+    if (message === null) bpm.removeAttribute('aria-invalid');
+    else bpm.setAttribute('aria-invalid', 'true');
+  };
+  bpm.addEventListener('input', () => askRate(null));
   const usTimes = el('input', { type: 'text', placeholder: 'evenly spaced, e.g. 0, 0.07, 0.14' });
   const edPhase = el('input', {
     type: 'number',
@@ -83,6 +95,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     el('label', {}, 'Ultrasound phase times (fractions of R-R, comma-separated)', usTimes),
     el('label', {}, 'End-diastolic MR phase (index)', edPhase),
     el('label', {}, 'Heart rate of the import (bpm; else from the files)', bpm),
+    bpmProblem,
     el('label', {}, 'Study name', name),
     start,
     cancel,
@@ -153,6 +166,7 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
 
   start.addEventListener('click', () => {
     problem.hidden = true;
+    askRate(null);
     const dicom = (mrFolder.files?.length ?? 0) > 0;
     const mr = named(dicom ? mrFolder.files : mrFiles.files);
     const us = named(usFiles.files);
@@ -167,8 +181,10 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
     if (labels.length && !seg && volumeCount(labels) !== 1)
       return refuse('Pick one label map (and its data file, for .mhd/.nhdr), or one DICOM SEG');
     const hr = bpm.value ? Number(bpm.value) : undefined;
-    if (hr !== undefined && !isValid(HEART_RATE_BPM, hr))
+    if (hr !== undefined && !isValid(HEART_RATE_BPM, hr)) {
+      askRate(`${HEART_RATE_BPM.min} to ${HEART_RATE_BPM.max} bpm`);
       return refuse(`Heart rate: ${HEART_RATE_BPM.min} to ${HEART_RATE_BPM.max} bpm`);
+    }
     const times = usTimes.value.trim()
       ? usTimes.value.split(',').map((t) => Number(t.trim()))
       : undefined;
@@ -215,6 +231,10 @@ export function createImportPanel(opts: { open: (p: PickedStudy) => Promise<bool
           status.textContent = 'Import cancelled; nothing was stored.';
         else {
           status.textContent = '';
+          if (e instanceof ImportFailure && e.need === 'heartRate') {
+            askRate(e.problem);
+            bpm.focus();
+          }
           refuse(
             e instanceof ImportFailure
               ? `Import failed at “${e.step}”${e.file ? ` (${e.file})` : ''}: ${e.problem}`

@@ -2,6 +2,7 @@
  * The study package manifest: one schema, one validator. See docs/study-format.md.
  * Everything here is pure so preprocess (Node), the renderer (browser, worker) and tests share it.
  */
+import type { HuValues, Scanner } from '../schema/ctValues.ts';
 import { HEART_RATE_BPM } from '../schema/fields.ts';
 import { MAX_PHASES } from '../schema/limits.ts';
 import { columnNorms, det3, invertAffine } from '../math/mat4.ts';
@@ -41,7 +42,18 @@ export interface Modality {
   grid: string;
   /** Phase times as fractions of the R-R interval, strictly increasing in [0, 1). */
   phaseTimes: number[];
+  /**
+   * The primary (anatomical) grid's scanner: 'MR' when absent. A CT study keeps its voxels in
+   * the same channel and grid as an MR study's, with `values` saying what each byte measures.
+   */
+  scanner?: Scanner;
+  /** The byte b of a voxel stands for offset + step · b in `unit` (CT: Hounsfield units). */
+  values?: VoxelValues;
 }
+
+export type { Scanner };
+/** What a CT grid's bytes measure (schema/ctValues.ts). */
+export type VoxelValues = HuValues;
 
 export interface Channel {
   id: string;
@@ -286,13 +298,33 @@ export function parseManifest(json: unknown, file = MANIFEST_FILE): Manifest {
   for (const id of ['mr', 'us'] as const) {
     if (m[id] === undefined) continue;
     const mo = c.obj(m[id], `modalities.${id}`);
-    c.keys(mo, `modalities.${id}`, ['grid', 'phaseTimes']);
+    c.keys(mo, `modalities.${id}`, ['grid', 'phaseTimes', 'scanner', 'values']);
     const grid = c.str(mo.grid, `modalities.${id}.grid`, ID);
     if (!grids[grid]) c.fail(`modalities.${id}.grid names unknown grid "${grid}"`);
     modalities[id] = {
       grid,
       phaseTimes: parsePhaseTimes(c, mo.phaseTimes, `modalities.${id}.phaseTimes`),
     };
+    if (mo.scanner !== undefined) {
+      if (id !== 'mr') c.fail(`modalities.${id}.scanner: only the primary grid names its scanner`);
+      modalities[id].scanner = c.str(
+        mo.scanner,
+        `modalities.${id}.scanner`,
+        /^(MR|CT)$/,
+      ) as Scanner;
+    }
+    if (mo.values !== undefined) {
+      const at = `modalities.${id}.values`;
+      const v = c.obj(mo.values, at);
+      c.keys(v, at, ['unit', 'offset', 'step']);
+      modalities[id].values = {
+        unit: c.str(v.unit, `${at}.unit`, /^HU$/) as 'HU',
+        offset: c.num(v.offset, `${at}.offset`, -4096, 4096),
+        step: c.num(v.step, `${at}.step`, 1e-3, 64),
+      };
+    }
+    if (modalities[id].scanner === 'CT' && !modalities[id].values)
+      c.fail(`modalities.${id}: a CT grid must say what its bytes measure (values, in HU)`);
   }
   if (!modalities.mr) c.fail('modalities.mr is required');
 
