@@ -10,6 +10,7 @@
  */
 import type { Study } from '../shared/study/reader.ts';
 import { StudyError } from '../shared/study/schema.ts';
+import { channelName } from '../shared/schema/channels.ts';
 import type { AppContext } from './context/appContext.ts';
 import { isDesktopHost } from './dom/desktopHost.ts';
 import type { Session } from './collab/session.ts';
@@ -85,7 +86,7 @@ function loadPhases(ctx: AppContext, study: Study, onFirst: (res: Residency) => 
   const line = () =>
     residency.loaded < residency.total
       ? `Loading phases… ${residency.loaded}/${residency.total} volumes resident${coarse()}`
-      : `${timing.mrTimes.length} MR phases${us} resident (${onGpu(residency.residentBytes)})${coarse()} · ${projection.shown.playback.bpm} bpm${timing.hasUs && !timing.usRegistered ? ' · ultrasound not registered' : ''}`;
+      : `${timing.mrTimes.length} ${channelName('mr', timing.image.scanner)} phases${us} resident (${onGpu(residency.residentBytes)})${coarse()} · ${projection.shown.playback.bpm} bpm${timing.hasUs && !timing.usRegistered ? ' · ultrasound not registered' : ''}`;
   projection.on('change', () => void (status.error || setStatus(line())));
   const bar = $('load') as HTMLProgressElement;
   const { residency, done } = startResidency(

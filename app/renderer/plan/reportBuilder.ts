@@ -243,6 +243,7 @@ export async function buildReportInput(
       mrPhases: timing.mrTimes.length,
       phaseTimes: timing.mrTimes,
       heartRateBpm: study.heartRateBpm,
+      ...(timing.image.scanner === 'CT' ? { scanner: 'CT' as const } : {}),
     },
     participants,
     device: {

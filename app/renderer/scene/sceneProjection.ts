@@ -91,6 +91,8 @@ export interface SceneProjection {
   readonly quarantined: number;
   /** The control points a channel's table is drawn from (edited or its preset's). */
   points(id: ChannelId): readonly LutPoint[];
+  /** The preset a channel shows: the document's, or the study's scanner's default for it. */
+  preset(id: ChannelId): string;
   /** Show `apply` over the scene until `endPreview(key)` (or a prefix of it). */
   preview(key: string, apply: (s: SceneState) => void): void;
   endPreview(keyPrefix: string): void;
@@ -148,7 +150,7 @@ function configFor(shown: SceneState, session: SessionSettings, timing: StudyTim
     config.gradient = 'central';
   Object.assign(config.occluder, occluder);
   Object.assign(config.occluder.shape, shape);
-  const projected = projectScene(shown, config, DEFAULT_LUTS);
+  const projected = projectScene(shown, config, DEFAULT_LUTS, timing.image);
   config.stepMm = session.stepOverrideMm ?? stepVoxels * timing.minSpacingMm;
   return { config, ...projected };
 }
@@ -277,6 +279,7 @@ export function createSceneProjection(opts: {
       return quarantined;
     },
     points: (id) => pointsOf(projected, id),
+    preset: (id) => projected.luts[id],
     // Synchronous: a commit that follows reads `shown` with the preview in it.
     preview(key, apply) {
       previews.set(key, apply);

@@ -7,6 +7,7 @@
 import type { MrGridLayout } from '../../shared/schema/channels.ts';
 import { buildLutRows } from '../../shared/render/lut.ts';
 import { presetPoints, type LutChoice, type LutPoint } from '../../shared/schema/lutPresets.ts';
+import type { PrimaryImage } from '../../shared/schema/ctValues.ts';
 import type { VolumeConfig, VolumeParams } from '../../shared/render/volumeParams.ts';
 import { occupancyGrid } from '../../shared/render/occupancy.ts';
 import {
@@ -43,16 +44,20 @@ export interface StudyTiming {
   minSpacingMm: number;
   /** How the study packs its MR grid's channels (which the shader's defines name). */
   mrLayout: MrGridLayout;
+  /** The primary grid's scanner (and a CT's HU scale): its name, presets and slice window. */
+  image: PrimaryImage;
 }
 
 /** The tables a projection chose: presets by channel, and the edited ones. */
 export interface Tables {
   luts: LutChoice;
+  /** The study's primary grid (a CT preset is placed through its scale). */
+  image: PrimaryImage;
   customLuts: Partial<Record<ChannelId, LutPoint[]>>;
 }
 /** The control points a channel's table is drawn from (edited or its preset's). */
 export const pointsOf = (t: Tables, id: ChannelId): readonly LutPoint[] =>
-  t.customLuts[id] ?? presetPoints(id, t.luts[id]);
+  t.customLuts[id] ?? presetPoints(id, t.luts[id], t.image);
 
 /**
  * What the viewer is given, each only when it changed: params, tables, occupancy, and the

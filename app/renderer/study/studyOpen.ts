@@ -17,7 +17,8 @@ import { filesSource, loadPicked, LOCAL_STUDY } from './folderSource.ts';
 import type { Invite } from '../../shared/scene/invite.ts';
 import type { StudyIdentity } from '../../shared/study/identity.ts';
 import { autoMrTable } from '../../shared/render/lut.ts';
-import { mrGridLayout } from '../../shared/schema/channels.ts';
+import { channelName, mrGridLayout } from '../../shared/schema/channels.ts';
+import { primaryImage } from '../../shared/schema/ctValues.ts';
 import type { Residency } from '../gpu/residency.ts';
 import { KEPT_PREFIX, keptSource, keptStudy } from './studyLibrary.ts';
 
@@ -71,10 +72,11 @@ function fromSession(study: Study, how: string): OpenedStudy {
   const name = m.label?.trim() || `Study ${study.identity.id.slice(0, 12)}`;
   const phases = m.modalities.mr?.phaseTimes.length ?? 0;
   const echo = m.modalities.us ? `, ${m.modalities.us.phaseTimes.length} ultrasound` : '';
+  const primary = channelName('mr', primaryImage(m.modalities.mr).scanner);
   return {
     study,
     label: name,
-    shown: `${name} · ${phases} MR phases${echo}, ${m.heartRateBpm} bpm (${how})`,
+    shown: `${name} · ${phases} ${primary} phases${echo}, ${m.heartRateBpm} bpm (${how})`,
   };
 }
 
@@ -158,6 +160,7 @@ export function studyScene(study: Study): {
       usRegistered: hasUs && !!m.registration && m.registration.method !== 'none',
       minSpacingMm: Math.min(...mrGrid.spacing),
       mrLayout: mrGridLayout(m.channels.map((c) => c.id)),
+      image: primaryImage(m.modalities.mr),
     },
     mrDims: mrGrid.dims,
     home,
@@ -169,7 +172,8 @@ export function studyScene(study: Study): {
  * A cine study without masks gets its MR table from its own histogram (lut.ts's autoMrTable:
  * the bright blood pool opaque, the rest clear), so the heart shows on first open. It is the
  * study's default (base), every peer computes the same one, and a preset chosen or a table
- * edited in the document replaces it.
+ * edited in the document replaces it. A CT needs none: its bytes are HU, and its presets,
+ * defined in HU, show the blood pool as they are.
  */
 export function autoTable(
   study: Study,
@@ -178,6 +182,7 @@ export function autoTable(
   projection: { project(): void },
 ): void {
   if (study.manifest.channels.some((c) => c.kind === 'mask')) return;
+  if (primaryImage(study.manifest.modalities.mr).scanner === 'CT') return;
   const d = res.mrData[0];
   if (!d) return;
   const h = new Uint32Array(256);

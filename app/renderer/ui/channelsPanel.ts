@@ -1,12 +1,14 @@
 /**
  * The Channels section: for each channel of the study, show/hide, its lookup table (a preset
  * or an edited curve over the channel's histogram), blend and brightness. Every control writes
- * the document; what it shows comes from the projection.
+ * the document; what it shows comes from the projection. A CT study's primary channel is named
+ * "CT" and lists the CT presets (the one shown: the projection's `preset`, which may be the CT
+ * default while the document holds an MR name).
  */
 import { lutPresetNames } from '../../shared/schema/lutPresets.ts';
 import { channelFields } from '../../shared/schema/fields.ts';
 import { setChannel } from '../../shared/scene/sceneDoc.ts';
-import { CHANNELS, type ChannelId } from '../../shared/schema/channels.ts';
+import { channelName, CHANNELS, type ChannelId } from '../../shared/schema/channels.ts';
 import type { AppContext, Panel } from '../context/appContext.ts';
 import type { Residency } from '../gpu/residency.ts';
 import { assign, checkbox, el, section, select } from '../dom/dom.ts';
@@ -25,8 +27,11 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
   const { projection: pj, doc, me, commits } = ctx;
   const editors = new Map<ChannelId, LutEditor>();
   const refreshers: (() => void)[] = [];
-  const sections = CHANNELS.filter((c) => c.grid !== 'us' || ctx.timing.hasUs).map(
-    ({ id, name }) => {
+  const { scanner } = ctx.timing.image;
+  const primary = channelName('mr', scanner);
+  const sections = CHANNELS.filter((c) => c.grid !== 'us' || ctx.timing.hasUs)
+    .map((c) => ({ id: c.id, name: channelName(c.id, scanner) }))
+    .map(({ id, name }) => {
       const f = channelFields(id);
       const s = () => pj.shown.channels[id];
       const write = (patch: Parameters<typeof setChannel>[2]) => setChannel(doc, id, patch, me);
@@ -45,8 +50,11 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
       editors.set(id, editor);
       const show = checkbox(`Show ${name}`, s().visible, (v) => write({ visible: v }));
       // A preset replaces the edited table.
-      const table = select(`${name} lookup table`, lutPresetNames(id), s().lut, (v) =>
-        write({ lut: v, points: null }),
+      const table = select(
+        `${name} lookup table`,
+        lutPresetNames(id, scanner),
+        pj.preset(id),
+        (v) => write({ lut: v, points: null }),
       );
       // An edited table is not the preset any more: the select says so (choosing the preset
       // again goes back to it).
@@ -68,22 +76,22 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
       let shownPoints = '';
       refreshers.push(() => {
         assign(show.input, 'checked', s().visible);
-        assign(table.input, 'value', s().points ? EDITED : s().lut);
-        assign(edited, 'textContent', `edited (from ${s().lut})`);
+        assign(table.input, 'value', s().points ? EDITED : pj.preset(id));
+        assign(edited, 'textContent', `edited (from ${pj.preset(id)})`);
         const key = JSON.stringify(pj.points(id));
         if (key !== shownPoints) editor.setPoints(pj.points(id));
         shownPoints = key;
         blend.refresh();
         brightness.refresh();
       });
-      // An ultrasound placed as scanned, not aligned to the MR: said where it is shown.
+      // An ultrasound placed as scanned, not aligned to the MR (or CT): said where it is shown.
       const unregistered =
         id === 'us' && !ctx.timing.usRegistered
           ? [
               el(
                 'p',
                 { class: 'warning', role: 'note', id: 'us-unregistered' },
-                'Not registered to the MR: this study’s ultrasound sits where it was scanned (its registration is “none”), so what it shows may be millimetres from the MR’s anatomy. Import it with registration to align it.',
+                `Not registered to the ${primary}: this study’s ultrasound sits where it was scanned (its registration is “none”), so what it shows may be millimetres from the ${primary}’s anatomy. Import it with registration to align it.`,
               ),
             ]
           : [];
@@ -98,8 +106,7 @@ export function createChannelsPanel(ctx: AppContext): ChannelsPanel {
         blend.root,
         brightness.root,
       );
-    },
-  );
+    });
   const off = pj.on('change', () => refreshers.forEach((r) => r()));
   return {
     root: section('Channels', ...sections),

@@ -12,6 +12,7 @@ import { cyclePlotSvg, septalDiagramSvg } from '../../shared/plan/figures.ts';
 import type { CyclePlan } from '../../shared/plan/cycle.ts';
 import { frameAt, toFrame } from '../../shared/plan/track.ts';
 import { RIMS, type RimId } from '../../shared/schema/rims.ts';
+import { channelName } from '../../shared/schema/channels.ts';
 import { sizeForWaist } from '../../shared/occluder/catalogue.ts';
 import type { V3 } from '../../shared/math/vec3.ts';
 import { setOccluder, setPlan } from '../../shared/scene/sceneDoc.ts';
@@ -41,6 +42,7 @@ export interface PlanPanel extends Panel {
 
 export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
   const { projection: pj, doc, me, timing } = ctx;
+  const primary = channelName('mr', timing.image.scanner);
   const line = el(
     'output',
     { 'aria-live': 'polite', 'aria-label': 'Plan status' },
@@ -149,7 +151,7 @@ export function createPlanPanel(ctx: AppContext, planner: Planner): PlanPanel {
     const k = phaseOnScreen();
     if (!plan || (!force && k === shownPhase)) return;
     shownPhase = k;
-    plot.innerHTML = cyclePlotSvg(plan, fit, k);
+    plot.innerHTML = cyclePlotSvg(plan, fit, k, { axis: `${primary} phase` });
     const o = pj.shown.occluder;
     const size = sizeForWaist(o.waistMm);
     diagram.innerHTML = septalDiagramSvg(

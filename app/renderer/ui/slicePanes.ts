@@ -1,13 +1,14 @@
 /**
  * One slice pane's geometry and input (sliceViews.ts): the oblique pane's frame along the device
- * axis or the septal normal, each pane's plane through the crosshair, and a pane's pointer, wheel
- * and key input turned into crosshair moves and scrolls.
+ * axis or the septal normal, each pane's plane through the crosshair, a pane's pointer, wheel
+ * and key input turned into crosshair moves and scrolls, and the scale the window is shown on.
  */
 import type { ObliqueMode, PaneId } from './sliceViews.ts';
 import { addScaled, cross, dot, norm, scale, sub, type V3 } from '../../shared/math/vec3.ts';
 import { quaternionToAxis } from '../../shared/occluder/pose.ts';
 import type { AppContext } from '../context/appContext.ts';
 import type { Caliper } from './caliper.ts';
+import { axisToHu, huToAxis, type PrimaryImage } from '../../shared/schema/ctValues.ts';
 
 /** a · (1/|a|): not vec3's a / |a|, which can differ in the last bit; the slices keep theirs. */
 export const unit = (a: V3): V3 => scale(a, 1 / (norm(a) || 1));
@@ -162,6 +163,36 @@ export function bindPaneInput(canvas: HTMLCanvasElement, id: PaneId, h: PaneInpu
     e.preventDefault();
     e.stopPropagation();
   });
+}
+
+/**
+ * How the window and level are shown: on the 0–1 axis for an MR (its bytes have no unit), in
+ * HU for a CT — a window's width `span` HU per unit of the axis, a level at `base` + span · l.
+ */
+export interface WindowScale {
+  unit: '' | 'HU';
+  span: number;
+  base: number;
+  /** The sliders' step, and how their bounds are rounded onto it (HU: whole units). */
+  step: number;
+  bound: (v: number) => number;
+  initial: { window: number; level: number };
+}
+export function windowScale(image: PrimaryImage): WindowScale {
+  if (image.scanner === 'MR')
+    return {
+      unit: '',
+      span: 1,
+      base: 0,
+      step: 0.01,
+      bound: (x) => x,
+      initial: { window: 1, level: 0.5 },
+    };
+  const v = image.values;
+  const span = axisToHu(1, v) - axisToHu(0, v);
+  // A cardiac CTA window (W 800, L 200 HU): contrast blood bright, myocardium grey, fat dark.
+  const initial = { window: 800 / span, level: huToAxis(200, v) };
+  return { unit: 'HU', span, base: v.offset, step: 1, bound: Math.round, initial };
 }
 
 /**

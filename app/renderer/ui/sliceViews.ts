@@ -10,18 +10,25 @@
  * 3D view moves it to the anatomy under the pointer (`setCrosshair`). The wheel or PageUp/Down
  * steps a slice through the volume. While the caliper measures, clicks on a slice place its
  * points there — in a slice the defect's edge is unambiguous. Layout, crosshair and window are
- * this window's (session scope), like the camera.
+ * this window's (session scope), like the camera. A CT's window and level are set and shown in
+ * HU (through the study's byte scale; it opens on a cardiac window), an MR's on its 0–1 axis.
  */
 import { addScaled, dot, type V3 } from '../../shared/math/vec3.ts';
 import { gridBounds } from '../../shared/render/volumeGeometry.ts';
 import type { Grid } from '../../shared/study/schema.ts';
-import { MASK_CHANNELS, type ChannelId } from '../../shared/schema/channels.ts';
+import { channelName, MASK_CHANNELS, type ChannelId } from '../../shared/schema/channels.ts';
 import type { AppContext, Panel } from '../context/appContext.ts';
 import { createSliceRenderer, type SlicePlane, type SliceLook } from '../gpu/sliceRenderer.ts';
 import type { Caliper } from './caliper.ts';
 import { createDeviceSection, drawCaliper, drawCrosshair, drawLetters } from './sliceOverlays.ts';
-import { el, range, select } from '../dom/dom.ts';
-import { bindPaneInput, obliqueFrameOf, paneSlice } from './slicePanes.ts';
+import { assign, el, range, select } from '../dom/dom.ts';
+import {
+  bindPaneInput,
+  obliqueFrameOf,
+  paneSlice,
+  windowScale,
+  type WindowScale,
+} from './slicePanes.ts';
 
 export type PaneId = 'axial' | 'coronal' | 'sagittal' | 'oblique';
 export type ObliqueMode = 'along' | 'across';
@@ -73,9 +80,9 @@ export function createSliceViews(
   let oblique: ObliqueMode = 'along';
   let obliqueOffset = 0;
   let drawn = 0;
+  const scale = windowScale(ctx.timing.image);
   const look: { window: number; level: number; source: 'mr' | 'us'; masks: ChannelId[] } = {
-    window: 1,
-    level: 0.5,
+    ...scale.initial,
     source: 'mr',
     masks: [],
   };
@@ -188,7 +195,7 @@ export function createSliceViews(
       scroll,
     });
 
-  const ui = createSliceControls(look, {
+  const ui = createSliceControls(look, scale, channelName('mr', ctx.timing.image.scanner), {
     toggle: () => api.setOpen(!open),
     oblique: (mode) => api.setOblique(mode),
     changed: schedule,
@@ -256,13 +263,41 @@ export function createSliceViews(
 
 function createSliceControls(
   look: { window: number; level: number; source: 'mr' | 'us' },
+  scale: WindowScale,
+  primary: string,
   on: { toggle(): void; oblique(mode: ObliqueMode): void; changed(): void },
 ) {
   const toggle = el('button', { type: 'button', 'aria-pressed': 'false' }, 'Show slice views');
   toggle.addEventListener('click', () => on.toggle());
-  const win = range('Slice window', 0.02, 1, 0.01, look.window, (v) => setWindow(v, look.level));
-  const lev = range('Slice level', 0, 1, 0.01, look.level, (v) => setWindow(look.window, v));
-  const source = select('Slice source', ['MR', 'Ultrasound'], 'MR', (v) => {
+  const { span, base, unit, bound } = scale;
+  const shownWindow = (w: number) => w * span,
+    shownLevel = (l: number) => base + l * span;
+  const label = (what: string) => (unit ? `${what} (${unit})` : what);
+  const win = range(
+    label('Slice window'),
+    bound(shownWindow(0.02)),
+    bound(shownWindow(1)),
+    scale.step,
+    shownWindow(look.window),
+    (v) => setWindow(v / span, look.level),
+  );
+  const lev = range(
+    label('Slice level'),
+    bound(shownLevel(0)),
+    bound(shownLevel(1)),
+    scale.step,
+    shownLevel(look.level),
+    (v) => setWindow(look.window, (v - base) / span),
+  );
+  // A CT's window in words (a slider shows no number); an MR's axis has no unit to say.
+  const readout = el('output', { id: 'slice-window-readout', 'aria-live': 'polite' }, '');
+  const showReadout = () => {
+    const w = Math.round(shownWindow(look.window)),
+      l = Math.round(shownLevel(look.level));
+    if (unit) assign(readout, 'textContent', `W ${w} · L ${l} ${unit}`);
+  };
+  showReadout();
+  const source = select('Slice source', [primary, 'Ultrasound'], primary, (v) => {
     look.source = v === 'Ultrasound' ? 'us' : 'mr';
     on.changed();
   });
@@ -277,6 +312,7 @@ function createSliceControls(
     { class: 'slice-settings' },
     win.root,
     lev.root,
+    ...(unit ? [readout] : []),
     source.root,
     obl.root,
   );
@@ -285,8 +321,9 @@ function createSliceControls(
   function setWindow(w: number, l: number) {
     look.window = Math.min(1, Math.max(0.02, w));
     look.level = Math.min(1, Math.max(0, l));
-    win.input.value = String(look.window);
-    lev.input.value = String(look.level);
+    win.input.value = String(shownWindow(look.window));
+    lev.input.value = String(shownLevel(look.level));
+    showReadout();
     on.changed();
   }
   return {

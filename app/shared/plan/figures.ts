@@ -30,7 +30,8 @@ export function cyclePlotSvg(
   plan: CyclePlan,
   fit: FitReport | null,
   current: number | null,
-  { width = 340, height = 170 } = {},
+  /** `axis`: the phase axis's name ("MR phase", "CT phase"). */
+  { width = 340, height = 170, axis = 'MR phase' } = {},
 ): string {
   const ok = plan.phases.map((p, k) => ({ p, k })).filter((x) => x.p.ok) as {
     p: Extract<PhasePlan, { ok: true }>;
@@ -65,7 +66,7 @@ export function cyclePlotSvg(
       `<text x="${x(k).toFixed(1)}" y="${pad.t + h + 12}" text-anchor="middle">${k + 1}</text>`,
     );
   parts.push(
-    `<text x="${pad.l + w / 2}" y="${height - 2}" text-anchor="middle">MR phase</text><text x="10" y="${pad.t + h / 2}" transform="rotate(-90 10 ${pad.t + h / 2})" text-anchor="middle">mm</text>`,
+    `<text x="${pad.l + w / 2}" y="${height - 2}" text-anchor="middle">${axis}</text><text x="10" y="${pad.t + h / 2}" transform="rotate(-90 10 ${pad.t + h / 2})" text-anchor="middle">mm</text>`,
   );
   if (fit)
     parts.push(

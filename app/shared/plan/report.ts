@@ -8,7 +8,7 @@
 import {
   commentMeta,
   devicePose,
-  FOOTER,
+  footer,
   noWarningsText,
   PHASE_COLUMNS,
   phaseRows,
@@ -110,7 +110,7 @@ ${esc(place)}</p></section>
 <section id="rims"><h2>Rim diagram (en face, from the right atrium)</h2><div class="figs">${figures.rims.map((f) => f.svg).join('')}</div></section>
 <section id="views"><h2>Device views</h2>${views}</section>
 <section id="comments"><h2>Comments</h2>${comments}</section>
-<footer><p class="muted">${esc(FOOTER)}</p></footer>
+<footer><p class="muted">${esc(footer(r))}</p></footer>
 </body></html>
 `;
 }

@@ -187,7 +187,7 @@ export async function reportPdf(
   if (views.length) f.images(views, { columns: 3 });
   else f.paragraph('No views were rendered.', { color: INK.muted });
   comments(f, r);
-  f.paragraph(words.FOOTER, { size: 8, color: INK.muted });
+  f.paragraph(words.footer(r), { size: 8, color: INK.muted });
   f.finish((page, pages) => `${words.REPORT_TITLE} — ${r.study.label} · page ${page} of ${pages}`);
   if (f.missing.size) {
     const chars = [...f.missing];

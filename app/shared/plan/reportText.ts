@@ -9,6 +9,11 @@ import type { FitReport } from './fit.ts';
 import { cyclePlotSvg, septalDiagramSvg } from './figures.ts';
 import { DEFICIENT_RIM_MM } from './rims.ts';
 import { RIMS } from '../schema/rims.ts';
+import { channelName } from '../schema/channels.ts';
+import type { Scanner } from '../schema/ctValues.ts';
+
+/** What the report calls the study's primary image: "MR", or "CT" (channels.ts). */
+const imageName = (r: ReportInput) => channelName('mr', r.study.scanner);
 
 export const f1 = (v: number | null | undefined) =>
   v === null || v === undefined ? '–' : v.toFixed(1);
@@ -25,6 +30,8 @@ export interface ReportInput {
     mrPhases: number;
     phaseTimes: readonly number[];
     heartRateBpm: number;
+    /** The primary image's scanner (absent: MR); the report names the image by it. */
+    scanner?: Scanner;
   };
   participants: { name: string; role: string; fingerprint: string | null }[];
   device: {
@@ -62,7 +69,7 @@ export const REPORT_TITLE = 'ASD closure plan';
 
 /** The study in one line, and where the report came from. */
 export const studyLine = (r: ReportInput) =>
-  `${r.study.label} · ${r.study.mrPhases} MR phases · ${r.study.heartRateBpm} bpm`;
+  `${r.study.label} · ${r.study.mrPhases} ${imageName(r)} phases · ${r.study.heartRateBpm} bpm`;
 export const provenanceLine = (r: ReportInput) =>
   `Study package sha256 ${r.study.checksum} · generated ${r.generatedAt} by ${r.app}`;
 
@@ -162,8 +169,9 @@ export const commentMeta = (c: {
 }) =>
   `${c.verified} · ${c.time}${c.phase !== undefined ? ` · phase ${c.phase + 1}` : ''}${c.status !== 'open' ? ` · ${c.status}` : ''}`;
 
-export const FOOTER =
-  "Measured from the study's masks and MR by Atrium's planner: the septal plane where the atrial masks meet, the defect as the blood-bright part of the septum, its diameters as caliper widths of its outline, rims along each landmark's direction. A planning aid, not a diagnosis: the operator confirms every measure on the images.";
+/** The report's last words: how it was measured, from what. */
+export const footer = (r: ReportInput) =>
+  `Measured from the study's masks and ${imageName(r)} by Atrium's planner: the septal plane where the atrial masks meet, the defect as the blood-bright part of the septum, its diameters as caliper widths of its outline, rims along each landmark's direction. A planning aid, not a diagnosis: the operator confirms every measure on the images.`;
 
 /**
  * The report's figures as SVG: the defect through the cycle, and the en-face rim diagram at
@@ -185,7 +193,7 @@ export function reportFigures(r: ReportInput): {
   const phases = [r.endDiastole];
   if (plan.largest && plan.largest.phase !== r.endDiastole) phases.push(plan.largest.phase);
   return {
-    cycle: cyclePlotSvg(plan, r.fit, null),
+    cycle: cyclePlotSvg(plan, r.fit, null, { axis: `${imageName(r)} phase` }),
     rims: phases.map((phase) => ({ phase, svg: deviceSvg(phase) })),
   };
 }

@@ -7,11 +7,14 @@
  *
  * Pure: no DOM, Node or three.js.
  */
+import type { Scanner } from './ctValues.ts';
 
 export interface ChannelDef {
   readonly id: string;
   /** What the panel calls it. */
   readonly name: string;
+  /** What it is called where the study's primary grid is a CT's (absent: `name`). */
+  readonly ctName?: string;
   /** The grid its voxels live on: the MR grid (packed four to a texel) or the ultrasound's own. */
   readonly grid: 'mr' | 'us';
   /** Component of its grid's texel: MR grid channels pack as one RGBA8 texel (one fetch). */
@@ -26,7 +29,7 @@ export interface ChannelDef {
 }
 
 export const CHANNELS = [
-  { id: 'mr', name: 'MR', grid: 'mr', texel: 0, lutRow: 0, kind: 'intensity' },
+  { id: 'mr', name: 'MR', ctName: 'CT', grid: 'mr', texel: 0, lutRow: 0, kind: 'intensity' },
   { id: 'us', name: 'Ultrasound', grid: 'us', texel: 0, lutRow: 1, kind: 'intensity' },
   {
     id: 'laa',
@@ -71,6 +74,15 @@ const byId = Object.fromEntries(CHANNELS.map((c) => [c.id, c])) as Record<Channe
 
 export const isChannelId = (v: unknown): v is ChannelId =>
   typeof v === 'string' && Object.hasOwn(byId, v);
+
+/**
+ * What the page, the slice views and the report call a channel on a study of `scanner`: the
+ * primary channel of a CT is "CT" (same channel, grid and texel; ctValues.ts), the rest as named.
+ */
+export function channelName(id: ChannelId, scanner: Scanner = 'MR'): string {
+  const c: ChannelDef = byId[id];
+  return (scanner === 'CT' && c.ctName) || c.name;
+}
 
 /** Row of each channel in the lookup-table texture (and index in uBlend / uBrightness). */
 export const LUT_ROW = Object.fromEntries(CHANNELS.map((c) => [c.id, c.lutRow])) as Record<

@@ -12,7 +12,7 @@
  */
 import type { V3 } from '../math/vec3.ts';
 import { CHANNELS, type ChannelId } from './channels.ts';
-import { DEFAULT_LUTS, lutPresetNames, type LutPoint } from './lutPresets.ts';
+import { DEFAULT_LUTS, lutFieldNames, type LutPoint } from './lutPresets.ts';
 import type { RimLandmarks } from './rims.ts';
 import {
   isClipPlanes,
@@ -204,7 +204,7 @@ function channelTable(id: ChannelId) {
     blend: number(0, 1, 0.05, c.kind === 'mask' ? 0.8 : c.grid === 'us' ? 0.6 : 1),
     /** Colour gain. */
     brightness: number(0, 4, 0.05, 1),
-    lut: oneOf(lutPresetNames(id), DEFAULT_LUTS[id]),
+    lut: oneOf(lutFieldNames(id), DEFAULT_LUTS[id]),
     /** An edited table's control points; null: the preset named by lut. */
     points: {
       kind: 'value',
