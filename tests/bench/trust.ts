@@ -34,6 +34,10 @@ import {
 import { createFrameCodec, FRAME_VERSION } from '../../app/shared/trust/frames.ts';
 import { RELAY_PROTOCOLS } from '../../app/shared/trust/relayControl.ts';
 import { dirSource } from '../../preprocess/studyFs.ts';
+import { readdirSync } from 'node:fs';
+import { openDesktopStore } from '../../app/main/desktopStore.ts';
+import { filesHolding } from '../support/atRest.ts';
+import { testKeychain } from '../support/testKeychain.ts';
 import { commentAppendCost } from './commentAppend.ts';
 import { sealingCost } from './sealingCost.ts';
 import { startTrustHarness, update } from './trustHarness.ts';
@@ -267,6 +271,29 @@ await attack('symbolic link and FIFO in a study package', async () => {
     );
     hold(!why.includes('read'), why.join(', '));
     return why.join('; ');
+  } finally {
+    await rm(root, { recursive: true, force: true });
+  }
+});
+await attack('read the comments at rest (the desktop store’s files, and a canary)', async () => {
+  const root = await mkdtemp(join(tmpdir(), 'atrium-at-rest-'));
+  try {
+    const canaries = ['canary-at-rest-51c0 septal rim', 'Dr Canary-at-rest'];
+    const opened = openDesktopStore(root, testKeychain());
+    const doc = new Y.Doc();
+    doc.on('update', (u: Uint8Array) => opened.store.append('room-at-rest', u));
+    for (let i = 0; i < 5; i++)
+      addComment(doc, plainComment(canaries[1]!, `${canaries[0]} #${i}`), 'me');
+    const open = filesHolding(root, canaries);
+    const found = opened.store.search('room-at-rest', 'canary-at-rest').length;
+    opened.store.close();
+    const closed = filesHolding(root, canaries);
+    hold(found === 5, `the store lost comments (${found} of 5 found by its own search)`);
+    hold(
+      open.length === 0 && closed.length === 0,
+      `in clear in ${[...open, ...closed].join(', ')}`,
+    );
+    return `5 comments stored and found by the store's search; no file (${readdirSync(root).join(', ')}) holds their text or author, open or closed`;
   } finally {
     await rm(root, { recursive: true, force: true });
   }
