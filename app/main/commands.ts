@@ -15,6 +15,7 @@ import type { RecentStudies } from './recent.ts';
 import type { Progress } from '../../preprocess/import/pipeline.ts';
 import type { PacsImportOutcome } from '../shared/pacsContract.ts';
 import { runImportInThread } from './importThread.ts';
+import { ImportError } from '../../preprocess/import/volume.ts';
 import type { Store } from './store.ts';
 
 export interface Dialogs {
@@ -27,6 +28,11 @@ export interface Dialogs {
   pickImport?(): Promise<ImportChoice | null>;
   /** Where to write a study package (a new folder), or null if cancelled. */
   pickPackageFolder?(title: string, defaultName: string): Promise<string | null>;
+  /**
+   * The patient's heart rate (bpm), asked where the import's files carry none (`problem`: the
+   * importer's words), or null if the user cancelled: never assumed.
+   */
+  askHeartRate?(problem: string): Promise<number | null>;
 }
 
 /** How an import ended (a failure throws): the same words the page gets for a PACS import. */
@@ -37,6 +43,8 @@ export interface ImportChoice {
   us: string[];
   labels?: string;
   out: string;
+  /** The user's heart rate, where the files carry none (asked after the importer says so). */
+  heartRateBpm?: number;
 }
 
 export interface CommandDeps {
@@ -161,7 +169,20 @@ export function createCommands(deps: CommandDeps) {
       try {
         const outcome = await importWith(
           async () => (await dialogs.pickImport?.()) ?? null,
-          (choice, signal) => runImportInThread(choice, onProgress, signal),
+          async (choice, signal) => {
+            for (;;)
+              try {
+                return await runImportInThread(choice, onProgress, signal);
+              } catch (e) {
+                // Files without a heart rate: the user's is asked, then the import runs again.
+                const bpm =
+                  e instanceof ImportError && e.need === 'heartRate' && !signal.aborted
+                    ? await dialogs.askHeartRate?.(e.problem)
+                    : null;
+                if (!bpm) throw e;
+                choice = { ...choice, heartRateBpm: bpm };
+              }
+          },
         );
         return outcome === 'opened';
       } catch (e) {

@@ -211,6 +211,20 @@ app.whenReady().then(() => {
       };
     },
     pickPackageFolder,
+    // Electron has no number prompt: the common resting rates as buttons, none preselected.
+    askHeartRate: async (problem) => {
+      const rates = [50, 60, 70, 80, 90, 100, 110, 120];
+      const r = await dialog.showMessageBox(win, {
+        type: 'question',
+        title: 'Import: the patient’s heart rate',
+        message: 'The files carry no heart rate. What was the patient’s, during the scan?',
+        detail: `${problem}\n\nAnother rate: import from the command line with --bpm N.`,
+        buttons: [...rates.map((b) => `${b} bpm`), 'Cancel'],
+        cancelId: rates.length,
+        defaultId: rates.length,
+      });
+      return rates[r.response] ?? null;
+    },
   };
   const commands = createCommands({
     store,

@@ -152,14 +152,20 @@ describe('menu commands', () => {
     folder?: string | null;
     save?: string | null;
     importChoice?: ImportChoice | null;
+    heartRate?: number | null;
   }) {
     const errors: string[] = [];
     const shown: string[] = [];
+    const asked: string[] = [];
     const dialogs: Dialogs = {
       pickFolder: async () => answers.folder ?? null,
       savePath: async () => answers.save ?? null,
       showError: (t, m) => errors.push(`${t}: ${m}`),
       pickImport: async () => answers.importChoice ?? null,
+      askHeartRate: async (problem) => {
+        asked.push(problem);
+        return answers.heartRate ?? null;
+      },
     };
     const recent = openRecentStudies(join(dir, `recent-${Math.random()}.json`));
     let room: string | null = 'room-a';
@@ -171,7 +177,7 @@ describe('menu commands', () => {
       activeRoom: () => room,
       printToPdf: async (path) => new TextEncoder().encode(`%PDF-1.7 of ${path}`),
     });
-    return { commands, errors, shown, recent, noRoom: () => (room = null) };
+    return { commands, errors, shown, asked, recent, noRoom: () => (room = null) };
   }
 
   it('open a valid study package: shown, added to recent, reopened from recent', async () => {
@@ -224,6 +230,30 @@ describe('menu commands', () => {
     expect(bad.errors[0]).toMatch(/Import failed: read \(nope\.nii\): file not found/);
     expect(bad.shown).toEqual([]);
     expect(existsSync(join(dir, 'x'))).toBe(false);
+  });
+
+  it('import of files without a heart rate: the user is asked, and the import runs with theirs; cancelled, nothing', async () => {
+    const mr = join(dir, 'no-rate.nii.gz');
+    const v = {
+      dims: [12, 10, 8] as [number, number, number],
+      spacing: [2, 2, 3] as [number, number, number],
+      voxelToWorld: [2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 3, 0, 0, 0, 0, 1],
+      data: Float32Array.from({ length: 960 }, (_, i) => (i * 7) % 300),
+    };
+    writeNifti(mr, [v]); // one 3D volume: no time step, no rate
+    const out = join(dir, 'asked');
+    const s = setup({ importChoice: { mr: [mr], us: [], out }, heartRate: 90 });
+    expect(await s.commands.importStudy()).toBe(true);
+    expect(s.asked).toHaveLength(1);
+    expect(s.asked[0]).toMatch(/no heart rate in the MR's files/);
+    const m = JSON.parse(readFileSync(join(out, 'manifest.json'), 'utf8')) as {
+      heartRateBpm: number;
+    };
+    expect(m.heartRateBpm).toBe(90);
+    const no = setup({ importChoice: { mr: [mr], us: [], out: join(dir, 'not-asked') } });
+    expect(await no.commands.importStudy()).toBe(false);
+    expect(no.errors[0]).toMatch(/no heart rate in the MR's files/);
+    expect(existsSync(join(dir, 'not-asked'))).toBe(false);
   });
 
   it('import runs on a worker thread; Cancel Import stops it mid-registration, leaving nothing', async () => {
