@@ -8,17 +8,17 @@
 import { readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { beforeAll, describe, expect, it } from 'vitest';
-import { identity, invertAffine, multiply, rigid } from '../../app/shared/math/mat4.ts';
+import { identity, invertAffine, multiply } from '../../app/shared/math/mat4.ts';
 import {
   exportPhantomInputs,
   SMALL_PHANTOM,
   tre,
   type PhantomInputs,
 } from '../../preprocess/import/exportPhantom.ts';
-import { readImagePath, runImport } from '../../preprocess/import/nodeImport.ts';
+import { runImport } from '../../preprocess/import/nodeImport.ts';
 import { parseUsInit } from '../../preprocess/import/usInit.ts';
-import { writeMeta } from '../../preprocess/import/writeFormats.ts';
 import { runCli } from '../support/cli.ts';
+import { frameMove as move, movedUltrasound as moved } from '../support/usFrame.ts';
 import { tempDir } from '../support/importFixtures.ts';
 
 const { dir } = tempDir();
@@ -27,35 +27,9 @@ beforeAll(async () => {
   inputs = await exportPhantomInputs(join(dir, 'in'), SMALL_PHANTOM);
 }, 120_000);
 
-/** The ultrasound files written again with their frame moved by T0 (world → world). */
-async function movedUltrasound(name: string, T0: number[]): Promise<string[]> {
-  const out: string[] = [];
-  for (const [j, f] of inputs.us.entries()) {
-    const v = (await readImagePath(f))[0]!;
-    const g = join(dir, `${name}-${j}.mha`);
-    writeMeta(g, { ...v, voxelToWorld: multiply(T0, v.voxelToWorld) });
-    out.push(g);
-  }
-  return out;
-}
-
-/** Rotation (degrees about x and z) about the first ultrasound volume's centre, then a shift. */
-async function frameMove(rxDeg: number, rzDeg: number, shift: [number, number, number]) {
-  const v = (await readImagePath(inputs.us[0]!))[0]!;
-  const m = v.voxelToWorld;
-  const c = [0, 1, 2].map(
-    (r) =>
-      m[4 * r + 3]! +
-      ((v.dims[0] - 1) / 2) * m[4 * r]! +
-      ((v.dims[1] - 1) / 2) * m[4 * r + 1]! +
-      ((v.dims[2] - 1) / 2) * m[4 * r + 2]!,
-  ) as [number, number, number];
-  const rad = Math.PI / 180;
-  return multiply(
-    rigid(0, 0, 0, [c[0] + shift[0], c[1] + shift[1], c[2] + shift[2]]),
-    multiply(rigid(rxDeg * rad, 0, rzDeg * rad, [0, 0, 0]), rigid(0, 0, 0, [-c[0], -c[1], -c[2]])),
-  );
-}
+const movedUltrasound = (name: string, T0: number[]) => moved(inputs, dir, name, T0);
+const frameMove = (rx: number, rz: number, shift: [number, number, number]) =>
+  move(inputs, rx, rz, shift);
 
 describe('an echo in its own frame', () => {
   it('rotated 40° and shifted 60 mm, or shifted 250 mm: registered within 2 mm with no start given, and said', async () => {
