@@ -14,12 +14,13 @@ import { openStudy, type Study } from '../../app/shared/study/reader.ts';
 import { MANIFEST_FILE } from '../../app/shared/study/schema.ts';
 import {
   createStudyExchange,
+  createTransferKey,
   decodeTransfer,
   encodeTransfer,
-  type ExchangeOptions,
+  signTransfer,
   type StudyExchange,
-  type TransferLink,
 } from '../../app/shared/study/peerTransfer.ts';
+import { concat } from '../../app/shared/trust/bytes.ts';
 import { STUDY_MESSAGE, createFrameCodec } from '../../app/shared/trust/frames.ts';
 import {
   inviteFragment,
@@ -37,6 +38,12 @@ import type { SocketClass } from '../../app/shared/trust/sealedSocket.ts';
 import { RELAY_STUDY_BYTES_PER_SECOND } from '../../app/shared/schema/limits.ts';
 import { memoryPhantom, usGridAt } from '../support/smallPhantom.ts';
 import { startSignalingProcess, type SignalingProcess } from '../support/signaling.ts';
+import {
+  fetchInto as fetchIntoPeer,
+  keptWhole,
+  mesh,
+  type Peer,
+} from '../support/transferPeers.ts';
 
 let study: Study;
 
@@ -51,81 +58,9 @@ beforeAll(async () => {
   study = await openStudy(source);
 });
 
-interface Node {
-  ex: StudyExchange;
-  links: TransferLink[];
-  served: Study | null;
-  serving: boolean;
-}
-
-/** Exchanges joined pairwise by in-process links (messages delivered asynchronously, in order). */
-function mesh(
-  n: number,
-  opts: (
-    i: number,
-  ) => Partial<Omit<ExchangeOptions, 'served'>> & { served?: Study | null } = () => ({}),
-): Node[] {
-  const nodes: Node[] = [];
-  for (let i = 0; i < n; i++) {
-    const { served = null, ...o } = opts(i);
-    const node: Node = { ex: null!, links: [], served, serving: true };
-    node.ex = createStudyExchange({
-      links: () => node.links,
-      served: () =>
-        node.served && {
-          identity: node.served.identity,
-          files: node.served.manifest.chunks.map((c) => c.file),
-          read: (p) => node.served!.readFile(p),
-        },
-      serving: () => node.serving,
-      stallMs: 400,
-      askEveryMs: 100,
-      ...o,
-    });
-    nodes.push(node);
-  }
-  for (let i = 0; i < n; i++)
-    for (let j = i + 1; j < n; j++) {
-      const link = (from: number, to: number): TransferLink => {
-        let chain = Promise.resolve();
-        return {
-          id: `mem:${from}-${to}`,
-          broadcast: false,
-          rate: Infinity,
-          buffered: () => 0,
-          send: (m) => {
-            const copy = m.slice();
-            chain = chain.then(() => new Promise((r) => setTimeout(r, 0)));
-            return chain.then(() => nodes[to]!.ex.receive(back(to, from), copy));
-          },
-        };
-      };
-      const ij = link(i, j),
-        ji = link(j, i);
-      const back = (a: number, b: number) => (a === i && b === j ? ij : ji);
-      nodes[i]!.links.push(ij);
-      nodes[j]!.links.push(ji);
-    }
-  return nodes;
-}
-
-function fetchInto(node: Node, budget = 1e9) {
-  const kept = new Map<string, Uint8Array>();
-  const f = node.ex.fetch({
-    want: study.identity,
-    budgetBytes: budget,
-    kept: async (p) => kept.get(p) ?? null,
-    keep: async (p, b) => void kept.set(p, b),
-  });
-  return { f, kept };
-}
-
+const fetchInto = (node: Peer, budget?: number) => fetchIntoPeer(node, study, budget);
 async function expectWhole(kept: Map<string, Uint8Array>) {
-  expect(kept.get(MANIFEST_FILE)!.length).toBeGreaterThan(0);
-  for (const c of study.manifest.chunks)
-    expect(Buffer.from(kept.get(c.file)!).equals(Buffer.from(await study.readFile(c.file)))).toBe(
-      true,
-    );
+  expect(await keptWhole(kept, study)).toBe(true);
 }
 
 describe('study transfer between peers', () => {
@@ -184,23 +119,18 @@ describe('study transfer between peers', () => {
     // The staller answers `who`, takes requests and never sends a piece.
     const orig = stall!.ex.receive.bind(stall!.ex);
     stall!.ex.receive = (link, m) => {
-      if (decodeTransfer(m).op === 'get') return; // takes the request, sends nothing
+      if (decodeTransfer(m).m.op === 'get') return; // takes the request, sends nothing
       orig(link, m);
     };
     // The liar says it has the study and then refuses every file.
     const liarReceive = liar!.ex.receive.bind(liar!.ex);
     liar!.ex.receive = (link, m) => {
-      const msg = decodeTransfer(m);
+      const { m: msg } = decodeTransfer(m);
+      // Signed in the liar's own tag: its own refusal, which it is dropped for.
       if (msg.op === 'get')
-        return void link.send(
-          encodeTransfer({
-            op: 'nack',
-            from: liar!.ex.tag,
-            to: msg.from,
-            req: msg.req,
-            why: 'gone',
-          }),
-        );
+        return void liar!.ex.key
+          .then((k) => signTransfer(k, { op: 'nack', to: msg.from, req: msg.req, why: 'gone' }))
+          .then((wire) => link.send(wire));
       liarReceive(link, m);
     };
     const { f, kept } = fetchInto(x!);
@@ -236,14 +166,19 @@ describe('study transfer between peers', () => {
   it('counts malformed and oversized messages and goes on', async () => {
     const [x] = mesh(2, (i) => ({ served: i > 0 ? study : null }));
     const link = x!.links[0]!;
+    const k = await createTransferKey();
+    const to = (await x!.ex.key).tag;
+    const signed = async (body: Uint8Array) => concat(body, await k.sign(body));
+    const who = encodeTransfer({ op: 'who', from: k.tag, study: 'a'.repeat(64) });
     for (const m of [
       new Uint8Array([STUDY_MESSAGE]),
-      new Uint8Array([STUDY_MESSAGE, 9, 1, 65]),
-      Uint8Array.of(...encodeTransfer({ op: 'who', from: 'x', study: 'a'.repeat(64) }), 0),
-      encodeTransfer({
+      await signed(Uint8Array.of(STUDY_MESSAGE, 9, 1, 65)),
+      await signed(concat(who, Uint8Array.of(0))),
+      // A tag that is not a key's (too short).
+      await signed(encodeTransfer({ op: 'who', from: 'x', study: 'a'.repeat(64) })),
+      await signTransfer(k, {
         op: 'piece',
-        from: 'x',
-        to: 'y',
+        to,
         req: 1,
         offset: 0,
         total: 10,
@@ -251,9 +186,11 @@ describe('study transfer between peers', () => {
       }),
     ])
       x!.ex.receive(link, m);
-    expect(x!.ex.status().malformed).toBe(4);
+    expect(x!.ex.status().malformed).toBe(5);
     const { f } = fetchInto(x!);
     await f.done;
+    // The honest peer's own messages all verify.
+    expect(x!.ex.status().forged).toBe(0);
   });
 });
 

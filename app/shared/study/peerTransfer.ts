@@ -3,14 +3,23 @@
  * exchange per window, which serves the study it has open (transferServer.ts) and fetches the
  * invite's study from the others (transferFetch.ts), over the messages of transferProtocol.ts.
  * Trust comes from the invite: the manifest must hash to its study id and every chunk to the
- * manifest's sha256 before anything uses it. Pure (no DOM): the page, Node tests and the bench
- * use the same code.
+ * manifest's sha256 before anything uses it. Who speaks comes from the window's transfer key
+ * (transferKey.ts): a message is acted on only when it is signed by the key its `from` tag names,
+ * so a provider is dropped only for what it signed itself; a forged message is counted and
+ * ignored. Messages from one link are acted on in the order they came, verified or not. Pure (no
+ * DOM): the page, Node tests and the bench use the same code.
  */
-import { toB64url, randomBytes } from '../trust/bytes.ts';
 import { createTransferFetcher } from './transferFetch.ts';
+import {
+  createSpeaker,
+  createTransferKey,
+  createTransferVerifier,
+  type TransferKey,
+} from './transferKey.ts';
 import {
   decodeTransfer,
   HIGH_WATER_BYTES,
+  type ReceivedTransfer,
   type FetchOptions,
   type StudyFetch,
   type ServedStudy,
@@ -28,7 +37,9 @@ export {
   type TransferLink,
   type TransferMessage,
   type TransferStatus,
+  type UnsentTransfer,
 } from './transferProtocol.ts';
+export { createTransferKey, signTransfer, type TransferKey } from './transferKey.ts';
 
 export interface ExchangeOptions {
   /** The session's links now (direct peers connected, the relay if open). */
@@ -46,14 +57,16 @@ export interface ExchangeOptions {
   inflight?: number;
   /** How often `who` is asked while the transfer still looks for peers. */
   askEveryMs?: number;
+  /** This window's transfer key (its public key is its tag); a fresh one by default. */
+  key?: Promise<TransferKey>;
   /** Tests: what this window serves is damaged (a hostile peer's wrong bytes). */
   tamper?: (path: string, bytes: Uint8Array) => Uint8Array;
   onChange?: () => void;
 }
 
 export interface StudyExchange {
-  /** This window's transfer tag (random per window: not an identity). */
-  readonly tag: string;
+  /** This window's transfer key: its tag is the public key (fresh per window: not an identity). */
+  readonly key: Promise<TransferKey>;
   /** A study message from a link (sealed frame opened). Never throws. */
   receive(link: TransferLink, message: Uint8Array): void;
   /** The links changed (a peer connected): ask the new ones at once. */
@@ -65,7 +78,9 @@ export interface StudyExchange {
 }
 
 export function createStudyExchange(o: ExchangeOptions): StudyExchange {
-  const me = toB64url(randomBytes(9));
+  const key = o.key ?? createTransferKey();
+  const speaker = createSpeaker(key);
+  const verifier = createTransferVerifier();
   const perPeer = o.perPeer ?? 3;
   const st: TransferStatus = {
     state: 'idle',
@@ -80,6 +95,7 @@ export function createStudyExchange(o: ExchangeOptions): StudyExchange {
     refusedFiles: 0,
     servedBytes: 0,
     malformed: 0,
+    forged: 0,
     startedAt: null,
     firstFileAt: null,
     doneAt: null,
@@ -89,7 +105,7 @@ export function createStudyExchange(o: ExchangeOptions): StudyExchange {
   };
   const changed = () => o.onChange?.();
   const server = createTransferServer({
-    me,
+    speaker,
     links: o.links,
     served: o.served,
     serving: o.serving,
@@ -99,7 +115,7 @@ export function createStudyExchange(o: ExchangeOptions): StudyExchange {
     onChange: changed,
   });
   const fetcher = createTransferFetcher({
-    me,
+    speaker,
     links: o.links,
     st,
     stallMs: o.stallMs ?? 10_000,
@@ -109,22 +125,49 @@ export function createStudyExchange(o: ExchangeOptions): StudyExchange {
     onChange: changed,
   });
 
-  function receive(link: TransferLink, message: Uint8Array) {
-    let m;
-    try {
-      m = decodeTransfer(message);
-    } catch {
-      st.malformed++;
-      return changed();
-    }
-    if (m.from === me || (m.op !== 'who' && m.to !== me)) return;
+  let disposed = false;
+  /** Per link, the messages being verified, acted on in the order they came. */
+  const lines = new Map<string, Promise<void>>();
+  function act(link: TransferLink, { m }: ReceivedTransfer) {
     if (m.op === 'who') return server.who(link, m);
     if (m.op === 'get') return void server.get(link, m);
     fetcher.receive(link, m);
   }
+  function receive(link: TransferLink, message: Uint8Array) {
+    let r: ReceivedTransfer;
+    try {
+      r = decodeTransfer(message);
+    } catch {
+      st.malformed++;
+      return changed();
+    }
+    // Only the addressee verifies (on the relay every member sees every piece).
+    const verdict = key
+      .then(({ tag }) =>
+        r.m.from === tag || (r.m.op !== 'who' && r.m.to !== tag) ? null : verifier.verify(r),
+      )
+      .catch(() => false);
+    const line = (lines.get(link.id) ?? Promise.resolve())
+      .then(async () => {
+        const ok = await verdict;
+        if (ok === null || disposed) return;
+        if (!ok) {
+          st.forged++;
+          return changed();
+        }
+        act(link, r);
+      })
+      .catch(() => {
+        st.malformed++;
+      });
+    lines.set(link.id, line);
+    void line.then(() => {
+      if (lines.get(link.id) === line) lines.delete(link.id);
+    });
+  }
 
   return {
-    tag: me,
+    key,
     receive(link, message) {
       try {
         receive(link, message);
@@ -136,6 +179,7 @@ export function createStudyExchange(o: ExchangeOptions): StudyExchange {
     fetch: (f) => fetcher.fetch(f),
     status: () => ({ ...st, servedBytes: server.servedBytes(), dropped: [...st.dropped] }),
     dispose() {
+      disposed = true;
       server.dispose();
       fetcher.dispose();
     },

@@ -10,7 +10,6 @@
 import { MANIFEST_FILE, parseManifest, type Manifest } from './schema.ts';
 import { sha256Hex } from './sha256.ts';
 import {
-  sendOn,
   type FetchOptions,
   type StudyFetch,
   type TransferLink,
@@ -85,7 +84,7 @@ function createDelivery() {
  * and then, for more peers.
  */
 function createAsking(
-  o: Pick<RequestLimits, 'me' | 'links' | 'st'> & {
+  o: Pick<RequestLimits, 'speaker' | 'links' | 'st'> & {
     everyMs: number;
     /** Requests in flight. */
     busy(): number;
@@ -97,7 +96,7 @@ function createAsking(
     for (const link of o.links()) {
       if (onlyNew && asked.has(link.id)) continue;
       asked.add(link.id);
-      void sendOn(link, { op: 'who', from: o.me, study });
+      void o.speaker.say(link, { op: 'who', study });
     }
   }
   return {
@@ -131,7 +130,7 @@ export function createTransferFetcher(
   o: RequestLimits & { askEveryMs: number; onChange(): void },
 ): TransferFetcher {
   const { askEveryMs, onChange, ...limits } = o;
-  const { me, st } = limits;
+  const { speaker, st } = limits;
   let disposed = false;
   let want: FetchOptions | null = null;
   let manifest: Manifest | null = null;
@@ -150,7 +149,7 @@ export function createTransferFetcher(
   });
   const pump = () => requests.pump();
   const asking = createAsking({
-    me,
+    speaker,
     links: () => o.links(),
     st,
     everyMs: askEveryMs,
@@ -250,7 +249,7 @@ export function createTransferFetcher(
       return requests.have(link, m);
     }
     if (m.op === 'piece') return requests.piece(link, m);
-    if (m.op === 'nack') return requests.nack(m);
+    if (m.op === 'nack') return requests.nack(link, m);
   }
 
   return {

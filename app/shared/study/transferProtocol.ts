@@ -11,11 +11,20 @@
  *   piece (from, to, req, offset, total, b)   a piece of it, in order
  *   nack  (from, to, req, why)                I will not (declined, busy, not that file)
  *
- * Messages are decoded whole and checked (tags, study ids, piece bounds) before anyone acts on
- * them. Pure.
+ * Every member of the room, a viewer too, can seal a study frame, so the room's seal says nothing
+ * about who sent one. A window's transfer tag is therefore the public half of an Ed25519 key of
+ * its own (transferKey.ts), and every message is signed by it:
+ *
+ *   wire = body · Ed25519 signature (64) over "atrium/v1 transfer|" · body
+ *
+ * so no member can speak in another's tag (issue 33, item 6: a forged nack or piece in an honest
+ * provider's tag dropped it). Messages are decoded whole and checked (tags, study ids, piece
+ * bounds) before anyone acts on them; the signature is checked by the addressee only (on the
+ * relay every member sees every message). Pure.
  */
 import * as decoding from 'lib0/decoding';
 import * as encoding from 'lib0/encoding';
+import type { Bytes } from '../trust/bytes.ts';
 import { STUDY_MESSAGE } from '../trust/frames.ts';
 import { STUDY_ID, type StudyIdentity } from './identity.ts';
 import type { Manifest } from './schema.ts';
@@ -46,7 +55,14 @@ export interface ServedStudy {
 export const PIECE_BYTES = 60 * 1024;
 /** A link is not given another piece while it has this much queued. */
 export const HIGH_WATER_BYTES = 256 * 1024;
-const MAX_TAG = 24;
+/**
+ * A transfer tag: a raw 32-byte Ed25519 public key in canonical base64url (43 characters, the
+ * last one's two spare bits zero, so one key has one tag).
+ */
+export const TRANSFER_TAG = /^[A-Za-z0-9_-]{42}[AEIMQUYcgkosw048]$/;
+export const TRANSFER_SIGNATURE_BYTES = 64;
+/** What a transfer signature is over: this label, then the message's body. */
+export const TRANSFER_SIGN_LABEL = 'atrium/v1 transfer|';
 const MAX_WHY = 200;
 /** No package file is larger than this (a 2048³ chunk would not fit the GPU either). */
 const MAX_FILE_BYTES = 1024 * 1024 * 1024;
@@ -67,6 +83,22 @@ export type TransferMessage =
     }
   | { op: 'nack'; from: string; to: string; req: number; why: string };
 
+/** A message as it leaves a window: `from` is the window's own tag, filled in when it is signed. */
+export type UnsentTransfer = TransferMessage extends infer T
+  ? T extends TransferMessage
+    ? Omit<T, 'from'>
+    : never
+  : never;
+
+/** A message off the wire: decoded and checked, its signature not yet verified. */
+export interface ReceivedTransfer {
+  m: TransferMessage;
+  /** The signed bytes (the message without its signature). */
+  body: Bytes;
+  signature: Bytes;
+}
+
+/** The message's body: what its sender signs (transferKey.ts `signTransfer` adds the signature). */
 export function encodeTransfer(m: TransferMessage): Uint8Array {
   const e = encoding.createEncoder();
   encoding.writeVarUint(e, STUDY_MESSAGE);
@@ -86,14 +118,24 @@ export function encodeTransfer(m: TransferMessage): Uint8Array {
   return encoding.toUint8Array(e);
 }
 
-/** Decode and check one message; throws with what is wrong (the caller counts and drops it). */
-export function decodeTransfer(message: Uint8Array): TransferMessage {
+/**
+ * Decode and check one message off the wire (body · signature); throws with what is wrong (the
+ * caller counts and drops it). The signature is only split off: transferKey.ts verifies it.
+ */
+export function decodeTransfer(wire: Uint8Array): ReceivedTransfer {
+  if (wire.length <= TRANSFER_SIGNATURE_BYTES) throw new Error('truncated study message');
+  const body = wire.slice(0, wire.length - TRANSFER_SIGNATURE_BYTES) as Bytes;
+  const signature = wire.slice(wire.length - TRANSFER_SIGNATURE_BYTES) as Bytes;
+  return { m: decodeBody(body), body, signature };
+}
+
+function decodeBody(message: Uint8Array): TransferMessage {
   const d = decoding.createDecoder(message);
   if (decoding.readVarUint(d) !== STUDY_MESSAGE) throw new Error('not a study message');
   const op = decoding.readVarUint(d);
   const tag = () => {
     const t = decoding.readVarString(d);
-    if (!t || t.length > MAX_TAG) throw new Error('bad transfer tag');
+    if (!TRANSFER_TAG.test(t)) throw new Error('bad transfer tag');
     return t;
   };
   const study = () => {
@@ -129,9 +171,13 @@ export function decodeTransfer(message: Uint8Array): TransferMessage {
   return m;
 }
 
-/** Send a message on a link; a closed link is not an error (the transfer notices by itself). */
-export const sendOn = (link: TransferLink, m: TransferMessage) =>
-  link.send(encodeTransfer(m)).catch(() => undefined);
+/** Sends messages signed in this window's tag (transferKey.ts `createSpeaker`). */
+export interface TransferSpeaker {
+  /** Sign and send; rejects when the link does. */
+  send(link: TransferLink, m: UnsentTransfer): Promise<void>;
+  /** Sign and send; a closed link is not an error (the transfer notices by itself). */
+  say(link: TransferLink, m: UnsentTransfer): Promise<void>;
+}
 
 export interface TransferStatus {
   state: 'idle' | 'looking' | 'fetching' | 'done' | 'refused';
@@ -152,6 +198,11 @@ export interface TransferStatus {
   servedBytes: number;
   /** Study messages refused as malformed. */
   malformed: number;
+  /**
+   * Study messages to this window refused because their signature does not verify for the tag
+   * they claim (another member speaking in a peer's tag): ignored, nobody blamed.
+   */
+  forged: number;
   startedAt: number | null;
   firstFileAt: number | null;
   doneAt: number | null;

@@ -3,13 +3,16 @@
  * that have the study, the files still to fetch in order, and the requests in flight with their
  * stall timers; it assembles each file's pieces and drops a peer that stalls, sends pieces out
  * of order or of the wrong size, or refuses after claiming the study, putting its files back in
- * the queue. Whether the bytes are right is transferFetch.ts's to judge. Pure.
+ * the queue. Whether the bytes are right is transferFetch.ts's to judge. What reaches it is signed
+ * by the tag it claims (peerTransfer.ts): a piece or nack counts for a request only from the
+ * provider asked, on the link it was asked on, and a piece seen already (a replay: the relay shows
+ * every member every message) is ignored, not blamed. Pure.
  */
 import { MANIFEST_FILE, MAX_MANIFEST_BYTES, type Manifest } from './schema.ts';
 import {
-  sendOn,
   type TransferLink,
   type TransferMessage,
+  type TransferSpeaker,
   type TransferStatus,
 } from './transferProtocol.ts';
 
@@ -87,6 +90,8 @@ function pieceProblem(r: Request, m: Piece): { why: string; refused: boolean } |
       why: `sent ${r.path} with ${m.total} bytes, the manifest says ${limit}`,
       refused: true,
     };
+  if (r.buf && m.total !== r.buf.length)
+    return { why: `changed ${r.path}'s size mid-file`, refused: true };
   if (m.offset !== r.received) return { why: 'sent pieces out of order', refused: false };
   return null;
 }
@@ -98,7 +103,7 @@ export interface TransferRequests {
   /** A `have` for the study asked for. */
   have(link: TransferLink, m: Extract<TransferMessage, { op: 'have' }>): void;
   piece(link: TransferLink, m: Piece): void;
-  nack(m: Nack): void;
+  nack(link: TransferLink, m: Nack): void;
   /** Forget the providers whose link closed, their requests back in the queue. */
   prune(): void;
   /** Send requests while there are files to fetch, room in flight and a provider free. */
@@ -118,7 +123,8 @@ export interface TransferRequests {
 
 /** Who asks, over which links, the status the requests fill in, and their limits. */
 export interface RequestLimits {
-  me: string;
+  /** Signs and sends in this window's tag. */
+  speaker: TransferSpeaker;
   links(): TransferLink[];
   st: TransferStatus;
   /** A peer sends nothing for a file this long: dropped for the transfer. */
@@ -139,7 +145,7 @@ export function createTransferRequests(
     refresh(): void;
   },
 ): TransferRequests {
-  const { me, st, stallMs, perPeer } = o;
+  const { speaker, st, stallMs, perPeer } = o;
   const providers = new Map<string, Provider>();
   const requests = new Map<number, Request>();
   let nextReq = 1;
@@ -182,9 +188,8 @@ export function createTransferRequests(
       requests.set(r.req, r);
       provider.inflight++;
       arm(r);
-      void sendOn(provider.link, {
+      void speaker.say(provider.link, {
         op: 'get',
-        from: me,
         to: provider.tag,
         study,
         req: r.req,
@@ -227,6 +232,8 @@ export function createTransferRequests(
     piece(link, m) {
       const r = requests.get(m.req);
       if (!r || r.provider.tag !== m.from || r.provider.link.id !== link.id) return;
+      // A copy of a piece taken already (a replay of the provider's own signed piece).
+      if (m.offset + m.bytes.length <= r.received && m.bytes.length > 0) return;
       const problem = pieceProblem(r, m);
       if (problem) {
         if (problem.refused) st.refusedFiles++;
@@ -239,9 +246,9 @@ export function createTransferRequests(
       arm(r);
       if (r.received === m.total) finish(r);
     },
-    nack(m) {
+    nack(link, m) {
       const r = requests.get(m.req);
-      if (!r || r.provider.tag !== m.from) return;
+      if (!r || r.provider.tag !== m.from || r.provider.link.id !== link.id) return;
       if (m.why === 'busy') {
         requeue(r);
         return void setTimeout(pump, 200);

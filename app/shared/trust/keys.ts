@@ -27,7 +27,9 @@ export const FRAME_KINDS = {
   queryAwareness: 4,
   /**
    * The study package travelling between peers (app/shared/study/peerTransfer.ts): never
-   * signed — every byte is checked against the manifest's sha256, which the invite names.
+   * signed by the write key — each message is signed by its sender window's own transfer key
+   * (study/transferKey.ts), and every byte is checked against the manifest's sha256, which the
+   * invite names.
    */
   study: 5,
   /**
