@@ -359,7 +359,13 @@ async function registerFirst(
   if (best.start !== 'the given start') {
     const centre = usCentre(us);
     const at = (m: readonly number[]) => transformPoint(m, centre);
-    const rival = plausible.find(
+    // Rivals: the other results, and the search's other starts (refined locally, not by
+    // elastix: a start that already fits about as well elsewhere is a rival too).
+    const others = [
+      ...plausible,
+      ...starts.filter((c) => c.label !== 'the given start').map((c) => ({ ...c, start: c.label })),
+    ];
+    const rival = others.find(
       (p) =>
         p.rank >= best!.rank * AMBIGUOUS_RANK &&
         Math.hypot(...at(p.usToMr).map((x, k) => x - at(best!.usToMr)[k]!)) > AMBIGUOUS_MM,
@@ -378,8 +384,12 @@ async function registerFirst(
 const SEARCH_TRIES = 4;
 /** Two plausible results this far apart (the cone's centre, mm)… */
 const AMBIGUOUS_MM = 15;
-/** …and the second within this share of the best's score: the search cannot choose. */
-const AMBIGUOUS_RANK = 0.95;
+/**
+ * …and the second within this share of the best's score: the search cannot choose. On the
+ * default phantom a wrong pose 76 mm off led its runner-up (89 mm away) by 7 %: a margin
+ * under 10 % is no evidence.
+ */
+const AMBIGUOUS_RANK = 0.9;
 
 /** The centre of a volume's grid, world mm. */
 function usCentre(v: Volume): [number, number, number] {
