@@ -14,9 +14,9 @@
  *    40° and shifted 60 mm (about z, and about x) or shifted 250 mm, imported with no start:
  *    TRE on the truth's landmarks (mean over the ultrasound phases, and the worst) and seconds.
  *
- * Writes docs/bench/importEdges.{json,md,svg} and the README block.
+ * Writes docs/bench/importEdges.{json,md,svg} and the README block. `--echo-only`: part 2 alone.
  */
-import { existsSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { identity, multiply } from '../../app/shared/math/mat4.ts';
 import { MASK_CHANNELS } from '../../app/shared/schema/channels.ts';
@@ -83,7 +83,25 @@ let walls: {
   propagationSecondsPerPhase: number;
 } | null = null;
 let wallsNote = '';
-if (existsSync(join(SUNNYBROOK, 'dicom'))) {
+/**
+ * `--echo-only`: part 2 alone, part 1's rows kept from the last full run's JSON (said in the
+ * report, with that run's date), for a change to the registration alone.
+ */
+const echoOnly = process.argv.includes('--echo-only');
+const earlier = echoOnly
+  ? (JSON.parse(readFileSync('docs/bench/importEdges.json', 'utf8')) as {
+      walls: typeof walls;
+      wallsMeasuredAt?: string;
+      environment: { date: string };
+    })
+  : null;
+const wallsMeasuredAt = earlier
+  ? (earlier.wallsMeasuredAt ?? earlier.environment.date)
+  : new Date().toISOString();
+if (earlier) {
+  walls = earlier.walls;
+  wallsNote = `Kept from the full run of ${wallsMeasuredAt} (this run: \`--echo-only\`).`;
+} else if (existsSync(join(SUNNYBROOK, 'dicom'))) {
   log('Sunnybrook: reading the cine and the experts’ contours…');
   const files = await folderFiles(join(SUNNYBROOK, 'dicom'));
   const cine = await readDicomCine('dicom', files, nodeBackend);
@@ -276,6 +294,7 @@ const targets = [
 ];
 const result = {
   walls,
+  wallsMeasuredAt,
   echo,
   targets,
   environment: {
@@ -309,6 +328,7 @@ const md = [
   '',
   walls
     ? [
+        ...(earlier ? [wallsNote, ''] : []),
         `The myocardium between the experts' end-diastolic contours (phase ${walls.edPhase}) imported as the label map and propagated over the 20 phases; checked at end systole (phase ${walls.esPhase}) against the experts' endocardium on the ${walls.slicesContoured} slices they drew (Sunnybrook draws no end-systolic epicardium: the cavity the ring encloses stands for the wall's inner boundary). A ring is closed where, at the mask's 50 % level, the slice's background filled from its edges leaves a cavity inside the experts' one. ${walls.slicesOpenInTheExpertsEd.length ? `Slice${walls.slicesOpenInTheExpertsEd.length > 1 ? 's' : ''} ${walls.slicesOpenInTheExpertsEd.join(', ')}: open in the experts' own end-diastolic contours (they touch), not counted.` : ''} Signed distances truncated at ±${fmt(walls.truncationMm, 2)} mm.`,
         '',
         table(
@@ -364,8 +384,11 @@ const md = [
   ),
   '',
 ].join('\n');
+const before = walls?.rows.find((m) => /before this change/.test(m.method));
+const cycleLine = (m: MethodRow | undefined) =>
+  m?.openThroughCycle ? `${m.openThroughCycle.length} of ${m.ringsThroughCycle}` : '–';
 const sum = walls
-  ? `Sunnybrook's end-systolic rings closed ${walls.rows[0]!.closed} of ${walls.rows[0]!.of}, cavity Dice ${fmt(walls.rows[0]!.cavityDiceMean)} propagated against ${fmt(walls.rows[walls.rows.length - 1]!.cavityDiceMean)} unmoved (×${fmt(walls.propagatedOverUnmovedDice, 2)}); `
+  ? `Sunnybrook's end-systolic rings closed ${walls.rows[0]!.closed} of ${walls.rows[0]!.of}, cavity Dice ${fmt(walls.rows[0]!.cavityDiceMean)} propagated against ${fmt(walls.rows[walls.rows.length - 1]!.cavityDiceMean)} unmoved (×${fmt(walls.propagatedOverUnmovedDice, 2)}), rings open through the cycle ${cycleLine(walls.rows[0])} (the blurred linear masks before: ${cycleLine(before)})${earlier ? `, as of ${wallsMeasuredAt}` : ''}; `
   : `${wallsNote} `;
 const moved = echo.slice(1);
 const echoLine = moved
