@@ -10,7 +10,7 @@ import type { Phantom } from '../app/shared/phantom/phantom.ts';
 import type { Grid } from '../app/shared/study/schema.ts';
 import type { StudyDescription } from '../app/shared/study/writer.ts';
 import type { ItkBackend } from './import/io.ts';
-import { registerUltrasound } from './import/register.ts';
+import { registerUltrasound } from './import/registerSequence.ts';
 import type { Volume } from './import/volume.ts';
 
 export interface DemoRegistration {

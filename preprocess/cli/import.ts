@@ -21,7 +21,7 @@ import { GEOMETRY_SOURCES, type GeometrySource } from '../import/formats.ts';
 import { folderFiles, nodeBackend } from '../import/nodeIo.ts';
 import { runImport } from '../import/nodeImport.ts';
 import { RIGID_SETTINGS } from '../import/register.ts';
-import { parseUsInit } from '../import/usInit.ts';
+import { parseUsInit } from '../import/usInitFile.ts';
 import { ImportError } from '../import/volume.ts';
 import { DicomWebError } from '../import/dicomweb.ts';
 import type { DicomWebImportReport } from '../import/nodeDicomweb.ts';
@@ -62,7 +62,7 @@ if (flags.has('list') && !fromPacs) {
     throw e;
   }
 }
-/** --us-init <file>: the ultrasound → MR starting alignment (usInit.ts parseUsInit). */
+/** --us-init <file>: the ultrasound → MR starting alignment (usInitFile.ts parseUsInit). */
 function usInitFlag(path: string): number[] {
   let text: string;
   try {

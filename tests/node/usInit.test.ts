@@ -16,7 +16,7 @@ import {
   type PhantomInputs,
 } from '../../preprocess/import/exportPhantom.ts';
 import { runImport } from '../../preprocess/import/nodeImport.ts';
-import { parseUsInit } from '../../preprocess/import/usInit.ts';
+import { parseUsInit } from '../../preprocess/import/usInitFile.ts';
 import { runCli } from '../support/cli.ts';
 import { frameMove as move, movedUltrasound as moved } from '../support/usFrame.ts';
 import { tempDir } from '../support/importFixtures.ts';
